@@ -1,0 +1,14 @@
+//! The energy observer and its parts (paper section 5.3, eq. 3–5).
+//!
+//! - [`EnergySampler`]: a pass-through that computes the energy quantum of a power port per
+//!   tick (eq. 3 in the estimator, eq. 4 in the loop controller) and never alters the signals.
+//! - [`EnergyTank`]: the memory element of eq. 5, with exact integer accounting.
+//! - [`EnergyObserver`]: sampling + tank, the loop controller's half of the energy bookkeeping.
+
+mod observer;
+mod sampling;
+mod tank;
+
+pub use observer::{EnergyObserver, ObserverOutput};
+pub use sampling::EnergySampler;
+pub use tank::{EnergyTank, TankSnapshot, ATTOJOULES_PER_JOULE};

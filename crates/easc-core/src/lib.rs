@@ -1,0 +1,44 @@
+//! # easc-core — energy-aware sequence control
+//!
+//! The components of Cobos Mendez et al., *On Structuring Energy-aware Sequence-control
+//! Software* (RoSE'22), as plain, real-time-safe structs. Every per-tick method writes into
+//! values the caller owns and allocates nothing, takes no lock and does no I/O.
+//!
+//! | paper                                   | here                                        |
+//! |-----------------------------------------|---------------------------------------------|
+//! | power ports, eq. 1 and 2                | [`ports`]: [`ForcePosition`], [`VelocityMomentum`] |
+//! | energy sampling, eq. 3 / 4              | [`energy::EnergySampler`]                   |
+//! | energy tank, eq. 5                      | [`energy::EnergyTank`]                      |
+//! | energy observer (Fig. 3)                | [`energy::EnergyObserver`]                  |
+//! | control law, loop controller (Fig. 3/7) | [`control::Pid`], [`control::LoopController`] |
+//! | robot model, physical system            | [`plant::MassDamper`], [`plant::WallContact`] |
+//! | energy estimator (Fig. 5/6)             | [`sequence::EnergyEstimator`]               |
+//! | setpoint computing, adaptation (6.2)    | [`sequence::Trajectory`], [`sequence::Adaptation`] |
+//! | EaSC (Fig. 3/4)                         | [`sequence::SequenceController`]            |
+//! | use case (Fig. 7–10)                    | [`system::System`], [`ScenarioConfig::paper`] |
+//!
+//! ```
+//! use easc_core::{simulate, PaperScenario, ScenarioConfig};
+//! let (trace, summary) = simulate(&ScenarioConfig::paper(PaperScenario::Ideal)).unwrap();
+//! assert_eq!(trace.len(), 3001);
+//! // model = reality: the tank stays at zero while the budget flows ...
+//! assert!(summary.e_tank_max_window.abs() < 1e-9);
+//! // ... and rises when the cart brakes after the window (energy returned)
+//! assert!(summary.energy_returned_after_window > 0.3);
+//! ```
+#![warn(missing_docs)]
+
+pub mod batch;
+pub mod control;
+pub mod energy;
+mod error;
+pub mod plant;
+pub mod ports;
+pub mod sequence;
+pub mod system;
+
+pub use error::{Error, Result};
+pub use ports::{
+    Causality, Force, ForcePosition, Momentum, Position, Quantity, Velocity, VelocityMomentum,
+};
+pub use system::{simulate, PaperScenario, ScenarioConfig, Summary, System, TickRecord};

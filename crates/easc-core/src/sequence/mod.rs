@@ -1,0 +1,12 @@
+//! The energy-aware sequence controller (EaSC, paper section 5.1–5.2, Fig. 3/4/5/6):
+//! setpoint computing ([`Trajectory`] + [`Adaptation`]) and the [`EnergyEstimator`].
+
+mod adaptation;
+mod controller;
+mod estimator;
+mod trajectory;
+
+pub use adaptation::{Adaptation, TankServo};
+pub use controller::{BudgetSource, SequenceController, SequenceFeedback, SequenceOutput};
+pub use estimator::{BudgetProfile, EnergyEstimator, EstimatorOutput};
+pub use trajectory::{Profile, Segment, Trajectory};

@@ -1,0 +1,217 @@
+use crate::error::{finite, positive, Error, Result};
+use crate::ports::{Position, Velocity};
+
+/// Shape of each segment between two waypoints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Profile {
+    /// Straight line at constant velocity (the paper's use case): `s(u) = u`.
+    #[default]
+    Linear,
+    /// Minimum jerk: `s(u) = 10u³ − 15u⁴ + 6u⁵` (zero velocity and acceleration at both ends).
+    MinimumJerk,
+}
+
+/// One segment: go to `goal` [m] in `duration` [s].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment<const N: usize> {
+    /// Waypoint reached at the end of the segment [m].
+    pub goal: [f64; N],
+    /// Nominal duration [s], > 0.
+    pub duration: f64,
+}
+
+/// A trajectory through one or several waypoints, evaluated at a *nominal time* `τ` [s].
+///
+/// Position setpoint on segment `i` (from `p_i` to `p_{i+1}`, starting at `t_i`, duration `d_i`):
+/// `sp(τ) = p_i + (p_{i+1} − p_i)·s((τ − t_i)/d_i)`. Before the start it holds `p_0`, after the
+/// end the last waypoint. Time scaling is done by the caller advancing `τ` at a rate ≤ 1
+/// (see [`SequenceController`](super::SequenceController)). Evaluation allocates nothing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory<const N: usize> {
+    start: [f64; N],
+    profile: Profile,
+    points: Vec<[f64; N]>,
+    times: Vec<f64>,
+}
+
+impl<const N: usize> Trajectory<N> {
+    /// Build and validate: at least one segment, finite waypoints, durations > 0.
+    pub fn new(start: [f64; N], segments: &[Segment<N>], profile: Profile) -> Result<Self> {
+        if segments.is_empty() {
+            return Err(Error::InvalidParameter {
+                name: "trajectory.waypoints".into(),
+                value: "[]".into(),
+                expected: "at least one waypoint",
+            });
+        }
+        for (i, s) in start.iter().enumerate() {
+            finite(
+                || format!("trajectory.start[{i}]"),
+                *s,
+                "a finite position [m]",
+            )?;
+        }
+        let mut points = Vec::with_capacity(segments.len() + 1);
+        let mut times = Vec::with_capacity(segments.len() + 1);
+        points.push(start);
+        times.push(0.0);
+        let mut t = 0.0;
+        for (k, seg) in segments.iter().enumerate() {
+            positive(
+                || format!("trajectory.waypoints[{k}].duration"),
+                seg.duration,
+                "a finite duration > 0 [s]",
+            )?;
+            for (i, g) in seg.goal.iter().enumerate() {
+                finite(
+                    || format!("trajectory.waypoints[{k}].position[{i}]"),
+                    *g,
+                    "a finite position [m]",
+                )?;
+            }
+            t += seg.duration;
+            points.push(seg.goal);
+            times.push(t);
+        }
+        Ok(Self {
+            start,
+            profile,
+            points,
+            times,
+        })
+    }
+
+    /// A single straight-line segment (the paper's "1 m in 1 s").
+    pub fn line(start: [f64; N], goal: [f64; N], duration: f64) -> Result<Self> {
+        Self::new(start, &[Segment { goal, duration }], Profile::Linear)
+    }
+
+    /// Total nominal duration [s].
+    pub fn duration(&self) -> f64 {
+        *self.times.last().expect("non-empty")
+    }
+    /// The start point [m].
+    pub fn start(&self) -> &[f64; N] {
+        &self.start
+    }
+    /// The final waypoint [m].
+    pub fn goal(&self) -> &[f64; N] {
+        self.points.last().expect("non-empty")
+    }
+    /// The profile.
+    pub fn profile(&self) -> Profile {
+        self.profile
+    }
+    /// Number of segments.
+    pub fn segments(&self) -> usize {
+        self.points.len() - 1
+    }
+    /// Waypoints including the start.
+    pub fn waypoints(&self) -> &[[f64; N]] {
+        &self.points
+    }
+    /// Segment end times in nominal time.
+    pub fn times(&self) -> &[f64] {
+        &self.times
+    }
+
+    /// Setpoint position and velocity (d sp/dτ) at nominal time `tau`.
+    #[inline]
+    pub fn evaluate(&self, tau: f64) -> (Position<N>, Velocity<N>) {
+        let last = self.times.len() - 1;
+        if tau <= 0.0 {
+            return (Position(self.points[0]), Velocity::ZERO);
+        }
+        if tau >= self.times[last] {
+            return (Position(self.points[last]), Velocity::ZERO);
+        }
+        // first segment end strictly after tau
+        let i = self.times.partition_point(|&t| t <= tau).max(1) - 1;
+        let d = self.times[i + 1] - self.times[i];
+        let u = (tau - self.times[i]) / d;
+        let (s, ds) = match self.profile {
+            Profile::Linear => (u, 1.0),
+            Profile::MinimumJerk => {
+                let u2 = u * u;
+                let u3 = u2 * u;
+                (
+                    u3 * (10.0 - 15.0 * u + 6.0 * u2),
+                    30.0 * u2 * (1.0 - 2.0 * u + u2),
+                )
+            }
+        };
+        let a = &self.points[i];
+        let b = &self.points[i + 1];
+        let mut p = [0.0; N];
+        let mut v = [0.0; N];
+        for k in 0..N {
+            p[k] = a[k] + (b[k] - a[k]) * s;
+            v[k] = (b[k] - a[k]) * ds / d;
+        }
+        (Position(p), Velocity(v))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_closed_form() {
+        let t = Trajectory::line([0.0], [1.0], 1.0).unwrap();
+        assert_eq!(t.evaluate(-1.0).0 .0, [0.0]);
+        assert_eq!(t.evaluate(0.25).0 .0, [0.25]);
+        assert_eq!(t.evaluate(0.25).1 .0, [1.0]);
+        assert_eq!(t.evaluate(2.0).0 .0, [1.0]);
+        assert_eq!(t.evaluate(2.0).1 .0, [0.0]);
+    }
+
+    #[test]
+    fn min_jerk_multi_waypoint() {
+        let t = Trajectory::new(
+            [0.0, 0.0],
+            &[
+                Segment {
+                    goal: [1.0, 2.0],
+                    duration: 2.0,
+                },
+                Segment {
+                    goal: [1.0, 0.0],
+                    duration: 1.0,
+                },
+            ],
+            Profile::MinimumJerk,
+        )
+        .unwrap();
+        assert_eq!(t.duration(), 3.0);
+        let (p, v) = t.evaluate(1.0); // midpoint of segment 0: s = 0.5, ds = 30/16
+        assert!((p.0[0] - 0.5).abs() < 1e-15 && (p.0[1] - 1.0).abs() < 1e-15);
+        assert!((v.0[0] - 30.0 / 16.0 / 2.0).abs() < 1e-12);
+        let (p, v) = t.evaluate(2.0); // waypoint, at rest
+        assert!((p.0[1] - 2.0).abs() < 1e-12 && v.0[1].abs() < 1e-12);
+        let (p, _) = t.evaluate(2.5);
+        assert!((p.0[1] - 1.0).abs() < 1e-12);
+        // numerical derivative agrees with the analytic one
+        let h = 1e-6;
+        let (pa, _) = t.evaluate(0.7 - h);
+        let (pb, _) = t.evaluate(0.7 + h);
+        let (_, v) = t.evaluate(0.7);
+        assert!(((pb.0[1] - pa.0[1]) / (2.0 * h) - v.0[1]).abs() < 1e-6);
+    }
+
+    #[test]
+    fn rejects_bad_segments() {
+        let e = Trajectory::new(
+            [0.0],
+            &[Segment {
+                goal: [1.0],
+                duration: 0.0,
+            }],
+            Profile::Linear,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("waypoints[0].duration"), "{e}");
+        assert!(Trajectory::<1>::new([0.0], &[], Profile::Linear).is_err());
+        assert!(Trajectory::line([f64::NAN], [1.0], 1.0).is_err());
+    }
+}

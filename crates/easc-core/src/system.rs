@@ -1,0 +1,496 @@
+//! The whole control structure of paper Fig. 7 closed around a simulated physical system:
+//! EaSC (setpoint computing + energy estimator) → loop controller (PID + energy observer) →
+//! plant, with feedback and energy state flowing back.
+
+use crate::control::{LoopController, LoopOutput, PidGains};
+use crate::energy::EnergyTank;
+use crate::error::{positive, Error, Result};
+use crate::plant::{Environment, MassDamper, MassDamperParams, WallContact};
+use crate::ports::{Force, Position};
+use crate::sequence::{
+    Adaptation, BudgetSource, EnergyEstimator, Profile, Segment, SequenceController,
+    SequenceFeedback, SequenceOutput, TankServo, Trajectory,
+};
+
+/// Everything needed to build a [`System`]: plain data, validated by [`System::new`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioConfig<const N: usize> {
+    /// Name used in outputs.
+    pub name: String,
+    /// Sample period of loop and sequence control [s].
+    pub period: f64,
+    /// Simulated time [s].
+    pub duration: f64,
+    /// The physical system (reality).
+    pub plant: MassDamperParams<N>,
+    /// The real environment, if any.
+    pub plant_environment: Option<WallContact<N>>,
+    /// The estimator's robot model.
+    pub model: MassDamperParams<N>,
+    /// The estimator's environment model, if any.
+    pub model_environment: Option<WallContact<N>>,
+    /// Gains of the real loop controller.
+    pub controller: PidGains<N>,
+    /// Gains of the estimator's loop-controller model.
+    pub lc_model: PidGains<N>,
+    /// Mass the loop controller uses to estimate `E_kin` [kg].
+    pub controller_mass: [f64; N],
+    /// Start of the plan [m].
+    pub start: [f64; N],
+    /// Waypoints of the plan.
+    pub waypoints: Vec<Segment<N>>,
+    /// Segment profile.
+    pub profile: Profile,
+    /// Initial tank level [J].
+    pub tank_initial: f64,
+    /// Budget source.
+    pub budget: BudgetSource,
+    /// Adaptation policy.
+    pub adaptation: Adaptation,
+    /// Distance to the final waypoint that counts as "goal reached" [m].
+    pub goal_tolerance: f64,
+}
+
+/// The paper's three scenarios (section 6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PaperScenario {
+    /// Model matches reality (1 Ns/m), Fig. 8.
+    Ideal,
+    /// Real friction 3 Ns/m, no adaptation, Fig. 9.
+    Friction,
+    /// Real friction 3 Ns/m, energy-aware time scaling, Fig. 10.
+    Adapted,
+}
+
+impl ScenarioConfig<1> {
+    /// The paper's use case: 1 kg cart, viscous friction 1 Ns/m in the model, PID on force with
+    /// position feedback, 1 m in 1 s on a straight line, T = 1 ms, 3 s simulated, tank empty at
+    /// the start. Gains Kp = 400 N/m, Ki = 1000 N/(m·s), Kd = 40 N·s/m (closed-loop poles near
+    /// 20 rad/s, well damped, no overshoot to speak of on the ramp).
+    pub fn paper(which: PaperScenario) -> Self {
+        let model = MassDamperParams::new([1.0], [1.0]);
+        let real_b = match which {
+            PaperScenario::Ideal => 1.0,
+            _ => 3.0,
+        };
+        let gains = PidGains::uniform(400.0, 1000.0, 40.0);
+        let (budget, adaptation, name, duration) = match which {
+            PaperScenario::Ideal => (BudgetSource::Lockstep, Adaptation::None, "ideal", 3.0),
+            PaperScenario::Friction => (BudgetSource::Lockstep, Adaptation::None, "friction", 3.0),
+            PaperScenario::Adapted => (
+                BudgetSource::Preview,
+                Adaptation::TankServo(TankServo::default()),
+                "adapted",
+                5.0,
+            ),
+        };
+        Self {
+            name: name.into(),
+            period: 1e-3,
+            duration,
+            plant: MassDamperParams::new([1.0], [real_b]),
+            plant_environment: None,
+            model,
+            model_environment: None,
+            controller: gains,
+            lc_model: gains,
+            controller_mass: [1.0],
+            start: [0.0],
+            waypoints: vec![Segment {
+                goal: [1.0],
+                duration: 1.0,
+            }],
+            profile: Profile::Linear,
+            tank_initial: 0.0,
+            budget,
+            adaptation,
+            goal_tolerance: 0.01,
+        }
+    }
+}
+
+/// One row of a run's time series (SI units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickRecord<const N: usize> {
+    /// Time [s].
+    pub t: f64,
+    /// Setpoint position [m].
+    pub sp: [f64; N],
+    /// Robot (plant) position [m].
+    pub x: [f64; N],
+    /// Robot-model position in the estimator [m].
+    pub x_model: [f64; N],
+    /// Robot (plant) velocity [m/s].
+    pub v: [f64; N],
+    /// Force from the loop controller [N].
+    pub f: [f64; N],
+    /// Energy budget of this tick [J].
+    pub dh_budget: f64,
+    /// Energy exchanged with the robot this tick [J].
+    pub dh_ex: f64,
+    /// Tank level [J].
+    pub e_tank: f64,
+    /// Kinetic energy reported by the loop controller [J].
+    pub e_kin: f64,
+    /// Potential energy in the control law [J].
+    pub e_pot: f64,
+    /// Time-scaling rate.
+    pub rate: f64,
+    /// Budget window open.
+    pub in_window: bool,
+}
+
+impl<const N: usize> Default for TickRecord<N> {
+    fn default() -> Self {
+        Self {
+            t: 0.0,
+            sp: [0.0; N],
+            x: [0.0; N],
+            x_model: [0.0; N],
+            v: [0.0; N],
+            f: [0.0; N],
+            dh_budget: 0.0,
+            dh_ex: 0.0,
+            e_tank: 0.0,
+            e_kin: 0.0,
+            e_pot: 0.0,
+            rate: 1.0,
+            in_window: true,
+        }
+    }
+}
+
+/// A closed-loop system: EaSC + loop controller + plant (paper Fig. 7).
+///
+/// Order within tick `k` (all signals of a power pair are taken in the same tick):
+/// 1. read `x(k)` from the plant;
+/// 2. EaSC tick with the feedback of tick `k−1` → `sp(k)`, `ΔH_budget(k)`;
+/// 3. loop-controller tick → `ΔH_ex(k)`, `E_tank(k)`, `F(k)`;
+/// 4. the plant integrates one interval with `F(k)` held.
+#[derive(Debug, Clone)]
+pub struct System<const N: usize> {
+    easc: SequenceController<N>,
+    lc: LoopController<N>,
+    plant: MassDamper<N>,
+    environment: Option<WallContact<N>>,
+    feedback: SequenceFeedback<N>,
+    seq: SequenceOutput<N>,
+    out: LoopOutput<N>,
+    period: f64,
+    ticks: u64,
+    total_ticks: u64,
+    goal: [f64; N],
+    goal_tolerance: f64,
+}
+
+impl<const N: usize> System<N> {
+    /// Build and validate every component; errors name the parameter.
+    pub fn new(cfg: &ScenarioConfig<N>) -> Result<Self> {
+        let period = positive(|| "period".into(), cfg.period, "a finite period > 0 [s]")?;
+        positive(
+            || "duration".into(),
+            cfg.duration,
+            "a finite duration > 0 [s]",
+        )?;
+        positive(
+            || "goal_tolerance".into(),
+            cfg.goal_tolerance,
+            "a finite distance > 0 [m]",
+        )?;
+        let ticks = (cfg.duration / period).round();
+        if ticks > 1e10 {
+            return Err(Error::InvalidParameter {
+                name: "duration".into(),
+                value: format!("{}", cfg.duration),
+                expected: "at most 1e10 sample periods",
+            });
+        }
+        let plant = MassDamper::new("plant", cfg.plant, period)?;
+        let trajectory = Trajectory::new(cfg.start, &cfg.waypoints, cfg.profile)?;
+        let estimator =
+            EnergyEstimator::new(cfg.lc_model, cfg.model, cfg.model_environment, period)?;
+        let easc =
+            SequenceController::new(trajectory, estimator, cfg.budget, cfg.adaptation, period)?;
+        let tank = EnergyTank::new(cfg.tank_initial)?;
+        let lc = LoopController::new(
+            cfg.controller,
+            period,
+            cfg.controller_mass,
+            plant.position(),
+            tank,
+        )?;
+        let goal = *easc.trajectory().goal();
+        Ok(Self {
+            feedback: SequenceFeedback::initial(plant.position(), tank.level()),
+            easc,
+            lc,
+            plant,
+            environment: cfg.plant_environment,
+            seq: SequenceOutput::default(),
+            out: LoopOutput::default(),
+            period,
+            ticks: 0,
+            total_ticks: ticks as u64 + 1,
+            goal,
+            goal_tolerance: cfg.goal_tolerance,
+        })
+    }
+
+    /// Number of ticks a full run takes (`duration/period + 1`, tick 0 at t = 0).
+    pub fn total_ticks(&self) -> u64 {
+        self.total_ticks
+    }
+    /// Ticks done so far.
+    pub fn ticks(&self) -> u64 {
+        self.ticks
+    }
+    /// Sample period [s].
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+
+    /// One tick of the whole structure, written into `rec`. Allocates nothing.
+    #[inline]
+    pub fn step(&mut self, rec: &mut TickRecord<N>) -> Result<()> {
+        let x = self.plant.position();
+        self.easc.tick_into(&self.feedback, &mut self.seq);
+        self.lc
+            .tick_into(&self.seq.setpoint, self.seq.dh_budget, &x, &mut self.out)?;
+        let mut f = self.out.force;
+        let v = self.plant.velocity();
+        if let Some(env) = &self.environment {
+            let fe = env.force(&x.0, &v.0);
+            for i in 0..N {
+                f.0[i] += fe[i];
+            }
+        }
+        *rec = TickRecord {
+            t: self.ticks as f64 * self.period,
+            sp: self.seq.setpoint.0,
+            x: x.0,
+            x_model: self.seq.x_model.0,
+            v: v.0,
+            f: self.out.force.0,
+            dh_budget: self.seq.dh_budget,
+            dh_ex: self.out.dh_ex,
+            e_tank: self.out.e_tank,
+            e_kin: self.out.e_kin,
+            e_pot: self.out.e_pot,
+            rate: self.seq.rate,
+            in_window: self.seq.in_window,
+        };
+        self.plant.step_unchecked(&f);
+        self.feedback = SequenceFeedback {
+            position: x,
+            force: self.out.force,
+            e_kin: self.out.e_kin,
+            e_pot: self.out.e_pot,
+            e_tank: self.out.e_tank,
+        };
+        self.ticks += 1;
+        Ok(())
+    }
+
+    /// Run to the end, recording every tick (the trace is allocated once, up front).
+    pub fn run(&mut self) -> Result<Vec<TickRecord<N>>> {
+        let n = (self.total_ticks - self.ticks) as usize;
+        let mut trace = vec![TickRecord::default(); n];
+        for rec in trace.iter_mut() {
+            self.step(rec)?;
+        }
+        Ok(trace)
+    }
+
+    /// The sequence controller.
+    pub fn sequence_controller(&self) -> &SequenceController<N> {
+        &self.easc
+    }
+    /// The loop controller.
+    pub fn loop_controller(&self) -> &LoopController<N> {
+        &self.lc
+    }
+    /// The plant.
+    pub fn plant(&self) -> &MassDamper<N> {
+        &self.plant
+    }
+    /// Final waypoint [m].
+    pub fn goal(&self) -> &[f64; N] {
+        &self.goal
+    }
+    /// Goal tolerance [m].
+    pub fn goal_tolerance(&self) -> f64 {
+        self.goal_tolerance
+    }
+    /// Hold a force on the plant from outside (used by tests and executors).
+    pub fn held_force(&self) -> Force<N> {
+        *self.lc.held_force()
+    }
+    /// Robot position now [m].
+    pub fn position(&self) -> Position<N> {
+        self.plant.position()
+    }
+}
+
+/// Figures of merit of one run.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Summary {
+    /// Σ ΔH_budget [J].
+    pub budget_sent: f64,
+    /// Σ ΔH_ex [J].
+    pub energy_exchanged: f64,
+    /// Σ ΔH_ex inside the budget window [J].
+    pub energy_exchanged_in_window: f64,
+    /// Preview budget of the nominal plan [J] (known before the run).
+    pub preview_budget: f64,
+    /// Time the budget window closed [s] (last tick inside it).
+    pub window_end: f64,
+    /// min E_tank in the window [J].
+    pub e_tank_min_window: f64,
+    /// max E_tank in the window [J].
+    pub e_tank_max_window: f64,
+    /// E_tank at the window's end [J].
+    pub e_tank_end_window: f64,
+    /// Share of window ticks with E_tank < 0.
+    pub fraction_negative_window: f64,
+    /// min E_tank after the window [J].
+    pub e_tank_min_after: f64,
+    /// max E_tank after the window [J].
+    pub e_tank_max_after: f64,
+    /// E_tank at the end [J].
+    pub e_tank_final: f64,
+    /// Energy returned after the window, E_tank(end) − E_tank(window end) [J].
+    pub energy_returned_after_window: f64,
+    /// First time from which the robot stays within tolerance of the goal [s]; `None` if never.
+    pub goal_reached: Option<f64>,
+    /// |x(end) − goal| [m].
+    pub final_position_error: f64,
+    /// max |x − x_model| [m].
+    pub max_model_deviation: f64,
+    /// Kinetic energy of the plant at the end [J].
+    pub final_kinetic_energy: f64,
+    /// Ticks simulated.
+    pub ticks: u64,
+}
+
+impl Summary {
+    /// Compute from a trace.
+    pub fn from_trace<const N: usize>(
+        trace: &[TickRecord<N>],
+        goal: &[f64; N],
+        tolerance: f64,
+        preview_budget: f64,
+        final_kinetic_energy: f64,
+    ) -> Self {
+        let mut s = Summary {
+            preview_budget,
+            final_kinetic_energy,
+            ticks: trace.len() as u64,
+            e_tank_min_window: f64::INFINITY,
+            e_tank_max_window: f64::NEG_INFINITY,
+            e_tank_min_after: f64::INFINITY,
+            e_tank_max_after: f64::NEG_INFINITY,
+            ..Default::default()
+        };
+        let dist = |x: &[f64; N]| {
+            let mut d = 0.0;
+            for i in 0..N {
+                d += (x[i] - goal[i]) * (x[i] - goal[i]);
+            }
+            d.sqrt()
+        };
+        let mut window_ticks = 0usize;
+        let mut negative = 0usize;
+        let mut reached: Option<f64> = None;
+        for r in trace {
+            s.budget_sent += r.dh_budget;
+            s.energy_exchanged += r.dh_ex;
+            if r.in_window {
+                window_ticks += 1;
+                s.energy_exchanged_in_window += r.dh_ex;
+                s.e_tank_min_window = s.e_tank_min_window.min(r.e_tank);
+                s.e_tank_max_window = s.e_tank_max_window.max(r.e_tank);
+                s.e_tank_end_window = r.e_tank;
+                s.window_end = r.t;
+                if r.e_tank < 0.0 {
+                    negative += 1;
+                }
+            } else {
+                s.e_tank_min_after = s.e_tank_min_after.min(r.e_tank);
+                s.e_tank_max_after = s.e_tank_max_after.max(r.e_tank);
+            }
+            let mut dev = 0.0;
+            for i in 0..N {
+                dev += (r.x[i] - r.x_model[i]) * (r.x[i] - r.x_model[i]);
+            }
+            s.max_model_deviation = s.max_model_deviation.max(dev.sqrt());
+            if dist(&r.x) <= tolerance {
+                reached.get_or_insert(r.t);
+            } else {
+                reached = None;
+            }
+        }
+        if let Some(last) = trace.last() {
+            s.e_tank_final = last.e_tank;
+            s.final_position_error = dist(&last.x);
+        }
+        if s.e_tank_min_after == f64::INFINITY {
+            s.e_tank_min_after = s.e_tank_final;
+            s.e_tank_max_after = s.e_tank_final;
+        }
+        s.fraction_negative_window = if window_ticks > 0 {
+            negative as f64 / window_ticks as f64
+        } else {
+            0.0
+        };
+        s.energy_returned_after_window = s.e_tank_final - s.e_tank_end_window;
+        s.goal_reached = reached;
+        s
+    }
+
+    /// Name/value pairs in a stable order (for JSON and tables).
+    pub fn fields(&self) -> [(&'static str, Option<f64>); 18] {
+        [
+            ("budget_sent_J", Some(self.budget_sent)),
+            ("energy_exchanged_J", Some(self.energy_exchanged)),
+            (
+                "energy_exchanged_in_window_J",
+                Some(self.energy_exchanged_in_window),
+            ),
+            ("preview_budget_J", Some(self.preview_budget)),
+            ("window_end_s", Some(self.window_end)),
+            ("e_tank_min_window_J", Some(self.e_tank_min_window)),
+            ("e_tank_max_window_J", Some(self.e_tank_max_window)),
+            ("e_tank_end_window_J", Some(self.e_tank_end_window)),
+            (
+                "fraction_negative_window",
+                Some(self.fraction_negative_window),
+            ),
+            ("e_tank_min_after_J", Some(self.e_tank_min_after)),
+            ("e_tank_max_after_J", Some(self.e_tank_max_after)),
+            ("e_tank_final_J", Some(self.e_tank_final)),
+            (
+                "energy_returned_after_window_J",
+                Some(self.energy_returned_after_window),
+            ),
+            ("goal_reached_s", self.goal_reached),
+            ("final_position_error_m", Some(self.final_position_error)),
+            ("max_model_deviation_m", Some(self.max_model_deviation)),
+            ("final_kinetic_energy_J", Some(self.final_kinetic_energy)),
+            ("ticks", Some(self.ticks as f64)),
+        ]
+    }
+}
+
+/// Build, run and summarise a scenario.
+pub fn simulate<const N: usize>(cfg: &ScenarioConfig<N>) -> Result<(Vec<TickRecord<N>>, Summary)> {
+    let mut sys = System::new(cfg)?;
+    let trace = sys.run()?;
+    let summary = Summary::from_trace(
+        &trace,
+        sys.goal(),
+        sys.goal_tolerance(),
+        sys.sequence_controller().preview().total(),
+        sys.plant().kinetic_energy(),
+    );
+    Ok((trace, summary))
+}
