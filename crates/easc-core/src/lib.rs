@@ -41,4 +41,4 @@ pub use error::{Error, Result};
 pub use ports::{
     Causality, Force, ForcePosition, Momentum, Position, Quantity, Velocity, VelocityMomentum,
 };
-pub use system::{simulate, PaperScenario, ScenarioConfig, Summary, System, TickRecord};
+pub use system::{simulate, AnyScenario, PaperScenario, ScenarioConfig, Summary, System, TickRecord};

@@ -494,3 +494,50 @@ pub fn simulate<const N: usize>(cfg: &ScenarioConfig<N>) -> Result<(Vec<TickReco
     );
     Ok((trace, summary))
 }
+
+/// A scenario of any supported dimension (1, 2, 3 or 6 DOF), for front ends that read the
+/// dimension from a file. Use [`with_scenario!`](crate::with_scenario) to run generic code on it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AnyScenario {
+    /// 1 DOF.
+    D1(ScenarioConfig<1>),
+    /// 2 DOF.
+    D2(ScenarioConfig<2>),
+    /// 3 DOF.
+    D3(ScenarioConfig<3>),
+    /// 6 DOF.
+    D6(ScenarioConfig<6>),
+}
+
+impl AnyScenario {
+    /// Degrees of freedom.
+    pub fn dimension(&self) -> usize {
+        match self {
+            AnyScenario::D1(_) => 1,
+            AnyScenario::D2(_) => 2,
+            AnyScenario::D3(_) => 3,
+            AnyScenario::D6(_) => 6,
+        }
+    }
+    /// Scenario name.
+    pub fn name(&self) -> &str {
+        crate::with_scenario!(self, c => &c.name)
+    }
+}
+
+/// Dimensions [`AnyScenario`] supports.
+pub const SUPPORTED_DIMENSIONS: [usize; 4] = [1, 2, 3, 6];
+
+/// Run an expression generic over `N` on an [`AnyScenario`]:
+/// `with_scenario!(any, cfg => simulate(cfg))`.
+#[macro_export]
+macro_rules! with_scenario {
+    ($any:expr, $cfg:ident => $body:expr) => {
+        match $any {
+            $crate::system::AnyScenario::D1($cfg) => $body,
+            $crate::system::AnyScenario::D2($cfg) => $body,
+            $crate::system::AnyScenario::D3($cfg) => $body,
+            $crate::system::AnyScenario::D6($cfg) => $body,
+        }
+    };
+}
