@@ -1,0 +1,44 @@
+"""easc -- energy-aware sequence control for robots, from Python.
+
+The components of Cobos Mendez et al., *On Structuring Energy-aware Sequence-control Software*
+(RoSE'22), implemented in Rust (``easc-core``) and exposed here with the same names:
+
+* :class:`ScenarioConfig` -- a complete scenario (``ScenarioConfig.paper("ideal")``, or keyword
+  arguments named after the Rust fields, ``plant_damping=3.0``);
+* :func:`simulate` -- run it in Rust, get the time series as NumPy arrays and the summary;
+* :class:`System` -- the closed loop stepped tick by tick from Python;
+* :class:`Controller` -- the control software without a plant: a plant or driver written in
+  Python supplies the position and gets the force;
+* :func:`sweep` -- parameter grids or samples run in Rust in parallel;
+* :mod:`easc.plot` -- the paper's Fig. 8-10 layout and sweep plots;
+* :mod:`easc.testing` -- helpers to run components without a real-time loop or network.
+
+Examples
+--------
+>>> import easc
+>>> cols, summary = easc.simulate(easc.ScenarioConfig.paper("friction"))
+>>> summary["fraction_negative_window"] > 0.5     # 3x friction: the tank runs dry
+True
+"""
+
+from __future__ import annotations
+
+from ._easc import (
+    COLUMNS,
+    Controller,
+    ScenarioConfig,
+    System,
+    TickRecord,
+    __version__,
+    simulate,
+)
+
+__all__ = [
+    "COLUMNS",
+    "Controller",
+    "ScenarioConfig",
+    "System",
+    "TickRecord",
+    "__version__",
+    "simulate",
+]
