@@ -1,1 +1,483 @@
-pub struct Placeholder;
+//! Many 1-DOF scenarios stepped together, for sweeps and Monte-Carlo studies.
+//!
+//! [`Batch`] runs the same closed loop as [`System`](crate::System) — lockstep estimator
+//! (PID model + mass–damper model, eq. 3), loop controller (PID + energy observer, eq. 4/5) and
+//! an exact-ZOH plant — for thousands of parameter sets at once, laid out as structure of
+//! arrays and advanced [`LANES`] scenarios at a time over all ticks, so the compiler vectorises
+//! the arithmetic and the working set stays in L1 cache.
+//!
+//! Scope: one DOF, one straight-line or minimum-jerk segment, budget from the lockstep
+//! estimator, no adaptation, no environment model. Each lane has its own plant, model, gains,
+//! sample period and plan duration. Differences from [`System`](crate::System): the tank is an
+//! `f64` with Kahan-compensated summation instead of the integer ledger (agreement ≈ 1e-12 J,
+//! tested), and energy state (E_kin, E_pot) is not produced.
+
+use crate::control::PidGains;
+use crate::error::{Error, Result};
+use crate::plant::{Integrator, MassDamper, MassDamperParams};
+use crate::sequence::{Adaptation, BudgetSource, Profile};
+use crate::system::ScenarioConfig;
+
+/// Scenarios advanced together by the kernel.
+pub const LANES: usize = 8;
+
+/// Per-lane results of a batch run.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LaneResult {
+    /// min E_tank in the budget window [J].
+    pub e_tank_min_window: f64,
+    /// max E_tank in the budget window [J].
+    pub e_tank_max_window: f64,
+    /// E_tank at the window's end [J].
+    pub e_tank_end_window: f64,
+    /// E_tank at the end [J].
+    pub e_tank_final: f64,
+    /// Σ ΔH_budget [J].
+    pub budget_sent: f64,
+    /// Σ ΔH_ex [J].
+    pub energy_exchanged: f64,
+    /// Final plant position [m].
+    pub final_position: f64,
+    /// |x(end) − goal| [m].
+    pub final_position_error: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C)]
+struct Params {
+    p_decay: f64,
+    p_phi1: f64,
+    p_phi2: f64,
+    p_invm: f64,
+    m_decay: f64,
+    m_phi1: f64,
+    m_phi2: f64,
+    m_invm: f64,
+    kp: f64,
+    ki: f64,
+    kd: f64,
+    lim: f64,
+    mkp: f64,
+    mki: f64,
+    mkd: f64,
+    mlim: f64,
+    period: f64,
+    inv_period: f64,
+    start: f64,
+    delta: f64,
+    u_per_tick: f64,
+    end_phase: f64,
+    x0: f64,
+    v0: f64,
+    tank0: f64,
+}
+
+/// A batch of 1-DOF scenarios.
+#[derive(Debug, Clone)]
+pub struct Batch {
+    params: Vec<Params>,
+    profile: Profile,
+    ticks: u64,
+    results: Vec<LaneResult>,
+}
+
+fn coefficients(prefix: &str, p: &MassDamperParams<1>, period: f64) -> Result<[f64; 4]> {
+    let md = MassDamper::new(prefix, *p, period)?;
+    // Probe the discretisation: the kernel uses exactly the same coefficients as MassDamper.
+    let mut probe = md;
+    probe.set_state([0.0], [1.0]);
+    probe.step_unchecked(&crate::Force([0.0]));
+    let (phi1, decay) = (probe.position().0[0], probe.velocity().0[0]);
+    let mut probe = md;
+    probe.set_state([0.0], [0.0]);
+    probe.step_unchecked(&crate::Force([p.mass[0]]));
+    let phi2 = probe.position().0[0];
+    Ok([decay, phi1, phi2, 1.0 / p.mass[0]])
+}
+
+impl Batch {
+    /// Build from scenario configurations. All must share the profile and the number of ticks
+    /// (`duration/period`); each must be lockstep, unadapted, without environment, single
+    /// segment, exact ZOH.
+    pub fn new(configs: &[ScenarioConfig<1>]) -> Result<Self> {
+        let first = configs.first().ok_or_else(|| Error::InvalidParameter {
+            name: "batch".into(),
+            value: "[]".into(),
+            expected: "at least one scenario",
+        })?;
+        let ticks = (first.duration / first.period).round() as u64 + 1;
+        let mut params = Vec::with_capacity(configs.len());
+        for (i, c) in configs.iter().enumerate() {
+            let bad = |name: &str, value: String, expected: &'static str| Error::InvalidParameter {
+                name: format!("batch[{i}].{name}"),
+                value,
+                expected,
+            };
+            // Validate everything the scalar path validates.
+            crate::System::new(c).map_err(|e| match e {
+                Error::InvalidParameter {
+                    name,
+                    value,
+                    expected,
+                } => bad(&name, value, expected),
+                other => other,
+            })?;
+            if c.budget != BudgetSource::Lockstep || c.adaptation != Adaptation::None {
+                return Err(bad(
+                    "budget",
+                    format!("{:?}/{:?}", c.budget, c.adaptation),
+                    "lockstep budget without adaptation in a batch",
+                ));
+            }
+            if c.waypoints.len() != 1 {
+                return Err(bad(
+                    "waypoints",
+                    format!("{}", c.waypoints.len()),
+                    "exactly one segment in a batch",
+                ));
+            }
+            if c.profile != first.profile {
+                return Err(bad(
+                    "profile",
+                    format!("{:?}", c.profile),
+                    "the same profile in every lane",
+                ));
+            }
+            if c.plant_environment.is_some() || c.model_environment.is_some() {
+                return Err(bad(
+                    "environment",
+                    "set".into(),
+                    "no environment model in a batch",
+                ));
+            }
+            if c.plant.integrator != Integrator::ExactZoh
+                || c.model.integrator != Integrator::ExactZoh
+            {
+                return Err(bad("integrator", "euler".into(), "exact ZOH in a batch"));
+            }
+            let t = (c.duration / c.period).round() as u64 + 1;
+            if t != ticks {
+                return Err(bad(
+                    "duration",
+                    format!("{t} ticks"),
+                    "the same number of ticks in every lane",
+                ));
+            }
+            let [p_decay, p_phi1, p_phi2, p_invm] = coefficients("plant", &c.plant, c.period)?;
+            let [m_decay, m_phi1, m_phi2, m_invm] = coefficients("model", &c.model, c.period)?;
+            let g: &PidGains<1> = &c.controller;
+            let mg: &PidGains<1> = &c.lc_model;
+            let seg = c.waypoints[0];
+            let end_phase = (seg.duration / c.period - 1e-9).ceil().max(0.0);
+            params.push(Params {
+                p_decay,
+                p_phi1,
+                p_phi2,
+                p_invm,
+                m_decay,
+                m_phi1,
+                m_phi2,
+                m_invm,
+                kp: g.kp[0],
+                ki: g.ki[0],
+                kd: g.kd[0],
+                lim: g.force_limit[0],
+                mkp: mg.kp[0],
+                mki: mg.ki[0],
+                mkd: mg.kd[0],
+                mlim: mg.force_limit[0],
+                period: c.period,
+                inv_period: 1.0 / c.period,
+                start: c.start[0],
+                delta: seg.goal[0] - c.start[0],
+                u_per_tick: c.period / seg.duration,
+                end_phase,
+                x0: c.plant.position[0],
+                v0: c.plant.velocity[0],
+                tank0: c.tank_initial,
+            });
+        }
+        let n = params.len();
+        Ok(Self {
+            params,
+            profile: first.profile,
+            ticks,
+            results: vec![LaneResult::default(); n],
+        })
+    }
+
+    /// Number of scenarios.
+    pub fn len(&self) -> usize {
+        self.params.len()
+    }
+    /// True when empty (never: construction requires one scenario).
+    pub fn is_empty(&self) -> bool {
+        self.params.is_empty()
+    }
+    /// Ticks per scenario.
+    pub fn ticks(&self) -> u64 {
+        self.ticks
+    }
+
+    /// Run every scenario from its initial state over all ticks; returns the per-lane results.
+    pub fn run(&mut self) -> &[LaneResult] {
+        self.run_range(0, self.params.len());
+        &self.results
+    }
+
+    /// Run lanes `[from, to)` (for splitting a batch across threads).
+    pub fn run_range(&mut self, from: usize, to: usize) {
+        let (params, results) = (&self.params[from..to], &mut self.results[from..to]);
+        run_lanes(params, results, self.profile, self.ticks);
+    }
+
+    /// Results of the last run.
+    pub fn results(&self) -> &[LaneResult] {
+        &self.results
+    }
+
+    /// Split into independent parts of about equal size (for threads); results are per part.
+    pub fn split(&self, parts: usize) -> Vec<Batch> {
+        let parts = parts.max(1);
+        let chunk = self.params.len().div_ceil(parts).max(1);
+        self.params
+            .chunks(chunk)
+            .map(|p| Batch {
+                params: p.to_vec(),
+                profile: self.profile,
+                ticks: self.ticks,
+                results: vec![LaneResult::default(); p.len()],
+            })
+            .collect()
+    }
+}
+
+fn run_lanes(params: &[Params], results: &mut [LaneResult], profile: Profile, ticks: u64) {
+    let mut i = 0;
+    while i < params.len() {
+        let n = (params.len() - i).min(LANES);
+        let mut block = [params[i.min(params.len() - 1)]; LANES];
+        block[..n].copy_from_slice(&params[i..i + n]);
+        let out = match profile {
+            Profile::Linear => kernel::<false>(&block, ticks),
+            Profile::MinimumJerk => kernel::<true>(&block, ticks),
+        };
+        results[i..i + n].copy_from_slice(&out[..n]);
+        i += n;
+    }
+}
+
+#[inline(always)]
+fn kernel<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> [LaneResult; LANES] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked above).
+            return unsafe { kernel_avx2::<MIN_JERK>(p, ticks) };
+        }
+    }
+    kernel_generic::<MIN_JERK>(p, ticks)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn kernel_avx2<const MIN_JERK: bool>(
+    p: &[Params; LANES],
+    ticks: u64,
+) -> [LaneResult; LANES] {
+    kernel_generic::<MIN_JERK>(p, ticks)
+}
+
+/// Symmetric saturation as compare-and-select (vectorises; `f64::clamp` asserts and does not).
+#[inline(always)]
+fn sat(u: f64, lim: f64) -> f64 {
+    let hi = if u > lim { lim } else { u };
+    if hi < -lim {
+        -lim
+    } else {
+        hi
+    }
+}
+
+macro_rules! lanes {
+    ($p:ident . $f:ident) => {{
+        let mut a = [0.0; LANES];
+        for l in 0..LANES {
+            a[l] = $p[l].$f;
+        }
+        a
+    }};
+}
+
+/// The closed loop of [`System::step`](crate::System::step) for LANES scenarios, branch-free.
+#[inline(always)]
+fn kernel_generic<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> [LaneResult; LANES] {
+    let (p_decay, p_phi1, p_phi2, p_invm) = (
+        lanes!(p.p_decay),
+        lanes!(p.p_phi1),
+        lanes!(p.p_phi2),
+        lanes!(p.p_invm),
+    );
+    let (m_decay, m_phi1, m_phi2, m_invm) = (
+        lanes!(p.m_decay),
+        lanes!(p.m_phi1),
+        lanes!(p.m_phi2),
+        lanes!(p.m_invm),
+    );
+    let (kp, ki, kd, lim) = (lanes!(p.kp), lanes!(p.ki), lanes!(p.kd), lanes!(p.lim));
+    let (mkp, mki, mkd, mlim) = (lanes!(p.mkp), lanes!(p.mki), lanes!(p.mkd), lanes!(p.mlim));
+    let (period, inv_period) = (lanes!(p.period), lanes!(p.inv_period));
+    let (start, delta, u_per_tick, end_phase) = (
+        lanes!(p.start),
+        lanes!(p.delta),
+        lanes!(p.u_per_tick),
+        lanes!(p.end_phase),
+    );
+    // state
+    let mut x = lanes!(p.x0);
+    let mut v = lanes!(p.v0);
+    let mut xm = lanes!(p.start);
+    let mut vm = [0.0; LANES];
+    let (mut integ, mut e_prev, mut f_held, mut x_prev) =
+        ([0.0; LANES], [0.0; LANES], [0.0; LANES], x);
+    let (mut minteg, mut me_prev, mut mf_held, mut xm_prev) =
+        ([0.0; LANES], [0.0; LANES], [0.0; LANES], xm);
+    let mut tank = lanes!(p.tank0);
+    let mut tank_c = [0.0; LANES];
+    let (mut tmin, mut tmax, mut tend) = (
+        [f64::INFINITY; LANES],
+        [f64::NEG_INFINITY; LANES],
+        [0.0; LANES],
+    );
+    let (mut sum_b, mut sum_ex) = ([0.0; LANES], [0.0; LANES]);
+    for k in 0..ticks {
+        let kf = k as f64;
+        let started = if k == 0 { 0.0 } else { 1.0 };
+        for l in 0..LANES {
+            // setpoint (nominal rate)
+            let u = kf * u_per_tick[l];
+            let u = if u < 1.0 { u } else { 1.0 };
+            let s = if MIN_JERK {
+                let u2 = u * u;
+                u2 * u * (10.0 - 15.0 * u + 6.0 * u2)
+            } else {
+                u
+            };
+            let sp = start[l] + delta[l] * s;
+            let in_window = kf <= end_phase[l];
+            // estimator (eq. 3): budget of the interval that just ended, then the LC model
+            let b_raw = mf_held[l] * (xm[l] - xm_prev[l]);
+            let b = if in_window { b_raw } else { 0.0 };
+            xm_prev[l] = xm[l];
+            let me = sp - xm[l];
+            let md = (me - me_prev[l]) * inv_period[l] * started;
+            let mi = minteg[l] + period[l] * me;
+            let mu = mkp[l] * me + mki[l] * mi + mkd[l] * md;
+            let mf = sat(mu, mlim[l]);
+            minteg[l] = if mu <= mlim[l] && mu >= -mlim[l] {
+                mi
+            } else {
+                minteg[l]
+            };
+            me_prev[l] = me;
+            let macc = mf * m_invm[l];
+            let vm0 = vm[l];
+            xm[l] += m_phi1[l] * vm0 + m_phi2[l] * macc;
+            vm[l] = m_decay[l] * vm0 + m_phi1[l] * macc;
+            mf_held[l] = mf;
+            // loop controller: energy observer (eq. 4, 5), then PID
+            let ex = f_held[l] * (x[l] - x_prev[l]);
+            x_prev[l] = x[l];
+            let y = (b - ex) - tank_c[l];
+            let t = tank[l] + y;
+            tank_c[l] = (t - tank[l]) - y;
+            tank[l] = t;
+            sum_b[l] += b;
+            sum_ex[l] += ex;
+            tmin[l] = if in_window && t < tmin[l] { t } else { tmin[l] };
+            tmax[l] = if in_window && t > tmax[l] { t } else { tmax[l] };
+            tend[l] = if in_window { t } else { tend[l] };
+            let e = sp - x[l];
+            let d = (e - e_prev[l]) * inv_period[l] * started;
+            let ii = integ[l] + period[l] * e;
+            let uu = kp[l] * e + ki[l] * ii + kd[l] * d;
+            let f = sat(uu, lim[l]);
+            integ[l] = if uu <= lim[l] && uu >= -lim[l] {
+                ii
+            } else {
+                integ[l]
+            };
+            e_prev[l] = e;
+            f_held[l] = f;
+            // plant (exact ZOH)
+            let acc = f * p_invm[l];
+            let v0 = v[l];
+            x[l] += p_phi1[l] * v0 + p_phi2[l] * acc;
+            v[l] = p_decay[l] * v0 + p_phi1[l] * acc;
+        }
+    }
+    let mut out = [LaneResult::default(); LANES];
+    for l in 0..LANES {
+        // x was advanced once past the last recorded tick; report the last sampled position.
+        out[l] = LaneResult {
+            e_tank_min_window: tmin[l],
+            e_tank_max_window: tmax[l],
+            e_tank_end_window: tend[l],
+            e_tank_final: tank[l],
+            budget_sent: sum_b[l],
+            energy_exchanged: sum_ex[l],
+            final_position: x_prev[l],
+            final_position_error: (x_prev[l] - (start[l] + delta[l])).abs(),
+        };
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{simulate, PaperScenario};
+
+    #[test]
+    fn batch_matches_scalar_system() {
+        let mut cfgs = Vec::new();
+        for i in 0..19 {
+            let mut c = ScenarioConfig::paper(PaperScenario::Ideal);
+            c.plant.damping = [0.5 + 0.25 * i as f64];
+            c.controller.kp = [300.0 + 10.0 * i as f64];
+            if i % 3 == 0 {
+                c.controller.force_limit = [20.0];
+            }
+            c.tank_initial = 0.01 * i as f64;
+            cfgs.push(c);
+        }
+        let mut batch = Batch::new(&cfgs).unwrap();
+        let res = batch.run().to_vec();
+        for (c, r) in cfgs.iter().zip(res) {
+            let (trace, s) = simulate(c).unwrap();
+            assert!(
+                (r.e_tank_final - s.e_tank_final).abs() < 1e-12,
+                "{} vs {}",
+                r.e_tank_final,
+                s.e_tank_final
+            );
+            assert!((r.e_tank_min_window - s.e_tank_min_window).abs() < 1e-12);
+            assert!((r.e_tank_max_window - s.e_tank_max_window).abs() < 1e-12);
+            assert!((r.e_tank_end_window - s.e_tank_end_window).abs() < 1e-12);
+            assert!((r.budget_sent - s.budget_sent).abs() < 1e-12);
+            assert!((r.energy_exchanged - s.energy_exchanged).abs() < 1e-12);
+            assert_eq!(r.final_position, trace.last().unwrap().x[0]);
+        }
+    }
+
+    #[test]
+    fn batch_rejects_what_it_cannot_run() {
+        let a = ScenarioConfig::paper(PaperScenario::Adapted);
+        assert!(Batch::new(&[a]).is_err());
+        let mut c = ScenarioConfig::paper(PaperScenario::Ideal);
+        c.plant.mass = [-1.0];
+        let e = Batch::new(&[ScenarioConfig::paper(PaperScenario::Ideal), c]).unwrap_err();
+        assert!(e.to_string().contains("batch[1].plant.mass[0]"), "{e}");
+        assert!(Batch::new(&[]).is_err());
+    }
+}

@@ -27,6 +27,9 @@
 //! assert!(summary.energy_returned_after_window > 0.3);
 //! ```
 #![warn(missing_docs)]
+// N-vector arithmetic indexes several arrays with one DOF index; iterator zips over four or
+// five arrays would read worse and compile to the same code.
+#![allow(clippy::needless_range_loop)]
 
 pub mod batch;
 pub mod control;
@@ -41,4 +44,6 @@ pub use error::{Error, Result};
 pub use ports::{
     Causality, Force, ForcePosition, Momentum, Position, Quantity, Velocity, VelocityMomentum,
 };
-pub use system::{simulate, AnyScenario, PaperScenario, ScenarioConfig, Summary, System, TickRecord};
+pub use system::{
+    simulate, AnyScenario, PaperScenario, ScenarioConfig, Summary, System, TickRecord,
+};

@@ -498,6 +498,7 @@ pub fn simulate<const N: usize>(cfg: &ScenarioConfig<N>) -> Result<(Vec<TickReco
 /// A scenario of any supported dimension (1, 2, 3 or 6 DOF), for front ends that read the
 /// dimension from a file. Use [`with_scenario!`](crate::with_scenario) to run generic code on it.
 #[derive(Debug, Clone, PartialEq)]
+#[allow(clippy::large_enum_variant)] // built once per run, never on a hot path
 pub enum AnyScenario {
     /// 1 DOF.
     D1(ScenarioConfig<1>),

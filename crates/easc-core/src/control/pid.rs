@@ -43,7 +43,7 @@ impl<const N: usize> PidGains<N> {
                 "a gain >= 0 [N*s/m]",
             )?;
             let l = self.force_limit[i];
-            if !(l > 0.0) {
+            if l.is_nan() || l <= 0.0 {
                 positive(
                     || format!("{prefix}.force_limit[{i}]"),
                     l,

@@ -97,6 +97,7 @@ pub struct SequenceController<const N: usize> {
     end_phase: f64,
     phase: f64,
     rate: f64,
+    credit_phase: f64,
     ticks: u64,
 }
 
@@ -127,6 +128,7 @@ impl<const N: usize> SequenceController<N> {
             end_phase,
             phase: 0.0,
             rate: 1.0,
+            credit_phase: 0.0,
             ticks: 0,
         })
     }
@@ -157,12 +159,19 @@ impl<const N: usize> SequenceController<N> {
                 (if in_window { dh_budget } else { 0.0 }, x_model)
             }
             BudgetSource::Preview => {
-                let prev = previous_phase.max(0.0);
-                let b = if previous_phase < 0.0 {
-                    self.profile.cumulative_at(0.0)
+                // The motion a setpoint at phase φ causes is paid for by the preview quanta up
+                // to φ + 1 (force at the tick, motion over the next interval, sampled one tick
+                // later), and the robot reports that energy one tick later: tick k credits
+                // C(φ(k−1) + 1) − C(φ(k−2) + 1). At the nominal rate this is exactly the
+                // lockstep quantum b_k.
+                let credit_phase = if previous_phase < 0.0 {
+                    0.0
                 } else {
-                    self.profile.cumulative_at(self.phase) - self.profile.cumulative_at(prev)
+                    previous_phase + 1.0
                 };
+                let b = self.profile.cumulative_at(credit_phase)
+                    - self.profile.cumulative_at(self.credit_phase);
+                self.credit_phase = credit_phase;
                 (b, self.profile.x_model_at(self.phase))
             }
         };

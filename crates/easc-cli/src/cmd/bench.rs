@@ -1,0 +1,155 @@
+//! `easc bench`: size a real-time budget on this machine.
+//!
+//! Prints JSON: `ns_per_tick` (median over repeats of one full closed-loop tick of the
+//! scenario: EaSC + estimator + loop controller + observer + plant), its spread, and
+//! `batch_scenario_ticks_per_s` (10,000 variants of the scenario, real friction spread over
+//! 0.5–5 N·s/m, stepped by the batch kernel on one thread, and on all cores).
+
+use super::scenario;
+use crate::Outcome;
+use clap::Args;
+use easc_core::batch::Batch;
+use easc_core::sequence::{Adaptation, BudgetSource};
+use easc_core::{with_scenario, AnyScenario, ScenarioConfig, System, TickRecord};
+use serde_json::json;
+use std::hint::black_box;
+use std::time::Instant;
+
+/// `easc bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Model file, or the name of a paper scenario (ideal, friction, adapted).
+    #[arg(default_value = "ideal")]
+    pub scenario: String,
+    /// Repeats for the median.
+    #[arg(long, default_value_t = 21)]
+    pub repeats: usize,
+    /// Ticks per repeat.
+    #[arg(long, default_value_t = 200_000)]
+    pub ticks: u64,
+    /// Scenarios in the batch measurement.
+    #[arg(long, default_value_t = 10_000)]
+    pub batch: usize,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn ns_per_tick<const N: usize>(
+    cfg: &ScenarioConfig<N>,
+    repeats: usize,
+    ticks: u64,
+) -> Result<Vec<f64>, String> {
+    let mut long = cfg.clone();
+    long.duration = cfg.period * (ticks as f64 * repeats as f64 + 10.0);
+    let mut sys = System::new(&long).map_err(|e| e.to_string())?;
+    let mut rec = TickRecord::default();
+    let mut out = Vec::with_capacity(repeats);
+    for _ in 0..repeats {
+        let t0 = Instant::now();
+        for _ in 0..ticks {
+            sys.step(black_box(&mut rec)).map_err(|e| e.to_string())?;
+        }
+        out.push(t0.elapsed().as_nanos() as f64 / ticks as f64);
+    }
+    Ok(out)
+}
+
+/// The batch measurement's scenarios: the 1-DOF scenario made batchable (lockstep budget,
+/// no adaptation) with the real friction spread over 0.5–5 N·s/m.
+fn batch_configs(cfg: &ScenarioConfig<1>, n: usize) -> Vec<ScenarioConfig<1>> {
+    (0..n)
+        .map(|i| {
+            let mut c = cfg.clone();
+            c.budget = BudgetSource::Lockstep;
+            c.adaptation = Adaptation::None;
+            c.plant_environment = None;
+            c.model_environment = None;
+            c.waypoints.truncate(1);
+            c.plant.damping = [0.5 + 4.5 * i as f64 / (n.max(2) - 1) as f64];
+            c
+        })
+        .collect()
+}
+
+fn batch_throughput(cfg: &ScenarioConfig<1>, n: usize, threads: usize) -> Result<f64, String> {
+    let batch = Batch::new(&batch_configs(cfg, n)).map_err(|e| e.to_string())?;
+    let mut best = 0.0f64;
+    for _ in 0..3 {
+        let mut parts = batch.split(threads);
+        let t0 = Instant::now();
+        std::thread::scope(|s| {
+            for p in parts.iter_mut() {
+                s.spawn(move || {
+                    black_box(p.run());
+                });
+            }
+        });
+        let dt = t0.elapsed().as_secs_f64();
+        best = best.max(batch.len() as f64 * batch.ticks() as f64 / dt);
+    }
+    Ok(best)
+}
+
+/// Run the benchmark and print JSON.
+pub fn bench(args: &BenchArgs) -> Outcome {
+    let any: AnyScenario = match scenario::paper(&args.scenario) {
+        Some(a) => a,
+        None => match scenario::load(std::path::Path::new(&args.scenario)) {
+            Ok(a) => a,
+            Err(e) => {
+                eprintln!("{e}");
+                return Outcome::fail(1);
+            }
+        },
+    };
+    if args.repeats == 0 || args.ticks == 0 || args.batch == 0 {
+        eprintln!("error: --repeats, --ticks and --batch must be > 0");
+        return Outcome::fail(2);
+    }
+    let samples = match with_scenario!(&any, cfg => ns_per_tick(cfg, args.repeats, args.ticks)) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Outcome::fail(1);
+        }
+    };
+    let mut sorted = samples.clone();
+    let med = median(&mut sorted);
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let (single, all, note) = match &any {
+        AnyScenario::D1(cfg) => match (
+            batch_throughput(cfg, args.batch, 1),
+            batch_throughput(cfg, args.batch, threads),
+        ) {
+            (Ok(a), Ok(b)) => (
+                Some(a),
+                Some(b),
+                "lockstep variants of the scenario, real friction 0.5-5 N*s/m",
+            ),
+            (Err(e), _) | (_, Err(e)) => {
+                eprintln!("error: batch: {e}");
+                return Outcome::fail(1);
+            }
+        },
+        _ => (None, None, "the batch kernel is 1-DOF only"),
+    };
+    let js = json!({
+        "scenario": any.name(),
+        "dimension": any.dimension(),
+        "ns_per_tick": med,
+        "ns_per_tick_min": sorted[0],
+        "ns_per_tick_max": sorted[sorted.len() - 1],
+        "repeats": args.repeats,
+        "ticks_per_repeat": args.ticks,
+        "batch_scenarios": args.batch,
+        "batch_scenario_ticks_per_s": single,
+        "batch_scenario_ticks_per_s_all_cores": all,
+        "batch_threads": threads,
+        "batch_note": note,
+    });
+    println!("{}", serde_json::to_string_pretty(&js).expect("json"));
+    Outcome::ok(Vec::new())
+}

@@ -1,0 +1,105 @@
+//! `easc run` and `easc paper`.
+
+use super::scenario;
+use crate::{output, Outcome};
+use clap::Args;
+use easc_core::{simulate, with_scenario, AnyScenario};
+use std::path::{Path, PathBuf};
+
+/// `easc run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Model file to run (YAML, see docs/model-language.md).
+    #[arg(required_unless_present = "all", conflicts_with = "all")]
+    pub model: Option<PathBuf>,
+    /// Run the paper's three scenarios instead (same as `easc paper`).
+    #[arg(long)]
+    pub all: bool,
+    /// Output folder (with --all, one subfolder per scenario).
+    #[arg(long, short, default_value = "out")]
+    pub out: PathBuf,
+}
+
+/// `easc paper`.
+#[derive(Debug, Args)]
+pub struct PaperArgs {
+    /// Output folder; one subfolder per scenario (ideal, friction, adapted).
+    #[arg(long, short, default_value = "out")]
+    pub out: PathBuf,
+}
+
+/// Simulate `any` and write its outputs into `dir`. Nothing is written if the run fails.
+pub fn run_scenario(any: &AnyScenario, dir: &Path) -> Result<String, String> {
+    with_scenario!(any, cfg => {
+        let (trace, summary) = simulate(cfg).map_err(|e| format!("error[{}]: {e}", e.kind()))?;
+        output::write_run(dir, cfg, &trace, &summary)
+            .map_err(|e| format!("error[io]: cannot write {}: {e}", dir.display()))?;
+        Ok(format!(
+            "{:<9} E_tank min/max in window {:+.4}/{:+.4} J, final {:+.4} J, returned after window {:+.4} J, goal {} -> {}",
+            cfg.name,
+            summary.e_tank_min_window,
+            summary.e_tank_max_window,
+            summary.e_tank_final,
+            summary.energy_returned_after_window,
+            summary.goal_reached.map_or("never reached".to_string(), |t| format!("reached at {t:.3} s")),
+            dir.display()
+        ))
+    })
+}
+
+fn run_many(items: Vec<(String, AnyScenario)>, out: &Path) -> Outcome {
+    let mut runs = Vec::new();
+    for (name, any) in items {
+        let dir = out.join(&name);
+        match run_scenario(&any, &dir) {
+            Ok(line) => {
+                println!("{line}");
+                runs.push(dir);
+            }
+            Err(e) => {
+                eprintln!("{name}: {e}");
+                return Outcome::fail(1);
+            }
+        }
+    }
+    Outcome::ok(runs)
+}
+
+/// The paper's three scenarios.
+pub fn paper(args: &PaperArgs) -> Outcome {
+    let items = scenario::PAPER
+        .iter()
+        .map(|(n, _)| (n.to_string(), scenario::paper(n).expect("built in")))
+        .collect();
+    run_many(items, &args.out)
+}
+
+/// `easc run`.
+pub fn run(args: &RunArgs) -> Outcome {
+    if args.all {
+        return paper(&PaperArgs {
+            out: args.out.clone(),
+        });
+    }
+    let path = args
+        .model
+        .as_ref()
+        .expect("clap requires a model without --all");
+    let any = match scenario::load(path) {
+        Ok(a) => a,
+        Err(diag) => {
+            eprintln!("{diag}");
+            return Outcome::fail(1);
+        }
+    };
+    match run_scenario(&any, &args.out) {
+        Ok(line) => {
+            println!("{line}");
+            Outcome::ok(vec![args.out.clone()])
+        }
+        Err(e) => {
+            eprintln!("{}: {e}", path.display());
+            Outcome::fail(1)
+        }
+    }
+}

@@ -1,0 +1,73 @@
+//! The `easc` command line as a library, so the Python package can expose the very same
+//! command (`easc._easc.cli_main`) and draw figures for the runs it wrote.
+#![warn(missing_docs)]
+
+use clap::{Parser, Subcommand};
+use std::ffi::OsString;
+use std::path::PathBuf;
+
+pub mod cmd;
+pub mod output;
+
+/// What a CLI invocation did.
+#[derive(Debug, Default)]
+pub struct Outcome {
+    /// Process exit code (0 = success).
+    pub code: i32,
+    /// Output folders of runs written (each holds `timeseries.csv` and `summary.json`), so a
+    /// front end can draw their figures.
+    pub runs: Vec<PathBuf>,
+}
+
+impl Outcome {
+    /// Success with the given run folders.
+    pub fn ok(runs: Vec<PathBuf>) -> Self {
+        Self { code: 0, runs }
+    }
+    /// Failure with an exit code.
+    pub fn fail(code: i32) -> Self {
+        Self {
+            code,
+            runs: Vec::new(),
+        }
+    }
+}
+
+/// easc — energy-aware sequence control for robots.
+#[derive(Debug, Parser)]
+#[command(name = "easc", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run a scenario/model file (or all paper scenarios with --all) and write outputs.
+    Run(cmd::run::RunArgs),
+    /// Run the paper's three scenarios (ideal, friction, adapted) from examples/.
+    Paper(cmd::run::PaperArgs),
+    /// Measure the per-tick cost and batch throughput of a scenario on this machine (JSON).
+    Bench(cmd::bench::BenchArgs),
+}
+
+/// Parse arguments (the first is the program name) and run the command.
+pub fn main_with_args<I, T>(args: I) -> Outcome
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return Outcome::fail(code);
+        }
+    };
+    match cli.command {
+        Command::Run(a) => cmd::run::run(&a),
+        Command::Paper(a) => cmd::run::paper(&a),
+        Command::Bench(a) => cmd::bench::bench(&a),
+    }
+}

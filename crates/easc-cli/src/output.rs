@@ -1,0 +1,133 @@
+//! Writing a run's outputs: `timeseries.csv` and `summary.json`.
+//!
+//! CSV columns (SI units): `t` [s], `sp` [m], `x` [m], `x_model` [m], `v` [m/s], `F` [N],
+//! `dH_budget` [J], `dH_ex` [J], `E_tank` [J], `E_kin` [J], `E_pot` [J], `rate` [-],
+//! `in_window` [0/1]. With more than one DOF the vector columns are `sp_0, sp_1, …`.
+
+use easc_core::{ScenarioConfig, Summary, TickRecord};
+use serde_json::{json, Map, Value};
+use std::fs;
+use std::io::{self, BufWriter, Write};
+use std::path::Path;
+
+/// Unit of each CSV column, in column order (vector columns repeat per DOF).
+pub const COLUMNS: [(&str, &str); 13] = [
+    ("t", "s"),
+    ("sp", "m"),
+    ("x", "m"),
+    ("x_model", "m"),
+    ("v", "m/s"),
+    ("F", "N"),
+    ("dH_budget", "J"),
+    ("dH_ex", "J"),
+    ("E_tank", "J"),
+    ("E_kin", "J"),
+    ("E_pot", "J"),
+    ("rate", "1"),
+    ("in_window", "bool"),
+];
+
+fn vector_header<const N: usize>(name: &str, out: &mut Vec<String>) {
+    if N == 1 {
+        out.push(name.to_string());
+    } else {
+        for i in 0..N {
+            out.push(format!("{name}_{i}"));
+        }
+    }
+}
+
+/// The CSV header for `N` DOF.
+pub fn header<const N: usize>() -> Vec<String> {
+    let mut h = vec!["t".to_string()];
+    for name in ["sp", "x", "x_model", "v", "F"] {
+        vector_header::<N>(name, &mut h);
+    }
+    for name in [
+        "dH_budget",
+        "dH_ex",
+        "E_tank",
+        "E_kin",
+        "E_pot",
+        "rate",
+        "in_window",
+    ] {
+        h.push(name.to_string());
+    }
+    h
+}
+
+/// Write the time series as CSV.
+pub fn write_csv<const N: usize>(path: &Path, trace: &[TickRecord<N>]) -> io::Result<()> {
+    let mut w = BufWriter::new(fs::File::create(path)?);
+    writeln!(w, "{}", header::<N>().join(","))?;
+    for r in trace {
+        write!(w, "{}", r.t)?;
+        for v in [&r.sp, &r.x, &r.x_model, &r.v, &r.f] {
+            for x in v.iter() {
+                write!(w, ",{x}")?;
+            }
+        }
+        writeln!(
+            w,
+            ",{},{},{},{},{},{},{}",
+            r.dh_budget,
+            r.dh_ex,
+            r.e_tank,
+            r.e_kin,
+            r.e_pot,
+            r.rate,
+            u8::from(r.in_window)
+        )?;
+    }
+    w.flush()
+}
+
+fn num(v: f64) -> Value {
+    serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number)
+}
+
+fn arr<const N: usize>(a: &[f64; N]) -> Value {
+    Value::Array(a.iter().map(|v| num(*v)).collect())
+}
+
+/// The summary as JSON: the figures of merit plus the parameters that produced them.
+pub fn summary_json<const N: usize>(cfg: &ScenarioConfig<N>, s: &Summary) -> Value {
+    let mut figures = Map::new();
+    for (k, v) in s.fields() {
+        figures.insert(k.to_string(), v.map_or(Value::Null, num));
+    }
+    json!({
+        "scenario": cfg.name,
+        "dimension": N,
+        "figures": figures,
+        "parameters": {
+            "period_s": cfg.period,
+            "duration_s": cfg.duration,
+            "tank_initial_J": cfg.tank_initial,
+            "plant": {"mass_kg": arr(&cfg.plant.mass), "damping_Ns_per_m": arr(&cfg.plant.damping)},
+            "model": {"mass_kg": arr(&cfg.model.mass), "damping_Ns_per_m": arr(&cfg.model.damping)},
+            "controller": {"kp": arr(&cfg.controller.kp), "ki": arr(&cfg.controller.ki), "kd": arr(&cfg.controller.kd)},
+            "budget_source": format!("{:?}", cfg.budget).to_lowercase(),
+            "adaptation": format!("{:?}", cfg.adaptation),
+            "goal_tolerance_m": cfg.goal_tolerance,
+        },
+        "units": {
+            "columns": COLUMNS.iter().map(|(c, u)| json!([c, u])).collect::<Vec<_>>(),
+            "figures": "suffix _J joules, _s seconds, _m metres"
+        }
+    })
+}
+
+/// Write both files into `dir` (created if needed).
+pub fn write_run<const N: usize>(
+    dir: &Path,
+    cfg: &ScenarioConfig<N>,
+    trace: &[TickRecord<N>],
+    summary: &Summary,
+) -> io::Result<()> {
+    fs::create_dir_all(dir)?;
+    write_csv(&dir.join("timeseries.csv"), trace)?;
+    let js = serde_json::to_string_pretty(&summary_json(cfg, summary)).map_err(io::Error::other)?;
+    fs::write(dir.join("summary.json"), js + "\n")
+}

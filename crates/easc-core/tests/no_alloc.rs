@@ -1,0 +1,117 @@
+//! The per-tick path allocates nothing: a counting global allocator sees zero allocations over
+//! many ticks of every per-tick entry point (and of the error paths).
+use easc_core::batch::Batch;
+use easc_core::control::{LoopController, LoopOutput, PidGains};
+use easc_core::energy::EnergyTank;
+use easc_core::{PaperScenario, Position, ScenarioConfig, System, TickRecord};
+use std::alloc::{GlobalAlloc, Layout, System as SysAlloc};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+static BYTES: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        BYTES.fetch_add(l.size(), Ordering::SeqCst);
+        unsafe { SysAlloc.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { SysAlloc.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        BYTES.fetch_add(n, Ordering::SeqCst);
+        unsafe { SysAlloc.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+fn allocations_during(f: impl FnOnce()) -> (usize, usize) {
+    let (a0, b0) = (ALLOCS.load(Ordering::SeqCst), BYTES.load(Ordering::SeqCst));
+    f();
+    (
+        ALLOCS.load(Ordering::SeqCst) - a0,
+        BYTES.load(Ordering::SeqCst) - b0,
+    )
+}
+
+// One test function so no other test thread allocates while we count.
+#[test]
+fn per_tick_paths_allocate_nothing() {
+    // The counter works (a check that could not fail would prove nothing).
+    let (n, _) = allocations_during(|| {
+        let v: Vec<u64> = Vec::with_capacity(16);
+        std::hint::black_box(v);
+    });
+    assert_eq!(n, 1);
+
+    for which in [
+        PaperScenario::Ideal,
+        PaperScenario::Friction,
+        PaperScenario::Adapted,
+    ] {
+        let mut cfg = ScenarioConfig::paper(which);
+        cfg.duration = 200.0;
+        let mut sys = System::new(&cfg).unwrap();
+        let mut rec = TickRecord::default();
+        let (n, bytes) = allocations_during(|| {
+            for _ in 0..200_000 {
+                sys.step(&mut rec).unwrap();
+            }
+        });
+        assert_eq!(
+            (n, bytes),
+            (0, 0),
+            "{which:?}: {n} allocations, {bytes} bytes"
+        );
+    }
+
+    // Error path: rejecting a NaN allocates nothing either.
+    let mut lc = LoopController::<3>::new(
+        PidGains::uniform(100.0, 10.0, 5.0),
+        1e-3,
+        [1.0; 3],
+        Position([0.0; 3]),
+        EnergyTank::new(0.0).unwrap(),
+    )
+    .unwrap();
+    let mut out = LoopOutput::default();
+    let (n, _) = allocations_during(|| {
+        for k in 0..10_000 {
+            let x = if k % 7 == 0 {
+                f64::NAN
+            } else {
+                k as f64 * 1e-6
+            };
+            let r = lc.tick_into(
+                &Position([1.0; 3]),
+                1e-4,
+                &Position([x, 0.0, 0.0]),
+                &mut out,
+            );
+            assert_eq!(r.is_err(), k % 7 == 0);
+            if let Err(e) = r {
+                std::hint::black_box(e.kind());
+            }
+        }
+    });
+    assert_eq!(n, 0);
+
+    // The batch kernel allocates nothing while it runs (results are preallocated).
+    let cfgs: Vec<_> = (0..64)
+        .map(|i| {
+            let mut c = ScenarioConfig::paper(PaperScenario::Ideal);
+            c.plant.damping = [0.5 + 0.1 * i as f64];
+            c
+        })
+        .collect();
+    let mut batch = Batch::new(&cfgs).unwrap();
+    let (n, _) = allocations_during(|| {
+        std::hint::black_box(batch.run());
+    });
+    assert_eq!(n, 0);
+}

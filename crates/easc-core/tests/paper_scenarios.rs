@@ -1,0 +1,63 @@
+//! The paper's qualitative claims (section 6, Fig. 8–10), checked on the simulated runs.
+use easc_core::{simulate, PaperScenario, ScenarioConfig, Summary, TickRecord};
+
+fn run(which: PaperScenario) -> (Vec<TickRecord<1>>, Summary) {
+    simulate(&ScenarioConfig::paper(which)).unwrap()
+}
+
+#[test]
+fn ideal_tank_stays_at_zero_then_rises() {
+    let (trace, s) = run(PaperScenario::Ideal);
+    // model = reality and the same exact discretisation: budget = exchange in every tick
+    assert!(
+        s.e_tank_min_window.abs() < 1e-9 && s.e_tank_max_window.abs() < 1e-9,
+        "{s:?}"
+    );
+    assert!((s.window_end - 1.0).abs() < 1e-12);
+    // after the window the cart brakes and returns its kinetic energy (½ m v² ≈ 0.5 J at 1 m/s)
+    // minus what friction takes while it stops
+    assert!(
+        s.energy_returned_after_window > 0.4 && s.energy_returned_after_window < 0.5,
+        "{s:?}"
+    );
+    assert!(s.goal_reached.unwrap() < 1.3);
+    assert!(s.final_position_error < 1e-3);
+    assert!(trace.iter().all(|r| (r.x[0] - r.x_model[0]).abs() < 1e-12));
+}
+
+#[test]
+fn friction_tank_negative_robot_lags() {
+    let (trace, s) = run(PaperScenario::Friction);
+    let (_, ideal) = run(PaperScenario::Ideal);
+    assert!(s.fraction_negative_window > 0.8, "{s:?}");
+    assert!(s.e_tank_end_window < -1.0);
+    // the robot lags the model during the window
+    let window: Vec<_> = trace.iter().filter(|r| r.in_window && r.t > 0.05).collect();
+    let lagging = window.iter().filter(|r| r.x[0] < r.x_model[0]).count();
+    assert!(lagging as f64 > 0.9 * window.len() as f64);
+    assert!(s.max_model_deviation > 1e-3);
+    // the same budget was sent, but the robot spent about twice as much
+    assert!((s.budget_sent - ideal.budget_sent).abs() < 1e-12);
+    assert!(s.energy_exchanged > 2.0 * ideal.energy_exchanged);
+}
+
+#[test]
+fn adapted_tank_nonnegative_goal_later_less_energy() {
+    let (trace, s) = run(PaperScenario::Adapted);
+    let (_, friction) = run(PaperScenario::Friction);
+    let (_, ideal) = run(PaperScenario::Ideal);
+    assert!(s.e_tank_min_window >= 0.0, "{s:?}");
+    assert!(trace
+        .iter()
+        .filter(|r| r.in_window)
+        .all(|r| r.e_tank >= 0.0));
+    let reached = s.goal_reached.expect("reaches the goal");
+    assert!(
+        reached > ideal.goal_reached.unwrap() + 0.5,
+        "later: {reached}"
+    );
+    assert!(s.energy_exchanged < 0.6 * friction.energy_exchanged);
+    // it never spends more than the plan's preview budget
+    assert!(s.energy_exchanged <= s.preview_budget);
+    assert!(trace.iter().any(|r| r.rate < 0.9), "the plan was slowed");
+}
