@@ -61,3 +61,63 @@ fn adapted_tank_nonnegative_goal_later_less_energy() {
     assert!(s.energy_exchanged <= s.preview_budget);
     assert!(trace.iter().any(|r| r.rate < 0.9), "the plan was slowed");
 }
+
+#[test]
+fn unexpected_contact_drains_tank_modelled_contact_does_not() {
+    use easc_core::plant::WallContact;
+    // A wall at 0.8 m that the plan runs into (goal 1 m).
+    let wall = WallContact::new([0.8], [2000.0], [5.0]).unwrap();
+    let mut surprise = ScenarioConfig::paper(PaperScenario::Ideal);
+    surprise.plant_environment = Some(wall);
+    let (_, s) = simulate(&surprise).unwrap();
+    assert!(
+        s.e_tank_min_window < -0.05,
+        "contact is not in the budget: {s:?}"
+    );
+    // The same wall in the estimator's environment model: the budget accounts for it.
+    let mut modelled = surprise.clone();
+    modelled.model_environment = Some(wall);
+    let (_, m) = simulate(&modelled).unwrap();
+    assert!(
+        m.e_tank_min_window.abs() < 1e-9 && m.e_tank_max_window.abs() < 1e-9,
+        "{m:?}"
+    );
+}
+
+#[test]
+fn three_dof_decoupled_axes_add_up() {
+    use easc_core::control::PidGains;
+    use easc_core::plant::MassDamperParams;
+    use easc_core::sequence::{Profile, Segment};
+    // A 3-DOF system whose axes are three copies of the 1-DOF friction scenario scaled in
+    // distance: the energies add up axis by axis (E ∝ distance² for a linear system).
+    let one = ScenarioConfig::paper(PaperScenario::Friction);
+    let cfg3 = ScenarioConfig::<3> {
+        name: "3dof".into(),
+        period: one.period,
+        duration: one.duration,
+        plant: MassDamperParams::new([1.0; 3], [3.0; 3]),
+        plant_environment: None,
+        model: MassDamperParams::new([1.0; 3], [1.0; 3]),
+        model_environment: None,
+        controller: PidGains::uniform(400.0, 1000.0, 40.0),
+        lc_model: PidGains::uniform(400.0, 1000.0, 40.0),
+        controller_mass: [1.0; 3],
+        start: [0.0; 3],
+        waypoints: vec![Segment {
+            goal: [1.0, 2.0, -0.5],
+            duration: 1.0,
+        }],
+        profile: Profile::Linear,
+        tank_initial: 0.0,
+        budget: one.budget,
+        adaptation: one.adaptation,
+        goal_tolerance: 0.01,
+    };
+    let (_, s1) = simulate(&one).unwrap();
+    let (_, s3) = simulate(&cfg3).unwrap();
+    let scale = 1.0 + 4.0 + 0.25;
+    assert!((s3.budget_sent - scale * s1.budget_sent).abs() < 1e-9);
+    assert!((s3.energy_exchanged - scale * s1.energy_exchanged).abs() < 1e-9);
+    assert!((s3.e_tank_final - scale * s1.e_tank_final).abs() < 1e-9);
+}

@@ -83,3 +83,37 @@ mod tests {
         assert_eq!(o, before);
     }
 }
+
+#[cfg(test)]
+mod velocity_momentum_tests {
+    use super::*;
+    use crate::ports::*;
+
+    #[test]
+    fn velocity_momentum_observer_closed_form() {
+        // Velocity out / momentum in (eq. 2): an ideal velocity source drives a frictionless
+        // 3 kg mass, so p(k) = m·v(k). Budget = the kinetic-energy change the plan asks for;
+        // the exchange exceeds it by ½ m Σ (Δv)², which is what the tank loses.
+        let m = 3.0;
+        let mut o = EnergyObserver::<VelocityMomentum, 1>::new(
+            Momentum([0.0]),
+            EnergyTank::new(0.0).unwrap(),
+        );
+        let (mut v_prev, mut loss) = (0.0f64, 0.0);
+        for k in 1..=50 {
+            let v = 0.02 * k as f64;
+            let budget = 0.5 * m * (v * v - v_prev * v_prev);
+            let out = o
+                .observe(&Velocity([v]), &Momentum([m * v]), budget)
+                .unwrap();
+            loss += 0.5 * m * (v - v_prev).powi(2);
+            assert!(
+                (out.e_tank + loss).abs() < 1e-12,
+                "{} vs {}",
+                out.e_tank,
+                -loss
+            );
+            v_prev = v;
+        }
+    }
+}

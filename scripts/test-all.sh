@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Run every test of easc on a fresh machine: installs what it needs (Python packages from PyPI,
+# Graphviz from Debian), builds the Rust workspace once in release mode, runs the Rust tests,
+# installs the Python package from that same build and runs the Python tests.
+# Usage: bash scripts/test-all.sh        (exit code non-zero on any failure)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export CARGO_TERM_COLOR=never
+
+step() { printf '\n=== %s (%s)\n' "$1" "$(date -u +%H:%M:%S)"; }
+
+step "tools"
+if ! command -v dot >/dev/null 2>&1; then
+  if command -v apt-get >/dev/null 2>&1; then
+    (apt-get update -qq && apt-get install -y -qq graphviz >/dev/null) || echo "warning: graphviz not installed; diagram rendering tests will say so"
+  fi
+fi
+python3 -m pip install -q --disable-pip-version-check \
+  "maturin>=1.16,<2" "numpy>=1.24" "matplotlib>=3.6" "pytest>=7" "hypothesis>=6" "mypy>=1.8" \
+  "mcap>=1.2" "eclipse-zenoh>=1.10,<1.11" 2>&1 | grep -v "Running pip as the 'root' user" || true
+
+step "format and lints"
+cargo fmt --all -- --check
+cargo clippy --release --workspace --all-targets -q -- -D warnings
+
+step "Rust tests (release build, reused by the Python package)"
+cargo test --release --workspace
+
+step "Python package from the same build"
+python3 -m pip install -q --disable-pip-version-check --no-build-isolation . 2>&1 | grep -v "Running pip as the 'root' user" || true
+
+step "Python tests"
+python3 -m pytest -q python/tests
+
+step "done"
