@@ -1,0 +1,225 @@
+//! # easc-model — model files for energy-aware sequence control
+//!
+//! A YAML composition language for the control structures of Cobos Mendez et al. (RoSE'22):
+//! components by role (paper Fig. 3 and 5), their parameters with units, their ports, the
+//! composites that contain them, the connections between ports and the rates of the sequence
+//! and loop layers. [`load_path`] / [`load_str`] parse a file, check it against the metamodel
+//! (every rule in `docs/model-language.md`, each with a stable [`Code`]) and lower it to an
+//! [`easc_core::AnyScenario`]. Every problem is reported, with its location, before anything
+//! runs.
+//!
+//! ```
+//! use easc_core::{PaperScenario, ScenarioConfig, AnyScenario};
+//! let src = std::fs::read_to_string(
+//!     concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/paper-ideal.yaml")).unwrap();
+//! let model = easc_model::load_str(&src, "paper-ideal.yaml").unwrap();
+//! assert_eq!(model.scenario, AnyScenario::D1(ScenarioConfig::paper(PaperScenario::Ideal)));
+//! assert_eq!(model.rates.loop_period, 1e-3);
+//! ```
+#![warn(missing_docs)]
+
+pub mod ast;
+mod check;
+// pub mod cli;
+pub mod diag;
+// pub mod diagram;
+mod lower;
+pub mod meta;
+pub mod units;
+pub mod yaml;
+
+use std::path::{Path, PathBuf};
+
+pub use ast::ModelAst;
+pub use diag::{Code, Diagnostic, Diagnostics, Span};
+use easc_core::AnyScenario;
+
+/// Sample periods of the two layers [s].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rates {
+    /// Loop-controller period [s], > 0. `scenario.period` equals this value.
+    pub loop_period: f64,
+    /// Sequence-controller period [s]: an integer multiple of `loop_period`.
+    pub sequence_period: f64,
+}
+
+impl Rates {
+    /// Loop ticks per sequence tick (≥ 1).
+    pub fn ratio(&self) -> u32 {
+        (self.sequence_period / self.loop_period).round() as u32
+    }
+}
+
+/// What a real-time executor does when a tick misses its deadline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DeadlineMissPolicy {
+    /// Stop the run with an error (default).
+    #[default]
+    Abort,
+    /// Count the miss and go on with the next tick.
+    Skip,
+    /// Command zero force and stop.
+    SafeStop,
+}
+
+impl DeadlineMissPolicy {
+    /// Names in model files, in the order of the variants.
+    pub const NAMES: &'static [&'static str] = &["abort", "skip", "safe_stop"];
+    /// Parse a name.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "abort" => Some(Self::Abort),
+            "skip" => Some(Self::Skip),
+            "safe_stop" => Some(Self::SafeStop),
+            _ => None,
+        }
+    }
+    /// Name in model files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Abort => "abort",
+            Self::Skip => "skip",
+            Self::SafeStop => "safe_stop",
+        }
+    }
+}
+
+/// Real-time settings of an executor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Realtime {
+    /// Ask for real-time scheduling.
+    pub enabled: bool,
+    /// SCHED_FIFO priority, 1..=99.
+    pub priority: Option<u8>,
+    /// CPU to pin the loop to.
+    pub cpu: Option<usize>,
+    /// Lock memory (mlockall).
+    pub lock_memory: bool,
+}
+
+/// `runtime:` section — read by real-time executors.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Runtime {
+    /// Watchdog timeout [s], > 0.
+    pub watchdog_timeout: Option<f64>,
+    /// Deadline-miss policy.
+    pub deadline_miss: DeadlineMissPolicy,
+    /// Real-time settings, if given.
+    pub realtime: Option<Realtime>,
+}
+
+/// Safety limits of a deployment.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Limits {
+    /// Largest force magnitude accepted per DOF [N], > 0.
+    pub max_force: Option<f64>,
+    /// Largest energy budget accepted per tick [J], > 0.
+    pub max_budget_per_tick: Option<f64>,
+}
+
+/// `deployment:` section — read by networked executors.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Deployment {
+    /// Key-expression prefix, e.g. `easc/cart1` (empty if not given).
+    pub key_prefix: String,
+    /// Endpoints such as `tcp/127.0.0.1:7447`.
+    pub endpoints: Vec<String>,
+    /// A middleware configuration file, as written (relative to the model file's folder
+    /// unless absolute; see [`Model::resolve`]).
+    pub config_file: Option<PathBuf>,
+    /// Safety limits.
+    pub limits: Limits,
+}
+
+/// A model that conforms to the metamodel, lowered for the simulator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    /// The scenario for `easc-core` (`scenario.period` = `rates.loop_period`).
+    pub scenario: AnyScenario,
+    /// Periods of the two layers.
+    pub rates: Rates,
+    /// `runtime:` section, if given.
+    pub runtime: Option<Runtime>,
+    /// `deployment:` section, if given.
+    pub deployment: Option<Deployment>,
+    /// The checked composition (components, ports, connections) with locations.
+    pub ast: ModelAst,
+    /// Folder of the model file (for relative paths), if loaded from a path.
+    pub dir: Option<PathBuf>,
+}
+
+impl Model {
+    /// A path written in the model, resolved against the model file's folder.
+    pub fn resolve(&self, p: &Path) -> PathBuf {
+        match &self.dir {
+            Some(d) if p.is_relative() => d.join(p),
+            _ => p.to_path_buf(),
+        }
+    }
+}
+
+/// Parse and check a model without lowering it (the `easc check` front end).
+///
+/// Returns the parsed model and every problem found (empty if it conforms).
+pub fn check_str(source: &str, file_name: &str) -> (Option<ModelAst>, Diagnostics) {
+    let mut d = Diagnostics::new(file_name);
+    let Some(root) = yaml::parse(source, &mut d) else {
+        return (None, d);
+    };
+    let ast = ast::parse_model(&root, &mut d);
+    check::check(&ast, &mut d);
+    d.sort();
+    (Some(ast), d)
+}
+
+/// Load a model from text: parse, check against the metamodel, lower to a scenario.
+///
+/// `file_name` is only used in messages. On error, every problem found is returned.
+pub fn load_str(source: &str, file_name: &str) -> Result<Model, Diagnostics> {
+    let (ast, mut d) = check_str(source, file_name);
+    let Some(ast) = ast else { return Err(d) };
+    if !d.is_empty() {
+        return Err(d);
+    }
+    let scenario = lower::lower(&ast, &mut d);
+    d.sort();
+    match scenario {
+        Some(scenario) if d.is_empty() => Ok(Model {
+            scenario,
+            rates: Rates {
+                loop_period: ast.loop_period,
+                sequence_period: ast.sequence_period,
+            },
+            runtime: ast.runtime,
+            deployment: ast.deployment.clone(),
+            ast,
+            dir: None,
+        }),
+        _ => Err(d),
+    }
+}
+
+/// Load a model file (see [`load_str`]). I/O errors are reported as `E001`.
+pub fn load_path(path: &Path) -> Result<Model, Diagnostics> {
+    let name = path.display().to_string();
+    let source = read(path)?;
+    let mut m = load_str(&source, &name)?;
+    m.dir = Some(
+        path.parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from(".")),
+    );
+    Ok(m)
+}
+
+pub(crate) fn read(path: &Path) -> Result<String, Diagnostics> {
+    std::fs::read_to_string(path).map_err(|e| {
+        let mut d = Diagnostics::new(path.display().to_string());
+        d.error(
+            Code::Syntax,
+            Span::new(1, 1),
+            format!("cannot read the model file: {e}"),
+        );
+        d
+    })
+}

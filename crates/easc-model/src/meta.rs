@@ -1,0 +1,666 @@
+//! The metamodel as data: component kinds (paper Fig. 3 and 5), what each may contain, its
+//! parameters with their units, and its default ports.
+
+use crate::units::Dim;
+
+/// Physical quantity carried by a port.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Quantity {
+    /// Force [N] (steering, force/position causality).
+    Force,
+    /// Position [m] (feedback, force/position causality).
+    Position,
+    /// Velocity [m/s] (steering, velocity/momentum causality).
+    Velocity,
+    /// Momentum [kg·m/s] (feedback, velocity/momentum causality).
+    Momentum,
+    /// Energy [J] (budgets, tank levels, energy state).
+    Energy,
+}
+
+impl Quantity {
+    /// Every quantity.
+    pub const ALL: [Quantity; 5] = [
+        Quantity::Force,
+        Quantity::Position,
+        Quantity::Velocity,
+        Quantity::Momentum,
+        Quantity::Energy,
+    ];
+    /// Name in model files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Quantity::Force => "force",
+            Quantity::Position => "position",
+            Quantity::Velocity => "velocity",
+            Quantity::Momentum => "momentum",
+            Quantity::Energy => "energy",
+        }
+    }
+    /// Parse a name.
+    pub fn parse(s: &str) -> Option<Quantity> {
+        Quantity::ALL.into_iter().find(|q| q.name() == s)
+    }
+    /// SI unit.
+    pub const fn unit(self) -> &'static str {
+        match self {
+            Quantity::Force => "N",
+            Quantity::Position => "m",
+            Quantity::Velocity => "m/s",
+            Quantity::Momentum => "kg*m/s",
+            Quantity::Energy => "J",
+        }
+    }
+    /// The conjugate feedback of a steering quantity (eq. 1 and 2).
+    pub const fn conjugate(self) -> Option<Quantity> {
+        match self {
+            Quantity::Force => Some(Quantity::Position),
+            Quantity::Velocity => Some(Quantity::Momentum),
+            _ => None,
+        }
+    }
+}
+
+/// Port direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Direction {
+    /// Input.
+    In,
+    /// Output.
+    Out,
+}
+
+impl Direction {
+    /// Name in model files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Direction::In => "in",
+            Direction::Out => "out",
+        }
+    }
+}
+
+/// Computation causality of a model: which steering/feedback pair the power ports carry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Causality {
+    /// Force out, position in (eq. 1).
+    #[default]
+    ForcePosition,
+    /// Velocity out, momentum in (eq. 2).
+    VelocityMomentum,
+}
+
+impl Causality {
+    /// Steering quantity.
+    pub const fn steering(self) -> Quantity {
+        match self {
+            Causality::ForcePosition => Quantity::Force,
+            Causality::VelocityMomentum => Quantity::Velocity,
+        }
+    }
+    /// Feedback quantity.
+    pub const fn feedback(self) -> Quantity {
+        match self {
+            Causality::ForcePosition => Quantity::Position,
+            Causality::VelocityMomentum => Quantity::Momentum,
+        }
+    }
+}
+
+/// Quantity of a default port, resolved against the model's causality.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PortQ {
+    /// The causality's steering quantity.
+    Steering,
+    /// The causality's feedback quantity.
+    Feedback,
+    /// Always a position (setpoints, relayed robot state).
+    Position,
+    /// Always an energy.
+    Energy,
+}
+
+/// Which side of a power pair a component is on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// Sends steering, receives feedback (a control law, an LC model).
+    Controller,
+    /// Receives steering, sends feedback (a robot, a robot model).
+    Plant,
+}
+
+/// A default port of a built-in kind.
+#[derive(Debug, Clone, Copy)]
+pub struct PortSpec {
+    /// Port name.
+    pub name: &'static str,
+    /// Direction.
+    pub dir: Direction,
+    /// Quantity.
+    pub q: PortQ,
+    /// `true`: one value per DOF; `false`: a scalar.
+    pub vector: bool,
+    /// An unconnected optional input is not an error.
+    pub optional: bool,
+    /// Energy-role port (budget, tank level, energy state): must be an energy in J (rule L2).
+    pub energy_role: bool,
+}
+
+const fn port(name: &'static str, dir: Direction, q: PortQ, vector: bool) -> PortSpec {
+    PortSpec {
+        name,
+        dir,
+        q,
+        vector,
+        optional: false,
+        energy_role: false,
+    }
+}
+const fn energy(name: &'static str, dir: Direction) -> PortSpec {
+    PortSpec {
+        name,
+        dir,
+        q: PortQ::Energy,
+        vector: false,
+        optional: false,
+        energy_role: true,
+    }
+}
+const fn optional(p: PortSpec) -> PortSpec {
+    PortSpec {
+        optional: true,
+        ..p
+    }
+}
+
+/// A power pair of a kind: steering and feedback port names and the side.
+#[derive(Debug, Clone, Copy)]
+pub struct PairSpec {
+    /// Pair name.
+    pub name: &'static str,
+    /// Steering port.
+    pub steering: &'static str,
+    /// Feedback port.
+    pub feedback: &'static str,
+    /// Side.
+    pub side: Side,
+}
+
+/// Domain of a numeric parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Range {
+    /// Any finite value.
+    Any,
+    /// ≥ 0.
+    NonNeg,
+    /// > 0.
+    Pos,
+    /// In (0, 1].
+    UnitOpen,
+    /// In [0, 1].
+    UnitClosed,
+}
+
+impl Range {
+    /// Whether `v` is in range.
+    pub fn contains(self, v: f64) -> bool {
+        match self {
+            Range::Any => true,
+            Range::NonNeg => v >= 0.0,
+            Range::Pos => v > 0.0,
+            Range::UnitOpen => v > 0.0 && v <= 1.0,
+            Range::UnitClosed => (0.0..=1.0).contains(&v),
+        }
+    }
+    /// Text for messages.
+    pub fn text(self) -> &'static str {
+        match self {
+            Range::Any => "a finite value",
+            Range::NonNeg => "a finite value >= 0",
+            Range::Pos => "a finite value > 0",
+            Range::UnitOpen => "a value in (0, 1]",
+            Range::UnitClosed => "a value in [0, 1]",
+        }
+    }
+}
+
+/// Type of a parameter.
+#[derive(Debug, Clone, Copy)]
+pub enum PType {
+    /// One number with a unit.
+    Scalar(Dim, Range),
+    /// One number per DOF (a single value is broadcast).
+    Vector(Dim, Range),
+    /// One of the names.
+    Choice(&'static [&'static str]),
+    /// A list of `{goal, duration}`.
+    Waypoints,
+    /// `none`, `tank_servo`, or a mapping `{policy: tank_servo, band: .., ...}`.
+    Adaptation,
+}
+
+/// A parameter of a kind.
+#[derive(Debug, Clone, Copy)]
+pub struct ParamSpec {
+    /// Key.
+    pub name: &'static str,
+    /// Type.
+    pub ty: PType,
+    /// Required (otherwise the documented default applies).
+    pub required: bool,
+    /// Default, as written in the docs.
+    pub default: &'static str,
+}
+
+const fn req(name: &'static str, ty: PType) -> ParamSpec {
+    ParamSpec {
+        name,
+        ty,
+        required: true,
+        default: "",
+    }
+}
+const fn opt(name: &'static str, ty: PType, default: &'static str) -> ParamSpec {
+    ParamSpec {
+        name,
+        ty,
+        required: false,
+        default,
+    }
+}
+
+/// The fields of `adaptation: {policy: tank_servo, ...}` (see easc-core `TankServo`).
+pub const TANK_SERVO: &[ParamSpec] = &[
+    opt("band", PType::Scalar(Dim::ENERGY, Range::Pos), "0.05 J"),
+    opt("floor", PType::Scalar(Dim::ENERGY, Range::Any), "0 J"),
+    opt("min_rate", PType::Scalar(Dim::ONE, Range::UnitOpen), "0.05"),
+    opt("slew", PType::Scalar(Dim::RATE, Range::Pos), "20 1/s"),
+    opt(
+        "kinetic_credit",
+        PType::Scalar(Dim::ONE, Range::UnitClosed),
+        "0",
+    ),
+];
+
+/// Layer a kind belongs to (for rates and the layering rules).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layer {
+    /// Grouping only.
+    None,
+    /// Sequence control (inside the EaSC), runs at the sequence period.
+    Sequence,
+    /// Loop control, runs at the loop period.
+    Loop,
+    /// The physical system, sampled at the loop period.
+    Physical,
+}
+
+/// A built-in component kind.
+#[derive(Debug, Clone, Copy)]
+pub struct KindSpec {
+    /// Name in model files.
+    pub name: &'static str,
+    /// Paper role.
+    pub role: &'static str,
+    /// Composite (holds `contains`) or primitive.
+    pub composite: bool,
+    /// Children: kind, min, max.
+    pub children: &'static [(&'static str, u32, u32)],
+    /// Parameters.
+    pub params: &'static [ParamSpec],
+    /// Default ports.
+    pub ports: &'static [PortSpec],
+    /// Power pairs.
+    pub pairs: &'static [PairSpec],
+    /// Direct feedthrough: (input, output) pairs where the output depends on the input in the
+    /// same tick.
+    pub feedthrough: &'static [(&'static str, &'static str)],
+    /// Layer.
+    pub layer: Layer,
+}
+
+use Direction::{In, Out};
+
+const GAINS: &[ParamSpec] = &[
+    req("kp", PType::Vector(Dim::STIFFNESS, Range::NonNeg)),
+    req("ki", PType::Vector(Dim::INTEGRAL_GAIN, Range::NonNeg)),
+    req("kd", PType::Vector(Dim::DAMPING, Range::NonNeg)),
+    opt(
+        "force_limit",
+        PType::Vector(Dim::FORCE, Range::Pos),
+        "none (.inf is not allowed; omit the key)",
+    ),
+];
+
+const MASS_DAMPER: &[ParamSpec] = &[
+    req("mass", PType::Vector(Dim::MASS, Range::Pos)),
+    req("damping", PType::Vector(Dim::DAMPING, Range::NonNeg)),
+    opt("position", PType::Vector(Dim::LENGTH, Range::Any), "0 m"),
+    opt(
+        "velocity",
+        PType::Vector(Dim::VELOCITY, Range::Any),
+        "0 m/s",
+    ),
+    opt(
+        "integrator",
+        PType::Choice(&["exact_zoh", "semi_implicit_euler"]),
+        "exact_zoh",
+    ),
+];
+
+const WALL: &[ParamSpec] = &[
+    req("position", PType::Vector(Dim::LENGTH, Range::Any)),
+    req("stiffness", PType::Vector(Dim::STIFFNESS, Range::NonNeg)),
+    opt(
+        "damping",
+        PType::Vector(Dim::DAMPING, Range::NonNeg),
+        "0 N*s/m",
+    ),
+];
+
+const MASS_DAMPER_PORTS: &[PortSpec] = &[
+    port("st", In, PortQ::Steering, true),
+    port("fb", Out, PortQ::Feedback, true),
+    optional(port("f_env", In, PortQ::Steering, true)),
+    port("x_env", Out, PortQ::Feedback, true),
+];
+const MASS_DAMPER_PAIRS: &[PairSpec] = &[
+    PairSpec {
+        name: "actuation",
+        steering: "st",
+        feedback: "fb",
+        side: Side::Plant,
+    },
+    PairSpec {
+        name: "contact",
+        steering: "f_env",
+        feedback: "x_env",
+        side: Side::Plant,
+    },
+];
+const WALL_PORTS: &[PortSpec] = &[
+    port("f", Out, PortQ::Steering, true),
+    port("x", In, PortQ::Feedback, true),
+];
+const WALL_PAIRS: &[PairSpec] = &[PairSpec {
+    name: "contact",
+    steering: "f",
+    feedback: "x",
+    side: Side::Controller,
+}];
+
+/// Every built-in kind.
+pub const KINDS: &[KindSpec] = &[
+    KindSpec {
+        name: "system",
+        role: "one closed control structure (Fig. 7): EaSC, loop controller, plant",
+        composite: true,
+        children: &[
+            ("easc", 1, 1),
+            ("loop_controller", 1, 1),
+            ("plant", 1, 1),
+            ("environment", 0, 1),
+        ],
+        params: &[],
+        ports: &[],
+        pairs: &[],
+        feedthrough: &[],
+        layer: Layer::None,
+    },
+    KindSpec {
+        name: "easc",
+        role: "energy-aware sequence controller (Fig. 3/4)",
+        composite: true,
+        children: &[("setpoint_computing", 1, 1), ("energy_estimator", 1, 1)],
+        params: &[],
+        ports: &[],
+        pairs: &[],
+        feedthrough: &[],
+        layer: Layer::Sequence,
+    },
+    KindSpec {
+        name: "setpoint_computing",
+        role: "trajectory planner with energy-aware adaptation (5.1)",
+        composite: false,
+        children: &[],
+        params: &[
+            req("start", PType::Vector(Dim::LENGTH, Range::Any)),
+            req("waypoints", PType::Waypoints),
+            opt(
+                "profile",
+                PType::Choice(&["linear", "minimum_jerk"]),
+                "linear",
+            ),
+            opt(
+                "goal_tolerance",
+                PType::Scalar(Dim::LENGTH, Range::Pos),
+                "0.01 m",
+            ),
+            opt("adaptation", PType::Adaptation, "none"),
+        ],
+        ports: &[
+            port("sp", Out, PortQ::Position, true),
+            port("fb_rbt", In, PortQ::Position, true),
+            port("fb_lc", In, PortQ::Steering, true),
+            energy("e_kin", In),
+            energy("e_pot", In),
+            energy("e_tank", In),
+        ],
+        pairs: &[],
+        // uses the feedback of the previous tick: no feedthrough
+        feedthrough: &[],
+        layer: Layer::Sequence,
+    },
+    KindSpec {
+        name: "energy_estimator",
+        role: "energy estimator (Fig. 5/6)",
+        composite: true,
+        children: &[
+            ("lc_model", 1, 1),
+            ("robot_model", 1, 1),
+            ("environment_model", 0, 1),
+            ("energy_sampling", 1, 1),
+        ],
+        params: &[opt(
+            "budget",
+            PType::Choice(&["lockstep", "preview"]),
+            "lockstep",
+        )],
+        ports: &[],
+        pairs: &[],
+        feedthrough: &[],
+        layer: Layer::Sequence,
+    },
+    KindSpec {
+        name: "lc_model",
+        role: "loop-controller model in the estimator (Fig. 6)",
+        composite: false,
+        children: &[],
+        params: GAINS,
+        ports: &[
+            port("sp", In, PortQ::Position, true),
+            port("st", Out, PortQ::Steering, true),
+            port("fb", In, PortQ::Feedback, true),
+        ],
+        pairs: &[PairSpec {
+            name: "actuation",
+            steering: "st",
+            feedback: "fb",
+            side: Side::Controller,
+        }],
+        feedthrough: &[("sp", "st"), ("fb", "st")],
+        layer: Layer::Sequence,
+    },
+    KindSpec {
+        name: "robot_model",
+        role: "robot model in the estimator (Fig. 6)",
+        composite: false,
+        children: &[],
+        params: MASS_DAMPER,
+        ports: MASS_DAMPER_PORTS,
+        pairs: MASS_DAMPER_PAIRS,
+        feedthrough: &[],
+        layer: Layer::Sequence,
+    },
+    KindSpec {
+        name: "environment_model",
+        role: "environment model in the estimator (Fig. 5, optional)",
+        composite: false,
+        children: &[],
+        params: WALL,
+        ports: WALL_PORTS,
+        pairs: WALL_PAIRS,
+        feedthrough: &[("x", "f")],
+        layer: Layer::Sequence,
+    },
+    KindSpec {
+        name: "energy_sampling",
+        role: "energy sampling, eq. 3 (estimator) / eq. 4 (observer): a pass-through",
+        composite: false,
+        children: &[],
+        params: &[],
+        ports: &[
+            port("st_in", In, PortQ::Steering, true),
+            port("st_out", Out, PortQ::Steering, true),
+            port("fb_in", In, PortQ::Feedback, true),
+            port("fb_out", Out, PortQ::Feedback, true),
+            energy("dh", Out),
+        ],
+        pairs: &[
+            PairSpec {
+                name: "upstream",
+                steering: "st_in",
+                feedback: "fb_out",
+                side: Side::Plant,
+            },
+            PairSpec {
+                name: "downstream",
+                steering: "st_out",
+                feedback: "fb_in",
+                side: Side::Controller,
+            },
+        ],
+        feedthrough: &[
+            ("st_in", "st_out"),
+            ("fb_in", "fb_out"),
+            ("st_in", "dh"),
+            ("fb_in", "dh"),
+        ],
+        layer: Layer::None,
+    },
+    KindSpec {
+        name: "loop_controller",
+        role: "loop controller (Fig. 3): control law + energy observer",
+        composite: true,
+        children: &[("control_law", 1, 1), ("energy_observer", 1, 1)],
+        params: &[req("kinetic_mass", PType::Vector(Dim::MASS, Range::Pos))],
+        ports: &[],
+        pairs: &[],
+        feedthrough: &[],
+        layer: Layer::Loop,
+    },
+    KindSpec {
+        name: "control_law",
+        role: "control law (PID, force out / position in)",
+        composite: false,
+        children: &[],
+        params: GAINS,
+        ports: &[
+            port("sp", In, PortQ::Position, true),
+            port("st", Out, PortQ::Steering, true),
+            port("fb", In, PortQ::Feedback, true),
+            port("fb_rbt", Out, PortQ::Position, true),
+            port("fb_lc", Out, PortQ::Steering, true),
+            energy("e_kin", Out),
+            energy("e_pot", Out),
+        ],
+        pairs: &[PairSpec {
+            name: "actuation",
+            steering: "st",
+            feedback: "fb",
+            side: Side::Controller,
+        }],
+        feedthrough: &[
+            ("sp", "st"),
+            ("fb", "st"),
+            ("fb", "fb_rbt"),
+            ("sp", "fb_lc"),
+            ("fb", "fb_lc"),
+            ("sp", "e_pot"),
+            ("fb", "e_pot"),
+            ("fb", "e_kin"),
+        ],
+        layer: Layer::Loop,
+    },
+    KindSpec {
+        name: "energy_observer",
+        role: "energy observer (Fig. 3): energy sampling + tank",
+        composite: true,
+        children: &[("energy_sampling", 1, 1), ("energy_tank", 1, 1)],
+        params: &[],
+        ports: &[],
+        pairs: &[],
+        feedthrough: &[],
+        layer: Layer::Loop,
+    },
+    KindSpec {
+        name: "energy_tank",
+        role: "energy tank, eq. 5",
+        composite: false,
+        children: &[],
+        params: &[opt(
+            "initial",
+            PType::Scalar(Dim::ENERGY, Range::Any),
+            "0 J",
+        )],
+        ports: &[
+            energy("dh_budget", In),
+            energy("dh_ex", In),
+            energy("e_tank", Out),
+        ],
+        pairs: &[],
+        feedthrough: &[("dh_budget", "e_tank"), ("dh_ex", "e_tank")],
+        layer: Layer::Loop,
+    },
+    KindSpec {
+        name: "plant",
+        role: "the physical system / hardware (simulated as a mass-damper)",
+        composite: false,
+        children: &[],
+        params: MASS_DAMPER,
+        ports: MASS_DAMPER_PORTS,
+        pairs: MASS_DAMPER_PAIRS,
+        feedthrough: &[],
+        layer: Layer::Physical,
+    },
+    KindSpec {
+        name: "environment",
+        role: "the real environment of the plant (a wall contact)",
+        composite: false,
+        children: &[],
+        params: WALL,
+        ports: WALL_PORTS,
+        pairs: WALL_PAIRS,
+        feedthrough: &[("x", "f")],
+        layer: Layer::Physical,
+    },
+];
+
+/// Look a kind up by name.
+pub fn kind(name: &str) -> Option<&'static KindSpec> {
+    KINDS.iter().find(|k| k.name == name)
+}
+
+/// Kinds allowed at the top level of `components` (when it is not a list of `system`s).
+pub const TOP: &str = "system";
+
+/// Names of every kind, for messages.
+pub fn kind_names() -> String {
+    KINDS.iter().map(|k| k.name).collect::<Vec<_>>().join(", ")
+}
+
+impl PartialEq for KindSpec {
+    fn eq(&self, other: &Self) -> bool {
+        self.name == other.name
+    }
+}
