@@ -1,0 +1,86 @@
+//! Range checks on what crosses the link.
+
+use crate::codec::{Down, Up};
+use crate::error::WireError;
+
+/// Limits a message must respect to be acted on. Decoding already rejects NaN and infinity;
+/// these bounds reject finite values a plan or robot of this model can never produce.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Largest |setpoint| and |position| [m].
+    pub max_position: f64,
+    /// Largest |ΔH_budget| of one quantum [J].
+    pub max_budget: f64,
+    /// Largest |force| reported [N].
+    pub max_force: f64,
+}
+
+impl Default for Limits {
+    /// 1 km, 1 J per tick, 10 kN: far beyond the paper's cart (≈0.05 J per tick at most), still
+    /// small enough that a forged message cannot fill the tank.
+    fn default() -> Self {
+        Self {
+            max_position: 1e3,
+            max_budget: 1.0,
+            max_force: 1e4,
+        }
+    }
+}
+
+fn bound(field: &'static str, index: usize, value: f64, max: f64) -> Result<(), WireError> {
+    if value.abs() <= max {
+        Ok(())
+    } else {
+        Err(WireError::OutOfRange {
+            field,
+            index,
+            value,
+            max,
+        })
+    }
+}
+
+impl Limits {
+    /// Check that every limit is a finite number > 0; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), WireError> {
+        for (field, v) in [
+            ("max_position", self.max_position),
+            ("max_budget", self.max_budget),
+            ("max_force", self.max_force),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(WireError::OutOfRange {
+                    field,
+                    index: 0,
+                    value: v,
+                    max: f64::MAX,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Largest budget quantum in attojoules (rounded up).
+    pub fn max_budget_aj(&self) -> i128 {
+        (self.max_budget * 1e18).ceil() as i128
+    }
+
+    /// Setpoints within ±`max_position`, budget within ±`max_budget`.
+    pub fn check_down<const N: usize>(&self, d: &Down<N>) -> Result<(), WireError> {
+        for (i, x) in d.setpoint.iter().enumerate() {
+            bound("setpoint", i, *x, self.max_position)?;
+        }
+        bound("dh_budget", 0, d.dh_budget, self.max_budget)
+    }
+
+    /// Positions within ±`max_position`, forces within ±`max_force`.
+    pub fn check_up<const N: usize>(&self, u: &Up<N>) -> Result<(), WireError> {
+        for (i, x) in u.position.iter().enumerate() {
+            bound("position", i, *x, self.max_position)?;
+        }
+        for (i, f) in u.force.iter().enumerate() {
+            bound("force", i, *f, self.max_force)?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,249 @@
+//! Randomised tests of the decoder: round trips, arbitrary bytes, mutations, truncation,
+//! extension, wrong versions. A rejected message must leave the decoder's output untouched.
+
+use easc_wire::{crc::crc32, peek_header, Down, Limits, Up, WireError, MAX_MESSAGE_LEN};
+use proptest::prelude::*;
+
+fn finite() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        -1e3..1e3f64,
+        Just(0.0),
+        Just(-0.0),
+        Just(f64::MIN_POSITIVE),
+        -1e300..1e300f64
+    ]
+}
+
+prop_compose! {
+    fn down3()(epoch in 1u64.., seq in any::<u64>(), tick in any::<u64>(), end in any::<bool>(),
+               in_window in any::<bool>(), sp in prop::array::uniform3(finite()), b in finite(),
+               ct in 0i128.., dt in 0i128..) -> Down<3> {
+        Down { epoch, seq, tick, end, in_window, setpoint: sp, dh_budget: b,
+               credit_total_aj: ct, debit_total_aj: dt }
+    }
+}
+
+prop_compose! {
+    fn up2()(epoch in 1u64.., seq in any::<u64>(), tick in any::<u64>(), watchdog in any::<bool>(),
+             idle in any::<bool>(), down_epoch in any::<u64>(), applied in any::<Option<u64>>(),
+             x in prop::array::uniform2(finite()), v in prop::array::uniform2(finite()),
+             f in prop::array::uniform2(finite()), e in prop::array::uniform4(finite()),
+             c in 0i128.., d in 0i128.., rejected in any::<u32>(), ignored in any::<u32>()) -> Up<2> {
+        Up { epoch, seq, tick, watchdog, idle, down_epoch, applied_seq: applied, position: x,
+             velocity: v, force: f, e_kin: e[0], e_pot: e[1], e_tank: e[2], dh_ex: e[3],
+             credited_aj: c, debited_aj: d, rejected, ignored }
+    }
+}
+
+fn sentinel() -> Down<3> {
+    Down {
+        epoch: 99,
+        seq: 1,
+        tick: 2,
+        setpoint: [9.0; 3],
+        dh_budget: 0.5,
+        ..Default::default()
+    }
+}
+
+/// Re-seal a mutated message with a valid CRC, so the checks behind the checksum are reached.
+fn reseal(buf: &mut [u8]) {
+    let n = buf.len();
+    let c = crc32(&buf[..n - 4]);
+    buf[n - 4..].copy_from_slice(&c.to_le_bytes());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    #[test]
+    fn down_round_trip(d in down3()) {
+        let mut buf = [0u8; MAX_MESSAGE_LEN];
+        let n = d.encode(&mut buf).unwrap();
+        prop_assert_eq!(n, Down::<3>::LEN);
+        let back = Down::<3>::decode(&buf[..n]).unwrap();
+        // bit-exact floats (-0.0 included)
+        prop_assert_eq!(back.setpoint.map(f64::to_bits), d.setpoint.map(f64::to_bits));
+        prop_assert_eq!(back, d);
+    }
+
+    #[test]
+    fn up_round_trip(u in up2()) {
+        let mut buf = [0u8; MAX_MESSAGE_LEN];
+        let n = u.encode(&mut buf).unwrap();
+        prop_assert_eq!(Up::<2>::decode(&buf[..n]).unwrap(), u);
+    }
+
+    #[test]
+    fn arbitrary_bytes_never_panic_and_leave_output(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
+        let mut out = sentinel();
+        if out.decode_into(&bytes).is_err() {
+            prop_assert_eq!(out, sentinel());
+        }
+        let mut up = Up::<3>::default();
+        let before = up;
+        if up.decode_into(&bytes).is_err() {
+            prop_assert_eq!(up, before);
+        }
+        let _ = peek_header(&bytes);
+    }
+
+    /// Any change of 1 to 3 bytes of a valid message is caught (CRC-32 detects every burst of
+    /// up to 32 bits, and every 1-, 2- and 3-bit error at these lengths).
+    #[test]
+    fn mutations_are_rejected(d in down3(), idx in prop::collection::vec((0usize..Down::<3>::LEN, 1u8..=255), 1..=3)) {
+        let mut buf = [0u8; Down::<3>::LEN];
+        d.encode(&mut buf).unwrap();
+        let orig = buf;
+        for (i, x) in &idx { buf[*i] ^= *x; }
+        prop_assume!(buf != orig);
+        let mut out = sentinel();
+        let adjacent = idx.iter().map(|p| p.0).max().unwrap() - idx.iter().map(|p| p.0).min().unwrap() < 4;
+        match out.decode_into(&buf) {
+            Ok(()) => prop_assert!(!adjacent, "a burst within 4 bytes got through: {:?}", idx),
+            Err(_) => prop_assert_eq!(out, sentinel()),
+        }
+    }
+
+    #[test]
+    fn truncation_and_extension_are_rejected(d in down3(), cut in 0usize..Down::<3>::LEN, extra in prop::collection::vec(any::<u8>(), 1..300)) {
+        let mut buf = [0u8; Down::<3>::LEN];
+        d.encode(&mut buf).unwrap();
+        let e = Down::<3>::decode(&buf[..cut]).unwrap_err();
+        prop_assert!(matches!(e, WireError::Truncated { .. }), "{e}");
+        let mut long = buf.to_vec();
+        long.extend_from_slice(&extra);
+        let e = Down::<3>::decode(&long).unwrap_err();
+        prop_assert!(matches!(e.kind(), "length_mismatch" | "oversized"), "{e}");
+    }
+
+    /// Non-finite numbers behind a valid checksum are still rejected, naming the field.
+    #[test]
+    fn non_finite_behind_valid_crc(d in down3(), which in 0usize..4, bad in prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(f64::NEG_INFINITY)]) {
+        let mut buf = [0u8; Down::<3>::LEN];
+        d.encode(&mut buf).unwrap();
+        let at = 32 + 8 * which;
+        buf[at..at + 8].copy_from_slice(&bad.to_le_bytes());
+        reseal(&mut buf);
+        let mut out = sentinel();
+        let e = out.decode_into(&buf).unwrap_err();
+        prop_assert_eq!(e.kind(), "non_finite");
+        let field = if which < 3 { "setpoint" } else { "dh_budget" };
+        let ok = matches!(e, WireError::NonFinite { field: f, .. } if f == field);
+        prop_assert!(ok, "wrong field in {}", e);
+        prop_assert_eq!(out, sentinel());
+    }
+
+    /// Setpoints and budgets beyond the limits are rejected by the range check.
+    #[test]
+    fn range_checks(sp in -2e3..2e3f64, b in -3.0..3.0f64) {
+        let lim = Limits { max_position: 1e3, max_budget: 1.0, max_force: 10.0 };
+        let d = Down::<1> { setpoint: [sp], dh_budget: b, ..Default::default() };
+        let ok = sp.abs() <= 1e3 && b.abs() <= 1.0;
+        prop_assert_eq!(lim.check_down(&d).is_ok(), ok);
+        if let Err(e) = lim.check_down(&d) { prop_assert_eq!(e.kind(), "out_of_range"); }
+    }
+}
+
+#[test]
+fn wrong_version_magic_kind_dof_flags() {
+    let d = Down::<1> {
+        setpoint: [0.25],
+        dh_budget: 0.01,
+        ..Default::default()
+    };
+    let mut buf = [0u8; Down::<1>::LEN];
+    d.encode(&mut buf).unwrap();
+    let case = |i: usize, v: u8| {
+        let mut b = buf;
+        b[i] = v;
+        reseal(&mut b);
+        Down::<1>::decode(&b).unwrap_err()
+    };
+    assert_eq!(case(2, 2).kind(), "unsupported_version");
+    assert!(matches!(
+        case(2, 0),
+        WireError::UnsupportedVersion {
+            expected: 1,
+            got: 0
+        }
+    ));
+    assert_eq!(case(0, b'X').kind(), "bad_magic");
+    assert_eq!(case(3, 2).kind(), "length_mismatch"); // an up header with a down's length
+    assert_eq!(case(3, 7).kind(), "wrong_kind");
+    assert_eq!(case(4, 0).kind(), "dof_mismatch");
+    assert_eq!(case(4, 9).kind(), "dof_mismatch");
+    assert_eq!(case(5, 0x80).kind(), "unknown_flags");
+    // epoch 0 behind a valid CRC
+    let mut b = buf;
+    b[8..16].copy_from_slice(&0u64.to_le_bytes());
+    reseal(&mut b);
+    assert_eq!(Down::<1>::decode(&b).unwrap_err().kind(), "zero_epoch");
+    // a valid 1-DOF message offered to a 2-DOF decoder
+    assert!(matches!(
+        Down::<2>::decode(&buf).unwrap_err(),
+        WireError::DofMismatch {
+            expected: 2,
+            got: 1
+        }
+    ));
+    // an up decoder refuses a down
+    assert!(matches!(
+        Up::<1>::decode(&buf).unwrap_err(),
+        WireError::WrongKind {
+            expected: 2,
+            got: 1
+        }
+    ));
+    // a corrupted byte without reseal: checksum
+    let mut b = buf;
+    b[40] ^= 1;
+    assert!(matches!(
+        Down::<1>::decode(&b).unwrap_err(),
+        WireError::Checksum { .. }
+    ));
+    // negative totals behind a valid CRC
+    let mut b = buf;
+    b[48..64].copy_from_slice(&(-1i128).to_le_bytes());
+    reseal(&mut b);
+    assert_eq!(Down::<1>::decode(&b).unwrap_err().kind(), "negative_total");
+    // oversized
+    assert_eq!(
+        Down::<1>::decode(&[0u8; MAX_MESSAGE_LEN + 1])
+            .unwrap_err()
+            .kind(),
+        "oversized"
+    );
+}
+
+#[test]
+fn golden_layout() {
+    // The layout of the module documentation, byte by byte (an independent reference).
+    let d = Down::<1> {
+        epoch: 0x0102030405060708,
+        seq: 5,
+        tick: 6,
+        end: true,
+        in_window: true,
+        setpoint: [1.5],
+        dh_budget: -0.25,
+        credit_total_aj: 1000,
+        debit_total_aj: 2,
+    };
+    let mut b = [0u8; 84];
+    assert_eq!(d.encode(&mut b).unwrap(), 84);
+    assert_eq!(&b[0..8], &[0x45, 0x53, 1, 1, 1, 0b11, 84, 0]);
+    assert_eq!(&b[8..16], &[8, 7, 6, 5, 4, 3, 2, 1]);
+    assert_eq!(u64::from_le_bytes(b[16..24].try_into().unwrap()), 5);
+    assert_eq!(u64::from_le_bytes(b[24..32].try_into().unwrap()), 6);
+    assert_eq!(f64::from_le_bytes(b[32..40].try_into().unwrap()), 1.5);
+    assert_eq!(f64::from_le_bytes(b[40..48].try_into().unwrap()), -0.25);
+    assert_eq!(i128::from_le_bytes(b[48..64].try_into().unwrap()), 1000);
+    assert_eq!(i128::from_le_bytes(b[64..80].try_into().unwrap()), 2);
+    assert_eq!(
+        u32::from_le_bytes(b[80..84].try_into().unwrap()),
+        crc32(&b[..80])
+    );
+    assert_eq!(Up::<1>::LEN, 148);
+    assert_eq!(Up::<6>::LEN, 268);
+}
