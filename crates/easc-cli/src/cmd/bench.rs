@@ -98,7 +98,7 @@ pub fn bench(args: &BenchArgs) -> Outcome {
     let any: AnyScenario = match scenario::paper(&args.scenario) {
         Some(a) => a,
         None => match scenario::load(std::path::Path::new(&args.scenario)) {
-            Ok(a) => a,
+            Ok(m) => m.scenario,
             Err(e) => {
                 eprintln!("{e}");
                 return Outcome::fail(1);

@@ -86,7 +86,7 @@ pub fn run(args: &RunArgs) -> Outcome {
         .as_ref()
         .expect("clap requires a model without --all");
     let any = match scenario::load(path) {
-        Ok(a) => a,
+        Ok(m) => m.scenario,
         Err(diag) => {
             eprintln!("{diag}");
             return Outcome::fail(1);

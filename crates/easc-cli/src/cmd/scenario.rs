@@ -1,25 +1,37 @@
-//! Where scenarios come from: model files, or the paper's scenarios built into the binary.
+//! Where scenarios come from: model files (checked against the metamodel before anything
+//! runs), including the paper's three scenarios, which are built into the binary from
+//! `examples/paper-*.yaml` so that `easc paper` works from any folder.
 
-use easc_core::{AnyScenario, PaperScenario, ScenarioConfig};
+use easc_core::AnyScenario;
 use std::path::Path;
 
-/// The paper's scenarios by name, in the order of the paper's figures 8–10.
-pub const PAPER: [(&str, PaperScenario); 3] = [
-    ("ideal", PaperScenario::Ideal),
-    ("friction", PaperScenario::Friction),
-    ("adapted", PaperScenario::Adapted),
+/// The paper's scenarios by name, in the order of the paper's figures 8–10, with the model
+/// text of `examples/paper-<name>.yaml`.
+pub const PAPER: [(&str, &str); 3] = [
+    (
+        "ideal",
+        include_str!("../../../../examples/paper-ideal.yaml"),
+    ),
+    (
+        "friction",
+        include_str!("../../../../examples/paper-friction.yaml"),
+    ),
+    (
+        "adapted",
+        include_str!("../../../../examples/paper-adapted.yaml"),
+    ),
 ];
 
-/// Load a scenario from a model file; the error is the full diagnostic text.
-pub fn load(path: &Path) -> Result<AnyScenario, String> {
-    let _ = path;
-    Err("model files are not supported yet".into())
+/// Load and check a model file; the error is the full diagnostic text (every problem, each as
+/// `file:line:col: error[CODE]: message`).
+pub fn load(path: &Path) -> Result<easc_model::Model, String> {
+    easc_model::load_path(path).map_err(|d| d.to_string().trim_end().to_string())
 }
 
-/// The paper's scenario `name`.
+/// The paper's scenario `name`, from its built-in model file.
 pub fn paper(name: &str) -> Option<AnyScenario> {
-    PAPER
-        .iter()
-        .find(|(n, _)| *n == name)
-        .map(|(_, p)| AnyScenario::D1(ScenarioConfig::paper(*p)))
+    let (n, src) = PAPER.iter().find(|(n, _)| *n == name)?;
+    let model = easc_model::load_str(src, &format!("examples/paper-{n}.yaml"))
+        .expect("the built-in paper models conform (tested)");
+    Some(model.scenario)
 }

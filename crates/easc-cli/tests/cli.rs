@@ -1,0 +1,252 @@
+//! The `easc` command as a user runs it: outputs of the paper scenarios read back from the files
+//! they write, bad input rejected with the key and location named and nothing written, and
+//! every subcommand's `--help`.
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn easc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_easc"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run easc")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("easc-cli-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn examples() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples")
+}
+
+fn figures(dir: &Path) -> serde_json::Value {
+    let s = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    serde_json::from_str::<serde_json::Value>(&s).unwrap()["figures"].clone()
+}
+
+/// Column `name` of the CSV in `dir`.
+fn column(dir: &Path, name: &str) -> Vec<f64> {
+    let text = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let i = header
+        .iter()
+        .position(|h| *h == name)
+        .unwrap_or_else(|| panic!("no column {name}"));
+    lines
+        .map(|l| l.split(',').nth(i).unwrap().parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn paper_writes_three_runs_whose_files_show_the_papers_claims() {
+    let out = tmp("paper");
+    let o = easc(&["paper", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(out.join("ideal/timeseries.csv")).unwrap();
+    let header = text.lines().next().unwrap();
+    for c in [
+        "t",
+        "sp",
+        "x",
+        "x_model",
+        "v",
+        "F",
+        "dH_budget",
+        "dH_ex",
+        "E_tank",
+        "E_kin",
+        "E_pot",
+    ] {
+        assert!(
+            header.split(',').any(|h| h == c),
+            "missing column {c} in {header}"
+        );
+    }
+    // ideal: tank ≈ 0 in the window, rises after it
+    let ideal = figures(&out.join("ideal"));
+    assert!(ideal["e_tank_max_window_J"].as_f64().unwrap().abs() < 1e-9);
+    assert!(ideal["energy_returned_after_window_J"].as_f64().unwrap() > 0.3);
+    // friction: negative for most of the window, robot lags the model
+    let fr = out.join("friction");
+    let f = figures(&fr);
+    assert!(f["fraction_negative_window"].as_f64().unwrap() > 0.8);
+    let (x, xm, w) = (
+        column(&fr, "x"),
+        column(&fr, "x_model"),
+        column(&fr, "in_window"),
+    );
+    let lag = x
+        .iter()
+        .zip(&xm)
+        .zip(&w)
+        .filter(|((x, xm), w)| **w == 1.0 && x < xm)
+        .count();
+    assert!(lag as f64 > 0.8 * w.iter().filter(|w| **w == 1.0).count() as f64);
+    // adapted: E_tank ≥ 0 in the window, goal later, less energy than without adaptation
+    let ad = out.join("adapted");
+    let a = figures(&ad);
+    let (e, w) = (column(&ad, "E_tank"), column(&ad, "in_window"));
+    assert!(e
+        .iter()
+        .zip(&w)
+        .filter(|(_, w)| **w == 1.0)
+        .all(|(e, _)| *e >= 0.0));
+    assert!(a["goal_reached_s"].as_f64().unwrap() > ideal["goal_reached_s"].as_f64().unwrap());
+    assert!(a["energy_exchanged_J"].as_f64().unwrap() < f["energy_exchanged_J"].as_f64().unwrap());
+    let _ = std::fs::remove_dir_all(out);
+}
+
+#[test]
+fn run_from_example_file_equals_paper_run() {
+    let out = tmp("example");
+    let model = examples().join("paper-friction.yaml");
+    let o = easc(&[
+        "run",
+        model.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let f = figures(&out);
+    let (_, s) = easc_core::simulate(&easc_core::ScenarioConfig::paper(
+        easc_core::PaperScenario::Friction,
+    ))
+    .unwrap();
+    assert_eq!(f["e_tank_final_J"].as_f64().unwrap(), s.e_tank_final);
+    let _ = std::fs::remove_dir_all(out);
+}
+
+/// A copy of the ideal model with one line replaced.
+fn mutated(from: &str, to: &str) -> String {
+    let src = std::fs::read_to_string(examples().join("paper-ideal.yaml")).unwrap();
+    assert!(src.contains(from), "fixture drifted: {from}");
+    src.replacen(from, to, 1)
+}
+
+#[test]
+fn bad_input_names_the_key_and_location_and_writes_nothing() {
+    let cases: Vec<(&str, String, &str)> = vec![
+        ("missing key", mutated("duration: 3 s\n", ""), "duration"),
+        (
+            "unknown key",
+            mutated("duration: 3 s\n", "duration: 3 s\nspeed: 2\n"),
+            "speed",
+        ),
+        (
+            "wrong type",
+            mutated("duration: 3 s", "duration: [3]"),
+            "duration",
+        ),
+        (
+            "negative mass",
+            mutated(
+                "params: { mass: 1 kg, damping: 1 N*s/m }\n\nconnections",
+                "params: { mass: -1 kg, damping: 1 N*s/m }\n\nconnections",
+            ),
+            "mass",
+        ),
+        (
+            "nan",
+            mutated(
+                "damping: 1 N*s/m }\n\nconnections",
+                "damping: .nan N*s/m }\n\nconnections",
+            ),
+            "damping",
+        ),
+        (
+            "zero period",
+            mutated("loop: 1 ms", "loop: 0 ms"),
+            "rates.loop",
+        ),
+        (
+            "negative period",
+            mutated("loop: 1 ms", "loop: -1 ms"),
+            "rates.loop",
+        ),
+        (
+            "wrong unit",
+            mutated("duration: 3 s", "duration: 3 kg"),
+            "duration",
+        ),
+    ];
+    for (what, src, key) in cases {
+        let dir = tmp(&what.replace(' ', "-"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("model.yaml");
+        std::fs::write(&file, &src).unwrap();
+        let out = dir.join("out");
+        let o = easc(&[
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{what}: {err}");
+        assert!(
+            err.contains(key),
+            "{what}: the error does not name `{key}`: {err}"
+        );
+        let loc = format!("{}:", file.display());
+        assert!(
+            err.lines()
+                .filter(|l| !l.is_empty())
+                .all(|l| l.starts_with(&loc)),
+            "{what}: not file:line:col: {err}"
+        );
+        assert!(err.contains("error["), "{what}: {err}");
+        assert!(!out.exists(), "{what}: wrote output despite the error");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
+
+#[test]
+fn every_subcommand_has_help() {
+    let o = easc(&["--help"]);
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    let mut subcommands = Vec::new();
+    let mut in_cmds = false;
+    for l in text.lines() {
+        if l.starts_with("Commands:") {
+            in_cmds = true;
+            continue;
+        }
+        if in_cmds {
+            if l.trim().is_empty() {
+                break;
+            }
+            subcommands.push(l.split_whitespace().next().unwrap().to_string());
+        }
+    }
+    assert!(subcommands.len() >= 3, "{text}");
+    for c in subcommands.iter().filter(|c| *c != "help") {
+        let o = easc(&[c, "--help"]);
+        assert!(o.status.success(), "{c} --help");
+        assert!(!o.stdout.is_empty());
+    }
+}
+
+#[test]
+fn bench_prints_the_figures_users_size_budgets_with() {
+    let o = easc(&[
+        "bench",
+        "ideal",
+        "--repeats",
+        "3",
+        "--ticks",
+        "2000",
+        "--batch",
+        "64",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["ns_per_tick"].as_f64().unwrap() > 0.0);
+    assert!(v["batch_scenario_ticks_per_s"].as_f64().unwrap() > 0.0);
+    let o = easc(&["bench", "ideal", "--repeats", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+}
