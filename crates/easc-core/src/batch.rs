@@ -271,21 +271,50 @@ fn run_lanes(params: &[Params], results: &mut [LaneResult], profile: Profile, ti
 fn kernel<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> [LaneResult; LANES] {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked above).
+        if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512dq")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+            && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports these features (checked above).
+            return unsafe { kernel_avx512::<MIN_JERK>(p, ticks) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports AVX2 and FMA (checked above).
             return unsafe { kernel_avx2::<MIN_JERK>(p, ticks) };
         }
     }
-    kernel_generic::<MIN_JERK>(p, ticks)
+    kernel_generic::<MIN_JERK, false>(p, ticks)
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]
+unsafe fn kernel_avx512<const MIN_JERK: bool>(
+    p: &[Params; LANES],
+    ticks: u64,
+) -> [LaneResult; LANES] {
+    kernel_generic::<MIN_JERK, true>(p, ticks)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn kernel_avx2<const MIN_JERK: bool>(
     p: &[Params; LANES],
     ticks: u64,
 ) -> [LaneResult; LANES] {
-    kernel_generic::<MIN_JERK>(p, ticks)
+    kernel_generic::<MIN_JERK, true>(p, ticks)
+}
+
+/// `a·b + c`, fused where the CPU has FMA (the fused form rounds once; results agree with the
+/// scalar path to ~1e-15 relative, tested at 1e-12 J).
+#[inline(always)]
+fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FMA {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
 }
 
 /// Symmetric saturation as compare-and-select (vectorises; `f64::clamp` asserts and does not).
@@ -311,7 +340,10 @@ macro_rules! lanes {
 
 /// The closed loop of [`System::step`](crate::System::step) for LANES scenarios, branch-free.
 #[inline(always)]
-fn kernel_generic<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> [LaneResult; LANES] {
+fn kernel_generic<const MIN_JERK: bool, const FMA: bool>(
+    p: &[Params; LANES],
+    ticks: u64,
+) -> [LaneResult; LANES] {
     let (p_decay, p_phi1, p_phi2, p_invm) = (
         lanes!(p.p_decay),
         lanes!(p.p_phi1),
@@ -363,7 +395,7 @@ fn kernel_generic<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> [Lan
             } else {
                 u
             };
-            let sp = start[l] + delta[l] * s;
+            let sp = madd::<FMA>(delta[l], s, start[l]);
             let in_window = kf <= end_phase[l];
             // estimator (eq. 3): budget of the interval that just ended, then the LC model
             let b_raw = mf_held[l] * (xm[l] - xm_prev[l]);
@@ -371,8 +403,8 @@ fn kernel_generic<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> [Lan
             xm_prev[l] = xm[l];
             let me = sp - xm[l];
             let md = (me - me_prev[l]) * inv_period[l] * started;
-            let mi = minteg[l] + period[l] * me;
-            let mu = mkp[l] * me + mki[l] * mi + mkd[l] * md;
+            let mi = madd::<FMA>(period[l], me, minteg[l]);
+            let mu = madd::<FMA>(mkp[l], me, madd::<FMA>(mki[l], mi, mkd[l] * md));
             let mf = sat(mu, mlim[l]);
             minteg[l] = if mu <= mlim[l] && mu >= -mlim[l] {
                 mi
@@ -382,8 +414,8 @@ fn kernel_generic<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> [Lan
             me_prev[l] = me;
             let macc = mf * m_invm[l];
             let vm0 = vm[l];
-            xm[l] += m_phi1[l] * vm0 + m_phi2[l] * macc;
-            vm[l] = m_decay[l] * vm0 + m_phi1[l] * macc;
+            xm[l] += madd::<FMA>(m_phi1[l], vm0, m_phi2[l] * macc);
+            vm[l] = madd::<FMA>(m_decay[l], vm0, m_phi1[l] * macc);
             mf_held[l] = mf;
             // loop controller: energy observer (eq. 4, 5), then PID
             let ex = f_held[l] * (x[l] - x_prev[l]);
@@ -399,8 +431,8 @@ fn kernel_generic<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> [Lan
             tend[l] = if in_window { t } else { tend[l] };
             let e = sp - x[l];
             let d = (e - e_prev[l]) * inv_period[l] * started;
-            let ii = integ[l] + period[l] * e;
-            let uu = kp[l] * e + ki[l] * ii + kd[l] * d;
+            let ii = madd::<FMA>(period[l], e, integ[l]);
+            let uu = madd::<FMA>(kp[l], e, madd::<FMA>(ki[l], ii, kd[l] * d));
             let f = sat(uu, lim[l]);
             integ[l] = if uu <= lim[l] && uu >= -lim[l] {
                 ii
@@ -412,8 +444,8 @@ fn kernel_generic<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> [Lan
             // plant (exact ZOH)
             let acc = f * p_invm[l];
             let v0 = v[l];
-            x[l] += p_phi1[l] * v0 + p_phi2[l] * acc;
-            v[l] = p_decay[l] * v0 + p_phi1[l] * acc;
+            x[l] += madd::<FMA>(p_phi1[l], v0, p_phi2[l] * acc);
+            v[l] = madd::<FMA>(p_decay[l], v0, p_phi1[l] * acc);
         }
     }
     let mut out = [LaneResult::default(); LANES];
