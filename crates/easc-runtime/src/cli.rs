@@ -1,0 +1,291 @@
+//! Command-line front ends (clap `Args` structs and functions) for the lead's `easc` command:
+//!
+//! | command                                   | Args             | function            |
+//! |-------------------------------------------|------------------|---------------------|
+//! | `easc run --realtime <model> [...]`       | [`RealtimeArgs`] | [`realtime`] / [`run_realtime_any`] |
+//! | `easc run <model> --record run.mcap`      | —                | [`record_simulation_any`] |
+//! | `easc log summary <file.mcap> [--json]`   | [`LogArgs`]      | [`log`] ([`log_summary`]) |
+//! | `easc log export <file.mcap> --csv <out>` | [`LogArgs`]      | [`log`] ([`log_export`]) |
+//! | `easc replay <file.mcap> [--json]`        | [`ReplayArgs`]   | [`replay`]          |
+//!
+//! Exit codes: 0 success; 1 the run/replay worked but found a problem (watchdog tripped,
+//! records dropped, replay not bit-exact); 2 bad input (settings, file).
+
+use crate::error::{Result, RuntimeError};
+use crate::executor::{run_scenario, ExecutorConfig, RunReport, SafeBehaviour};
+use crate::record::export::{render_summary, summary_json, write_csv};
+use crate::record::read_recording;
+use crate::rt::RtSettings;
+use clap::{Args, Subcommand, ValueEnum};
+use easc_core::AnyScenario;
+use std::path::{Path, PathBuf};
+
+/// Safe behaviour after a watchdog trip.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SafeArg {
+    /// Damp the robot to rest with the controller's derivative gain.
+    Brake,
+    /// Hold the position measured at the trip.
+    HoldPosition,
+}
+
+/// Options of `easc run --realtime` (the scenario/model itself is loaded by the caller).
+#[derive(Debug, Clone, Args)]
+pub struct RealtimeArgs {
+    /// Loop-controller rate [Hz] (e.g. 1000 or 10000).
+    #[arg(long, default_value_t = 1000.0)]
+    pub loop_hz: f64,
+    /// Sequence-controller period in loop ticks (10 at 1 kHz = a 100 Hz EaSC).
+    #[arg(long, default_value_t = 10)]
+    pub divider: u32,
+    /// Run length [s] (default: the scenario's duration).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Write an MCAP recording.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Watchdog timeout [ms]: longest time without setpoints before the safe behaviour.
+    #[arg(long, default_value_t = 50.0)]
+    pub watchdog_ms: f64,
+    /// Safe behaviour after a watchdog trip.
+    #[arg(long, value_enum, default_value_t = SafeArg::Brake)]
+    pub safe: SafeArg,
+    /// SCHED_FIFO priority of the loop thread (1-99; the sequence thread gets one less).
+    #[arg(long)]
+    pub fifo: Option<i32>,
+    /// Lock memory (mlockall).
+    #[arg(long)]
+    pub mlockall: bool,
+    /// Pin the loop thread to this CPU.
+    #[arg(long)]
+    pub loop_cpu: Option<usize>,
+    /// Pin the sequence thread to this CPU.
+    #[arg(long)]
+    pub sequence_cpu: Option<usize>,
+    /// Capacity of the recording queue [records].
+    #[arg(long, default_value_t = 1 << 15)]
+    pub record_queue: usize,
+    /// Simulated-plant sub-steps per loop period.
+    #[arg(long, default_value_t = 10)]
+    pub substeps: u32,
+    /// Print the report as JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl RealtimeArgs {
+    /// The executor settings these options describe, for a scenario lasting `default_duration`.
+    pub fn executor_config(&self, default_duration: f64) -> Result<ExecutorConfig> {
+        if !(self.loop_hz.is_finite() && self.loop_hz >= 1.0 && self.loop_hz <= 100_000.0) {
+            return Err(RuntimeError::InvalidSetting {
+                name: "--loop-hz",
+                value: format!("{}", self.loop_hz),
+                expected: "a rate in [1, 100000] Hz",
+            });
+        }
+        let period_ns = (1e9 / self.loop_hz).round() as u64;
+        if !(self.watchdog_ms.is_finite() && self.watchdog_ms > 0.0) {
+            return Err(RuntimeError::InvalidSetting {
+                name: "--watchdog-ms",
+                value: format!("{}", self.watchdog_ms),
+                expected: "a finite timeout > 0 [ms]",
+            });
+        }
+        Ok(ExecutorConfig {
+            loop_period_ns: period_ns,
+            divider: self.divider,
+            duration_s: self.duration.unwrap_or(default_duration),
+            watchdog_timeout_ns: (self.watchdog_ms * 1e6) as u64,
+            safe_behaviour: match self.safe {
+                SafeArg::Brake => SafeBehaviour::Brake,
+                SafeArg::HoldPosition => SafeBehaviour::HoldPosition,
+            },
+            rt: RtSettings {
+                fifo_priority: self.fifo,
+                mlockall: self.mlockall,
+                loop_cpu: self.loop_cpu,
+                sequence_cpu: self.sequence_cpu,
+            },
+            record: self.record.clone(),
+            record_queue: self.record_queue,
+            plant_substeps: self.substeps,
+            ..ExecutorConfig::default()
+        })
+    }
+}
+
+/// Run a scenario of any dimension in real time against its simulated plant.
+pub fn run_realtime_any(scenario: &AnyScenario, args: &RealtimeArgs) -> Result<RunReport> {
+    easc_core::with_scenario!(scenario, cfg => {
+        let ex = args.executor_config(cfg.duration)?;
+        run_scenario(cfg, &ex).map(|(r, _)| r)
+    })
+}
+
+fn fail(e: &RuntimeError) -> i32 {
+    eprintln!("easc: error [{}]: {e}", e.kind());
+    match e {
+        RuntimeError::Hardware { .. } | RuntimeError::Control { .. } => 1,
+        _ => 2,
+    }
+}
+
+/// `easc run --realtime`: run, print the report (text or JSON) on stdout, warnings on stderr.
+/// Exit code 0, or 1 if the watchdog tripped or records were dropped, 2 on bad input.
+pub fn realtime(scenario: &AnyScenario, args: &RealtimeArgs) -> i32 {
+    match run_realtime_any(scenario, args) {
+        Ok(r) => {
+            for (k, v) in r.rt.lines() {
+                if matches!(v, crate::rt::Applied::Refused(_)) {
+                    eprintln!("easc: warning: {k}: {v}");
+                }
+            }
+            if r.counters.records_dropped > 0 {
+                eprintln!(
+                    "easc: warning: recording queue full: {} records dropped (the recording is incomplete)",
+                    r.counters.records_dropped
+                );
+            }
+            if args.json {
+                println!("{}", serde_json::to_string_pretty(&r.to_json()).expect("json"));
+            } else {
+                print!("{}", r.render());
+            }
+            if r.counters.watchdog_tick.is_some() || r.counters.records_dropped > 0 {
+                1
+            } else {
+                0
+            }
+        }
+        Err(e) => fail(&e),
+    }
+}
+
+/// `easc run <model> --record <file>` (no `--realtime`): simulate and record. Returns the
+/// simulation summary and the messages written.
+pub fn record_simulation_any(
+    scenario: &AnyScenario,
+    path: &Path,
+) -> Result<(easc_core::Summary, u64)> {
+    easc_core::with_scenario!(scenario, cfg => {
+        crate::simulation::record_simulation(cfg, path).map(|(_, s, n)| (s, n))
+    })
+}
+
+/// `easc log ...`.
+#[derive(Debug, Clone, Args)]
+pub struct LogArgs {
+    /// What to do with the recording.
+    #[command(subcommand)]
+    pub command: LogCommand,
+}
+
+/// Sub-commands of `easc log`.
+#[derive(Debug, Clone, Subcommand)]
+pub enum LogCommand {
+    /// Summarise a recording: run info, topics, energy, timing, events.
+    Summary(LogSummaryArgs),
+    /// Export a recording's per-tick data as CSV.
+    Export(LogExportArgs),
+}
+
+/// `easc log summary <file.mcap>`.
+#[derive(Debug, Clone, Args)]
+pub struct LogSummaryArgs {
+    /// The MCAP recording.
+    pub file: PathBuf,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `easc log export <file.mcap> --csv <out>`.
+#[derive(Debug, Clone, Args)]
+pub struct LogExportArgs {
+    /// The MCAP recording.
+    pub file: PathBuf,
+    /// Output CSV file (default: the recording's name with `.csv`).
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+}
+
+/// `easc replay <file.mcap>`.
+#[derive(Debug, Clone, Args)]
+pub struct ReplayArgs {
+    /// The MCAP recording.
+    pub file: PathBuf,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Dispatch `easc log`.
+pub fn log(args: &LogArgs) -> i32 {
+    match &args.command {
+        LogCommand::Summary(a) => log_summary(a),
+        LogCommand::Export(a) => log_export(a),
+    }
+}
+
+/// `easc log summary`: exit 0, or 2 if the file is not a readable easc recording.
+pub fn log_summary(args: &LogSummaryArgs) -> i32 {
+    match read_recording(&args.file) {
+        Ok(rec) => {
+            let v = summary_json(&rec);
+            if args.json {
+                println!("{}", serde_json::to_string_pretty(&v).expect("json"));
+            } else {
+                print!("{}", render_summary(&args.file, &v));
+            }
+            0
+        }
+        Err(e) => fail(&e),
+    }
+}
+
+/// `easc log export --csv`: exit 0, or 2 on a bad file.
+pub fn log_export(args: &LogExportArgs) -> i32 {
+    let out = args
+        .csv
+        .clone()
+        .unwrap_or_else(|| args.file.with_extension("csv"));
+    match read_recording(&args.file).and_then(|rec| write_csv(&rec, &out)) {
+        Ok(n) => {
+            println!("wrote {} ({n} rows)", out.display());
+            0
+        }
+        Err(e) => fail(&e),
+    }
+}
+
+/// `easc replay`: exit 0 if E_tank and ΔH_ex are reproduced bit for bit, 1 if not, 2 on a bad
+/// file.
+pub fn replay(args: &ReplayArgs) -> i32 {
+    match crate::replay::replay(&args.file) {
+        Ok(r) => {
+            if args.json {
+                println!("{}", serde_json::to_string_pretty(&r.to_json()).expect("json"));
+            } else {
+                println!(
+                    "replayed {} ticks of {}: E_tank bit-exact on {} ticks, ΔH_ex on {}; final E_tank recorded {} J, replayed {} J{}",
+                    r.ticks,
+                    args.file.display(),
+                    r.e_tank_matches,
+                    r.dh_ex_matches,
+                    r.e_tank_recorded,
+                    r.e_tank_replayed,
+                    match r.first_mismatch {
+                        None => " — EXACT".to_string(),
+                        Some((k, a, b)) => format!(" — first mismatch at tick {k}: {a} vs {b}"),
+                    }
+                );
+            }
+            if r.exact() {
+                0
+            } else {
+                1
+            }
+        }
+        Err(e) => fail(&e),
+    }
+}

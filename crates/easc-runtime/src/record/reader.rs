@@ -1,0 +1,363 @@
+use super::cdr::{CdrError, CdrReader};
+use super::topics;
+use crate::error::{Result, RuntimeError};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// One loop tick read back from a recording (vectors have `dof` entries).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TickRow {
+    /// Loop tick index.
+    pub tick: u64,
+    /// Nominal time [s].
+    pub t: f64,
+    /// Feedback sample time [s since start].
+    pub feedback_stamp: f64,
+    /// Feedback (position) [m].
+    pub feedback: Vec<f64>,
+    /// Steering write time [s since start].
+    pub steering_stamp: f64,
+    /// Steering (force) [N].
+    pub steering: Vec<f64>,
+    /// Setpoint [m].
+    pub setpoint: Vec<f64>,
+    /// Setpoint velocity [m/s].
+    pub setpoint_velocity: Vec<f64>,
+    /// Estimator model position [m].
+    pub x_model: Vec<f64>,
+    /// Time-scaling rate.
+    pub rate: f64,
+    /// Nominal plan time [s].
+    pub tau: f64,
+    /// Budget window open.
+    pub in_window: bool,
+    /// Setpoint delivered for exactly this tick.
+    pub fresh: bool,
+    /// ΔH_budget credited [J].
+    pub dh_budget: f64,
+    /// ΔH_ex [J].
+    pub dh_ex: f64,
+    /// E_tank [J].
+    pub e_tank: f64,
+    /// E_kin [J].
+    pub e_kin: f64,
+    /// E_pot [J].
+    pub e_pot: f64,
+    /// Wake-up latency [ns].
+    pub wake_latency_ns: i64,
+    /// Compute time [ns].
+    pub compute_ns: i64,
+    /// Releases skipped before this tick.
+    pub skipped_before: u64,
+    /// Deadline missed.
+    pub deadline_missed: bool,
+    /// Safe behaviour active.
+    pub safe_mode: bool,
+}
+
+/// A recording read back.
+#[derive(Debug, Clone, Default)]
+pub struct Recording {
+    /// `/easc/run_info` as JSON.
+    pub info: serde_json::Value,
+    /// Degrees of freedom.
+    pub dof: usize,
+    /// Initial tank level [J] (exact bits).
+    pub tank_initial: f64,
+    /// Feedback before the first tick (exact bits).
+    pub initial_feedback: Vec<f64>,
+    /// Loop ticks in recording order.
+    pub rows: Vec<TickRow>,
+    /// Sequence-layer timing rows: (tick, wake latency ns, compute ns, skipped, missed).
+    pub sequence: Vec<(u64, i64, i64, u64, bool)>,
+    /// `/easc/events` messages.
+    pub events: Vec<serde_json::Value>,
+    /// `/easc/stats`, if the run finished.
+    pub stats: Option<serde_json::Value>,
+    /// Per topic: (messages, schema name, schema encoding, message encoding).
+    pub topics: BTreeMap<String, (u64, String, String, String)>,
+    /// First and last log time [ns].
+    pub time_range: Option<(u64, u64)>,
+    /// MCAP profile and library of the writer.
+    pub library: String,
+}
+
+#[derive(Default)]
+struct Partial {
+    tick: Option<u64>,
+    t: f64,
+    have: u16,
+    row: TickRow,
+}
+
+const PER_TICK_ALL: u16 = (1 << 9) - 1;
+
+fn expect_schema(
+    path: &Path,
+    ch: &mcap::Channel<'_>,
+    name: &str,
+    encoding: &str,
+) -> Result<()> {
+    let s = ch.schema.as_ref().ok_or_else(|| {
+        RuntimeError::malformed(path, format!("topic {}: no schema (expected {name})", ch.topic))
+    })?;
+    if s.name != name || s.encoding != encoding || ch.message_encoding != "cdr" {
+        return Err(RuntimeError::malformed(
+            path,
+            format!(
+                "topic {}: expected schema {name} ({encoding}, cdr), found {} ({}, {})",
+                ch.topic, s.name, s.encoding, ch.message_encoding
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn json_u64s(path: &Path, v: &serde_json::Value, key: &str) -> Result<Vec<u64>> {
+    v.get(key)
+        .and_then(|a| a.as_array())
+        .and_then(|a| a.iter().map(|x| x.as_u64()).collect::<Option<Vec<_>>>())
+        .ok_or_else(|| {
+            RuntimeError::malformed(
+                path,
+                format!("{}: `{key}` missing or not an array of integers", topics::RUN_INFO),
+            )
+        })
+}
+
+/// Read an easc MCAP recording. Rejects files that are not MCAP, lack `/easc/run_info`, carry
+/// per-tick messages whose layout does not match the schema, or whose per-tick topics disagree
+/// (each loop tick must have all nine per-tick messages).
+pub fn read_recording(path: &Path) -> Result<Recording> {
+    let bytes = std::fs::read(path).map_err(|e| RuntimeError::io("read recording", path, e))?;
+    let stream = mcap::MessageStream::new(&bytes)
+        .map_err(|e| RuntimeError::malformed(path, format!("not an MCAP file: {e}")))?;
+    let mut rec = Recording::default();
+    if let Ok(Some(h)) = mcap::read::LinearReader::new(&bytes).map(|mut r| {
+        r.next().and_then(|x| x.ok()).and_then(|x| match x {
+            mcap::records::Record::Header(h) => Some(h),
+            _ => None,
+        })
+    }) {
+        rec.library = h.library;
+    }
+    let mut parts: Vec<Partial> = Vec::new();
+    let mut dof: Option<usize> = None;
+    let cdr = |topic: &str, e: CdrError| RuntimeError::malformed(path, format!("topic {topic}: {e:?}"));
+    for m in stream {
+        let m = m.map_err(|e| RuntimeError::malformed(path, format!("corrupt MCAP: {e}")))?;
+        let topic = m.channel.topic.as_str();
+        let schema = m.channel.schema.as_ref();
+        let entry = rec.topics.entry(topic.to_string()).or_insert_with(|| {
+            (
+                0,
+                schema.map(|s| s.name.clone()).unwrap_or_default(),
+                schema.map(|s| s.encoding.clone()).unwrap_or_default(),
+                m.channel.message_encoding.clone(),
+            )
+        });
+        entry.0 += 1;
+        rec.time_range = Some(match rec.time_range {
+            None => (m.log_time, m.log_time),
+            Some((a, b)) => (a.min(m.log_time), b.max(m.log_time)),
+        });
+        let json = |what: &str| -> Result<serde_json::Value> {
+            serde_json::from_slice(&m.data)
+                .map_err(|e| RuntimeError::malformed(path, format!("topic {what}: bad JSON: {e}")))
+        };
+        let per_tick = topics::PER_TICK.iter().position(|t| *t == topic);
+        match topic {
+            topics::RUN_INFO => {
+                let v = json(topic)?;
+                if v.get("format").and_then(|f| f.as_str()) != Some("easc-recording") {
+                    return Err(RuntimeError::malformed(
+                        path,
+                        format!("{topic}: `format` is not \"easc-recording\""),
+                    ));
+                }
+                let ver = v.get("version").and_then(|x| x.as_u64());
+                if ver != Some(super::FORMAT_VERSION) {
+                    return Err(RuntimeError::malformed(
+                        path,
+                        format!(
+                            "{topic}: expected version {}, found {ver:?}",
+                            super::FORMAT_VERSION
+                        ),
+                    ));
+                }
+                let n = v.get("dof").and_then(|x| x.as_u64()).filter(|n| (1..=64).contains(n));
+                let n = n.ok_or_else(|| {
+                    RuntimeError::malformed(path, format!("{topic}: `dof` missing or not in 1..=64"))
+                })? as usize;
+                let tb = v.get("tank_initial_bits").and_then(|x| x.as_u64()).ok_or_else(|| {
+                    RuntimeError::malformed(path, format!("{topic}: `tank_initial_bits` missing"))
+                })?;
+                let fb = json_u64s(path, &v, "initial_feedback_bits")?;
+                if fb.len() != n {
+                    return Err(RuntimeError::malformed(
+                        path,
+                        format!(
+                            "{topic}: initial_feedback_bits has {} entries, expected dof = {n}",
+                            fb.len()
+                        ),
+                    ));
+                }
+                rec.tank_initial = f64::from_bits(tb);
+                rec.initial_feedback = fb.into_iter().map(f64::from_bits).collect();
+                rec.dof = n;
+                rec.info = v;
+                dof = Some(n);
+            }
+            topics::EVENTS => rec.events.push(json(topic)?),
+            topics::STATS => rec.stats = Some(json(topic)?),
+            topics::TIMING_SEQUENCE => {
+                expect_schema(path, &m.channel, "easc_msgs/msg/Timing", "ros2msg")?;
+                let mut r = CdrReader::new(&m.data).map_err(|e| cdr(topic, e))?;
+                let row = (|| -> Result<_, CdrError> {
+                    let tick = r.u64("tick")?;
+                    let _t = r.f64("t")?;
+                    let w = r.i64("wake_latency_ns")?;
+                    let c = r.i64("compute_ns")?;
+                    let s = r.u64("skipped_before")?;
+                    let d = r.bool("deadline_missed")?;
+                    let _ = r.bool("safe_mode")?;
+                    r.finish("Timing")?;
+                    Ok((tick, w, c, s, d))
+                })()
+                .map_err(|e| cdr(topic, e))?;
+                rec.sequence.push(row);
+            }
+            _ if per_tick.is_some() => {
+                let which = per_tick.unwrap();
+                let n = dof.ok_or_else(|| {
+                    RuntimeError::malformed(
+                        path,
+                        format!("{topic} before {}: dimension unknown", topics::RUN_INFO),
+                    )
+                })?;
+                let idx = m.sequence as usize;
+                if idx > parts.len() + 1_000_000 {
+                    return Err(RuntimeError::malformed(
+                        path,
+                        format!("{topic}: sequence {idx} far beyond the {} ticks seen", parts.len()),
+                    ));
+                }
+                if parts.len() <= idx {
+                    parts.resize_with(idx + 1, Partial::default);
+                }
+                let p = &mut parts[idx];
+                if p.have & (1 << which) != 0 {
+                    return Err(RuntimeError::malformed(
+                        path,
+                        format!("{topic}: two messages with sequence {idx}"),
+                    ));
+                }
+                let sname = match which {
+                    0 => "easc_msgs/msg/Setpoint",
+                    1 | 2 => "easc_msgs/msg/PortSignal",
+                    8 => "easc_msgs/msg/Timing",
+                    _ => "easc_msgs/msg/Scalar",
+                };
+                expect_schema(path, &m.channel, sname, "ros2msg")?;
+                let mut r = CdrReader::new(&m.data).map_err(|e| cdr(topic, e))?;
+                let row = &mut p.row;
+                let (tick, t) = (|| -> Result<_, CdrError> {
+                    let tick = r.u64("tick")?;
+                    let t = r.f64("t")?;
+                    match which {
+                        0 => {
+                            row.setpoint = r.f64s(n, "position")?;
+                            row.setpoint_velocity = r.f64s(n, "velocity")?;
+                            row.x_model = r.f64s(n, "x_model")?;
+                            row.rate = r.f64("rate")?;
+                            row.tau = r.f64("tau")?;
+                            row.in_window = r.bool("in_window")?;
+                            row.fresh = r.bool("fresh")?;
+                        }
+                        1 => {
+                            row.steering_stamp = r.f64("stamp")?;
+                            row.steering = r.f64s(n, "value")?;
+                        }
+                        2 => {
+                            row.feedback_stamp = r.f64("stamp")?;
+                            row.feedback = r.f64s(n, "value")?;
+                        }
+                        3 => row.dh_budget = r.f64("value")?,
+                        4 => row.dh_ex = r.f64("value")?,
+                        5 => row.e_tank = r.f64("value")?,
+                        6 => row.e_kin = r.f64("value")?,
+                        7 => row.e_pot = r.f64("value")?,
+                        _ => {
+                            row.wake_latency_ns = r.i64("wake_latency_ns")?;
+                            row.compute_ns = r.i64("compute_ns")?;
+                            row.skipped_before = r.u64("skipped_before")?;
+                            row.deadline_missed = r.bool("deadline_missed")?;
+                            row.safe_mode = r.bool("safe_mode")?;
+                        }
+                    }
+                    r.finish(sname)?;
+                    Ok((tick, t))
+                })()
+                .map_err(|e| cdr(topic, e))?;
+                match p.tick {
+                    None => {
+                        p.tick = Some(tick);
+                        p.t = t;
+                    }
+                    Some(k) if k != tick || p.t.to_bits() != t.to_bits() => {
+                        return Err(RuntimeError::malformed(
+                            path,
+                            format!(
+                                "{topic}: sequence {idx} is tick {tick} (t = {t}), other topics say tick {k} (t = {})",
+                                p.t
+                            ),
+                        ))
+                    }
+                    Some(_) => {}
+                }
+                p.have |= 1 << which;
+            }
+            _ => {} // unknown topics are allowed (a user may add their own)
+        }
+    }
+    if dof.is_none() {
+        return Err(RuntimeError::malformed(
+            path,
+            format!("no {} message: not an easc recording", topics::RUN_INFO),
+        ));
+    }
+    rec.rows.reserve(parts.len());
+    for (i, p) in parts.into_iter().enumerate() {
+        if p.have != PER_TICK_ALL {
+            let missing: Vec<&str> = (0..9)
+                .filter(|b| p.have & (1 << b) == 0)
+                .map(|b| topics::PER_TICK[b])
+                .collect();
+            return Err(RuntimeError::malformed(
+                path,
+                format!("loop tick #{i} lacks messages on {}", missing.join(", ")),
+            ));
+        }
+        let mut row = p.row;
+        row.tick = p.tick.unwrap_or(0);
+        row.t = p.t;
+        rec.rows.push(row);
+    }
+    Ok(rec)
+}
+
+impl Recording {
+    /// Check that consecutive recorded ticks account for every release:
+    /// `tick[i] = tick[i−1] + 1 + skipped_before[i]`. Returns the first row index that breaks it
+    /// (records lost from the recording, or a tick skipped silently).
+    pub fn first_unaccounted_gap(&self) -> Option<usize> {
+        let mut expect = self.rows.first().map(|r| r.tick.saturating_sub(r.skipped_before))?;
+        for (i, r) in self.rows.iter().enumerate() {
+            if r.tick != expect + r.skipped_before {
+                return Some(i);
+            }
+            expect = r.tick + 1;
+        }
+        None
+    }
+}

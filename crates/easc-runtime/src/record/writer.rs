@@ -1,0 +1,257 @@
+use super::cdr::CdrWriter;
+use super::{topics, EventRecord, LoopRecord, RunInfo, SequenceRecord};
+use crate::error::{Result, RuntimeError};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+/// ros2msg schema texts for `N` degrees of freedom.
+pub(crate) fn ros2_schemas(n: usize) -> [(&'static str, String); 4] {
+    [
+        (
+            "easc_msgs/msg/Setpoint",
+            format!(
+                "# Setpoint used by the loop controller at one loop tick\nuint64 tick\nfloat64 t\nfloat64[{n}] position\nfloat64[{n}] velocity\nfloat64[{n}] x_model\nfloat64 rate\nfloat64 tau\nbool in_window\nbool fresh\n"
+            ),
+        ),
+        (
+            "easc_msgs/msg/PortSignal",
+            format!(
+                "# One signal of a power port at one loop tick; stamp = when sampled/applied [s since start]\nuint64 tick\nfloat64 t\nfloat64 stamp\nfloat64[{n}] value\n"
+            ),
+        ),
+        (
+            "easc_msgs/msg/Scalar",
+            "# One energy quantity at one loop tick [J]\nuint64 tick\nfloat64 t\nfloat64 value\n".into(),
+        ),
+        (
+            "easc_msgs/msg/Timing",
+            "# Timing of one tick of a layer\nuint64 tick\nfloat64 t\nint64 wake_latency_ns\nint64 compute_ns\nuint64 skipped_before\nbool deadline_missed\nbool safe_mode\n".into(),
+        ),
+    ]
+}
+
+const EVENT_SCHEMA: &str = r#"{"type":"object","title":"easc event","properties":{"tick":{"type":"integer"},"t":{"type":"number","description":"s since start"},"layer":{"type":"string","enum":["loop","sequence"]},"kind":{"type":"string","enum":["deadline_miss","ticks_skipped","watchdog","tank_below_zero","tank_recovered","setpoint_starved","sequence_backpressure"]},"value":{"type":"number"}},"required":["tick","t","layer","kind","value"]}"#;
+const RUN_INFO_SCHEMA: &str = r#"{"type":"object","title":"easc run info","properties":{"format":{"type":"string"},"version":{"type":"integer"},"scenario":{"type":"string"},"dof":{"type":"integer"},"mode":{"type":"string"},"loop_period_s":{"type":"number"},"sequence_divider":{"type":"integer"},"tank_initial_J":{"type":"number"},"initial_feedback":{"type":"array","items":{"type":"number"}}},"required":["format","version","dof","loop_period_s","tank_initial_bits","initial_feedback_bits"]}"#;
+const STATS_SCHEMA: &str = r#"{"type":"object","title":"easc run statistics","properties":{"loop":{"type":"object"},"sequence":{"type":"object"},"records_dropped":{"type":"integer"},"budget_sent_J":{"type":"number"},"budget_credited_J":{"type":"number"}}}"#;
+
+struct Channels {
+    setpoints: u16,
+    steering: u16,
+    feedback: u16,
+    scalars: [u16; 5],
+    timing_loop: u16,
+    timing_seq: u16,
+    events: u16,
+    stats: u16,
+}
+
+/// Writes easc records to an MCAP file (zstd-compressed chunks). Used off the real-time
+/// threads: by the executor's recorder thread, and directly by the simulation path.
+pub struct McapSink<const N: usize> {
+    w: mcap::Writer<BufWriter<File>>,
+    ch: Channels,
+    buf: Vec<u8>,
+    start_unix_ns: u64,
+    loop_seq: u32,
+    seq_seq: u32,
+    event_seq: u32,
+    written: u64,
+    path: PathBuf,
+}
+
+fn meta(pairs: &[(&str, &str)]) -> BTreeMap<String, String> {
+    pairs
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect()
+}
+
+impl<const N: usize> McapSink<N> {
+    /// Create the file, register schemas and channels, write `/easc/run_info`.
+    pub fn create(path: &Path, info: &RunInfo) -> Result<Self> {
+        if info.dof != N {
+            return Err(RuntimeError::InvalidSetting {
+                name: "run_info.dof",
+                value: info.dof.to_string(),
+                expected: "the recorder's dimension",
+            });
+        }
+        let file = File::create(path).map_err(|e| RuntimeError::io("create recording", path, e))?;
+        let mk = |e: mcap::McapError| RuntimeError::io("write recording", path, e);
+        let mut w = mcap::WriteOptions::new()
+            .profile("")
+            .library(concat!("easc-runtime ", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::with_capacity(1 << 20, file))
+            .map_err(mk)?;
+        let schemas = ros2_schemas(N);
+        let mut ids = [0u16; 4];
+        for (i, (name, text)) in schemas.iter().enumerate() {
+            ids[i] = w.add_schema(name, "ros2msg", text.as_bytes()).map_err(mk)?;
+        }
+        let [sp, port, scalar, timing] = ids;
+        let ev = w
+            .add_schema("easc.Event", "jsonschema", EVENT_SCHEMA.as_bytes())
+            .map_err(mk)?;
+        let ri = w
+            .add_schema("easc.RunInfo", "jsonschema", RUN_INFO_SCHEMA.as_bytes())
+            .map_err(mk)?;
+        let st = w
+            .add_schema("easc.Stats", "jsonschema", STATS_SCHEMA.as_bytes())
+            .map_err(mk)?;
+        let cdr = "cdr";
+        let mut add = |schema: u16, topic: &str, enc: &str, m: &[(&str, &str)]| {
+            w.add_channel(schema, topic, enc, &meta(m)).map_err(mk)
+        };
+        let run_info = add(ri, topics::RUN_INFO, "json", &[])?;
+        let ch = Channels {
+            setpoints: add(sp, topics::SETPOINTS, cdr, &[("unit", "m")])?,
+            steering: add(port, topics::STEERING, cdr, &[("quantity", "force"), ("unit", "N")])?,
+            feedback: add(
+                port,
+                topics::FEEDBACK,
+                cdr,
+                &[("quantity", "position"), ("unit", "m")],
+            )?,
+            scalars: [
+                add(scalar, topics::DH_BUDGET, cdr, &[("unit", "J")])?,
+                add(scalar, topics::DH_EX, cdr, &[("unit", "J")])?,
+                add(scalar, topics::E_TANK, cdr, &[("unit", "J")])?,
+                add(scalar, topics::E_KIN, cdr, &[("unit", "J")])?,
+                add(scalar, topics::E_POT, cdr, &[("unit", "J")])?,
+            ],
+            timing_loop: add(timing, topics::TIMING_LOOP, cdr, &[("unit", "ns")])?,
+            timing_seq: add(timing, topics::TIMING_SEQUENCE, cdr, &[("unit", "ns")])?,
+            events: add(ev, topics::EVENTS, "json", &[])?,
+            stats: add(st, topics::STATS, "json", &[])?,
+        };
+        let mut s = Self {
+            w,
+            ch,
+            buf: Vec::with_capacity(256),
+            start_unix_ns: info.start_unix_ns,
+            loop_seq: 0,
+            seq_seq: 0,
+            event_seq: 0,
+            written: 0,
+            path: path.to_path_buf(),
+        };
+        let data = serde_json::to_vec(&info.to_json()).expect("json");
+        s.put(run_info, 0, 0, &data)?;
+        Ok(s)
+    }
+
+    fn put(&mut self, channel_id: u16, sequence: u32, rel_ns: u64, data: &[u8]) -> Result<()> {
+        let t = self.start_unix_ns + rel_ns;
+        self.w
+            .write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id,
+                    sequence,
+                    log_time: t,
+                    publish_time: t,
+                },
+                data,
+            )
+            .map_err(|e| RuntimeError::io("write recording", &self.path, e))?;
+        self.written += 1;
+        Ok(())
+    }
+
+    fn put_buf(&mut self, channel_id: u16, sequence: u32, rel_ns: u64) -> Result<()> {
+        let data = core::mem::take(&mut self.buf);
+        let r = self.put(channel_id, sequence, rel_ns, &data);
+        self.buf = data;
+        r
+    }
+
+    /// Write one loop tick: setpoints, steering, feedback, the five energy scalars and the loop
+    /// timing (nine messages, all with the same MCAP sequence number = index of the tick in the
+    /// run).
+    pub fn write_loop(&mut self, r: &LoopRecord<N>) -> Result<()> {
+        let seq = self.loop_seq;
+        let at = r.feedback_stamp_ns;
+        CdrWriter::new(&mut self.buf)
+            .u64(r.tick)
+            .f64(r.t)
+            .f64s(&r.setpoint)
+            .f64s(&r.setpoint_velocity)
+            .f64s(&r.x_model)
+            .f64(r.rate)
+            .f64(r.tau)
+            .bool(r.in_window)
+            .bool(r.fresh);
+        self.put_buf(self.ch.setpoints, seq, at)?;
+        CdrWriter::new(&mut self.buf)
+            .u64(r.tick)
+            .f64(r.t)
+            .f64(r.steering_stamp_ns as f64 * 1e-9)
+            .f64s(&r.steering);
+        self.put_buf(self.ch.steering, seq, r.steering_stamp_ns)?;
+        CdrWriter::new(&mut self.buf)
+            .u64(r.tick)
+            .f64(r.t)
+            .f64(r.feedback_stamp_ns as f64 * 1e-9)
+            .f64s(&r.feedback);
+        self.put_buf(self.ch.feedback, seq, at)?;
+        let values = [r.dh_budget, r.dh_ex, r.e_tank, r.e_kin, r.e_pot];
+        for (i, v) in values.iter().enumerate() {
+            CdrWriter::new(&mut self.buf).u64(r.tick).f64(r.t).f64(*v);
+            self.put_buf(self.ch.scalars[i], seq, at)?;
+        }
+        CdrWriter::new(&mut self.buf)
+            .u64(r.tick)
+            .f64(r.t)
+            .i64(r.wake_latency_ns)
+            .i64(r.compute_ns)
+            .u64(r.skipped_before)
+            .bool(r.deadline_missed)
+            .bool(r.safe_mode);
+        self.put_buf(self.ch.timing_loop, seq, at)?;
+        self.loop_seq = self.loop_seq.wrapping_add(1);
+        Ok(())
+    }
+
+    /// Write one sequence tick's timing.
+    pub fn write_sequence(&mut self, r: &SequenceRecord) -> Result<()> {
+        let seq = self.seq_seq;
+        CdrWriter::new(&mut self.buf)
+            .u64(r.tick)
+            .f64(r.release_ns as f64 * 1e-9)
+            .i64(r.wake_latency_ns)
+            .i64(r.compute_ns)
+            .u64(r.skipped_before)
+            .bool(r.deadline_missed)
+            .bool(false);
+        self.put_buf(self.ch.timing_seq, seq, r.release_ns)?;
+        self.seq_seq = self.seq_seq.wrapping_add(1);
+        Ok(())
+    }
+
+    /// Write one event.
+    pub fn write_event(&mut self, e: &EventRecord) -> Result<()> {
+        let seq = self.event_seq;
+        let v = serde_json::json!({
+            "tick": e.tick,
+            "t": e.t_ns as f64 * 1e-9,
+            "layer": e.layer.name(),
+            "kind": e.kind.name(),
+            "value": if e.value.is_finite() { e.value } else { 0.0 },
+        });
+        let data = serde_json::to_vec(&v).expect("json");
+        self.put(self.ch.events, seq, e.t_ns, &data)?;
+        self.event_seq = self.event_seq.wrapping_add(1);
+        Ok(())
+    }
+
+    /// Write `/easc/stats`, finish the file (summary and indexes). Returns messages written.
+    pub fn finish(mut self, stats: &serde_json::Value, end_rel_ns: u64) -> Result<u64> {
+        let data = serde_json::to_vec(stats).expect("json");
+        self.put(self.ch.stats, 0, end_rel_ns, &data)?;
+        self.w
+            .finish()
+            .map_err(|e| RuntimeError::io("finish recording", &self.path, e))?;
+        Ok(self.written)
+    }
+}

@@ -1,0 +1,111 @@
+//! Replay: feed a recording's feedback, steering and credited budgets through a fresh
+//! [`EnergyObserver`] and compare its E_tank (and ΔH_ex) with the recorded values bit for bit.
+
+use crate::error::{Result, RuntimeError};
+use crate::record::{read_recording, Recording};
+use easc_core::energy::{EnergyObserver, EnergyTank};
+use easc_core::ports::{Force, ForcePosition, Position};
+use std::path::Path;
+
+/// The outcome of a replay.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayReport {
+    /// Loop ticks replayed.
+    pub ticks: u64,
+    /// Ticks whose replayed E_tank has the same bits as the recorded one.
+    pub e_tank_matches: u64,
+    /// Ticks whose replayed ΔH_ex has the same bits as the recorded one.
+    pub dh_ex_matches: u64,
+    /// First tick that differs: (tick, recorded E_tank, replayed E_tank).
+    pub first_mismatch: Option<(u64, f64, f64)>,
+    /// Recorded final E_tank [J].
+    pub e_tank_recorded: f64,
+    /// Replayed final E_tank [J].
+    pub e_tank_replayed: f64,
+}
+
+impl ReplayReport {
+    /// Every tick matched bit for bit.
+    pub fn exact(&self) -> bool {
+        self.e_tank_matches == self.ticks && self.dh_ex_matches == self.ticks
+    }
+    /// As JSON.
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "ticks": self.ticks,
+            "e_tank_bit_exact_ticks": self.e_tank_matches,
+            "dh_ex_bit_exact_ticks": self.dh_ex_matches,
+            "exact": self.exact(),
+            "first_mismatch": self.first_mismatch.map(|(k, a, b)| serde_json::json!({"tick": k, "recorded": a, "replayed": b})),
+            "e_tank_final_recorded_J": self.e_tank_recorded,
+            "e_tank_final_replayed_J": self.e_tank_replayed,
+        })
+    }
+}
+
+fn replay_n<const N: usize>(rec: &Recording, path: &Path) -> Result<ReplayReport> {
+    let mut x0 = [0.0; N];
+    x0.copy_from_slice(&rec.initial_feedback);
+    let tank = EnergyTank::new(rec.tank_initial)
+        .map_err(|e| RuntimeError::malformed(path, format!("run_info tank_initial: {e}")))?;
+    let mut obs = EnergyObserver::<ForcePosition, N>::new(Position(x0), tank);
+    // The loop controller holds zero force before its first tick.
+    let mut held = Force::<N>::ZERO;
+    let mut r = ReplayReport {
+        ticks: 0,
+        e_tank_matches: 0,
+        dh_ex_matches: 0,
+        first_mismatch: None,
+        e_tank_recorded: rec.rows.last().map(|r| r.e_tank).unwrap_or(rec.tank_initial),
+        e_tank_replayed: obs.tank.level(),
+    };
+    for row in &rec.rows {
+        let mut fb = [0.0; N];
+        fb.copy_from_slice(&row.feedback);
+        let o = obs.observe(&held, &Position(fb), row.dh_budget).map_err(|e| {
+            RuntimeError::malformed(path, format!("tick {}: recorded signals rejected: {e}", row.tick))
+        })?;
+        r.ticks += 1;
+        if o.e_tank.to_bits() == row.e_tank.to_bits() {
+            r.e_tank_matches += 1;
+        } else if r.first_mismatch.is_none() {
+            r.first_mismatch = Some((row.tick, row.e_tank, o.e_tank));
+        }
+        if o.dh_ex.to_bits() == row.dh_ex.to_bits() {
+            r.dh_ex_matches += 1;
+        }
+        r.e_tank_replayed = o.e_tank;
+        held.0.copy_from_slice(&row.steering);
+    }
+    Ok(r)
+}
+
+/// Replay an already-read recording.
+pub fn replay_recording(rec: &Recording, path: &Path) -> Result<ReplayReport> {
+    if let Some(i) = rec.first_unaccounted_gap() {
+        return Err(RuntimeError::malformed(
+            path,
+            format!(
+                "loop tick #{i} (tick {}) does not follow tick {} plus its skipped releases: records were lost (see /easc/stats records_dropped), the energy chain cannot be replayed past it",
+                rec.rows[i].tick,
+                rec.rows[i.saturating_sub(1)].tick
+            ),
+        ));
+    }
+    match rec.dof {
+        1 => replay_n::<1>(rec, path),
+        2 => replay_n::<2>(rec, path),
+        3 => replay_n::<3>(rec, path),
+        6 => replay_n::<6>(rec, path),
+        n => Err(RuntimeError::malformed(
+            path,
+            format!("dof = {n}: replay supports 1, 2, 3 or 6 degrees of freedom"),
+        )),
+    }
+}
+
+/// Read `path` and replay it.
+pub fn replay(path: &Path) -> Result<ReplayReport> {
+    let rec = read_recording(path)?;
+    replay_recording(&rec, path)
+}

@@ -1,0 +1,202 @@
+//! Real-time executor tests. They run against the wall clock on a loaded machine, so they
+//! assert only structural facts (counts add up, no tick is skipped silently, energy ledgers
+//! agree) and physics that hold whatever the timing — never timing figures.
+
+use easc_core::plant::MassDamperParams;
+use easc_core::{PaperScenario, ScenarioConfig};
+use easc_runtime::record::read_recording;
+use easc_runtime::{replay, run_scenario, ExecutorConfig, FaultPlan, SafeBehaviour};
+use std::path::PathBuf;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("easc-runtime-tests-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn ex(duration: f64, record: Option<PathBuf>) -> ExecutorConfig {
+    ExecutorConfig {
+        loop_period_ns: 1_000_000,
+        divider: 10,
+        duration_s: duration,
+        record,
+        ..ExecutorConfig::default()
+    }
+}
+
+#[test]
+fn counts_add_up_and_the_recording_replays_bit_for_bit() {
+    let path = tmp("ideal.mcap");
+    let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
+    let (r, _plant) = run_scenario(&cfg, &ex(0.4, Some(path.clone()))).unwrap();
+    assert_eq!(r.ticks_total, 401);
+    // every release is either run or skipped (and then accounted for)
+    assert_eq!(r.loop_stats.ticks_run + r.loop_stats.ticks_skipped, r.ticks_total);
+    assert_eq!(r.loop_stats.wake_latency.count(), r.loop_stats.ticks_run);
+    assert_eq!(r.loop_stats.compute.count(), r.loop_stats.ticks_run);
+    assert_eq!(
+        r.sequence_stats.ticks_run + r.sequence_stats.ticks_skipped,
+        r.ticks_total.div_ceil(10)
+    );
+    // energy: credited ≤ sent; the tank's exact ledger is initial + credited − debited
+    assert!(r.counters.budget_credited <= r.counters.budget_sent + 1e-12);
+    assert!((r.e_tank_final - (r.counters.budget_credited - r.energy_exchanged)).abs() < 1e-12);
+
+    let rec = read_recording(&path).unwrap();
+    if r.counters.records_dropped == 0 {
+        assert_eq!(rec.rows.len() as u64, r.loop_stats.ticks_run);
+        assert_eq!(rec.first_unaccounted_gap(), None);
+        // skipped releases recorded per tick add up to the executor's count
+        let skipped: u64 = rec.rows.iter().map(|x| x.skipped_before).sum();
+        assert_eq!(skipped + (r.ticks_total - 1 - rec.rows.last().unwrap().tick), r.loop_stats.ticks_skipped);
+        let rp = replay(&path).unwrap();
+        assert!(rp.exact(), "{rp:?}");
+        assert_eq!(rp.ticks, r.loop_stats.ticks_run);
+        assert_eq!(rp.e_tank_replayed.to_bits(), r.e_tank_final.to_bits());
+        let credited: f64 = rec.rows.iter().map(|x| x.dh_budget).sum();
+        assert!((credited - r.counters.budget_credited).abs() < 1e-12);
+    }
+    assert_eq!(rec.dof, 1);
+    assert_eq!(rec.info["mode"], "realtime");
+    assert!(rec.stats.is_some());
+}
+
+#[test]
+fn late_ticks_create_no_energy() {
+    // A frictionless cart: the work the actuator does equals the change of kinetic energy
+    // exactly, so Σ ΔH_ex must equal E_kin at the last sample however late the ticks were.
+    let mut cfg = ScenarioConfig::paper(PaperScenario::Ideal);
+    cfg.plant = MassDamperParams::new([1.0], [0.0]);
+    let mut e = ex(0.5, None);
+    e.faults = FaultPlan {
+        loop_overruns: vec![(50, 3_500_000), (120, 10_000_000), (300, 2_200_000)],
+        sequence_stall: None,
+    };
+    let (r, plant) = run_scenario(&cfg, &e).unwrap();
+    // structural: each overrun makes at least floor(d/T) releases pass (sleeps never return early)
+    assert!(r.loop_stats.ticks_skipped >= 2 + 9 + 1, "{:?}", r.loop_stats);
+    assert!(r.loop_stats.deadline_misses >= 3);
+    assert_eq!(r.loop_stats.ticks_run + r.loop_stats.ticks_skipped, r.ticks_total);
+    // physics: Σ ΔH_ex (sampled only at ticks that happened) = actuator work = ΔE_kin
+    let ke = plant.mass_damper().kinetic_energy();
+    assert!(ke > 0.01, "the cart moved: {ke}");
+    assert!(
+        (r.energy_exchanged - plant.actuator_work()).abs() < 1e-9,
+        "{} vs {}",
+        r.energy_exchanged,
+        plant.actuator_work()
+    );
+    assert!((r.energy_exchanged - ke).abs() < 1e-9, "{} vs {ke}", r.energy_exchanged);
+    // the tank never holds more than was credited minus what was really spent
+    assert!((r.e_tank_final - (r.counters.budget_credited - r.energy_exchanged)).abs() < 1e-12);
+    assert!(r.counters.budget_credited <= r.counters.budget_sent + 1e-12);
+}
+
+fn watchdog_run(safe: SafeBehaviour, stall_ns: u64, name: &str) -> (easc_runtime::RunReport, easc_runtime::SimulatedPlant<1>, PathBuf) {
+    let path = tmp(name);
+    let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
+    let mut e = ex(0.45, Some(path.clone()));
+    e.watchdog_timeout_ns = 30_000_000;
+    e.safe_behaviour = safe;
+    e.faults.sequence_stall = Some((30, stall_ns)); // at 300 ms the EaSC stops delivering
+    let (r, plant) = run_scenario(&cfg, &e).unwrap();
+    (r, plant, path)
+}
+
+/// The row of the trip, after checking from the recording that the trip came only once the
+/// loop had gone more than the 30 ms timeout without a fresh setpoint (measured on the loop's
+/// own wake-up times), and not before the injected stall.
+fn trip_row(rec: &easc_runtime::record::Recording, k: u64) -> usize {
+    let trip = rec.rows.iter().position(|x| x.tick == k).unwrap();
+    let wake = |i: usize| rec.rows[i].tick as i64 * 1_000_000 + rec.rows[i].wake_latency_ns;
+    let last_fresh = (0..trip).rev().find(|&i| rec.rows[i].fresh).unwrap();
+    assert!(wake(trip) - wake(last_fresh) > 30_000_000, "tripped too early at {k}");
+    // and not before the stall (sequence tick 30 = loop tick 300) made the EaSC silent
+    assert!(k >= 300, "tripped at {k}");
+    trip
+}
+
+#[test]
+fn watchdog_brakes_and_credits_nothing_more() {
+    let (r, plant, path) = watchdog_run(SafeBehaviour::Brake, 60_000_000, "watchdog.mcap");
+    let k = r.counters.watchdog_tick.expect("watchdog tripped");
+    assert_eq!(r.events[2], 1, "one watchdog event");
+    // the EaSC resumed after 60 ms: what it sent after the trip was discarded, not credited
+    assert!(r.counters.budget_discarded != 0.0 || r.sequence_stats.ticks_skipped > 0);
+    assert!(
+        r.counters.budget_credited + r.counters.budget_discarded <= r.counters.budget_sent + 1e-12
+    );
+    // brake: the cart (moving at ~1 m/s at 0.3 s) is damped to rest (τ = m/Kd = 25 ms)
+    assert!(plant.mass_damper().velocity().0[0].abs() < 0.02, "{:?}", plant.mass_damper().velocity());
+    let rec = read_recording(&path).unwrap();
+    if r.counters.records_dropped == 0 {
+        let trip = trip_row(&rec, k);
+        assert!(rec.rows[..trip].iter().all(|x| !x.safe_mode));
+        for w in rec.rows[trip..].windows(2) {
+            assert!(w[1].safe_mode && w[1].dh_budget == 0.0);
+            // no credit after the trip: the tank only changes by what was exchanged
+            assert!((w[1].e_tank - (w[0].e_tank - w[1].dh_ex)).abs() < 1e-15);
+        }
+        assert!(rec.events.iter().any(|e| e["kind"] == "watchdog"));
+        assert!(replay(&path).unwrap().exact());
+    }
+}
+
+#[test]
+fn watchdog_can_hold_position() {
+    let (r, plant, path) = watchdog_run(SafeBehaviour::HoldPosition, u64::MAX, "hold.mcap");
+    let k = r.counters.watchdog_tick.expect("watchdog tripped");
+    assert_eq!(r.counters.budget_discarded, 0.0); // the EaSC never came back
+    let rec = read_recording(&path).unwrap();
+    let trip = trip_row(&rec, k);
+    let x_trip = rec.rows[trip].feedback[0];
+    assert!(rec.rows[trip..].iter().all(|x| x.setpoint[0] == rec.rows[trip - 1].setpoint[0] || x.safe_mode));
+    // the PID holds the trip position: the cart comes back to it
+    let x_end = plant.mass_damper().position().0[0];
+    assert!((x_end - x_trip).abs() < 0.03, "{x_end} vs {x_trip}");
+}
+
+#[test]
+fn ten_khz_multi_rate_runs_structurally_sound() {
+    let cfg = ScenarioConfig::paper(PaperScenario::Adapted);
+    let path = tmp("adapted10k.mcap");
+    let e = ExecutorConfig {
+        loop_period_ns: 100_000,
+        divider: 100,
+        duration_s: 0.3,
+        record: Some(path.clone()),
+        ..ExecutorConfig::default()
+    };
+    let (r, _) = run_scenario(&cfg, &e).unwrap();
+    assert_eq!(r.ticks_total, 3001);
+    assert_eq!(r.loop_stats.ticks_run + r.loop_stats.ticks_skipped, r.ticks_total);
+    assert_eq!(r.sequence_stats.ticks_run + r.sequence_stats.ticks_skipped, 31);
+    let rec = read_recording(&path).unwrap();
+    assert_eq!(rec.first_unaccounted_gap(), None);
+    if r.counters.records_dropped == 0 {
+        assert!(replay(&path).unwrap().exact());
+    }
+}
+
+#[test]
+fn bad_settings_are_rejected_before_anything_runs() {
+    let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
+    let path = tmp("never.mcap");
+    for (mut e, name) in [
+        (ex(1.0, Some(path.clone())), "loop_period"),
+        (ex(f64::NAN, Some(path.clone())), "duration"),
+        (ex(1.0, Some(path.clone())), "watchdog_timeout"),
+        (ex(1.0, Some(path.clone())), "divider"),
+    ] {
+        match name {
+            "loop_period" => e.loop_period_ns = 0,
+            "watchdog_timeout" => e.watchdog_timeout_ns = 1_000,
+            "divider" => e.divider = 0,
+            _ => {}
+        }
+        let err = run_scenario(&cfg, &e).unwrap_err();
+        assert_eq!(err.kind(), "invalid_setting");
+        assert!(err.to_string().contains(name), "{err}");
+        assert!(!path.exists(), "nothing written");
+    }
+}
