@@ -10,6 +10,8 @@ The components of Cobos Mendez et al., *On Structuring Energy-aware Sequence-con
 * :class:`Controller` -- the control software without a plant: a plant or driver written in
   Python supplies the position and gets the force;
 * :func:`sweep` -- parameter grids or samples run in Rust in parallel;
+* components: :class:`EnergyTank`, :class:`EnergySampler`, :class:`Pid`,
+  :class:`LoopController`, :class:`MassDamper`;
 * :mod:`easc.plot` -- the paper's Fig. 8-10 layout and sweep plots;
 * :mod:`easc.testing` -- helpers to run components without a real-time loop or network.
 
@@ -25,20 +27,35 @@ from __future__ import annotations
 
 from ._easc import (
     COLUMNS,
+    SWEEP_KEYS,
     Controller,
+    EnergySampler,
+    EnergyTank,
+    LoopController,
+    MassDamper,
+    Pid,
     ScenarioConfig,
     System,
     TickRecord,
     __version__,
     simulate,
 )
+from .sweep import grid, sweep
 
 __all__ = [
     "COLUMNS",
+    "SWEEP_KEYS",
     "Controller",
+    "EnergySampler",
+    "EnergyTank",
+    "LoopController",
+    "MassDamper",
+    "Pid",
     "ScenarioConfig",
     "System",
     "TickRecord",
     "__version__",
+    "grid",
     "simulate",
+    "sweep",
 ]

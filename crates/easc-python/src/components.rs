@@ -1,8 +1,804 @@
-//! Single components (tank, sampler, PID, loop controller) for use and testing from Python.
+//! Single components for use and testing from Python: `EnergyTank`, `EnergySampler`, `Pid`,
+//! `LoopController`, `MassDamper` (same names and semantics as in `easc-core`).
+//!
+//! Vector signals are floats for one degree of freedom and sequences of N floats otherwise
+//! (N in 1, 2, 3, 6). Every method validates its input before touching any state, so a rejected
+//! call leaves the component exactly as it was.
 
+use easc_core::control::{LoopController, LoopOutput, Pid, PidGains};
+use easc_core::energy::{EnergySampler, EnergyTank};
+use easc_core::plant::{Integrator, MassDamper, MassDamperParams};
+use easc_core::ports::{
+    Causality, Force, ForcePosition, Momentum, Position, Velocity, VelocityMomentum,
+};
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::{PyList, PyString};
+
+use crate::errors::{core_err, guard};
+
+/// A scalar for N = 1, a sequence of N numbers otherwise; `broadcast` lets a scalar fill all N.
+pub fn vin<const N: usize>(
+    name: &str,
+    v: &Bound<'_, PyAny>,
+    broadcast: bool,
+) -> PyResult<[f64; N]> {
+    if v.is_instance_of::<PyString>() {
+        return Err(PyTypeError::new_err(format!(
+            "`{name}` must be a number or a sequence of numbers, got str"
+        )));
+    }
+    if let Ok(x) = v.extract::<f64>() {
+        if N == 1 || broadcast {
+            return Ok([x; N]);
+        }
+        return Err(PyTypeError::new_err(format!(
+            "`{name}` must be a sequence of {N} numbers, got a scalar"
+        )));
+    }
+    let vals: Vec<f64> = v.extract().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "`{name}` must be a number or a sequence of numbers, got {}",
+            v.get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_default()
+        ))
+    })?;
+    let n = vals.len();
+    vals.try_into().map_err(|_| {
+        PyValueError::new_err(format!(
+            "invalid parameter `{name}`: expected {N} values (one per degree of freedom), got {n}"
+        ))
+    })
+}
+
+/// Reject non-finite signal components, naming the signal and index.
+pub fn finite_signal<const N: usize>(name: &str, a: &[f64; N]) -> PyResult<()> {
+    for (i, x) in a.iter().enumerate() {
+        if !x.is_finite() {
+            let k = if N == 1 {
+                name.to_string()
+            } else {
+                format!("{name}[{i}]")
+            };
+            return Err(PyValueError::new_err(format!(
+                "invalid value `{k}` = {x}: expected a finite number"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// A float for N = 1, a list otherwise.
+pub fn vout<'py, const N: usize>(py: Python<'py>, a: &[f64; N]) -> PyResult<Bound<'py, PyAny>> {
+    if N == 1 {
+        Ok(a[0].into_pyobject(py)?.into_any())
+    } else {
+        Ok(PyList::new(py, a.iter())?.into_any())
+    }
+}
+
+/// Dimension from the longest sequence among `args` (scalars count as 1), or `dof`.
+fn infer_dof(dof: Option<usize>, args: &[&Bound<'_, PyAny>]) -> PyResult<usize> {
+    let n = match dof {
+        Some(d) => d,
+        None => args
+            .iter()
+            .filter(|a| !a.is_instance_of::<PyString>() && a.extract::<f64>().is_err())
+            .filter_map(|a| a.len().ok())
+            .max()
+            .unwrap_or(1),
+    };
+    if matches!(n, 1 | 2 | 3 | 6) {
+        Ok(n)
+    } else {
+        Err(PyValueError::new_err(format!(
+            "invalid parameter `dof` = {n}: expected one of 1, 2, 3, 6"
+        )))
+    }
+}
+
+macro_rules! dyn_enum {
+    ($name:ident, $t:ident) => {
+        enum $name {
+            D1(Box<$t<1>>),
+            D2(Box<$t<2>>),
+            D3(Box<$t<3>>),
+            D6(Box<$t<6>>),
+        }
+    };
+}
+
+macro_rules! with_n {
+    ($enum:ident, $e:expr, $v:ident => $body:expr) => {
+        match $e {
+            $enum::D1($v) => $body,
+            $enum::D2($v) => $body,
+            $enum::D3($v) => $body,
+            $enum::D6($v) => $body,
+        }
+    };
+}
+
+// ---------------------------------------------------------------------------------------------
+// EnergyTank
+
+/// Energy tank (paper eq. 5): ``E_tank(k) = E_tank(k-1) + dH_budget(k) - dH_ex(k)``.
+///
+/// The level is kept as an exact integer ledger in attojoules (initial + Σ credited − Σ
+/// debited), so 10^9 ticks lose no accuracy.
+///
+/// Parameters
+/// ----------
+/// initial : float, default 0.0
+///     Initial level [J], finite.
+///
+/// Examples
+/// --------
+/// >>> from easc import EnergyTank
+/// >>> tank = EnergyTank(0.5)
+/// >>> tank.update(0.25, 0.5)
+/// 0.25
+/// >>> tank.credited, tank.debited
+/// (0.25, 0.5)
+#[pyclass(name = "EnergyTank", module = "easc._easc")]
+pub struct PyEnergyTank {
+    tank: EnergyTank,
+}
+
+#[pymethods]
+impl PyEnergyTank {
+    #[new]
+    #[pyo3(signature = (initial = 0.0))]
+    fn new(initial: f64) -> PyResult<Self> {
+        Ok(Self {
+            tank: EnergyTank::new(initial).map_err(core_err)?,
+        })
+    }
+    /// One tick: credit ``budget`` and debit ``exchanged`` [J]; returns the new level [J].
+    fn update(&mut self, budget: f64, exchanged: f64) -> PyResult<f64> {
+        self.tank.update(budget, exchanged).map_err(core_err)
+    }
+    /// Credit a budget quantum only [J]; returns the new level.
+    fn credit(&mut self, budget: f64) -> PyResult<f64> {
+        self.tank.credit(budget).map_err(core_err)
+    }
+    /// Debit an exchanged quantum only [J]; returns the new level.
+    fn debit(&mut self, exchanged: f64) -> PyResult<f64> {
+        self.tank.debit(exchanged).map_err(core_err)
+    }
+    /// Back to the initial level, ledger cleared.
+    fn reset(&mut self) {
+        self.tank.reset()
+    }
+    /// Level ``E_tank`` [J].
+    #[getter]
+    fn level(&self) -> f64 {
+        self.tank.level()
+    }
+    /// Level as an exact integer number of attojoules.
+    #[getter]
+    fn level_attojoules(&self) -> i128 {
+        self.tank.level_attojoules()
+    }
+    /// Initial level [J].
+    #[getter]
+    fn initial(&self) -> f64 {
+        self.tank.initial()
+    }
+    /// Σ budget credited [J].
+    #[getter]
+    fn credited(&self) -> f64 {
+        self.tank.credited()
+    }
+    /// Σ energy debited [J].
+    #[getter]
+    fn debited(&self) -> f64 {
+        self.tank.debited()
+    }
+    fn __repr__(&self) -> String {
+        format!("EnergyTank(level={})", self.tank.level())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// EnergySampler
+
+/// Build the port signals of a causality from plain arrays.
+trait Signals<const N: usize>: Causality<N> {
+    fn steering_of(a: [f64; N]) -> Self::Steering;
+    fn feedback_of(a: [f64; N]) -> Self::Feedback;
+}
+impl<const N: usize> Signals<N> for ForcePosition {
+    fn steering_of(a: [f64; N]) -> Force<N> {
+        Force(a)
+    }
+    fn feedback_of(a: [f64; N]) -> Position<N> {
+        Position(a)
+    }
+}
+impl<const N: usize> Signals<N> for VelocityMomentum {
+    fn steering_of(a: [f64; N]) -> Velocity<N> {
+        Velocity(a)
+    }
+    fn feedback_of(a: [f64; N]) -> Momentum<N> {
+        Momentum(a)
+    }
+}
+
+enum AnySampler {
+    Fp1(EnergySampler<ForcePosition, 1>),
+    Fp2(EnergySampler<ForcePosition, 2>),
+    Fp3(EnergySampler<ForcePosition, 3>),
+    Fp6(EnergySampler<ForcePosition, 6>),
+    Vm1(EnergySampler<VelocityMomentum, 1>),
+    Vm2(EnergySampler<VelocityMomentum, 2>),
+    Vm3(EnergySampler<VelocityMomentum, 3>),
+    Vm6(EnergySampler<VelocityMomentum, 6>),
+}
+
+macro_rules! with_sampler {
+    ($e:expr, $v:ident => $body:expr) => {
+        match $e {
+            AnySampler::Fp1($v) => $body,
+            AnySampler::Fp2($v) => $body,
+            AnySampler::Fp3($v) => $body,
+            AnySampler::Fp6($v) => $body,
+            AnySampler::Vm1($v) => $body,
+            AnySampler::Vm2($v) => $body,
+            AnySampler::Vm3($v) => $body,
+            AnySampler::Vm6($v) => $body,
+        }
+    };
+}
+
+fn sample_impl<C: Signals<N>, const N: usize>(
+    s: &mut EnergySampler<C, N>,
+    st: &Bound<'_, PyAny>,
+    fb: &Bound<'_, PyAny>,
+) -> PyResult<f64> {
+    let st = C::steering_of(vin::<N>("held_steering", st, false)?);
+    let fb = C::feedback_of(vin::<N>("feedback", fb, false)?);
+    s.sample(&st, &fb).map_err(core_err)
+}
+
+fn reset_impl<C: Signals<N>, const N: usize>(
+    s: &mut EnergySampler<C, N>,
+    fb: &Bound<'_, PyAny>,
+) -> PyResult<()> {
+    let a = vin::<N>("feedback", fb, false)?;
+    finite_signal("feedback", &a)?;
+    s.reset(C::feedback_of(a));
+    Ok(())
+}
+
+fn prev_impl<'py, C: Signals<N>, const N: usize>(
+    py: Python<'py>,
+    s: &EnergySampler<C, N>,
+) -> PyResult<Bound<'py, PyAny>> {
+    vout(py, C::feedback(s.previous_feedback()))
+}
+
+/// Energy sampling on one power port (paper eq. 3/4): ``dH(k) = St(k) . (Fb(k) - Fb(k-1))``.
+///
+/// ``St(k)`` is the steering held over the interval ending at the feedback sample ``Fb(k)``.
+/// The sampler only reads the signals; it never alters them.
+///
+/// Parameters
+/// ----------
+/// initial_feedback : float or sequence of float
+///     ``Fb(-1)``, the feedback before the first tick (its length sets the dimension).
+/// causality : {"force_position", "velocity_momentum"}, default "force_position"
+///     Force steering with position feedback (eq. 1), or velocity steering with momentum
+///     feedback (eq. 2).
+///
+/// Examples
+/// --------
+/// >>> from easc import EnergySampler
+/// >>> s = EnergySampler(0.0)
+/// >>> s.sample(2.0, 0.5)        # 2 N held while the robot moved 0.5 m
+/// 1.0
+/// >>> s.previous_feedback
+/// 0.5
+#[pyclass(name = "EnergySampler", module = "easc._easc")]
+pub struct PyEnergySampler {
+    s: AnySampler,
+    causality: &'static str,
+}
+
+#[pymethods]
+impl PyEnergySampler {
+    #[new]
+    #[pyo3(signature = (initial_feedback, causality = "force_position"))]
+    fn new(initial_feedback: &Bound<'_, PyAny>, causality: &str) -> PyResult<Self> {
+        let n = infer_dof(None, &[initial_feedback])?;
+        let fp = match causality {
+            "force_position" => true,
+            "velocity_momentum" => false,
+            o => {
+                return Err(PyValueError::new_err(format!(
+                    "invalid parameter `causality` = {o:?}: expected \"force_position\" or \"velocity_momentum\""
+                )))
+            }
+        };
+        macro_rules! mk {
+            ($c:ident, $n:literal, $v:ident) => {{
+                let a = vin::<$n>("initial_feedback", initial_feedback, false)?;
+                finite_signal("initial_feedback", &a)?;
+                AnySampler::$v(EnergySampler::new(<$c as Signals<$n>>::feedback_of(a)))
+            }};
+        }
+        let s = match (fp, n) {
+            (true, 1) => mk!(ForcePosition, 1, Fp1),
+            (true, 2) => mk!(ForcePosition, 2, Fp2),
+            (true, 3) => mk!(ForcePosition, 3, Fp3),
+            (true, _) => mk!(ForcePosition, 6, Fp6),
+            (false, 1) => mk!(VelocityMomentum, 1, Vm1),
+            (false, 2) => mk!(VelocityMomentum, 2, Vm2),
+            (false, 3) => mk!(VelocityMomentum, 3, Vm3),
+            (false, _) => mk!(VelocityMomentum, 6, Vm6),
+        };
+        Ok(Self {
+            s,
+            causality: if fp {
+                "force_position"
+            } else {
+                "velocity_momentum"
+            },
+        })
+    }
+
+    /// One tick: ``dH(k)`` [J] from the held steering and the new feedback; stores ``Fb(k)``.
+    /// A non-finite signal raises ``ValueError`` and leaves the stored feedback unchanged.
+    fn sample(
+        &mut self,
+        held_steering: &Bound<'_, PyAny>,
+        feedback: &Bound<'_, PyAny>,
+    ) -> PyResult<f64> {
+        with_sampler!(&mut self.s, s => sample_impl(s, held_steering, feedback))
+    }
+    /// Reset ``Fb(k-1)``.
+    fn reset(&mut self, feedback: &Bound<'_, PyAny>) -> PyResult<()> {
+        with_sampler!(&mut self.s, s => reset_impl(s, feedback))
+    }
+    /// ``Fb(k-1)``, the feedback sample of the previous tick.
+    #[getter]
+    fn previous_feedback<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_sampler!(&self.s, s => prev_impl(py, s))
+    }
+    /// ``"force_position"`` or ``"velocity_momentum"``.
+    #[getter]
+    fn causality(&self) -> &'static str {
+        self.causality
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Pid
+
+dyn_enum!(AnyPid, Pid);
+
+fn gains<const N: usize>(
+    kp: &Bound<'_, PyAny>,
+    ki: &Bound<'_, PyAny>,
+    kd: &Bound<'_, PyAny>,
+    force_limit: &Bound<'_, PyAny>,
+) -> PyResult<PidGains<N>> {
+    Ok(PidGains {
+        kp: vin("kp", kp, true)?,
+        ki: vin("ki", ki, true)?,
+        kd: vin("kd", kd, true)?,
+        force_limit: vin("force_limit", force_limit, true)?,
+    })
+}
+
+fn pid_step<'py, const N: usize>(
+    py: Python<'py>,
+    p: &mut Pid<N>,
+    sp: &Bound<'py, PyAny>,
+    fb: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let sp = vin::<N>("setpoint", sp, false)?;
+    let fb = vin::<N>("feedback", fb, false)?;
+    finite_signal("setpoint", &sp)?;
+    finite_signal("feedback", &fb)?;
+    vout(py, &p.step(&Position(sp), &Position(fb)).0)
+}
+
+/// Discrete PID on force with position feedback.
+///
+/// ``F(k) = sat(Kp e(k) + Ki I(k) + Kd (e(k) - e(k-1))/T)``, ``I(k) = I(k-1) + T e(k)``,
+/// ``e = sp - x``; derivative zero at the first tick; conditional-integration anti-windup.
+/// ``E_pot = 1/2 Σ Kp e²`` (the virtual spring of the proportional action).
+///
+/// Parameters
+/// ----------
+/// kp, ki, kd : float or sequence of float
+///     Gains [N/m], [N/(m s)], [N s/m], each >= 0 (a scalar applies to every DOF).
+/// period : float
+///     Sample period T [s], > 0.
+/// force_limit : float or sequence of float, default inf
+///     Symmetric force limit [N], > 0.
+/// dof : int, optional
+///     Degrees of freedom (default: from the longest sequence argument, else 1).
+///
+/// Examples
+/// --------
+/// >>> from easc import Pid
+/// >>> pid = Pid(400.0, 1000.0, 40.0, 1e-3)
+/// >>> round(pid.step(0.01, 0.0), 9)          # Kp e + Ki T e (no D at the first tick)
+/// 4.01
+/// >>> round(pid.potential_energy(), 9)        # 1/2 Kp e^2
+/// 0.02
+#[pyclass(name = "Pid", module = "easc._easc")]
+pub struct PyPid {
+    p: AnyPid,
+}
+
+#[pymethods]
+impl PyPid {
+    #[new]
+    #[pyo3(signature = (kp, ki, kd, period, force_limit = None, dof = None))]
+    fn new(
+        py: Python<'_>,
+        kp: &Bound<'_, PyAny>,
+        ki: &Bound<'_, PyAny>,
+        kd: &Bound<'_, PyAny>,
+        period: f64,
+        force_limit: Option<&Bound<'_, PyAny>>,
+        dof: Option<usize>,
+    ) -> PyResult<Self> {
+        let inf = f64::INFINITY.into_pyobject(py)?.into_any();
+        let fl = force_limit.unwrap_or(&inf);
+        let n = infer_dof(dof, &[kp, ki, kd, fl])?;
+        fn mk<const N: usize>(
+            kp: &Bound<'_, PyAny>,
+            ki: &Bound<'_, PyAny>,
+            kd: &Bound<'_, PyAny>,
+            fl: &Bound<'_, PyAny>,
+            period: f64,
+        ) -> PyResult<Pid<N>> {
+            Pid::new("pid", gains::<N>(kp, ki, kd, fl)?, period).map_err(core_err)
+        }
+        let p = match n {
+            1 => AnyPid::D1(Box::new(mk::<1>(kp, ki, kd, fl, period)?)),
+            2 => AnyPid::D2(Box::new(mk::<2>(kp, ki, kd, fl, period)?)),
+            3 => AnyPid::D3(Box::new(mk::<3>(kp, ki, kd, fl, period)?)),
+            _ => AnyPid::D6(Box::new(mk::<6>(kp, ki, kd, fl, period)?)),
+        };
+        Ok(Self { p })
+    }
+    /// One tick: force [N] from ``setpoint`` and ``feedback`` positions [m].
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        setpoint: &Bound<'py, PyAny>,
+        feedback: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        with_n!(AnyPid, &mut self.p, p => pid_step(py, p, setpoint, feedback))
+    }
+    /// ``E_pot = 1/2 Σ Kp e²`` [J] at the last tick.
+    fn potential_energy(&self) -> f64 {
+        with_n!(AnyPid, &self.p, p => p.potential_energy())
+    }
+    /// Error ``sp - x`` of the last tick [m].
+    #[getter]
+    fn error<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_n!(AnyPid, &self.p, p => vout(py, p.error()))
+    }
+    /// Integral state ``I`` [m s].
+    #[getter]
+    fn integral<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_n!(AnyPid, &self.p, p => vout(py, p.integral()))
+    }
+    /// Clear the integral and the derivative memory.
+    fn reset(&mut self) {
+        with_n!(AnyPid, &mut self.p, p => p.reset())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// LoopController
+
+struct Lc<const N: usize> {
+    lc: LoopController<N>,
+    out: LoopOutput<N>,
+}
+dyn_enum!(AnyLc, Lc);
+
+fn lc_tick<'py, const N: usize>(
+    py: Python<'py>,
+    l: &mut Lc<N>,
+    sp: &Bound<'py, PyAny>,
+    dh_budget: f64,
+    fb: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let sp = vin::<N>("setpoint", sp, false)?;
+    let fb = vin::<N>("feedback", fb, false)?;
+    l.lc.tick_into(&Position(sp), dh_budget, &Position(fb), &mut l.out)
+        .map_err(core_err)?;
+    vout(py, &l.out.force.0)
+}
+
+/// Loop controller (paper Fig. 3/7): PID control law + energy observer (sampling + tank).
+///
+/// Per tick with setpoint ``sp(k)``, budget ``dH_budget(k)`` and position feedback ``x(k)``:
+/// ``dH_ex(k) = F(k-1) (x(k) - x(k-1))``; ``E_tank += dH_budget - dH_ex``; ``F(k) = PID``;
+/// ``E_kin = 1/2 m ((x(k) - x(k-1))/T)²``.
+///
+/// Parameters
+/// ----------
+/// kp, ki, kd : float or sequence of float
+///     PID gains (see :class:`Pid`).
+/// period : float
+///     Sample period [s].
+/// mass : float or sequence of float
+///     Robot mass used to estimate ``E_kin`` [kg].
+/// initial_position : float or sequence of float, default 0.0
+///     Robot position before the first tick [m].
+/// tank_initial : float, default 0.0
+///     Initial tank level [J].
+/// force_limit : float or sequence of float, default inf
+/// dof : int, optional
+///
+/// Examples
+/// --------
+/// >>> from easc import LoopController
+/// >>> lc = LoopController(400.0, 0.0, 0.0, 1e-3, 1.0)
+/// >>> lc.tick(0.01, 0.5, 0.0)      # F = Kp e; nothing exchanged yet
+/// 4.0
+/// >>> lc.tick(0.01, 0.0, 0.002)    # 4 N held over 2 mm: 8 mJ left the tank
+/// 3.2
+/// >>> round(lc.dH_ex, 12), round(lc.E_tank, 12)
+/// (0.008, 0.492)
+#[pyclass(name = "LoopController", module = "easc._easc")]
+pub struct PyLoopController {
+    l: AnyLc,
+}
+
+#[pymethods]
+impl PyLoopController {
+    #[new]
+    #[pyo3(signature = (kp, ki, kd, period, mass, initial_position = None, tank_initial = 0.0, force_limit = None, dof = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        kp: &Bound<'_, PyAny>,
+        ki: &Bound<'_, PyAny>,
+        kd: &Bound<'_, PyAny>,
+        period: f64,
+        mass: &Bound<'_, PyAny>,
+        initial_position: Option<&Bound<'_, PyAny>>,
+        tank_initial: f64,
+        force_limit: Option<&Bound<'_, PyAny>>,
+        dof: Option<usize>,
+    ) -> PyResult<Self> {
+        let inf = f64::INFINITY.into_pyobject(py)?.into_any();
+        let zero = 0.0f64.into_pyobject(py)?.into_any();
+        let fl = force_limit.unwrap_or(&inf);
+        let x0 = initial_position.unwrap_or(&zero);
+        let n = infer_dof(dof, &[kp, ki, kd, fl, mass, x0])?;
+        let mk = |n: usize| -> PyResult<AnyLc> {
+            fn one<const N: usize>(
+                kp: &Bound<'_, PyAny>,
+                ki: &Bound<'_, PyAny>,
+                kd: &Bound<'_, PyAny>,
+                fl: &Bound<'_, PyAny>,
+                period: f64,
+                mass: &Bound<'_, PyAny>,
+                x0: &Bound<'_, PyAny>,
+                tank_initial: f64,
+            ) -> PyResult<Box<Lc<N>>> {
+                let g = gains::<N>(kp, ki, kd, fl)?;
+                let m = vin::<N>("mass", mass, true)?;
+                let x = vin::<N>("initial_position", x0, true)?;
+                let tank = EnergyTank::new(tank_initial).map_err(core_err)?;
+                let lc = LoopController::new(g, period, m, Position(x), tank).map_err(core_err)?;
+                Ok(Box::new(Lc {
+                    lc,
+                    out: LoopOutput::default(),
+                }))
+            }
+            Ok(match n {
+                1 => AnyLc::D1(one(kp, ki, kd, fl, period, mass, x0, tank_initial)?),
+                2 => AnyLc::D2(one(kp, ki, kd, fl, period, mass, x0, tank_initial)?),
+                3 => AnyLc::D3(one(kp, ki, kd, fl, period, mass, x0, tank_initial)?),
+                _ => AnyLc::D6(one(kp, ki, kd, fl, period, mass, x0, tank_initial)?),
+            })
+        };
+        Ok(Self { l: mk(n)? })
+    }
+
+    /// One tick; returns the force ``F(k)`` [N] to hold until the next tick. A non-finite input
+    /// raises ``ValueError`` and leaves the controller unchanged.
+    fn tick<'py>(
+        &mut self,
+        py: Python<'py>,
+        setpoint: &Bound<'py, PyAny>,
+        dh_budget: f64,
+        feedback: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        guard(
+            "LoopController.tick",
+            || with_n!(AnyLc, &mut self.l, l => lc_tick(py, l, setpoint, dh_budget, feedback)),
+        )
+    }
+    /// Credit budget without a control step [J]; returns the tank level.
+    fn credit(&mut self, dh_budget: f64) -> PyResult<f64> {
+        with_n!(AnyLc, &mut self.l, l => l.lc.credit(dh_budget).map_err(core_err))
+    }
+    /// Energy exchanged in the last tick [J].
+    #[getter]
+    #[allow(non_snake_case)]
+    fn dH_ex(&self) -> f64 {
+        with_n!(AnyLc, &self.l, l => l.out.dh_ex)
+    }
+    /// Tank level [J].
+    #[getter]
+    #[allow(non_snake_case)]
+    fn E_tank(&self) -> f64 {
+        with_n!(AnyLc, &self.l, l => l.lc.tank().level())
+    }
+    /// Potential energy of the control law at the last tick [J].
+    #[getter]
+    #[allow(non_snake_case)]
+    fn E_pot(&self) -> f64 {
+        with_n!(AnyLc, &self.l, l => l.out.e_pot)
+    }
+    /// Kinetic energy estimate of the last tick [J].
+    #[getter]
+    #[allow(non_snake_case)]
+    fn E_kin(&self) -> f64 {
+        with_n!(AnyLc, &self.l, l => l.out.e_kin)
+    }
+    /// The force held since the last tick [N].
+    #[getter]
+    fn held_force<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_n!(AnyLc, &self.l, l => vout(py, &l.lc.held_force().0))
+    }
+    /// A copy of the observer's tank.
+    #[getter]
+    fn tank(&self) -> PyEnergyTank {
+        with_n!(AnyLc, &self.l, l => PyEnergyTank { tank: *l.lc.tank() })
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// MassDamper
+
+dyn_enum!(AnyMd, MassDamper);
+
+fn md_step<'py, const N: usize>(
+    py: Python<'py>,
+    m: &mut MassDamper<N>,
+    f: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let f = vin::<N>("force", f, false)?;
+    vout(py, &m.step(&Force(f)).map_err(core_err)?.0)
+}
+
+/// N-DOF decoupled mass–damper ``m v' = F - b v``, ``x' = v`` (robot model or physical system).
+///
+/// Parameters
+/// ----------
+/// mass : float or sequence of float
+///     [kg], > 0.
+/// damping : float or sequence of float
+///     Viscous friction [N s/m], >= 0.
+/// period : float
+///     Sample period [s], > 0.
+/// position, velocity : float or sequence of float, default 0.0
+///     Initial state [m], [m/s].
+/// integrator : {"exact_zoh", "semi_implicit_euler"}, default "exact_zoh"
+/// dof : int, optional
+///
+/// Examples
+/// --------
+/// >>> from easc import MassDamper
+/// >>> md = MassDamper(1.0, 0.0, 0.1)
+/// >>> round(md.step(1.0), 12)      # x = F T² / (2 m) without friction
+/// 0.005
+/// >>> round(md.velocity, 12)
+/// 0.1
+#[pyclass(name = "MassDamper", module = "easc._easc")]
+pub struct PyMassDamper {
+    m: AnyMd,
+}
+
+#[pymethods]
+impl PyMassDamper {
+    #[new]
+    #[pyo3(signature = (mass, damping, period, position = None, velocity = None, integrator = "exact_zoh", dof = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        mass: &Bound<'_, PyAny>,
+        damping: &Bound<'_, PyAny>,
+        period: f64,
+        position: Option<&Bound<'_, PyAny>>,
+        velocity: Option<&Bound<'_, PyAny>>,
+        integrator: &str,
+        dof: Option<usize>,
+    ) -> PyResult<Self> {
+        let zero = 0.0f64.into_pyobject(py)?.into_any();
+        let x0 = position.unwrap_or(&zero);
+        let v0 = velocity.unwrap_or(&zero);
+        let integ = match integrator {
+            "exact_zoh" => Integrator::ExactZoh,
+            "semi_implicit_euler" => Integrator::SemiImplicitEuler,
+            o => {
+                return Err(PyValueError::new_err(format!(
+                    "invalid parameter `integrator` = {o:?}: expected \"exact_zoh\" or \"semi_implicit_euler\""
+                )))
+            }
+        };
+        let n = infer_dof(dof, &[mass, damping, x0, v0])?;
+        let mk = || -> PyResult<AnyMd> {
+            fn one<const N: usize>(
+                mass: &Bound<'_, PyAny>,
+                damping: &Bound<'_, PyAny>,
+                x0: &Bound<'_, PyAny>,
+                v0: &Bound<'_, PyAny>,
+                integrator: Integrator,
+                period: f64,
+            ) -> PyResult<Box<MassDamper<N>>> {
+                let p = MassDamperParams {
+                    mass: vin("mass", mass, true)?,
+                    damping: vin("damping", damping, true)?,
+                    position: vin("position", x0, true)?,
+                    velocity: vin("velocity", v0, true)?,
+                    integrator,
+                };
+                Ok(Box::new(
+                    MassDamper::new("mass_damper", p, period).map_err(core_err)?,
+                ))
+            }
+            Ok(match n {
+                1 => AnyMd::D1(one(mass, damping, x0, v0, integ, period)?),
+                2 => AnyMd::D2(one(mass, damping, x0, v0, integ, period)?),
+                3 => AnyMd::D3(one(mass, damping, x0, v0, integ, period)?),
+                _ => AnyMd::D6(one(mass, damping, x0, v0, integ, period)?),
+            })
+        };
+        Ok(Self { m: mk()? })
+    }
+    /// Advance one period with ``force`` [N] held; returns the new position [m].
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        force: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        with_n!(AnyMd, &mut self.m, m => md_step(py, m, force))
+    }
+    /// Position [m].
+    #[getter]
+    fn position<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_n!(AnyMd, &self.m, m => vout(py, &m.position().0))
+    }
+    /// Velocity [m/s].
+    #[getter]
+    fn velocity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_n!(AnyMd, &self.m, m => vout(py, &m.velocity().0))
+    }
+    /// Momentum ``m v`` [kg m/s].
+    #[getter]
+    fn momentum<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_n!(AnyMd, &self.m, m => vout(py, &m.momentum().0))
+    }
+    /// Kinetic energy ``1/2 Σ m v²`` [J].
+    #[getter]
+    fn kinetic_energy(&self) -> f64 {
+        with_n!(AnyMd, &self.m, m => m.kinetic_energy())
+    }
+}
 
 /// Register this module's classes.
-pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyEnergyTank>()?;
+    m.add_class::<PyEnergySampler>()?;
+    m.add_class::<PyPid>()?;
+    m.add_class::<PyLoopController>()?;
+    m.add_class::<PyMassDamper>()?;
     Ok(())
 }

@@ -566,8 +566,8 @@ fn step_stack<'py, const N: usize>(
 /// >>> ctl = easc.Controller(easc.ScenarioConfig.paper("ideal"))
 /// >>> ctl.step(0.0)
 /// 0.0
-/// >>> round(ctl.step(0.0), 6)  # setpoint 1 mm ahead: Kp*e + Ki*T*e + Kd*e/T
-/// 0.441
+/// >>> round(ctl.step(0.0), 6)  # setpoint 1 mm ahead: Kp e + Ki T e + Kd e/T = 0.4 + 0.001 + 40
+/// 40.401
 #[pyclass(name = "Controller", module = "easc._easc")]
 pub struct PyController {
     stack: AnyStack,

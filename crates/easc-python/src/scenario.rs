@@ -197,12 +197,12 @@ fn vec_n<const N: usize>(key: &str, v: &Bound<'_, PyAny>, allow_inf: bool) -> Py
         vec![x; N]
     } else if v.is_instance_of::<PyString>() {
         return Err(PyTypeError::new_err(format!(
-            "`{key}` must be a number or a sequence of {N} numbers, got str"
+            "`{key}` must be a number or a sequence of {N} number(s), got str"
         )));
     } else {
         v.extract::<Vec<f64>>().map_err(|_| {
             PyTypeError::new_err(format!(
-                "`{key}` must be a number or a sequence of {N} numbers, got {}",
+                "`{key}` must be a number or a sequence of {N} number(s), got {}",
                 v.get_type()
                     .name()
                     .map(|n| n.to_string())
@@ -406,9 +406,11 @@ pub fn apply<const N: usize>(
             c.profile = match string(key, v)?.as_str() {
                 "linear" => Profile::Linear,
                 "minimum_jerk" => Profile::MinimumJerk,
-                o => return Err(PyValueError::new_err(format!(
+                o => {
+                    return Err(PyValueError::new_err(format!(
                     "invalid parameter `profile` = {o:?}: expected \"linear\" or \"minimum_jerk\""
-                ))),
+                )))
+                }
             }
         }
         "tank_initial" => c.tank_initial = finite_f64(key, v)?,

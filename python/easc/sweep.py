@@ -1,0 +1,181 @@
+"""Parameter sweeps: grids or random samples of a scenario, run in Rust across cores."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any, Callable, Dict, Mapping, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _easc
+from ._easc import SWEEP_KEYS, ScenarioConfig
+
+ProgressArg = Union[None, bool, Callable[[int, int], Any]]
+
+#: Above this many scenario-ticks a sweep shows a progress bar unless told otherwise.
+AUTO_PROGRESS_TICKS = 200_000_000
+
+
+class _TextBar:
+    """A minimal progress bar on stderr, used when tqdm is not installed."""
+
+    def __init__(self, total: int) -> None:
+        self.total = total
+        self.start = time.perf_counter()
+        self.last = -1
+
+    def __call__(self, done: int, total: int) -> None:
+        if done == self.last:
+            return
+        self.last = done
+        width = 30
+        frac = done / total if total else 1.0
+        fill = int(width * frac)
+        rate = done / max(time.perf_counter() - self.start, 1e-9)
+        sys.stderr.write(
+            f"\rsweep |{'#' * fill}{'.' * (width - fill)}| {done}/{total} ({rate:,.0f} scenarios/s)"
+        )
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        pass
+
+
+class _TqdmBar:
+    def __init__(self, total: int) -> None:
+        from tqdm import tqdm  # type: ignore[import-untyped]
+
+        self.bar = tqdm(total=total, unit="scenario", desc="sweep")
+        self.n = 0
+
+    def __call__(self, done: int, total: int) -> None:
+        if done > self.n:
+            self.bar.update(done - self.n)
+            self.n = done
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _make_bar(total: int) -> Any:
+    try:
+        return _TqdmBar(total)
+    except ImportError:
+        return _TextBar(total)
+
+
+def grid(params: Mapping[str, Sequence[float]]) -> Dict[str, np.ndarray]:
+    """Cartesian product of parameter value lists, as flat columns.
+
+    Examples
+    --------
+    >>> g = grid({"plant_damping": [1.0, 2.0, 3.0], "controller_kp": [100.0, 400.0]})
+    >>> g["plant_damping"].tolist()
+    [1.0, 1.0, 2.0, 2.0, 3.0, 3.0]
+    >>> g["controller_kp"].tolist()
+    [100.0, 400.0, 100.0, 400.0, 100.0, 400.0]
+    """
+    names = list(params)
+    axes = [np.asarray(params[n], dtype=float).ravel() for n in names]
+    mesh = np.meshgrid(*axes, indexing="ij") if axes else []
+    return {n: m.ravel() for n, m in zip(names, mesh)}
+
+
+def sweep(
+    base: ScenarioConfig,
+    params: Mapping[str, Any],
+    *,
+    grid: bool = False,
+    threads: Optional[int] = None,
+    progress: ProgressArg = None,
+) -> Dict[str, np.ndarray]:
+    """Run many variants of ``base`` in Rust, in parallel across cores.
+
+    Parameters
+    ----------
+    base : ScenarioConfig
+        The scenario every variant starts from.
+    params : dict of str to array-like
+        Parameter name (see ``easc.SWEEP_KEYS``, e.g. ``"plant_damping"``,
+        ``"controller_kp"``, ``"period"``) to values. Without ``grid`` all arrays have the same
+        length and row ``i`` is one scenario (a random sample, say); with ``grid`` every
+        combination is run.
+    grid : bool, default False
+        Run the Cartesian product of the value lists.
+    threads : int, optional
+        Worker threads (default: all cores).
+    progress : bool or callable, optional
+        ``True`` shows a progress bar (tqdm if installed, else a simple one on stderr),
+        ``False`` none, a callable is called as ``progress(done, total)``. Default: a bar only
+        for long sweeps (more than ``AUTO_PROGRESS_TICKS`` scenario-ticks).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        The parameter columns, one column per summary figure (keys as in ``summary.json``;
+        ``goal_reached_s`` is NaN where the goal was never reached), and the scalars
+        ``ticks_total``, ``elapsed_s``, ``threads`` and ``scenario_ticks_per_s``.
+
+    Raises
+    ------
+    ValueError
+        A NaN/infinite value or a value out of its domain (the message names the parameter and
+        the scenario), or arrays of unequal length.
+    TypeError
+        ``params`` is not a mapping.
+
+    Examples
+    --------
+    >>> import numpy as np, easc
+    >>> b = np.random.default_rng(1).uniform(0.5, 5.0, 20)
+    >>> r = easc.sweep(easc.ScenarioConfig.paper("friction"), {"plant_damping": b},
+    ...                progress=False)
+    >>> r["e_tank_min_window_J"].shape
+    (20,)
+    >>> bool(np.all(np.diff(r["e_tank_min_window_J"][np.argsort(b)]) < 0))  # more friction, lower tank
+    True
+    """
+    if not isinstance(params, Mapping):
+        raise TypeError(f"`params` must be a dict of name -> values, got {type(params).__name__}")
+    if not isinstance(base, ScenarioConfig):
+        raise TypeError(f"`base` must be a ScenarioConfig, got {type(base).__name__}")
+    names = list(params)
+    for n in names:
+        if n not in SWEEP_KEYS:
+            raise TypeError(f"unexpected sweep parameter `{n}`; valid: {', '.join(SWEEP_KEYS)}")
+    if grid:
+        cols = globals()["grid"](params)
+    else:
+        cols = {n: np.asarray(params[n], dtype=float).ravel() for n in names}
+        lens = {n: len(c) for n, c in cols.items()}
+        if len(set(lens.values())) > 1:
+            raise ValueError(f"sweep parameters have different lengths: {lens} (use grid=True?)")
+    rows = len(next(iter(cols.values()))) if cols else 1
+    values = (
+        np.column_stack([cols[n] for n in names]) if names else np.zeros((rows, 0))
+    ).astype(float)
+    values = np.ascontiguousarray(values.reshape(rows, len(names)))
+
+    bar: Any = None
+    callback: Optional[Callable[[int, int], Any]] = None
+    if callable(progress):
+        callback = progress
+    elif progress is None:
+        if rows * base.ticks > AUTO_PROGRESS_TICKS:
+            bar = _make_bar(rows)
+    elif progress:
+        bar = _make_bar(rows)
+    if bar is not None:
+        callback = bar
+    try:
+        raw = _easc.sweep_raw(base, names, values, threads=threads, progress=callback)
+    finally:
+        if bar is not None:
+            bar.close()
+    out: Dict[str, Any] = dict(cols)
+    out.update(raw)
+    out["scenario_ticks_per_s"] = raw["ticks_total"] / max(raw["elapsed_s"], 1e-12)
+    return out

@@ -1,0 +1,69 @@
+"""Sweeps run in Rust in parallel equal one-by-one runs."""
+
+import numpy as np
+import pytest
+
+import easc
+
+
+def test_sweep_equals_individual_runs():
+    base = easc.ScenarioConfig.paper("friction")
+    b = np.random.default_rng(7).uniform(0.5, 5.0, 12)
+    r = easc.sweep(base, {"plant_damping": b}, progress=False)
+    np.testing.assert_array_equal(r["plant_damping"], b)
+    for i, bi in enumerate(b):
+        _, s = easc.simulate(base.replace(plant_damping=float(bi)))
+        for k, v in s.items():
+            if v is None:
+                assert np.isnan(r[k][i])
+            else:
+                assert r[k][i] == v, (k, i)
+    assert r["ticks_total"] == 12 * base.ticks
+
+
+def test_grid_and_threads_agree():
+    base = easc.ScenarioConfig.paper("adapted").replace(duration=2.0)
+    p = {"plant_damping": [1.0, 2.0, 3.0], "controller_kp": [200.0, 400.0], "period": [1e-3, 2e-3]}
+    r1 = easc.sweep(base, p, grid=True, threads=1, progress=False)
+    r2 = easc.sweep(base, p, grid=True, threads=2, progress=False)
+    assert r1["plant_damping"].shape == (12,)
+    for k in ("e_tank_min_window_J", "energy_exchanged_J", "ticks"):
+        np.testing.assert_array_equal(r1[k], r2[k])
+    # the period changes the tick count: duration/period + 1
+    np.testing.assert_array_equal(r1["ticks"], np.round(2.0 / r1["period"]).astype(int) + 1)
+
+
+def test_friction_sweep_monotone():
+    b = np.linspace(0.5, 5.0, 50)
+    r = easc.sweep(easc.ScenarioConfig.paper("friction"), {"plant_damping": b}, progress=False)
+    # below the model's friction (1 Ns/m) the robot needs less than budgeted: the tank stays
+    # near zero (its minimum is a start-up transient); above it the minimum falls with friction
+    low, high = b < 1.0, b > 1.1
+    assert np.all(np.abs(r["e_tank_min_window_J"][low]) < 1e-3)
+    assert np.all(np.diff(r["e_tank_min_window_J"][high]) < 0)
+    assert np.all(np.diff(r["energy_exchanged_J"]) > 0)
+    # the budget does not depend on the real friction (it comes from the model)
+    assert np.ptp(r["budget_sent_J"]) == 0.0
+
+
+def test_progress_callback_and_bar(capsys):
+    seen = []
+    easc.sweep(easc.ScenarioConfig.paper("ideal"), {"plant_damping": np.ones(40)},
+               progress=lambda d, t: seen.append((d, t)))
+    assert seen and seen[-1] == (40, 40)
+    assert all(a <= b for (a, _), (b, _) in zip(seen, seen[1:]))
+    easc.sweep(easc.ScenarioConfig.paper("ideal"), {"plant_damping": np.ones(4)}, progress=True)
+
+
+def test_progress_exception_stops_sweep():
+    def boom(done, total):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        easc.sweep(easc.ScenarioConfig.paper("ideal"), {"plant_damping": np.ones(400)},
+                   progress=boom)
+
+
+def test_grid_helper():
+    g = easc.grid({"a": [1, 2], "b": [3, 4, 5]})
+    assert g["a"].tolist() == [1, 1, 1, 2, 2, 2] and g["b"].tolist() == [3, 4, 5, 3, 4, 5]
