@@ -56,7 +56,7 @@ pub struct FaultPlan {
 }
 
 /// Settings of a real-time run.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct ExecutorConfig {
     /// Loop period [ns] (1 kHz = 1_000_000, 10 kHz = 100_000).
     pub loop_period_ns: u64,
@@ -83,6 +83,19 @@ pub struct ExecutorConfig {
     pub tank_event_epsilon: f64,
     /// Faults to inject.
     pub faults: FaultPlan,
+    /// Functions called on each layer's thread just before its first tick and right after its
+    /// last one, with the layer name (`"loop"`, `"sequence"`) — e.g. to register the thread
+    /// with a tracer, or (in the tests) to count allocations made during the ticks.
+    pub thread_hooks: Option<ThreadHooks>,
+}
+
+/// See [`ExecutorConfig::thread_hooks`].
+#[derive(Debug, Clone, Copy)]
+pub struct ThreadHooks {
+    /// Called before the first tick.
+    pub start: fn(&'static str),
+    /// Called after the last tick.
+    pub end: fn(&'static str),
 }
 
 impl Default for ExecutorConfig {
@@ -100,6 +113,7 @@ impl Default for ExecutorConfig {
             plant_substeps: 10,
             tank_event_epsilon: 1e-6,
             faults: FaultPlan::default(),
+            thread_hooks: None,
         }
     }
 }
@@ -564,6 +578,9 @@ where
                 let mut sent = 0.0;
                 let mut j: u64 = 0;
                 let seq_total = total.div_ceil(div);
+                if let Some(h) = ex.thread_hooks {
+                    (h.start)("sequence");
+                }
                 while j < seq_total && !stop_ref.load(Ordering::Acquire) {
                     let release = t0 + j * ts;
                     sleep_until(release);
@@ -639,6 +656,9 @@ where
                         produced,
                     }));
                     j += 1;
+                }
+                if let Some(h) = ex.thread_hooks {
+                    (h.end)("sequence");
                 }
                 SeqResult {
                     stats: st,
@@ -835,6 +855,9 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
     let overruns = &ex.faults.loop_overruns;
     let mut error = None;
     let mut k: u64 = 0;
+    if let Some(h) = ex.thread_hooks {
+        (h.start)("loop");
+    }
     while k < total {
         let release0 = t0 + k * period_ns;
         sleep_until(release0);
@@ -1010,6 +1033,9 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
             }));
         }
         k += 1;
+    }
+    if let Some(h) = ex.thread_hooks {
+        (h.end)("loop");
     }
     if error.is_some() {
         let safe = hw.safe_steering();

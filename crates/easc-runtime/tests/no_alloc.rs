@@ -1,0 +1,78 @@
+//! The per-tick paths of both layers (loop: feedback, setpoints, control, steering, events,
+//! recording queue; sequence: bursts of setpoints) allocate nothing: a counting allocator counts
+//! the allocations made on each layer's thread between its first and its last tick.
+
+use easc_core::{PaperScenario, ScenarioConfig};
+use easc_runtime::{run_scenario, ExecutorConfig, FaultPlan, ThreadHooks};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+struct Counting;
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+static ALLOCS: AtomicU64 = AtomicU64::new(0);
+static IN_TICKS: AtomicU64 = AtomicU64::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        if COUNTING.with(|c| c.get()) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        if COUNTING.with(|c| c.get()) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+fn start(_: &'static str) {
+    IN_TICKS.fetch_add(1, Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
+}
+fn end(_: &'static str) {
+    COUNTING.with(|c| c.set(false));
+}
+
+#[test]
+fn no_allocation_per_tick_in_either_layer() {
+    // the counter counts (self-check on this thread)
+    COUNTING.with(|c| c.set(true));
+    let b = std::hint::black_box(Box::new(7u64));
+    COUNTING.with(|c| c.set(false));
+    drop(b);
+    assert_eq!(ALLOCS.swap(0, Ordering::Relaxed), 1);
+    let dir = std::env::temp_dir().join(format!("easc-noalloc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = ScenarioConfig::paper(PaperScenario::Adapted);
+    let ex = ExecutorConfig {
+        loop_period_ns: 500_000,
+        divider: 10,
+        duration_s: 0.4,
+        record: Some(dir.join("noalloc.mcap")), // the recording queue is on the hot path too
+        watchdog_timeout_ns: 20_000_000,
+        faults: FaultPlan {
+            // exercise the skip policy, starvation, the watchdog and the brake as well
+            loop_overruns: vec![(100, 3_000_000)],
+            sequence_stall: Some((50, u64::MAX)),
+        },
+        thread_hooks: Some(ThreadHooks { start, end }),
+        ..ExecutorConfig::default()
+    };
+    let (r, _) = run_scenario(&cfg, &ex).unwrap();
+    assert_eq!(IN_TICKS.load(Ordering::Relaxed), 2, "both hooks ran");
+    assert!(r.loop_stats.ticks_run > 500);
+    assert!(r.counters.watchdog_tick.is_some());
+    assert!(r.loop_stats.ticks_skipped > 0);
+    assert_eq!(ALLOCS.load(Ordering::Relaxed), 0, "allocations during ticks");
+}
