@@ -143,6 +143,8 @@ pub struct ModelAst {
     pub sequence_period: f64,
     /// Simulated time [s].
     pub duration: f64,
+    /// Where `duration` is.
+    pub duration_span: Span,
     /// Components in document order (parents before children).
     pub components: Vec<Component>,
     /// Top-level component indices.
@@ -407,7 +409,9 @@ fn vector(
                         "`{path}` has {} values, the model has dimension {n}",
                         items.len()
                     ),
-                    format!("give {n} values, or one value for every degree of freedom"),
+                    format!(
+                        "give one value per degree of freedom ({n}), or a single value for all"
+                    ),
                 );
                 return None;
             }
@@ -656,6 +660,7 @@ pub fn parse_model(root: &Node, d: &mut Diagnostics) -> ModelAst {
         }
     }
     if let Some(v) = f.required("duration", "<time, e.g. 3 s>", d) {
+        m.duration_span = v.span;
         if let Some(x) = quantity(v, "duration", Dim::TIME, Range::Pos, d) {
             m.duration = x;
         }

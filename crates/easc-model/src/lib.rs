@@ -19,10 +19,10 @@
 #![warn(missing_docs)]
 
 pub mod ast;
-mod check;
-// pub mod cli;
+pub mod check;
+pub mod cli;
 pub mod diag;
-// pub mod diagram;
+pub mod diagram;
 mod lower;
 pub mod meta;
 pub mod units;
@@ -162,14 +162,22 @@ impl Model {
 ///
 /// Returns the parsed model and every problem found (empty if it conforms).
 pub fn check_str(source: &str, file_name: &str) -> (Option<ModelAst>, Diagnostics) {
+    let (ast, _, d) = analyse(source, file_name);
+    (ast, d)
+}
+
+pub(crate) fn analyse(
+    source: &str,
+    file_name: &str,
+) -> (Option<ModelAst>, Option<check::Resolved>, Diagnostics) {
     let mut d = Diagnostics::new(file_name);
     let Some(root) = yaml::parse(source, &mut d) else {
-        return (None, d);
+        return (None, None, d);
     };
     let ast = ast::parse_model(&root, &mut d);
-    check::check(&ast, &mut d);
+    let r = check::check(&ast, &mut d);
     d.sort();
-    (Some(ast), d)
+    (Some(ast), Some(r), d)
 }
 
 /// Load a model from text: parse, check against the metamodel, lower to a scenario.

@@ -152,6 +152,7 @@ fn span_for(name: &str, p: &Parts<'_>, m: &ModelAst) -> Span {
         "adaptation" | "trajectory" | "start" | "waypoints" | "goal_tolerance" => Some(p.planner),
         "tank" | "tank_initial" => Some(p.tank),
         "environment" => p.environment.or(p.env_model),
+        "duration" => return m.duration_span,
         _ => None,
     };
     c.map_or(m.components_span, |c| c.span)
