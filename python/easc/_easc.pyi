@@ -45,6 +45,7 @@ def sweep_raw(
     threads: Optional[int] = None,
     progress: Optional[Callable[[int, int], Any]] = None,
     interval: float = 0.1,
+    method: Literal["auto", "batch", "system"] = "auto",
 ) -> dict[str, Any]: ...
 @final
 class ScenarioConfig:

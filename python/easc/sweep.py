@@ -91,7 +91,8 @@ def sweep(
     grid: bool = False,
     threads: Optional[int] = None,
     progress: ProgressArg = None,
-) -> Dict[str, np.ndarray]:
+    method: str = "auto",
+) -> Dict[str, Any]:
     """Run many variants of ``base`` in Rust, in parallel across cores.
 
     Parameters
@@ -111,13 +112,22 @@ def sweep(
         ``True`` shows a progress bar (tqdm if installed, else a simple one on stderr),
         ``False`` none, a callable is called as ``progress(done, total)``. Default: a bar only
         for long sweeps (more than ``AUTO_PROGRESS_TICKS`` scenario-ticks).
+    method : {"auto", "batch", "system"}, default "auto"
+        ``"batch"`` runs the vectorised lockstep kernel of ``easc_core::batch`` (1 DOF, one
+        segment, lockstep budget, no adaptation, no environment; period and duration not
+        swept). It returns the tank, energy and final-position figures only; its tank is a
+        compensated float sum, within about 1e-12 J of the integer ledger. ``"system"`` runs
+        every scenario through the full :class:`System` and returns every summary figure.
+        ``"auto"`` (default) uses the batch kernel when the sweep allows it.
 
     Returns
     -------
     dict of str to numpy.ndarray
         The parameter columns, one column per summary figure (keys as in ``summary.json``;
         ``goal_reached_s`` is NaN where the goal was never reached), and the scalars
-        ``ticks_total``, ``elapsed_s``, ``threads`` and ``scenario_ticks_per_s``.
+        ``method`` (``"batch"`` or ``"system"``), ``ticks_total``, ``elapsed_s``,
+        ``kernel_s`` (batch: time spent in the kernel), ``threads`` and
+        ``scenario_ticks_per_s`` (``ticks_total / elapsed_s``, set-up included).
 
     Raises
     ------
@@ -171,7 +181,8 @@ def sweep(
     if bar is not None:
         callback = bar
     try:
-        raw = _easc.sweep_raw(base, names, values, threads=threads, progress=callback)
+        raw = _easc.sweep_raw(base, names, values, threads=threads, progress=callback,
+                              method=method)
     finally:
         if bar is not None:
             bar.close()

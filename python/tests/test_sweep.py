@@ -9,7 +9,7 @@ import easc
 def test_sweep_equals_individual_runs():
     base = easc.ScenarioConfig.paper("friction")
     b = np.random.default_rng(7).uniform(0.5, 5.0, 12)
-    r = easc.sweep(base, {"plant_damping": b}, progress=False)
+    r = easc.sweep(base, {"plant_damping": b}, method="system", progress=False)
     np.testing.assert_array_equal(r["plant_damping"], b)
     for i, bi in enumerate(b):
         _, s = easc.simulate(base.replace(plant_damping=float(bi)))
@@ -67,3 +67,49 @@ def test_progress_exception_stops_sweep():
 def test_grid_helper():
     g = easc.grid({"a": [1, 2], "b": [3, 4, 5]})
     assert g["a"].tolist() == [1, 1, 1, 2, 2, 2] and g["b"].tolist() == [3, 4, 5, 3, 4, 5]
+
+
+def test_batch_kernel_agrees_with_full_system():
+    base = easc.ScenarioConfig.paper("friction")
+    p = {"plant_damping": np.random.default_rng(3).uniform(0.5, 5.0, 37),
+         "controller_kp": np.random.default_rng(4).uniform(100.0, 800.0, 37)}
+    rb = easc.sweep(base, p, method="batch", progress=False)
+    rs = easc.sweep(base, p, method="system", progress=False)
+    assert rb["method"] == "batch" and rs["method"] == "system"
+    for k in ("budget_sent_J", "energy_exchanged_J", "e_tank_min_window_J", "e_tank_max_window_J",
+              "e_tank_end_window_J", "e_tank_final_J", "energy_returned_after_window_J",
+              "final_position_error_m"):
+        np.testing.assert_allclose(rb[k], rs[k], rtol=0, atol=1e-9, err_msg=k)
+    np.testing.assert_array_equal(rb["ticks"], rs["ticks"])
+    assert rb["ticks_total"] == rs["ticks_total"] == 37 * base.ticks
+    assert rb["kernel_s"] > 0
+
+
+def test_auto_method_choice_and_batch_refusals():
+    b = {"plant_damping": [1.0, 2.0]}
+    assert easc.sweep(easc.ScenarioConfig.paper("friction"), b, progress=False)["method"] == "batch"
+    assert easc.sweep(easc.ScenarioConfig.paper("adapted"), b, progress=False)["method"] == "system"
+    assert easc.sweep(easc.ScenarioConfig.paper("friction"), {"period": [1e-3, 2e-3]},
+                      progress=False)["method"] == "system"
+    with pytest.raises(ValueError, match="lockstep budget without adaptation"):
+        easc.sweep(easc.ScenarioConfig.paper("adapted"), b, method="batch", progress=False)
+    with pytest.raises(ValueError, match="1-DOF"):
+        easc.sweep(easc.ScenarioConfig(dof=2), b, method="batch", progress=False)
+    with pytest.raises(ValueError, match="method"):
+        easc.sweep(easc.ScenarioConfig.paper("ideal"), b, method="gpu", progress=False)
+
+
+def test_batch_sweep_names_invalid_scenario():
+    with pytest.raises(ValueError, match=r"scenario 2 \(plant_mass=-1\).*plant.mass"):
+        easc.sweep(easc.ScenarioConfig.paper("friction"), {"plant_mass": [1.0, 2.0, -1.0]},
+                   method="batch", progress=False)
+
+
+def test_large_batch_sweep_many_chunks_in_order():
+    b = np.linspace(0.5, 5.0, 5000)
+    base = easc.ScenarioConfig.paper("friction").replace(duration=1.2)
+    r = easc.sweep(base, {"plant_damping": b}, method="batch", progress=False)
+    # spot-check rows from several chunks against single runs (order preserved)
+    for i in (0, 2047, 2048, 4999):
+        _, s = easc.simulate(base.replace(plant_damping=float(b[i])))
+        assert abs(r["e_tank_min_window_J"][i] - s["e_tank_min_window_J"]) < 1e-9

@@ -4,12 +4,16 @@
 //! allocates per worker, not per scenario (the preview profile of a scenario is still built at
 //! its construction). The calling thread only waits and reports progress.
 
-use easc_core::{ScenarioConfig, Summary, System, TickRecord};
+use easc_core::batch::{Batch, LaneResult};
+use easc_core::plant::Integrator;
+use easc_core::sequence::{Adaptation, BudgetSource};
+use easc_core::{AnyScenario, ScenarioConfig, Summary, System, TickRecord};
 use numpy::{IntoPyArray, PyReadonlyArray2};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Duration;
 
 use crate::errors::guard;
@@ -81,6 +85,174 @@ fn worker<const N: usize>(
     }
 }
 
+/// Scenarios per batch chunk: a unit of work and of progress (the kernel runs `LANES` at a time).
+const CHUNK: usize = 2048;
+
+/// Whether a sweep of `names` over `base` can run on the batch kernel (`easc_core::batch`):
+/// one DOF, one segment, lockstep budget, no adaptation, no environment, exact ZOH, and no swept
+/// parameter that changes the tick count or turns adaptation on.
+pub fn batchable(base: &AnyScenario, names: &[String]) -> Result<(), &'static str> {
+    let AnyScenario::D1(c) = base else {
+        return Err("the batch kernel is 1-DOF only");
+    };
+    if c.budget != BudgetSource::Lockstep || c.adaptation != Adaptation::None {
+        return Err("the batch kernel needs a lockstep budget without adaptation");
+    }
+    if c.waypoints.len() != 1 {
+        return Err("the batch kernel needs exactly one segment");
+    }
+    if c.plant_environment.is_some() || c.model_environment.is_some() {
+        return Err("the batch kernel has no environment model");
+    }
+    if c.plant.integrator != Integrator::ExactZoh || c.model.integrator != Integrator::ExactZoh {
+        return Err("the batch kernel needs the exact-ZOH integrator");
+    }
+    if names
+        .iter()
+        .any(|n| n == "period" || n == "duration" || n.starts_with("tank_servo_"))
+    {
+        return Err("the batch kernel needs the same tick count in every lane and no adaptation (do not sweep period, duration or tank_servo_*)");
+    }
+    Ok(())
+}
+
+fn batch_worker(
+    job: &Job<'_>,
+    base: &ScenarioConfig<1>,
+    out: &[Mutex<Vec<LaneResult>>],
+    kernel_ns: &AtomicU64,
+) -> Option<Failure> {
+    let chunks = job.rows.div_ceil(CHUNK);
+    let mut cfgs: Vec<ScenarioConfig<1>> = Vec::with_capacity(CHUNK.min(job.rows));
+    loop {
+        if job.stop.load(Ordering::Relaxed) {
+            return None;
+        }
+        let c = job.next.fetch_add(1, Ordering::Relaxed);
+        if c >= chunks {
+            return None;
+        }
+        let (from, to) = (c * CHUNK, ((c + 1) * CHUNK).min(job.rows));
+        cfgs.clear();
+        for i in from..to {
+            let mut cfg = base.clone();
+            for (j, name) in job.names.iter().enumerate() {
+                set_scalar(&mut cfg, name, job.values[i * job.width + j]);
+            }
+            cfgs.push(cfg);
+        }
+        let mut batch = match Batch::new(&cfgs) {
+            Ok(b) => b,
+            Err(e) => {
+                job.stop.store(true, Ordering::Relaxed);
+                // Name the first invalid scenario exactly as the one-by-one path would.
+                for (k, cfg) in cfgs.iter().enumerate() {
+                    if let Err(e) = System::new(cfg) {
+                        return Some((from + k, e));
+                    }
+                }
+                return Some((from, e));
+            }
+        };
+        let ticks = batch.ticks();
+        let t0 = std::time::Instant::now();
+        let res = batch.run();
+        kernel_ns.fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
+        job.ticks
+            .fetch_add(ticks * res.len() as u64, Ordering::Relaxed);
+        if let Ok(mut slot) = out[c].lock() {
+            slot.extend_from_slice(res);
+        }
+        job.done.fetch_add(to - from, Ordering::Relaxed);
+    }
+}
+
+/// Wait for `handles` without the GIL, calling `progress(done, total)` every `interval`.
+fn wait_with_progress<T: Send>(
+    py: Python<'_>,
+    job: &Job<'_>,
+    handles: &[std::thread::ScopedJoinHandle<'_, T>],
+    progress: Option<&Bound<'_, PyAny>>,
+    interval: Duration,
+) -> Option<PyErr> {
+    let mut callback_err: Option<PyErr> = None;
+    loop {
+        let finished = py.detach(|| {
+            let deadline = std::time::Instant::now() + interval;
+            while std::time::Instant::now() < deadline {
+                if handles.iter().all(|h| h.is_finished()) {
+                    return true;
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            handles.iter().all(|h| h.is_finished())
+        });
+        if let Some(cb) = progress {
+            if callback_err.is_none() {
+                if let Err(e) = cb.call1((job.done.load(Ordering::Relaxed), job.rows)) {
+                    callback_err = Some(e);
+                    job.stop.store(true, Ordering::Relaxed);
+                }
+            }
+        }
+        if callback_err.is_none() {
+            if let Err(e) = py.check_signals() {
+                callback_err = Some(e);
+                job.stop.store(true, Ordering::Relaxed);
+            }
+        }
+        if finished {
+            return callback_err;
+        }
+    }
+}
+
+type BatchOutcome = (Vec<LaneResult>, Option<Failure>, f64);
+
+fn run_batch(
+    py: Python<'_>,
+    job: &Job<'_>,
+    base: &ScenarioConfig<1>,
+    threads: usize,
+    progress: Option<&Bound<'_, PyAny>>,
+    interval: Duration,
+) -> PyResult<BatchOutcome> {
+    let chunks = job.rows.div_ceil(CHUNK);
+    let out: Vec<Mutex<Vec<LaneResult>>> = (0..chunks).map(|_| Mutex::new(Vec::new())).collect();
+    let kernel_ns = AtomicU64::new(0);
+    let mut failure: Option<Failure> = None;
+    let mut err = None;
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads.min(chunks.max(1)))
+            .map(|_| scope.spawn(|| batch_worker(job, base, &out, &kernel_ns)))
+            .collect();
+        err = wait_with_progress(py, job, &handles, progress, interval);
+        for h in handles {
+            match h.join() {
+                Ok(Some((i, e))) => {
+                    if failure.as_ref().is_none_or(|(j, _)| i < *j) {
+                        failure = Some((i, e));
+                    }
+                }
+                Ok(None) => {}
+                Err(p) => std::panic::resume_unwind(p),
+            }
+        }
+    });
+    if let Some(e) = err {
+        return Err(e);
+    }
+    let mut all = Vec::with_capacity(job.rows);
+    for m in out {
+        all.extend(m.into_inner().unwrap_or_default());
+    }
+    Ok((
+        all,
+        failure,
+        kernel_ns.load(Ordering::Relaxed) as f64 * 1e-9,
+    ))
+}
+
 fn run_all<const N: usize>(
     py: Python<'_>,
     job: &Job<'_>,
@@ -96,36 +268,7 @@ fn run_all<const N: usize>(
         let handles: Vec<_> = (0..threads)
             .map(|_| scope.spawn(|| worker(job, base)))
             .collect();
-        // Wait without the GIL; report progress (with it) every `interval`.
-        loop {
-            let finished = py.detach(|| {
-                let deadline = std::time::Instant::now() + interval;
-                while std::time::Instant::now() < deadline {
-                    if handles.iter().all(|h| h.is_finished()) {
-                        return true;
-                    }
-                    std::thread::sleep(Duration::from_millis(2));
-                }
-                handles.iter().all(|h| h.is_finished())
-            });
-            if let Some(cb) = progress {
-                if callback_err.is_none() {
-                    if let Err(e) = cb.call1((job.done.load(Ordering::Relaxed), job.rows)) {
-                        callback_err = Some(e);
-                        job.stop.store(true, Ordering::Relaxed);
-                    }
-                }
-            }
-            if callback_err.is_none() {
-                if let Err(e) = py.check_signals() {
-                    callback_err = Some(e);
-                    job.stop.store(true, Ordering::Relaxed);
-                }
-            }
-            if finished {
-                break;
-            }
-        }
+        callback_err = wait_with_progress(py, job, &handles, progress, interval);
         for h in handles {
             match h.join() {
                 Ok((rows, fail)) => {
@@ -164,14 +307,22 @@ fn run_all<const N: usize>(
 ///     Called as ``progress(done, total)`` from the calling thread about every
 ///     ``interval`` seconds and once at the end; an exception it raises stops the sweep.
 /// interval : float, default 0.1
+/// method : {"auto", "batch", "system"}, default "auto"
+///     ``"batch"``: the vectorised lockstep kernel ``easc_core::batch`` (1 DOF, one segment,
+///     lockstep budget, no adaptation; float tank with compensated sums, within about 1e-12 J
+///     of the integer ledger; fewer summary fields). ``"system"``: every scenario through the
+///     full ``System`` (any scenario, every summary field). ``"auto"``: batch when possible.
 ///
 /// Returns
 /// -------
-/// dict of str to numpy.ndarray
+/// dict
 ///     One array per summary field (``goal_reached_s`` is NaN where the goal was never
-///     reached), plus ``ticks_total`` (int) and ``elapsed_s`` (float) as 0-d entries.
+///     reached; the batch kernel yields only the tank, energy and final-position fields), and
+///     the scalars ``method``, ``ticks_total``, ``elapsed_s``, ``kernel_s`` (time spent
+///     stepping, batch only), ``threads``.
 #[pyfunction]
-#[pyo3(signature = (base, names, values, threads = None, progress = None, interval = 0.1))]
+#[pyo3(signature = (base, names, values, threads = None, progress = None, interval = 0.1, method = "auto"))]
+#[allow(clippy::too_many_arguments)]
 pub fn sweep_raw<'py>(
     py: Python<'py>,
     base: PyRef<'py, PyScenarioConfig>,
@@ -180,6 +331,7 @@ pub fn sweep_raw<'py>(
     threads: Option<usize>,
     progress: Option<Bound<'py, PyAny>>,
     interval: f64,
+    method: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let arr = values.as_array();
     let (rows, width) = arr.dim();
@@ -212,6 +364,21 @@ pub fn sweep_raw<'py>(
             "invalid parameter `interval` = {interval}: expected a finite time > 0 [s]"
         )));
     }
+    let use_batch = match method {
+        "system" => false,
+        "auto" => rows > 0 && batchable(&base.inner, &names).is_ok(),
+        "batch" => {
+            batchable(&base.inner, &names).map_err(|why| {
+                PyValueError::new_err(format!("invalid parameter `method` = \"batch\": {why}"))
+            })?;
+            true
+        }
+        o => {
+            return Err(PyValueError::new_err(format!(
+                "invalid parameter `method` = {o:?}: expected \"auto\", \"batch\" or \"system\""
+            )))
+        }
+    };
     let threads = match threads {
         Some(0) => {
             return Err(PyValueError::new_err(
@@ -235,28 +402,89 @@ pub fn sweep_raw<'py>(
     let start = std::time::Instant::now();
     let interval = Duration::from_secs_f64(interval);
     let any = base.inner.clone();
+    let fail_err = |i: usize, e: easc_core::Error| {
+        let vals: Vec<String> = names
+            .iter()
+            .enumerate()
+            .map(|(j, n)| format!("{n}={}", flat[i * width + j]))
+            .collect();
+        PyValueError::new_err(format!(
+            "scenario {i} ({}): {e} ({})",
+            vals.join(", "),
+            e.kind()
+        ))
+    };
+    let d = PyDict::new(py);
+    if use_batch {
+        let AnyScenario::D1(c) = &any else {
+            unreachable!("batchable() checked the dimension")
+        };
+        let (res, failure, kernel_s) = guard("sweep", || {
+            run_batch(py, &job, c, threads, progress.as_ref(), interval)
+        })?;
+        let elapsed = start.elapsed().as_secs_f64();
+        if let Some((i, e)) = failure {
+            return Err(fail_err(i, e));
+        }
+        if res.len() != rows {
+            return Err(PyKeyboardInterrupt::new_err("sweep stopped before the end"));
+        }
+        let col = |f: fn(&LaneResult) -> f64| res.iter().map(f).collect::<Vec<f64>>();
+        d.set_item("budget_sent_J", col(|r| r.budget_sent).into_pyarray(py))?;
+        d.set_item(
+            "energy_exchanged_J",
+            col(|r| r.energy_exchanged).into_pyarray(py),
+        )?;
+        d.set_item(
+            "e_tank_min_window_J",
+            col(|r| r.e_tank_min_window).into_pyarray(py),
+        )?;
+        d.set_item(
+            "e_tank_max_window_J",
+            col(|r| r.e_tank_max_window).into_pyarray(py),
+        )?;
+        d.set_item(
+            "e_tank_end_window_J",
+            col(|r| r.e_tank_end_window).into_pyarray(py),
+        )?;
+        d.set_item("e_tank_final_J", col(|r| r.e_tank_final).into_pyarray(py))?;
+        d.set_item(
+            "energy_returned_after_window_J",
+            col(|r| r.e_tank_final - r.e_tank_end_window).into_pyarray(py),
+        )?;
+        d.set_item(
+            "final_position_m",
+            col(|r| r.final_position).into_pyarray(py),
+        )?;
+        d.set_item(
+            "final_position_error_m",
+            col(|r| r.final_position_error).into_pyarray(py),
+        )?;
+        let ticks = if rows > 0 {
+            job.ticks.load(Ordering::Relaxed) / rows as u64
+        } else {
+            0
+        };
+        d.set_item("ticks", vec![ticks; rows].into_pyarray(py))?;
+        d.set_item("method", "batch")?;
+        d.set_item("ticks_total", job.ticks.load(Ordering::Relaxed))?;
+        d.set_item("elapsed_s", elapsed)?;
+        d.set_item("kernel_s", kernel_s)?;
+        d.set_item("threads", threads)?;
+        return Ok(d);
+    }
     let (results, failure) = guard(
         "sweep",
         || easc_core::with_scenario!(&any, c => run_all(py, &job, c, threads, progress.as_ref(), interval)),
     )?;
     let elapsed = start.elapsed().as_secs_f64();
     if let Some((i, e)) = failure {
-        let vals: Vec<String> = names
-            .iter()
-            .enumerate()
-            .map(|(j, n)| format!("{n}={}", flat[i * width + j]))
-            .collect();
-        return Err(PyValueError::new_err(format!(
-            "scenario {i} ({}): {e} ({})",
-            vals.join(", "),
-            e.kind()
-        )));
+        return Err(fail_err(i, e));
     }
     if results.iter().any(|r| r.is_none()) {
         return Err(PyKeyboardInterrupt::new_err("sweep stopped before the end"));
     }
     let results: Vec<Summary> = results.into_iter().map(|r| r.unwrap_or_default()).collect();
-    let d = PyDict::new(py);
     let fields = Summary::default().fields();
     for (k, (name, _)) in fields.iter().enumerate() {
         if *name == "ticks" {
@@ -270,8 +498,10 @@ pub fn sweep_raw<'py>(
             d.set_item(*name, col.into_pyarray(py))?;
         }
     }
+    d.set_item("method", "system")?;
     d.set_item("ticks_total", job.ticks.load(Ordering::Relaxed))?;
     d.set_item("elapsed_s", elapsed)?;
+    d.set_item("kernel_s", f64::NAN)?;
     d.set_item("threads", threads)?;
     Ok(d)
 }
