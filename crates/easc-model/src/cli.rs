@@ -235,3 +235,29 @@ fn render(dot: &Path, t: &str, out: &Path, text: &str) -> Result<(), String> {
         ))
     }
 }
+
+/// `easc schema`: print (or write) the JSON Schema of model files.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SchemaArgs {
+    /// Write to this file instead of stdout.
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+}
+
+/// Print or write the JSON Schema. Returns 0, or 2 if the file cannot be written.
+pub fn schema(args: &SchemaArgs) -> i32 {
+    let text = crate::schema::json_schema_text();
+    match &args.out {
+        Some(p) => match std::fs::write(p, text) {
+            Ok(()) => 0,
+            Err(e) => {
+                eprintln!("error: cannot write {}: {e}", p.display());
+                2
+            }
+        },
+        None => {
+            print!("{text}");
+            0
+        }
+    }
+}

@@ -25,6 +25,7 @@ pub mod diag;
 pub mod diagram;
 mod lower;
 pub mod meta;
+pub mod schema;
 pub mod units;
 pub mod yaml;
 

@@ -328,7 +328,7 @@ const GAINS: &[ParamSpec] = &[
     opt(
         "force_limit",
         PType::Vector(Dim::FORCE, Range::Pos),
-        "none (.inf is not allowed; omit the key)",
+        "none (no limit; omit the key)",
     ),
 ];
 
