@@ -83,6 +83,8 @@ impl<const N: usize> McapSink<N> {
         let mut w = mcap::WriteOptions::new()
             .profile("")
             .library(concat!("easc-runtime ", env!("CARGO_PKG_VERSION")))
+            .compression_threads(0)
+            .compression_level(1)
             .create(BufWriter::with_capacity(1 << 20, file))
             .map_err(mk)?;
         let schemas = ros2_schemas(N);
