@@ -3,8 +3,9 @@
 The components of Cobos Mendez et al., *On Structuring Energy-aware Sequence-control Software*
 (RoSE'22), implemented in Rust (``easc-core``) and exposed here with the same names:
 
-* :class:`ScenarioConfig` -- a complete scenario (``ScenarioConfig.paper("ideal")``, or keyword
-  arguments named after the Rust fields, ``plant_damping=3.0``);
+* :class:`ScenarioConfig` -- a complete scenario (``ScenarioConfig.paper("ideal")``, keyword
+  arguments named after the Rust fields, ``plant_damping=3.0``, or
+  ``load_model("examples/paper-ideal.yaml").scenario`` from a model file);
 * :func:`simulate` -- run it in Rust, get the time series as NumPy arrays and the summary;
 * :class:`System` -- the closed loop stepped tick by tick from Python;
 * :class:`Controller` -- the control software without a plant: a plant or driver written in
@@ -33,11 +34,15 @@ from ._easc import (
     EnergyTank,
     LoopController,
     MassDamper,
+    Model,
+    ModelError,
     Pid,
     ScenarioConfig,
     System,
     TickRecord,
     __version__,
+    load_model,
+    load_model_str,
     simulate,
 )
 from .sweep import grid, sweep
@@ -50,12 +55,16 @@ __all__ = [
     "EnergyTank",
     "LoopController",
     "MassDamper",
+    "Model",
+    "ModelError",
     "Pid",
     "ScenarioConfig",
     "System",
     "TickRecord",
     "__version__",
     "grid",
+    "load_model",
+    "load_model_str",
     "simulate",
     "sweep",
 ]

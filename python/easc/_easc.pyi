@@ -1,5 +1,6 @@
 # Hand-written stubs of the compiled module easc._easc (checked against it by
 # python/tests/test_stubs.py with mypy.stubtest).
+import os
 from typing import Any, Callable, Literal, Optional, Sequence, Union, final
 
 import numpy as np
@@ -14,12 +15,16 @@ __all__ = [
     "EnergyTank",
     "LoopController",
     "MassDamper",
+    "Model",
+    "ModelError",
     "Pid",
     "SWEEP_KEYS",
     "ScenarioConfig",
     "System",
     "TickRecord",
     "cli_main",
+    "load_model",
+    "load_model_str",
     "simulate",
     "sweep_raw",
 ]
@@ -35,6 +40,22 @@ _VecIn = Union[float, Sequence[float]]
 _Columns = dict[str, npt.NDArray[Any]]
 _Summary = dict[str, Any]
 
+class ModelError(ValueError):
+    diagnostics: list[dict[str, Any]]
+
+@final
+class Model:
+    @property
+    def scenario(self) -> ScenarioConfig: ...
+    @property
+    def loop_period(self) -> float: ...
+    @property
+    def sequence_period(self) -> float: ...
+    @property
+    def dir(self) -> Optional[str]: ...
+
+def load_model(path: Union[str, "os.PathLike[str]"]) -> Model: ...
+def load_model_str(source: str, file_name: str = "<string>") -> Model: ...
 def cli_main(argv: Sequence[str]) -> tuple[int, list[str]]: ...
 def _panic_for_tests() -> None: ...
 def simulate(config: ScenarioConfig) -> tuple[_Columns, _Summary]: ...

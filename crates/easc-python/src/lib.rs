@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 
 pub mod components;
 pub mod errors;
+pub mod model;
 pub mod run;
 pub mod scenario;
 pub mod sweep;
@@ -59,5 +60,6 @@ fn _easc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     run::register(m)?;
     components::register(m)?;
     sweep::register(m)?;
+    model::register(m)?;
     Ok(())
 }
