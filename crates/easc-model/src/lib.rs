@@ -26,6 +26,8 @@ pub mod diagram;
 mod lower;
 pub mod meta;
 pub mod schema;
+#[doc(hidden)]
+pub mod testing;
 pub mod units;
 pub mod yaml;
 
