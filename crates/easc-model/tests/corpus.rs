@@ -92,3 +92,27 @@ fn every_good_example_is_accepted() {
     }
     assert!(n >= 3);
 }
+
+#[test]
+fn models_that_conform_but_do_not_run_pass_the_checker() {
+    // tests/good: conforming models the simulator cannot run (velocity/momentum causality)
+    for e in std::fs::read_dir(dir("tests/good")).unwrap() {
+        let p = e.unwrap().path();
+        let src = std::fs::read_to_string(&p).unwrap();
+        let (ast, d) = easc_model::check_str(&src, &p.display().to_string());
+        assert!(d.is_empty(), "{d}");
+        assert!(ast.is_some());
+        let err = load_path(&p).unwrap_err();
+        assert_eq!(err.codes(), vec![Code::Unsupported], "{err}");
+    }
+    // the same model with one feedback port declared as a position breaks eq. 2
+    let src = std::fs::read_to_string(dir("tests/good/velocity-momentum.yaml"))
+        .unwrap()
+        .replace(
+            "    params: { mass: 1 kg, damping: 1 N*s/m }\n\nconnections",
+            "    params: { mass: 1 kg, damping: 1 N*s/m }\n    ports: { fb: { quantity: position } }\n\nconnections",
+        );
+    let (_, d) = easc_model::check_str(&src, "vm.yaml");
+    let codes: BTreeSet<Code> = d.codes().into_iter().collect();
+    assert_eq!(codes, BTreeSet::from([Code::NotConjugate]), "{d}");
+}
