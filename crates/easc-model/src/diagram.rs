@@ -1,6 +1,6 @@
 //! Block diagrams of a model in the style of the paper's Fig. 4 and 6: composites as nested
 //! boxes, primitives as blocks, signals as arrows, and each {power} pair (steering one way,
-//! feedback back) as one bold double line with arrows at both ends.
+//! feedback back) as one bold line with arrows at both ends, labelled `{power}`.
 
 use std::fmt::Write;
 
@@ -144,7 +144,7 @@ pub fn dot(m: &ModelAst, r: &Resolved) -> String {
         if e.power {
             let _ = writeln!(
                 s,
-                "  \"{}\" -> \"{}\" [label=\"{}\", dir=both, penwidth=2, color=\"black:invis:black\", fontcolor=\"#b00000\"];",
+                "  \"{}\" -> \"{}\" [label=\"{}\", dir=both, arrowtail=normal, penwidth=3, style=bold, color=\"#1f3b73\", fontcolor=\"#b00000\"];",
                 esc(&e.from),
                 esc(&e.to),
                 esc(&e.label)

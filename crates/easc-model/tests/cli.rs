@@ -156,7 +156,7 @@ fn dot_nests_composites_and_marks_power_pairs() {
     assert_eq!(edges.len(), 13, "{dot}");
     assert!(power
         .iter()
-        .all(|l| l.contains("dir=both") && l.contains("penwidth=2")));
+        .all(|l| l.contains("dir=both") && l.contains("penwidth=3")));
     for pair in [
         ("pid", "ex_sampling"),
         ("ex_sampling", "cart"),
