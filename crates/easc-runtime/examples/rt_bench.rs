@@ -84,6 +84,7 @@ fn main() {
         },
         "records_dropped": r.counters.records_dropped,
         "watchdog_tick": r.counters.watchdog_tick,
+        "stall_tick": r.counters.stall_tick,
     });
     println!("{v}");
 }

@@ -47,7 +47,10 @@ pub struct RealtimeArgs {
     /// Watchdog timeout [ms]: longest time without setpoints before the safe behaviour.
     #[arg(long, default_value_t = 50.0)]
     pub watchdog_ms: f64,
-    /// Safe behaviour after a watchdog trip.
+    /// Stall limit [ms]: a loop wake-up later than this latches the safe behaviour (0 = never).
+    #[arg(long, default_value_t = 20.0)]
+    pub stall_limit_ms: f64,
+    /// Safe behaviour after a watchdog trip or a stall.
     #[arg(long, value_enum, default_value_t = SafeArg::Brake)]
     pub safe: SafeArg,
     /// SCHED_FIFO priority of the loop thread (1-99; the sequence thread gets one less).
@@ -84,6 +87,13 @@ impl RealtimeArgs {
             });
         }
         let period_ns = (1e9 / self.loop_hz).round() as u64;
+        if !(self.stall_limit_ms.is_finite() && self.stall_limit_ms >= 0.0) {
+            return Err(RuntimeError::InvalidSetting {
+                name: "--stall-limit-ms",
+                value: format!("{}", self.stall_limit_ms),
+                expected: "a finite limit >= 0 [ms] (0 = none)",
+            });
+        }
         if !(self.watchdog_ms.is_finite() && self.watchdog_ms > 0.0) {
             return Err(RuntimeError::InvalidSetting {
                 name: "--watchdog-ms",
@@ -96,6 +106,11 @@ impl RealtimeArgs {
             divider: self.divider,
             duration_s: self.duration.unwrap_or(default_duration),
             watchdog_timeout_ns: (self.watchdog_ms * 1e6) as u64,
+            stall_limit_ns: if self.stall_limit_ms == 0.0 {
+                None
+            } else {
+                Some((self.stall_limit_ms * 1e6) as u64)
+            },
             safe_behaviour: match self.safe {
                 SafeArg::Brake => SafeBehaviour::Brake,
                 SafeArg::HoldPosition => SafeBehaviour::HoldPosition,
@@ -147,11 +162,17 @@ pub fn realtime(scenario: &AnyScenario, args: &RealtimeArgs) -> i32 {
                 );
             }
             if args.json {
-                println!("{}", serde_json::to_string_pretty(&r.to_json()).expect("json"));
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&r.to_json()).expect("json")
+                );
             } else {
                 print!("{}", r.render());
             }
-            if r.counters.watchdog_tick.is_some() || r.counters.records_dropped > 0 {
+            if r.counters.watchdog_tick.is_some()
+                || r.counters.stall_tick.is_some()
+                || r.counters.records_dropped > 0
+            {
                 1
             } else {
                 0
@@ -264,7 +285,10 @@ pub fn replay(args: &ReplayArgs) -> i32 {
     match crate::replay::replay(&args.file) {
         Ok(r) => {
             if args.json {
-                println!("{}", serde_json::to_string_pretty(&r.to_json()).expect("json"));
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&r.to_json()).expect("json")
+                );
             } else {
                 println!(
                     "replayed {} ticks of {}: E_tank bit-exact on {} ticks, ΔH_ex on {}; final E_tank recorded {} J, replayed {} J{}",

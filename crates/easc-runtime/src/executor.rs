@@ -7,8 +7,8 @@ use crate::clock::{monotonic_ns, realtime_ns, sleep_until};
 use crate::error::{Result, RuntimeError};
 use crate::hardware::{HardwareInterface, SimulatedPlant};
 use crate::record::{
-    stats_json, EventKind, EventRecord, Layer, LoopRecord, McapSink, Record, RunCounters,
-    RunInfo, SequenceRecord,
+    stats_json, EventKind, EventRecord, Layer, LoopRecord, McapSink, Record, RunCounters, RunInfo,
+    SequenceRecord,
 };
 use crate::rt::{self, Applied, RtOutcome, RtSettings};
 use crate::stats::LayerStats;
@@ -66,6 +66,11 @@ pub struct ExecutorConfig {
     pub duration_s: f64,
     /// Watchdog: longest time without a setpoint delivery before the safe behaviour [ns].
     pub watchdog_timeout_ns: u64,
+    /// Stall limit: a loop wake-up later than this after its release latches the safe
+    /// behaviour too (the control law is discrete-time with period `T`: after a gap of many
+    /// periods its derivative and integral terms are wrong and it can inject large forces).
+    /// `None` = never [ns].
+    pub stall_limit_ns: Option<u64>,
     /// Safe behaviour after a watchdog trip.
     pub safe_behaviour: SafeBehaviour,
     /// Opt-in real-time settings.
@@ -105,6 +110,7 @@ impl Default for ExecutorConfig {
             divider: 10,
             duration_s: 3.0,
             watchdog_timeout_ns: 50_000_000,
+            stall_limit_ns: Some(20_000_000),
             safe_behaviour: SafeBehaviour::Brake,
             rt: RtSettings::default(),
             queue_bursts: 4,
@@ -152,11 +158,22 @@ impl ExecutorConfig {
                 "at least two sequence periods",
             );
         }
+        if matches!(self.stall_limit_ns, Some(l) if l < 2 * self.loop_period_ns) {
+            return bad(
+                "stall_limit",
+                format!("{:?} ns", self.stall_limit_ns),
+                "at least two loop periods (or none)",
+            );
+        }
         if self.queue_bursts < 2 {
             return bad("queue_bursts", self.queue_bursts.to_string(), "at least 2");
         }
         if self.record_queue < 16 {
-            return bad("record_queue", self.record_queue.to_string(), "at least 16 records");
+            return bad(
+                "record_queue",
+                self.record_queue.to_string(),
+                "at least 16 records",
+            );
         }
         if self.plant_substeps == 0 || self.loop_period_ns % self.plant_substeps as u64 != 0 {
             return bad(
@@ -172,7 +189,12 @@ impl ExecutorConfig {
                 "a finite energy >= 0 [J]",
             );
         }
-        if self.faults.loop_overruns.windows(2).any(|w| w[0].0 >= w[1].0) {
+        if self
+            .faults
+            .loop_overruns
+            .windows(2)
+            .any(|w| w[0].0 >= w[1].0)
+        {
             return bad(
                 "faults.loop_overruns",
                 format!("{:?}", self.faults.loop_overruns),
@@ -185,7 +207,7 @@ impl ExecutorConfig {
 }
 
 /// Event counters by kind (index = `EventKind as usize`).
-pub type EventCounts = [u64; 7];
+pub type EventCounts = [u64; 8];
 
 /// The outcome of a real-time run.
 #[derive(Debug, Clone)]
@@ -218,7 +240,7 @@ pub struct RunReport {
     pub divider: u32,
 }
 
-const EVENT_KINDS: [EventKind; 7] = [
+const EVENT_KINDS: [EventKind; 8] = [
     EventKind::DeadlineMiss,
     EventKind::TicksSkipped,
     EventKind::Watchdog,
@@ -226,6 +248,7 @@ const EVENT_KINDS: [EventKind; 7] = [
     EventKind::TankRecovered,
     EventKind::SetpointStarved,
     EventKind::SequenceBackpressure,
+    EventKind::Stall,
 ];
 
 impl RunReport {
@@ -249,6 +272,7 @@ impl RunReport {
             "budget_discarded_J": self.counters.budget_discarded,
             "starved_ticks": self.counters.starved_ticks,
             "watchdog_tick": self.counters.watchdog_tick,
+            "stall_tick": self.counters.stall_tick,
             "energy_exchanged_J": self.energy_exchanged,
             "e_tank_final_J": self.e_tank_final,
             "rt": self.rt.to_json(),
@@ -266,7 +290,10 @@ impl RunReport {
             self.divider,
             self.ticks_total
         );
-        for (name, st) in [("loop", &self.loop_stats), ("sequence", &self.sequence_stats)] {
+        for (name, st) in [
+            ("loop", &self.loop_stats),
+            ("sequence", &self.sequence_stats),
+        ] {
             s += &format!(
                 "  {name:<8} run {} skipped {} deadline misses {}\n",
                 st.ticks_run, st.ticks_skipped, st.deadline_misses
@@ -297,8 +324,15 @@ impl RunReport {
             .collect();
         s += &format!(
             "  events: {}\n",
-            if evs.is_empty() { "none".into() } else { evs.join(", ") }
+            if evs.is_empty() {
+                "none".into()
+            } else {
+                evs.join(", ")
+            }
         );
+        if let Some(k) = self.counters.stall_tick {
+            s += &format!("  STALL at loop tick {k} (woke later than the stall limit): safe behaviour, no budget credited after it\n");
+        }
         if let Some(k) = self.counters.watchdog_tick {
             s += &format!("  WATCHDOG tripped at loop tick {k}: safe behaviour, no budget credited after it\n");
         }
@@ -406,6 +440,7 @@ struct LoopResult {
     discarded: f64,
     starved: u64,
     watchdog_tick: Option<u64>,
+    stall_tick: Option<u64>,
     exchanged: f64,
     tank: TankSnapshot,
     e_tank: f64,
@@ -454,8 +489,7 @@ where
     // Queues, all preallocated here.
     let (mut sp_tx, mut sp_rx) =
         rtrb::RingBuffer::<SetpointItem<N>>::new(ex.queue_bursts * div as usize);
-    let (mut fb_tx, mut fb_rx) =
-        rtrb::RingBuffer::<SequenceFeedback<N>>::new(2 * div as usize + 8);
+    let (mut fb_tx, mut fb_rx) = rtrb::RingBuffer::<SequenceFeedback<N>>::new(2 * div as usize + 8);
     let recording = ex.record.is_some();
     let (mut rec_loop_tx, mut rec_loop_rx) =
         rtrb::RingBuffer::<Record<N>>::new(if recording { ex.record_queue } else { 1 });
@@ -500,6 +534,7 @@ where
         info.start_unix_ns = unix_at_t0;
         info.settings = serde_json::json!({
             "watchdog_timeout_s": ex.watchdog_timeout_ns as f64 * 1e-9,
+            "stall_limit_s": ex.stall_limit_ns.map(|l| l as f64 * 1e-9),
             "safe_behaviour": ex.safe_behaviour.name(),
             "queue_bursts": ex.queue_bursts,
             "record_queue": ex.record_queue,
@@ -544,7 +579,8 @@ where
                             n += 1;
                         }
                         if n == 0 {
-                            if rec_stop.load(Ordering::Acquire) && rx1.is_empty() && rx2.is_empty() {
+                            if rec_stop.load(Ordering::Acquire) && rx1.is_empty() && rx2.is_empty()
+                            {
                                 return Ok(());
                             }
                             std::thread::sleep(std::time::Duration::from_micros(500));
@@ -567,7 +603,7 @@ where
                 let mut em = Emitter {
                     q: recording.then_some(seq_tx_rec),
                     dropped: 0,
-                    events: [0; 7],
+                    events: [0; 8],
                     layer: Layer::Sequence,
                 };
                 let mut st = LayerStats::default();
@@ -683,23 +719,21 @@ where
                 let mut em = Emitter {
                     q: recording.then_some(loop_tx_rec),
                     dropped: 0,
-                    events: [0; 7],
+                    events: [0; 8],
                     layer: Layer::Loop,
                 };
-                let r = loop_layer(
-                    LoopCtx {
-                        hw,
-                        lc,
-                        sp_rx,
-                        fb_tx,
-                        em: &mut em,
-                        t0,
-                        period_ns,
-                        total,
-                        ex,
-                        kd,
-                    },
-                );
+                let r = loop_layer(LoopCtx {
+                    hw,
+                    lc,
+                    sp_rx,
+                    fb_tx,
+                    em: &mut em,
+                    t0,
+                    period_ns,
+                    total,
+                    ex,
+                    kd,
+                });
                 if r.error.is_some() {
                     // abort: the sequence layer stops at its next wake-up
                     stop_ref.store(true, Ordering::Release);
@@ -750,9 +784,9 @@ where
     outcome.sequence_affinity = sr.affinity;
     lr.dropped = ldropped;
     lr.events = levents;
-    let mut events = [0u64; 7];
-    for i in 0..7 {
-        events[i] = lr.events[i] + sr.events[i];
+    let mut events = [0u64; 8];
+    for (i, e) in events.iter_mut().enumerate() {
+        *e = lr.events[i] + sr.events[i];
     }
     let counters = RunCounters {
         records_dropped: lr.dropped + sr.dropped,
@@ -761,6 +795,7 @@ where
         budget_discarded: lr.discarded,
         starved_ticks: lr.starved,
         watchdog_tick: lr.watchdog_tick,
+        stall_tick: lr.stall_tick,
     };
     let mut report = RunReport {
         ticks_total: total,
@@ -843,6 +878,8 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
     let mut tripped = false;
     let mut hold = Position::<N>::ZERO;
     let mut prev_fb = *lc.observer().sampler.previous_feedback();
+    let mut prev_stamp: Option<u64> = None;
+    let mut stall_tick = None;
     let mut last_delivery = t0;
     let mut credited = 0.0;
     let mut discarded = 0.0;
@@ -877,6 +914,20 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
             em.event(EventKind::TicksSkipped, k, wake - t0, skipped as f64);
         }
         let release = t0 + k * period_ns;
+        if !tripped {
+            if let Some(limit) = ex.stall_limit_ns {
+                if wake - release0 > limit {
+                    tripped = true;
+                    stall_tick = Some(k);
+                    em.event(
+                        EventKind::Stall,
+                        k,
+                        wake - t0,
+                        (wake - release0) as f64 * 1e-9,
+                    );
+                }
+            }
+        }
 
         // 1. feedback of this tick
         let fb = match hw.read_feedback(wake) {
@@ -917,6 +968,9 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
             }
         }
         starving = !fresh;
+        if stall_tick == Some(k) {
+            hold = fb.value;
+        }
         // 3. watchdog
         if !tripped && !fresh && wake.saturating_sub(last_delivery) > ex.watchdog_timeout_ns {
             tripped = true;
@@ -939,9 +993,14 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
                 SafeBehaviour::Brake => {
                     let r = lc.tick_into(&fb.value, 0.0, &fb.value, &mut out);
                     if r.is_ok() {
+                        // velocity over the interval that really elapsed between the samples
+                        let dt = match prev_stamp {
+                            Some(p) if fb.stamp_ns > p => (fb.stamp_ns - p) as f64 * 1e-9,
+                            _ => period,
+                        };
                         let mut f = [0.0; N];
                         for i in 0..N {
-                            f[i] = -kd[i] * (fb.value.0[i] - prev_fb.0[i]) / period;
+                            f[i] = -kd[i] * (fb.value.0[i] - prev_fb.0[i]) / dt;
                         }
                         out.force = Force(f);
                         lc.set_held_force(out.force);
@@ -983,6 +1042,7 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
             e_tank: out.e_tank,
         });
         prev_fb = fb.value;
+        prev_stamp = Some(fb.stamp_ns);
         // 7. energy events
         if !below && out.e_tank < -ex.tank_event_epsilon {
             below = true;
@@ -1044,11 +1104,12 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
     LoopResult {
         stats: st,
         dropped: 0,
-        events: [0; 7],
+        events: [0; 8],
         credited,
         discarded,
         starved,
         watchdog_tick,
+        stall_tick,
         exchanged,
         tank: lc.tank().snapshot(),
         e_tank: lc.tank().level(),

@@ -135,8 +135,8 @@ impl<const N: usize> SimulatedPlant<N> {
             let mut f = self.force;
             if let Some(env) = &self.environment {
                 let fe = env.force(&x0.0, &self.plant.velocity().0);
-                for i in 0..N {
-                    f.0[i] += fe[i];
+                for (f, fe) in f.0.iter_mut().zip(fe) {
+                    *f += fe;
                 }
             }
             let x1 = self.plant.step_unchecked(&f);
@@ -243,7 +243,11 @@ impl<const N: usize> HardwareInterface<VelocityMomentum, N> for VelocitySourcePl
             stamp_ns: now_ns,
         })
     }
-    fn write_steering(&mut self, steering: &Velocity<N>, now_ns: u64) -> Result<u64, HardwareError> {
+    fn write_steering(
+        &mut self,
+        steering: &Velocity<N>,
+        now_ns: u64,
+    ) -> Result<u64, HardwareError> {
         check("simulated velocity source", "steering", &steering.0)?;
         self.velocity = *steering;
         Ok(now_ns)
@@ -258,7 +262,8 @@ mod tests {
     #[test]
     fn late_read_integrates_the_whole_interval() {
         // 1 kg, no friction, 1 N held: x(t) = t²/2, independent of how often we read.
-        let mut p = SimulatedPlant::new(MassDamperParams::new([1.0], [0.0]), None, 100_000).unwrap();
+        let mut p =
+            SimulatedPlant::new(MassDamperParams::new([1.0], [0.0]), None, 100_000).unwrap();
         let t0 = 1_000_000_000;
         assert_eq!(p.initial_feedback(t0).unwrap(), Position([0.0]));
         p.write_steering(&Force([1.0]), t0).unwrap();
@@ -275,8 +280,8 @@ mod tests {
 
     #[test]
     fn rejects_non_finite_steering_without_change() {
-        let mut p = SimulatedPlant::new(MassDamperParams::new([1.0, 1.0], [1.0, 1.0]), None, 1000)
-            .unwrap();
+        let mut p =
+            SimulatedPlant::new(MassDamperParams::new([1.0, 1.0], [1.0, 1.0]), None, 1000).unwrap();
         p.write_steering(&Force([1.0, 2.0]), 0).unwrap();
         let e = p.write_steering(&Force([1.0, f64::NAN]), 0).unwrap_err();
         assert_eq!(e.kind(), "hardware_non_finite");

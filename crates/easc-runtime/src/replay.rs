@@ -56,15 +56,24 @@ fn replay_n<const N: usize>(rec: &Recording, path: &Path) -> Result<ReplayReport
         e_tank_matches: 0,
         dh_ex_matches: 0,
         first_mismatch: None,
-        e_tank_recorded: rec.rows.last().map(|r| r.e_tank).unwrap_or(rec.tank_initial),
+        e_tank_recorded: rec
+            .rows
+            .last()
+            .map(|r| r.e_tank)
+            .unwrap_or(rec.tank_initial),
         e_tank_replayed: obs.tank.level(),
     };
     for row in &rec.rows {
         let mut fb = [0.0; N];
         fb.copy_from_slice(&row.feedback);
-        let o = obs.observe(&held, &Position(fb), row.dh_budget).map_err(|e| {
-            RuntimeError::malformed(path, format!("tick {}: recorded signals rejected: {e}", row.tick))
-        })?;
+        let o = obs
+            .observe(&held, &Position(fb), row.dh_budget)
+            .map_err(|e| {
+                RuntimeError::malformed(
+                    path,
+                    format!("tick {}: recorded signals rejected: {e}", row.tick),
+                )
+            })?;
         r.ticks += 1;
         if o.e_tank.to_bits() == row.e_tank.to_bits() {
             r.e_tank_matches += 1;

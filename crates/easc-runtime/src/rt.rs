@@ -155,7 +155,10 @@ impl RtOutcome {
     pub fn to_json(&self) -> serde_json::Value {
         let mut m = serde_json::Map::new();
         for (k, v) in self.lines() {
-            m.insert(k.replace(' ', "_"), serde_json::Value::String(v.to_string()));
+            m.insert(
+                k.replace(' ', "_"),
+                serde_json::Value::String(v.to_string()),
+            );
         }
         serde_json::Value::Object(m)
     }
@@ -179,7 +182,10 @@ mod tests {
     #[test]
     fn out_of_range_priority_is_refused_not_fatal() {
         let a = std::thread::spawn(|| set_fifo(1000)).join().unwrap();
-        assert!(matches!(a, Applied::Refused(ref s) if s.contains("outside")), "{a}");
+        assert!(
+            matches!(a, Applied::Refused(ref s) if s.contains("outside")),
+            "{a}"
+        );
         let b = std::thread::spawn(|| pin_to_cpu(100_000)).join().unwrap();
         assert!(matches!(b, Applied::Refused(_)));
         assert_eq!(Applied::NotRequested.to_string(), "not requested");

@@ -61,6 +61,7 @@ fn no_allocation_per_tick_in_either_layer() {
         duration_s: 0.4,
         record: Some(dir.join("noalloc.mcap")), // the recording queue is on the hot path too
         watchdog_timeout_ns: 20_000_000,
+        stall_limit_ns: None,
         faults: FaultPlan {
             // exercise the skip policy, starvation, the watchdog and the brake as well
             loop_overruns: vec![(100, 3_000_000)],
@@ -74,5 +75,9 @@ fn no_allocation_per_tick_in_either_layer() {
     assert!(r.loop_stats.ticks_run > 500);
     assert!(r.counters.watchdog_tick.is_some());
     assert!(r.loop_stats.ticks_skipped > 0);
-    assert_eq!(ALLOCS.load(Ordering::Relaxed), 0, "allocations during ticks");
+    assert_eq!(
+        ALLOCS.load(Ordering::Relaxed),
+        0,
+        "allocations during ticks"
+    );
 }

@@ -20,6 +20,8 @@ fn ex(duration: f64, record: Option<PathBuf>) -> ExecutorConfig {
         divider: 10,
         duration_s: duration,
         record,
+        // natural stalls of this loaded machine must not latch the safe behaviour here
+        stall_limit_ns: None,
         ..ExecutorConfig::default()
     }
 }
@@ -31,7 +33,10 @@ fn counts_add_up_and_the_recording_replays_bit_for_bit() {
     let (r, _plant) = run_scenario(&cfg, &ex(0.4, Some(path.clone()))).unwrap();
     assert_eq!(r.ticks_total, 401);
     // every release is either run or skipped (and then accounted for)
-    assert_eq!(r.loop_stats.ticks_run + r.loop_stats.ticks_skipped, r.ticks_total);
+    assert_eq!(
+        r.loop_stats.ticks_run + r.loop_stats.ticks_skipped,
+        r.ticks_total
+    );
     assert_eq!(r.loop_stats.wake_latency.count(), r.loop_stats.ticks_run);
     assert_eq!(r.loop_stats.compute.count(), r.loop_stats.ticks_run);
     assert_eq!(
@@ -48,7 +53,10 @@ fn counts_add_up_and_the_recording_replays_bit_for_bit() {
         assert_eq!(rec.first_unaccounted_gap(), None);
         // skipped releases recorded per tick add up to the executor's count
         let skipped: u64 = rec.rows.iter().map(|x| x.skipped_before).sum();
-        assert_eq!(skipped + (r.ticks_total - 1 - rec.rows.last().unwrap().tick), r.loop_stats.ticks_skipped);
+        assert_eq!(
+            skipped + (r.ticks_total - 1 - rec.rows.last().unwrap().tick),
+            r.loop_stats.ticks_skipped
+        );
         let rp = replay(&path).unwrap();
         assert!(rp.exact(), "{rp:?}");
         assert_eq!(rp.ticks, r.loop_stats.ticks_run);
@@ -74,9 +82,13 @@ fn late_ticks_create_no_energy() {
     };
     let (r, plant) = run_scenario(&cfg, &e).unwrap();
     // structural: each overrun makes at least floor(d/T) releases pass (sleeps never return early)
-    assert!(r.loop_stats.ticks_skipped >= 2 + 9 + 1, "{:?}", r.loop_stats);
+    let at_least = 2 + 9 + 1; // 3.5 ms, 10 ms, 2.2 ms overruns
+    assert!(r.loop_stats.ticks_skipped >= at_least, "{:?}", r.loop_stats);
     assert!(r.loop_stats.deadline_misses >= 3);
-    assert_eq!(r.loop_stats.ticks_run + r.loop_stats.ticks_skipped, r.ticks_total);
+    assert_eq!(
+        r.loop_stats.ticks_run + r.loop_stats.ticks_skipped,
+        r.ticks_total
+    );
     // physics: Σ ΔH_ex (sampled only at ticks that happened) = actuator work = ΔE_kin
     let ke = plant.mass_damper().kinetic_energy();
     assert!(ke > 0.01, "the cart moved: {ke}");
@@ -86,13 +98,25 @@ fn late_ticks_create_no_energy() {
         r.energy_exchanged,
         plant.actuator_work()
     );
-    assert!((r.energy_exchanged - ke).abs() < 1e-9, "{} vs {ke}", r.energy_exchanged);
+    assert!(
+        (r.energy_exchanged - ke).abs() < 1e-9,
+        "{} vs {ke}",
+        r.energy_exchanged
+    );
     // the tank never holds more than was credited minus what was really spent
     assert!((r.e_tank_final - (r.counters.budget_credited - r.energy_exchanged)).abs() < 1e-12);
     assert!(r.counters.budget_credited <= r.counters.budget_sent + 1e-12);
 }
 
-fn watchdog_run(safe: SafeBehaviour, stall_ns: u64, name: &str) -> (easc_runtime::RunReport, easc_runtime::SimulatedPlant<1>, PathBuf) {
+fn watchdog_run(
+    safe: SafeBehaviour,
+    stall_ns: u64,
+    name: &str,
+) -> (
+    easc_runtime::RunReport,
+    easc_runtime::SimulatedPlant<1>,
+    PathBuf,
+) {
     let path = tmp(name);
     let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
     let mut e = ex(0.45, Some(path.clone()));
@@ -110,7 +134,10 @@ fn trip_row(rec: &easc_runtime::record::Recording, k: u64) -> usize {
     let trip = rec.rows.iter().position(|x| x.tick == k).unwrap();
     let wake = |i: usize| rec.rows[i].tick as i64 * 1_000_000 + rec.rows[i].wake_latency_ns;
     let last_fresh = (0..trip).rev().find(|&i| rec.rows[i].fresh).unwrap();
-    assert!(wake(trip) - wake(last_fresh) > 30_000_000, "tripped too early at {k}");
+    assert!(
+        wake(trip) - wake(last_fresh) > 30_000_000,
+        "tripped too early at {k}"
+    );
     // and not before the stall (sequence tick 30 = loop tick 300) made the EaSC silent
     assert!(k >= 300, "tripped at {k}");
     trip
@@ -127,7 +154,11 @@ fn watchdog_brakes_and_credits_nothing_more() {
         r.counters.budget_credited + r.counters.budget_discarded <= r.counters.budget_sent + 1e-12
     );
     // brake: the cart (moving at ~1 m/s at 0.3 s) is damped to rest (τ = m/Kd = 25 ms)
-    assert!(plant.mass_damper().velocity().0[0].abs() < 0.02, "{:?}", plant.mass_damper().velocity());
+    assert!(
+        plant.mass_damper().velocity().0[0].abs() < 0.02,
+        "{:?}",
+        plant.mass_damper().velocity()
+    );
     let rec = read_recording(&path).unwrap();
     if r.counters.records_dropped == 0 {
         let trip = trip_row(&rec, k);
@@ -150,10 +181,41 @@ fn watchdog_can_hold_position() {
     let rec = read_recording(&path).unwrap();
     let trip = trip_row(&rec, k);
     let x_trip = rec.rows[trip].feedback[0];
-    assert!(rec.rows[trip..].iter().all(|x| x.setpoint[0] == rec.rows[trip - 1].setpoint[0] || x.safe_mode));
+    assert!(rec.rows[trip..]
+        .iter()
+        .all(|x| x.setpoint[0] == rec.rows[trip - 1].setpoint[0] || x.safe_mode));
     // the PID holds the trip position: the cart comes back to it
     let x_end = plant.mass_damper().position().0[0];
     assert!((x_end - x_trip).abs() < 0.03, "{x_end} vs {x_trip}");
+}
+
+#[test]
+fn a_stall_beyond_the_limit_latches_the_brake() {
+    let path = tmp("stall.mcap");
+    let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
+    let mut e = ex(0.4, Some(path.clone()));
+    e.stall_limit_ns = Some(20_000_000);
+    e.faults.loop_overruns = vec![(200, 35_000_000)];
+    let (r, plant) = run_scenario(&cfg, &e).unwrap();
+    let k = r.counters.stall_tick.expect("stall latched");
+    // the injected overrun at tick 200 is > 20 ms late for the next release at the latest
+    assert!(k <= 201 + 35, "{k}");
+    assert_eq!(r.events[7], 1, "one stall event");
+    assert_eq!(r.counters.watchdog_tick, None);
+    // braked to rest over the remaining ≥ 0.16 s (τ = 25 ms)
+    assert!(plant.mass_damper().velocity().0[0].abs() < 0.05);
+    let rec = read_recording(&path).unwrap();
+    if r.counters.records_dropped == 0 {
+        let trip = rec.rows.iter().position(|x| x.tick == k).unwrap();
+        assert!(rec.rows[trip].wake_latency_ns > 20_000_000);
+        assert!(rec.rows[..trip]
+            .iter()
+            .all(|x| !x.safe_mode && x.wake_latency_ns <= 20_000_000));
+        assert!(rec.rows[trip..]
+            .iter()
+            .all(|x| x.safe_mode && x.dh_budget == 0.0));
+        assert!(replay(&path).unwrap().exact());
+    }
 }
 
 #[test]
@@ -165,12 +227,19 @@ fn ten_khz_multi_rate_runs_structurally_sound() {
         divider: 100,
         duration_s: 0.3,
         record: Some(path.clone()),
+        stall_limit_ns: None,
         ..ExecutorConfig::default()
     };
     let (r, _) = run_scenario(&cfg, &e).unwrap();
     assert_eq!(r.ticks_total, 3001);
-    assert_eq!(r.loop_stats.ticks_run + r.loop_stats.ticks_skipped, r.ticks_total);
-    assert_eq!(r.sequence_stats.ticks_run + r.sequence_stats.ticks_skipped, 31);
+    assert_eq!(
+        r.loop_stats.ticks_run + r.loop_stats.ticks_skipped,
+        r.ticks_total
+    );
+    assert_eq!(
+        r.sequence_stats.ticks_run + r.sequence_stats.ticks_skipped,
+        31
+    );
     let rec = read_recording(&path).unwrap();
     assert_eq!(rec.first_unaccounted_gap(), None);
     if r.counters.records_dropped == 0 {

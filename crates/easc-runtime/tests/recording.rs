@@ -16,7 +16,11 @@ fn tmp(name: &str) -> PathBuf {
 
 #[test]
 fn simulation_recording_matches_the_core_trace_and_replays_exactly() {
-    for which in [PaperScenario::Ideal, PaperScenario::Friction, PaperScenario::Adapted] {
+    for which in [
+        PaperScenario::Ideal,
+        PaperScenario::Friction,
+        PaperScenario::Adapted,
+    ] {
         let cfg = ScenarioConfig::paper(which);
         let path = tmp(&format!("{}.mcap", cfg.name));
         let (trace, summary, written) = record_simulation(&cfg, &path).unwrap();
@@ -41,7 +45,10 @@ fn simulation_recording_matches_the_core_trace_and_replays_exactly() {
         let r = replay(&path).unwrap();
         assert!(r.exact(), "{which:?}: {r:?}");
         assert_eq!(r.ticks, trace.len() as u64);
-        assert_eq!(r.e_tank_replayed.to_bits(), ref_summary.e_tank_final.to_bits());
+        assert_eq!(
+            r.e_tank_replayed.to_bits(),
+            ref_summary.e_tank_final.to_bits()
+        );
     }
 }
 
@@ -111,14 +118,27 @@ fn malformed_files_are_rejected_with_a_reason() {
     let bytes = std::fs::read(&good).unwrap();
     let cut = tmp("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
-    assert_eq!(read_recording(&cut).unwrap_err().kind(), "malformed_recording");
+    assert_eq!(
+        read_recording(&cut).unwrap_err().kind(),
+        "malformed_recording"
+    );
     // an MCAP file without easc run info
     let other = tmp("other.mcap");
     {
-        let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(&other).unwrap())).unwrap();
-        let ch = w.add_channel(0, "/chatter", "json", &Default::default()).unwrap();
+        let mut w = mcap::Writer::new(std::io::BufWriter::new(
+            std::fs::File::create(&other).unwrap(),
+        ))
+        .unwrap();
+        let ch = w
+            .add_channel(0, "/chatter", "json", &Default::default())
+            .unwrap();
         w.write_to_known_channel(
-            &mcap::records::MessageHeader { channel_id: ch, sequence: 0, log_time: 0, publish_time: 0 },
+            &mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: 0,
+                log_time: 0,
+                publish_time: 0,
+            },
             b"{}",
         )
         .unwrap();
@@ -127,9 +147,18 @@ fn malformed_files_are_rejected_with_a_reason() {
     let e = read_recording(&other).unwrap_err();
     assert!(e.to_string().contains("/easc/run_info"), "{e}");
     for f in [&garbage, &cut, &other] {
-        let s = cli::LogSummaryArgs { file: f.clone(), json: true };
+        let s = cli::LogSummaryArgs {
+            file: f.clone(),
+            json: true,
+        };
         assert_eq!(cli::log_summary(&s), 2);
-        assert_eq!(cli::replay(&cli::ReplayArgs { file: f.clone(), json: false }), 2);
+        assert_eq!(
+            cli::replay(&cli::ReplayArgs {
+                file: f.clone(),
+                json: false
+            }),
+            2
+        );
     }
 }
 
@@ -150,7 +179,18 @@ fn csv_export_round_trips_every_value() {
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     assert_eq!(header, csv_header(1));
-    for c in ["t", "sp", "x", "x_model", "F", "dH_budget", "dH_ex", "E_tank", "E_kin", "E_pot"] {
+    for c in [
+        "t",
+        "sp",
+        "x",
+        "x_model",
+        "F",
+        "dH_budget",
+        "dH_ex",
+        "E_tank",
+        "E_kin",
+        "E_pot",
+    ] {
         assert!(header.contains(&c), "{c}");
     }
     let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
@@ -158,12 +198,24 @@ fn csv_export_round_trips_every_value() {
     assert_eq!(rows.len(), trace.len());
     for (r, t) in rows.iter().zip(&trace) {
         assert_eq!(r.len(), header.len());
-        assert_eq!(r[col("E_tank")].parse::<f64>().unwrap().to_bits(), t.e_tank.to_bits());
-        assert_eq!(r[col("x")].parse::<f64>().unwrap().to_bits(), t.x[0].to_bits());
-        assert_eq!(r[col("dH_ex")].parse::<f64>().unwrap().to_bits(), t.dh_ex.to_bits());
+        assert_eq!(
+            r[col("E_tank")].parse::<f64>().unwrap().to_bits(),
+            t.e_tank.to_bits()
+        );
+        assert_eq!(
+            r[col("x")].parse::<f64>().unwrap().to_bits(),
+            t.x[0].to_bits()
+        );
+        assert_eq!(
+            r[col("dH_ex")].parse::<f64>().unwrap().to_bits(),
+            t.dh_ex.to_bits()
+        );
     }
     // export into a folder that does not exist: a clear io error, exit 2
-    let bad = cli::LogExportArgs { file: path, csv: Some(tmp("no/such/dir/x.csv")) };
+    let bad = cli::LogExportArgs {
+        file: path,
+        csv: Some(tmp("no/such/dir/x.csv")),
+    };
     assert_eq!(cli::log_export(&bad), 2);
     let rec = read_recording(&tmp("adapted.mcap")).unwrap();
     assert!(write_csv(&rec, &tmp("no/such/dir/y.csv")).is_err());
@@ -178,7 +230,10 @@ fn summary_reports_the_energy_figures() {
     let v = easc_runtime::record::export::summary_json(&rec);
     let close = |k: &str, x: f64| {
         let got = v[k].as_f64().unwrap();
-        assert!((got - x).abs() <= 1e-12 * x.abs().max(1.0), "{k}: {got} vs {x}");
+        assert!(
+            (got - x).abs() <= 1e-12 * x.abs().max(1.0),
+            "{k}: {got} vs {x}"
+        );
     };
     close("budget_credited_J", summary.budget_sent);
     close("energy_exchanged_J", summary.energy_exchanged);
@@ -186,9 +241,18 @@ fn summary_reports_the_energy_figures() {
     assert!(v["e_tank_min_J"].as_f64().unwrap() <= summary.e_tank_min_window);
     assert_eq!(v["loop_ticks_recorded"], 3001);
     assert_eq!(v["run_info"]["mode"], "simulation");
-    assert_eq!(v["topics"][topics::E_TANK]["schema"], "easc_msgs/msg/Scalar");
+    assert_eq!(
+        v["topics"][topics::E_TANK]["schema"],
+        "easc_msgs/msg/Scalar"
+    );
     assert_eq!(v["topics"][topics::E_TANK]["message_encoding"], "cdr");
-    assert_eq!(cli::log_summary(&cli::LogSummaryArgs { file: path, json: false }), 0);
+    assert_eq!(
+        cli::log_summary(&cli::LogSummaryArgs {
+            file: path,
+            json: false
+        }),
+        0
+    );
 }
 
 #[test]
@@ -197,7 +261,13 @@ fn any_scenario_front_ends() {
     let path = tmp("any.mcap");
     let (s, n) = cli::record_simulation_any(&any, &path).unwrap();
     assert_eq!(n, 9 * s.ticks + 2);
-    assert_eq!(cli::replay(&cli::ReplayArgs { file: path, json: true }), 0);
+    assert_eq!(
+        cli::replay(&cli::ReplayArgs {
+            file: path,
+            json: true
+        }),
+        0
+    );
     // realtime front end: a short run, recorded, and bad settings rejected with exit code 2
     let rt_path = tmp("any-rt.mcap");
     let args = cli::RealtimeArgs {
@@ -206,6 +276,7 @@ fn any_scenario_front_ends() {
         duration: Some(0.1),
         record: Some(rt_path.clone()),
         watchdog_ms: 50.0,
+        stall_limit_ms: 0.0,
         safe: cli::SafeArg::Brake,
         fifo: None,
         mlockall: false,
@@ -217,20 +288,31 @@ fn any_scenario_front_ends() {
     };
     let r = cli::run_realtime_any(&any, &args).unwrap();
     assert_eq!(r.ticks_total, 101);
-    assert_eq!(cli::log_summary(&cli::LogSummaryArgs { file: rt_path, json: false }), 0);
+    assert_eq!(
+        cli::log_summary(&cli::LogSummaryArgs {
+            file: rt_path,
+            json: false
+        }),
+        0
+    );
     let mut bad = args.clone();
     bad.loop_hz = f64::NAN;
     assert_eq!(cli::realtime(&any, &bad), 2);
     let mut bad = args;
     bad.watchdog_ms = 1.0; // shorter than two sequence periods
-    assert_eq!(cli::run_realtime_any(&any, &bad).unwrap_err().kind(), "invalid_setting");
+    assert_eq!(
+        cli::run_realtime_any(&any, &bad).unwrap_err().kind(),
+        "invalid_setting"
+    );
 }
 
 /// The Python `mcap` reader (1.6 here) opens the file: message counts per topic and the last
 /// E_tank decoded from the CDR bytes with the documented layout agree with the Rust reader.
 #[test]
 fn python_mcap_reads_it() {
-    let probe = std::process::Command::new("python3").args(["-c", "import mcap"]).status();
+    let probe = std::process::Command::new("python3")
+        .args(["-c", "import mcap"])
+        .status();
     if !matches!(probe, Ok(s) if s.success()) {
         panic!("python3 with the `mcap` package is required for this test (pip install mcap)");
     }
@@ -251,8 +333,16 @@ with open(sys.argv[1], "rb") as f:
             last = (tick, value.hex())
 print(json.dumps({"counts": counts, "last": last}))
 "#;
-    let out = std::process::Command::new("python3").args(["-c", script]).arg(&path).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = std::process::Command::new("python3")
+        .args(["-c", script])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["counts"][topics::FEEDBACK], trace.len() as u64);
     assert_eq!(v["counts"][topics::RUN_INFO], 1);
@@ -280,6 +370,10 @@ impl FromHex for f64 {
         }
         let e: i32 = exp.parse().unwrap();
         let v = m * 2f64.powi(e);
-        if neg { -v } else { v }
+        if neg {
+            -v
+        } else {
+            v
+        }
     }
 }

@@ -123,7 +123,9 @@ impl<'a> CdrReader<'a> {
         match b {
             0 => Ok(false),
             1 => Ok(true),
-            v => Err(CdrError(format!("field `{what}`: expected bool 0 or 1, found {v}"))),
+            v => Err(CdrError(format!(
+                "field `{what}`: expected bool 0 or 1, found {v}"
+            ))),
         }
     }
     /// Fail if bytes are left over (a message of another layout).
@@ -147,7 +149,12 @@ mod tests {
     fn round_trip_with_alignment() {
         let mut buf = Vec::new();
         let mut w = CdrWriter::new(&mut buf);
-        w.u64(7).f64(-0.5).f64s(&[1.0, 2.0]).bool(true).bool(false).i64(-3);
+        w.u64(7)
+            .f64(-0.5)
+            .f64s(&[1.0, 2.0])
+            .bool(true)
+            .bool(false)
+            .i64(-3);
         // header 4 + 8 + 8 + 16 + 2 bools, then int64 aligned to 8 (6 padding bytes) + 8
         assert_eq!(buf.len(), 4 + 8 + 8 + 16 + 2 + 6 + 8);
         let mut r = CdrReader::new(&buf).unwrap();

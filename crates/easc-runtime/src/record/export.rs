@@ -52,7 +52,13 @@ pub fn write_csv(rec: &Recording, out: &Path) -> Result<u64> {
     let b = |v: bool| if v { 1 } else { 0 };
     for r in &rec.rows {
         write!(w, "{},{}", r.tick, r.t).map_err(io)?;
-        for v in [&r.setpoint, &r.setpoint_velocity, &r.x_model, &r.feedback, &r.steering] {
+        for v in [
+            &r.setpoint,
+            &r.setpoint_velocity,
+            &r.x_model,
+            &r.feedback,
+            &r.steering,
+        ] {
             for x in v.iter() {
                 write!(w, ",{x}").map_err(io)?;
             }
@@ -111,10 +117,20 @@ pub fn summary_json(rec: &Recording) -> serde_json::Value {
     }
     let mut events = std::collections::BTreeMap::<String, u64>::new();
     for e in &rec.events {
-        let k = e.get("kind").and_then(|k| k.as_str()).unwrap_or("?").to_string();
+        let k = e
+            .get("kind")
+            .and_then(|k| k.as_str())
+            .unwrap_or("?")
+            .to_string();
         *events.entry(k).or_default() += 1;
     }
-    let f = |x: f64| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null };
+    let f = |x: f64| {
+        if x.is_finite() {
+            serde_json::json!(x)
+        } else {
+            serde_json::Value::Null
+        }
+    };
     serde_json::json!({
         "library": rec.library,
         "run_info": rec.info,

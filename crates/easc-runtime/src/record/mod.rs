@@ -93,6 +93,8 @@ pub enum EventKind {
     SetpointStarved,
     /// The sequence layer skipped a burst because the setpoint queue had no room; `value` = free slots.
     SequenceBackpressure,
+    /// The loop woke later than the stall limit; safe behaviour latched; `value` = lateness [s].
+    Stall,
 }
 
 impl EventKind {
@@ -106,6 +108,7 @@ impl EventKind {
             EventKind::TankRecovered => "tank_recovered",
             EventKind::SetpointStarved => "setpoint_starved",
             EventKind::SequenceBackpressure => "sequence_backpressure",
+            EventKind::Stall => "stall",
         }
     }
 }
@@ -307,6 +310,8 @@ pub struct RunCounters {
     pub starved_ticks: u64,
     /// Loop tick at which the watchdog tripped.
     pub watchdog_tick: Option<u64>,
+    /// Loop tick at which a stall beyond the stall limit latched the safe behaviour.
+    pub stall_tick: Option<u64>,
 }
 
 /// Assemble the `/easc/stats` JSON.
@@ -325,6 +330,7 @@ pub fn stats_json(
         "budget_discarded_J": c.budget_discarded,
         "starved_ticks": c.starved_ticks,
         "watchdog_tick": c.watchdog_tick,
+        "stall_tick": c.stall_tick,
         "extra": extra,
     })
 }

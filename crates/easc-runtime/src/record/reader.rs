@@ -92,14 +92,12 @@ struct Partial {
 
 const PER_TICK_ALL: u16 = (1 << 9) - 1;
 
-fn expect_schema(
-    path: &Path,
-    ch: &mcap::Channel<'_>,
-    name: &str,
-    encoding: &str,
-) -> Result<()> {
+fn expect_schema(path: &Path, ch: &mcap::Channel<'_>, name: &str, encoding: &str) -> Result<()> {
     let s = ch.schema.as_ref().ok_or_else(|| {
-        RuntimeError::malformed(path, format!("topic {}: no schema (expected {name})", ch.topic))
+        RuntimeError::malformed(
+            path,
+            format!("topic {}: no schema (expected {name})", ch.topic),
+        )
     })?;
     if s.name != name || s.encoding != encoding || ch.message_encoding != "cdr" {
         return Err(RuntimeError::malformed(
@@ -120,7 +118,10 @@ fn json_u64s(path: &Path, v: &serde_json::Value, key: &str) -> Result<Vec<u64>> 
         .ok_or_else(|| {
             RuntimeError::malformed(
                 path,
-                format!("{}: `{key}` missing or not an array of integers", topics::RUN_INFO),
+                format!(
+                    "{}: `{key}` missing or not an array of integers",
+                    topics::RUN_INFO
+                ),
             )
         })
 }
@@ -143,7 +144,8 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
     }
     let mut parts: Vec<Partial> = Vec::new();
     let mut dof: Option<usize> = None;
-    let cdr = |topic: &str, e: CdrError| RuntimeError::malformed(path, format!("topic {topic}: {e:?}"));
+    let cdr =
+        |topic: &str, e: CdrError| RuntimeError::malformed(path, format!("topic {topic}: {e:?}"));
     for m in stream {
         let m = m.map_err(|e| RuntimeError::malformed(path, format!("corrupt MCAP: {e}")))?;
         let topic = m.channel.topic.as_str();
@@ -185,13 +187,25 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
                         ),
                     ));
                 }
-                let n = v.get("dof").and_then(|x| x.as_u64()).filter(|n| (1..=64).contains(n));
+                let n = v
+                    .get("dof")
+                    .and_then(|x| x.as_u64())
+                    .filter(|n| (1..=64).contains(n));
                 let n = n.ok_or_else(|| {
-                    RuntimeError::malformed(path, format!("{topic}: `dof` missing or not in 1..=64"))
+                    RuntimeError::malformed(
+                        path,
+                        format!("{topic}: `dof` missing or not in 1..=64"),
+                    )
                 })? as usize;
-                let tb = v.get("tank_initial_bits").and_then(|x| x.as_u64()).ok_or_else(|| {
-                    RuntimeError::malformed(path, format!("{topic}: `tank_initial_bits` missing"))
-                })?;
+                let tb = v
+                    .get("tank_initial_bits")
+                    .and_then(|x| x.as_u64())
+                    .ok_or_else(|| {
+                        RuntimeError::malformed(
+                            path,
+                            format!("{topic}: `tank_initial_bits` missing"),
+                        )
+                    })?;
                 let fb = json_u64s(path, &v, "initial_feedback_bits")?;
                 if fb.len() != n {
                     return Err(RuntimeError::malformed(
@@ -239,7 +253,10 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
                 if idx > parts.len() + 1_000_000 {
                     return Err(RuntimeError::malformed(
                         path,
-                        format!("{topic}: sequence {idx} far beyond the {} ticks seen", parts.len()),
+                        format!(
+                            "{topic}: sequence {idx} far beyond the {} ticks seen",
+                            parts.len()
+                        ),
                     ));
                 }
                 if parts.len() <= idx {
@@ -351,7 +368,10 @@ impl Recording {
     /// `tick[i] = tick[i−1] + 1 + skipped_before[i]`. Returns the first row index that breaks it
     /// (records lost from the recording, or a tick skipped silently).
     pub fn first_unaccounted_gap(&self) -> Option<usize> {
-        let mut expect = self.rows.first().map(|r| r.tick.saturating_sub(r.skipped_before))?;
+        let mut expect = self
+            .rows
+            .first()
+            .map(|r| r.tick.saturating_sub(r.skipped_before))?;
         for (i, r) in self.rows.iter().enumerate() {
             if r.tick != expect + r.skipped_before {
                 return Some(i);

@@ -32,7 +32,7 @@ pub(crate) fn ros2_schemas(n: usize) -> [(&'static str, String); 4] {
     ]
 }
 
-const EVENT_SCHEMA: &str = r#"{"type":"object","title":"easc event","properties":{"tick":{"type":"integer"},"t":{"type":"number","description":"s since start"},"layer":{"type":"string","enum":["loop","sequence"]},"kind":{"type":"string","enum":["deadline_miss","ticks_skipped","watchdog","tank_below_zero","tank_recovered","setpoint_starved","sequence_backpressure"]},"value":{"type":"number"}},"required":["tick","t","layer","kind","value"]}"#;
+const EVENT_SCHEMA: &str = r#"{"type":"object","title":"easc event","properties":{"tick":{"type":"integer"},"t":{"type":"number","description":"s since start"},"layer":{"type":"string","enum":["loop","sequence"]},"kind":{"type":"string","enum":["deadline_miss","ticks_skipped","watchdog","tank_below_zero","tank_recovered","setpoint_starved","sequence_backpressure","stall"]},"value":{"type":"number"}},"required":["tick","t","layer","kind","value"]}"#;
 const RUN_INFO_SCHEMA: &str = r#"{"type":"object","title":"easc run info","properties":{"format":{"type":"string"},"version":{"type":"integer"},"scenario":{"type":"string"},"dof":{"type":"integer"},"mode":{"type":"string"},"loop_period_s":{"type":"number"},"sequence_divider":{"type":"integer"},"tank_initial_J":{"type":"number"},"initial_feedback":{"type":"array","items":{"type":"number"}}},"required":["format","version","dof","loop_period_s","tank_initial_bits","initial_feedback_bits"]}"#;
 const STATS_SCHEMA: &str = r#"{"type":"object","title":"easc run statistics","properties":{"loop":{"type":"object"},"sequence":{"type":"object"},"records_dropped":{"type":"integer"},"budget_sent_J":{"type":"number"},"budget_credited_J":{"type":"number"}}}"#;
 
@@ -109,7 +109,12 @@ impl<const N: usize> McapSink<N> {
         let run_info = add(ri, topics::RUN_INFO, "json", &[])?;
         let ch = Channels {
             setpoints: add(sp, topics::SETPOINTS, cdr, &[("unit", "m")])?,
-            steering: add(port, topics::STEERING, cdr, &[("quantity", "force"), ("unit", "N")])?,
+            steering: add(
+                port,
+                topics::STEERING,
+                cdr,
+                &[("quantity", "force"), ("unit", "N")],
+            )?,
             feedback: add(
                 port,
                 topics::FEEDBACK,
