@@ -206,7 +206,17 @@ pub fn load_str(source: &str, file_name: &str) -> Result<Model, Diagnostics> {
             ast,
             dir: None,
         }),
-        _ => Err(d),
+        _ => {
+            if d.is_empty() {
+                // never expected after a clean check; keep the "no error without a message" rule
+                d.error(
+                    Code::Unsupported,
+                    ast.components_span,
+                    "the simulator cannot run this model",
+                );
+            }
+            Err(d)
+        }
     }
 }
 
