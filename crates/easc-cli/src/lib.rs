@@ -24,7 +24,7 @@ impl Outcome {
     pub fn ok(runs: Vec<PathBuf>) -> Self {
         Self { code: 0, runs }
     }
-    /// Failure with an exit code.
+    /// An outcome with this exit code and no run folders (0 is success).
     pub fn fail(code: i32) -> Self {
         Self {
             code,
@@ -49,6 +49,16 @@ enum Command {
     Paper(cmd::run::PaperArgs),
     /// Measure the per-tick cost and batch throughput of a scenario on this machine (JSON).
     Bench(cmd::bench::BenchArgs),
+    /// Check model files against the composition metamodel; report every problem.
+    Check(easc_model::cli::CheckArgs),
+    /// Draw a model's composition as a block diagram (DOT, Mermaid, SVG, PNG).
+    Diagram(easc_model::cli::DiagramArgs),
+    /// Print the JSON Schema of model files.
+    Schema(easc_model::cli::SchemaArgs),
+    /// Inspect an MCAP recording: `log summary`, `log export --csv`.
+    Log(easc_runtime::cli::LogArgs),
+    /// Feed a recording's feedback through a fresh energy observer; checks E_tank bit for bit.
+    Replay(easc_runtime::cli::ReplayArgs),
 }
 
 /// Parse arguments (the first is the program name) and run the command.
@@ -69,5 +79,10 @@ where
         Command::Run(a) => cmd::run::run(&a),
         Command::Paper(a) => cmd::run::paper(&a),
         Command::Bench(a) => cmd::bench::bench(&a),
+        Command::Check(a) => Outcome::fail(easc_model::cli::check(&a)),
+        Command::Diagram(a) => Outcome::fail(easc_model::cli::diagram(&a)),
+        Command::Schema(a) => Outcome::fail(easc_model::cli::schema(&a)),
+        Command::Log(a) => Outcome::fail(easc_runtime::cli::log(&a)),
+        Command::Replay(a) => Outcome::fail(easc_runtime::cli::replay(&a)),
     }
 }

@@ -18,6 +18,13 @@ pub struct RunArgs {
     /// Output folder (with --all, one subfolder per scenario).
     #[arg(long, short, default_value = "out")]
     pub out: PathBuf,
+    /// Run against the wall clock: loop and sequence layers on their own threads and periods,
+    /// with timing statistics and the watchdog (docs/realtime.md).
+    #[arg(long, conflicts_with = "all")]
+    pub realtime: bool,
+    /// Real-time and recording options (`--record` also works without `--realtime`).
+    #[command(flatten)]
+    pub rt: easc_runtime::cli::RealtimeArgs,
 }
 
 /// `easc paper`.
@@ -92,6 +99,18 @@ pub fn run(args: &RunArgs) -> Outcome {
             return Outcome::fail(1);
         }
     };
+    if args.realtime {
+        return realtime(&any, args);
+    }
+    if let Some(rec) = &args.rt.record {
+        match easc_runtime::cli::record_simulation_any(&any, rec) {
+            Ok((_, n)) => println!("recorded {n} messages to {}", rec.display()),
+            Err(e) => {
+                eprintln!("{}: error[{}]: {e}", rec.display(), e.kind());
+                return Outcome::fail(2);
+            }
+        }
+    }
     match run_scenario(&any, &args.out) {
         Ok(line) => {
             println!("{line}");
@@ -101,5 +120,49 @@ pub fn run(args: &RunArgs) -> Outcome {
             eprintln!("{}: {e}", path.display());
             Outcome::fail(1)
         }
+    }
+}
+
+/// `easc run --realtime`: the executor's report goes to stdout and `<out>/realtime.json`.
+fn realtime(any: &AnyScenario, args: &RunArgs) -> Outcome {
+    let report = match easc_runtime::cli::run_realtime_any(any, &args.rt) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("easc: error[{}]: {e}", e.kind());
+            return Outcome::fail(2);
+        }
+    };
+    for (k, v) in report.rt.lines() {
+        if matches!(v, easc_runtime::rt::Applied::Refused(_)) {
+            eprintln!("easc: warning: {k}: {v}");
+        }
+    }
+    if report.counters.records_dropped > 0 {
+        eprintln!(
+            "easc: warning: recording queue full: {} records dropped (the recording is incomplete)",
+            report.counters.records_dropped
+        );
+    }
+    let js = report.to_json();
+    if args.rt.json {
+        println!("{}", serde_json::to_string_pretty(&js).expect("json"));
+    } else {
+        print!("{}", report.render());
+    }
+    let file = args.out.join("realtime.json");
+    if let Err(e) = std::fs::create_dir_all(&args.out).and_then(|_| {
+        std::fs::write(
+            &file,
+            serde_json::to_string_pretty(&js).expect("json") + "\n",
+        )
+    }) {
+        eprintln!("error[io]: cannot write {}: {e}", file.display());
+        return Outcome::fail(2);
+    }
+    let code =
+        i32::from(report.counters.watchdog_tick.is_some() || report.counters.records_dropped > 0);
+    Outcome {
+        code,
+        runs: Vec::new(),
     }
 }
