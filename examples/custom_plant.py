@@ -43,7 +43,7 @@ class CoulombCart:
         return self.x
 
 
-def main(argv=None) -> int:
+def main(argv: "list[str] | None" = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=os.path.join("out", "python-custom"))
     ap.add_argument("--coulomb", type=float, default=0.5, help="Coulomb friction [N]")

@@ -26,7 +26,7 @@ import easc  # noqa: E402
 from easc.plot import sweep_figure  # noqa: E402
 
 
-def main(argv=None) -> int:
+def main(argv: "list[str] | None" = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=os.path.join("out", "python-sweep"))
     ap.add_argument("-n", type=int, default=1000, help="number of friction values")
@@ -50,8 +50,8 @@ def main(argv=None) -> int:
     path = os.path.join(a.out, "friction_sweep.png")
     sweep_figure(r, "plant_damping", path, xlabel="real friction b [N s/m]",
                  threshold=a.threshold)
-    np.savez(os.path.join(a.out, "friction_sweep.npz"),
-             **{k: v for k, v in r.items() if isinstance(v, np.ndarray)})
+    arrays = {k: v for k, v in r.items() if isinstance(v, np.ndarray)}
+    np.savez(os.path.join(a.out, "friction_sweep.npz"), **arrays)  # type: ignore[arg-type]
     print(f"wrote {path}")
     return 0
 

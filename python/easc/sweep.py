@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Any, Callable, Dict, Mapping, Optional, Sequence, Union
+from typing import Any, Callable, Dict, Literal, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
@@ -91,7 +91,7 @@ def sweep(
     grid: bool = False,
     threads: Optional[int] = None,
     progress: ProgressArg = None,
-    method: str = "auto",
+    method: Literal["auto", "batch", "system"] = "auto",
 ) -> Dict[str, Any]:
     """Run many variants of ``base`` in Rust, in parallel across cores.
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import os
-from typing import Any, Dict, Mapping, Optional, Protocol, Union
+from typing import Any, Dict, List, Literal, Mapping, Optional, Protocol, Union
 
 import numpy as np
 
@@ -83,7 +83,7 @@ def closed_loop(
     x: Any = config.to_dict()["plant_position"]
     names = ("t", "sp", "x", "x_model", "F", "dH_budget", "dH_ex", "E_tank", "E_kin", "E_pot",
              "rate", "in_window")
-    rec: Dict[str, list] = {k: [] for k in names}
+    rec: Dict[str, List[Any]] = {k: [] for k in names}
     for _ in range(n):
         f = ctl.step(x)
         rec["t"].append(ctl.t)
@@ -108,7 +108,7 @@ def drive_sampler(
     steering: Any,
     feedback: Any,
     initial_feedback: Any = 0.0,
-    causality: str = "force_position",
+    causality: Literal["force_position", "velocity_momentum"] = "force_position",
 ) -> np.ndarray:
     """``dH(k)`` of an :class:`easc.EnergySampler` fed ``steering[k]`` and ``feedback[k]``.
 
