@@ -74,6 +74,9 @@ pub struct RealtimeArgs {
     /// Print the report as JSON instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Also write the report (timing statistics, counters, rt outcome) as JSON to this file.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
 }
 
 impl RealtimeArgs {
@@ -146,7 +149,8 @@ fn fail(e: &RuntimeError) -> i32 {
 }
 
 /// `easc run --realtime`: run, print the report (text or JSON) on stdout, warnings on stderr.
-/// Exit code 0, or 1 if the watchdog tripped or records were dropped, 2 on bad input.
+/// Exit code 0, or 1 if the watchdog tripped, a stall latched the safe behaviour or records were
+/// dropped, 2 on bad input.
 pub fn realtime(scenario: &AnyScenario, args: &RealtimeArgs) -> i32 {
     match run_realtime_any(scenario, args) {
         Ok(r) => {
@@ -161,13 +165,16 @@ pub fn realtime(scenario: &AnyScenario, args: &RealtimeArgs) -> i32 {
                     r.counters.records_dropped
                 );
             }
+            let json = serde_json::to_string_pretty(&r.to_json()).expect("json");
             if args.json {
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&r.to_json()).expect("json")
-                );
+                println!("{json}");
             } else {
                 print!("{}", r.render());
+            }
+            if let Some(p) = &args.report {
+                if let Err(e) = std::fs::write(p, json + "\n") {
+                    return fail(&RuntimeError::io("write report", p, e));
+                }
             }
             if r.counters.watchdog_tick.is_some()
                 || r.counters.stall_tick.is_some()

@@ -47,10 +47,12 @@ impl SafeBehaviour {
 /// comparison per tick; nothing is allocated during the run.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct FaultPlan {
-    /// `(loop tick, ns)`: after computing this tick, the loop thread sleeps this long before
-    /// writing the steering (an overrun; the following releases are missed). Sorted by tick.
+    /// `(loop tick, ns)`: after computing this tick (or the first tick run after it, if it was
+    /// skipped), the loop thread sleeps this long before writing the steering (an overrun; the
+    /// following releases are missed). Strictly increasing ticks.
     pub loop_overruns: Vec<(u64, u64)>,
-    /// `(sequence tick, ns)`: the sequence thread stalls this long at this tick (no setpoints;
+    /// `(sequence tick, ns)`: the sequence thread stalls this long at this tick, or the first one
+    /// it runs after it (no setpoints;
     /// longer than the watchdog timeout trips it). `u64::MAX` = until the run ends.
     pub sequence_stall: Option<(u64, u64)>,
 }
@@ -613,6 +615,7 @@ where
                 let mut out = SequenceOutput::default();
                 let mut sent = 0.0;
                 let mut j: u64 = 0;
+                let mut stalled = false;
                 let seq_total = total.div_ceil(div);
                 if let Some(h) = ex.thread_hooks {
                     (h.start)("sequence");
@@ -638,7 +641,8 @@ where
                         em.event(EventKind::TicksSkipped, j, wake - t0, skipped as f64);
                     }
                     if let Some((at, d)) = faults.sequence_stall {
-                        if at == j {
+                        if at <= j && !stalled {
+                            stalled = true;
                             sleep_until(wake.saturating_add(d).min(t_end));
                         }
                     }
@@ -1020,9 +1024,8 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
         }
         exchanged += out.dh_ex;
         if fault_idx < overruns.len() && overruns[fault_idx].0 <= k {
-            if overruns[fault_idx].0 == k {
-                sleep_until(monotonic_ns() + overruns[fault_idx].1);
-            }
+            // at this tick, or at the first tick run after it if it was skipped
+            sleep_until(monotonic_ns() + overruns[fault_idx].1);
             fault_idx += 1;
         }
         // 5. steering
@@ -1073,7 +1076,14 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
                 steering_stamp_ns: steer_at.saturating_sub(t0),
                 feedback: fb.value.0,
                 steering: out.force.0,
-                setpoint: current.setpoint.0,
+                // the setpoint the control law really used (hold / measured position in safe mode)
+                setpoint: if !tripped {
+                    current.setpoint.0
+                } else if ex.safe_behaviour == SafeBehaviour::HoldPosition {
+                    hold.0
+                } else {
+                    fb.value.0
+                },
                 setpoint_velocity: current.setpoint_velocity.0,
                 x_model: current.x_model.0,
                 rate: current.rate,

@@ -285,6 +285,7 @@ fn any_scenario_front_ends() {
         record_queue: 1 << 15,
         substeps: 10,
         json: true,
+        report: None,
     };
     let r = cli::run_realtime_any(&any, &args).unwrap();
     assert_eq!(r.ticks_total, 101);
@@ -295,6 +296,17 @@ fn any_scenario_front_ends() {
         }),
         0
     );
+    // the i32 front end: writes the JSON report file (exit 0, or 1 if this loaded machine
+    // stalled past the default stall limit or dropped records — both reported in the file)
+    let mut with_report = args.clone();
+    let report = tmp("report.json");
+    with_report.report = Some(report.clone());
+    with_report.record = None;
+    let code = cli::realtime(&any, &with_report);
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert_eq!(v["ticks_total"], 101);
+    let flagged = !v["watchdog_tick"].is_null() || !v["stall_tick"].is_null();
+    assert_eq!(code, if flagged { 1 } else { 0 });
     let mut bad = args.clone();
     bad.loop_hz = f64::NAN;
     assert_eq!(cli::realtime(&any, &bad), 2);
