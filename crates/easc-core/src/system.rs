@@ -175,6 +175,8 @@ pub struct System<const N: usize> {
     environment: Option<WallContact<N>>,
     feedback: SequenceFeedback<N>,
     seq: SequenceOutput<N>,
+    burst: Vec<SequenceOutput<N>>,
+    divider: u32,
     out: LoopOutput<N>,
     period: f64,
     ticks: u64,
@@ -186,6 +188,21 @@ pub struct System<const N: usize> {
 impl<const N: usize> System<N> {
     /// Build and validate every component; errors name the parameter.
     pub fn new(cfg: &ScenarioConfig<N>) -> Result<Self> {
+        Self::multi_rate(cfg, 1)
+    }
+
+    /// A system whose sequence layer runs every `divider` loop ticks (sequence period =
+    /// `divider · period`). At each of its ticks the EaSC computes the next `divider` setpoints
+    /// and budgets in a burst, from the feedback it has then; the loop controller consumes one
+    /// per tick. `divider = 1` is [`System::new`]. The burst buffer is allocated here, once.
+    pub fn multi_rate(cfg: &ScenarioConfig<N>, divider: u32) -> Result<Self> {
+        if divider == 0 || divider > 100_000 {
+            return Err(Error::InvalidParameter {
+                name: "rates.sequence".into(),
+                value: format!("{divider} loop periods"),
+                expected: "a whole multiple of the loop period, 1 to 100000",
+            });
+        }
         let period = positive(|| "period".into(), cfg.period, "a finite period > 0 [s]")?;
         positive(
             || "duration".into(),
@@ -227,6 +244,8 @@ impl<const N: usize> System<N> {
             plant,
             environment: cfg.plant_environment,
             seq: SequenceOutput::default(),
+            burst: vec![SequenceOutput::default(); divider as usize],
+            divider,
             out: LoopOutput::default(),
             period,
             ticks: 0,
@@ -253,7 +272,13 @@ impl<const N: usize> System<N> {
     #[inline]
     pub fn step(&mut self, rec: &mut TickRecord<N>) -> Result<()> {
         let x = self.plant.position();
-        self.easc.tick_into(&self.feedback, &mut self.seq);
+        let slot = (self.ticks % u64::from(self.divider)) as usize;
+        if slot == 0 {
+            for out in self.burst.iter_mut() {
+                self.easc.tick_into(&self.feedback, out);
+            }
+        }
+        self.seq = self.burst[slot];
         self.lc
             .tick_into(&self.seq.setpoint, self.seq.dh_budget, &x, &mut self.out)?;
         let mut f = self.out.force;

@@ -121,3 +121,38 @@ fn three_dof_decoupled_axes_add_up() {
     assert!((s3.energy_exchanged - scale * s1.energy_exchanged).abs() < 1e-9);
     assert!((s3.e_tank_final - scale * s1.e_tank_final).abs() < 1e-9);
 }
+
+#[test]
+fn multi_rate_sequence_layer() {
+    use easc_core::System;
+    // Divider 1 is the single-rate system, bit for bit.
+    let cfg = ScenarioConfig::paper(PaperScenario::Friction);
+    let (single, _) = simulate(&cfg).unwrap();
+    let mut one = System::multi_rate(&cfg, 1).unwrap();
+    assert_eq!(one.run().unwrap(), single);
+    // Without adaptation the EaSC's output does not depend on feedback, so a 100 Hz sequence
+    // layer computing bursts of 10 gives the same run as the 1 kHz one.
+    let mut ten = System::multi_rate(&cfg, 10).unwrap();
+    assert_eq!(ten.run().unwrap(), single);
+    // With adaptation the feedback is up to 10 ms old inside a burst. The 1 kHz tuning then
+    // lets the tank dip below zero; slowing the servo's slew to match the slower loop keeps it
+    // >= 0 and the goal is still reached.
+    let ad = ScenarioConfig::paper(PaperScenario::Adapted);
+    let run = |cfg: &ScenarioConfig<1>| {
+        let mut sys = System::multi_rate(cfg, 10).unwrap();
+        let trace = sys.run().unwrap();
+        Summary::from_trace(&trace, sys.goal(), sys.goal_tolerance(), 0.0, 0.0)
+    };
+    let fast = run(&ad);
+    assert!(fast.e_tank_min_window < 0.0, "{fast:?}");
+    let mut retuned = ad.clone();
+    if let easc_core::sequence::Adaptation::TankServo(s) = &mut retuned.adaptation {
+        s.slew = 2.0;
+        s.band = 0.1;
+        s.floor = 0.02;
+    }
+    let s = run(&retuned);
+    assert!(s.goal_reached.is_some());
+    assert!(s.e_tank_min_window >= 0.0, "{s:?}");
+    assert!(System::multi_rate(&ad, 0).is_err());
+}

@@ -3,7 +3,7 @@
 use super::scenario;
 use crate::{output, Outcome};
 use clap::Args;
-use easc_core::{simulate, with_scenario, AnyScenario};
+use easc_core::{with_scenario, AnyScenario, Summary, System};
 use std::path::{Path, PathBuf};
 
 /// `easc run`.
@@ -35,10 +35,20 @@ pub struct PaperArgs {
     pub out: PathBuf,
 }
 
-/// Simulate `any` and write its outputs into `dir`. Nothing is written if the run fails.
-pub fn run_scenario(any: &AnyScenario, dir: &Path) -> Result<String, String> {
+/// Simulate `any` with its sequence layer every `divider` loop ticks and write its outputs
+/// into `dir`. Nothing is written if the run fails.
+pub fn run_scenario(any: &AnyScenario, divider: u32, dir: &Path) -> Result<String, String> {
     with_scenario!(any, cfg => {
-        let (trace, summary) = simulate(cfg).map_err(|e| format!("error[{}]: {e}", e.kind()))?;
+        let err = |e: easc_core::Error| format!("error[{}]: {e}", e.kind());
+        let mut sys = System::multi_rate(cfg, divider).map_err(err)?;
+        let trace = sys.run().map_err(err)?;
+        let summary = Summary::from_trace(
+            &trace,
+            sys.goal(),
+            sys.goal_tolerance(),
+            sys.sequence_controller().preview().total(),
+            sys.plant().kinetic_energy(),
+        );
         output::write_run(dir, cfg, &trace, &summary)
             .map_err(|e| format!("error[io]: cannot write {}: {e}", dir.display()))?;
         Ok(format!(
@@ -58,7 +68,7 @@ fn run_many(items: Vec<(String, AnyScenario)>, out: &Path) -> Outcome {
     let mut runs = Vec::new();
     for (name, any) in items {
         let dir = out.join(&name);
-        match run_scenario(&any, &dir) {
+        match run_scenario(&any, 1, &dir) {
             Ok(line) => {
                 println!("{line}");
                 runs.push(dir);
@@ -92,8 +102,8 @@ pub fn run(args: &RunArgs) -> Outcome {
         .model
         .as_ref()
         .expect("clap requires a model without --all");
-    let any = match scenario::load(path) {
-        Ok(m) => m.scenario,
+    let (any, divider) = match scenario::load(path) {
+        Ok(m) => (m.scenario, m.rates.ratio()),
         Err(diag) => {
             eprintln!("{diag}");
             return Outcome::fail(1);
@@ -111,7 +121,7 @@ pub fn run(args: &RunArgs) -> Outcome {
             }
         }
     }
-    match run_scenario(&any, &args.out) {
+    match run_scenario(&any, divider, &args.out) {
         Ok(line) => {
             println!("{line}");
             Outcome::ok(vec![args.out.clone()])
