@@ -389,3 +389,81 @@ impl FromHex for f64 {
         }
     }
 }
+
+/// A 2-DOF scenario (two waypoints, minimum-jerk, a wall in the real plant) through the generic
+/// paths: schemas with `float64[2]`, CSV columns `x_0, x_1`, replay for N = 2, and a short
+/// real-time run.
+#[test]
+fn two_dof_records_exports_and_replays() {
+    use easc_core::control::PidGains;
+    use easc_core::plant::{MassDamperParams, WallContact};
+    use easc_core::sequence::{Adaptation, BudgetSource, Profile, Segment};
+    let gains = PidGains::uniform(400.0, 1000.0, 40.0);
+    let cfg = ScenarioConfig::<2> {
+        name: "planar".into(),
+        period: 1e-3,
+        duration: 2.0,
+        plant: MassDamperParams::new([1.0, 2.0], [1.0, 3.0]),
+        plant_environment: Some(WallContact::new([0.8, 10.0], [500.0, 0.0], [5.0, 0.0]).unwrap()),
+        model: MassDamperParams::new([1.0, 2.0], [1.0, 1.0]),
+        model_environment: None,
+        controller: gains,
+        lc_model: gains,
+        controller_mass: [1.0, 2.0],
+        start: [0.0, 0.0],
+        waypoints: vec![
+            Segment {
+                goal: [0.5, 0.2],
+                duration: 0.6,
+            },
+            Segment {
+                goal: [1.0, -0.3],
+                duration: 0.6,
+            },
+        ],
+        profile: Profile::MinimumJerk,
+        tank_initial: 0.25,
+        budget: BudgetSource::Lockstep,
+        adaptation: Adaptation::None,
+        goal_tolerance: 0.01,
+    };
+    let path = tmp("planar.mcap");
+    let (trace, summary, _) = record_simulation(&cfg, &path).unwrap();
+    let rec = read_recording(&path).unwrap();
+    assert_eq!(rec.dof, 2);
+    assert_eq!(rec.tank_initial, 0.25);
+    assert_eq!(rec.rows[700].feedback, trace[700].x.to_vec());
+    let r = replay(&path).unwrap();
+    assert!(r.exact(), "{r:?}");
+    assert_eq!(r.e_tank_replayed.to_bits(), summary.e_tank_final.to_bits());
+    let csv = tmp("planar.csv");
+    write_csv(&rec, &csv).unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header = text.lines().next().unwrap();
+    assert!(
+        header.starts_with(
+            "tick,t,sp_0,sp_1,sp_v_0,sp_v_1,x_model_0,x_model_1,x_0,x_1,F_0,F_1,dH_budget"
+        ),
+        "{header}"
+    );
+    // and in real time, through the AnyScenario front end
+    let any = AnyScenario::D2(cfg);
+    let rt = tmp("planar-rt.mcap");
+    let ex = easc_runtime::ExecutorConfig {
+        duration_s: 0.2,
+        record: Some(rt.clone()),
+        stall_limit_ns: None,
+        ..Default::default()
+    };
+    let (report, _) = easc_core::with_scenario!(&any, c => {
+        let (r, p) = easc_runtime::run_scenario(c, &ex).unwrap();
+        (r, p.mass_damper().position().0.to_vec())
+    });
+    assert_eq!(
+        report.loop_stats.ticks_run + report.loop_stats.ticks_skipped,
+        201
+    );
+    if report.counters.records_dropped == 0 {
+        assert!(replay(&rt).unwrap().exact());
+    }
+}
