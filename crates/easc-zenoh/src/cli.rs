@@ -1,0 +1,598 @@
+//! Command-line front ends: `serve sequence`, `serve loop` and `launch`, as clap `Args` plus one
+//! function each, so `easc` wires them in one line (`easc serve …`, `easc launch …`), and the
+//! `easc-zenoh` binary of this crate offers the same commands.
+
+use crate::error::{NetError, Result};
+use crate::loop_node::{run_loop, LoopOptions, Trigger};
+use crate::net::{self, Credentials, Keys, NetOptions};
+use crate::output;
+use crate::sequence_node::{run_sequence, SequenceOptions};
+use clap::{Args, Subcommand};
+use easc_core::{AnyScenario, PaperScenario, ScenarioConfig};
+use easc_wire::Limits;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Which scenario to run: a model file, or a paper scenario by name.
+#[derive(Debug, Clone, Args, Default)]
+pub struct ScenarioArgs {
+    /// Model file (YAML). Its `deployment:` section gives key prefix, endpoints, a Zenoh
+    /// configuration file and limits.
+    pub model: Option<PathBuf>,
+    /// A paper scenario instead of a model file.
+    #[arg(long, value_parser = ["ideal", "friction", "adapted"])]
+    pub paper: Option<String>,
+    /// Override the loop period [s].
+    #[arg(long)]
+    pub period: Option<f64>,
+    /// Override the simulated duration [s].
+    #[arg(long)]
+    pub duration: Option<f64>,
+}
+
+/// Network and safety options common to both nodes.
+#[derive(Debug, Clone, Args, Default)]
+pub struct NetArgs {
+    /// Robot name: key prefix `easc/<robot>` (default: the model's `deployment.key_prefix`, or
+    /// `easc/cart`).
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// Endpoint to listen on (repeatable), e.g. `tcp/127.0.0.1:7450`.
+    #[arg(long = "listen")]
+    pub listen: Vec<String>,
+    /// Endpoint to connect to (repeatable).
+    #[arg(long = "connect")]
+    pub connect: Vec<String>,
+    /// A Zenoh configuration file (JSON5) to start from.
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+    /// User name to authenticate as (enables user/password authentication and access control).
+    #[arg(long, requires_all = ["password_file", "users_file"])]
+    pub user: Option<String>,
+    /// File whose first line is this node's password.
+    #[arg(long)]
+    pub password_file: Option<PathBuf>,
+    /// File of `user:password` lines: the peers this node accepts.
+    #[arg(long)]
+    pub users_file: Option<PathBuf>,
+    /// Largest budget quantum accepted [J] (default: the model's limit, or 1 J).
+    #[arg(long)]
+    pub max_budget: Option<f64>,
+    /// Largest force accepted [N] (default: the model's limit, or 10 kN).
+    #[arg(long)]
+    pub max_force: Option<f64>,
+    /// Largest |setpoint| / |position| accepted [m] (default 1 km).
+    #[arg(long)]
+    pub max_position: Option<f64>,
+    /// No progress or rejection messages on stderr.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// `serve sequence`: the EaSC as its own process.
+#[derive(Debug, Clone, Args)]
+pub struct SequenceArgs {
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub net: NetArgs,
+    /// Write `timeseries.csv` and `summary.json` here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Session id (default: UNIX time in ns).
+    #[arg(long)]
+    pub epoch: Option<u64>,
+    /// Send one setpoint per this many microseconds at most (benchmarks).
+    #[arg(long)]
+    pub pace_us: Option<u64>,
+    /// Give up when the loop is silent this long [ms].
+    #[arg(long, default_value_t = 5000)]
+    pub silence_timeout_ms: u64,
+}
+
+/// `serve loop`: loop controller + simulated robot as its own process.
+#[derive(Debug, Clone, Args)]
+pub struct LoopArgs {
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub net: NetArgs,
+    /// Watchdog: hold position when no setpoint was accepted for this long [ms].
+    #[arg(long, default_value_t = 50.0)]
+    pub watchdog_ms: f64,
+    /// How long a tick waits for its setpoint if it is not there at the deadline [ms]
+    /// (default: half a period; 0: never wait).
+    #[arg(long)]
+    pub grace_ms: Option<f64>,
+    /// Exit after the sequence's end-of-plan message.
+    #[arg(long)]
+    pub exit_on_end: bool,
+    /// Exit after this many seconds in any case.
+    #[arg(long)]
+    pub max_seconds: Option<f64>,
+    /// Write the loop's report (ledger, counters, timing) as JSON here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Tick on each setpoint instead of the clock (latency benchmarks).
+    #[arg(long)]
+    pub on_message: bool,
+}
+
+/// `serve`: one of the two nodes.
+#[derive(Debug, Clone, Args)]
+pub struct ServeArgs {
+    #[command(subcommand)]
+    #[allow(missing_docs)]
+    pub role: ServeRole,
+}
+
+/// The node to serve.
+#[derive(Debug, Clone, Subcommand)]
+pub enum ServeRole {
+    /// The sequence controller (setpoints and budgets down, feedback up).
+    Sequence(SequenceArgs),
+    /// The loop controller and the simulated robot.
+    Loop(LoopArgs),
+}
+
+/// `launch`: start both nodes as processes, wait for the run, stop both, write the outputs.
+#[derive(Debug, Clone, Args)]
+pub struct LaunchArgs {
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub scenario: ScenarioArgs,
+    /// Output folder (`timeseries.csv`, `summary.json`, `loop.json`).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Authenticate both nodes with fresh random passwords (written to `<out>/secrets/`, with a
+    /// `monitor` user for observers) and enable access control.
+    #[arg(long)]
+    pub secure: bool,
+    /// Robot name (key prefix `easc/<robot>`).
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// Ports: loop on this, sequence on this + 1 (default: two free ports).
+    #[arg(long)]
+    pub base_port: Option<u16>,
+    /// Executable offering `serve sequence|loop` (default: this program).
+    #[arg(long)]
+    pub exe: Option<PathBuf>,
+    /// Watchdog of the loop node [ms].
+    #[arg(long, default_value_t = 200.0)]
+    pub watchdog_ms: f64,
+    /// How long a loop tick waits for its setpoint [ms]. The default lets the simulated robot
+    /// wait for the sequence node as a one-process run does; a tick whose setpoint takes longer
+    /// holds the previous one (a one-tick communication delay, counted in `loop.json`).
+    #[arg(long, default_value_t = 20.0)]
+    pub grace_ms: f64,
+    /// No progress messages.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// A loaded scenario with its deployment section.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    /// The scenario.
+    pub scenario: AnyScenario,
+    /// The model's `deployment:` section, if any.
+    pub deployment: Option<easc_model::Deployment>,
+    /// Folder of the model file (relative paths of the deployment resolve against it).
+    pub dir: Option<PathBuf>,
+}
+
+/// Load what `ScenarioArgs` names, with overrides applied.
+pub fn load(args: &ScenarioArgs) -> Result<Loaded> {
+    let mut loaded = match (&args.model, &args.paper) {
+        (Some(_), Some(_)) | (None, None) => {
+            return Err(NetError::InvalidOption {
+                name: "model",
+                value: format!("{:?} / --paper {:?}", args.model, args.paper),
+                expected: "either a model file or --paper ideal|friction|adapted",
+            })
+        }
+        (Some(path), None) => {
+            let m = easc_model::load_path(path).map_err(|d| NetError::Model {
+                path: path.clone(),
+                message: d.to_string(),
+            })?;
+            Loaded {
+                scenario: m.scenario,
+                deployment: m.deployment,
+                dir: m.dir,
+            }
+        }
+        (None, Some(name)) => Loaded {
+            scenario: AnyScenario::D1(ScenarioConfig::paper(paper_by_name(name)?)),
+            deployment: None,
+            dir: None,
+        },
+    };
+    easc_core::with_scenario!(&mut loaded.scenario, cfg => {
+        if let Some(p) = args.period { cfg.period = p; }
+        if let Some(d) = args.duration { cfg.duration = d; }
+    });
+    Ok(loaded)
+}
+
+/// A paper scenario by name.
+pub fn paper_by_name(name: &str) -> Result<PaperScenario> {
+    match name {
+        "ideal" => Ok(PaperScenario::Ideal),
+        "friction" => Ok(PaperScenario::Friction),
+        "adapted" => Ok(PaperScenario::Adapted),
+        _ => Err(NetError::InvalidOption {
+            name: "paper",
+            value: name.to_string(),
+            expected: "ideal, friction or adapted",
+        }),
+    }
+}
+
+fn keys(net: &NetArgs, l: &Loaded) -> Result<Keys> {
+    match (&net.robot, &l.deployment) {
+        (Some(r), _) => Keys::new(&format!("easc/{r}")),
+        (None, Some(d)) if !d.key_prefix.is_empty() => Keys::new(&d.key_prefix),
+        _ => Keys::new("easc/cart"),
+    }
+}
+
+fn limits(net: &NetArgs, l: &Loaded) -> Limits {
+    let d = Limits::default();
+    let model = l.deployment.as_ref().map(|d| d.limits);
+    Limits {
+        max_position: net.max_position.unwrap_or(d.max_position),
+        max_budget: net
+            .max_budget
+            .or(model.as_ref().and_then(|m| m.max_budget_per_tick))
+            .unwrap_or(d.max_budget),
+        max_force: net
+            .max_force
+            .or(model.as_ref().and_then(|m| m.max_force))
+            .unwrap_or(d.max_force),
+    }
+}
+
+fn net_options(net: &NetArgs, l: &Loaded) -> Result<NetOptions> {
+    let credentials = match (&net.user, &net.password_file, &net.users_file) {
+        (Some(user), Some(pw), Some(users)) => Some(Credentials {
+            user: user.clone(),
+            password: net::read_password(pw)?,
+            users_file: users.clone(),
+        }),
+        _ => None,
+    };
+    let mut o = NetOptions {
+        listen: net.listen.clone(),
+        connect: net.connect.clone(),
+        zenoh_config: net.zenoh_config.clone(),
+        credentials,
+    };
+    if let Some(d) = &l.deployment {
+        if o.connect.is_empty() && !d.endpoints.is_empty() {
+            o.connect = d.endpoints.clone();
+        }
+        if o.zenoh_config.is_none() {
+            o.zenoh_config = d.config_file.as_ref().map(|p| match &l.dir {
+                Some(dir) if p.is_relative() => dir.join(p),
+                _ => p.clone(),
+            });
+        }
+    }
+    Ok(o)
+}
+
+fn report_error(e: &NetError) -> i32 {
+    eprintln!("easc: error [{}]: {e}", e.kind());
+    1
+}
+
+/// `serve` (either node).
+pub fn serve(args: &ServeArgs) -> i32 {
+    match &args.role {
+        ServeRole::Sequence(a) => serve_sequence(a),
+        ServeRole::Loop(a) => serve_loop(a),
+    }
+}
+
+/// `serve sequence`: run the EaSC node to the end of the plan; exit code 0 on success.
+pub fn serve_sequence(args: &SequenceArgs) -> i32 {
+    match serve_sequence_impl(args) {
+        Ok(()) => 0,
+        Err(e) => report_error(&e),
+    }
+}
+
+fn serve_sequence_impl(args: &SequenceArgs) -> Result<()> {
+    let l = load(&args.scenario)?;
+    let mut opt = SequenceOptions::new(keys(&args.net, &l)?);
+    opt.net = net_options(&args.net, &l)?;
+    opt.limits = limits(&args.net, &l);
+    opt.epoch = args.epoch;
+    opt.pace = args.pace_us.map(Duration::from_micros);
+    opt.silence_timeout = Duration::from_millis(args.silence_timeout_ms);
+    opt.quiet = args.net.quiet;
+    easc_core::with_scenario!(&l.scenario, cfg => {
+        let rep = run_sequence(cfg, &opt)?;
+        if let Some(out) = &args.out {
+            std::fs::create_dir_all(out).map_err(|e| NetError::io(out, e))?;
+            output::write_csv(&out.join("timeseries.csv"), &rep.trace)?;
+            let mut rt: Vec<f64> = rep.round_trips.clone();
+            rt.sort_by(f64::total_cmp);
+            let q = |p: f64| rt.get(((rt.len() as f64 - 1.0) * p).round() as usize).copied().unwrap_or(0.0);
+            let mut d = rep.to_json();
+            d["round_trip_us"] = serde_json::json!({"p50": q(0.5) * 1e6, "p99": q(0.99) * 1e6, "max": q(1.0) * 1e6, "count": rt.len()});
+            output::write_json(&out.join("summary.json"), &output::summary_json(cfg, &rep.summary, d))?;
+        }
+        if !opt.quiet {
+            eprintln!(
+                "easc sequence: {} ticks, budget sent {:.6} J, loop credited = sent: {}, late reports {}",
+                rep.trace.len(),
+                rep.summary.budget_sent,
+                rep.loop_ledger.1 == rep.sent_credit_aj && rep.loop_ledger.2 == rep.sent_debit_aj,
+                rep.late_reports
+            );
+        }
+    });
+    Ok(())
+}
+
+/// `serve loop`: run the loop node until the plan ends (`--exit-on-end`) or `--max-seconds`.
+pub fn serve_loop(args: &LoopArgs) -> i32 {
+    match serve_loop_impl(args) {
+        Ok(()) => 0,
+        Err(e) => report_error(&e),
+    }
+}
+
+fn serve_loop_impl(args: &LoopArgs) -> Result<()> {
+    let l = load(&args.scenario)?;
+    let mut opt = LoopOptions::new(keys(&args.net, &l)?);
+    opt.net = net_options(&args.net, &l)?;
+    opt.limits = limits(&args.net, &l);
+    if !(args.watchdog_ms.is_finite() && args.watchdog_ms > 0.0) {
+        return Err(NetError::InvalidOption {
+            name: "watchdog-ms",
+            value: args.watchdog_ms.to_string(),
+            expected: "a time > 0 [ms]",
+        });
+    }
+    opt.watchdog = Duration::from_secs_f64(args.watchdog_ms / 1e3);
+    let period = easc_core::with_scenario!(&l.scenario, cfg => cfg.period);
+    let grace = args.grace_ms.map_or(period / 2.0, |g| g / 1e3);
+    if !(grace.is_finite() && grace >= 0.0) {
+        return Err(NetError::InvalidOption {
+            name: "grace-ms",
+            value: format!("{:?}", args.grace_ms),
+            expected: "a time >= 0 [ms]",
+        });
+    }
+    opt.grace = Duration::from_secs_f64(grace);
+    opt.exit_on_end = args.exit_on_end;
+    opt.max_duration = args.max_seconds.map(Duration::from_secs_f64);
+    opt.trigger = if args.on_message {
+        Trigger::Message
+    } else {
+        Trigger::Clock
+    };
+    opt.quiet = args.net.quiet;
+    let rep = easc_core::with_scenario!(&l.scenario, cfg => run_loop(cfg, &opt)?);
+    if let Some(p) = &args.report {
+        output::write_json(p, &rep.to_json())?;
+    }
+    if !opt.quiet {
+        eprintln!(
+            "easc loop: {} ticks, {} accepted, {} rejected, {} ignored, watchdog trips {}, E_tank {:.6} J",
+            rep.ticks,
+            rep.ledger.accepted,
+            rep.ledger.invalid + rep.ledger.stale,
+            rep.ledger.ignored,
+            rep.watchdog_trips,
+            rep.e_tank
+        );
+    }
+    Ok(())
+}
+
+/// Two free TCP ports on loopback (bound and released; a race with other programs is possible
+/// but harmless on a test machine).
+pub fn free_ports() -> Result<(u16, u16)> {
+    let a =
+        std::net::TcpListener::bind("127.0.0.1:0").map_err(|e| NetError::io("127.0.0.1:0", e))?;
+    let b =
+        std::net::TcpListener::bind("127.0.0.1:0").map_err(|e| NetError::io("127.0.0.1:0", e))?;
+    let pa = a.local_addr().map_err(|e| NetError::io("port", e))?.port();
+    let pb = b.local_addr().map_err(|e| NetError::io("port", e))?.port();
+    Ok((pa, pb))
+}
+
+/// Write `secrets/` with fresh passwords for `sequence`, `loop` and `monitor` and the users
+/// file; returns the folder. Files are readable by the owner only.
+pub fn write_secrets(dir: &Path) -> Result<PathBuf> {
+    use std::os::unix::fs::PermissionsExt;
+    let s = dir.join("secrets");
+    std::fs::create_dir_all(&s).map_err(|e| NetError::io(&s, e))?;
+    let _ = std::fs::set_permissions(&s, std::fs::Permissions::from_mode(0o700));
+    let mut users = String::new();
+    for user in ["sequence", "loop", "monitor"] {
+        let pw = net::random_secret()?;
+        let p = s.join(format!("{user}.password"));
+        std::fs::write(&p, format!("{pw}\n")).map_err(|e| NetError::io(&p, e))?;
+        let _ = std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o600));
+        users.push_str(&format!("{user}:{pw}\n"));
+    }
+    let p = s.join("users.txt");
+    std::fs::write(&p, users).map_err(|e| NetError::io(&p, e))?;
+    let _ = std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o600));
+    Ok(s)
+}
+
+fn scenario_argv(s: &ScenarioArgs) -> Vec<String> {
+    let mut v = Vec::new();
+    if let Some(m) = &s.model {
+        v.push(m.display().to_string());
+    }
+    if let Some(p) = &s.paper {
+        v.extend(["--paper".to_string(), p.clone()]);
+    }
+    if let Some(p) = s.period {
+        v.extend(["--period".to_string(), p.to_string()]);
+    }
+    if let Some(d) = s.duration {
+        v.extend(["--duration".to_string(), d.to_string()]);
+    }
+    v
+}
+
+fn wait_child(c: &mut Child, timeout: Duration) -> Option<std::process::ExitStatus> {
+    let t0 = Instant::now();
+    loop {
+        if let Ok(Some(s)) = c.try_wait() {
+            return Some(s);
+        }
+        if t0.elapsed() > timeout {
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// `launch`: start `serve loop` and `serve sequence` as two processes on loopback, wait for the
+/// plan to finish, stop both, and leave `timeseries.csv` + `summary.json` (as `easc run`
+/// writes them) and `loop.json` in `--out`.
+pub fn launch(args: &LaunchArgs) -> i32 {
+    match launch_impl(args) {
+        Ok(()) => 0,
+        Err(e) => report_error(&e),
+    }
+}
+
+fn launch_impl(args: &LaunchArgs) -> Result<()> {
+    let l = load(&args.scenario)?; // fail early, before any process starts
+    let duration = easc_core::with_scenario!(&l.scenario, cfg => cfg.duration);
+    std::fs::create_dir_all(&args.out).map_err(|e| NetError::io(&args.out, e))?;
+    let exe = match &args.exe {
+        Some(e) => e.clone(),
+        None => std::env::current_exe().map_err(|e| NetError::io("current executable", e))?,
+    };
+    let (pl, ps) = match args.base_port {
+        Some(p) => (p, p + 1),
+        None => free_ports()?,
+    };
+    let ep = |p: u16| format!("tcp/127.0.0.1:{p}");
+    let mut common = Vec::new();
+    if let Some(r) = &args.robot {
+        common.extend(["--robot".to_string(), r.clone()]);
+    }
+    if args.quiet {
+        common.push("--quiet".to_string());
+    }
+    let secrets = if args.secure {
+        Some(write_secrets(&args.out)?)
+    } else {
+        None
+    };
+    let creds = |user: &str| -> Vec<String> {
+        match &secrets {
+            None => vec![],
+            Some(s) => vec![
+                "--user".into(),
+                user.into(),
+                "--password-file".into(),
+                s.join(format!("{user}.password")).display().to_string(),
+                "--users-file".into(),
+                s.join("users.txt").display().to_string(),
+            ],
+        }
+    };
+    let spawn = |role: &'static str, extra: Vec<String>| -> Result<Child> {
+        let mut c = Command::new(&exe);
+        c.arg("serve")
+            .arg(role)
+            .args(scenario_argv(&args.scenario))
+            .args(&common)
+            .args(extra);
+        c.stdin(Stdio::null());
+        c.spawn().map_err(|e| NetError::Child {
+            role,
+            message: format!("cannot start {}: {e}", exe.display()),
+        })
+    };
+    let mut lp = spawn(
+        "loop",
+        [
+            vec![
+                "--listen".into(),
+                ep(pl),
+                "--connect".into(),
+                ep(ps),
+                "--exit-on-end".into(),
+                "--max-seconds".into(),
+                (duration * 4.0 + 60.0).to_string(),
+                "--watchdog-ms".into(),
+                args.watchdog_ms.to_string(),
+                "--grace-ms".into(),
+                args.grace_ms.to_string(),
+                "--report".into(),
+                args.out.join("loop.json").display().to_string(),
+            ],
+            creds("loop"),
+        ]
+        .concat(),
+    )?;
+    let mut sp = match spawn(
+        "sequence",
+        [
+            vec![
+                "--listen".into(),
+                ep(ps),
+                "--connect".into(),
+                ep(pl),
+                "--out".into(),
+                args.out.display().to_string(),
+            ],
+            creds("sequence"),
+        ]
+        .concat(),
+    ) {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = lp.kill();
+            let _ = lp.wait();
+            return Err(e);
+        }
+    };
+    let limit = Duration::from_secs_f64(duration * 4.0 + 60.0);
+    let seq_status = wait_child(&mut sp, limit);
+    if seq_status.is_none() {
+        let _ = sp.kill();
+        let _ = sp.wait();
+    }
+    // the loop exits on the end-of-plan message; stop it if it does not
+    let loop_status = wait_child(&mut lp, Duration::from_secs(10));
+    if loop_status.is_none() {
+        let _ = lp.kill();
+        let _ = lp.wait();
+    }
+    match (seq_status, loop_status) {
+        (Some(s), Some(l)) if s.success() && l.success() => {
+            if !args.quiet {
+                eprintln!("easc launch: outputs in {}", args.out.display());
+            }
+            Ok(())
+        }
+        (s, l) => Err(NetError::Child {
+            role: if s.is_some_and(|s| s.success()) {
+                "loop"
+            } else {
+                "sequence"
+            },
+            message: format!("sequence exit {s:?}, loop exit {l:?} (None: stopped after timeout)"),
+        }),
+    }
+}

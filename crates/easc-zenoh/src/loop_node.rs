@@ -1,0 +1,500 @@
+//! The loop node: loop controller (PID + energy observer + tank) and the simulated robot,
+//! ticking at its own period, fed by setpoints and budgets from the network.
+//!
+//! Per tick `k` (clock trigger, absolute schedule `start + k·T`):
+//!
+//! 0. sleep until the tick's deadline; if the setpoint for this tick has not arrived, wait for
+//!    it at most `grace` (default half a period), then go on with the one held;
+//! 1. drain the down messages that arrived: decode (malformed → rejected, counted), range-check
+//!    against the [`Limits`] (rejected, counted), offer to the [`BudgetLedger`] (stale session,
+//!    duplicate, reordered, forged totals → nothing credited, counted); an accepted message is
+//!    credited to the tank exactly ([`credit_exact`]) and its setpoint becomes the one held;
+//! 2. watchdog: when no message has been accepted for `watchdog` while following a session, the
+//!    node holds the position measured at that moment as setpoint and credits nothing more until
+//!    a newer message of the followed (or a newer) session arrives;
+//! 3. loop-controller tick with `x(k)` (`ΔH_ex(k)`, `E_tank(k)`, `F(k)`), up message with the
+//!    state of tick `k`, then the plant integrates one period with `F(k)` held.
+//!
+//! Before the first accepted message the controller does not run: the robot rests, force 0,
+//! and the node publishes its state every tick (a sequence node starts from it).
+//!
+//! Deadline misses: a tick that wakes more than a period late is counted and the schedule
+//! restarts from that moment, instead of running the missed ticks back to back (which would
+//! outrun the sequence node). The simulated robot's time is the tick count, so a stall of the
+//! process pauses the simulated world rather than skipping any of its steps. Lost messages are never replaced: a tick without a
+//! new setpoint holds the last one, and no budget is credited that was not received.
+
+use crate::error::{NetError, Result};
+use crate::net::{self, Keys, NetOptions, Role};
+use easc_core::control::{LoopController, LoopOutput};
+use easc_core::energy::{EnergyTank, TankSnapshot};
+use easc_core::plant::{Environment, MassDamper};
+use easc_core::{Force, Position, ScenarioConfig};
+use easc_wire::{credit_exact, BudgetLedger, Down, LedgerStats, Limits, Up, MAX_MESSAGE_LEN};
+use serde_json::{json, Value};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::Wait;
+
+/// What makes the loop tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Trigger {
+    /// Its own period on an absolute schedule (a robot).
+    #[default]
+    Clock,
+    /// Each new setpoint (latency benchmarks: no waiting for the next period).
+    Message,
+}
+
+/// Options of the loop node.
+#[derive(Debug, Clone)]
+pub struct LoopOptions {
+    /// Key expressions.
+    pub keys: Keys,
+    /// Endpoints and security.
+    pub net: NetOptions,
+    /// Range limits for what arrives.
+    pub limits: Limits,
+    /// Hold position when no setpoint was accepted for this long.
+    pub watchdog: Duration,
+    /// Stop after the followed session sent its end-of-plan message.
+    pub exit_on_end: bool,
+    /// Stop after this long in any case.
+    pub max_duration: Option<Duration>,
+    /// Tick source.
+    pub trigger: Trigger,
+    /// How long a tick waits for its setpoint when it has not arrived at the deadline.
+    pub grace: Duration,
+    /// Session id of this node (default: UNIX time in ns).
+    pub session_id: Option<u64>,
+    /// Set from outside to stop the node.
+    pub stop: Option<Arc<AtomicBool>>,
+    /// No messages on stderr.
+    pub quiet: bool,
+}
+
+impl LoopOptions {
+    /// Defaults for a robot under `keys`: loopback endpoints, default limits, 50 ms watchdog.
+    pub fn new(keys: Keys) -> Self {
+        Self {
+            keys,
+            net: NetOptions::default(),
+            limits: Limits::default(),
+            watchdog: Duration::from_millis(50),
+            exit_on_end: false,
+            max_duration: None,
+            trigger: Trigger::Clock,
+            grace: Duration::ZERO,
+            session_id: None,
+            stop: None,
+            quiet: false,
+        }
+    }
+}
+
+/// What the loop node did (written as `loop.json` by `launch`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoopReport {
+    /// Session id of the node.
+    pub session_id: u64,
+    /// Ticks run (idle ones included).
+    pub ticks: u64,
+    /// Ticks with the controller running.
+    pub active_ticks: u64,
+    /// Times the watchdog tripped.
+    pub watchdog_trips: u64,
+    /// Ticks spent holding position after a trip.
+    pub watchdog_ticks: u64,
+    /// Ticks that woke more than one period late.
+    pub late_ticks: u64,
+    /// Largest wake-up lateness [s].
+    pub max_lateness: f64,
+    /// Ticks whose setpoint did not arrive within the grace time (held the previous one).
+    pub grace_expired: u64,
+    /// Down messages that did not decode.
+    pub decode_rejected: u64,
+    /// Down messages beyond the limits.
+    pub range_rejected: u64,
+    /// Ledger counters.
+    pub ledger: LedgerStats,
+    /// Session followed at the end.
+    pub epoch: u64,
+    /// Highest sequence number accepted in it.
+    pub highest: Option<u64>,
+    /// Positive budget credited from it [aJ].
+    pub credited_aj: i128,
+    /// Negative budget debited from it [aJ].
+    pub debited_aj: i128,
+    /// The tank's ledger.
+    pub tank: TankSnapshot,
+    /// Tank level at the end [J].
+    pub e_tank: f64,
+    /// Robot position at the end [m].
+    pub position: Vec<f64>,
+    /// The followed session ended its plan.
+    pub ended: bool,
+    /// Up messages published.
+    pub up_sent: u64,
+}
+
+impl LoopReport {
+    /// As JSON (attojoule figures as strings: they exceed JSON's exact integer range).
+    pub fn to_json(&self) -> Value {
+        json!({
+            "role": "loop",
+            "session_id": self.session_id,
+            "ticks": self.ticks,
+            "active_ticks": self.active_ticks,
+            "watchdog_trips": self.watchdog_trips,
+            "watchdog_ticks": self.watchdog_ticks,
+            "late_ticks": self.late_ticks,
+            "max_lateness_s": self.max_lateness,
+            "grace_expired": self.grace_expired,
+            "rejected": {
+                "decode": self.decode_rejected,
+                "range": self.range_rejected,
+                "stale_session": self.ledger.stale,
+                "invalid_totals": self.ledger.invalid - self.decode_rejected - self.range_rejected,
+            },
+            "ignored_already_credited": self.ledger.ignored,
+            "accepted": self.ledger.accepted,
+            "skipped_sequence_numbers": self.ledger.skipped,
+            "sessions_followed": self.ledger.epochs,
+            "epoch": self.epoch,
+            "highest_seq": self.highest,
+            "credited_aj": self.credited_aj.to_string(),
+            "debited_aj": self.debited_aj.to_string(),
+            "lifetime_credit_aj": self.ledger.lifetime_credit_aj.to_string(),
+            "lifetime_debit_aj": self.ledger.lifetime_debit_aj.to_string(),
+            "tank": {
+                "initial_aj": self.tank.initial_aj.to_string(),
+                "credited_aj": self.tank.credited_aj.to_string(),
+                "debited_aj": self.tank.debited_aj.to_string(),
+                "level_J": self.e_tank,
+            },
+            "position_m": self.position,
+            "ended": self.ended,
+            "up_sent": self.up_sent,
+        })
+    }
+}
+
+/// Rate-limited error log: the first 10 of a kind, then every 1000th.
+pub(crate) fn log_reject(quiet: bool, count: u64, what: &str, e: &dyn std::fmt::Display) {
+    if !quiet && (count <= 10 || count % 1000 == 0) {
+        eprintln!("easc loop: rejected down message #{count} ({what}): {e}");
+    }
+}
+
+/// Run the loop node until the plan ends (`exit_on_end`), `max_duration` passes or `stop` is
+/// set.
+pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> Result<LoopReport> {
+    opt.limits.validate().map_err(|e| NetError::InvalidOption {
+        name: "limits",
+        value: e.to_string(),
+        expected: "finite limits > 0",
+    })?;
+    let period = cfg.period;
+    let mut plant = MassDamper::new("plant", cfg.plant, period)?;
+    let tank = EnergyTank::new(cfg.tank_initial)?;
+    let mut lc = LoopController::new(
+        cfg.controller,
+        period,
+        cfg.controller_mass,
+        plant.position(),
+        tank,
+    )?;
+    let environment = cfg.plant_environment;
+    let session = net::open(Role::Loop, &opt.keys, &opt.net)?;
+    let subscriber = session
+        .declare_subscriber(opt.keys.down.as_str())
+        .with(zenoh::handlers::FifoChannel::new(4096))
+        .wait()
+        .map_err(|e| NetError::zenoh("declare subscriber", e))?;
+    let publisher = session
+        .declare_publisher(opt.keys.up.as_str())
+        .congestion_control(CongestionControl::Block)
+        .priority(Priority::RealTime)
+        .express(true)
+        .wait()
+        .map_err(|e| NetError::zenoh("declare publisher", e))?;
+
+    let session_id = opt.session_id.unwrap_or_else(net::unix_nanos);
+    let mut ledger = BudgetLedger::new(opt.limits.max_budget_aj());
+    let mut rep = LoopReport {
+        session_id,
+        ticks: 0,
+        active_ticks: 0,
+        watchdog_trips: 0,
+        watchdog_ticks: 0,
+        late_ticks: 0,
+        max_lateness: 0.0,
+        grace_expired: 0,
+        decode_rejected: 0,
+        range_rejected: 0,
+        ledger: LedgerStats::default(),
+        epoch: 0,
+        highest: None,
+        credited_aj: 0,
+        debited_aj: 0,
+        tank: lc.tank().snapshot(),
+        e_tank: lc.tank().level(),
+        position: plant.position().0.to_vec(),
+        ended: false,
+        up_sent: 0,
+    };
+    let mut down = Down::<N>::default();
+    let mut out = LoopOutput::<N>::default();
+    let mut buf = [0u8; MAX_MESSAGE_LEN];
+    let mut setpoint = plant.position();
+    let mut following = false;
+    let mut tripped = false;
+    let mut accepted: u64 = 0;
+    let mut last_accept_tick: u64 = 0;
+    let watchdog_s = opt.watchdog.as_secs_f64();
+    let mut accepted_before: u64 = 0;
+    let mut rejected_total: u32 = 0;
+    let start = Instant::now();
+    let mut anchor = start;
+    let mut anchor_tick: u64 = 0;
+    let grace = opt.grace;
+    let t_period = Duration::from_secs_f64(period);
+    let mut k: u64 = 0;
+    loop {
+        // 0. wait for the tick
+        let mut timed_out = false;
+        match opt.trigger {
+            Trigger::Clock => {
+                let deadline = anchor + t_period.mul_f64((k - anchor_tick) as f64);
+                if let Some(d) = deadline.checked_duration_since(Instant::now()) {
+                    std::thread::sleep(d);
+                }
+                let now = Instant::now();
+                let late = now.saturating_duration_since(deadline).as_secs_f64();
+                rep.max_lateness = rep.max_lateness.max(late);
+                if late > period {
+                    // a deadline miss: counted, and the schedule restarts from now instead of
+                    // running the missed ticks back to back (the simulated robot's time is the
+                    // tick count, so nothing is skipped)
+                    rep.late_ticks += 1;
+                    anchor = now;
+                    anchor_tick = k;
+                }
+                // the setpoint of this tick is normally here already; give it `grace`
+                if following && !tripped && accepted == accepted_before && !grace.is_zero() {
+                    let until = Instant::now() + grace;
+                    while accepted == accepted_before {
+                        match subscriber.recv_deadline(until) {
+                            Ok(Some(s)) => {
+                                let bytes = s.payload().to_bytes();
+                                accept(
+                                    &bytes,
+                                    opt,
+                                    &mut down,
+                                    &mut ledger,
+                                    &mut lc,
+                                    &mut rep,
+                                    &mut setpoint,
+                                    &mut following,
+                                    &mut tripped,
+                                    &mut accepted,
+                                );
+                            }
+                            Ok(None) => {
+                                rep.grace_expired += 1;
+                                break;
+                            }
+                            Err(e) => return Err(NetError::zenoh("receive", e)),
+                        }
+                    }
+                }
+            }
+            Trigger::Message => {
+                // block until a message (or the watchdog timeout); it is drained below
+                match subscriber.recv_timeout(opt.watchdog) {
+                    Ok(Some(s)) => {
+                        let bytes = s.payload().to_bytes();
+                        accept(
+                            &bytes,
+                            opt,
+                            &mut down,
+                            &mut ledger,
+                            &mut lc,
+                            &mut rep,
+                            &mut setpoint,
+                            &mut following,
+                            &mut tripped,
+                            &mut accepted,
+                        );
+                    }
+                    Ok(None) => timed_out = true,
+                    Err(e) => return Err(NetError::zenoh("receive", e)),
+                }
+            }
+        }
+        // 1. drain what arrived
+        while let Ok(Some(s)) = subscriber.try_recv() {
+            let bytes = s.payload().to_bytes();
+            accept(
+                &bytes,
+                opt,
+                &mut down,
+                &mut ledger,
+                &mut lc,
+                &mut rep,
+                &mut setpoint,
+                &mut following,
+                &mut tripped,
+                &mut accepted,
+            );
+        }
+        if accepted != accepted_before {
+            last_accept_tick = k;
+            accepted_before = accepted;
+        }
+        // 2. watchdog
+        // measured in ticks of this node, so a stall of the node itself (during which no
+        // setpoint could have been asked for) does not trip it
+        let silent = match opt.trigger {
+            Trigger::Clock => (k - last_accept_tick) as f64 * period > watchdog_s,
+            Trigger::Message => timed_out,
+        };
+        if following && !tripped && silent {
+            tripped = true;
+            rep.watchdog_trips += 1;
+            setpoint = plant.position();
+            if !opt.quiet {
+                eprintln!(
+                    "easc loop: watchdog: no setpoint for {:?}, holding position {:?}",
+                    opt.watchdog, setpoint.0
+                );
+            }
+        }
+        // 3. control, report, integrate
+        let x = plant.position();
+        let v = plant.velocity();
+        let mut f = Force::<N>::ZERO;
+        if following {
+            lc.tick_into(&setpoint, 0.0, &x, &mut out)?;
+            f = out.force;
+            if let Some(env) = &environment {
+                let fe = env.force(&x.0, &v.0);
+                for (fi, e) in f.0.iter_mut().zip(fe) {
+                    *fi += e;
+                }
+            }
+            rep.active_ticks += 1;
+            if tripped {
+                rep.watchdog_ticks += 1;
+            }
+        } else {
+            out = LoopOutput {
+                e_tank: lc.tank().level(),
+                ..LoopOutput::default()
+            };
+        }
+        let st = ledger.stats();
+        rejected_total = rejected_total.max((st.stale + st.invalid).min(u32::MAX as u64) as u32);
+        let up = Up::<N> {
+            epoch: session_id,
+            seq: k,
+            tick: k,
+            watchdog: tripped,
+            idle: !following,
+            down_epoch: ledger.epoch(),
+            applied_seq: ledger.highest(),
+            position: x.0,
+            velocity: v.0,
+            force: out.force.0,
+            e_kin: out.e_kin,
+            e_pot: out.e_pot,
+            e_tank: out.e_tank,
+            dh_ex: out.dh_ex,
+            credited_aj: ledger.credited_aj(),
+            debited_aj: ledger.debited_aj(),
+            rejected: rejected_total,
+            ignored: st.ignored.min(u32::MAX as u64) as u32,
+        };
+        let n = up.encode(&mut buf).expect("the loop's own state is finite");
+        publisher
+            .put(&buf[..n])
+            .wait()
+            .map_err(|e| NetError::zenoh("publish state", e))?;
+        rep.up_sent += 1;
+        plant.step_unchecked(&f);
+        k += 1;
+        rep.ticks = k;
+        let stop = opt.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed));
+        let timeout = opt.max_duration.is_some_and(|d| start.elapsed() >= d);
+        if stop || timeout || (rep.ended && opt.exit_on_end) {
+            break;
+        }
+    }
+    rep.ledger = *ledger.stats();
+    rep.epoch = ledger.epoch();
+    rep.highest = ledger.highest();
+    rep.credited_aj = ledger.credited_aj();
+    rep.debited_aj = ledger.debited_aj();
+    rep.tank = lc.tank().snapshot();
+    rep.e_tank = lc.tank().level();
+    rep.position = plant.position().0.to_vec();
+    // let the last state reach the subscribers before the session closes
+    std::thread::sleep(Duration::from_millis(20));
+    let _ = session.close().wait();
+    Ok(rep)
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn accept<const N: usize>(
+    bytes: &[u8],
+    opt: &LoopOptions,
+    down: &mut Down<N>,
+    ledger: &mut BudgetLedger,
+    lc: &mut LoopController<N>,
+    rep: &mut LoopReport,
+    setpoint: &mut Position<N>,
+    following: &mut bool,
+    tripped: &mut bool,
+    accepted: &mut u64,
+) {
+    if let Err(e) = down.decode_into(bytes) {
+        rep.decode_rejected += 1;
+        ledger.count_invalid();
+        log_reject(opt.quiet, rep.decode_rejected, e.kind(), &e);
+        return;
+    }
+    if let Err(e) = opt.limits.check_down(down) {
+        rep.range_rejected += 1;
+        ledger.count_invalid();
+        log_reject(opt.quiet, rep.range_rejected, e.kind(), &e);
+        return;
+    }
+    match ledger.offer_down(down) {
+        Ok(c) => {
+            // integer attojoules; cannot fail for a finite, range-checked quantum
+            if let Err(e) = credit_exact(lc, c.net_aj()) {
+                log_reject(opt.quiet, 1, "tank", &e);
+                return;
+            }
+            *setpoint = Position(down.setpoint);
+            *following = true;
+            *tripped = false;
+            *accepted += 1;
+            if down.end {
+                rep.ended = true;
+            }
+            if c.new_epoch && !opt.quiet {
+                eprintln!("easc loop: following sequence session {}", down.epoch);
+            }
+        }
+        Err(e) => {
+            let st = ledger.stats();
+            if e.kind() != "already_credited" {
+                log_reject(opt.quiet, st.stale + st.invalid, e.kind(), &e);
+            }
+        }
+    }
+}

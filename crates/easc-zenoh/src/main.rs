@@ -1,0 +1,31 @@
+//! `easc-zenoh serve sequence|loop …`, `easc-zenoh launch …` (the same commands `easc` offers).
+
+use clap::{Parser, Subcommand};
+use easc_zenoh::cli;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "easc-zenoh",
+    version,
+    about = "easc's two layers as processes over Zenoh"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Debug, Subcommand)]
+enum Cmd {
+    /// Serve one node: `sequence` or `loop`.
+    Serve(cli::ServeArgs),
+    /// Start both nodes, run the plan, stop both, write the outputs.
+    Launch(cli::LaunchArgs),
+}
+
+fn main() {
+    let code = match Cli::parse().command {
+        Cmd::Serve(a) => cli::serve(&a),
+        Cmd::Launch(a) => cli::launch(&a),
+    };
+    std::process::exit(code);
+}
