@@ -2,8 +2,8 @@
 //!
 //! | command                                   | Args             | function            |
 //! |-------------------------------------------|------------------|---------------------|
-//! | `easc run --realtime <model> [...]`       | [`RealtimeArgs`] | [`realtime`] / [`run_realtime_any`] |
-//! | `easc run <model> --record run.mcap`      | —                | [`record_simulation_any`] |
+//! | `easc run --realtime <model> [...]`       | [`RealtimeArgs`] | [`realtime_rates`] / [`run_realtime_any_rates`] |
+//! | `easc run <model> --record run.mcap`      | —                | [`record_simulation_any_rates`] |
 //! | `easc log summary <file.mcap> [--json]`   | [`LogArgs`]      | [`log`] ([`log_summary`]) |
 //! | `easc log export <file.mcap> --csv <out>` | [`LogArgs`]      | [`log`] ([`log_export`]) |
 //! | `easc replay <file.mcap> [--json]`        | [`ReplayArgs`]   | [`replay`]          |
@@ -32,12 +32,13 @@ pub enum SafeArg {
 /// Options of `easc run --realtime` (the scenario/model itself is loaded by the caller).
 #[derive(Debug, Clone, Args)]
 pub struct RealtimeArgs {
-    /// Loop-controller rate [Hz] (e.g. 1000 or 10000).
-    #[arg(long, default_value_t = 1000.0)]
-    pub loop_hz: f64,
-    /// Sequence-controller period in loop ticks (10 at 1 kHz = a 100 Hz EaSC).
-    #[arg(long, default_value_t = 10)]
-    pub divider: u32,
+    /// Loop-controller rate [Hz] (e.g. 1000 or 10000; default: the model's loop period).
+    #[arg(long)]
+    pub loop_hz: Option<f64>,
+    /// Sequence-controller period in loop ticks (10 at 1 kHz = a 100 Hz EaSC; default: the
+    /// model's rates, or 10).
+    #[arg(long)]
+    pub divider: Option<u32>,
     /// Run length [s] (default: the scenario's duration).
     #[arg(long)]
     pub duration: Option<f64>,
@@ -80,16 +81,24 @@ pub struct RealtimeArgs {
 }
 
 impl RealtimeArgs {
-    /// The executor settings these options describe, for a scenario lasting `default_duration`.
-    pub fn executor_config(&self, default_duration: f64) -> Result<ExecutorConfig> {
-        if !(self.loop_hz.is_finite() && self.loop_hz >= 1.0 && self.loop_hz <= 100_000.0) {
+    /// The executor settings these options describe, for a scenario with sample period
+    /// `model_period` [s] and duration `model_duration` [s], whose model asks for a sequence
+    /// layer every `model_divider` loop ticks (options given on the command line win).
+    pub fn executor_config(
+        &self,
+        model_period: f64,
+        model_duration: f64,
+        model_divider: Option<u32>,
+    ) -> Result<ExecutorConfig> {
+        let hz = self.loop_hz.unwrap_or(1.0 / model_period);
+        if !(hz.is_finite() && (1.0..=100_000.0).contains(&hz)) {
             return Err(RuntimeError::InvalidSetting {
                 name: "--loop-hz",
-                value: format!("{}", self.loop_hz),
+                value: format!("{hz}"),
                 expected: "a rate in [1, 100000] Hz",
             });
         }
-        let period_ns = (1e9 / self.loop_hz).round() as u64;
+        let period_ns = (1e9 / hz).round() as u64;
         if !(self.stall_limit_ms.is_finite() && self.stall_limit_ms >= 0.0) {
             return Err(RuntimeError::InvalidSetting {
                 name: "--stall-limit-ms",
@@ -106,8 +115,8 @@ impl RealtimeArgs {
         }
         Ok(ExecutorConfig {
             loop_period_ns: period_ns,
-            divider: self.divider,
-            duration_s: self.duration.unwrap_or(default_duration),
+            divider: self.divider.or(model_divider).unwrap_or(10),
+            duration_s: self.duration.unwrap_or(model_duration),
             watchdog_timeout_ns: (self.watchdog_ms * 1e6) as u64,
             stall_limit_ns: if self.stall_limit_ms == 0.0 {
                 None
@@ -132,10 +141,21 @@ impl RealtimeArgs {
     }
 }
 
-/// Run a scenario of any dimension in real time against its simulated plant.
+/// Run a scenario of any dimension in real time against its simulated plant (loop period: the
+/// scenario's unless `--loop-hz`; sequence every `--divider` loop ticks, default 10).
 pub fn run_realtime_any(scenario: &AnyScenario, args: &RealtimeArgs) -> Result<RunReport> {
+    run_realtime_any_rates(scenario, None, args)
+}
+
+/// [`run_realtime_any`] with the model's sequence rate (`divider` loop ticks per sequence tick)
+/// as the default for `--divider`.
+pub fn run_realtime_any_rates(
+    scenario: &AnyScenario,
+    divider: Option<u32>,
+    args: &RealtimeArgs,
+) -> Result<RunReport> {
     easc_core::with_scenario!(scenario, cfg => {
-        let ex = args.executor_config(cfg.duration)?;
+        let ex = args.executor_config(cfg.period, cfg.duration, divider)?;
         run_scenario(cfg, &ex).map(|(r, _)| r)
     })
 }
@@ -152,7 +172,12 @@ fn fail(e: &RuntimeError) -> i32 {
 /// Exit code 0, or 1 if the watchdog tripped, a stall latched the safe behaviour or records were
 /// dropped, 2 on bad input.
 pub fn realtime(scenario: &AnyScenario, args: &RealtimeArgs) -> i32 {
-    match run_realtime_any(scenario, args) {
+    realtime_rates(scenario, None, args)
+}
+
+/// [`realtime`] with the model's sequence rate as the default for `--divider`.
+pub fn realtime_rates(scenario: &AnyScenario, divider: Option<u32>, args: &RealtimeArgs) -> i32 {
+    match run_realtime_any_rates(scenario, divider, args) {
         Ok(r) => {
             for (k, v) in r.rt.lines() {
                 if matches!(v, crate::rt::Applied::Refused(_)) {
@@ -195,8 +220,18 @@ pub fn record_simulation_any(
     scenario: &AnyScenario,
     path: &Path,
 ) -> Result<(easc_core::Summary, u64)> {
+    record_simulation_any_rates(scenario, 1, path)
+}
+
+/// [`record_simulation_any`] of the multi-rate system (sequence layer every `divider` loop
+/// ticks, as `easc_core::System::multi_rate`).
+pub fn record_simulation_any_rates(
+    scenario: &AnyScenario,
+    divider: u32,
+    path: &Path,
+) -> Result<(easc_core::Summary, u64)> {
     easc_core::with_scenario!(scenario, cfg => {
-        crate::simulation::record_simulation(cfg, path).map(|(_, s, n)| (s, n))
+        crate::simulation::record_simulation_multi_rate(cfg, divider, path).map(|(_, s, n)| (s, n))
     })
 }
 

@@ -56,4 +56,4 @@ pub use executor::{
 pub use hardware::{HardwareInterface, SimulatedPlant, Stamped, VelocitySourcePlant};
 pub use replay::{replay, ReplayReport};
 pub use rt::RtSettings;
-pub use simulation::record_simulation;
+pub use simulation::{record_simulation, record_simulation_multi_rate};

@@ -17,14 +17,24 @@ pub fn record_simulation<const N: usize>(
     cfg: &ScenarioConfig<N>,
     path: &Path,
 ) -> Result<(Vec<TickRecord<N>>, Summary, u64)> {
-    let mut sys = System::new(cfg)?;
+    record_simulation_multi_rate(cfg, 1, path)
+}
+
+/// [`record_simulation`] of a multi-rate [`System`] whose sequence layer runs every `divider`
+/// loop ticks ([`System::multi_rate`]).
+pub fn record_simulation_multi_rate<const N: usize>(
+    cfg: &ScenarioConfig<N>,
+    divider: u32,
+    path: &Path,
+) -> Result<(Vec<TickRecord<N>>, Summary, u64)> {
+    let mut sys = System::multi_rate(cfg, divider)?;
     let period = sys.period();
     let info = RunInfo {
         scenario: cfg.name.clone(),
         dof: N,
         mode: "simulation",
         loop_period: period,
-        divider: 1,
+        divider,
         tank_initial: cfg.tank_initial,
         initial_feedback: sys.position().0.to_vec(),
         hardware: "easc_core::System (simulated plant)".into(),

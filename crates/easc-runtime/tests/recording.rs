@@ -271,8 +271,8 @@ fn any_scenario_front_ends() {
     // realtime front end: a short run, recorded, and bad settings rejected with exit code 2
     let rt_path = tmp("any-rt.mcap");
     let args = cli::RealtimeArgs {
-        loop_hz: 1000.0,
-        divider: 10,
+        loop_hz: Some(1000.0),
+        divider: None,
         duration: Some(0.1),
         record: Some(rt_path.clone()),
         watchdog_ms: 50.0,
@@ -308,7 +308,7 @@ fn any_scenario_front_ends() {
     let flagged = !v["watchdog_tick"].is_null() || !v["stall_tick"].is_null();
     assert_eq!(code, if flagged { 1 } else { 0 });
     let mut bad = args.clone();
-    bad.loop_hz = f64::NAN;
+    bad.loop_hz = Some(f64::NAN);
     assert_eq!(cli::realtime(&any, &bad), 2);
     let mut bad = args;
     bad.watchdog_ms = 1.0; // shorter than two sequence periods
@@ -466,4 +466,47 @@ fn two_dof_records_exports_and_replays() {
     if report.counters.records_dropped == 0 {
         assert!(replay(&rt).unwrap().exact());
     }
+}
+
+/// The multi-rate simulation (sequence layer every 10 loop ticks, `System::multi_rate`) is
+/// recorded as the core runs it and replays exactly; the real-time front end takes the model's
+/// divider unless `--divider` is given.
+#[test]
+fn multi_rate_paths_follow_the_model_rates() {
+    let cfg = ScenarioConfig::paper(PaperScenario::Adapted);
+    let path = tmp("adapted-multirate.mcap");
+    let (trace, _, _) = easc_runtime::record_simulation_multi_rate(&cfg, 10, &path).unwrap();
+    let mut sys = easc_core::System::multi_rate(&cfg, 10).unwrap();
+    let reference = sys.run().unwrap();
+    assert_eq!(trace, reference);
+    let rec = read_recording(&path).unwrap();
+    assert_eq!(rec.info["sequence_divider"], 10);
+    assert!(replay(&path).unwrap().exact());
+    let any = AnyScenario::D1(cfg);
+    let (s, _) = cli::record_simulation_any_rates(&any, 10, &tmp("any-mr.mcap")).unwrap();
+    assert_eq!(s.ticks, trace.len() as u64);
+    let mut args = cli::RealtimeArgs {
+        loop_hz: None,
+        divider: None,
+        duration: Some(0.05),
+        record: None,
+        watchdog_ms: 50.0,
+        stall_limit_ms: 0.0,
+        safe: cli::SafeArg::Brake,
+        fifo: None,
+        mlockall: false,
+        loop_cpu: None,
+        sequence_cpu: None,
+        record_queue: 1 << 15,
+        substeps: 10,
+        json: false,
+        report: None,
+    };
+    let r = cli::run_realtime_any_rates(&any, Some(5), &args).unwrap();
+    assert_eq!((r.divider, r.loop_period_ns), (5, 1_000_000)); // the model's rates
+    args.divider = Some(20);
+    args.loop_hz = Some(2000.0);
+    let r = cli::run_realtime_any_rates(&any, Some(5), &args).unwrap();
+    assert_eq!((r.divider, r.loop_period_ns), (20, 500_000)); // the command line wins
+    assert_eq!(r.ticks_total, 101);
 }
