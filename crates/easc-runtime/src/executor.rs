@@ -55,6 +55,9 @@ pub struct FaultPlan {
     /// it runs after it (no setpoints;
     /// longer than the watchdog timeout trips it). `u64::MAX` = until the run ends.
     pub sequence_stall: Option<(u64, u64)>,
+    /// The recorder thread sleeps this long before it starts draining its queues (the queues
+    /// fill up and records are dropped and counted) [ns].
+    pub recorder_stall_ns: Option<u64>,
 }
 
 /// Settings of a real-time run.
@@ -563,6 +566,7 @@ where
 
     let (loop_res, seq_res, rec_res) = std::thread::scope(|s| {
         // ---- recorder thread ----
+        let recorder_stall = ex.faults.recorder_stall_ns;
         let recorder = sink.as_mut().map(|sink| {
             let rx1 = &mut rec_loop_rx;
             let rx2 = &mut rec_seq_rx;
@@ -570,6 +574,9 @@ where
             std::thread::Builder::new()
                 .name("easc-recorder".into())
                 .spawn_scoped(s, move || -> Result<()> {
+                    if let Some(d) = recorder_stall {
+                        sleep_until(monotonic_ns() + d);
+                    }
                     loop {
                         let mut n = 0;
                         while let Ok(r) = rx1.pop() {

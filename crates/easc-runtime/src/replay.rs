@@ -95,9 +95,18 @@ pub fn replay_recording(rec: &Recording, path: &Path) -> Result<ReplayReport> {
         return Err(RuntimeError::malformed(
             path,
             format!(
-                "loop tick #{i} (tick {}) does not follow tick {} plus its skipped releases: records were lost (see /easc/stats records_dropped), the energy chain cannot be replayed past it",
+                "recorded loop tick #{i} (tick {}, {} releases skipped before it) does not follow {}: records were lost (records_dropped in /easc/stats: {}), the energy chain cannot be replayed past it",
                 rec.rows[i].tick,
-                rec.rows[i.saturating_sub(1)].tick
+                rec.rows[i].skipped_before,
+                if i == 0 {
+                    "the run start (tick 0)".to_string()
+                } else {
+                    format!("tick {}", rec.rows[i - 1].tick)
+                },
+                rec.stats
+                    .as_ref()
+                    .map(|s| s["records_dropped"].to_string())
+                    .unwrap_or_else(|| "unknown".into())
             ),
         ));
     }

@@ -66,6 +66,7 @@ fn no_allocation_per_tick_in_either_layer() {
             // exercise the skip policy, starvation, the watchdog and the brake as well
             loop_overruns: vec![(100, 3_000_000)],
             sequence_stall: Some((50, u64::MAX)),
+            recorder_stall_ns: None,
         },
         thread_hooks: Some(ThreadHooks { start, end }),
         ..ExecutorConfig::default()

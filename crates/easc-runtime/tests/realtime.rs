@@ -79,6 +79,7 @@ fn late_ticks_create_no_energy() {
     e.faults = FaultPlan {
         loop_overruns: vec![(50, 3_500_000), (120, 10_000_000), (300, 2_200_000)],
         sequence_stall: None,
+        recorder_stall_ns: None,
     };
     let (r, plant) = run_scenario(&cfg, &e).unwrap();
     // structural: each overrun makes at least floor(d/T) releases pass (sleeps never return early)
@@ -244,6 +245,36 @@ fn a_stall_beyond_the_limit_latches_the_brake() {
             assert!(plant.mass_damper().velocity().0[0].abs() < 0.05);
         }
     }
+}
+
+#[test]
+fn a_full_recording_queue_drops_counts_and_says_so() {
+    let path = tmp("dropped.mcap");
+    let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
+    let mut e = ex(0.2, Some(path.clone()));
+    e.record_queue = 16;
+    e.faults.recorder_stall_ns = Some(100_000_000); // the recorder starts 100 ms late
+    let (r, _) = run_scenario(&cfg, &e).unwrap();
+    // the loop was not blocked: every release is run or skipped
+    assert_eq!(
+        r.loop_stats.ticks_run + r.loop_stats.ticks_skipped,
+        r.ticks_total
+    );
+    assert!(r.counters.records_dropped > 0);
+    assert!(r.render().contains("QUEUE FULL"));
+    let rec = read_recording(&path).unwrap();
+    assert!((rec.rows.len() as u64) < r.loop_stats.ticks_run);
+    // what was recorded plus what was dropped covers every tick that ran (drops also count
+    // events and sequence records, hence ≥)
+    assert!(rec.rows.len() as u64 + r.counters.records_dropped >= r.loop_stats.ticks_run);
+    assert_eq!(
+        rec.stats.as_ref().unwrap()["records_dropped"],
+        r.counters.records_dropped
+    );
+    assert!(rec.first_unaccounted_gap().is_some());
+    let err = replay(&path).unwrap_err();
+    assert_eq!(err.kind(), "malformed_recording");
+    assert!(err.to_string().contains("records were lost"), "{err}");
 }
 
 #[test]

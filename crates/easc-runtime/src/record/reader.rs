@@ -364,14 +364,13 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
 }
 
 impl Recording {
-    /// Check that consecutive recorded ticks account for every release:
-    /// `tick[i] = tick[i−1] + 1 + skipped_before[i]`. Returns the first row index that breaks it
+    /// Check that the recorded ticks account for every release from tick 0 on:
+    /// `tick[0] = skipped_before[0]`, `tick[i] = tick[i−1] + 1 + skipped_before[i]`. Returns the first row index that breaks it
     /// (records lost from the recording, or a tick skipped silently).
     pub fn first_unaccounted_gap(&self) -> Option<usize> {
-        let mut expect = self
-            .rows
-            .first()
-            .map(|r| r.tick.saturating_sub(r.skipped_before))?;
+        // a run starts at tick 0: the first row is tick 0 plus the releases skipped before it
+        self.rows.first()?;
+        let mut expect = 0;
         for (i, r) in self.rows.iter().enumerate() {
             if r.tick != expect + r.skipped_before {
                 return Some(i);
