@@ -355,3 +355,86 @@ pub fn replay(args: &ReplayArgs) -> i32 {
         Err(e) => fail(&e),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::{CommandFactory, Parser};
+
+    #[derive(Debug, Parser)]
+    #[command(name = "easc")]
+    struct Top {
+        #[command(subcommand)]
+        cmd: Cmd,
+    }
+    #[derive(Debug, clap::Subcommand)]
+    enum Cmd {
+        Run {
+            model: PathBuf,
+            #[arg(long)]
+            realtime: bool,
+            #[arg(long)]
+            out: Option<PathBuf>,
+            #[command(flatten)]
+            rt: RealtimeArgs,
+        },
+        Log(LogArgs),
+        Replay(ReplayArgs),
+    }
+
+    #[test]
+    fn args_parse_and_help_renders() {
+        Top::command().debug_assert(); // no conflicting names, valid definitions
+        let t = Top::try_parse_from([
+            "easc",
+            "run",
+            "m.yaml",
+            "--realtime",
+            "--loop-hz",
+            "10000",
+            "--divider",
+            "100",
+            "--fifo",
+            "80",
+            "--mlockall",
+            "--record",
+            "r.mcap",
+            "--safe",
+            "hold-position",
+            "--stall-limit-ms",
+            "0",
+        ])
+        .unwrap();
+        let Cmd::Run { rt, realtime, .. } = t.cmd else {
+            panic!()
+        };
+        assert!(realtime);
+        let ex = rt.executor_config(1e-3, 3.0, Some(10)).unwrap();
+        assert_eq!(ex.loop_period_ns, 100_000);
+        assert_eq!(ex.divider, 100);
+        assert_eq!(ex.rt.fifo_priority, Some(80));
+        assert!(ex.rt.mlockall);
+        assert_eq!(ex.safe_behaviour, SafeBehaviour::HoldPosition);
+        assert_eq!(ex.stall_limit_ns, None);
+        assert_eq!(ex.duration_s, 3.0);
+        let t = Top::try_parse_from(["easc", "log", "export", "r.mcap", "--csv", "o.csv"]).unwrap();
+        assert!(
+            matches!(t.cmd, Cmd::Log(LogArgs { command: LogCommand::Export(ref a) }) if a.csv.as_deref() == Some(Path::new("o.csv")))
+        );
+        for sub in [
+            &["easc", "run", "--help"][..],
+            &["easc", "log", "summary", "--help"],
+            &["easc", "replay", "--help"],
+        ] {
+            let e = Top::try_parse_from(sub).unwrap_err();
+            assert_eq!(e.kind(), clap::error::ErrorKind::DisplayHelp);
+            assert!(e.to_string().contains("Usage"), "{e}");
+        }
+        // bad values are clap errors, not panics
+        assert!(Top::try_parse_from(["easc", "run", "m", "--safe", "explode"]).is_err());
+        let t = Top::try_parse_from(["easc", "run", "m", "--loop-hz=-5"]).unwrap();
+        let Cmd::Run { rt, .. } = t.cmd else { panic!() };
+        let e = rt.executor_config(1e-3, 1.0, None).unwrap_err();
+        assert!(e.to_string().contains("--loop-hz"), "{e}");
+    }
+}

@@ -133,7 +133,11 @@ fn watchdog_run(
 /// own wake-up times), and not before the injected stall.
 fn trip_row(rec: &easc_runtime::record::Recording, k: u64) -> usize {
     let trip = rec.rows.iter().position(|x| x.tick == k).unwrap();
-    let wake = |i: usize| rec.rows[i].tick as i64 * 1_000_000 + rec.rows[i].wake_latency_ns;
+    // latency is measured from the release the loop slept for (before any skipped releases)
+    let wake = |i: usize| {
+        let r = &rec.rows[i];
+        (r.tick - r.skipped_before) as i64 * 1_000_000 + r.wake_latency_ns
+    };
     let last_fresh = (0..trip).rev().find(|&i| rec.rows[i].fresh).unwrap();
     assert!(
         wake(trip) - wake(last_fresh) > 30_000_000,
