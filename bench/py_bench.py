@@ -110,8 +110,8 @@ def bench_sweep(scenarios: int, repeats: int) -> dict:
         out[f"sweep_{method}_scenarios"] = n
         out[f"sweep_{method}_scenario_ticks_per_s"] = best_e2e
         if method == "batch":
+            # ticks / kernel time summed over the worker threads: the kernel's rate per core
             out["sweep_batch_kernel_scenario_ticks_per_s_per_core"] = best_kernel
-            out["sweep_batch_kernel_scenario_ticks_per_s_all_cores"] = best_kernel * threads
         out["sweep_threads"] = threads
     return out
 
