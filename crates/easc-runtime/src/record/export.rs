@@ -111,7 +111,7 @@ pub fn summary_json(rec: &Recording) -> serde_json::Value {
         emin = emin.min(r.e_tank);
         emax = emax.max(r.e_tank);
         safe += r.safe_mode as u64;
-        starved += (!r.fresh) as u64;
+        starved += (!r.fresh && !r.safe_mode) as u64;
         missed += r.deadline_missed as u64;
         skipped += r.skipped_before;
     }
@@ -158,12 +158,19 @@ pub fn summary_json(rec: &Recording) -> serde_json::Value {
 
 /// A human-readable rendering of [`summary_json`].
 pub fn render_summary(path: &Path, v: &serde_json::Value) -> String {
-    let g = |k: &str| v.get(k).cloned().unwrap_or(serde_json::Value::Null);
+    // strings without their JSON quotes, everything else as JSON
+    fn t(v: &serde_json::Value) -> String {
+        match v {
+            serde_json::Value::String(s) => s.clone(),
+            other => other.to_string(),
+        }
+    }
+    let g = |k: &str| t(v.get(k).unwrap_or(&serde_json::Value::Null));
     let mut s = format!("{}\n", path.display());
-    let ri = g("run_info");
+    let ri = v.get("run_info").cloned().unwrap_or_default();
     s += &format!(
         "  run: scenario {} | mode {} | dof {} | loop period {} s | sequence divider {} | hardware {}\n",
-        ri["scenario"], ri["mode"], ri["dof"], ri["loop_period_s"], ri["sequence_divider"], ri["hardware"]
+        t(&ri["scenario"]), t(&ri["mode"]), ri["dof"], ri["loop_period_s"], ri["sequence_divider"], t(&ri["hardware"])
     );
     s += &format!(
         "  loop ticks recorded {} (ticks {}..{}), skipped {}, deadline misses {}, starved {}, safe mode {}\n",
@@ -206,11 +213,14 @@ pub fn render_summary(path: &Path, v: &serde_json::Value) -> String {
         s += &format!("  WARNING: recorded ticks have a gap at row {i} (records lost)\n");
     }
     s += "  topics:\n";
-    if let Some(t) = v.get("topics").and_then(|t| t.as_object()) {
-        for (name, d) in t {
+    if let Some(topics) = v.get("topics").and_then(|x| x.as_object()) {
+        for (name, d) in topics {
             s += &format!(
                 "    {name:<24} {:>8} msgs  {} ({}/{})\n",
-                d["messages"], d["schema"], d["schema_encoding"], d["message_encoding"]
+                d["messages"],
+                t(&d["schema"]),
+                t(&d["schema_encoding"]),
+                t(&d["message_encoding"])
             );
         }
     }
