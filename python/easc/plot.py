@@ -187,10 +187,15 @@ def paper_figure(
     sp, xm, x = lines("sp"), lines("x_model"), lines("x")
     n = sp.shape[1]
     for i in range(n):
-        suffix = f"[{i}]" if n > 1 else ""
-        ax_x.plot(t, sp[:, i], "--", color="0.35", lw=1.2, label=f"setpoint sp{suffix}")
-        ax_x.plot(t, xm[:, i], color="tab:blue", lw=1.4, label=f"robot model x_model{suffix}")
-        ax_x.plot(t, x[:, i], color="tab:orange", lw=1.4, label=f"robot x{suffix}")
+        if n == 1:
+            suffix, c_sp, c_m, c_x, ls_m = "", "0.35", "tab:blue", "tab:orange", "-"
+        else:  # one colour per DOF; the line style tells setpoint / model / robot apart
+            suffix, ls_m = f"[{i}]", ":"
+            c_sp = c_m = c_x = f"C{i % 10}"
+        ax_x.plot(t, sp[:, i], "--", color=c_sp, lw=1.2, label=f"setpoint sp{suffix}")
+        ax_x.plot(t, xm[:, i], ls_m, color=c_m, lw=1.6, label=f"robot model x_model{suffix}")
+        ax_x.plot(t, x[:, i], "-", color=c_x, lw=1.2, alpha=0.85 if n > 1 else 1.0,
+                  label=f"robot x{suffix}")
     ax_x.set_xlabel("t [s]")
     ax_x.set_ylabel("position [m]")
     ax_x.set_title("positions")
