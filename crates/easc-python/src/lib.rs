@@ -63,3 +63,82 @@ fn _easc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     model::register(m)?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::errors::keyword_of;
+    use crate::scenario::{lift, set_scalar, KEYS, SWEEP_KEYS};
+    use crate::sweep::batchable;
+    use easc_core::{AnyScenario, PaperScenario, ScenarioConfig};
+
+    #[test]
+    fn core_parameter_paths_map_to_keywords() {
+        assert_eq!(keyword_of("plant.mass[0]").as_deref(), Some("plant_mass"));
+        assert_eq!(
+            keyword_of("controller.kp[2]").as_deref(),
+            Some("controller_kp")
+        );
+        assert_eq!(keyword_of("lc_model.kd[0]").as_deref(), Some("lc_model_kd"));
+        assert_eq!(keyword_of("tank.initial").as_deref(), Some("tank_initial"));
+        assert_eq!(keyword_of("period").as_deref(), Some("period"));
+        assert_eq!(
+            keyword_of("controller.mass[0]").as_deref(),
+            Some("controller_mass")
+        );
+        assert_eq!(keyword_of("trajectory.start[0]").as_deref(), Some("start"));
+        assert_eq!(
+            keyword_of("trajectory.waypoints[1].duration").as_deref(),
+            Some("waypoints")
+        );
+        assert_eq!(
+            keyword_of("adaptation.min_rate").as_deref(),
+            Some("adaptation")
+        );
+        assert_eq!(keyword_of("something.else"), None);
+    }
+
+    #[test]
+    fn every_sweep_key_sets_a_value_and_unknown_keys_are_refused() {
+        for key in SWEEP_KEYS {
+            let mut c = ScenarioConfig::paper(PaperScenario::Friction);
+            let before = c.clone();
+            assert!(set_scalar(&mut c, key, 0.123), "{key}");
+            assert_ne!(c, before, "{key} changed nothing");
+        }
+        let mut c = ScenarioConfig::paper(PaperScenario::Friction);
+        assert!(!set_scalar(&mut c, "plant_friction", 1.0));
+        assert!(!set_scalar(&mut c, "tank_servo_speed", 1.0));
+        assert_eq!(c, ScenarioConfig::paper(PaperScenario::Friction));
+        // sweep keys are a subset of the constructor's keywords, or tank-servo fields
+        for key in SWEEP_KEYS {
+            assert!(
+                KEYS.contains(key) || key.starts_with("tank_servo_"),
+                "{key}"
+            );
+        }
+    }
+
+    #[test]
+    fn lift_broadcasts_every_dof() {
+        let one = ScenarioConfig::paper(PaperScenario::Adapted);
+        let three: ScenarioConfig<3> = lift(&one);
+        assert_eq!(three.plant.damping, [3.0; 3]);
+        assert_eq!(three.controller.kp, [one.controller.kp[0]; 3]);
+        assert_eq!(three.waypoints[0].goal, [1.0; 3]);
+        assert_eq!(three.adaptation, one.adaptation);
+        assert_eq!(three.budget, one.budget);
+    }
+
+    #[test]
+    fn batch_eligibility() {
+        let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let friction = AnyScenario::D1(ScenarioConfig::paper(PaperScenario::Friction));
+        assert!(batchable(&friction, &names(&["plant_damping", "controller_kp"])).is_ok());
+        assert!(batchable(&friction, &names(&["period"])).is_err());
+        assert!(batchable(&friction, &names(&["tank_servo_band"])).is_err());
+        let adapted = AnyScenario::D1(ScenarioConfig::paper(PaperScenario::Adapted));
+        assert!(batchable(&adapted, &names(&["plant_damping"])).is_err());
+        let two = AnyScenario::D2(lift(&ScenarioConfig::paper(PaperScenario::Friction)));
+        assert!(batchable(&two, &[]).is_err());
+    }
+}
