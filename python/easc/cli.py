@@ -9,6 +9,7 @@ returns the Rust exit code unchanged.
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from typing import Optional, Sequence
 
@@ -29,6 +30,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         The exit code of the Rust command (0 = success); 1 if a figure could not be drawn
         after an otherwise successful command.
     """
+    if argv is None:
+        # As a console script: let Ctrl-C stop the command at once, as it stops the Rust
+        # binary (Python's own handler would only run after the Rust call returns).
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
     args = list(sys.argv[1:] if argv is None else argv)
     prog = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "easc"
     sys.stdout.flush()

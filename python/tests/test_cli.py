@@ -64,3 +64,12 @@ def test_python_dash_m_entry(tmp_path):
     r = subprocess.run([sys.executable, "-m", "easc.cli", "--version"], capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == 0
+
+
+def test_console_script_lets_ctrl_c_stop_the_command():
+    """As a console script (argv from sys.argv) the command runs with the default SIGINT
+    disposition, so Ctrl-C stops a long Rust run at once as it stops the Rust binary."""
+    code = ("import sys, signal; from easc import cli; sys.argv = ['easc', '--version']; "
+            "rc = cli.main(); print(rc, signal.getsignal(signal.SIGINT) == signal.SIG_DFL)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.stdout.strip().splitlines()[-1] == "0 True", r.stdout + r.stderr

@@ -47,3 +47,27 @@ def test_docstring_examples(module, name, doc):
 
 def test_there_are_examples():
     assert len(list(_cases())) >= 15
+
+
+def test_every_public_name_is_documented():
+    missing = []
+    for name in easc.__all__:
+        obj = getattr(easc, name)
+        if isinstance(obj, (list, str)):
+            continue
+        if not (obj.__doc__ or "").strip():
+            missing.append(name)
+        if inspect.isclass(obj):
+            for an, av in vars(obj).items():
+                if an.startswith("_"):
+                    continue
+                if not (getattr(av, "__doc__", None) or "").strip():
+                    missing.append(f"{name}.{an}")
+    for mod in ("easc.plot", "easc.testing", "easc.sweep", "easc.cli"):
+        m = importlib.import_module(mod)
+        for an, av in vars(m).items():
+            if an.startswith("_") or getattr(av, "__module__", None) != mod:
+                continue
+            if callable(av) and not (av.__doc__ or "").strip():
+                missing.append(f"{mod}.{an}")
+    assert not missing, missing
