@@ -32,23 +32,23 @@ pub enum SafeArg {
 /// Options of `easc run --realtime` (the scenario/model itself is loaded by the caller).
 #[derive(Debug, Clone, Args)]
 pub struct RealtimeArgs {
-    /// Loop-controller rate [Hz] (e.g. 1000 or 10000; default: the model's loop period).
+    /// Loop-controller rate (Hz) (e.g. 1000 or 10000; default: the model's loop period).
     #[arg(long)]
     pub loop_hz: Option<f64>,
     /// Sequence-controller period in loop ticks (10 at 1 kHz = a 100 Hz EaSC; default: the
     /// model's rates, or 10).
     #[arg(long)]
     pub divider: Option<u32>,
-    /// Run length [s] (default: the scenario's duration).
+    /// Run length (s) (default: the scenario's duration).
     #[arg(long)]
     pub duration: Option<f64>,
     /// Write an MCAP recording.
     #[arg(long)]
     pub record: Option<PathBuf>,
-    /// Watchdog timeout [ms]: longest time without setpoints before the safe behaviour.
+    /// Watchdog timeout (ms): longest time without setpoints before the safe behaviour.
     #[arg(long, default_value_t = 50.0)]
     pub watchdog_ms: f64,
-    /// Stall limit [ms]: a loop wake-up later than this latches the safe behaviour (0 = never).
+    /// Stall limit (ms): a loop wake-up later than this latches the safe behaviour (0 = never).
     #[arg(long, default_value_t = 20.0)]
     pub stall_limit_ms: f64,
     /// Safe behaviour after a watchdog trip or a stall.
@@ -66,7 +66,7 @@ pub struct RealtimeArgs {
     /// Pin the sequence thread to this CPU.
     #[arg(long)]
     pub sequence_cpu: Option<usize>,
-    /// Capacity of the recording queue [records].
+    /// Capacity of the recording queue (records).
     #[arg(long, default_value_t = 1 << 15)]
     pub record_queue: usize,
     /// Simulated-plant sub-steps per loop period.
@@ -82,7 +82,7 @@ pub struct RealtimeArgs {
 
 impl RealtimeArgs {
     /// The executor settings these options describe, for a scenario with sample period
-    /// `model_period` [s] and duration `model_duration` [s], whose model asks for a sequence
+    /// `model_period` (s) and duration `model_duration` (s), whose model asks for a sequence
     /// layer every `model_divider` loop ticks (options given on the command line win).
     pub fn executor_config(
         &self,

@@ -56,25 +56,25 @@ pub struct FaultPlan {
     /// longer than the watchdog timeout trips it). `u64::MAX` = until the run ends.
     pub sequence_stall: Option<(u64, u64)>,
     /// The recorder thread sleeps this long before it starts draining its queues (the queues
-    /// fill up and records are dropped and counted) [ns].
+    /// fill up and records are dropped and counted) \[ns\].
     pub recorder_stall_ns: Option<u64>,
 }
 
 /// Settings of a real-time run.
 #[derive(Debug, Clone)]
 pub struct ExecutorConfig {
-    /// Loop period [ns] (1 kHz = 1_000_000, 10 kHz = 100_000).
+    /// Loop period \[ns\] (1 kHz = 1_000_000, 10 kHz = 100_000).
     pub loop_period_ns: u64,
     /// Sequence period in loop ticks (e.g. 10: a 100 Hz EaSC over a 1 kHz loop).
     pub divider: u32,
-    /// Run length [s]; the run has `round(duration/T) + 1` loop ticks (tick 0 at t = 0).
+    /// Run length \[s\]; the run has `round(duration/T) + 1` loop ticks (tick 0 at t = 0).
     pub duration_s: f64,
-    /// Watchdog: longest time without a setpoint delivery before the safe behaviour [ns].
+    /// Watchdog: longest time without a setpoint delivery before the safe behaviour \[ns\].
     pub watchdog_timeout_ns: u64,
     /// Stall limit: a loop wake-up later than this after its release latches the safe
     /// behaviour too (the control law is discrete-time with period `T`: after a gap of many
     /// periods its derivative and integral terms are wrong and it can inject large forces).
-    /// `None` = never [ns].
+    /// `None` = never \[ns\].
     pub stall_limit_ns: Option<u64>,
     /// Safe behaviour after a watchdog trip.
     pub safe_behaviour: SafeBehaviour,
@@ -84,12 +84,12 @@ pub struct ExecutorConfig {
     pub queue_bursts: usize,
     /// Write an MCAP recording here.
     pub record: Option<PathBuf>,
-    /// Capacity of the loop → recorder queue [records].
+    /// Capacity of the loop → recorder queue \[records\].
     pub record_queue: usize,
     /// Sub-steps per loop period of the simulated plant (used by [`run_scenario`]).
     pub plant_substeps: u32,
     /// E_tank below `−tank_event_epsilon` raises `tank_below_zero`; back to ≥ 0 raises
-    /// `tank_recovered` (a hysteresis, so a tank hovering at 0 J does not flood the log) [J].
+    /// `tank_recovered` (a hysteresis, so a tank hovering at 0 J does not flood the log) \[J\].
     pub tank_event_epsilon: f64,
     /// Faults to inject.
     pub faults: FaultPlan,
@@ -229,9 +229,9 @@ pub struct RunReport {
     pub rt: RtOutcome,
     /// Events raised, by kind.
     pub events: EventCounts,
-    /// E_tank at the end [J].
+    /// E_tank at the end \[J\].
     pub e_tank_final: f64,
-    /// Σ ΔH_ex [J].
+    /// Σ ΔH_ex \[J\].
     pub energy_exchanged: f64,
     /// The tank's exact ledger at the end.
     pub tank: TankSnapshot,
@@ -239,7 +239,7 @@ pub struct RunReport {
     pub records_written: u64,
     /// The recording, if any.
     pub recording: Option<PathBuf>,
-    /// Loop period [ns] and divider, for printing.
+    /// Loop period \[ns\] and divider, for printing.
     pub loop_period_ns: u64,
     /// Sequence period in loop ticks.
     pub divider: u32,

@@ -49,7 +49,7 @@ pub trait HardwareInterface<C: Causality<N>, const N: usize> {
     fn initial_feedback(&mut self, now_ns: u64) -> Result<C::Feedback, HardwareError>;
     /// Read the feedback sample of this tick.
     fn read_feedback(&mut self, now_ns: u64) -> Result<Stamped<C::Feedback>, HardwareError>;
-    /// Apply a steering value and hold it. Returns when it took effect [ns].
+    /// Apply a steering value and hold it. Returns when it took effect \[ns\].
     fn write_steering(&mut self, steering: &C::Steering, now_ns: u64)
         -> Result<u64, HardwareError>;
     /// The steering to apply when the run stops or faults (default: zero force / velocity).
@@ -148,7 +148,7 @@ impl<const N: usize> SimulatedPlant<N> {
         origin + self.steps * self.substep_ns
     }
 
-    /// Σ F·Δx done by the actuator force so far [J] (the plant's own ledger).
+    /// Σ F·Δx done by the actuator force so far \[J\] (the plant's own ledger).
     pub fn actuator_work(&self) -> f64 {
         self.work
     }
@@ -197,7 +197,7 @@ pub struct VelocitySourcePlant<const N: usize> {
 }
 
 impl<const N: usize> VelocitySourcePlant<N> {
-    /// A mass per DOF [kg] at rest.
+    /// A mass per DOF \[kg\] at rest.
     pub fn new(mass: [f64; N]) -> Result<Self, easc_core::Error> {
         for (i, m) in mass.iter().enumerate() {
             if !(m.is_finite() && *m > 0.0) {
@@ -213,7 +213,7 @@ impl<const N: usize> VelocitySourcePlant<N> {
             velocity: Velocity::ZERO,
         })
     }
-    /// Kinetic energy ½ Σ m v² [J].
+    /// Kinetic energy ½ Σ m v² \[J\].
     pub fn kinetic_energy(&self) -> f64 {
         let mut e = 0.0;
         for i in 0..N {

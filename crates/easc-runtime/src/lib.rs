@@ -10,7 +10,7 @@
 //!   watchdog with a safe behaviour. See `docs/realtime.md`.
 //! - [`record`]: MCAP recording fed off the real-time threads through bounded queues, reading
 //!   back, `log summary`, `log export --csv`. See `docs/recording.md`.
-//! - [`replay`]: feeds recorded feedback through a fresh energy observer and checks E_tank bit
+//! - [`mod@replay`]: feeds recorded feedback through a fresh energy observer and checks E_tank bit
 //!   for bit.
 //! - [`cli`]: clap argument structs and functions for the `easc` command.
 //!

@@ -18,9 +18,9 @@ pub struct ReplayReport {
     pub dh_ex_matches: u64,
     /// First tick that differs: (tick, recorded E_tank, replayed E_tank).
     pub first_mismatch: Option<(u64, f64, f64)>,
-    /// Recorded final E_tank [J].
+    /// Recorded final E_tank \[J\].
     pub e_tank_recorded: f64,
-    /// Replayed final E_tank [J].
+    /// Replayed final E_tank \[J\].
     pub e_tank_replayed: f64,
 }
 

@@ -72,7 +72,7 @@ impl Histogram {
         }
     }
 
-    /// Add one sample [ns]. Allocation-free.
+    /// Add one sample \[ns\]. Allocation-free.
     #[inline]
     pub fn record(&mut self, v: u64) {
         self.counts[bucket(v)] += 1;
@@ -86,11 +86,11 @@ impl Histogram {
     pub fn count(&self) -> u64 {
         self.total
     }
-    /// Largest sample (exact) [ns]; 0 when empty.
+    /// Largest sample (exact) \[ns\]; 0 when empty.
     pub fn max(&self) -> u64 {
         self.max
     }
-    /// Smallest sample (exact) [ns]; 0 when empty.
+    /// Smallest sample (exact) \[ns\]; 0 when empty.
     pub fn min(&self) -> u64 {
         if self.total == 0 {
             0
@@ -98,7 +98,7 @@ impl Histogram {
             self.min
         }
     }
-    /// Mean [ns]; 0 when empty.
+    /// Mean \[ns\]; 0 when empty.
     pub fn mean(&self) -> f64 {
         if self.total == 0 {
             0.0
@@ -108,7 +108,7 @@ impl Histogram {
     }
 
     /// The `q`-quantile (0 ≤ q ≤ 1) as the upper bound of the bucket holding it, capped at the
-    /// exact maximum [ns]; 0 when empty.
+    /// exact maximum \[ns\]; 0 when empty.
     pub fn quantile(&self, q: f64) -> u64 {
         if self.total == 0 {
             return 0;
@@ -124,7 +124,7 @@ impl Histogram {
         self.max
     }
 
-    /// p50, p99, p99.9 and max as JSON [ns].
+    /// p50, p99, p99.9 and max as JSON \[ns\].
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::json!({
             "count": self.total,
@@ -141,9 +141,9 @@ impl Histogram {
 /// Timing statistics of one layer (loop or sequence).
 #[derive(Debug, Clone, Default)]
 pub struct LayerStats {
-    /// Wake-up latency: actual wake time − scheduled release [ns].
+    /// Wake-up latency: actual wake time − scheduled release \[ns\].
     pub wake_latency: Histogram,
-    /// Compute time: end of the tick's work − wake time [ns].
+    /// Compute time: end of the tick's work − wake time \[ns\].
     pub compute: Histogram,
     /// Ticks run.
     pub ticks_run: u64,

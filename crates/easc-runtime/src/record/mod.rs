@@ -79,21 +79,21 @@ impl Layer {
 /// What an event reports.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum EventKind {
-    /// A tick finished after its deadline; `value` = overrun [s].
+    /// A tick finished after its deadline; `value` = overrun \[s\].
     DeadlineMiss,
     /// A layer woke a whole period late or more and skipped releases; `value` = releases skipped.
     TicksSkipped,
-    /// The watchdog tripped: no setpoints for longer than the timeout; `value` = silence [s].
+    /// The watchdog tripped: no setpoints for longer than the timeout; `value` = silence \[s\].
     Watchdog,
-    /// E_tank went below zero; `value` = E_tank [J].
+    /// E_tank went below zero; `value` = E_tank \[J\].
     TankBelowZero,
-    /// E_tank came back to ≥ 0; `value` = E_tank [J].
+    /// E_tank came back to ≥ 0; `value` = E_tank \[J\].
     TankRecovered,
     /// The loop consumed no fresh setpoint for this tick and held the last one (starved).
     SetpointStarved,
     /// The sequence layer skipped a burst because the setpoint queue had no room; `value` = free slots.
     SequenceBackpressure,
-    /// The loop woke later than the stall limit; safe behaviour latched; `value` = lateness [s].
+    /// The loop woke later than the stall limit; safe behaviour latched; `value` = lateness \[s\].
     Stall,
 }
 
@@ -118,7 +118,7 @@ impl EventKind {
 pub struct EventRecord {
     /// Tick of the layer it happened in.
     pub tick: u64,
-    /// Time since the run start [ns].
+    /// Time since the run start \[ns\].
     pub t_ns: u64,
     /// Layer.
     pub layer: Layer,
@@ -134,43 +134,43 @@ pub struct EventRecord {
 pub struct LoopRecord<const N: usize> {
     /// Loop tick index `k` (release at `k·T`).
     pub tick: u64,
-    /// Nominal time `k·T` [s].
+    /// Nominal time `k·T` \[s\].
     pub t: f64,
-    /// Time of the feedback sample since the run start [ns].
+    /// Time of the feedback sample since the run start \[ns\].
     pub feedback_stamp_ns: u64,
-    /// Time the steering took effect since the run start [ns].
+    /// Time the steering took effect since the run start \[ns\].
     pub steering_stamp_ns: u64,
-    /// Feedback `Fb_rbt(k)` (position [m] for force/position).
+    /// Feedback `Fb_rbt(k)` (position \[m\] for force/position).
     pub feedback: [f64; N],
-    /// Steering written `St_LC(k)` (force [N]).
+    /// Steering written `St_LC(k)` (force \[N\]).
     pub steering: [f64; N],
-    /// Setpoint used [m].
+    /// Setpoint used \[m\].
     pub setpoint: [f64; N],
-    /// Setpoint velocity [m/s].
+    /// Setpoint velocity \[m/s\].
     pub setpoint_velocity: [f64; N],
-    /// Estimator model position [m].
+    /// Estimator model position \[m\].
     pub x_model: [f64; N],
     /// Time-scaling rate of the EaSC.
     pub rate: f64,
-    /// Nominal plan time [s].
+    /// Nominal plan time \[s\].
     pub tau: f64,
     /// Budget window open.
     pub in_window: bool,
     /// A setpoint for exactly this tick was delivered (false: the last one was held).
     pub fresh: bool,
-    /// ΔH_budget credited this tick [J].
+    /// ΔH_budget credited this tick \[J\].
     pub dh_budget: f64,
-    /// ΔH_ex [J].
+    /// ΔH_ex \[J\].
     pub dh_ex: f64,
-    /// E_tank [J].
+    /// E_tank \[J\].
     pub e_tank: f64,
-    /// E_kin [J].
+    /// E_kin \[J\].
     pub e_kin: f64,
-    /// E_pot [J].
+    /// E_pot \[J\].
     pub e_pot: f64,
-    /// Wake-up latency [ns] (0 in simulation).
+    /// Wake-up latency \[ns\] (0 in simulation).
     pub wake_latency_ns: i64,
-    /// Compute time [ns] (0 in simulation).
+    /// Compute time \[ns\] (0 in simulation).
     pub compute_ns: i64,
     /// Releases skipped right before this tick.
     pub skipped_before: u64,
@@ -215,11 +215,11 @@ impl<const N: usize> Default for LoopRecord<N> {
 pub struct SequenceRecord {
     /// Sequence tick index `j` (release at `j·divider·T`).
     pub tick: u64,
-    /// Time since the run start of the release [ns].
+    /// Time since the run start of the release \[ns\].
     pub release_ns: u64,
-    /// Wake-up latency [ns].
+    /// Wake-up latency \[ns\].
     pub wake_latency_ns: i64,
-    /// Compute time of the burst [ns].
+    /// Compute time of the burst \[ns\].
     pub compute_ns: i64,
     /// Releases skipped right before this one.
     pub skipped_before: u64,
@@ -251,17 +251,17 @@ pub struct RunInfo {
     pub dof: usize,
     /// `realtime` or `simulation`.
     pub mode: &'static str,
-    /// Loop period [s].
+    /// Loop period \[s\].
     pub loop_period: f64,
     /// Sequence period in loop ticks.
     pub divider: u32,
-    /// Initial tank level [J] (stored with its exact bits too).
+    /// Initial tank level \[J\] (stored with its exact bits too).
     pub tank_initial: f64,
     /// Feedback before the first tick (stored with its exact bits too).
     pub initial_feedback: Vec<f64>,
     /// Hardware name.
     pub hardware: String,
-    /// UNIX time of the run start [ns] (log times are this plus the time since start).
+    /// UNIX time of the run start \[ns\] (log times are this plus the time since start).
     pub start_unix_ns: u64,
     /// Further settings (watchdog, safe behaviour, rt outcome), free-form JSON.
     pub settings: serde_json::Value,
@@ -300,11 +300,11 @@ impl RunInfo {
 pub struct RunCounters {
     /// Records the real-time threads could not queue because the recording queue was full.
     pub records_dropped: u64,
-    /// Σ ΔH_budget sent by the sequence layer [J].
+    /// Σ ΔH_budget sent by the sequence layer \[J\].
     pub budget_sent: f64,
-    /// Σ ΔH_budget credited to the tank [J].
+    /// Σ ΔH_budget credited to the tank \[J\].
     pub budget_credited: f64,
-    /// Σ ΔH_budget of setpoints discarded after the watchdog tripped (never credited) [J].
+    /// Σ ΔH_budget of setpoints discarded after the watchdog tripped (never credited) \[J\].
     pub budget_discarded: f64,
     /// Loop ticks that found no setpoint for themselves (held the last one).
     pub starved_ticks: u64,

@@ -9,43 +9,43 @@ use std::path::Path;
 pub struct TickRow {
     /// Loop tick index.
     pub tick: u64,
-    /// Nominal time [s].
+    /// Nominal time \[s\].
     pub t: f64,
-    /// Feedback sample time [s since start].
+    /// Feedback sample time \[s since start\].
     pub feedback_stamp: f64,
-    /// Feedback (position) [m].
+    /// Feedback (position) \[m\].
     pub feedback: Vec<f64>,
-    /// Steering write time [s since start].
+    /// Steering write time \[s since start\].
     pub steering_stamp: f64,
-    /// Steering (force) [N].
+    /// Steering (force) \[N\].
     pub steering: Vec<f64>,
-    /// Setpoint [m].
+    /// Setpoint \[m\].
     pub setpoint: Vec<f64>,
-    /// Setpoint velocity [m/s].
+    /// Setpoint velocity \[m/s\].
     pub setpoint_velocity: Vec<f64>,
-    /// Estimator model position [m].
+    /// Estimator model position \[m\].
     pub x_model: Vec<f64>,
     /// Time-scaling rate.
     pub rate: f64,
-    /// Nominal plan time [s].
+    /// Nominal plan time \[s\].
     pub tau: f64,
     /// Budget window open.
     pub in_window: bool,
     /// Setpoint delivered for exactly this tick.
     pub fresh: bool,
-    /// ΔH_budget credited [J].
+    /// ΔH_budget credited \[J\].
     pub dh_budget: f64,
-    /// ΔH_ex [J].
+    /// ΔH_ex \[J\].
     pub dh_ex: f64,
-    /// E_tank [J].
+    /// E_tank \[J\].
     pub e_tank: f64,
-    /// E_kin [J].
+    /// E_kin \[J\].
     pub e_kin: f64,
-    /// E_pot [J].
+    /// E_pot \[J\].
     pub e_pot: f64,
-    /// Wake-up latency [ns].
+    /// Wake-up latency \[ns\].
     pub wake_latency_ns: i64,
-    /// Compute time [ns].
+    /// Compute time \[ns\].
     pub compute_ns: i64,
     /// Releases skipped before this tick.
     pub skipped_before: u64,
@@ -62,7 +62,7 @@ pub struct Recording {
     pub info: serde_json::Value,
     /// Degrees of freedom.
     pub dof: usize,
-    /// Initial tank level [J] (exact bits).
+    /// Initial tank level \[J\] (exact bits).
     pub tank_initial: f64,
     /// Feedback before the first tick (exact bits).
     pub initial_feedback: Vec<f64>,
@@ -76,7 +76,7 @@ pub struct Recording {
     pub stats: Option<serde_json::Value>,
     /// Per topic: (messages, schema name, schema encoding, message encoding).
     pub topics: BTreeMap<String, (u64, String, String, String)>,
-    /// First and last log time [ns].
+    /// First and last log time \[ns\].
     pub time_range: Option<(u64, u64)>,
     /// MCAP profile and library of the writer.
     pub library: String,
