@@ -56,6 +56,9 @@ pub struct NetArgs {
     /// File of `user:password` lines: the peers this node accepts.
     #[arg(long)]
     pub users_file: Option<PathBuf>,
+    /// Authenticate but do not enable the access-control rules (diagnosis only).
+    #[arg(long)]
+    pub no_acl: bool,
     /// Largest budget quantum accepted [J] (default: the model's limit, or 1 J).
     #[arg(long)]
     pub max_budget: Option<f64>,
@@ -264,6 +267,7 @@ fn net_options(net: &NetArgs, l: &Loaded) -> Result<NetOptions> {
             user: user.clone(),
             password: net::read_password(pw)?,
             users_file: users.clone(),
+            acl: !net.no_acl,
         }),
         _ => None,
     };
@@ -529,8 +533,6 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
             vec![
                 "--listen".into(),
                 ep(pl),
-                "--connect".into(),
-                ep(ps),
                 "--exit-on-end".into(),
                 "--max-seconds".into(),
                 (duration * 4.0 + 60.0).to_string(),
@@ -548,9 +550,13 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
     let mut sp = match spawn(
         "sequence",
         [
+            // with credentials the sequence node listens nowhere (see `net::config_json`)
+            if args.secure {
+                vec![]
+            } else {
+                vec!["--listen".into(), ep(ps)]
+            },
             vec![
-                "--listen".into(),
-                ep(ps),
                 "--connect".into(),
                 ep(pl),
                 "--out".into(),

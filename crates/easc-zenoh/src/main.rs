@@ -23,6 +23,7 @@ enum Cmd {
 }
 
 fn main() {
+    zenoh::init_log_from_env_or("error");
     let code = match Cli::parse().command {
         Cmd::Serve(a) => cli::serve(&a),
         Cmd::Launch(a) => cli::launch(&a),

@@ -14,8 +14,9 @@
 //! # Endpoints
 //!
 //! With no configuration both nodes run in peer mode on loopback: the loop listens on
-//! `tcp/127.0.0.1:7450`, the sequence on `tcp/127.0.0.1:7451`, and each connects to the other
-//! (either may start first). Multicast scouting is off (only loopback traffic). `--listen`,
+//! `tcp/127.0.0.1:7450` and the sequence connects to it (either may start first: the
+//! connection is retried); without credentials the sequence also listens on
+//! `tcp/127.0.0.1:7451` for monitors. Multicast scouting and gossip are off. `--listen`,
 //! `--connect` or a Zenoh configuration file (`--zenoh-config`, or `deployment.config_file`
 //! in the model) replace these for several machines.
 //!
@@ -23,8 +24,8 @@
 //!
 //! With credentials (`--user`, `--password-file`, `--users-file`) a node authenticates with
 //! Zenoh's user/password scheme, accepts only peers listed in the users file, and enables
-//! Zenoh access control with default *deny*: only user `sequence` may put on `P/down/**`, only
-//! user `loop` on `P/up/**`; `monitor` may subscribe to both and put nothing.
+//! the loop node enables Zenoh access control with default *deny* (see [`acl`]): only user
+//! `sequence` may put on `P/down/**`; `sequence` and `monitor` may subscribe to `P/up/**`.
 
 use crate::error::{NetError, Result};
 use serde_json::{json, Value};
@@ -96,6 +97,8 @@ pub struct Credentials {
     pub password: String,
     /// `user:password` lines of the peers accepted.
     pub users_file: PathBuf,
+    /// Enable the access-control rules (default; off only to diagnose a deployment).
+    pub acl: bool,
 }
 
 /// How a node reaches its peers.
@@ -111,64 +114,73 @@ pub struct NetOptions {
     pub credentials: Option<Credentials>,
 }
 
-fn acl(role: Role, keys: &Keys) -> Value {
+/// Access control of the loop node (default deny), by authenticated user name:
+/// `sequence` may put setpoints (`P/down/**`) and subscribe to the state; `monitor` may
+/// subscribe to the state; nobody else may do anything, and nobody may put state but this node.
+pub fn acl(keys: &Keys) -> Value {
     let down = format!("{}/down/**", keys.prefix);
     let up = format!("{}/up/**", keys.prefix);
     let rule = |id: &str, msgs: &[&str], flows: &[&str], key: &str| json!({"id": id, "messages": msgs, "flows": flows, "permission": "allow", "key_exprs": [key]});
-    let subs = ["declare_subscriber"];
     let both = ["ingress", "egress"];
-    let rules = vec![
-        rule("put_down_in", &["put"], &["ingress"], &down),
-        rule("put_down_out", &["put"], &["egress"], &down),
-        rule("put_up_in", &["put"], &["ingress"], &up),
-        rule("put_up_out", &["put"], &["egress"], &up),
-        rule("sub_down", &subs, &both, &down),
-        rule("sub_up", &subs, &both, &up),
-    ];
-    // Which rules apply to traffic with which peer, seen from this node.
-    let policies = match role {
-        Role::Loop => json!([
-            {"rules": ["put_down_in", "sub_down", "sub_up"], "subjects": ["sequence"]},
-            {"rules": ["put_up_out", "sub_up"], "subjects": ["sequence", "monitor"]},
-        ]),
-        Role::Sequence => json!([
-            {"rules": ["put_up_in", "sub_up", "sub_down"], "subjects": ["loop"]},
-            {"rules": ["put_down_out", "sub_down"], "subjects": ["loop", "monitor"]},
-        ]),
-        Role::Monitor => json!([
-            {"rules": ["put_up_in", "sub_up"], "subjects": ["loop"]},
-            {"rules": ["put_down_in", "sub_down"], "subjects": ["sequence"]},
-        ]),
-    };
     json!({
         "enabled": true,
         "default_permission": "deny",
-        "rules": rules,
+        "rules": [
+            rule("setpoints_in", &["put"], &["ingress"], &down),
+            rule("setpoint_subscription", &["declare_subscriber"], &both, &down),
+            rule("state_out", &["put"], &["egress"], &up),
+            rule("state_subscription", &["declare_subscriber"], &both, &up),
+        ],
         "subjects": [
             {"id": "sequence", "usernames": ["sequence"]},
-            {"id": "loop", "usernames": ["loop"]},
             {"id": "monitor", "usernames": ["monitor"]},
         ],
-        "policies": policies,
+        "policies": [
+            {"rules": ["setpoints_in", "setpoint_subscription"], "subjects": ["sequence"]},
+            {"rules": ["state_out", "state_subscription"], "subjects": ["sequence", "monitor"]},
+        ],
     })
 }
 
 /// The Zenoh configuration of a node, as JSON (what [`open`] feeds to Zenoh).
+///
+/// Topology: the loop node listens (default [`DEFAULT_LOOP_ENDPOINT`]) and connects nowhere;
+/// the sequence node and monitors connect to it. Without credentials the sequence node also
+/// listens ([`DEFAULT_SEQUENCE_ENDPOINT`]) so a monitor can read the setpoints there; with
+/// credentials it listens nowhere, so its only link is the authenticated one it opened. Gossip and
+/// multicast scouting are off: a node talks exactly to the endpoints configured.
+///
+/// Zenoh's user/password scheme authenticates the connecting side to the listening side, so
+/// the access-control rules are enforced by the listener: the loop node, which owns the tank.
 pub fn config_json(role: Role, keys: &Keys, net: &NetOptions) -> Value {
-    let (own, other) = match role {
-        Role::Loop => (DEFAULT_LOOP_ENDPOINT, DEFAULT_SEQUENCE_ENDPOINT),
-        Role::Sequence => (DEFAULT_SEQUENCE_ENDPOINT, DEFAULT_LOOP_ENDPOINT),
-        Role::Monitor => ("tcp/127.0.0.1:0", DEFAULT_LOOP_ENDPOINT),
+    let secure = net.credentials.is_some();
+    let or = |given: &Vec<String>, default: &[&str]| -> Vec<String> {
+        if given.is_empty() {
+            default.iter().map(|s| s.to_string()).collect()
+        } else {
+            given.clone()
+        }
     };
-    let listen = if net.listen.is_empty() {
-        vec![own.to_string()]
-    } else {
-        net.listen.clone()
-    };
-    let connect = if net.connect.is_empty() {
-        vec![other.to_string()]
-    } else {
-        net.connect.clone()
+    let (listen, connect) = match role {
+        Role::Loop => (
+            or(&net.listen, &[DEFAULT_LOOP_ENDPOINT]),
+            net.connect.clone(),
+        ),
+        Role::Sequence => (
+            or(
+                &net.listen,
+                if secure {
+                    &[]
+                } else {
+                    &[DEFAULT_SEQUENCE_ENDPOINT]
+                },
+            ),
+            or(&net.connect, &[DEFAULT_LOOP_ENDPOINT]),
+        ),
+        Role::Monitor => (
+            net.listen.clone(),
+            or(&net.connect, &[DEFAULT_LOOP_ENDPOINT]),
+        ),
     };
     let mut c = json!({
         "mode": "peer",
@@ -177,7 +189,7 @@ pub fn config_json(role: Role, keys: &Keys, net: &NetOptions) -> Value {
             "endpoints": connect,
             "retry": {"period_init_ms": 20, "period_max_ms": 200, "period_increase_factor": 1.5},
         },
-        "scouting": {"multicast": {"enabled": false}},
+        "scouting": {"multicast": {"enabled": false}, "gossip": {"enabled": false}},
     });
     if let Some(cr) = &net.credentials {
         c["transport"] = json!({"auth": {"usrpwd": {
@@ -185,7 +197,9 @@ pub fn config_json(role: Role, keys: &Keys, net: &NetOptions) -> Value {
             "password": cr.password,
             "dictionary_file": cr.users_file.display().to_string(),
         }}});
-        c["access_control"] = acl(role, keys);
+        if cr.acl && role == Role::Loop {
+            c["access_control"] = acl(keys);
+        }
     }
     c
 }
