@@ -321,8 +321,8 @@ pub fn log_export(args: &LogExportArgs) -> i32 {
     }
 }
 
-/// `easc replay`: exit 0 if E_tank and ΔH_ex are reproduced bit for bit, 1 if not, 2 on a bad
-/// file.
+/// `easc replay`: exit 0 if E_tank and ΔH_ex are reproduced bit for bit over a complete
+/// recording, 1 if not (or if records were dropped), 2 on a bad file.
 pub fn replay(args: &ReplayArgs) -> i32 {
     match crate::replay::replay(&args.file) {
         Ok(r) => {
@@ -346,7 +346,15 @@ pub fn replay(args: &ReplayArgs) -> i32 {
                     }
                 );
             }
-            if r.exact() {
+            if !r.complete() {
+                eprintln!(
+                    "easc: warning: the recording is incomplete ({} of {} ticks recorded, {} records dropped): only the recorded prefix was replayed",
+                    r.ticks,
+                    r.ticks_in_run.map(|n| n.to_string()).unwrap_or_else(|| "?".into()),
+                    r.records_dropped
+                );
+            }
+            if r.exact() && r.complete() {
                 0
             } else {
                 1

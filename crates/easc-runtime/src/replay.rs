@@ -22,12 +22,20 @@ pub struct ReplayReport {
     pub e_tank_recorded: f64,
     /// Replayed final E_tank \[J\].
     pub e_tank_replayed: f64,
+    /// Loop ticks the run executed, from `/easc/stats` (`None` if the run did not finish).
+    pub ticks_in_run: Option<u64>,
+    /// Records the run dropped because its recording queue was full (from `/easc/stats`).
+    pub records_dropped: u64,
 }
 
 impl ReplayReport {
-    /// Every tick matched bit for bit.
+    /// Every replayed tick matched bit for bit.
     pub fn exact(&self) -> bool {
         self.e_tank_matches == self.ticks && self.dh_ex_matches == self.ticks
+    }
+    /// The recording holds every tick the run executed (none dropped, the run finished).
+    pub fn complete(&self) -> bool {
+        self.records_dropped == 0 && self.ticks_in_run == Some(self.ticks)
     }
     /// As JSON.
     pub fn to_json(&self) -> serde_json::Value {
@@ -36,6 +44,9 @@ impl ReplayReport {
             "e_tank_bit_exact_ticks": self.e_tank_matches,
             "dh_ex_bit_exact_ticks": self.dh_ex_matches,
             "exact": self.exact(),
+            "complete": self.complete(),
+            "ticks_in_run": self.ticks_in_run,
+            "records_dropped": self.records_dropped,
             "first_mismatch": self.first_mismatch.map(|(k, a, b)| serde_json::json!({"tick": k, "recorded": a, "replayed": b})),
             "e_tank_final_recorded_J": self.e_tank_recorded,
             "e_tank_final_replayed_J": self.e_tank_replayed,
@@ -62,6 +73,15 @@ fn replay_n<const N: usize>(rec: &Recording, path: &Path) -> Result<ReplayReport
             .map(|r| r.e_tank)
             .unwrap_or(rec.tank_initial),
         e_tank_replayed: obs.tank.level(),
+        ticks_in_run: rec
+            .stats
+            .as_ref()
+            .and_then(|s| s["loop"]["ticks_run"].as_u64()),
+        records_dropped: rec
+            .stats
+            .as_ref()
+            .and_then(|s| s["records_dropped"].as_u64())
+            .unwrap_or(0),
     };
     for row in &rec.rows {
         let mut fb = [0.0; N];

@@ -80,8 +80,13 @@ pub fn record_simulation_multi_rate<const N: usize>(
         sys.plant().kinetic_energy(),
     );
     let end = (n as f64 * period * 1e9) as u64;
+    // no timing in a simulation; the loop's tick count makes the recording checkably complete
+    let loop_stats = LayerStats {
+        ticks_run: n as u64,
+        ..LayerStats::default()
+    };
     let stats = stats_json(
-        &LayerStats::default(),
+        &loop_stats,
         &LayerStats::default(),
         &counters,
         serde_json::json!({"e_tank_final_J": summary.e_tank_final}),

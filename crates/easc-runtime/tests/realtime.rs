@@ -59,6 +59,7 @@ fn counts_add_up_and_the_recording_replays_bit_for_bit() {
         );
         let rp = replay(&path).unwrap();
         assert!(rp.exact(), "{rp:?}");
+        assert!(rp.complete(), "{rp:?}");
         assert_eq!(rp.ticks, r.loop_stats.ticks_run);
         assert_eq!(rp.e_tank_replayed.to_bits(), r.e_tank_final.to_bits());
         let credited: f64 = rec.rows.iter().map(|x| x.dh_budget).sum();
@@ -280,28 +281,37 @@ fn a_full_recording_queue_drops_counts_and_says_so() {
     let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
     let mut e = ex(0.2, Some(path.clone()));
     e.record_queue = 16;
-    e.faults.recorder_stall_ns = Some(100_000_000); // the recorder starts 100 ms late
+    // the recorder sleeps past the end of the run: nothing is drained while the loop runs
+    e.faults.recorder_stall_ns = Some(400_000_000);
     let (r, _) = run_scenario(&cfg, &e).unwrap();
     // the loop was not blocked: every release is run or skipped
     assert_eq!(
         r.loop_stats.ticks_run + r.loop_stats.ticks_skipped,
         r.ticks_total
     );
-    assert!(r.counters.records_dropped > 0);
-    assert!(r.render().contains("QUEUE FULL"));
     let rec = read_recording(&path).unwrap();
-    assert!((rec.rows.len() as u64) < r.loop_stats.ticks_run);
-    // what was recorded plus what was dropped covers every tick that ran (drops also count
-    // events and sequence records, hence ≥)
-    assert!(rec.rows.len() as u64 + r.counters.records_dropped >= r.loop_stats.ticks_run);
+    // the loop's queue holds 16 records: the rest of the loop's records were dropped, counted
+    assert!(rec.rows.len() <= 16);
+    assert!(r.counters.records_dropped >= r.loop_stats.ticks_run - rec.rows.len() as u64);
     assert_eq!(
         rec.stats.as_ref().unwrap()["records_dropped"],
         r.counters.records_dropped
     );
-    assert!(rec.first_unaccounted_gap().is_some());
-    let err = replay(&path).unwrap_err();
-    assert_eq!(err.kind(), "malformed_recording");
-    assert!(err.to_string().contains("records were lost"), "{err}");
+    if r.loop_stats.ticks_run > 16 {
+        assert!(r.render().contains("QUEUE FULL"));
+        // the kept records are the run's first ticks: their prefix replays exactly, and replay
+        // says the recording is incomplete (exit code 1)
+        let rp = replay(&path).unwrap();
+        assert!(rp.exact());
+        assert!(!rp.complete());
+        assert_eq!(rp.records_dropped, r.counters.records_dropped);
+        assert_eq!(rp.ticks_in_run, Some(r.loop_stats.ticks_run));
+        let code = easc_runtime::cli::replay(&easc_runtime::cli::ReplayArgs {
+            file: path.clone(),
+            json: false,
+        });
+        assert_eq!(code, 1);
+    }
 }
 
 #[test]

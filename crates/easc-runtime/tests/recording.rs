@@ -44,6 +44,7 @@ fn simulation_recording_matches_the_core_trace_and_replays_exactly() {
         }
         let r = replay(&path).unwrap();
         assert!(r.exact(), "{which:?}: {r:?}");
+        assert!(r.complete(), "{which:?}: {r:?}");
         assert_eq!(r.ticks, trace.len() as u64);
         assert_eq!(
             r.e_tank_replayed.to_bits(),
@@ -99,6 +100,32 @@ fn replay_finds_a_tampered_tank_value() {
             json: false
         }),
         1
+    );
+    // a recording that lost a tick in the middle (tick 100 absent, no skip accounted for it)
+    let gap = tmp("gap.mcap");
+    let mut sink = McapSink::<1>::create(&gap, &info).unwrap();
+    for (k, t) in trace.iter().enumerate().filter(|(k, _)| *k != 100) {
+        sink.write_loop(&LoopRecord {
+            tick: k as u64,
+            t: t.t,
+            feedback: t.x,
+            steering: t.f,
+            dh_budget: t.dh_budget,
+            dh_ex: t.dh_ex,
+            e_tank: t.e_tank,
+            ..LoopRecord::default()
+        })
+        .unwrap();
+    }
+    sink.finish(&serde_json::json!({"records_dropped": 1}), 0)
+        .unwrap();
+    let rec = read_recording(&gap).unwrap();
+    assert_eq!(rec.first_unaccounted_gap(), Some(100));
+    let e = replay(&gap).unwrap_err();
+    assert_eq!(e.kind(), "malformed_recording");
+    assert!(
+        e.to_string().contains("tick 101") && e.to_string().contains("records were lost"),
+        "{e}"
     );
 }
 
