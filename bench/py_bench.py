@@ -113,6 +113,18 @@ def bench_sweep(scenarios: int, repeats: int) -> dict:
             # ticks / kernel time summed over the worker threads: the kernel's rate per core
             out["sweep_batch_kernel_scenario_ticks_per_s_per_core"] = best_kernel
         out["sweep_threads"] = threads
+    # the same sweep in vectorised NumPy (easc.testing.lockstep_reference: one NumPy pass per
+    # tick over all scenarios, one core) as the baseline the issue compares against
+    from easc.testing import lockstep_reference
+
+    n = min(scenarios, 10_000)
+    best = 0.0
+    for _ in range(max(1, repeats // 2)):
+        t0 = time.perf_counter()
+        lockstep_reference(base, plant_damping=b[:n])
+        best = max(best, n * base.ticks / (time.perf_counter() - t0))
+    out["numpy_reference_scenarios"] = n
+    out["numpy_reference_scenario_ticks_per_s"] = best
     return out
 
 

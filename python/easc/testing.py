@@ -206,3 +206,156 @@ def write_run(
     with open(os.path.join(run_dir, "summary.json"), "w") as f:
         json.dump({"scenario": scenario, "figures": dict(summary or {})}, f, indent=2)
     return os.fspath(run_dir)
+
+
+_REFERENCE_KEYS = (
+    "plant_mass", "plant_damping", "model_mass", "model_damping", "controller_kp",
+    "controller_ki", "controller_kd", "controller_force_limit", "lc_model_kp", "lc_model_ki",
+    "lc_model_kd", "lc_model_force_limit", "controller_mass", "tank_initial",
+)
+
+
+def _zoh(m: np.ndarray, b: np.ndarray, T: float) -> "tuple[np.ndarray, np.ndarray, np.ndarray]":
+    """decay, phi1, phi2 of m v' = F - b v under a held force (b = 0: T and T^2/2)."""
+    a = b / m
+    with np.errstate(divide="ignore", invalid="ignore"):
+        phi1 = np.where(a > 0, -np.expm1(-a * T) / np.where(a > 0, a, 1.0), T)
+        phi2 = np.where(a > 0, (T - phi1) / np.where(a > 0, a, 1.0), 0.5 * T * T)
+    return np.exp(-a * T), phi1, phi2
+
+
+def lockstep_reference(
+    base: ScenarioConfig, trace: bool = False, **arrays: Any
+) -> Dict[str, np.ndarray]:
+    """An independent NumPy implementation of the 1-DOF use case, vectorised over scenarios.
+
+    Written from the paper's equations and the conventions documented in ``easc-core``, not
+    from its code: per tick ``k`` the setpoint ``sp(kT)`` of the plan; the estimator's PID model
+    and robot model in lockstep give ``dH_budget(k) = F_m(k-1) (x_m(k) - x_m(k-1))`` (zero after
+    the budget window); the loop controller's ``dH_ex(k) = F(k-1) (x(k) - x(k-1))``,
+    ``E_tank += dH_budget - dH_ex``, ``F(k) = PID(sp(k), x(k))``; both masses advance by the
+    exact zero-order-hold solution of ``m v' = F - b v``. The tank is a float sum. Supports
+    the scenarios the batch kernel supports (1 DOF, one segment, lockstep budget, no
+    adaptation, no environment, exact ZOH). Used by the tests as a reference and by
+    ``bench/py_bench.py`` as the NumPy baseline.
+
+    Parameters
+    ----------
+    base : ScenarioConfig
+    trace : bool, default False
+        Also return the per-tick columns ``sp, x, x_model, F, dH_budget, dH_ex, E_tank`` with
+        shape ``(ticks, scenarios)``.
+    **arrays : array-like
+        Per-scenario values of numeric parameters (same names as :func:`easc.sweep`), all of
+        one length; the others come from ``base``.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``budget_sent_J, energy_exchanged_J, e_tank_min_window_J, e_tank_max_window_J,
+        e_tank_end_window_J, e_tank_final_J, final_position_error_m`` per scenario.
+
+    Examples
+    --------
+    >>> import numpy as np, easc
+    >>> from easc.testing import lockstep_reference
+    >>> cfg = easc.ScenarioConfig.paper("friction")
+    >>> ref = lockstep_reference(cfg, plant_damping=[3.0])
+    >>> _, s = easc.simulate(cfg)
+    >>> bool(abs(ref["e_tank_min_window_J"][0] - s["e_tank_min_window_J"]) < 1e-9)
+    True
+    """
+    d = base.to_dict()
+    if d["dof"] != 1 or d["budget"] != "lockstep" or d["adaptation"] != "none" \
+            or len(d["waypoints"]) != 1 or d["plant_environment"] is not None \
+            or d["model_environment"] is not None or d["plant_integrator"] != "exact_zoh" \
+            or d["model_integrator"] != "exact_zoh":
+        raise ValueError("lockstep_reference supports 1 DOF, one segment, lockstep budget, "
+                         "no adaptation, no environment, exact ZOH")
+    for k in arrays:
+        if k not in _REFERENCE_KEYS:
+            raise TypeError(f"unexpected parameter `{k}`; valid: {', '.join(_REFERENCE_KEYS)}")
+    lens = {len(np.atleast_1d(v)) for v in arrays.values()} or {1}
+    if len(lens) != 1:
+        raise ValueError("all parameter arrays must have the same length")
+    n = lens.pop()
+    p = {k: np.broadcast_to(np.asarray(arrays.get(k, d[k]), dtype=float), (n,)).copy()
+         for k in _REFERENCE_KEYS}
+    T = float(d["period"])
+    ticks = int(round(d["duration"] / T)) + 1
+    start = float(d["start"])
+    goal, dur = float(d["waypoints"][0][0]), float(d["waypoints"][0][1])
+    minimum_jerk = d["profile"] == "minimum_jerk"
+    end_phase = max(np.ceil(dur / T - 1e-9), 0.0)
+
+    pd, pp1, pp2 = _zoh(p["plant_mass"], p["plant_damping"], T)
+    md, mp1, mp2 = _zoh(p["model_mass"], p["model_damping"], T)
+    x = np.full(n, float(d["plant_position"]))
+    v = np.full(n, float(d["plant_velocity"]))
+    xm = np.full(n, float(d["model_position"]))
+    vm = np.full(n, float(d["model_velocity"]))
+    held = np.zeros(n)
+    held_m = np.zeros(n)
+    prev_x, prev_xm = x.copy(), xm.copy()
+    integ, integ_m = np.zeros(n), np.zeros(n)
+    perr, perr_m = np.zeros(n), np.zeros(n)
+    tank = p["tank_initial"].copy()
+    sent, spent = np.zeros(n), np.zeros(n)
+    emin, emax = np.full(n, np.inf), np.full(n, -np.inf)
+    eend = np.zeros(n)
+    cols: Dict[str, List[np.ndarray]] = {k: [] for k in
+                                         ("sp", "x", "x_model", "F", "dH_budget", "dH_ex", "E_tank")}
+
+    def pid(sp: float, y: np.ndarray, integral: np.ndarray, prev_e: np.ndarray, first: bool,
+            kp: np.ndarray, ki: np.ndarray, kd: np.ndarray, lim: np.ndarray) -> np.ndarray:
+        e = sp - y
+        deriv = np.zeros(n) if first else (e - prev_e) / T
+        new_i = integral + T * e
+        u = kp * e + ki * new_i + kd * deriv
+        f = np.clip(u, -lim, lim)
+        free = np.abs(u) <= lim
+        integral[free] = new_i[free]
+        prev_e[:] = e
+        return f
+
+    for k in range(ticks):
+        u = min(max(k * T / dur, 0.0), 1.0)
+        s = u if not minimum_jerk else u**3 * (10 - 15 * u + 6 * u * u)
+        sp = start + (goal - start) * s
+        in_window = (k - 1) < end_phase
+        # estimator (lockstep)
+        dh_b = held_m * (xm - prev_xm) if in_window else np.zeros(n)
+        prev_xm = xm.copy()
+        fm = pid(sp, xm, integ_m, perr_m, k == 0, p["lc_model_kp"], p["lc_model_ki"],
+                 p["lc_model_kd"], p["lc_model_force_limit"])
+        xm_rec = xm.copy()
+        am = fm / p["model_mass"]
+        xm, vm = xm + mp1 * vm + mp2 * am, md * vm + mp1 * am
+        held_m = fm
+        # loop controller
+        dh_ex = held * (x - prev_x)
+        prev_x = x.copy()
+        tank = tank + dh_b - dh_ex
+        sent += dh_b
+        spent += dh_ex
+        f = pid(sp, x, integ, perr, k == 0, p["controller_kp"], p["controller_ki"],
+                p["controller_kd"], p["controller_force_limit"])
+        if in_window:
+            emin = np.minimum(emin, tank)
+            emax = np.maximum(emax, tank)
+            eend = tank.copy()
+        if trace:
+            for key, val in (("sp", np.full(n, sp)), ("x", x), ("x_model", xm_rec), ("F", f),
+                             ("dH_budget", dh_b), ("dH_ex", dh_ex), ("E_tank", tank)):
+                cols[key].append(np.array(val, dtype=float))
+        a = f / p["plant_mass"]
+        x, v = x + pp1 * v + pp2 * a, pd * v + pp1 * a
+        held = f
+    out: Dict[str, np.ndarray] = {
+        "budget_sent_J": sent, "energy_exchanged_J": spent, "e_tank_min_window_J": emin,
+        "e_tank_max_window_J": emax, "e_tank_end_window_J": eend, "e_tank_final_J": tank,
+        "final_position_error_m": np.abs(prev_x - goal),
+    }
+    if trace:
+        out.update({k: np.stack(v) for k, v in cols.items()})
+    return out
