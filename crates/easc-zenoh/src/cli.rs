@@ -85,6 +85,9 @@ pub struct SequenceArgs {
     /// Write `timeseries.csv` and `summary.json` here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Write only the distributed-run figures (ledger, counters, round trips) as JSON here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
     /// Session id (default: UNIX time in ns).
     #[arg(long)]
     pub epoch: Option<u64>,
@@ -323,14 +326,20 @@ fn serve_sequence_impl(args: &SequenceArgs) -> Result<()> {
     opt.quiet = args.net.quiet;
     easc_core::with_scenario!(&l.scenario, cfg => {
         let rep = run_sequence(cfg, &opt)?;
+        let mut rt: Vec<f64> = rep.round_trips.clone();
+        rt.sort_by(f64::total_cmp);
+        let q = |p: f64| rt.get(((rt.len() as f64 - 1.0) * p).round() as usize).copied().unwrap_or(0.0);
+        let mut d = rep.to_json();
+        d["round_trip_us"] = serde_json::json!({
+            "p50": q(0.5) * 1e6, "p99": q(0.99) * 1e6, "p999": q(0.999) * 1e6,
+            "max": q(1.0) * 1e6, "count": rt.len(),
+        });
+        if let Some(p) = &args.report {
+            output::write_json(p, &d)?;
+        }
         if let Some(out) = &args.out {
             std::fs::create_dir_all(out).map_err(|e| NetError::io(out, e))?;
             output::write_csv(&out.join("timeseries.csv"), &rep.trace)?;
-            let mut rt: Vec<f64> = rep.round_trips.clone();
-            rt.sort_by(f64::total_cmp);
-            let q = |p: f64| rt.get(((rt.len() as f64 - 1.0) * p).round() as usize).copied().unwrap_or(0.0);
-            let mut d = rep.to_json();
-            d["round_trip_us"] = serde_json::json!({"p50": q(0.5) * 1e6, "p99": q(0.99) * 1e6, "max": q(1.0) * 1e6, "count": rt.len()});
             output::write_json(&out.join("summary.json"), &output::summary_json(cfg, &rep.summary, d))?;
         }
         if !opt.quiet {

@@ -273,3 +273,53 @@ pub fn unix_nanos() -> u64 {
         .unwrap_or(1)
         .max(1)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn configurations_are_accepted_by_zenoh() {
+        let keys = Keys::new("easc/cart").unwrap();
+        let dir = std::env::temp_dir();
+        for role in [Role::Sequence, Role::Loop, Role::Monitor] {
+            for credentials in [
+                None,
+                Some(Credentials {
+                    user: role.user().into(),
+                    password: "pw".into(),
+                    users_file: dir.join("users.txt"),
+                    acl: true,
+                }),
+            ] {
+                let secure = credentials.is_some();
+                let net = NetOptions {
+                    credentials,
+                    ..Default::default()
+                };
+                let c = config_json(role, &keys, &net);
+                zenoh::Config::from_json5(&c.to_string())
+                    .unwrap_or_else(|e| panic!("{role:?} secure={secure}: {e}\n{c}"));
+                assert_eq!(
+                    c.get("access_control").is_some(),
+                    secure && role == Role::Loop
+                );
+                let listens = !c["listen"]["endpoints"].as_array().unwrap().is_empty();
+                assert_eq!(
+                    listens,
+                    role == Role::Loop || (role == Role::Sequence && !secure)
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn key_prefixes() {
+        let k = Keys::new("easc/cart1/").unwrap();
+        assert_eq!(k.down, "easc/cart1/down/setpoint");
+        assert_eq!(k.up, "easc/cart1/up/state");
+        for bad in ["", "easc/*", "/easc", "a b"] {
+            assert_eq!(Keys::new(bad).unwrap_err().kind(), "invalid_option");
+        }
+    }
+}

@@ -1,0 +1,467 @@
+//! Two processes over Zenoh on loopback: the paper's scenarios split across them, a rogue peer,
+//! and a sequence process killed and restarted mid-run.
+
+use easc_core::{simulate, PaperScenario, ScenarioConfig, System};
+use easc_wire::Down;
+use easc_zenoh::net::{self, Credentials, Keys, NetOptions, Role};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use zenoh::Wait;
+
+const BIN: &str = env!("CARGO_BIN_EXE_easc-zenoh");
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("easc-zenoh-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn json(p: &Path) -> Value {
+    serde_json::from_str(
+        &std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())),
+    )
+    .unwrap()
+}
+
+fn aj(v: &Value) -> i128 {
+    v.as_str().unwrap().parse().unwrap()
+}
+
+fn wait(c: &mut Child, secs: u64) -> bool {
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(secs) {
+        if let Ok(Some(s)) = c.try_wait() {
+            return s.success();
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = c.kill();
+    let _ = c.wait();
+    panic!("process did not finish within {secs} s");
+}
+
+fn serve(role: &str, args: &[String]) -> Child {
+    Command::new(BIN)
+        .arg("serve")
+        .arg(role)
+        .args(args)
+        .arg("--quiet")
+        .stdin(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+fn s(v: &[&str]) -> Vec<String> {
+    v.iter().map(|x| x.to_string()).collect()
+}
+
+/// The paper's three scenarios, run by `launch` as two processes, against `simulate` in one.
+/// The budget ledger must agree exactly; the energy figures agree exactly when every setpoint
+/// reached its loop tick, and within 20 mJ per delayed tick otherwise (measured effect of a
+/// one-tick communication delay: see docs/distributed.md).
+#[test]
+fn paper_scenarios_split_across_two_processes_match_one_process() {
+    for which in [
+        PaperScenario::Ideal,
+        PaperScenario::Friction,
+        PaperScenario::Adapted,
+    ] {
+        let cfg = ScenarioConfig::paper(which);
+        let out = tmp(&cfg.name);
+        let status = Command::new(BIN)
+            .args(["launch", "--paper", &cfg.name, "--quiet", "--out"])
+            .arg(&out)
+            .status()
+            .unwrap();
+        assert!(status.success(), "launch {} failed", cfg.name);
+        let summary = json(&out.join("summary.json"));
+        let lp = json(&out.join("loop.json"));
+        let d = &summary["distributed"];
+        // the ledger, from both sides: every quantum credited exactly once
+        assert_eq!(d["credited_equals_sent"], true, "{}: {d}", cfg.name);
+        assert_eq!(aj(&lp["credited_aj"]), aj(&d["sent_credit_aj"]));
+        assert_eq!(aj(&lp["debited_aj"]), aj(&d["sent_debit_aj"]));
+        assert_eq!(lp["skipped_sequence_numbers"], 0);
+        assert_eq!(lp["sessions_followed"], 1);
+        let delayed = d["late_reports"].as_u64().unwrap();
+        // reference: one process
+        let (trace, reference) = simulate(&cfg).unwrap();
+        let mut sys = System::new(&cfg).unwrap();
+        sys.run().unwrap();
+        let tank = sys.loop_controller().tank().snapshot();
+        let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+        assert_eq!(csv.lines().count(), trace.len() + 1);
+        assert!(csv
+            .starts_with("t,sp,x,x_model,v,F,dH_budget,dH_ex,E_tank,E_kin,E_pot,rate,in_window\n"));
+        let tol = if delayed == 0 {
+            1e-12
+        } else {
+            0.02 * delayed as f64
+        };
+        for (name, v) in reference.fields() {
+            let got = summary["figures"][name].as_f64();
+            match (v, got) {
+                (Some(a), Some(b)) => assert!(
+                    (a - b).abs() <= tol * a.abs().max(1.0),
+                    "{}: {name}: one process {a}, two processes {b} ({delayed} delayed ticks)",
+                    cfg.name
+                ),
+                (a, b) => assert_eq!(a.is_some(), b.is_some(), "{}: {name}", cfg.name),
+            }
+        }
+        if delayed == 0 {
+            // bit for bit: the same quanta reached the same tank
+            assert_eq!(
+                aj(&lp["tank"]["credited_aj"]),
+                tank.credited_aj,
+                "{}",
+                cfg.name
+            );
+            assert_eq!(
+                aj(&lp["tank"]["debited_aj"]),
+                tank.debited_aj,
+                "{}",
+                cfg.name
+            );
+        }
+        eprintln!(
+            "{}: {delayed} delayed ticks, tank {}",
+            cfg.name, lp["tank"]["level_J"]
+        );
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
+
+fn forged(epoch: u64, seq: u64) -> Vec<u8> {
+    // a well-formed message a tank would credit: 0.5 J, within the default limit of 1 J
+    let d = Down::<1> {
+        epoch,
+        seq,
+        tick: seq,
+        setpoint: [5.0],
+        dh_budget: 0.5,
+        credit_total_aj: 500_000_000_000_000_000 * (seq as i128 + 1),
+        ..Default::default()
+    };
+    let mut b = [0u8; Down::<1>::LEN];
+    d.encode(&mut b).unwrap();
+    b.to_vec()
+}
+
+/// A peer with no credentials, one with a wrong password, and an authenticated monitor all try
+/// to inject budget during a secured run: nothing of theirs reaches the tank, the unauthenticated
+/// ones read nothing, the monitor reads the state but not the setpoints.
+#[test]
+fn rogue_peers_never_reach_the_tank() {
+    let out = tmp("rogue");
+    let secrets = easc_zenoh::cli::write_secrets(&out).unwrap();
+    let (port, _) = easc_zenoh::cli::free_ports().unwrap();
+    let ep = format!("tcp/127.0.0.1:{port}");
+    let creds = |user: &str| {
+        s(&[
+            "--user",
+            user,
+            "--password-file",
+            secrets.join(format!("{user}.password")).to_str().unwrap(),
+            "--users-file",
+            secrets.join("users.txt").to_str().unwrap(),
+        ])
+    };
+    let report = out.join("loop.json");
+    let mut lp = serve(
+        "loop",
+        &[
+            s(&[
+                "--paper",
+                "ideal",
+                "--duration",
+                "1",
+                "--listen",
+                &ep,
+                "--exit-on-end",
+                "--max-seconds",
+                "30",
+            ]),
+            s(&["--report", report.to_str().unwrap()]),
+            creds("loop"),
+        ]
+        .concat(),
+    );
+    let keys = Keys::new("easc/cart").unwrap();
+    let wrong = out.join("wrong.password");
+    std::fs::write(&wrong, "not-the-password\n").unwrap();
+    let peer = |user: Option<(&str, &Path)>| NetOptions {
+        connect: vec![ep.clone()],
+        credentials: user.map(|(u, pw)| Credentials {
+            user: u.into(),
+            password: net::read_password(pw).unwrap(),
+            users_file: secrets.join("users.txt"),
+            acl: false,
+        }),
+        ..Default::default()
+    };
+    let monitor_pw = secrets.join("monitor.password");
+    let peers = [
+        ("anonymous", peer(None)),
+        ("wrong password", peer(Some(("sequence", &wrong)))),
+        ("monitor", peer(Some(("monitor", &monitor_pw)))),
+    ];
+    let stop = Arc::new(AtomicBool::new(false));
+    let counts: Vec<(Arc<AtomicU64>, Arc<AtomicU64>)> = (0..3)
+        .map(|_| (Arc::new(AtomicU64::new(0)), Arc::new(AtomicU64::new(0))))
+        .collect();
+    let mut threads = Vec::new();
+    for (i, (name, opts)) in peers.into_iter().enumerate() {
+        let (ups, downs) = counts[i].clone();
+        let stop = stop.clone();
+        let keys = keys.clone();
+        threads.push(std::thread::spawn(move || {
+            let session = net::open(Role::Monitor, &keys, &opts).unwrap();
+            let u = ups.clone();
+            let _su = session
+                .declare_subscriber(keys.up.as_str())
+                .callback(move |_| {
+                    u.fetch_add(1, Ordering::Relaxed);
+                })
+                .wait()
+                .unwrap();
+            let d = downs.clone();
+            let own = u64::MAX - i as u64;
+            // (a session also receives its own publications: those are not counted)
+            let _sd = session
+                .declare_subscriber(keys.down.as_str())
+                .callback(move |s| {
+                    let b = s.payload().to_bytes();
+                    if Down::<1>::decode(&b).map_or(true, |m| m.epoch != own) {
+                        d.fetch_add(1, Ordering::Relaxed);
+                    }
+                })
+                .wait()
+                .unwrap();
+            let publisher = session
+                .declare_publisher(keys.down.as_str())
+                .wait()
+                .unwrap();
+            let mut seq = 0;
+            while !stop.load(Ordering::Relaxed) {
+                // a huge epoch would take over the loop if it were accepted
+                publisher
+                    .put(forged(u64::MAX - i as u64, seq))
+                    .wait()
+                    .unwrap();
+                seq += 1;
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            let _ = session.close().wait();
+            eprintln!("{name}: sent {seq} forged setpoints");
+            seq
+        }));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let mut sp = serve(
+        "sequence",
+        &[
+            s(&[
+                "--paper",
+                "ideal",
+                "--duration",
+                "1",
+                "--connect",
+                &ep,
+                "--out",
+                out.to_str().unwrap(),
+            ]),
+            creds("sequence"),
+        ]
+        .concat(),
+    );
+    assert!(wait(&mut sp, 60), "sequence failed");
+    assert!(wait(&mut lp, 30), "loop failed");
+    stop.store(true, Ordering::Relaxed);
+    let sent: Vec<u64> = threads.into_iter().map(|t| t.join().unwrap()).collect();
+    assert!(sent.iter().all(|n| *n > 100), "{sent:?}");
+    let r = json(&report);
+    let d = json(&out.join("summary.json"))["distributed"].clone();
+    // only the genuine sequence was ever followed, nothing forged even reached the decoder
+    assert_eq!(r["sessions_followed"], 1, "{r}");
+    assert_eq!(r["epoch"].as_u64().unwrap(), d["epoch"].as_u64().unwrap());
+    assert_eq!(r["rejected"]["stale_session"], 0, "{r}");
+    assert_eq!(r["rejected"]["decode"], 0);
+    assert_eq!(r["rejected"]["range"], 0);
+    assert_eq!(aj(&r["lifetime_credit_aj"]), aj(&d["sent_credit_aj"]));
+    assert_eq!(
+        aj(&r["tank"]["credited_aj"]),
+        aj(&d["sent_credit_aj"]) - aj(&d["sent_debit_aj"])
+    );
+    // who could read what
+    let read = |i: usize| {
+        (
+            counts[i].0.load(Ordering::Relaxed),
+            counts[i].1.load(Ordering::Relaxed),
+        )
+    };
+    assert_eq!(read(0), (0, 0), "the anonymous peer read something");
+    assert_eq!(
+        read(1),
+        (0, 0),
+        "the peer with a wrong password read something"
+    );
+    assert!(
+        read(2).0 > 500,
+        "the monitor should read the state: {:?}",
+        read(2)
+    );
+    assert_eq!(read(2).1, 0, "the monitor read setpoints");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The sequence process is killed mid-run: the loop's watchdog holds position; a new sequence
+/// process (new epoch) takes over; old messages replayed after the restart are rejected as
+/// stale and credit nothing; the new session is credited exactly what it sent.
+#[test]
+fn sequence_restart_resumes_without_stale_budget() {
+    let out = tmp("restart");
+    let (port, _) = easc_zenoh::cli::free_ports().unwrap();
+    let ep = format!("tcp/127.0.0.1:{port}");
+    let report = out.join("loop.json");
+    let mut lp = serve(
+        "loop",
+        &s(&[
+            "--paper",
+            "ideal",
+            "--listen",
+            &ep,
+            "--exit-on-end",
+            "--max-seconds",
+            "30",
+            "--watchdog-ms",
+            "50",
+            "--report",
+            report.to_str().unwrap(),
+        ]),
+    );
+    // a bystander records every setpoint message on the link
+    let keys = Keys::new("easc/cart").unwrap();
+    let (tap_port, _) = easc_zenoh::cli::free_ports().unwrap();
+    let tap_ep = format!("tcp/127.0.0.1:{tap_port}");
+    let tap = net::open(
+        Role::Monitor,
+        &keys,
+        &NetOptions {
+            listen: vec![tap_ep.clone()],
+            connect: vec![ep.clone()],
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let captured: Arc<Mutex<Vec<Vec<u8>>>> = Arc::default();
+    let c = captured.clone();
+    let _sub = tap
+        .declare_subscriber(keys.down.as_str())
+        .callback(move |s| c.lock().unwrap().push(s.payload().to_bytes().into_owned()))
+        .wait()
+        .unwrap();
+    // each sequence process connects to the loop and to the tap (which records its setpoints)
+    let seq_args = |extra: &[&str]| {
+        let (p, _) = easc_zenoh::cli::free_ports().unwrap();
+        let own = format!("tcp/127.0.0.1:{p}");
+        [
+            s(&[
+                "--paper",
+                "ideal",
+                "--connect",
+                &ep,
+                "--connect",
+                &tap_ep,
+                "--listen",
+                &own,
+            ]),
+            s(extra),
+        ]
+        .concat()
+    };
+    let mut a = serve("sequence", &seq_args(&["--epoch", "1000"]));
+    // let A run for a while, then kill it
+    let t0 = Instant::now();
+    while captured.lock().unwrap().len() < 300 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "sequence A never got going"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    a.kill().unwrap();
+    a.wait().unwrap();
+    std::thread::sleep(Duration::from_millis(300)); // > watchdog
+    let old: Vec<Down<1>> = captured
+        .lock()
+        .unwrap()
+        .iter()
+        .map(|b| Down::<1>::decode(b).unwrap())
+        .collect();
+    assert!(old.iter().all(|d| d.epoch == 1000));
+    let a_total = old.iter().map(|d| d.credit_total_aj).max().unwrap();
+    let n_old = old.len();
+    // B: a new process, larger epoch, a short plan
+    let mut b = serve(
+        "sequence",
+        &seq_args(&[
+            "--epoch",
+            "2000",
+            "--duration",
+            "0.5",
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+    );
+    let t0 = Instant::now();
+    while !captured
+        .lock()
+        .unwrap()
+        .iter()
+        .skip(n_old)
+        .any(|m| Down::<1>::decode(m).unwrap().epoch == 2000)
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "sequence B never got going"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // replay A's last messages (and forged continuations of A) after B took over
+    let publisher = tap.declare_publisher(keys.down.as_str()).wait().unwrap();
+    let replayed = {
+        let msgs = captured.lock().unwrap()[n_old.saturating_sub(20)..n_old].to_vec();
+        for m in &msgs {
+            publisher.put(m.clone()).wait().unwrap();
+        }
+        msgs.len()
+    };
+    assert!(wait(&mut b, 60), "sequence B failed");
+    assert!(wait(&mut lp, 30), "loop failed");
+    let r = json(&report);
+    let d = json(&out.join("summary.json"))["distributed"].clone();
+    assert_eq!(r["sessions_followed"], 2, "{r}");
+    assert_eq!(r["epoch"], 2000);
+    assert!(r["watchdog_trips"].as_u64().unwrap() >= 1, "{r}");
+    assert!(
+        r["rejected"]["stale_session"].as_u64().unwrap() >= replayed as u64,
+        "{r}"
+    );
+    // B: exactly what it sent
+    assert_eq!(d["credited_equals_sent"], true);
+    assert_eq!(aj(&r["credited_aj"]), aj(&d["sent_credit_aj"]));
+    // A: at most what A sent; nothing after the restart
+    let from_a = aj(&r["lifetime_credit_aj"]) - aj(&r["credited_aj"]);
+    assert!(
+        from_a > 0 && from_a <= a_total,
+        "credited from A {from_a} aJ, A sent at most {a_total} aJ"
+    );
+    let _ = tap.close().wait();
+    let _ = std::fs::remove_dir_all(&out);
+}
