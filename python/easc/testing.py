@@ -318,15 +318,15 @@ def lockstep_reference(
         prev_e[:] = e
         return f
 
-    for k in range(ticks):
-        u = min(max(k * T / dur, 0.0), 1.0)
+    for tick in range(ticks):
+        u = min(max(tick * T / dur, 0.0), 1.0)
         s = u if not minimum_jerk else u**3 * (10 - 15 * u + 6 * u * u)
         sp = start + (goal - start) * s
-        in_window = (k - 1) < end_phase
+        in_window = (tick - 1) < end_phase
         # estimator (lockstep)
         dh_b = held_m * (xm - prev_xm) if in_window else np.zeros(n)
         prev_xm = xm.copy()
-        fm = pid(sp, xm, integ_m, perr_m, k == 0, p["lc_model_kp"], p["lc_model_ki"],
+        fm = pid(sp, xm, integ_m, perr_m, tick == 0, p["lc_model_kp"], p["lc_model_ki"],
                  p["lc_model_kd"], p["lc_model_force_limit"])
         xm_rec = xm.copy()
         am = fm / p["model_mass"]
@@ -338,7 +338,7 @@ def lockstep_reference(
         tank = tank + dh_b - dh_ex
         sent += dh_b
         spent += dh_ex
-        f = pid(sp, x, integ, perr, k == 0, p["controller_kp"], p["controller_ki"],
+        f = pid(sp, x, integ, perr, tick == 0, p["controller_kp"], p["controller_ki"],
                 p["controller_kd"], p["controller_force_limit"])
         if in_window:
             emin = np.minimum(emin, tank)
