@@ -35,11 +35,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         # binary (Python's own handler would only run after the Rust call returns).
         signal.signal(signal.SIGINT, signal.SIG_DFL)
     args = list(sys.argv[1:] if argv is None else argv)
-    prog = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "easc"
     sys.stdout.flush()
     sys.stderr.flush()
     try:
-        code, runs = _easc.cli_main([prog or "easc", *args])
+        code, runs = _easc.cli_main(["easc", *args])
     except RuntimeError as e:  # a Rust panic, already converted to a clean error
         print(f"easc: {e}", file=sys.stderr)
         return 101

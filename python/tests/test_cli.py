@@ -73,3 +73,9 @@ def test_console_script_lets_ctrl_c_stop_the_command():
             "rc = cli.main(); print(rc, signal.getsignal(signal.SIGINT) == signal.SIG_DFL)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.stdout.strip().splitlines()[-1] == "0 True", r.stdout + r.stderr
+
+
+def test_python_dash_m_easc(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "easc", "frobnicate"], capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2 and "frobnicate" in r.stderr and "Usage: easc" in r.stderr
