@@ -110,10 +110,10 @@ pub fn run(args: &RunArgs) -> Outcome {
         }
     };
     if args.realtime {
-        return realtime(&any, args);
+        return realtime(&any, divider, args);
     }
     if let Some(rec) = &args.rt.record {
-        match easc_runtime::cli::record_simulation_any(&any, rec) {
+        match easc_runtime::cli::record_simulation_any_rates(&any, divider, rec) {
             Ok((_, n)) => println!("recorded {n} messages to {}", rec.display()),
             Err(e) => {
                 eprintln!("{}: error[{}]: {e}", rec.display(), e.kind());
@@ -134,8 +134,8 @@ pub fn run(args: &RunArgs) -> Outcome {
 }
 
 /// `easc run --realtime`: the executor's report goes to stdout and `<out>/realtime.json`.
-fn realtime(any: &AnyScenario, args: &RunArgs) -> Outcome {
-    let report = match easc_runtime::cli::run_realtime_any(any, &args.rt) {
+fn realtime(any: &AnyScenario, divider: u32, args: &RunArgs) -> Outcome {
+    let report = match easc_runtime::cli::run_realtime_any_rates(any, Some(divider), &args.rt) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("easc: error[{}]: {e}", e.kind());
