@@ -137,3 +137,13 @@ def test_environment_wall_stops_robot():
     cols, _ = easc.simulate(cfg)
     assert cols["x"].max() < 0.52
     assert cols["sp"].max() == pytest.approx(1.0)
+
+
+def test_config_pickles_and_copies():
+    import copy
+    import pickle
+
+    cfg = easc.ScenarioConfig(dof=2, plant_damping=[1.0, 2.5], adaptation="tank_servo",
+                              budget="preview", name="p")
+    for c in (pickle.loads(pickle.dumps(cfg)), copy.copy(cfg), copy.deepcopy(cfg)):
+        assert c == cfg and c is not cfg

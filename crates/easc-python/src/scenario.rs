@@ -715,6 +715,17 @@ impl PyScenarioConfig {
         self.inner == other.inner
     }
 
+    /// Pickle / copy support: rebuilt as ``ScenarioConfig(**self.to_dict())`` (validated again).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let py = slf.py();
+        let partial = py.import("functools")?.getattr("partial")?;
+        let kwargs = slf.borrow().to_dict(py)?;
+        let rebuild = partial.call((slf.get_type(),), Some(&kwargs))?;
+        Ok((rebuild, PyTuple::empty(py)))
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "ScenarioConfig(name={:?}, dof={}, period={}, duration={})",
