@@ -55,6 +55,14 @@ impl<C: Causality<N>, const N: usize> EnergySampler<C, N> {
         let fb = C::feedback(feedback);
         check_signal("energy sampling", "steering", st)?;
         check_signal("energy sampling", "feedback", fb)?;
+        Ok(self.sample_unchecked(held_steering, feedback))
+    }
+
+    /// [`sample`](Self::sample) for signals the caller knows to be finite (e.g. computed by
+    /// models whose inputs were checked).
+    #[inline]
+    pub fn sample_unchecked(&mut self, held_steering: &C::Steering, feedback: &C::Feedback) -> f64 {
+        let (st, fb) = (C::steering(held_steering), C::feedback(feedback));
         let prev = C::feedback(&self.previous);
         let mut delta = [0.0; N];
         for i in 0..N {
@@ -62,7 +70,7 @@ impl<C: Causality<N>, const N: usize> EnergySampler<C, N> {
         }
         let dh = dot(st, &delta);
         self.previous = *feedback;
-        Ok(dh)
+        dh
     }
 }
 

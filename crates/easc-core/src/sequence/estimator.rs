@@ -75,15 +75,7 @@ impl<const N: usize> EnergyEstimator<N> {
     #[inline]
     pub fn step(&mut self, setpoint: &Position<N>) -> EstimatorOutput<N> {
         let x = self.robot_model.position();
-        let dh_budget = crate::ports::dot(&self.held.0, &{
-            let prev = self.sampler.previous_feedback();
-            let mut d = [0.0; N];
-            for i in 0..N {
-                d[i] = x.0[i] - prev.0[i];
-            }
-            d
-        });
-        self.sampler.reset(x);
+        let dh_budget = self.sampler.sample_unchecked(&self.held, &x);
         let force = self.lc_model.step(setpoint, &x);
         let mut total = force;
         if let Some(env) = &self.environment {
