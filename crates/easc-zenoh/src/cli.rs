@@ -68,6 +68,12 @@ pub struct NetArgs {
     /// Largest |setpoint| / |position| accepted [m] (default 1 km).
     #[arg(long)]
     pub max_position: Option<f64>,
+    /// Zenoh's low-latency transport (every peer, monitors included, must use it too).
+    #[arg(long)]
+    pub low_latency: bool,
+    /// Busy-poll for messages instead of sleeping (lower latency; keeps one core busy).
+    #[arg(long)]
+    pub spin: bool,
     /// No progress or rejection messages on stderr.
     #[arg(long)]
     pub quiet: bool,
@@ -279,6 +285,7 @@ fn net_options(net: &NetArgs, l: &Loaded) -> Result<NetOptions> {
         connect: net.connect.clone(),
         zenoh_config: net.zenoh_config.clone(),
         credentials,
+        low_latency: net.low_latency,
     };
     if let Some(d) = &l.deployment {
         if o.connect.is_empty() && !d.endpoints.is_empty() {
@@ -324,6 +331,7 @@ fn serve_sequence_impl(args: &SequenceArgs) -> Result<()> {
     opt.pace = args.pace_us.map(Duration::from_micros);
     opt.silence_timeout = Duration::from_millis(args.silence_timeout_ms);
     opt.quiet = args.net.quiet;
+    opt.spin = args.net.spin;
     easc_core::with_scenario!(&l.scenario, cfg => {
         let rep = run_sequence(cfg, &opt)?;
         let mut rt: Vec<f64> = rep.round_trips.clone();
@@ -394,6 +402,7 @@ fn serve_loop_impl(args: &LoopArgs) -> Result<()> {
         Trigger::Clock
     };
     opt.quiet = args.net.quiet;
+    opt.spin = args.net.spin;
     let rep = easc_core::with_scenario!(&l.scenario, cfg => run_loop(cfg, &opt)?);
     if let Some(p) = &args.report {
         output::write_json(p, &rep.to_json())?;

@@ -18,6 +18,27 @@ pub mod net;
 pub mod output;
 pub mod sequence_node;
 
+/// Receive until `deadline`: block in the channel, or (`spin`) poll it without sleeping, which
+/// saves the wake-up of a parked thread per message at the cost of a busy core.
+pub(crate) fn recv_until(
+    h: &zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>,
+    deadline: std::time::Instant,
+    spin: bool,
+) -> zenoh::Result<Option<zenoh::sample::Sample>> {
+    if !spin {
+        return h.recv_deadline(deadline);
+    }
+    loop {
+        if let Some(s) = h.try_recv()? {
+            return Ok(Some(s));
+        }
+        if std::time::Instant::now() >= deadline {
+            return Ok(None);
+        }
+        std::hint::spin_loop();
+    }
+}
+
 pub use error::{NetError, Result};
 pub use loop_node::{run_loop, LoopOptions, LoopReport, Trigger};
 pub use net::{Credentials, Keys, NetOptions, Role};

@@ -69,6 +69,8 @@ pub struct LoopOptions {
     pub grace: Duration,
     /// Session id of this node (default: UNIX time in ns).
     pub session_id: Option<u64>,
+    /// Busy-poll for messages instead of sleeping in the channel (lower latency, one busy core).
+    pub spin: bool,
     /// Set from outside to stop the node.
     pub stop: Option<Arc<AtomicBool>>,
     /// No messages on stderr.
@@ -88,6 +90,7 @@ impl LoopOptions {
             trigger: Trigger::Clock,
             grace: Duration::ZERO,
             session_id: None,
+            spin: false,
             stop: None,
             quiet: false,
         }
@@ -286,7 +289,7 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
                 if following && !tripped && accepted == accepted_before && !grace.is_zero() {
                     let until = Instant::now() + grace;
                     while accepted == accepted_before {
-                        match subscriber.recv_deadline(until) {
+                        match crate::recv_until(&subscriber, until, opt.spin) {
                             Ok(Some(s)) => {
                                 let bytes = s.payload().to_bytes();
                                 accept(
@@ -313,7 +316,7 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
             }
             Trigger::Message => {
                 // block until a message (or the watchdog timeout); it is drained below
-                match subscriber.recv_timeout(opt.watchdog) {
+                match crate::recv_until(&subscriber, Instant::now() + opt.watchdog, opt.spin) {
                     Ok(Some(s)) => {
                         let bytes = s.payload().to_bytes();
                         accept(

@@ -112,6 +112,9 @@ pub struct NetOptions {
     pub zenoh_config: Option<PathBuf>,
     /// Credentials; `None`: no authentication, no access control.
     pub credentials: Option<Credentials>,
+    /// Zenoh's low-latency transport (no priorities/batching pipeline). Every peer of the
+    /// deployment, monitors included, must set it too, or the link is refused.
+    pub low_latency: bool,
 }
 
 /// Access control of the loop node (default deny), by authenticated user name:
@@ -191,12 +194,18 @@ pub fn config_json(role: Role, keys: &Keys, net: &NetOptions) -> Value {
         },
         "scouting": {"multicast": {"enabled": false}, "gossip": {"enabled": false}},
     });
+    if net.low_latency {
+        c["transport"] = json!({"unicast": {"lowlatency": true, "qos": {"enabled": false}}});
+    }
     if let Some(cr) = &net.credentials {
-        c["transport"] = json!({"auth": {"usrpwd": {
+        if c.get("transport").is_none() {
+            c["transport"] = json!({});
+        }
+        c["transport"]["auth"] = json!({"usrpwd": {
             "user": cr.user,
             "password": cr.password,
             "dictionary_file": cr.users_file.display().to_string(),
-        }}});
+        }});
         if cr.acl && role == Role::Loop {
             c["access_control"] = acl(keys);
         }

@@ -48,6 +48,8 @@ pub struct SequenceOptions {
     pub pace: Option<Duration>,
     /// Stop after this many ticks (`None`: the scenario's duration).
     pub max_ticks: Option<u64>,
+    /// Busy-poll for reports instead of sleeping in the channel.
+    pub spin: bool,
     /// No messages on stderr.
     pub quiet: bool,
 }
@@ -64,6 +66,7 @@ impl SequenceOptions {
             start_timeout: Duration::from_secs(20),
             pace: None,
             max_ticks: None,
+            spin: false,
             quiet: false,
         }
     }
@@ -129,6 +132,7 @@ struct Link<'a, const N: usize> {
     rejected: u64,
     lost: u64,
     quiet: bool,
+    spin: bool,
 }
 
 impl<const N: usize> Link<'_, N> {
@@ -136,7 +140,7 @@ impl<const N: usize> Link<'_, N> {
     fn next(&mut self, timeout: Duration) -> Result<Option<&Up<N>>> {
         let deadline = Instant::now() + timeout;
         loop {
-            let s = match self.sub.recv_deadline(deadline) {
+            let s = match crate::recv_until(self.sub, deadline, self.spin) {
                 Ok(Some(s)) => s,
                 Ok(None) => return Ok(None),
                 Err(e) => return Err(NetError::zenoh("receive", e)),
@@ -220,6 +224,7 @@ pub fn run_sequence<const N: usize>(
         rejected: 0,
         lost: 0,
         quiet: opt.quiet,
+        spin: opt.spin,
     };
     let mut trace = vec![TickRecord::<N>::default(); total as usize];
     let mut round_trips = Vec::with_capacity(total as usize);

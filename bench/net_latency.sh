@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Round-trip latency setpoint -> loop controller -> feedback over Zenoh on loopback, at 1 kHz.
+#
+# Two processes: `serve loop --on-message` (the loop ticks as soon as a setpoint arrives, so the
+# figure is the link + both nodes' processing, not the wait for the next period) and
+# `serve sequence --pace-us 1000` (one setpoint per millisecond; each round trip is timed from
+# the put of the setpoint to the arrival of the state report that acknowledges it).
+# Prints p50 / p99 / p99.9 / max in microseconds (target: p50 <= 60 us, p99 <= 250 us).
+#
+# With SPIN=1 both nodes busy-poll their channel instead of sleeping in it (saves two thread
+# wake-ups per round trip; costs a busy core per node).
+#
+# With LOWLATENCY=1 both use Zenoh's low-latency transport (no QoS pipeline).
+#
+# Usage: [SPIN=1] [LOWLATENCY=1] bench/net_latency.sh [seconds=10]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SECS=${1:-10}
+TARGET=${CARGO_TARGET_DIR:-target}
+cargo build --release -q -p easc-zenoh
+BIN=$TARGET/release/easc-zenoh
+OUT=$(mktemp -d)
+EXTRA=()
+if [ "${SPIN:-0}" = 1 ]; then EXTRA+=(--spin); fi
+if [ "${LOWLATENCY:-0}" = 1 ]; then EXTRA+=(--low-latency); fi
+PORT=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
+"$BIN" serve loop --paper ideal --duration "$SECS" --on-message --listen "tcp/127.0.0.1:$PORT" \
+  --exit-on-end --max-seconds $((SECS * 3 + 30)) --quiet --report "$OUT/loop.json" "${EXTRA[@]}" &
+LOOP=$!
+"$BIN" serve sequence --paper ideal --duration "$SECS" --pace-us 1000 \
+  --connect "tcp/127.0.0.1:$PORT" --listen "tcp/127.0.0.1:0" --quiet --report "$OUT/sequence.json" "${EXTRA[@]}"
+wait $LOOP
+python3 - "$OUT" <<'PY'
+import json, sys, os
+out = sys.argv[1]
+s = json.load(open(os.path.join(out, "sequence.json")))
+l = json.load(open(os.path.join(out, "loop.json")))
+rt = s["round_trip_us"]
+mode = ("busy-polling" if os.environ.get("SPIN") == "1" else "blocking") + (
+    ", low-latency transport" if os.environ.get("LOWLATENCY") == "1" else ", default transport")
+print(f"net_latency ({mode}): {rt['count']} round trips at 1 kHz on loopback: "
+      f"p50 {rt['p50']:.1f} us, p99 {rt['p99']:.1f} us, p99.9 {rt['p999']:.1f} us, max {rt['max']:.1f} us")
+print(f"  ledger: credited = sent: {s['credited_equals_sent']}, lost reports {s['lost_reports']}, "
+      f"skipped setpoints {l['skipped_sequence_numbers']}")
+PY
+rm -rf "$OUT"
