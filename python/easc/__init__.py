@@ -12,7 +12,7 @@ The components of Cobos Mendez et al., *On Structuring Energy-aware Sequence-con
   Python supplies the position and gets the force;
 * :func:`sweep` -- parameter grids or samples run in Rust in parallel;
 * components: :class:`EnergyTank`, :class:`EnergySampler`, :class:`Pid`,
-  :class:`LoopController`, :class:`MassDamper`;
+  :class:`LoopController`, :class:`MassDamper`, :class:`Trajectory`, :class:`EnergyEstimator`;
 * :mod:`easc.plot` -- the paper's Fig. 8-10 layout and sweep plots;
 * :mod:`easc.testing` -- helpers to run components without a real-time loop or network.
 
@@ -30,6 +30,7 @@ from ._easc import (
     COLUMNS,
     SWEEP_KEYS,
     Controller,
+    EnergyEstimator,
     EnergySampler,
     EnergyTank,
     LoopController,
@@ -40,6 +41,7 @@ from ._easc import (
     ScenarioConfig,
     System,
     TickRecord,
+    Trajectory,
     __version__,
     load_model,
     load_model_str,
@@ -51,6 +53,7 @@ __all__ = [
     "COLUMNS",
     "SWEEP_KEYS",
     "Controller",
+    "EnergyEstimator",
     "EnergySampler",
     "EnergyTank",
     "LoopController",
@@ -61,6 +64,7 @@ __all__ = [
     "ScenarioConfig",
     "System",
     "TickRecord",
+    "Trajectory",
     "__version__",
     "grid",
     "load_model",

@@ -22,6 +22,8 @@ __all__ = [
     "ScenarioConfig",
     "System",
     "TickRecord",
+    "Trajectory",
+    "EnergyEstimator",
     "cli_main",
     "load_model",
     "load_model_str",
@@ -264,3 +266,43 @@ class MassDamper:
     def momentum(self) -> _Vec: ...
     @property
     def kinetic_energy(self) -> float: ...
+
+@final
+class Trajectory:
+    def __new__(
+        cls,
+        start: _VecIn,
+        waypoints: Sequence[tuple[_VecIn, float]],
+        profile: Literal["linear", "minimum_jerk"] = "linear",
+        dof: Optional[int] = None,
+    ) -> Trajectory: ...
+    def evaluate(self, tau: float) -> tuple[_Vec, _Vec]: ...
+    @property
+    def duration(self) -> float: ...
+    @property
+    def goal(self) -> _Vec: ...
+    @property
+    def dof(self) -> int: ...
+
+@final
+class EnergyEstimator:
+    def __new__(
+        cls,
+        kp: _VecIn,
+        ki: _VecIn,
+        kd: _VecIn,
+        period: float,
+        mass: _VecIn,
+        damping: _VecIn,
+        force_limit: Optional[_VecIn] = None,
+        position: Optional[_VecIn] = None,
+        dof: Optional[int] = None,
+    ) -> EnergyEstimator: ...
+    def step(self, setpoint: _VecIn) -> float: ...
+    def preview(self, trajectory: Trajectory, ticks: Optional[int] = None) -> dict[str, Any]: ...
+    @property
+    def x_model(self) -> Optional[_Vec]: ...
+    @property
+    def force_model(self) -> Optional[_Vec]: ...
+    @property
+    def e_kin_model(self) -> Optional[float]: ...

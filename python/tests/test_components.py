@@ -124,3 +124,35 @@ def test_run_tank_helper():
     b = [0.1] * 10
     e = [0.05] * 10
     np.testing.assert_allclose(run_tank(b, e, 1.0), 1.0 + 0.05 * np.arange(1, 11), atol=1e-15)
+
+
+def test_trajectory_closed_form():
+    tr = easc.Trajectory(0.0, [(1.0, 1.0), (0.5, 2.0)])
+    assert tr.duration == 3.0 and tr.goal == 0.5 and tr.dof == 1
+    assert tr.evaluate(-1.0) == (0.0, 0.0)
+    assert tr.evaluate(0.5) == (pytest.approx(0.5), pytest.approx(1.0))
+    assert tr.evaluate(2.0) == (pytest.approx(0.75), pytest.approx(-0.25))
+    assert tr.evaluate(10.0) == (0.5, 0.0)
+    mj = easc.Trajectory([0.0, 1.0], [([1.0, 3.0], 2.0)], profile="minimum_jerk")
+    u = 0.3
+    s = 10 * u**3 - 15 * u**4 + 6 * u**5
+    p, v = mj.evaluate(0.6)
+    assert p == [pytest.approx(s), pytest.approx(1.0 + 2.0 * s)]
+    with pytest.raises(ValueError, match="duration"):
+        easc.Trajectory(0.0, [(1.0, 0.0)])
+    with pytest.raises(ValueError, match="profile"):
+        easc.Trajectory(0.0, [(1.0, 1.0)], profile="cubic")
+
+
+def test_estimator_preview_equals_lockstep_and_simulate():
+    est = easc.EnergyEstimator(400.0, 1000.0, 40.0, 1e-3, 1.0, 1.0)
+    tr = easc.Trajectory(0.0, [(1.0, 1.0)])
+    prof = est.preview(tr)
+    assert est.x_model is None  # preview runs on a copy
+    steps = np.array([est.step(tr.evaluate(k * 1e-3)[0]) for k in range(len(prof["quanta"]))])
+    np.testing.assert_array_equal(steps, prof["quanta"])
+    np.testing.assert_allclose(prof["cumulative"], np.cumsum(prof["quanta"]), rtol=1e-12)
+    _, s = easc.simulate(easc.ScenarioConfig.paper("ideal"))
+    assert prof["total"] == pytest.approx(s["preview_budget_J"], abs=1e-12)
+    with pytest.raises(ValueError, match="degrees of freedom"):
+        est.preview(easc.Trajectory([0.0, 0.0], [([1.0, 1.0], 1.0)]))

@@ -11,9 +11,11 @@ use easc_core::plant::{Integrator, MassDamper, MassDamperParams};
 use easc_core::ports::{
     Causality, Force, ForcePosition, Momentum, Position, Velocity, VelocityMomentum,
 };
+use easc_core::sequence::{EnergyEstimator, EstimatorOutput, Profile, Segment, Trajectory};
+use numpy::IntoPyArray;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyList, PyString};
+use pyo3::types::{PyDict, PyList, PyString};
 
 use crate::errors::{core_err, guard};
 
@@ -793,6 +795,355 @@ impl PyMassDamper {
     }
 }
 
+// ---------------------------------------------------------------------------------------------
+// Trajectory
+
+dyn_enum!(AnyTraj, Trajectory);
+
+fn traj_new<const N: usize>(
+    start: &Bound<'_, PyAny>,
+    waypoints: &Bound<'_, PyAny>,
+    profile: Profile,
+) -> PyResult<Trajectory<N>> {
+    let err = || {
+        PyTypeError::new_err(format!(
+            "`waypoints` must be a sequence of (goal, duration) pairs, goal a number or {N} numbers"
+        ))
+    };
+    if waypoints.is_instance_of::<PyString>() {
+        return Err(err());
+    }
+    let items: Vec<(Bound<'_, PyAny>, f64)> = waypoints.extract().map_err(|_| err())?;
+    let mut segs = Vec::with_capacity(items.len());
+    for (i, (g, d)) in items.iter().enumerate() {
+        segs.push(Segment {
+            goal: vin::<N>(&format!("waypoints[{i}].goal"), g, true)?,
+            duration: *d,
+        });
+    }
+    Trajectory::new(vin::<N>("start", start, true)?, &segs, profile).map_err(core_err)
+}
+
+fn traj_eval<'py, const N: usize>(
+    py: Python<'py>,
+    t: &Trajectory<N>,
+    tau: f64,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    if !tau.is_finite() {
+        return Err(PyValueError::new_err(format!(
+            "invalid value `tau` = {tau}: expected a finite time [s]"
+        )));
+    }
+    let (p, v) = t.evaluate(tau);
+    Ok((vout(py, &p.0)?, vout(py, &v.0)?))
+}
+
+/// A trajectory through one or several waypoints (setpoint computing), at nominal time ``tau``.
+///
+/// Parameters
+/// ----------
+/// start : float or sequence of float
+///     Start position [m] (its length, or the goals', sets the dimension).
+/// waypoints : sequence of (goal, duration)
+///     Go to ``goal`` [m] in ``duration`` [s] (> 0), one pair per segment.
+/// profile : {"linear", "minimum_jerk"}, default "linear"
+/// dof : int, optional
+///
+/// Examples
+/// --------
+/// >>> from easc import Trajectory
+/// >>> tr = Trajectory(0.0, [(1.0, 1.0), (0.5, 2.0)])
+/// >>> tr.evaluate(0.25)           # (position [m], velocity [m/s])
+/// (0.25, 1.0)
+/// >>> tr.evaluate(2.0)[0], tr.duration
+/// (0.75, 3.0)
+#[pyclass(name = "Trajectory", module = "easc._easc", frozen)]
+pub struct PyTrajectory {
+    t: AnyTraj,
+}
+
+impl PyTrajectory {
+    fn dof(&self) -> usize {
+        match &self.t {
+            AnyTraj::D1(_) => 1,
+            AnyTraj::D2(_) => 2,
+            AnyTraj::D3(_) => 3,
+            AnyTraj::D6(_) => 6,
+        }
+    }
+}
+
+#[pymethods]
+impl PyTrajectory {
+    #[new]
+    #[pyo3(signature = (start, waypoints, profile = "linear", dof = None))]
+    fn new(
+        start: &Bound<'_, PyAny>,
+        waypoints: &Bound<'_, PyAny>,
+        profile: &str,
+        dof: Option<usize>,
+    ) -> PyResult<Self> {
+        let profile = match profile {
+            "linear" => Profile::Linear,
+            "minimum_jerk" => Profile::MinimumJerk,
+            o => {
+                return Err(PyValueError::new_err(format!(
+                    "invalid parameter `profile` = {o:?}: expected \"linear\" or \"minimum_jerk\""
+                )))
+            }
+        };
+        let mut probes: Vec<Bound<'_, PyAny>> = vec![start.clone()];
+        if let Ok(items) = waypoints.extract::<Vec<(Bound<'_, PyAny>, Bound<'_, PyAny>)>>() {
+            probes.extend(items.into_iter().map(|(g, _)| g));
+        }
+        let refs: Vec<&Bound<'_, PyAny>> = probes.iter().collect();
+        let n = infer_dof(dof, &refs)?;
+        let t = match n {
+            1 => AnyTraj::D1(Box::new(traj_new::<1>(start, waypoints, profile)?)),
+            2 => AnyTraj::D2(Box::new(traj_new::<2>(start, waypoints, profile)?)),
+            3 => AnyTraj::D3(Box::new(traj_new::<3>(start, waypoints, profile)?)),
+            _ => AnyTraj::D6(Box::new(traj_new::<6>(start, waypoints, profile)?)),
+        };
+        Ok(Self { t })
+    }
+    /// Setpoint position [m] and velocity d sp/d tau [m/s] at nominal time ``tau`` [s].
+    fn evaluate<'py>(
+        &self,
+        py: Python<'py>,
+        tau: f64,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        with_n!(AnyTraj, &self.t, t => traj_eval(py, t, tau))
+    }
+    /// Nominal duration of the whole plan [s].
+    #[getter]
+    fn duration(&self) -> f64 {
+        with_n!(AnyTraj, &self.t, t => t.duration())
+    }
+    /// Final waypoint [m].
+    #[getter]
+    fn goal<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_n!(AnyTraj, &self.t, t => vout(py, t.goal()))
+    }
+    /// Degrees of freedom.
+    #[getter]
+    #[pyo3(name = "dof")]
+    fn dof_py(&self) -> usize {
+        self.dof()
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// EnergyEstimator
+
+struct Est<const N: usize> {
+    e: EnergyEstimator<N>,
+    out: Option<EstimatorOutput<N>>,
+    period: f64,
+}
+dyn_enum!(AnyEst, Est);
+
+fn est_step<const N: usize>(e: &mut Est<N>, sp: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let sp = vin::<N>("setpoint", sp, false)?;
+    finite_signal("setpoint", &sp)?;
+    let o = e.e.step(&Position(sp));
+    e.out = Some(o);
+    Ok(o.dh_budget)
+}
+
+fn est_out<'py, const N: usize>(
+    py: Python<'py>,
+    e: &Est<N>,
+    which: u8,
+) -> PyResult<Bound<'py, PyAny>> {
+    match (&e.out, which) {
+        (None, _) => Ok(py.None().into_bound(py)),
+        (Some(o), 0) => vout(py, &o.x_model.0),
+        (Some(o), 1) => vout(py, &o.force_model.0),
+        (Some(o), _) => Ok(o.e_kin_model.into_pyobject(py)?.into_any()),
+    }
+}
+
+trait TrajOf<const N: usize> {
+    fn traj(t: &AnyTraj) -> Option<&Trajectory<N>>;
+}
+macro_rules! traj_of {
+    ($n:literal, $v:ident) => {
+        impl TrajOf<$n> for () {
+            fn traj(t: &AnyTraj) -> Option<&Trajectory<$n>> {
+                match t {
+                    AnyTraj::$v(t) => Some(t),
+                    _ => None,
+                }
+            }
+        }
+    };
+}
+traj_of!(1, D1);
+traj_of!(2, D2);
+traj_of!(3, D3);
+traj_of!(6, D6);
+
+fn est_preview<'py, const N: usize>(
+    py: Python<'py>,
+    e: &Est<N>,
+    t: &PyTrajectory,
+    ticks: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>>
+where
+    (): TrajOf<N>,
+{
+    let tr = <() as TrajOf<N>>::traj(&t.t).ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "invalid parameter `trajectory`: it has {} degrees of freedom, the estimator {N}",
+            t.dof()
+        ))
+    })?;
+    let ticks = ticks.unwrap_or_else(|| (tr.duration() / e.period - 1e-9).ceil().max(0.0) as usize);
+    if ticks > 100_000_000 {
+        return Err(PyValueError::new_err(format!(
+            "invalid parameter `ticks` = {ticks}: expected at most 1e8"
+        )));
+    }
+    let prof = py.detach(|| e.e.preview(tr, e.period, ticks));
+    let d = PyDict::new(py);
+    d.set_item("quanta", prof.quanta.clone().into_pyarray(py))?;
+    d.set_item("cumulative", prof.cumulative.clone().into_pyarray(py))?;
+    if N == 1 {
+        let xm: Vec<f64> = prof.x_model.iter().map(|x| x[0]).collect();
+        d.set_item("x_model", xm.into_pyarray(py))?;
+    } else {
+        let mut a = numpy::ndarray::Array2::<f64>::zeros((prof.x_model.len(), N));
+        for (i, x) in prof.x_model.iter().enumerate() {
+            for j in 0..N {
+                a[[i, j]] = x[j];
+            }
+        }
+        d.set_item("x_model", a.into_pyarray(py))?;
+    }
+    d.set_item("total", prof.total())?;
+    Ok(d)
+}
+
+/// Energy estimator (paper Fig. 5/6): a loop-controller model (PID) and a robot model
+/// (mass-damper) simulated in lockstep with the setpoints; each tick yields the budget
+/// ``dH_budget(k) = F_m(k-1) (x_m(k) - x_m(k-1))``, the energy the modelled robot took.
+///
+/// Parameters
+/// ----------
+/// kp, ki, kd : float or sequence of float
+///     Gains of the loop-controller model.
+/// period : float
+///     Sample period [s].
+/// mass, damping : float or sequence of float
+///     Robot model [kg], [N s/m].
+/// force_limit : float or sequence of float, default inf
+/// position : float or sequence of float, default 0.0
+///     Initial model position [m].
+/// dof : int, optional
+///
+/// Examples
+/// --------
+/// >>> from easc import EnergyEstimator, Trajectory
+/// >>> est = EnergyEstimator(400.0, 1000.0, 40.0, 1e-3, 1.0, 1.0)
+/// >>> p = est.preview(Trajectory(0.0, [(1.0, 1.0)]))   # the paper's plan, ahead of time
+/// >>> round(p["total"], 4), p["quanta"].shape
+/// (1.5128, (1001,))
+/// >>> est.step(0.0), est.x_model                       # lockstep, tick by tick
+/// (0.0, 0.0)
+#[pyclass(name = "EnergyEstimator", module = "easc._easc")]
+pub struct PyEnergyEstimator {
+    e: AnyEst,
+}
+
+#[pymethods]
+impl PyEnergyEstimator {
+    #[new]
+    #[pyo3(signature = (kp, ki, kd, period, mass, damping, force_limit = None, position = None, dof = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        kp: &Bound<'_, PyAny>,
+        ki: &Bound<'_, PyAny>,
+        kd: &Bound<'_, PyAny>,
+        period: f64,
+        mass: &Bound<'_, PyAny>,
+        damping: &Bound<'_, PyAny>,
+        force_limit: Option<&Bound<'_, PyAny>>,
+        position: Option<&Bound<'_, PyAny>>,
+        dof: Option<usize>,
+    ) -> PyResult<Self> {
+        let inf = f64::INFINITY.into_pyobject(py)?.into_any();
+        let zero = 0.0f64.into_pyobject(py)?.into_any();
+        let fl = force_limit.unwrap_or(&inf);
+        let x0 = position.unwrap_or(&zero);
+        let n = infer_dof(dof, &[kp, ki, kd, fl, mass, damping, x0])?;
+        #[allow(clippy::too_many_arguments)]
+        fn one<const N: usize>(
+            kp: &Bound<'_, PyAny>,
+            ki: &Bound<'_, PyAny>,
+            kd: &Bound<'_, PyAny>,
+            fl: &Bound<'_, PyAny>,
+            period: f64,
+            mass: &Bound<'_, PyAny>,
+            damping: &Bound<'_, PyAny>,
+            x0: &Bound<'_, PyAny>,
+        ) -> PyResult<Box<Est<N>>> {
+            let g = gains::<N>(kp, ki, kd, fl)?;
+            let robot = MassDamperParams {
+                mass: vin("mass", mass, true)?,
+                damping: vin("damping", damping, true)?,
+                position: vin("position", x0, true)?,
+                velocity: [0.0; N],
+                integrator: Integrator::ExactZoh,
+            };
+            let e = EnergyEstimator::new(g, robot, None, period).map_err(core_err)?;
+            Ok(Box::new(Est {
+                e,
+                out: None,
+                period,
+            }))
+        }
+        let e = match n {
+            1 => AnyEst::D1(one(kp, ki, kd, fl, period, mass, damping, x0)?),
+            2 => AnyEst::D2(one(kp, ki, kd, fl, period, mass, damping, x0)?),
+            3 => AnyEst::D3(one(kp, ki, kd, fl, period, mass, damping, x0)?),
+            _ => AnyEst::D6(one(kp, ki, kd, fl, period, mass, damping, x0)?),
+        };
+        Ok(Self { e })
+    }
+    /// One lockstep tick with the setpoint sent this tick; returns ``dH_budget`` [J].
+    fn step(&mut self, setpoint: &Bound<'_, PyAny>) -> PyResult<f64> {
+        with_n!(AnyEst, &mut self.e, e => est_step(e, setpoint))
+    }
+    /// Budget profile of a planned trajectory, computed ahead of time on a copy of this
+    /// estimator (paper 6.3): dict with ``quanta``, ``cumulative``, ``x_model`` (arrays over
+    /// nominal ticks ``0..ticks``) and ``total`` [J]. ``ticks`` defaults to the plan's length.
+    #[pyo3(signature = (trajectory, ticks = None))]
+    fn preview<'py>(
+        &self,
+        py: Python<'py>,
+        trajectory: PyRef<'py, PyTrajectory>,
+        ticks: Option<usize>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        with_n!(AnyEst, &self.e, e => est_preview(py, e, &trajectory, ticks))
+    }
+    /// Model position of the last tick [m] (None before the first).
+    #[getter]
+    fn x_model<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_n!(AnyEst, &self.e, e => est_out(py, e, 0))
+    }
+    /// Force of the loop-controller model of the last tick [N] (None before the first).
+    #[getter]
+    fn force_model<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_n!(AnyEst, &self.e, e => est_out(py, e, 1))
+    }
+    /// Kinetic energy of the robot model at the last tick [J] (None before the first).
+    #[getter]
+    fn e_kin_model<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_n!(AnyEst, &self.e, e => est_out(py, e, 2))
+    }
+}
+
 /// Register this module's classes.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyEnergyTank>()?;
@@ -800,5 +1151,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPid>()?;
     m.add_class::<PyLoopController>()?;
     m.add_class::<PyMassDamper>()?;
+    m.add_class::<PyTrajectory>()?;
+    m.add_class::<PyEnergyEstimator>()?;
     Ok(())
 }
