@@ -114,7 +114,7 @@ impl Batch {
                 expected,
             };
             // Validate everything the scalar path validates.
-            crate::System::new(c).map_err(|e| match e {
+            crate::System::validate(c).map_err(|e| match e {
                 Error::InvalidParameter {
                     name,
                     value,

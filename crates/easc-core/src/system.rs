@@ -191,6 +191,12 @@ impl<const N: usize> System<N> {
         Self::multi_rate(cfg, 1)
     }
 
+    /// Validate a configuration as [`System::new`] does, without building the EaSC's preview
+    /// (cheap: for batch and sweep front ends that check thousands of configurations).
+    pub fn validate(cfg: &ScenarioConfig<N>) -> Result<()> {
+        Components::new(cfg).map(|_| ())
+    }
+
     /// A system whose sequence layer runs every `divider` loop ticks (sequence period =
     /// `divider · period`). At each of its ticks the EaSC computes the next `divider` setpoints
     /// and budgets in a burst, from the feedback it has then; the loop controller consumes one
@@ -203,39 +209,17 @@ impl<const N: usize> System<N> {
                 expected: "a whole multiple of the loop period, 1 to 100000",
             });
         }
-        let period = positive(|| "period".into(), cfg.period, "a finite period > 0 [s]")?;
-        positive(
-            || "duration".into(),
-            cfg.duration,
-            "a finite duration > 0 [s]",
-        )?;
-        positive(
-            || "goal_tolerance".into(),
-            cfg.goal_tolerance,
-            "a finite distance > 0 [m]",
-        )?;
-        let ticks = (cfg.duration / period).round();
-        if ticks > 1e10 {
-            return Err(Error::InvalidParameter {
-                name: "duration".into(),
-                value: format!("{}", cfg.duration),
-                expected: "at most 1e10 sample periods",
-            });
-        }
-        let plant = MassDamper::new("plant", cfg.plant, period)?;
-        let trajectory = Trajectory::new(cfg.start, &cfg.waypoints, cfg.profile)?;
-        let estimator =
-            EnergyEstimator::new(cfg.lc_model, cfg.model, cfg.model_environment, period)?;
+        let Components {
+            period,
+            ticks,
+            plant,
+            trajectory,
+            estimator,
+            tank,
+            lc,
+        } = Components::new(cfg)?;
         let easc =
             SequenceController::new(trajectory, estimator, cfg.budget, cfg.adaptation, period)?;
-        let tank = EnergyTank::new(cfg.tank_initial)?;
-        let lc = LoopController::new(
-            cfg.controller,
-            period,
-            cfg.controller_mass,
-            plant.position(),
-            tank,
-        )?;
         let goal = *easc.trajectory().goal();
         Ok(Self {
             feedback: SequenceFeedback::initial(plant.position(), tank.level()),
@@ -353,6 +337,63 @@ impl<const N: usize> System<N> {
     /// Robot position now [m].
     pub fn position(&self) -> Position<N> {
         self.plant.position()
+    }
+}
+
+/// The components of a [`System`] except the EaSC, whose construction computes the preview.
+struct Components<const N: usize> {
+    period: f64,
+    ticks: f64,
+    plant: MassDamper<N>,
+    trajectory: Trajectory<N>,
+    estimator: EnergyEstimator<N>,
+    tank: EnergyTank,
+    lc: LoopController<N>,
+}
+
+impl<const N: usize> Components<N> {
+    fn new(cfg: &ScenarioConfig<N>) -> Result<Self> {
+        let period = positive(|| "period".into(), cfg.period, "a finite period > 0 [s]")?;
+        positive(
+            || "duration".into(),
+            cfg.duration,
+            "a finite duration > 0 [s]",
+        )?;
+        positive(
+            || "goal_tolerance".into(),
+            cfg.goal_tolerance,
+            "a finite distance > 0 [m]",
+        )?;
+        let ticks = (cfg.duration / period).round();
+        if ticks > 1e10 {
+            return Err(Error::InvalidParameter {
+                name: "duration".into(),
+                value: format!("{}", cfg.duration),
+                expected: "at most 1e10 sample periods",
+            });
+        }
+        let plant = MassDamper::new("plant", cfg.plant, period)?;
+        let trajectory = Trajectory::new(cfg.start, &cfg.waypoints, cfg.profile)?;
+        let estimator =
+            EnergyEstimator::new(cfg.lc_model, cfg.model, cfg.model_environment, period)?;
+        cfg.adaptation.validate()?;
+        let tank = EnergyTank::new(cfg.tank_initial)?;
+        let lc = LoopController::new(
+            cfg.controller,
+            period,
+            cfg.controller_mass,
+            plant.position(),
+            tank,
+        )?;
+        Ok(Self {
+            period,
+            ticks,
+            plant,
+            trajectory,
+            estimator,
+            tank,
+            lc,
+        })
     }
 }
 
