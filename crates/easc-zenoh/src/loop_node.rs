@@ -258,7 +258,6 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
     let mut last_accept_tick: u64 = 0;
     let watchdog_s = opt.watchdog.as_secs_f64();
     let mut accepted_before: u64 = 0;
-    let mut rejected_total: u32 = 0;
     let start = Instant::now();
     let mut anchor = start;
     let mut anchor_tick: u64 = 0;
@@ -399,7 +398,6 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
             };
         }
         let st = ledger.stats();
-        rejected_total = rejected_total.max((st.stale + st.invalid).min(u32::MAX as u64) as u32);
         let up = Up::<N> {
             epoch: session_id,
             seq: k,
@@ -417,7 +415,7 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
             dh_ex: out.dh_ex,
             credited_aj: ledger.credited_aj(),
             debited_aj: ledger.debited_aj(),
-            rejected: rejected_total,
+            rejected: (st.stale + st.invalid).min(u32::MAX as u64) as u32,
             ignored: st.ignored.min(u32::MAX as u64) as u32,
         };
         let n = up.encode(&mut buf).expect("the loop's own state is finite");

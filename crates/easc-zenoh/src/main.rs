@@ -14,6 +14,8 @@ struct Cli {
     command: Cmd,
 }
 
+// parsed once per process: the size difference of the variants does not matter
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 enum Cmd {
     /// Serve one node: `sequence` or `loop`.

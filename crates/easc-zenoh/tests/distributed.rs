@@ -61,9 +61,9 @@ fn s(v: &[&str]) -> Vec<String> {
 }
 
 /// The paper's three scenarios, run by `launch` as two processes, against `simulate` in one.
-/// The budget ledger must agree exactly; the energy figures agree exactly when every setpoint
-/// reached its loop tick, and within 20 mJ per delayed tick otherwise (measured effect of a
-/// one-tick communication delay: see docs/distributed.md).
+/// The budget ledger must agree exactly; the figures agree exactly when every setpoint reached
+/// its loop tick, and within the effect of a one-tick shift per delayed tick otherwise (twice
+/// the largest power times the period for energies; see docs/distributed.md).
 #[test]
 fn paper_scenarios_split_across_two_processes_match_one_process() {
     for which in [
@@ -98,17 +98,37 @@ fn paper_scenarios_split_across_two_processes_match_one_process() {
         assert_eq!(csv.lines().count(), trace.len() + 1);
         assert!(csv
             .starts_with("t,sp,x,x_model,v,F,dH_budget,dH_ex,E_tank,E_kin,E_pot,rate,in_window\n"));
-        let tol = if delayed == 0 {
-            1e-12
-        } else {
-            0.02 * delayed as f64
-        };
+        // A delayed tick shifts the plan by one tick against the robot: an energy figure moves
+        // by about the power of one tick (|F·v|·T), a position by |v|·T, a time by T. The
+        // bound allows twice that per delayed tick; with no delay the runs must be identical.
+        let t = cfg.period;
+        let p_max = trace
+            .iter()
+            .map(|r| (r.f[0] * r.v[0]).abs())
+            .fold(0.0, f64::max);
+        let v_max = trace.iter().map(|r| r.v[0].abs()).fold(0.0, f64::max);
+        let window = trace.iter().filter(|r| r.in_window).count() as f64;
+        let n = delayed as f64;
         for (name, v) in reference.fields() {
+            let tol = if delayed == 0 {
+                1e-12
+            } else if name.ends_with("_J") {
+                2.0 * n * p_max * t
+            } else if name.ends_with("_m") {
+                2.0 * n * v_max * t
+            } else if name.ends_with("_s") {
+                2.0 * n * t
+            } else if name == "fraction_negative_window" {
+                2.0 * n / window
+            } else {
+                0.0 // ticks
+            };
             let got = summary["figures"][name].as_f64();
             match (v, got) {
                 (Some(a), Some(b)) => assert!(
-                    (a - b).abs() <= tol * a.abs().max(1.0),
-                    "{}: {name}: one process {a}, two processes {b} ({delayed} delayed ticks)",
+                    (a - b).abs() <= tol + 1e-12 * a.abs(),
+                    "{}: {name}: one process {a}, two processes {b}, tolerance {tol} \
+                     ({delayed} delayed ticks)",
                     cfg.name
                 ),
                 (a, b) => assert_eq!(a.is_some(), b.is_some(), "{}: {name}", cfg.name),
