@@ -7,7 +7,6 @@ use std::ffi::OsString;
 use std::path::PathBuf;
 
 pub mod cmd;
-pub mod output;
 
 /// What a CLI invocation did.
 #[derive(Debug, Default)]

@@ -1,9 +1,10 @@
 //! `easc run` and `easc paper`.
 
 use super::scenario;
-use crate::{output, Outcome};
+use crate::Outcome;
 use clap::Args;
 use easc_core::{with_scenario, AnyScenario, Summary, System};
+use easc_report as output;
 use std::path::{Path, PathBuf};
 
 /// `easc run`.

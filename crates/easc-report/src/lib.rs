@@ -3,6 +3,7 @@
 //! CSV columns (SI units): `t` [s], `sp` [m], `x` [m], `x_model` [m], `v` [m/s], `F` [N],
 //! `dH_budget` [J], `dH_ex` [J], `E_tank` [J], `E_kin` [J], `E_pot` [J], `rate` [-],
 //! `in_window` [0/1]. With more than one DOF the vector columns are `sp_0, sp_1, …`.
+#![warn(missing_docs)]
 
 use easc_core::{ScenarioConfig, Summary, TickRecord};
 use serde_json::{json, Map, Value};
@@ -130,4 +131,47 @@ pub fn write_run<const N: usize>(
     write_csv(&dir.join("timeseries.csv"), trace)?;
     let js = serde_json::to_string_pretty(&summary_json(cfg, summary)).map_err(io::Error::other)?;
     fs::write(dir.join("summary.json"), js + "\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use easc_core::{simulate, PaperScenario};
+
+    #[test]
+    fn header_per_dof() {
+        assert_eq!(header::<1>().len(), COLUMNS.len());
+        let h = header::<2>();
+        assert_eq!(h.len(), COLUMNS.len() + 5);
+        assert_eq!(&h[1..3], ["sp_0", "sp_1"]);
+    }
+
+    #[test]
+    fn csv_round_trips_every_value_exactly() {
+        let cfg = ScenarioConfig::paper(PaperScenario::Adapted);
+        let (trace, summary) = simulate(&cfg).unwrap();
+        let dir = std::env::temp_dir().join(format!("easc-report-{}", std::process::id()));
+        write_run(&dir, &cfg, &trace, &summary).unwrap();
+        let text = fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+        let rows: Vec<Vec<f64>> = text
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(rows.len(), trace.len());
+        for (r, t) in rows.iter().zip(&trace) {
+            assert_eq!(r[0], t.t);
+            assert_eq!(r[2], t.x[0]);
+            assert_eq!(r[8], t.e_tank);
+            assert_eq!(r[12], f64::from(u8::from(t.in_window)));
+        }
+        let js: Value =
+            serde_json::from_str(&fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(
+            js["figures"]["e_tank_final_J"].as_f64(),
+            Some(summary.e_tank_final)
+        );
+        assert_eq!(js["scenario"], "adapted");
+        let _ = fs::remove_dir_all(dir);
+    }
 }
