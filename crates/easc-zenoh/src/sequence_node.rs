@@ -133,6 +133,7 @@ struct Link<'a, const N: usize> {
     lost: u64,
     quiet: bool,
     spin: bool,
+    counting: bool,
 }
 
 impl<const N: usize> Link<'_, N> {
@@ -162,8 +163,17 @@ impl<const N: usize> Link<'_, N> {
             }
             self.reports += 1;
             match self.last_loop {
-                Some((ep, seq)) if ep == self.up.epoch && self.up.seq > seq + 1 => {
-                    self.lost += self.up.seq - seq - 1
+                Some((ep, seq))
+                    if self.counting && ep == self.up.epoch && self.up.seq > seq + 1 =>
+                {
+                    self.lost += self.up.seq - seq - 1;
+                    if !self.quiet {
+                        eprintln!(
+                            "easc sequence: state reports {}..{} of loop session {ep} missing",
+                            seq + 1,
+                            self.up.seq - 1
+                        );
+                    }
                 }
                 _ => {}
             }
@@ -225,6 +235,7 @@ pub fn run_sequence<const N: usize>(
         lost: 0,
         quiet: opt.quiet,
         spin: opt.spin,
+        counting: false,
     };
     let mut trace = vec![TickRecord::<N>::default(); total as usize];
     let mut round_trips = Vec::with_capacity(total as usize);
@@ -232,12 +243,31 @@ pub fn run_sequence<const N: usize>(
     let mut loop_ledger;
     let mut loop_rejected;
 
-    // the first report: where the robot is and what the tank holds
-    let first = *link.next(opt.start_timeout)?.ok_or(NetError::Timeout {
+    // the first report: where the robot is and what the tank holds. While the subscription
+    // is still being set up along the route (the first ~30 ms after the link opens), Zenoh may
+    // deliver reports and then miss a few; the plan starts 200 ms after the first report and
+    // after 20 consecutive ones, and lost reports are counted from then on.
+    let start_timeout = NetError::Timeout {
         what: "state report from the loop",
         waited_ms: opt.start_timeout.as_millis() as u64,
         timeout_ms: opt.start_timeout.as_millis() as u64,
-    })?;
+    };
+    let mut first = *link.next(opt.start_timeout)?.ok_or(start_timeout)?;
+    let settled_at = Instant::now() + Duration::from_millis(200);
+    let give_up = Instant::now() + Duration::from_secs(2);
+    let mut in_a_row = 0;
+    while (in_a_row < 20 || Instant::now() < settled_at) && Instant::now() < give_up {
+        let Some(up) = link.next(opt.silence_timeout)? else {
+            break;
+        };
+        in_a_row = if up.epoch == first.epoch && up.seq == first.seq + 1 {
+            in_a_row + 1
+        } else {
+            0
+        };
+        first = *up;
+    }
+    link.counting = true;
     let mut fb = SequenceFeedback {
         position: Position(first.position),
         force: Force(first.force),

@@ -485,3 +485,52 @@ fn sequence_restart_resumes_without_stale_budget() {
     let _ = tap.close().wait();
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Two seconds of 10 kHz streaming (the 60 s run is `bench/net_stream.sh`): every setpoint and
+/// every state report arrives, and the ledger matches exactly.
+#[test]
+fn ten_khz_stream_loses_nothing() {
+    let out = tmp("stream");
+    let (port, _) = easc_zenoh::cli::free_ports().unwrap();
+    let ep = format!("tcp/127.0.0.1:{port}");
+    let scenario = s(&["--paper", "ideal", "--period", "1e-4", "--duration", "2"]);
+    let (lr, sr) = (out.join("loop.json"), out.join("sequence.json"));
+    let mut lp = serve(
+        "loop",
+        &[
+            scenario.clone(),
+            s(&[
+                "--listen",
+                &ep,
+                "--exit-on-end",
+                "--max-seconds",
+                "60",
+                "--grace-ms",
+                "20",
+            ]),
+            s(&["--watchdog-ms", "500", "--report", lr.to_str().unwrap()]),
+        ]
+        .concat(),
+    );
+    let mut sp = serve(
+        "sequence",
+        &[
+            scenario,
+            s(&["--connect", &ep, "--listen", "tcp/127.0.0.1:0"]),
+            s(&["--report", sr.to_str().unwrap()]),
+        ]
+        .concat(),
+    );
+    assert!(wait(&mut sp, 120), "sequence failed");
+    assert!(wait(&mut lp, 30), "loop failed");
+    let (l, q) = (json(&lr), json(&sr));
+    let sent = q["ticks"].as_u64().unwrap() + 1; // + the end-of-plan message
+    assert_eq!(sent, 20_002);
+    assert_eq!(l["accepted"].as_u64().unwrap(), sent, "{l}");
+    assert_eq!(l["skipped_sequence_numbers"], 0);
+    assert_eq!(l["ignored_already_credited"], 0);
+    assert_eq!(q["lost_reports"], 0, "{q}");
+    assert_eq!(q["rejected_reports"], 0);
+    assert_eq!(q["credited_equals_sent"], true);
+    let _ = std::fs::remove_dir_all(&out);
+}
