@@ -40,7 +40,7 @@ use crate::error::WireError;
 pub const WIRE_VERSION: u8 = 1;
 /// Largest number of degrees of freedom a message can carry.
 pub const MAX_DOF: usize = 8;
-/// Header size [bytes].
+/// Header size (bytes).
 pub const HEADER_LEN: usize = 32;
 /// Kind byte of a [`Down`] message.
 pub const KIND_DOWN: u8 = 1;
@@ -49,15 +49,15 @@ pub const KIND_UP: u8 = 2;
 const MAGIC: [u8; 2] = *b"ES";
 const CRC_LEN: usize = 4;
 
-/// Length of a [`Down`] message for `n` degrees of freedom [bytes].
+/// Length of a [`Down`] message for `n` degrees of freedom (bytes).
 pub const fn down_len(n: usize) -> usize {
     HEADER_LEN + 8 * n + 8 + 32 + CRC_LEN
 }
-/// Length of an [`Up`] message for `n` degrees of freedom [bytes].
+/// Length of an [`Up`] message for `n` degrees of freedom (bytes).
 pub const fn up_len(n: usize) -> usize {
     HEADER_LEN + 16 + 24 * n + 32 + 32 + 8 + CRC_LEN
 }
-/// The largest valid message [bytes].
+/// The largest valid message (bytes).
 pub const MAX_MESSAGE_LEN: usize = up_len(MAX_DOF);
 
 /// Down flag: the plan is over; the loop may stop following this epoch.
@@ -109,13 +109,13 @@ pub struct Down<const N: usize> {
     pub end: bool,
     /// Budget window open.
     pub in_window: bool,
-    /// Position setpoint [m].
+    /// Position setpoint (m).
     pub setpoint: [f64; N],
-    /// Budget quantum of this tick [J].
+    /// Budget quantum of this tick (J).
     pub dh_budget: f64,
-    /// Σ positive quanta sent in this epoch through this message [aJ].
+    /// Σ positive quanta sent in this epoch through this message (aJ).
     pub credit_total_aj: i128,
-    /// Σ |negative quanta| sent in this epoch through this message [aJ].
+    /// Σ |negative quanta| sent in this epoch through this message (aJ).
     pub debit_total_aj: i128,
 }
 
@@ -153,23 +153,23 @@ pub struct Up<const N: usize> {
     pub down_epoch: u64,
     /// Highest down sequence number accepted in `down_epoch`.
     pub applied_seq: Option<u64>,
-    /// `Fb_rbt`: robot position [m].
+    /// `Fb_rbt`: robot position (m).
     pub position: [f64; N],
-    /// Robot velocity [m/s].
+    /// Robot velocity (m/s).
     pub velocity: [f64; N],
-    /// `Fb_LC`: steering force [N].
+    /// `Fb_LC`: steering force (N).
     pub force: [f64; N],
-    /// `E_kin` [J].
+    /// `E_kin` (J).
     pub e_kin: f64,
-    /// `E_pot` [J].
+    /// `E_pot` (J).
     pub e_pot: f64,
-    /// `E_tank` [J].
+    /// `E_tank` (J).
     pub e_tank: f64,
-    /// `ΔH_ex` of this tick [J].
+    /// `ΔH_ex` of this tick (J).
     pub dh_ex: f64,
-    /// Positive budget credited from `down_epoch` [aJ].
+    /// Positive budget credited from `down_epoch` (aJ).
     pub credited_aj: i128,
-    /// Negative budget (magnitude) debited from `down_epoch` [aJ].
+    /// Negative budget (magnitude) debited from `down_epoch` (aJ).
     pub debited_aj: i128,
     /// Down messages rejected so far (decode, range, stale session).
     pub rejected: u32,
@@ -406,7 +406,7 @@ fn header_for<const N: usize>(bytes: &[u8], kind: u8) -> Result<Header, WireErro
 }
 
 impl<const N: usize> Down<N> {
-    /// Encoded length [bytes].
+    /// Encoded length (bytes).
     pub const LEN: usize = down_len(N);
 
     /// Encode into `buf`; returns the number of bytes written. Non-finite values are refused
@@ -514,7 +514,7 @@ impl<const N: usize> Down<N> {
 }
 
 impl<const N: usize> Up<N> {
-    /// Encoded length [bytes].
+    /// Encoded length (bytes).
     pub const LEN: usize = up_len(N);
 
     /// Encode into `buf`; returns the number of bytes written.

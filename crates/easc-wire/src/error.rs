@@ -20,7 +20,7 @@ pub enum WireError {
     /// More bytes than any message of this version can have.
     #[error("oversized message: at most {max} bytes, got {got}")]
     Oversized {
-        /// Largest valid message [bytes].
+        /// Largest valid message (bytes).
         max: usize,
         /// Bytes received.
         got: usize,
@@ -30,9 +30,9 @@ pub enum WireError {
     LengthMismatch {
         /// Which message.
         what: &'static str,
-        /// Expected length [bytes].
+        /// Expected length (bytes).
         expected: usize,
-        /// Received length [bytes].
+        /// Received length (bytes).
         got: usize,
     },
     /// The first two bytes are not the easc magic `ES`.
@@ -114,7 +114,7 @@ pub enum WireError {
     NegativeTotal {
         /// Field name.
         field: &'static str,
-        /// The value [aJ].
+        /// The value (aJ).
         value: i128,
     },
     /// The encoder's output buffer is too small.
@@ -178,9 +178,9 @@ pub enum LedgerReject {
     TotalBackwards {
         /// `credit` or `debit`.
         stream: &'static str,
-        /// Total carried [aJ].
+        /// Total carried (aJ).
         got: i128,
-        /// Already credited [aJ].
+        /// Already credited (aJ).
         credited: i128,
     },
     /// A total grew by more than `max_budget` per sequence number since the last accepted.
@@ -188,11 +188,11 @@ pub enum LedgerReject {
     TotalJump {
         /// `credit` or `debit`.
         stream: &'static str,
-        /// Growth [aJ].
+        /// Growth (aJ).
         delta: i128,
         /// Sequence numbers covered.
         steps: u64,
-        /// Allowed growth [aJ].
+        /// Allowed growth (aJ).
         max: i128,
     },
 }
@@ -218,9 +218,9 @@ pub enum LedgerViolation {
     MoreThanSent {
         /// `credit` or `debit`.
         stream: &'static str,
-        /// Reported by the loop [aJ].
+        /// Reported by the loop (aJ).
         credited: i128,
-        /// Sent so far [aJ].
+        /// Sent so far (aJ).
         sent: i128,
     },
     /// The loop's totals differ from what was sent up to the sequence number it reports.
@@ -230,9 +230,9 @@ pub enum LedgerViolation {
         stream: &'static str,
         /// Sequence number reported.
         seq: u64,
-        /// Reported [aJ].
+        /// Reported (aJ).
         credited: i128,
-        /// Sent through `seq` [aJ].
+        /// Sent through `seq` (aJ).
         sent: i128,
     },
     /// The loop reports a sequence number this sender never sent.

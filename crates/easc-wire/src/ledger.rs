@@ -42,9 +42,9 @@ use crate::error::{LedgerReject, LedgerViolation};
 pub struct Stamp {
     /// Sequence number of the message.
     pub seq: u64,
-    /// Σ positive quanta through this message [aJ].
+    /// Σ positive quanta through this message (aJ).
     pub credit_total_aj: i128,
-    /// Σ |negative quanta| through this message [aJ].
+    /// Σ |negative quanta| through this message (aJ).
     pub debit_total_aj: i128,
 }
 
@@ -81,20 +81,20 @@ impl BudgetSender {
     pub fn sent_messages(&self) -> u64 {
         self.next_seq
     }
-    /// Σ positive quanta sent [aJ].
+    /// Σ positive quanta sent (aJ).
     pub fn credit_total_aj(&self) -> i128 {
         self.sent.snapshot().credited_aj
     }
-    /// Σ |negative quanta| sent [aJ].
+    /// Σ |negative quanta| sent (aJ).
     pub fn debit_total_aj(&self) -> i128 {
         self.sent.snapshot().debited_aj
     }
-    /// Net budget sent [aJ].
+    /// Net budget sent (aJ).
     pub fn net_aj(&self) -> i128 {
         self.credit_total_aj() - self.debit_total_aj()
     }
 
-    /// Account one quantum [J] and number its message. A non-finite quantum is refused and
+    /// Account one quantum (J) and number its message. A non-finite quantum is refused and
     /// changes nothing. Allocates nothing.
     pub fn stamp(&mut self, dh_budget: f64) -> easc_core::Result<Stamp> {
         if dh_budget >= 0.0 {
@@ -187,9 +187,9 @@ impl BudgetSender {
 /// What an accepted message adds to the tank.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Credit {
-    /// Positive budget to credit [aJ] (≥ 0).
+    /// Positive budget to credit (aJ) (≥ 0).
     pub credit_aj: i128,
-    /// Negative budget to debit, magnitude [aJ] (≥ 0).
+    /// Negative budget to debit, magnitude (aJ) (≥ 0).
     pub debit_aj: i128,
     /// The message opened a new session.
     pub new_epoch: bool,
@@ -198,7 +198,7 @@ pub struct Credit {
 }
 
 impl Credit {
-    /// Net energy for the tank [aJ].
+    /// Net energy for the tank (aJ).
     pub fn net_aj(&self) -> i128 {
         self.credit_aj - self.debit_aj
     }
@@ -219,9 +219,9 @@ pub struct LedgerStats {
     pub epochs: u64,
     /// Sequence numbers skipped over (lost or overtaken).
     pub skipped: u64,
-    /// Positive budget credited over all sessions [aJ].
+    /// Positive budget credited over all sessions (aJ).
     pub lifetime_credit_aj: i128,
-    /// Negative budget debited over all sessions [aJ].
+    /// Negative budget debited over all sessions (aJ).
     pub lifetime_debit_aj: i128,
 }
 
@@ -258,11 +258,11 @@ impl BudgetLedger {
     pub fn highest(&self) -> Option<u64> {
         self.highest
     }
-    /// Positive budget credited in the followed epoch [aJ].
+    /// Positive budget credited in the followed epoch (aJ).
     pub fn credited_aj(&self) -> i128 {
         self.credited_aj
     }
-    /// Negative budget debited in the followed epoch [aJ].
+    /// Negative budget debited in the followed epoch (aJ).
     pub fn debited_aj(&self) -> i128 {
         self.debited_aj
     }
@@ -371,7 +371,7 @@ impl BudgetLedger {
 pub trait Creditable {
     /// Credit `joules` (rounded to attojoules by the tank).
     fn credit_joules(&mut self, joules: f64) -> easc_core::Result<()>;
-    /// Σ credited so far [aJ], exact.
+    /// Σ credited so far (aJ), exact.
     fn credited_attojoules(&self) -> i128;
 }
 

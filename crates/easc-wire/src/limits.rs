@@ -7,11 +7,11 @@ use crate::error::WireError;
 /// these bounds reject finite values a plan or robot of this model can never produce.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
-    /// Largest |setpoint| and |position| [m].
+    /// Largest |setpoint| and |position| (m).
     pub max_position: f64,
-    /// Largest |ΔH_budget| of one quantum [J].
+    /// Largest |ΔH_budget| of one quantum (J).
     pub max_budget: f64,
-    /// Largest |force| reported [N].
+    /// Largest |force| reported (N).
     pub max_force: f64,
 }
 

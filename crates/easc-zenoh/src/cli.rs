@@ -23,10 +23,10 @@ pub struct ScenarioArgs {
     /// A paper scenario instead of a model file.
     #[arg(long, value_parser = ["ideal", "friction", "adapted"])]
     pub paper: Option<String>,
-    /// Override the loop period [s].
+    /// Override the loop period (s).
     #[arg(long)]
     pub period: Option<f64>,
-    /// Override the simulated duration [s].
+    /// Override the simulated duration (s).
     #[arg(long)]
     pub duration: Option<f64>,
 }
@@ -59,13 +59,13 @@ pub struct NetArgs {
     /// Authenticate but do not enable the access-control rules (diagnosis only).
     #[arg(long)]
     pub no_acl: bool,
-    /// Largest budget quantum accepted [J] (default: the model's limit, or 1 J).
+    /// Largest budget quantum accepted (J) (default: the model's limit, or 1 J).
     #[arg(long)]
     pub max_budget: Option<f64>,
-    /// Largest force accepted [N] (default: the model's limit, or 10 kN).
+    /// Largest force accepted (N) (default: the model's limit, or 10 kN).
     #[arg(long)]
     pub max_force: Option<f64>,
-    /// Largest |setpoint| / |position| accepted [m] (default 1 km).
+    /// Largest |setpoint| / |position| accepted (m) (default 1 km).
     #[arg(long)]
     pub max_position: Option<f64>,
     /// Zenoh's low-latency transport (every peer, monitors included, must use it too).
@@ -100,7 +100,7 @@ pub struct SequenceArgs {
     /// Send one setpoint per this many microseconds at most (benchmarks).
     #[arg(long)]
     pub pace_us: Option<u64>,
-    /// Give up when the loop is silent this long [ms].
+    /// Give up when the loop is silent this long (ms).
     #[arg(long, default_value_t = 5000)]
     pub silence_timeout_ms: u64,
 }
@@ -114,10 +114,10 @@ pub struct LoopArgs {
     #[command(flatten)]
     #[allow(missing_docs)]
     pub net: NetArgs,
-    /// Watchdog: hold position when no setpoint was accepted for this long [ms].
+    /// Watchdog: hold position when no setpoint was accepted for this long (ms).
     #[arg(long, default_value_t = 50.0)]
     pub watchdog_ms: f64,
-    /// How long a tick waits for its setpoint if it is not there at the deadline [ms]
+    /// How long a tick waits for its setpoint if it is not there at the deadline (ms)
     /// (default: half a period; 0: never wait).
     #[arg(long)]
     pub grace_ms: Option<f64>,
@@ -174,10 +174,10 @@ pub struct LaunchArgs {
     /// Executable offering `serve sequence|loop` (default: this program).
     #[arg(long)]
     pub exe: Option<PathBuf>,
-    /// Watchdog of the loop node [ms].
+    /// Watchdog of the loop node (ms).
     #[arg(long, default_value_t = 200.0)]
     pub watchdog_ms: f64,
-    /// How long a loop tick waits for its setpoint [ms]. The default lets the simulated robot
+    /// How long a loop tick waits for its setpoint (ms). The default lets the simulated robot
     /// wait for the sequence node as a one-process run does; a tick whose setpoint takes longer
     /// holds the previous one (a one-tick communication delay, counted in `loop.json`).
     #[arg(long, default_value_t = 20.0)]

@@ -39,9 +39,9 @@ pub enum NetError {
     Timeout {
         /// What was awaited.
         what: &'static str,
-        /// How long [ms].
+        /// How long (ms).
         waited_ms: u64,
-        /// The timeout [ms].
+        /// The timeout (ms).
         timeout_ms: u64,
     },
     /// The loop reported a ledger that violates the invariant (never expected).

@@ -112,7 +112,7 @@ pub struct LoopReport {
     pub watchdog_ticks: u64,
     /// Ticks that woke more than one period late.
     pub late_ticks: u64,
-    /// Largest wake-up lateness [s].
+    /// Largest wake-up lateness (s).
     pub max_lateness: f64,
     /// Ticks whose setpoint did not arrive within the grace time (held the previous one).
     pub grace_expired: u64,
@@ -126,15 +126,15 @@ pub struct LoopReport {
     pub epoch: u64,
     /// Highest sequence number accepted in it.
     pub highest: Option<u64>,
-    /// Positive budget credited from it [aJ].
+    /// Positive budget credited from it (aJ).
     pub credited_aj: i128,
-    /// Negative budget debited from it [aJ].
+    /// Negative budget debited from it (aJ).
     pub debited_aj: i128,
     /// The tank's ledger.
     pub tank: TankSnapshot,
-    /// Tank level at the end [J].
+    /// Tank level at the end (J).
     pub e_tank: f64,
-    /// Robot position at the end [m].
+    /// Robot position at the end (m).
     pub position: Vec<f64>,
     /// The followed session ended its plan.
     pub ended: bool,

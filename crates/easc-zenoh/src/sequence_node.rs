@@ -81,11 +81,11 @@ pub struct SequenceReport<const N: usize> {
     pub trace: Vec<TickRecord<N>>,
     /// Figures of merit computed from `trace`.
     pub summary: Summary,
-    /// Σ positive quanta sent [aJ].
+    /// Σ positive quanta sent (aJ).
     pub sent_credit_aj: i128,
-    /// Σ |negative quanta| sent [aJ].
+    /// Σ |negative quanta| sent (aJ).
     pub sent_debit_aj: i128,
-    /// What the loop reported last for this session: (highest seq, credited, debited) [aJ].
+    /// What the loop reported last for this session: (highest seq, credited, debited) (aJ).
     pub loop_ledger: (Option<u64>, i128, i128),
     /// Loop reports received.
     pub reports: u64,
@@ -95,7 +95,7 @@ pub struct SequenceReport<const N: usize> {
     pub rejected_reports: u64,
     /// Gaps in the loop's report numbering (lost up messages).
     pub lost_reports: u64,
-    /// Round trips setpoint → loop → acknowledging report [s], one per tick.
+    /// Round trips setpoint → loop → acknowledging report (s), one per tick.
     pub round_trips: Vec<f64>,
     /// Rejections the loop reported (its counter at the end).
     pub loop_rejected: u32,
