@@ -2,7 +2,9 @@
 # 10 kHz streaming over Zenoh on loopback for 60 s with zero lost messages.
 #
 # The paper's ideal scenario with a 100 us loop period for 60 s (600,001 ticks): `serve loop`
-# on the clock at 10 kHz, `serve sequence` answering every state report with the next setpoint.
+# on the clock at 10 kHz (it never waits for a setpoint: --grace-ms 0), `serve sequence
+# --pipelined` answering every state report at once with the next setpoint (it does not wait
+# for the acknowledgement of the previous one, so both directions stream at 10 kHz).
 # Lost messages are counted from the sequence numbers on both sides (setpoints skipped by the
 # loop's ledger, state reports missing at the sequence node); the budget ledger must match
 # exactly. Exit status 1 if anything was lost.
@@ -18,11 +20,12 @@ BIN=$TARGET/release/easc-zenoh
 OUT=$(mktemp -d)
 PORT=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
 "$BIN" serve loop --paper ideal --period "$PERIOD" --duration "$SECS" --listen "tcp/127.0.0.1:$PORT" \
-  --grace-ms 20 --watchdog-ms 500 --exit-on-end --max-seconds $((SECS * 3 + 30)) --quiet \
+  --grace-ms 0 --watchdog-ms 500 --exit-on-end --max-seconds $((SECS * 3 + 30)) --quiet \
   --report "$OUT/loop.json" &
 LOOP=$!
 "$BIN" serve sequence --paper ideal --period "$PERIOD" --duration "$SECS" \
-  --connect "tcp/127.0.0.1:$PORT" --listen "tcp/127.0.0.1:0" --quiet --report "$OUT/sequence.json"
+  --pipelined --connect "tcp/127.0.0.1:$PORT" --listen "tcp/127.0.0.1:0" --quiet \
+  --report "$OUT/sequence.json"
 wait $LOOP
 python3 - "$OUT" <<'PY'
 import json, sys, os

@@ -100,6 +100,10 @@ pub struct SequenceArgs {
     /// Send one setpoint per this many microseconds at most (benchmarks).
     #[arg(long)]
     pub pace_us: Option<u64>,
+    /// Streaming: answer every state report at once instead of waiting for the one that
+    /// acknowledges the last setpoint.
+    #[arg(long)]
+    pub pipelined: bool,
     /// Give up when the loop is silent this long (ms).
     #[arg(long, default_value_t = 5000)]
     pub silence_timeout_ms: u64,
@@ -329,6 +333,7 @@ fn serve_sequence_impl(args: &SequenceArgs) -> Result<()> {
     opt.limits = limits(&args.net, &l);
     opt.epoch = args.epoch;
     opt.pace = args.pace_us.map(Duration::from_micros);
+    opt.pipelined = args.pipelined;
     opt.silence_timeout = Duration::from_millis(args.silence_timeout_ms);
     opt.quiet = args.net.quiet;
     opt.spin = args.net.spin;

@@ -258,6 +258,7 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
     let mut last_accept_tick: u64 = 0;
     let watchdog_s = opt.watchdog.as_secs_f64();
     let mut accepted_before: u64 = 0;
+    set_timer_slack();
     let start = Instant::now();
     let mut anchor = start;
     let mut anchor_tick: u64 = 0;
@@ -378,7 +379,16 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
         let x = plant.position();
         let v = plant.velocity();
         let mut f = Force::<N>::ZERO;
-        if following {
+        let finishing = rep.ended && opt.exit_on_end;
+        if finishing {
+            // the plan is over and this node stops: report the final state without another
+            // control tick (a one-process run ends with the plant step of the last tick)
+            out = LoopOutput {
+                force: *lc.held_force(),
+                e_tank: lc.tank().level(),
+                ..LoopOutput::default()
+            };
+        } else if following {
             lc.tick_into(&setpoint, 0.0, &x, &mut out)?;
             f = out.force;
             if let Some(env) = &environment {
@@ -445,6 +455,17 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
     std::thread::sleep(Duration::from_millis(20));
     let _ = session.close().wait();
     Ok(rep)
+}
+
+/// Ask Linux for 1 ns timer slack on this thread (the default 50 µs would make every sleep of
+/// a 10 kHz loop overshoot by up to half a period). Best effort: ignored where unsupported.
+fn set_timer_slack() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: prctl(PR_SET_TIMERSLACK) takes plain integers and changes only this thread's
+    // timer slack.
+    unsafe {
+        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0);
+    }
 }
 
 #[allow(clippy::too_many_arguments)]

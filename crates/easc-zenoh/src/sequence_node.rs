@@ -46,6 +46,10 @@ pub struct SequenceOptions {
     /// Send at most one setpoint per this interval (latency benchmarks; `None`: as soon as the
     /// acknowledgement arrives).
     pub pace: Option<Duration>,
+    /// Streaming: tick on every state report without waiting for the one that acknowledges
+    /// the last setpoint (the loop never waits; the communication delay is then whatever the
+    /// round trip takes, in ticks).
+    pub pipelined: bool,
     /// Stop after this many ticks (`None`: the scenario's duration).
     pub max_ticks: Option<u64>,
     /// Busy-poll for reports instead of sleeping in the channel.
@@ -66,6 +70,7 @@ impl SequenceOptions {
             start_timeout: Duration::from_secs(20),
             pace: None,
             max_ticks: None,
+            pipelined: false,
             spin: false,
             quiet: false,
         }
@@ -336,6 +341,10 @@ pub fn run_sequence<const N: usize>(
                 if up.applied_seq >= Some(d.seq) {
                     break *up;
                 }
+            }
+            if opt.pipelined && !end {
+                // streaming: every report is the next tick's feedback, acknowledged or not
+                break *up;
             }
             late_reports += 1;
         };

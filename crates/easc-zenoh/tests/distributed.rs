@@ -486,8 +486,9 @@ fn sequence_restart_resumes_without_stale_budget() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
-/// Two seconds of 10 kHz streaming (the 60 s run is `bench/net_stream.sh`): every setpoint and
-/// every state report arrives, and the ledger matches exactly.
+/// Two seconds of 10 kHz streaming, as `bench/net_stream.sh` runs it for 60 s (loop on the
+/// clock, never waiting; sequence answering every report at once): every setpoint and every
+/// state report arrives, and the ledger matches exactly.
 #[test]
 fn ten_khz_stream_loses_nothing() {
     let out = tmp("stream");
@@ -516,7 +517,13 @@ fn ten_khz_stream_loses_nothing() {
         "sequence",
         &[
             scenario,
-            s(&["--connect", &ep, "--listen", "tcp/127.0.0.1:0"]),
+            s(&[
+                "--pipelined",
+                "--connect",
+                &ep,
+                "--listen",
+                "tcp/127.0.0.1:0",
+            ]),
             s(&["--report", sr.to_str().unwrap()]),
         ]
         .concat(),
