@@ -177,6 +177,7 @@ pub struct System<const N: usize> {
     seq: SequenceOutput<N>,
     burst: Vec<SequenceOutput<N>>,
     divider: u32,
+    slot: usize,
     out: LoopOutput<N>,
     period: f64,
     ticks: u64,
@@ -230,6 +231,7 @@ impl<const N: usize> System<N> {
             seq: SequenceOutput::default(),
             burst: vec![SequenceOutput::default(); divider as usize],
             divider,
+            slot: 0,
             out: LoopOutput::default(),
             period,
             ticks: 0,
@@ -256,13 +258,20 @@ impl<const N: usize> System<N> {
     #[inline]
     pub fn step(&mut self, rec: &mut TickRecord<N>) -> Result<()> {
         let x = self.plant.position();
-        let slot = (self.ticks % u64::from(self.divider)) as usize;
-        if slot == 0 {
-            for out in self.burst.iter_mut() {
-                self.easc.tick_into(&self.feedback, out);
+        if self.divider == 1 {
+            self.easc.tick_into(&self.feedback, &mut self.seq);
+        } else {
+            if self.slot == 0 {
+                for out in self.burst.iter_mut() {
+                    self.easc.tick_into(&self.feedback, out);
+                }
+            }
+            self.seq = self.burst[self.slot];
+            self.slot += 1;
+            if self.slot == self.burst.len() {
+                self.slot = 0;
             }
         }
-        self.seq = self.burst[slot];
         self.lc
             .tick_into(&self.seq.setpoint, self.seq.dh_budget, &x, &mut self.out)?;
         let mut f = self.out.force;
