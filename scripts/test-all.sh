@@ -30,6 +30,6 @@ step "Python package from the same build"
 python3 -m pip install -q --disable-pip-version-check --no-build-isolation . 2>&1 | grep -v "Running pip as the 'root' user" || true
 
 step "Python tests"
-python3 -m pytest -q python/tests
+python3 -m pytest -q python/tests crates/easc-zenoh/tests
 
 step "done"

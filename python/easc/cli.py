@@ -9,6 +9,7 @@ returns the Rust exit code unchanged.
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import sys
 from typing import Optional, Sequence
@@ -35,6 +36,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         # binary (Python's own handler would only run after the Rust call returns).
         signal.signal(signal.SIGINT, signal.SIG_DFL)
     args = list(sys.argv[1:] if argv is None else argv)
+    if "EASC_EXE" not in os.environ:
+        # `easc launch` starts `<this command> serve ...` processes; this process is Python.
+        exe = shutil.which("easc")
+        if exe:
+            os.environ["EASC_EXE"] = exe
     sys.stdout.flush()
     sys.stderr.flush()
     try:

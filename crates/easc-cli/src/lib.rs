@@ -58,6 +58,10 @@ enum Command {
     Log(easc_runtime::cli::LogArgs),
     /// Feed a recording's feedback through a fresh energy observer; checks E_tank bit for bit.
     Replay(easc_runtime::cli::ReplayArgs),
+    /// Serve one layer over Zenoh as its own process: `serve sequence`, `serve loop`.
+    Serve(easc_zenoh::cli::ServeArgs),
+    /// Start the sequence and loop processes over Zenoh, run, stop both, write the outputs.
+    Launch(easc_zenoh::cli::LaunchArgs),
 }
 
 /// Parse arguments (the first is the program name) and run the command.
@@ -83,5 +87,16 @@ where
         Command::Schema(a) => Outcome::fail(easc_model::cli::schema(&a)),
         Command::Log(a) => Outcome::fail(easc_runtime::cli::log(&a)),
         Command::Replay(a) => Outcome::fail(easc_runtime::cli::replay(&a)),
+        Command::Serve(a) => Outcome::fail(easc_zenoh::cli::serve(&a)),
+        Command::Launch(mut a) => {
+            // Under the Python front end this process is the interpreter; it names the
+            // `easc` command that offers `serve` in EASC_EXE.
+            if a.exe.is_none() {
+                a.exe = std::env::var_os("EASC_EXE").map(Into::into);
+            }
+            let code = easc_zenoh::cli::launch(&a);
+            let runs = if code == 0 { vec![a.out.clone()] } else { Vec::new() };
+            Outcome { code, runs }
+        }
     }
 }

@@ -104,6 +104,14 @@ impl EnergyTank {
         self.update(budget, 0.0)
     }
 
+    /// Credit an exact number of attojoules (a distributed runtime forwarding an integer ledger
+    /// credits what was sent, to the attojoule, with no float round trip).
+    #[inline]
+    pub fn credit_attojoules(&mut self, aj: i128) -> f64 {
+        self.credited += aj;
+        self.level()
+    }
+
     /// Debit an exchanged quantum only.
     #[inline]
     pub fn debit(&mut self, exchanged: f64) -> Result<f64> {
@@ -237,6 +245,15 @@ mod tests {
             "{}",
             t.level()
         );
+    }
+
+    #[test]
+    fn attojoule_credit_is_exact() {
+        let mut t = EnergyTank::new(0.0).unwrap();
+        t.credit_attojoules(123_456_789_012_345_678_901);
+        t.credit_attojoules(-1);
+        assert_eq!(t.snapshot().credited_aj, 123_456_789_012_345_678_900);
+        assert_eq!(t.level_attojoules(), 123_456_789_012_345_678_900);
     }
 
     #[test]
