@@ -95,7 +95,11 @@ where
                 a.exe = std::env::var_os("EASC_EXE").map(Into::into);
             }
             let code = easc_zenoh::cli::launch(&a);
-            let runs = if code == 0 { vec![a.out.clone()] } else { Vec::new() };
+            let runs = if code == 0 {
+                vec![a.out.clone()]
+            } else {
+                Vec::new()
+            };
             Outcome { code, runs }
         }
     }
