@@ -71,7 +71,9 @@ pub struct NetArgs {
     /// Zenoh's low-latency transport (every peer, monitors included, must use it too).
     #[arg(long)]
     pub low_latency: bool,
-    /// Busy-poll for messages instead of sleeping (lower latency; keeps one core busy).
+    /// Busy-poll for messages instead of sleeping: the sequence node while it awaits each
+    /// acknowledgement, the clock-triggered loop node while it waits for a late setpoint (a
+    /// loop node with `--on-message` ticks in Zenoh's callback and never polls).
     #[arg(long)]
     pub spin: bool,
     /// No progress or rejection messages on stderr.
@@ -305,6 +307,20 @@ fn net_options(net: &NetArgs, l: &Loaded) -> Result<NetOptions> {
     Ok(o)
 }
 
+/// Zenoh's receive runtime with one worker thread instead of two, unless `ZENOH_RUNTIME` is set:
+/// a node has one link, and with two workers every message made Tokio wake the idle one to
+/// steal work (several futex wake-ups per message; the median round trip of
+/// `bench/net_latency.sh` went from about 220 µs to 75–145 µs under the same load). Called
+/// before the first Zenoh session of the process exists, which reads the variable.
+fn one_receive_thread() {
+    if std::env::var_os(ZENOH_RUNTIME).is_none() {
+        // the serve commands call this first, before any Zenoh thread is started
+        std::env::set_var(ZENOH_RUNTIME, "(rx: (worker_threads: 1))");
+    }
+}
+
+const ZENOH_RUNTIME: &str = "ZENOH_RUNTIME";
+
 fn report_error(e: &NetError) -> i32 {
     eprintln!("easc: error [{}]: {e}", e.kind());
     1
@@ -327,6 +343,7 @@ pub fn serve_sequence(args: &SequenceArgs) -> i32 {
 }
 
 fn serve_sequence_impl(args: &SequenceArgs) -> Result<()> {
+    one_receive_thread();
     let l = load(&args.scenario)?;
     let mut opt = SequenceOptions::new(keys(&args.net, &l)?);
     opt.net = net_options(&args.net, &l)?;
@@ -377,6 +394,7 @@ pub fn serve_loop(args: &LoopArgs) -> i32 {
 }
 
 fn serve_loop_impl(args: &LoopArgs) -> Result<()> {
+    one_receive_thread();
     let l = load(&args.scenario)?;
     let mut opt = LoopOptions::new(keys(&args.net, &l)?);
     opt.net = net_options(&args.net, &l)?;

@@ -28,12 +28,12 @@ use crate::error::{NetError, Result};
 use crate::net::{self, Keys, NetOptions, Role};
 use easc_core::control::{LoopController, LoopOutput};
 use easc_core::energy::{EnergyTank, TankSnapshot};
-use easc_core::plant::{Environment, MassDamper};
+use easc_core::plant::{Environment, MassDamper, WallContact};
 use easc_core::{Force, Position, ScenarioConfig};
 use easc_wire::{credit_exact, BudgetLedger, Down, LedgerStats, Limits, Up, MAX_MESSAGE_LEN};
 use serde_json::{json, Value};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
@@ -44,7 +44,9 @@ pub enum Trigger {
     /// Its own period on an absolute schedule (a robot).
     #[default]
     Clock,
-    /// Each new setpoint (latency benchmarks: no waiting for the next period).
+    /// Each down message, inside Zenoh's subscriber callback (latency benchmarks: no waiting
+    /// for the next period, no hand-off to another thread); an idle tick when none arrived for
+    /// the watchdog time.
     Message,
 }
 
@@ -69,7 +71,8 @@ pub struct LoopOptions {
     pub grace: Duration,
     /// Session id of this node (default: UNIX time in ns).
     pub session_id: Option<u64>,
-    /// Busy-poll for messages instead of sleeping in the channel (lower latency, one busy core).
+    /// Clock trigger: busy-poll for a late setpoint during the grace time instead of sleeping
+    /// in the channel. (The message trigger ticks inside Zenoh's subscriber callback.)
     pub spin: bool,
     /// Set from outside to stop the node.
     pub stop: Option<Arc<AtomicBool>>,
@@ -200,33 +203,25 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
         expected: "finite limits > 0",
     })?;
     let period = cfg.period;
-    let mut plant = MassDamper::new("plant", cfg.plant, period)?;
+    let plant = MassDamper::new("plant", cfg.plant, period)?;
     let tank = EnergyTank::new(cfg.tank_initial)?;
-    let mut lc = LoopController::new(
+    let lc = LoopController::new(
         cfg.controller,
         period,
         cfg.controller_mass,
         plant.position(),
         tank,
     )?;
-    let environment = cfg.plant_environment;
     let session = net::open(Role::Loop, &opt.keys, &opt.net)?;
-    let subscriber = session
-        .declare_subscriber(opt.keys.down.as_str())
-        .with(zenoh::handlers::FifoChannel::new(4096))
-        .wait()
-        .map_err(|e| NetError::zenoh("declare subscriber", e))?;
     let publisher = session
-        .declare_publisher(opt.keys.up.as_str())
+        .declare_publisher(opt.keys.up.clone())
         .congestion_control(CongestionControl::Block)
         .priority(Priority::RealTime)
         .express(true)
         .wait()
         .map_err(|e| NetError::zenoh("declare publisher", e))?;
-
     let session_id = opt.session_id.unwrap_or_else(net::unix_nanos);
-    let mut ledger = BudgetLedger::new(opt.limits.max_budget_aj());
-    let mut rep = LoopReport {
+    let rep = LoopReport {
         session_id,
         ticks: 0,
         active_ticks: 0,
@@ -248,172 +243,169 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
         ended: false,
         up_sent: 0,
     };
-    let mut down = Down::<N>::default();
-    let mut out = LoopOutput::<N>::default();
-    let mut buf = [0u8; MAX_MESSAGE_LEN];
-    let mut setpoint = plant.position();
-    let mut following = false;
-    let mut tripped = false;
-    let mut accepted: u64 = 0;
-    let mut last_accept_tick: u64 = 0;
-    let watchdog_s = opt.watchdog.as_secs_f64();
-    let mut accepted_before: u64 = 0;
+    let node = Node {
+        opt: opt.clone(),
+        period,
+        environment: cfg.plant_environment,
+        ledger: BudgetLedger::new(opt.limits.max_budget_aj()),
+        setpoint: plant.position(),
+        plant,
+        lc,
+        publisher,
+        rep,
+        down: Down::default(),
+        out: LoopOutput::default(),
+        buf: [0u8; MAX_MESSAGE_LEN],
+        following: false,
+        tripped: false,
+        accepted: 0,
+        k: 0,
+        last_message: Instant::now(),
+        done: false,
+        error: None,
+    };
     set_timer_slack();
-    let start = Instant::now();
-    let mut anchor = start;
-    let mut anchor_tick: u64 = 0;
-    let grace = opt.grace;
-    let t_period = Duration::from_secs_f64(period);
-    let mut k: u64 = 0;
-    loop {
-        // 0. wait for the tick
-        let mut timed_out = false;
-        match opt.trigger {
-            Trigger::Clock => {
-                let deadline = anchor + t_period.mul_f64((k - anchor_tick) as f64);
-                if let Some(d) = deadline.checked_duration_since(Instant::now()) {
-                    std::thread::sleep(d);
+    let rep = match opt.trigger {
+        Trigger::Clock => run_clock(&session, node),
+        Trigger::Message => run_on_message(&session, node),
+    };
+    // let the last state reach the subscribers before the session closes
+    std::thread::sleep(Duration::from_millis(20));
+    let _ = session.close().wait();
+    rep
+}
+
+/// The state of a running loop node: what one tick reads and writes.
+struct Node<const N: usize> {
+    opt: LoopOptions,
+    period: f64,
+    plant: MassDamper<N>,
+    lc: LoopController<N>,
+    environment: Option<WallContact<N>>,
+    publisher: zenoh::pubsub::Publisher<'static>,
+    ledger: BudgetLedger,
+    rep: LoopReport,
+    down: Down<N>,
+    out: LoopOutput<N>,
+    buf: [u8; MAX_MESSAGE_LEN],
+    setpoint: Position<N>,
+    following: bool,
+    tripped: bool,
+    /// Messages accepted so far.
+    accepted: u64,
+    /// Next tick.
+    k: u64,
+    /// When the last down message arrived (message trigger: the watchdog's clock).
+    last_message: Instant,
+    /// No more ticks (plan ended with `exit_on_end`, or an error).
+    done: bool,
+    /// The error that stopped a tick run in the subscriber callback.
+    error: Option<NetError>,
+}
+
+impl<const N: usize> Node<N> {
+    /// Step 1 for one message: decode, range check, ledger, exact credit.
+    fn accept(&mut self, bytes: &[u8]) {
+        let opt = &self.opt;
+        let down = &mut self.down;
+        let rep = &mut self.rep;
+        let ledger = &mut self.ledger;
+        if let Err(e) = down.decode_into(bytes) {
+            rep.decode_rejected += 1;
+            ledger.count_invalid();
+            log_reject(opt.quiet, rep.decode_rejected, e.kind(), &e);
+            return;
+        }
+        if let Err(e) = opt.limits.check_down(down) {
+            rep.range_rejected += 1;
+            ledger.count_invalid();
+            log_reject(opt.quiet, rep.range_rejected, e.kind(), &e);
+            return;
+        }
+        match ledger.offer_down(down) {
+            Ok(c) => {
+                // integer attojoules; cannot fail for a finite, range-checked quantum
+                if let Err(e) = credit_exact(&mut self.lc, c.net_aj()) {
+                    log_reject(opt.quiet, 1, "tank", &e);
+                    return;
                 }
-                let now = Instant::now();
-                let late = now.saturating_duration_since(deadline).as_secs_f64();
-                rep.max_lateness = rep.max_lateness.max(late);
-                if late > period {
-                    // a deadline miss: counted, and the schedule restarts from now instead of
-                    // running the missed ticks back to back (the simulated robot's time is the
-                    // tick count, so nothing is skipped)
-                    rep.late_ticks += 1;
-                    anchor = now;
-                    anchor_tick = k;
+                self.setpoint = Position(down.setpoint);
+                self.following = true;
+                self.tripped = false;
+                self.accepted += 1;
+                if down.end {
+                    rep.ended = true;
                 }
-                // the setpoint of this tick is normally here already; give it `grace`
-                if following && !tripped && accepted == accepted_before && !grace.is_zero() {
-                    let until = Instant::now() + grace;
-                    while accepted == accepted_before {
-                        match crate::recv_until(&subscriber, until, opt.spin) {
-                            Ok(Some(s)) => {
-                                let bytes = s.payload().to_bytes();
-                                accept(
-                                    &bytes,
-                                    opt,
-                                    &mut down,
-                                    &mut ledger,
-                                    &mut lc,
-                                    &mut rep,
-                                    &mut setpoint,
-                                    &mut following,
-                                    &mut tripped,
-                                    &mut accepted,
-                                );
-                            }
-                            Ok(None) => {
-                                rep.grace_expired += 1;
-                                break;
-                            }
-                            Err(e) => return Err(NetError::zenoh("receive", e)),
-                        }
-                    }
+                if c.new_epoch && !opt.quiet {
+                    eprintln!("easc loop: following sequence session {}", down.epoch);
                 }
             }
-            Trigger::Message => {
-                // block until a message (or the watchdog timeout); it is drained below
-                match crate::recv_until(&subscriber, Instant::now() + opt.watchdog, opt.spin) {
-                    Ok(Some(s)) => {
-                        let bytes = s.payload().to_bytes();
-                        accept(
-                            &bytes,
-                            opt,
-                            &mut down,
-                            &mut ledger,
-                            &mut lc,
-                            &mut rep,
-                            &mut setpoint,
-                            &mut following,
-                            &mut tripped,
-                            &mut accepted,
-                        );
-                    }
-                    Ok(None) => timed_out = true,
-                    Err(e) => return Err(NetError::zenoh("receive", e)),
+            Err(e) => {
+                let st = ledger.stats();
+                if e.kind() != "already_credited" {
+                    log_reject(opt.quiet, st.stale + st.invalid, e.kind(), &e);
                 }
             }
         }
-        // 1. drain what arrived
-        while let Ok(Some(s)) = subscriber.try_recv() {
-            let bytes = s.payload().to_bytes();
-            accept(
-                &bytes,
-                opt,
-                &mut down,
-                &mut ledger,
-                &mut lc,
-                &mut rep,
-                &mut setpoint,
-                &mut following,
-                &mut tripped,
-                &mut accepted,
-            );
-        }
-        if accepted != accepted_before {
-            last_accept_tick = k;
-            accepted_before = accepted;
-        }
-        // 2. watchdog
-        // measured in ticks of this node, so a stall of the node itself (during which no
-        // setpoint could have been asked for) does not trip it
-        let silent = match opt.trigger {
-            Trigger::Clock => (k - last_accept_tick) as f64 * period > watchdog_s,
-            Trigger::Message => timed_out,
-        };
-        if following && !tripped && silent {
-            tripped = true;
+    }
+
+    /// Steps 2 and 3 of tick `k`: watchdog (`silent`: no setpoint for the watchdog time),
+    /// control, state report, plant step.
+    fn tick(&mut self, silent: bool) -> Result<()> {
+        let finishing = self.finished();
+        let plant = &mut self.plant;
+        let lc = &mut self.lc;
+        let rep = &mut self.rep;
+        if self.following && !self.tripped && silent {
+            self.tripped = true;
             rep.watchdog_trips += 1;
-            setpoint = plant.position();
-            if !opt.quiet {
+            self.setpoint = plant.position();
+            if !self.opt.quiet {
                 eprintln!(
                     "easc loop: watchdog: no setpoint for {:?}, holding position {:?}",
-                    opt.watchdog, setpoint.0
+                    self.opt.watchdog, self.setpoint.0
                 );
             }
         }
-        // 3. control, report, integrate
         let x = plant.position();
         let v = plant.velocity();
         let mut f = Force::<N>::ZERO;
-        let finishing = rep.ended && opt.exit_on_end;
         if finishing {
             // the plan is over and this node stops: report the final state without another
             // control tick (a one-process run ends with the plant step of the last tick)
-            out = LoopOutput {
+            self.out = LoopOutput {
                 force: *lc.held_force(),
                 e_tank: lc.tank().level(),
                 ..LoopOutput::default()
             };
-        } else if following {
-            lc.tick_into(&setpoint, 0.0, &x, &mut out)?;
-            f = out.force;
-            if let Some(env) = &environment {
+        } else if self.following {
+            lc.tick_into(&self.setpoint, 0.0, &x, &mut self.out)?;
+            f = self.out.force;
+            if let Some(env) = &self.environment {
                 let fe = env.force(&x.0, &v.0);
                 for (fi, e) in f.0.iter_mut().zip(fe) {
                     *fi += e;
                 }
             }
             rep.active_ticks += 1;
-            if tripped {
+            if self.tripped {
                 rep.watchdog_ticks += 1;
             }
         } else {
-            out = LoopOutput {
+            self.out = LoopOutput {
                 e_tank: lc.tank().level(),
                 ..LoopOutput::default()
             };
         }
+        let ledger = &self.ledger;
         let st = ledger.stats();
+        let out = &self.out;
         let up = Up::<N> {
-            epoch: session_id,
-            seq: k,
-            tick: k,
-            watchdog: tripped,
-            idle: !following,
+            epoch: rep.session_id,
+            seq: self.k,
+            tick: self.k,
+            watchdog: self.tripped,
+            idle: !self.following,
             down_epoch: ledger.epoch(),
             applied_seq: ledger.highest(),
             position: x.0,
@@ -428,33 +420,186 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
             rejected: (st.stale + st.invalid).min(u32::MAX as u64) as u32,
             ignored: st.ignored.min(u32::MAX as u64) as u32,
         };
-        let n = up.encode(&mut buf).expect("the loop's own state is finite");
-        publisher
-            .put(&buf[..n])
+        let n = up
+            .encode(&mut self.buf)
+            .expect("the loop's own state is finite");
+        self.publisher
+            .put(&self.buf[..n])
             .wait()
             .map_err(|e| NetError::zenoh("publish state", e))?;
         rep.up_sent += 1;
         plant.step_unchecked(&f);
-        k += 1;
-        rep.ticks = k;
-        let stop = opt.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed));
-        let timeout = opt.max_duration.is_some_and(|d| start.elapsed() >= d);
-        if stop || timeout || (rep.ended && opt.exit_on_end) {
+        self.k += 1;
+        rep.ticks = self.k;
+        Ok(())
+    }
+
+    /// The followed session ended its plan and the node stops on it.
+    fn finished(&self) -> bool {
+        self.rep.ended && self.opt.exit_on_end
+    }
+
+    /// Asked to stop from outside, or out of time.
+    fn stopped(&self, start: Instant) -> bool {
+        let stop = self
+            .opt
+            .stop
+            .as_ref()
+            .is_some_and(|s| s.load(Ordering::Relaxed));
+        stop || self.opt.max_duration.is_some_and(|d| start.elapsed() >= d)
+    }
+
+    /// The report at the end of the run.
+    fn report(&self) -> LoopReport {
+        let mut rep = self.rep.clone();
+        rep.ledger = *self.ledger.stats();
+        rep.epoch = self.ledger.epoch();
+        rep.highest = self.ledger.highest();
+        rep.credited_aj = self.ledger.credited_aj();
+        rep.debited_aj = self.ledger.debited_aj();
+        rep.tank = self.lc.tank().snapshot();
+        rep.e_tank = self.lc.tank().level();
+        rep.position = self.plant.position().0.to_vec();
+        rep
+    }
+}
+
+/// Clock trigger: ticks on an absolute schedule at the period, setpoints from a FIFO channel.
+fn run_clock<const N: usize>(session: &zenoh::Session, mut node: Node<N>) -> Result<LoopReport> {
+    let opt = node.opt.clone();
+    let subscriber = session
+        .declare_subscriber(opt.keys.down.as_str())
+        .with(zenoh::handlers::FifoChannel::new(4096))
+        .wait()
+        .map_err(|e| NetError::zenoh("declare subscriber", e))?;
+    let period = node.period;
+    let watchdog_s = opt.watchdog.as_secs_f64();
+    let mut last_accept_tick: u64 = 0;
+    let mut accepted_before: u64 = 0;
+    let start = Instant::now();
+    let mut anchor = start;
+    let mut anchor_tick: u64 = 0;
+    let grace = opt.grace;
+    let t_period = Duration::from_secs_f64(period);
+    loop {
+        let k = node.k;
+        // 0. wait for the tick
+        let deadline = anchor + t_period.mul_f64((k - anchor_tick) as f64);
+        if let Some(d) = deadline.checked_duration_since(Instant::now()) {
+            std::thread::sleep(d);
+        }
+        let now = Instant::now();
+        let late = now.saturating_duration_since(deadline).as_secs_f64();
+        node.rep.max_lateness = node.rep.max_lateness.max(late);
+        if late > period {
+            // a deadline miss: counted, and the schedule restarts from now instead of
+            // running the missed ticks back to back (the simulated robot's time is the
+            // tick count, so nothing is skipped)
+            node.rep.late_ticks += 1;
+            anchor = now;
+            anchor_tick = k;
+        }
+        // the setpoint of this tick is normally here already; give it `grace`
+        if node.following && !node.tripped && node.accepted == accepted_before && !grace.is_zero() {
+            let until = Instant::now() + grace;
+            while node.accepted == accepted_before {
+                match crate::recv_until(&subscriber, until, opt.spin) {
+                    Ok(Some(s)) => node.accept(&s.payload().to_bytes()),
+                    Ok(None) => {
+                        node.rep.grace_expired += 1;
+                        break;
+                    }
+                    Err(e) => return Err(NetError::zenoh("receive", e)),
+                }
+            }
+        }
+        // 1. drain what arrived
+        while let Ok(Some(s)) = subscriber.try_recv() {
+            node.accept(&s.payload().to_bytes());
+        }
+        if node.accepted != accepted_before {
+            last_accept_tick = k;
+            accepted_before = node.accepted;
+        }
+        // 2., 3. watchdog, measured in ticks of this node, so a stall of the node itself
+        // (during which no setpoint could have been asked for) does not trip it; control
+        let silent = (k - last_accept_tick) as f64 * period > watchdog_s;
+        node.tick(silent)?;
+        if node.stopped(start) || node.finished() {
             break;
         }
     }
-    rep.ledger = *ledger.stats();
-    rep.epoch = ledger.epoch();
-    rep.highest = ledger.highest();
-    rep.credited_aj = ledger.credited_aj();
-    rep.debited_aj = ledger.debited_aj();
-    rep.tank = lc.tank().snapshot();
-    rep.e_tank = lc.tank().level();
-    rep.position = plant.position().0.to_vec();
-    // let the last state reach the subscribers before the session closes
-    std::thread::sleep(Duration::from_millis(20));
-    let _ = session.close().wait();
-    Ok(rep)
+    Ok(node.report())
+}
+
+/// Message trigger: the tick runs inside Zenoh's subscriber callback, on the thread that read
+/// the setpoint from the socket, with no hand-off to another thread. This thread only runs the
+/// watchdog (an idle tick with `silent` set when no message arrived for the watchdog time) and
+/// waits for the end. The node is behind a mutex that only this thread contends for, once per
+/// watchdog interval.
+fn run_on_message<const N: usize>(session: &zenoh::Session, node: Node<N>) -> Result<LoopReport> {
+    let opt = node.opt.clone();
+    let node = Arc::new(Mutex::new(node));
+    let (wake, woken) = std::sync::mpsc::sync_channel::<()>(1);
+    let in_callback = node.clone();
+    let subscriber = session
+        .declare_subscriber(opt.keys.down.as_str())
+        .callback(move |s: zenoh::sample::Sample| {
+            let Ok(mut n) = in_callback.lock() else {
+                return; // a tick panicked: nothing more runs
+            };
+            if n.done {
+                return;
+            }
+            n.last_message = Instant::now();
+            n.accept(&s.payload().to_bytes());
+            if let Err(e) = n.tick(false) {
+                n.error = Some(e);
+                n.done = true;
+            }
+            if n.finished() {
+                n.done = true;
+            }
+            if n.done {
+                let _ = wake.try_send(());
+            }
+        })
+        .wait()
+        .map_err(|e| NetError::zenoh("declare subscriber", e))?;
+    let poisoned = || NetError::zenoh("setpoint callback", "a tick panicked");
+    let start = Instant::now();
+    loop {
+        let until = {
+            let mut n = node.lock().map_err(|_| poisoned())?;
+            if n.done || n.stopped(start) {
+                break;
+            }
+            let due = n.last_message + opt.watchdog;
+            let now = Instant::now();
+            if now >= due {
+                // no message for the watchdog time: an idle tick (watchdog trip when following)
+                n.last_message = now;
+                n.tick(true)?;
+                continue;
+            }
+            // wake for the watchdog, the time limit, and to look at the stop flag
+            let mut until = due.min(now + Duration::from_millis(50));
+            if let Some(d) = opt.max_duration {
+                until = until.min(start + d);
+            }
+            until
+        };
+        let _ = woken.recv_timeout(until.saturating_duration_since(Instant::now()));
+    }
+    subscriber
+        .undeclare()
+        .wait()
+        .map_err(|e| NetError::zenoh("undeclare subscriber", e))?;
+    let mut n = node.lock().map_err(|_| poisoned())?;
+    match n.error.take() {
+        Some(e) => Err(e),
+        None => Ok(n.report()),
+    }
 }
 
 /// Ask Linux for 1 ns timer slack on this thread (the default 50 µs would make every sleep of
@@ -465,58 +610,5 @@ fn set_timer_slack() {
     // timer slack.
     unsafe {
         libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0);
-    }
-}
-
-#[allow(clippy::too_many_arguments)]
-#[inline]
-fn accept<const N: usize>(
-    bytes: &[u8],
-    opt: &LoopOptions,
-    down: &mut Down<N>,
-    ledger: &mut BudgetLedger,
-    lc: &mut LoopController<N>,
-    rep: &mut LoopReport,
-    setpoint: &mut Position<N>,
-    following: &mut bool,
-    tripped: &mut bool,
-    accepted: &mut u64,
-) {
-    if let Err(e) = down.decode_into(bytes) {
-        rep.decode_rejected += 1;
-        ledger.count_invalid();
-        log_reject(opt.quiet, rep.decode_rejected, e.kind(), &e);
-        return;
-    }
-    if let Err(e) = opt.limits.check_down(down) {
-        rep.range_rejected += 1;
-        ledger.count_invalid();
-        log_reject(opt.quiet, rep.range_rejected, e.kind(), &e);
-        return;
-    }
-    match ledger.offer_down(down) {
-        Ok(c) => {
-            // integer attojoules; cannot fail for a finite, range-checked quantum
-            if let Err(e) = credit_exact(lc, c.net_aj()) {
-                log_reject(opt.quiet, 1, "tank", &e);
-                return;
-            }
-            *setpoint = Position(down.setpoint);
-            *following = true;
-            *tripped = false;
-            *accepted += 1;
-            if down.end {
-                rep.ended = true;
-            }
-            if c.new_epoch && !opt.quiet {
-                eprintln!("easc loop: following sequence session {}", down.epoch);
-            }
-        }
-        Err(e) => {
-            let st = ledger.stats();
-            if e.kind() != "already_credited" {
-                log_reject(opt.quiet, st.stale + st.invalid, e.kind(), &e);
-            }
-        }
     }
 }

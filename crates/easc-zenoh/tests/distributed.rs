@@ -541,3 +541,84 @@ fn ten_khz_stream_loses_nothing() {
     assert_eq!(q["credited_equals_sent"], true);
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The loop ticking inside Zenoh's subscriber callback (`--on-message`, what
+/// `bench/net_latency.sh` measures): the ideal scenario split across two processes is identical
+/// to the one-process run (every setpoint makes its own tick, so none is delayed) and the tank
+/// ends bit for bit where it does in one process; when the sequence falls silent the watchdog
+/// trips once and nothing more is credited.
+#[test]
+fn message_triggered_loop_matches_one_process_and_keeps_its_watchdog() {
+    let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
+    let out = tmp("on-message");
+    let run = |exit_on_end: bool, duration: Option<&str>, watchdog_ms: &str, name: &str| {
+        let (port, _) = easc_zenoh::cli::free_ports().unwrap();
+        let ep = format!("tcp/127.0.0.1:{port}");
+        let (lr, so) = (out.join(format!("{name}-loop.json")), out.join(name));
+        let mut la = s(&[
+            "--paper",
+            "ideal",
+            "--on-message",
+            "--listen",
+            &ep,
+            "--watchdog-ms",
+            watchdog_ms,
+            "--report",
+            lr.to_str().unwrap(),
+        ]);
+        la.extend(if exit_on_end {
+            s(&["--exit-on-end", "--max-seconds", "60"])
+        } else {
+            s(&["--max-seconds", "3"])
+        });
+        let mut sa = s(&[
+            "--paper",
+            "ideal",
+            "--connect",
+            &ep,
+            "--listen",
+            "tcp/127.0.0.1:0",
+        ]);
+        sa.extend(s(&["--out", so.to_str().unwrap()]));
+        if let Some(d) = duration {
+            la.extend(s(&["--duration", d]));
+            sa.extend(s(&["--duration", d]));
+        }
+        let mut lp = serve("loop", &la);
+        let mut sp = serve("sequence", &sa);
+        assert!(wait(&mut sp, 60), "{name}: sequence failed");
+        assert!(wait(&mut lp, 30), "{name}: loop failed");
+        (json(&lr), json(&so.join("summary.json")))
+    };
+    // the whole plan, loop exiting on its end (a watchdog long enough for a loaded machine:
+    // an idle report before the plan may still arrive as a late report, harmless)
+    let (lp, summary) = run(true, None, "500", "full");
+    let d = &summary["distributed"];
+    assert_eq!(d["credited_equals_sent"], true, "{d}");
+    assert_eq!(aj(&lp["credited_aj"]), aj(&d["sent_credit_aj"]));
+    assert_eq!(lp["watchdog_trips"], 0, "{lp}");
+    let (_, reference) = simulate(&cfg).unwrap();
+    for (name, v) in reference.fields() {
+        let got = summary["figures"][name].as_f64();
+        match (v, got) {
+            (Some(a), Some(b)) => assert!(
+                (a - b).abs() <= 1e-12 * (1.0 + a.abs()),
+                "{name}: one process {a}, loop in the callback {b}"
+            ),
+            (a, b) => assert_eq!(a.is_some(), b.is_some(), "{name}"),
+        }
+    }
+    let mut sys = System::new(&cfg).unwrap();
+    sys.run().unwrap();
+    let tank = sys.loop_controller().tank().snapshot();
+    assert_eq!(aj(&lp["tank"]["credited_aj"]), tank.credited_aj);
+    assert_eq!(aj(&lp["tank"]["debited_aj"]), tank.debited_aj);
+    // a short plan and a loop that stays up: silence after the plan trips the watchdog once
+    let (lp, summary) = run(false, Some("0.3"), "50", "silent");
+    let d = &summary["distributed"];
+    assert_eq!(lp["watchdog_trips"], 1, "{lp}");
+    assert!(lp["watchdog_ticks"].as_u64().unwrap() >= 1, "{lp}");
+    assert_eq!(aj(&lp["credited_aj"]), aj(&d["sent_credit_aj"]));
+    assert_eq!(aj(&lp["tank"]["credited_aj"]), aj(&d["sent_credit_aj"]));
+    let _ = std::fs::remove_dir_all(&out);
+}
