@@ -32,6 +32,30 @@ pub enum Quantity {
 }
 
 impl Quantity {
+    /// Every quantity.
+    pub const ALL: [Quantity; 5] = [
+        Quantity::Force,
+        Quantity::Position,
+        Quantity::Velocity,
+        Quantity::Momentum,
+        Quantity::Energy,
+    ];
+
+    /// The quantity named `s` (as in model files: `force`, `position`, …).
+    pub fn parse(s: &str) -> Option<Quantity> {
+        Quantity::ALL.into_iter().find(|q| q.name() == s)
+    }
+
+    /// The feedback that pairs with this *steering* quantity (eq. 1: force → position, eq. 2:
+    /// velocity → momentum); `None` for a quantity that is not a steering signal.
+    pub const fn feedback_of(self) -> Option<Quantity> {
+        match self {
+            Quantity::Force => Some(Quantity::Position),
+            Quantity::Velocity => Some(Quantity::Momentum),
+            _ => None,
+        }
+    }
+
     /// The SI unit symbol of this quantity.
     pub const fn unit(self) -> &'static str {
         match self {
@@ -218,6 +242,12 @@ mod tests {
             assert_eq!(q.conjugate().unwrap().conjugate(), Some(q));
         }
         assert_eq!(Quantity::Energy.conjugate(), None);
+        assert_eq!(Quantity::Position.feedback_of(), None);
+        assert_eq!(Quantity::Velocity.feedback_of(), Some(Quantity::Momentum));
+        for q in Quantity::ALL {
+            assert_eq!(Quantity::parse(q.name()), Some(q));
+        }
+        assert_eq!(Quantity::parse("torque"), None);
         assert_eq!(
             <ForcePosition as Causality<3>>::STEERING.conjugate(),
             Some(<ForcePosition as Causality<3>>::FEEDBACK)

@@ -414,7 +414,7 @@ fn pair_checks(m: &ModelAst, r: &Resolved, d: &mut Diagnostics) {
         for pr in spec.pairs {
             let st = &ports[r.port_index(i, pr.steering).expect("pair port")];
             let fb = &ports[r.port_index(i, pr.feedback).expect("pair port")];
-            if st.quantity.conjugate() != Some(fb.quantity) {
+            if st.quantity.feedback_of() != Some(fb.quantity) {
                 d.error_help(
                     Code::NotConjugate,
                     span_of(pr.feedback).min(span_of(pr.steering)),

@@ -3,63 +3,9 @@
 
 use crate::units::Dim;
 
-/// Physical quantity carried by a port.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Quantity {
-    /// Force [N] (steering, force/position causality).
-    Force,
-    /// Position [m] (feedback, force/position causality).
-    Position,
-    /// Velocity [m/s] (steering, velocity/momentum causality).
-    Velocity,
-    /// Momentum [kg·m/s] (feedback, velocity/momentum causality).
-    Momentum,
-    /// Energy [J] (budgets, tank levels, energy state).
-    Energy,
-}
-
-impl Quantity {
-    /// Every quantity.
-    pub const ALL: [Quantity; 5] = [
-        Quantity::Force,
-        Quantity::Position,
-        Quantity::Velocity,
-        Quantity::Momentum,
-        Quantity::Energy,
-    ];
-    /// Name in model files.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Quantity::Force => "force",
-            Quantity::Position => "position",
-            Quantity::Velocity => "velocity",
-            Quantity::Momentum => "momentum",
-            Quantity::Energy => "energy",
-        }
-    }
-    /// Parse a name.
-    pub fn parse(s: &str) -> Option<Quantity> {
-        Quantity::ALL.into_iter().find(|q| q.name() == s)
-    }
-    /// SI unit.
-    pub const fn unit(self) -> &'static str {
-        match self {
-            Quantity::Force => "N",
-            Quantity::Position => "m",
-            Quantity::Velocity => "m/s",
-            Quantity::Momentum => "kg*m/s",
-            Quantity::Energy => "J",
-        }
-    }
-    /// The conjugate feedback of a steering quantity (eq. 1 and 2).
-    pub const fn conjugate(self) -> Option<Quantity> {
-        match self {
-            Quantity::Force => Some(Quantity::Position),
-            Quantity::Velocity => Some(Quantity::Momentum),
-            _ => None,
-        }
-    }
-}
+/// Physical quantity carried by a port: the core's own type, so the model and the
+/// components can never disagree on names, units or conjugate pairs.
+pub use easc_core::Quantity;
 
 /// Port direction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
