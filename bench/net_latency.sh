@@ -7,12 +7,17 @@
 # the put of the setpoint to the arrival of the state report that acknowledges it).
 # Prints p50 / p99 / p99.9 / max in microseconds (target: p50 <= 60 us, p99 <= 250 us).
 #
-# With SPIN=1 both nodes busy-poll their channel instead of sleeping in it (saves two thread
-# wake-ups per round trip; costs a busy core per node).
+# The loop node ticks inside Zenoh's subscriber callback (no hand-off to another thread).
+# Settings (environment; the defaults are the configuration the latency target is stated for):
+#   LOWLATENCY=1 (default) Zenoh's low-latency transport (no QoS pipeline); 0: the default one
+#   CPULAT=0     (default) both nodes hold /dev/cpu_dma_latency at this many µs while they run
+#                (0: idle CPUs poll instead of halting; needs root); CPULAT= (empty): not held
+#   RT=50        (default) both nodes' threads under SCHED_FIFO at this priority (needs root);
+#                RT= (empty): normal scheduling
+#   SPIN=1       (default) the sequence node busy-polls while it awaits each acknowledgement
+#                (at most one round trip per setpoint: ~5 % of a core at 1 kHz); 0: it blocks
 #
-# With LOWLATENCY=1 both use Zenoh's low-latency transport (no QoS pipeline).
-#
-# Usage: [SPIN=1] [LOWLATENCY=1] bench/net_latency.sh [seconds=10]
+# Usage: [LOWLATENCY=0|1] [CPULAT=<us>|] [RT=<prio>|] [SPIN=0|1] bench/net_latency.sh [seconds=10]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SECS=${1:-10}
@@ -21,8 +26,15 @@ cargo build --release -q -p easc-zenoh
 BIN=$TARGET/release/easc-zenoh
 OUT=$(mktemp -d)
 EXTRA=()
-if [ "${SPIN:-0}" = 1 ]; then EXTRA+=(--spin); fi
-if [ "${LOWLATENCY:-0}" = 1 ]; then EXTRA+=(--low-latency); fi
+LOWLATENCY=${LOWLATENCY-1}
+CPULAT=${CPULAT-0}
+RT=${RT-50}
+SPIN=${SPIN-1}
+if [ "$SPIN" = 1 ]; then EXTRA+=(--spin); fi
+if [ "$LOWLATENCY" = 1 ]; then EXTRA+=(--low-latency); fi
+if [ -n "$CPULAT" ]; then EXTRA+=(--cpu-latency-us "$CPULAT"); fi
+if [ -n "${RT:-}" ]; then EXTRA+=(--realtime "$RT"); fi
+export LOWLATENCY CPULAT RT SPIN
 PORT=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
 "$BIN" serve loop --paper ideal --duration "$SECS" --on-message --listen "tcp/127.0.0.1:$PORT" \
   --exit-on-end --max-seconds $((SECS * 3 + 30)) --quiet --report "$OUT/loop.json" "${EXTRA[@]}" &
@@ -36,11 +48,15 @@ out = sys.argv[1]
 s = json.load(open(os.path.join(out, "sequence.json")))
 l = json.load(open(os.path.join(out, "loop.json")))
 rt = s["round_trip_us"]
-mode = ("busy-polling" if os.environ.get("SPIN") == "1" else "blocking") + (
-    ", low-latency transport" if os.environ.get("LOWLATENCY") == "1" else ", default transport")
+e = os.environ.get
+mode = ("sequence busy-polling" if e("SPIN") == "1" else "blocking") + (
+    ", low-latency transport" if e("LOWLATENCY") == "1" else ", default transport") + (
+    f", cpu latency {e('CPULAT')} us" if e("CPULAT") else ", cpu idle states free") + (
+    f", SCHED_FIFO {e('RT')}" if e("RT") else "")
+load = open("/proc/loadavg").read().split()[:3]
 print(f"net_latency ({mode}): {rt['count']} round trips at 1 kHz on loopback: "
       f"p50 {rt['p50']:.1f} us, p99 {rt['p99']:.1f} us, p99.9 {rt['p999']:.1f} us, max {rt['max']:.1f} us")
-print(f"  ledger: credited = sent: {s['credited_equals_sent']}, lost reports {s['lost_reports']}, "
+print(f"  load average {' '.join(load)}; ledger: credited = sent: {s['credited_equals_sent']}, lost reports {s['lost_reports']}, "
       f"skipped setpoints {l['skipped_sequence_numbers']}")
 PY
 rm -rf "$OUT"

@@ -76,6 +76,14 @@ pub struct NetArgs {
     /// loop node with `--on-message` ticks in Zenoh's callback and never polls).
     #[arg(long)]
     pub spin: bool,
+    /// Keep every CPU's wake-up latency at most this many µs while the node runs (Linux PM
+    /// QoS, `/dev/cpu_dma_latency`; 0: idle CPUs poll instead of halting; needs root).
+    #[arg(long)]
+    pub cpu_latency_us: Option<u32>,
+    /// Run the node's threads (Zenoh's included) under SCHED_FIFO at this priority (1..=99;
+    /// needs root).
+    #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
+    pub realtime: Option<i32>,
     /// No progress or rejection messages on stderr.
     #[arg(long)]
     pub quiet: bool,
@@ -319,6 +327,18 @@ fn one_receive_thread() {
     }
 }
 
+/// What a serve command sets up before its Zenoh session: one receive thread, and the opt-in
+/// CPU latency and real-time settings. The guard holds the CPU latency request.
+fn tune(net: &NetArgs) -> Result<Option<crate::tuning::CpuLatencyGuard>> {
+    one_receive_thread();
+    if let Some(p) = net.realtime {
+        crate::tuning::set_realtime(p)?;
+    }
+    net.cpu_latency_us
+        .map(crate::tuning::hold_cpu_latency)
+        .transpose()
+}
+
 const ZENOH_RUNTIME: &str = "ZENOH_RUNTIME";
 
 fn report_error(e: &NetError) -> i32 {
@@ -343,7 +363,7 @@ pub fn serve_sequence(args: &SequenceArgs) -> i32 {
 }
 
 fn serve_sequence_impl(args: &SequenceArgs) -> Result<()> {
-    one_receive_thread();
+    let _tuning = tune(&args.net)?;
     let l = load(&args.scenario)?;
     let mut opt = SequenceOptions::new(keys(&args.net, &l)?);
     opt.net = net_options(&args.net, &l)?;
@@ -394,7 +414,7 @@ pub fn serve_loop(args: &LoopArgs) -> i32 {
 }
 
 fn serve_loop_impl(args: &LoopArgs) -> Result<()> {
-    one_receive_thread();
+    let _tuning = tune(&args.net)?;
     let l = load(&args.scenario)?;
     let mut opt = LoopOptions::new(keys(&args.net, &l)?);
     opt.net = net_options(&args.net, &l)?;

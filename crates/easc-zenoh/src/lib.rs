@@ -5,7 +5,8 @@
 //! - [`sequence_node`]: the EaSC, driven by the loop's state reports, checking the loop's ledger
 //!   against its own on every report;
 //! - [`net`]: key expressions, endpoints, user/password authentication and access control;
-//! - [`cli`]: `serve sequence`, `serve loop`, `launch` (clap `Args` + one function each).
+//! - [`cli`]: `serve sequence`, `serve loop`, `launch` (clap `Args` + one function each);
+//! - [`tuning`]: opt-in operating-system settings for low latency (CPU idle latency, `SCHED_FIFO`).
 //!
 //! The messages are those of [`easc_wire`]. See `docs/distributed.md` for the deployment, the
 //! key expressions, a Python monitor and the measured figures.
@@ -17,6 +18,7 @@ pub mod loop_node;
 pub mod net;
 pub mod output;
 pub mod sequence_node;
+pub mod tuning;
 
 /// Receive until `deadline`: block in the channel, or (`spin`) poll it without sleeping, which
 /// saves the wake-up of a parked thread per message at the cost of a busy core.
