@@ -14,10 +14,12 @@
 #                (0: idle CPUs poll instead of halting; needs root); CPULAT= (empty): not held
 #   RT=50        (default) both nodes' threads under SCHED_FIFO at this priority (needs root);
 #                RT= (empty): normal scheduling
-#   SPIN=1       (default) the sequence node busy-polls while it awaits each acknowledgement
-#                (at most one round trip per setpoint: ~5 % of a core at 1 kHz); 0: it blocks
+#   CPU=1        (default) both nodes' threads on this one CPU (a message wakes its receiver on
+#                the CPU that sent it: no cross-CPU wake-up); CPU= (empty): any CPU
+#   SPIN=1       the sequence node busy-polls while it awaits each acknowledgement (at most one
+#                round trip per setpoint); refused with RT on a single CPU
 #
-# Usage: [LOWLATENCY=0|1] [CPULAT=<us>|] [RT=<prio>|] [SPIN=0|1] bench/net_latency.sh [seconds=10]
+# Usage: [LOWLATENCY=0|1] [CPULAT=<us>|] [RT=<prio>|] [CPU=<n>|] [SPIN=1] bench/net_latency.sh [seconds=10]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SECS=${1:-10}
@@ -29,12 +31,14 @@ EXTRA=()
 LOWLATENCY=${LOWLATENCY-1}
 CPULAT=${CPULAT-0}
 RT=${RT-50}
-SPIN=${SPIN-1}
+CPU=${CPU-1}
+SPIN=${SPIN:-0}
 if [ "$SPIN" = 1 ]; then EXTRA+=(--spin); fi
 if [ "$LOWLATENCY" = 1 ]; then EXTRA+=(--low-latency); fi
 if [ -n "$CPULAT" ]; then EXTRA+=(--cpu-latency-us "$CPULAT"); fi
-if [ -n "${RT:-}" ]; then EXTRA+=(--realtime "$RT"); fi
-export LOWLATENCY CPULAT RT SPIN
+if [ -n "$RT" ]; then EXTRA+=(--realtime "$RT"); fi
+if [ -n "$CPU" ]; then EXTRA+=(--cpu "$CPU"); fi
+export LOWLATENCY CPULAT RT CPU SPIN
 PORT=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
 "$BIN" serve loop --paper ideal --duration "$SECS" --on-message --listen "tcp/127.0.0.1:$PORT" \
   --exit-on-end --max-seconds $((SECS * 3 + 30)) --quiet --report "$OUT/loop.json" "${EXTRA[@]}" &
@@ -52,7 +56,8 @@ e = os.environ.get
 mode = ("sequence busy-polling" if e("SPIN") == "1" else "blocking") + (
     ", low-latency transport" if e("LOWLATENCY") == "1" else ", default transport") + (
     f", cpu latency {e('CPULAT')} us" if e("CPULAT") else ", cpu idle states free") + (
-    f", SCHED_FIFO {e('RT')}" if e("RT") else "")
+    f", SCHED_FIFO {e('RT')}" if e("RT") else "") + (
+    f", both on CPU {e('CPU')}" if e("CPU") else "")
 load = open("/proc/loadavg").read().split()[:3]
 print(f"net_latency ({mode}): {rt['count']} round trips at 1 kHz on loopback: "
       f"p50 {rt['p50']:.1f} us, p99 {rt['p99']:.1f} us, p99.9 {rt['p999']:.1f} us, max {rt['max']:.1f} us")

@@ -84,6 +84,11 @@ pub struct NetArgs {
     /// needs root).
     #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
     pub realtime: Option<i32>,
+    /// Run the node's threads (Zenoh's included) only on this CPU (repeatable). Both nodes on
+    /// one CPU avoid cross-CPU wake-ups; not with `--spin --realtime` on a single CPU (the
+    /// polling thread would starve the node's own receive thread).
+    #[arg(long = "cpu")]
+    pub cpus: Vec<usize>,
     /// No progress or rejection messages on stderr.
     #[arg(long)]
     pub quiet: bool,
@@ -328,9 +333,19 @@ fn one_receive_thread() {
 }
 
 /// What a serve command sets up before its Zenoh session: one receive thread, and the opt-in
-/// CPU latency and real-time settings. The guard holds the CPU latency request.
+/// CPU affinity, CPU latency and real-time settings. The guard holds the CPU latency request.
 fn tune(net: &NetArgs) -> Result<Option<crate::tuning::CpuLatencyGuard>> {
     one_receive_thread();
+    if net.spin && net.realtime.is_some() && net.cpus.len() == 1 {
+        return Err(NetError::InvalidOption {
+            name: "spin",
+            value: format!("with --realtime on the single CPU {}", net.cpus[0]),
+            expected: "--spin without --realtime, or more than one --cpu",
+        });
+    }
+    if !net.cpus.is_empty() {
+        crate::tuning::pin_to_cpus(&net.cpus)?;
+    }
     if let Some(p) = net.realtime {
         crate::tuning::set_realtime(p)?;
     }

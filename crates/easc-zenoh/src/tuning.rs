@@ -1,4 +1,5 @@
-//! Operating-system settings for low latency, each opt-in (`--cpu-latency-us`, `--realtime`):
+//! Operating-system settings for low latency, each opt-in (`--cpu-latency-us`, `--realtime`,
+//! `--cpu`):
 //! what a robot's computer is usually configured with, here set by the node for its own
 //! lifetime.
 
@@ -71,6 +72,45 @@ pub fn set_realtime(priority: i32) -> Result<()> {
     })
 }
 
+/// Restrict the calling thread, and every thread it starts afterwards (Zenoh's included, when
+/// this is called before the first session opens), to the given CPUs. With both nodes of a
+/// machine on one CPU, a message wakes its receiver on the CPU that sent it: no inter-processor
+/// interrupt, which on a virtual machine is the expensive part of a wake-up.
+pub fn pin_to_cpus(cpus: &[usize]) -> Result<()> {
+    let bad = |value: String| NetError::InvalidOption {
+        name: "cpu",
+        value,
+        expected: "CPU numbers of this machine (0-based)",
+    };
+    if cpus.is_empty() {
+        return Err(bad("(none)".into()));
+    }
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: cpu_set_t is plain data, zero is a valid (empty) set; CPU_SET is only called
+        // with indices below CPU_SETSIZE; sched_setaffinity with pid 0 reads the set and changes
+        // only the calling thread.
+        unsafe {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            for &c in cpus {
+                if c >= libc::CPU_SETSIZE as usize {
+                    return Err(bad(c.to_string()));
+                }
+                libc::CPU_SET(c, &mut set);
+            }
+            if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
+                return Err(NetError::io(
+                    format!("sched_setaffinity({cpus:?})"),
+                    std::io::Error::last_os_error(),
+                ));
+            }
+        }
+        Ok(())
+    }
+    #[cfg(not(target_os = "linux"))]
+    Err(bad(format!("{cpus:?} (Linux only)")))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -80,5 +120,14 @@ mod tests {
         for p in [0, -1, 100] {
             assert_eq!(set_realtime(p).unwrap_err().kind(), "invalid_option");
         }
+    }
+
+    #[test]
+    fn cpu_sets_that_cannot_exist_are_rejected() {
+        assert_eq!(pin_to_cpus(&[]).unwrap_err().kind(), "invalid_option");
+        assert_eq!(
+            pin_to_cpus(&[1 << 20]).unwrap_err().kind(),
+            "invalid_option"
+        );
     }
 }
