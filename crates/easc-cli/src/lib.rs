@@ -41,6 +41,7 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
+#[allow(clippy::large_enum_variant)] // parsed once per process
 enum Command {
     /// Run a scenario/model file (or all paper scenarios with --all) and write outputs.
     Run(cmd::run::RunArgs),
