@@ -44,26 +44,34 @@ proptest! {
 
     #[test]
     fn tank_ledger_is_exact(init in finite(), quanta in proptest::collection::vec((maybe_bad(), maybe_bad()), 1..200)) {
+        // Independent references: the attojoule sums computed here from the accepted quanta
+        // (each rounded once, half away from zero), and a plain f64 sum within its error bound.
+        let aj = |x: f64| (x * 1e18).round() as i128;
         let mut t = EnergyTank::new(init).unwrap();
-        let base = t.level_attojoules();
         let (mut credited, mut debited) = (0i128, 0i128);
-        let mut accepted = 0usize;
+        let (mut sum, mut n) = (init, 0usize);
         for (b, e) in quanta {
             let before = t;
             match t.update(b, e) {
-                Ok(_) => {
-                    accepted += 1;
-                    let s = t.snapshot();
-                    credited = s.credited_aj;
-                    debited = s.debited_aj;
+                Ok(level) => {
+                    prop_assert!(b.is_finite() && e.is_finite());
+                    credited += aj(b);
+                    debited += aj(e);
+                    sum += b - e;
+                    n += 1;
+                    prop_assert_eq!(level, t.level());
                 }
-                Err(_) => prop_assert_eq!(t, before, "a fault changed the tank"),
+                Err(_) => {
+                    prop_assert!(!b.is_finite() || !e.is_finite(), "a finite quantum was refused");
+                    prop_assert_eq!(t, before, "a fault changed the tank");
+                }
             }
         }
-        prop_assert_eq!(t.level_attojoules(), base + credited - debited);
-        if accepted == 0 {
-            prop_assert_eq!(t.level_attojoules(), base);
-        }
+        let s = t.snapshot();
+        prop_assert_eq!((s.credited_aj, s.debited_aj), (credited, debited));
+        prop_assert_eq!(t.level_attojoules(), aj(init) + credited - debited);
+        // |quanta| ≤ 1e3 J: the f64 reference sum is good to ~(n + 1)·2e3·2.2e-16 J.
+        prop_assert!((t.level() - sum).abs() <= (n as f64 + 1.0) * 1e-12, "{} vs {}", t.level(), sum);
     }
 
     #[test]

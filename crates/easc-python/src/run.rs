@@ -454,8 +454,9 @@ struct Stack<const N: usize> {
 
 impl<const N: usize> Stack<N> {
     fn new(cfg: &ScenarioConfig<N>) -> Result<Self, easc_core::Error> {
-        // Validate the whole scenario exactly as the simulated system does.
-        System::new(cfg)?;
+        // Validate the whole scenario exactly as the simulated system does (the EaSC built
+        // below computes the preview once).
+        System::validate(cfg)?;
         let period = cfg.period;
         let plant = MassDamper::new("plant", cfg.plant, period)?;
         let trajectory = Trajectory::new(cfg.start, &cfg.waypoints, cfg.profile)?;
