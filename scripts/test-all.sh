@@ -32,4 +32,7 @@ python3 -m pip install -q --disable-pip-version-check --no-build-isolation . 2>&
 step "Python tests"
 python3 -m pytest -q python/tests crates/easc-zenoh/tests
 
+step "Hostile suite (CLI, Python and network driven with bad inputs)"
+python3 -m pytest -q tests/hostile
+
 step "done"
