@@ -161,6 +161,32 @@ pub enum LedgerReject {
         /// The epoch of the message.
         got: u64,
     },
+    /// A message of another session while the followed one is live: a session is replaced only
+    /// after it has been silent (nothing accepted) for the takeover time.
+    #[error("session {got} refused: following session {current}, silent for {silent_ticks} ticks, takeover after {needed}")]
+    SessionBusy {
+        /// The epoch followed.
+        current: u64,
+        /// The epoch of the message.
+        got: u64,
+        /// Receiver ticks since the followed session's last accepted message.
+        silent_ticks: u64,
+        /// Ticks of silence after which another session may take over.
+        needed: u64,
+    },
+    /// A sequence number further ahead than the receiver's own clock allows: a sender numbers
+    /// one message per receiver tick (plus a short burst).
+    #[error("sequence {seq} in epoch {epoch} runs ahead of the receiver's clock: highest {highest}, at most {max} now")]
+    SeqJump {
+        /// Epoch.
+        epoch: u64,
+        /// Sequence number of the message.
+        seq: u64,
+        /// Highest sequence number accepted.
+        highest: u64,
+        /// Largest number plausible at this receiver tick.
+        max: u64,
+    },
     /// Sequence number not above the highest accepted: a duplicate or a reordered older
     /// message, whose budget is already contained in the totals credited.
     #[error("already credited: sequence {seq} <= highest accepted {highest} in epoch {epoch}")]
@@ -202,6 +228,8 @@ impl LedgerReject {
     pub const fn kind(&self) -> &'static str {
         match self {
             LedgerReject::StaleEpoch { .. } => "stale_epoch",
+            LedgerReject::SessionBusy { .. } => "session_busy",
+            LedgerReject::SeqJump { .. } => "seq_jump",
             LedgerReject::AlreadyCredited { .. } => "already_credited",
             LedgerReject::TotalBackwards { .. } => "total_backwards",
             LedgerReject::TotalJump { .. } => "total_jump",
@@ -223,8 +251,8 @@ pub enum LedgerViolation {
         /// Sent so far (aJ).
         sent: i128,
     },
-    /// The loop's totals differ from what was sent up to the sequence number it reports.
-    #[error("{stream}: loop credited {credited} aJ through sequence {seq}, sender sent {sent} aJ through it")]
+    /// The loop reports more than was sent up to the sequence number it reports.
+    #[error("{stream}: loop credited {credited} aJ through sequence {seq}, more than the {sent} aJ the sender sent through it")]
     Mismatch {
         /// `credit` or `debit`.
         stream: &'static str,

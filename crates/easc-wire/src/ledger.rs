@@ -3,39 +3,33 @@
 //! # The rule
 //!
 //! The sequence side ([`BudgetSender`]) numbers its down messages `0, 1, 2, …` within an epoch
-//! (a session id that grows with every start of the sequence process) and keeps two running
-//! totals, in integer attojoules: the positive budget quanta sent (`credit_total`) and the
-//! magnitudes of the negative ones (`debit_total`). Every down message carries both totals
-//! through itself.
+//! (a session id, new with every start of the sequence process) and keeps two running totals,
+//! in integer attojoules: the positive budget quanta sent (`credit_total`) and the magnitudes
+//! of the negative ones (`debit_total`). Every down message carries both totals through itself.
 //!
-//! The loop side ([`BudgetLedger`]) follows one epoch at a time and remembers the highest
-//! sequence number it accepted and the totals it credited. For a message of epoch `e`, number
-//! `s`:
+//! The loop side ([`BudgetLedger`]) follows one epoch at a time under the session rule of
+//! [`crate::session`] (a different session is accepted only after the followed one has been
+//! silent for the takeover time, counted in the loop's own ticks; numbering may not run ahead
+//! of the loop's clock). It credits differences of the totals — so duplicates, reordering and
+//! loss never credit a quantum twice or invent one — and never more than its **credit line**:
+//! `max_quantum` per loop tick since the session opened, plus one. The bound is the receiver's
+//! own tick count times the model's per-tick limit, never a figure derived from what a sender
+//! writes (its sequence numbers or totals); what a message declares beyond the line stays owed
+//! and is credited by a later message once the line allows.
 //!
-//! - `e` below the followed epoch: a **stale or unknown session** (e.g. a message of a killed
-//!   sequence process delivered late): rejected, counted, nothing credited;
-//! - `e` above it: a **new session**; the old one is closed for good and the new one is followed
-//!   from this message on (its totals start at 0);
-//! - `s` not above the highest accepted: a **duplicate or a reordered older message**; its
-//!   quantum is already contained in the totals credited: ignored, counted;
-//! - otherwise the message is accepted and the loop credits exactly `credit_total − credited`
-//!   and debits `debit_total − debited`. A message that arrives late but is still the newest is
-//!   therefore credited late, once. The quanta of lost messages in between are contained in these
-//!   differences: they are the sender's own numbers, never an estimate, and a lost message is
-//!   never replaced by an invented one (the loop holds the last setpoint, see the loop process).
-//!   Totals that go backwards, or grow by more than `max_budget` per sequence number, are
-//!   rejected as corrupt or forged.
-//!
-//! Hence, for each stream, at every instant: **credited = sent through the highest sequence
-//! number delivered ≤ sent** (totals are monotone), and with a lossless link, once the last
-//! message is delivered, credited = sent exactly — in attojoules, so "exactly" means bit for
-//! bit. [`BudgetSender::verify`] checks a loop report against the sender's own history.
+//! Hence, per epoch and stream, at every instant: **credited ≤ the total declared by its
+//! newest accepted message**, so for a sender nobody forges, credited ≤ sent; and with a
+//! lossless link whose sender keeps within `max_quantum` per loop tick, once the last message
+//! is delivered, credited = sent exactly — in attojoules, so "exactly" means bit for bit. A
+//! forger (possible only without authentication) gets at most the credit line.
+//! [`BudgetSender::verify`] checks a loop report against the sender's own history.
 
 use easc_core::control::LoopController;
 use easc_core::energy::EnergyTank;
 
 use crate::codec::Down;
 use crate::error::{LedgerReject, LedgerViolation};
+use crate::session::{Admission, SessionGate};
 
 /// Running totals after one stamped quantum.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -124,8 +118,10 @@ impl BudgetSender {
     }
 
     /// Check a loop report (`applied_seq`, credited, debited of this epoch) against this side's
-    /// own accounting: never more than sent, and exactly the totals through `applied_seq` when
-    /// that stamp is still in the history.
+    /// own accounting: never more than sent, and never more than the totals through
+    /// `applied_seq` when that stamp is still in the history. (Less is allowed: the receiver
+    /// withholds what its credit line does not allow yet and what was sent before it followed
+    /// the session; a test compares the final figures for equality.)
     pub fn verify(
         &self,
         applied_seq: Option<u64>,
@@ -164,7 +160,9 @@ impl BudgetSender {
                 (c, d, s)
             }
         };
-        if credited_aj != ec {
+        // less than sent through `seq` is the receiver's protection at work (a session picked
+        // up after its start, or budget withheld by the credit line), never energy created
+        if credited_aj > ec {
             return Err(LedgerViolation::Mismatch {
                 stream: "credit",
                 seq,
@@ -172,7 +170,7 @@ impl BudgetSender {
                 sent: ec,
             });
         }
-        if debited_aj != ed {
+        if debited_aj > ed {
             return Err(LedgerViolation::Mismatch {
                 stream: "debit",
                 seq,
@@ -191,10 +189,15 @@ pub struct Credit {
     pub credit_aj: i128,
     /// Negative budget to debit, magnitude (aJ) (≥ 0).
     pub debit_aj: i128,
-    /// The message opened a new session.
+    /// The message opened a session (the first one, or in place of a silent one).
     pub new_epoch: bool,
+    /// The session it opened replaced a followed one that had fallen silent.
+    pub takeover: bool,
     /// Sequence numbers skipped since the last accepted message (lost or still in flight).
     pub skipped: u64,
+    /// Part of what the message declared that the credit line did not allow yet (aJ, both
+    /// streams): owed, credited by a later message of the session once the line allows.
+    pub withheld_aj: i128,
 }
 
 impl Credit {
@@ -204,67 +207,171 @@ impl Credit {
     }
 }
 
-/// Counters of the loop-side ledger.
+/// Counters of a receiver: what it accepted, and every rejection by kind. A rejection changes
+/// nothing but its counter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct LedgerStats {
     /// Messages accepted.
     pub accepted: u64,
-    /// Duplicates and reordered older messages ignored.
+    /// Duplicates and reordered older messages ignored (`already_credited`).
     pub ignored: u64,
-    /// Messages of stale or unknown sessions rejected.
+    /// Messages of another session while the followed one was live (`session_busy`), or of
+    /// epoch 0 (`stale_epoch`).
     pub stale: u64,
-    /// Messages with impossible totals rejected.
+    /// Messages numbered further ahead than the receiver's clock allows (`seq_jump`).
+    pub seq_jump: u64,
+    /// Messages whose totals went backwards (`total_backwards`).
+    pub total_backwards: u64,
+    /// Messages whose totals grew by more than one quantum per sequence number (`total_jump`).
+    pub total_jump: u64,
+    /// Messages rejected before the ledger (decode, range), counted by the caller through
+    /// [`BudgetLedger::count_invalid`].
     pub invalid: u64,
-    /// Sessions followed.
+    /// Sessions opened.
     pub epochs: u64,
+    /// Sessions opened in place of a followed one that had fallen silent.
+    pub takeovers: u64,
     /// Sequence numbers skipped over (lost or overtaken).
     pub skipped: u64,
+    /// Accepted messages whose declared budget the credit line did not allow in full.
+    pub clipped: u64,
     /// Positive budget credited over all sessions (aJ).
     pub lifetime_credit_aj: i128,
     /// Negative budget debited over all sessions (aJ).
     pub lifetime_debit_aj: i128,
 }
 
-/// The loop side's ledger (see the module documentation for the rule).
+impl LedgerStats {
+    /// Every message not accepted and not a duplicate: the ledger's rejections plus those of
+    /// the caller ([`BudgetLedger::count_invalid`]).
+    pub fn rejected(&self) -> u64 {
+        self.stale + self.seq_jump + self.total_backwards + self.total_jump + self.invalid
+    }
+
+    fn count(&mut self, e: &LedgerReject) {
+        match e {
+            LedgerReject::StaleEpoch { .. } | LedgerReject::SessionBusy { .. } => self.stale += 1,
+            LedgerReject::AlreadyCredited { .. } => self.ignored += 1,
+            LedgerReject::SeqJump { .. } => self.seq_jump += 1,
+            LedgerReject::TotalBackwards { .. } => self.total_backwards += 1,
+            LedgerReject::TotalJump { .. } => self.total_jump += 1,
+        }
+    }
+}
+
+/// Sessions remembered after they were left (see [`BudgetLedger`]: a session that comes back
+/// never gets the budget it was credited before a second time).
+pub const RETIRED_SESSIONS: usize = 8;
+
+/// One stream (credit or debit) of the followed session, in the sender's units (aJ).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+struct Stream {
+    /// The sender's total up to which this session's budget is not owed (see "zero credit").
+    base: i128,
+    /// Credited in this session (aJ); `base + credited ≤ claimed`.
+    credited: i128,
+    /// Total declared by the last accepted message.
+    claimed: i128,
+}
+
+impl Stream {
+    /// The sender's total up to which the receiver has credited (or disowned) this stream.
+    fn covered(&self) -> i128 {
+        self.base.saturating_add(self.credited)
+    }
+}
+
+/// The loop side's ledger.
+///
+/// It follows one sender session at a time under the rule of [`crate::session`] (takeover only
+/// after the followed session has been silent for the takeover time, numbering bounded by the
+/// receiver's clock) and credits, per accepted message and per stream (credit and debit):
+///
+/// ```text
+/// owed   = total − covered              (covered = what this session's budget already covers)
+/// line   = max_quantum · (now − t_open + 1) − credited_in_session
+/// credit = min(owed, line)              (the rest stays owed, withheld until the line allows)
+/// ```
+///
+/// so a session is **never credited more than `max_quantum` per receiver tick it has been
+/// followed, plus one** — whatever sequence numbers or totals it sends. Totals that go
+/// backwards or grow by more than `max_quantum` per sequence number are rejected as forged.
+///
+/// **Zero credit at opening.** A session opens with an empty credit line: it grows by
+/// `max_quantum` per receiver tick from the opening tick (one quantum at the opening tick), and
+/// whatever the opening message declares beyond it stays owed until the line allows. Budget of
+/// an epoch that was followed before (one of the last [`RETIRED_SESSIONS`], or the session it
+/// replaces) is owed only beyond what was covered then: no quantum is credited twice. Hence,
+/// per epoch and stream, **credited ≤ the total its accepted messages declared**, and for a
+/// sender nobody else forges, credited ≤ sent at every step; a legitimate sender, restarted or
+/// not, whose quanta stay within `max_quantum` per receiver tick is credited exactly what it
+/// sent once its last message is delivered.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct BudgetLedger {
-    epoch: u64,
-    highest: Option<u64>,
-    credited_aj: i128,
-    debited_aj: i128,
+    gate: SessionGate,
+    /// Highest sequence number accepted in the followed epoch (the gate's may go back when the
+    /// epoch is reopened after a silence; this one never does within an epoch).
+    applied: Option<u64>,
+    credit: Stream,
+    debit: Stream,
     max_quantum_aj: i128,
+    retired: [(u64, i128, i128, u64); RETIRED_SESSIONS],
+    retired_next: usize,
     stats: LedgerStats,
 }
 
 impl BudgetLedger {
-    /// A ledger following no session yet; `max_quantum_aj` bounds one quantum (see
-    /// [`crate::Limits::max_budget_aj`]).
-    pub fn new(max_quantum_aj: i128) -> Self {
+    /// A ledger following no session yet. `max_quantum_aj` bounds one quantum and the credit
+    /// per receiver tick (see [`crate::Limits::max_budget_aj`]); another session may take over
+    /// after `takeover_ticks` receiver ticks without an accepted message (the watchdog time).
+    pub fn new(max_quantum_aj: i128, takeover_ticks: u64) -> Self {
         Self {
-            epoch: 0,
-            highest: None,
-            credited_aj: 0,
-            debited_aj: 0,
+            gate: SessionGate::new(takeover_ticks),
+            applied: None,
+            credit: Stream::default(),
+            debit: Stream::default(),
             max_quantum_aj: max_quantum_aj.max(0),
+            retired: [(0, 0, 0, 0); RETIRED_SESSIONS],
+            retired_next: 0,
             stats: LedgerStats::default(),
         }
     }
 
+    /// The same ledger with a numbering slack of `slack` messages (see
+    /// [`SessionGate::with_seq_slack`]).
+    pub fn with_seq_slack(mut self, slack: u64) -> Self {
+        self.gate = self.gate.with_seq_slack(slack);
+        self
+    }
+
     /// Epoch followed (0: none).
     pub fn epoch(&self) -> u64 {
-        self.epoch
+        self.gate.epoch()
     }
-    /// Highest sequence number accepted in the followed epoch.
+    /// Highest sequence number accepted in the followed epoch: the credited totals are covered
+    /// by the sender's totals through it.
     pub fn highest(&self) -> Option<u64> {
-        self.highest
+        self.applied
     }
-    /// Positive budget credited in the followed epoch (aJ).
+    /// Positive budget credited from the followed epoch (aJ), over all the times it was
+    /// followed while remembered (see [`RETIRED_SESSIONS`]).
     pub fn credited_aj(&self) -> i128 {
-        self.credited_aj
+        self.credit.covered()
     }
-    /// Negative budget debited in the followed epoch (aJ).
+    /// Negative budget debited from the followed epoch (aJ), likewise.
     pub fn debited_aj(&self) -> i128 {
-        self.debited_aj
+        self.debit.covered()
+    }
+    /// Budget the followed session declared and has not been credited (aJ): (credit, debit).
+    pub fn withheld_aj(&self) -> (i128, i128) {
+        (
+            (self.credit.claimed - self.credit.covered()).max(0),
+            (self.debit.claimed - self.debit.covered()).max(0),
+        )
+    }
+    /// The session rule in use.
+    pub fn gate(&self) -> &SessionGate {
+        &self.gate
     }
     /// Counters.
     pub fn stats(&self) -> &LedgerStats {
@@ -276,93 +383,152 @@ impl BudgetLedger {
         self.stats.invalid += 1;
     }
 
-    /// Offer the ledger fields of a down message. On `Ok` the caller must apply the returned
-    /// credit to the tank (e.g. with [`credit_exact`]); on `Err` nothing changed but a counter.
+    /// What the sender's totals of `epoch` are already covered up to, and through which
+    /// sequence number, if it was followed.
+    fn covered_before(&self, epoch: u64) -> (i128, i128, Option<u64>) {
+        if epoch == self.gate.epoch() {
+            return (self.credit.covered(), self.debit.covered(), self.applied);
+        }
+        self.retired
+            .iter()
+            .find(|r| r.0 == epoch && epoch != 0)
+            .map_or((0, 0, None), |r| (r.1, r.2, Some(r.3)))
+    }
+
+    /// Offer the ledger fields of a down message at receiver tick `now` (the loop's own tick
+    /// count). On `Ok` the caller must apply the returned credit to the tank (e.g. with
+    /// [`credit_exact`]); on `Err` nothing changed but a counter. Allocates nothing.
     pub fn offer(
         &mut self,
+        now: u64,
         epoch: u64,
         seq: u64,
         credit_total_aj: i128,
         debit_total_aj: i128,
     ) -> Result<Credit, LedgerReject> {
-        let new_epoch = epoch > self.epoch;
-        if epoch < self.epoch || epoch == 0 {
-            self.stats.stale += 1;
-            return Err(LedgerReject::StaleEpoch {
-                current: self.epoch,
-                got: epoch,
-            });
+        let r = self.try_offer(now, epoch, seq, credit_total_aj, debit_total_aj);
+        if let Err(e) = &r {
+            self.stats.count(e);
         }
-        let (highest, credited, debited) = if new_epoch {
-            (None, 0, 0)
-        } else {
-            (self.highest, self.credited_aj, self.debited_aj)
-        };
-        if let Some(h) = highest {
-            if seq <= h {
-                self.stats.ignored += 1;
-                return Err(LedgerReject::AlreadyCredited {
-                    epoch,
-                    seq,
-                    highest: h,
-                });
+        r
+    }
+
+    fn try_offer(
+        &mut self,
+        now: u64,
+        epoch: u64,
+        seq: u64,
+        credit_total_aj: i128,
+        debit_total_aj: i128,
+    ) -> Result<Credit, LedgerReject> {
+        let admission = self.gate.admit(now, epoch, seq)?;
+        let opening = matches!(admission, Admission::Open { .. });
+        let q = self.max_quantum_aj;
+        // the streams this message continues (or opens)
+        let (mut c, mut d, steps, applied) = match admission {
+            Admission::Next { steps } => (self.credit, self.debit, steps, self.applied),
+            Admission::Open { .. } => {
+                let (cc, cd, applied) = self.covered_before(epoch);
+                let from = |total: i128, covered: i128| Stream {
+                    base: covered,
+                    credited: 0,
+                    claimed: total,
+                };
+                (
+                    from(credit_total_aj, cc),
+                    from(debit_total_aj, cd),
+                    seq.saturating_add(1),
+                    applied,
+                )
             }
-        }
-        let steps = match highest {
-            Some(h) => seq - h,
-            None => seq.saturating_add(1),
         };
-        let max = (steps.min(1 << 40) as i128).saturating_mul(self.max_quantum_aj);
-        let mut deltas = [0i128; 2];
-        for (i, (stream, total, done)) in [
-            ("credit", credit_total_aj, credited),
-            ("debit", debit_total_aj, debited),
+        let open_tick = if opening { now } else { self.gate.open_tick() };
+        let ticks = now.saturating_sub(open_tick).saturating_add(1);
+        let line_total = (ticks.min(1 << 62) as i128).saturating_mul(q);
+        let jump_max = (steps.min(1 << 62) as i128).saturating_mul(q);
+        let mut grant = [0i128; 2];
+        let mut withheld = 0i128;
+        for (i, (stream, s, total)) in [
+            ("credit", &mut c, credit_total_aj),
+            ("debit", &mut d, debit_total_aj),
         ]
         .into_iter()
         .enumerate()
         {
-            let delta = total - done;
-            if delta < 0 {
-                self.stats.invalid += 1;
+            // a continued session's totals never go backwards; they grow by at most one
+            // quantum per sequence number (an opening message: its total from 0)
+            let last = if opening { 0 } else { s.claimed };
+            if total < last {
                 return Err(LedgerReject::TotalBackwards {
                     stream,
                     got: total,
-                    credited: done,
+                    credited: last,
                 });
             }
-            if delta > max {
-                self.stats.invalid += 1;
+            let growth = total - last;
+            if growth > jump_max {
                 return Err(LedgerReject::TotalJump {
                     stream,
-                    delta,
+                    delta: growth,
                     steps,
-                    max,
+                    max: jump_max,
                 });
             }
-            deltas[i] = delta;
+            let owed = total.saturating_sub(s.covered()).max(0);
+            let line = line_total.saturating_sub(s.credited).max(0);
+            let g = owed.min(line);
+            grant[i] = g;
+            withheld = withheld.saturating_add(owed - g);
+            s.credited += g;
+            s.claimed = total;
         }
-        if new_epoch {
-            self.epoch = epoch;
+        // accepted: commit
+        if let Admission::Open { takeover, .. } = admission {
+            let old = self.gate.epoch();
+            if old != 0 && old != epoch {
+                self.retired[self.retired_next] = (
+                    old,
+                    self.credit.covered(),
+                    self.debit.covered(),
+                    self.applied.unwrap_or(0),
+                );
+                self.retired_next = (self.retired_next + 1) % RETIRED_SESSIONS;
+            }
             self.stats.epochs += 1;
+            if takeover {
+                self.stats.takeovers += 1;
+            }
         }
-        self.highest = Some(seq);
-        self.credited_aj = credit_total_aj;
-        self.debited_aj = debit_total_aj;
+        self.applied = applied.max(Some(seq));
+        self.gate.commit(admission, now, epoch, seq);
+        self.credit = c;
+        self.debit = d;
+        let skipped = if opening { 0 } else { steps - 1 };
         self.stats.accepted += 1;
-        self.stats.skipped += steps - 1;
-        self.stats.lifetime_credit_aj += deltas[0];
-        self.stats.lifetime_debit_aj += deltas[1];
+        self.stats.skipped += skipped;
+        if withheld > 0 {
+            self.stats.clipped += 1;
+        }
+        self.stats.lifetime_credit_aj = self.stats.lifetime_credit_aj.saturating_add(grant[0]);
+        self.stats.lifetime_debit_aj = self.stats.lifetime_debit_aj.saturating_add(grant[1]);
         Ok(Credit {
-            credit_aj: deltas[0],
-            debit_aj: deltas[1],
-            new_epoch,
-            skipped: steps - 1,
+            credit_aj: grant[0],
+            debit_aj: grant[1],
+            new_epoch: opening,
+            takeover: matches!(admission, Admission::Open { takeover: true, .. }),
+            skipped,
+            withheld_aj: withheld,
         })
     }
 
-    /// [`offer`](Self::offer) the ledger fields of a decoded down message.
-    pub fn offer_down<const N: usize>(&mut self, d: &Down<N>) -> Result<Credit, LedgerReject> {
-        self.offer(d.epoch, d.seq, d.credit_total_aj, d.debit_total_aj)
+    /// [`offer`](Self::offer) the ledger fields of a decoded down message at receiver tick
+    /// `now`.
+    pub fn offer_down<const N: usize>(
+        &mut self,
+        now: u64,
+        d: &Down<N>,
+    ) -> Result<Credit, LedgerReject> {
+        self.offer(now, d.epoch, d.seq, d.credit_total_aj, d.debit_total_aj)
     }
 }
 

@@ -117,6 +117,7 @@ struct Totals {
     stale: u64,
     invalid: u64,
     verified_reports: u64,
+    withheld_runs: u64,
 }
 
 fn run(seed: u64, t: &mut Totals) {
@@ -135,7 +136,9 @@ fn run(seed: u64, t: &mut Totals) {
     let mut epoch = 1_000 + seed * 10;
     let mut sender = BudgetSender::new(epoch);
     let mut old_senders: Vec<BudgetSender> = Vec::new();
-    let mut ledger = BudgetLedger::new(limits.max_budget_aj());
+    // takeover after 20 silent loop ticks; numbering may run ahead of the loop's clock by as
+    // much as this link reorders (up to 100 ticks)
+    let mut ledger = BudgetLedger::new(limits.max_budget_aj(), 20).with_seq_slack(128);
     let mut tank = EnergyTank::new(0.0).unwrap();
     let mut buf = [0u8; Down::<1>::LEN];
     let mut rx = Down::<1>::default();
@@ -177,7 +180,7 @@ fn run(seed: u64, t: &mut Totals) {
                     ledger.count_invalid();
                     t.invalid += 1;
                 }
-                Ok(()) => match ledger.offer_down(&rx) {
+                Ok(()) => match ledger.offer_down(now / period_us, &rx) {
                     Ok(c) => {
                         credit_exact(&mut tank, c.net_aj()).unwrap();
                         t.delivered += 1;
@@ -185,7 +188,7 @@ fn run(seed: u64, t: &mut Totals) {
                     Err(e) => {
                         match e.kind() {
                             "already_credited" => t.ignored += 1,
-                            "stale_epoch" => t.stale += 1,
+                            "session_busy" => t.stale += 1,
                             k => panic!("seed {seed}: unexpected rejection {k}: {e}"),
                         }
                         assert_eq!(tank, tank_before, "a rejected message moved the tank");
@@ -269,8 +272,16 @@ fn run(seed: u64, t: &mut Totals) {
         );
     }
     if ledger.epoch() == sender.epoch() && ledger.highest() == Some(sender.sent_messages() - 1) {
-        assert_eq!(ledger.credited_aj(), sender.credit_total_aj());
-        assert_eq!(ledger.debited_aj(), sender.debit_total_aj());
+        // credited, or still owed (withheld by the credit line: after a takeover the line
+        // starts at zero while the sender had numbered on), never more than sent; a late
+        // duplicate arriving after the takeover time may reopen the session and forget what
+        // was owed, never credit it twice
+        let (wc, wd) = ledger.withheld_aj();
+        assert!(ledger.credited_aj() + wc <= sender.credit_total_aj());
+        assert!(ledger.debited_aj() + wd <= sender.debit_total_aj());
+        if ledger.credited_aj() != sender.credit_total_aj() {
+            t.withheld_runs += 1;
+        }
     }
     let st = *ledger.stats();
     let net_sent: i128 = sender.net_aj() + old_senders.iter().map(|s| s.net_aj()).sum::<i128>();
@@ -328,19 +339,28 @@ fn thousand_randomised_faulty_links_never_create_energy() {
     assert!(t.stale > 100, "stale-epoch deliveries: {}", t.stale);
     assert!(t.invalid > 1000, "corrupted deliveries: {}", t.invalid);
     assert!(t.verified_reports > 100_000);
+    // the credit line withholds only after a takeover, never on a lossless link
+    assert!(
+        t.withheld_runs <= t.restarts,
+        "{} {}",
+        t.withheld_runs,
+        t.restarts
+    );
     eprintln!(
-        "runs {} (lossless {}), restarts {}, accepted {}, ignored {}, stale {}, invalid {}, reports verified {}",
-        t.runs, t.lossless_runs, t.restarts, t.delivered, t.ignored, t.stale, t.invalid, t.verified_reports
+        "runs {} (lossless {}), restarts {}, accepted {}, ignored {}, busy {}, invalid {}, reports verified {}, runs ending with budget withheld {}",
+        t.runs, t.lossless_runs, t.restarts, t.delivered, t.ignored, t.stale, t.invalid, t.verified_reports, t.withheld_runs
     );
 }
 
 #[test]
 fn restart_never_credits_stale_budget() {
-    // A deterministic scenario: session 10 sends 3 quanta; the second is delayed past the
-    // restart; session 11 starts; the late message of session 10 must be rejected.
+    // A deterministic scenario: session 10 sends 3 quanta; the second and third are delayed past
+    // the restart; session 11 starts (first too early: session 10 is still live), takes over
+    // once session 10 has been silent for the takeover time; the late messages of session 10
+    // must then be rejected.
     let lim = Limits::default();
     let mut old = BudgetSender::new(10);
-    let mut ledger = BudgetLedger::new(lim.max_budget_aj());
+    let mut ledger = BudgetLedger::new(lim.max_budget_aj(), 50);
     let mut tank = EnergyTank::new(0.0).unwrap();
     let msgs: Vec<Down<1>> = [0.1, 0.2, 0.3]
         .iter()
@@ -353,7 +373,7 @@ fn restart_never_credits_stale_budget() {
             d
         })
         .collect();
-    let c = ledger.offer_down(&msgs[0]).unwrap();
+    let c = ledger.offer_down(0, &msgs[0]).unwrap();
     credit_exact(&mut tank, c.net_aj()).unwrap();
     let mut new = BudgetSender::new(11);
     let mut d = Down::<1> {
@@ -361,14 +381,20 @@ fn restart_never_credits_stale_budget() {
         ..Default::default()
     };
     new.stamp_down(&mut d).unwrap();
-    let c = ledger.offer_down(&d).unwrap();
-    assert!(c.new_epoch);
+    // 49 ticks of silence are not enough
+    assert_eq!(
+        ledger.offer_down(49, &d).unwrap_err().kind(),
+        "session_busy"
+    );
+    let c = ledger.offer_down(50, &d).unwrap();
+    assert!(c.new_epoch && c.takeover);
     credit_exact(&mut tank, c.net_aj()).unwrap();
     for late in &msgs[1..] {
-        let e = ledger.offer_down(late).unwrap_err();
-        assert_eq!(e.kind(), "stale_epoch");
+        let e = ledger.offer_down(51, late).unwrap_err();
+        assert_eq!(e.kind(), "session_busy");
     }
-    assert_eq!(ledger.stats().stale, 2);
+    assert_eq!(ledger.stats().stale, 3);
+    assert_eq!(ledger.stats().takeovers, 1);
     let expect = EnergyTank::new(0.0)
         .map(|mut t| {
             t.credit(0.1).unwrap();
@@ -379,6 +405,7 @@ fn restart_never_credits_stale_budget() {
     assert_eq!(tank.snapshot().credited_aj, expect);
     new.verify(ledger.highest(), ledger.credited_aj(), ledger.debited_aj())
         .unwrap();
+    assert_eq!(ledger.credited_aj(), new.credit_total_aj());
 }
 
 #[test]
@@ -387,30 +414,33 @@ fn forged_totals_are_rejected() {
         max_budget: 0.1,
         ..Default::default()
     };
-    let mut ledger = BudgetLedger::new(lim.max_budget_aj());
+    let mut ledger = BudgetLedger::new(lim.max_budget_aj(), 50);
     // a first message claiming 1 J in one quantum
     let e = ledger
-        .offer(5, 0, 1_000_000_000_000_000_000, 0)
+        .offer(0, 5, 0, 1_000_000_000_000_000_000, 0)
         .unwrap_err();
     assert!(
         matches!(e, easc_wire::LedgerReject::TotalJump { steps: 1, .. }),
         "{e}"
     );
-    ledger.offer(5, 0, 50_000_000_000_000_000, 0).unwrap();
+    ledger.offer(0, 5, 0, 50_000_000_000_000_000, 0).unwrap();
     // totals may not go backwards
     assert_eq!(
         ledger
-            .offer(5, 1, 40_000_000_000_000_000, 0)
+            .offer(1, 5, 1, 40_000_000_000_000_000, 0)
             .unwrap_err()
             .kind(),
         "total_backwards"
     );
     // a gap of 3 numbers allows 3 quanta
     ledger
-        .offer(5, 3, 50_000_000_000_000_000 + 300_000_000_000_000_000, 0)
+        .offer(3, 5, 3, 50_000_000_000_000_000 + 300_000_000_000_000_000, 0)
         .unwrap();
-    assert_eq!(ledger.stats().invalid, 2);
+    assert_eq!(ledger.stats().total_jump, 1);
+    assert_eq!(ledger.stats().total_backwards, 1);
+    assert_eq!(ledger.stats().rejected(), 2);
     assert_eq!(ledger.stats().skipped, 2);
+    assert_eq!(ledger.credited_aj(), 350_000_000_000_000_000);
 }
 
 #[test]
