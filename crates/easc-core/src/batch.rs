@@ -11,9 +11,19 @@
 //! sample period and plan duration. Differences from [`System`](crate::System): the tank is an
 //! `f64` with Kahan-compensated summation instead of the integer ledger (agreement ≈ 1e-12 J,
 //! tested), and energy state (E_kin, E_pot) is not produced.
+//!
+//! **Out-of-range runs.** The kernel also sums each lane's energy flow Σ|ΔH_budget| + Σ|ΔH_ex|
+//! and tracks its largest |position|. A lane whose flow (plus |initial level|) comes near the
+//! ledger's bound ([`LEDGER_MAX_J`]), whose position comes near the loop controller's run-time
+//! range ([`FEEDBACK_POSITION`]) or whose signals became non-finite is one where the integer
+//! ledger of [`System`](crate::System) could saturate or the system could refuse a signal; such
+//! a lane is run again, exactly, by [`System`](crate::System) itself. Its result (with the
+//! tank fault) or its error ([`Batch::failure`]) is therefore the system's, to the bit, and
+//! every other lane provably never came near a bound.
 
 use crate::control::PidGains;
 use crate::error::{Error, Result};
+use crate::limits::{FEEDBACK_POSITION, LEDGER_MAX_J};
 use crate::plant::{Integrator, MassDamper, MassDamperParams};
 use crate::sequence::{Adaptation, BudgetSource, Profile};
 use crate::system::ScenarioConfig;
@@ -40,6 +50,29 @@ pub struct LaneResult {
     pub final_position: f64,
     /// |x(end) − goal| [m].
     pub final_position_error: f64,
+    /// The tank's ledger saturated (see [`EnergyTank`](crate::energy::EnergyTank)).
+    pub tank_fault: bool,
+    /// Time of the first saturated tick [s].
+    pub tank_fault_at: Option<f64>,
+    /// Ledger operations affected by the fault.
+    pub tank_fault_count: u64,
+}
+
+/// A lane's configuration as given (what [`Params`] derives its coefficients from), kept so
+/// that a lane can be re-run exactly by [`System`](crate::System).
+#[derive(Debug, Clone, Copy, Default)]
+struct Raw {
+    duration: f64,
+    plant_mass: f64,
+    plant_damping: f64,
+    model_mass: f64,
+    model_damping: f64,
+    model_x0: f64,
+    model_v0: f64,
+    controller_mass: f64,
+    goal: f64,
+    segment: f64,
+    goal_tolerance: f64,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -70,6 +103,80 @@ struct Params {
     x0: f64,
     v0: f64,
     tank0: f64,
+    raw: Raw,
+}
+
+impl Params {
+    /// The lane as a scenario for [`System`](crate::System) (the configuration it was built
+    /// from, field for field).
+    fn config(&self, profile: Profile) -> ScenarioConfig<1> {
+        let r = &self.raw;
+        let md = |mass, damping, position, velocity| MassDamperParams {
+            mass: [mass],
+            damping: [damping],
+            position: [position],
+            velocity: [velocity],
+            integrator: Integrator::ExactZoh,
+        };
+        let gains = |kp, ki, kd, lim| PidGains {
+            kp: [kp],
+            ki: [ki],
+            kd: [kd],
+            force_limit: [lim],
+        };
+        ScenarioConfig {
+            name: "batch lane".into(),
+            period: self.period,
+            duration: r.duration,
+            plant: md(r.plant_mass, r.plant_damping, self.x0, self.v0),
+            plant_environment: None,
+            model: md(r.model_mass, r.model_damping, r.model_x0, r.model_v0),
+            model_environment: None,
+            controller: gains(self.kp, self.ki, self.kd, self.lim),
+            lc_model: gains(self.mkp, self.mki, self.mkd, self.mlim),
+            controller_mass: [r.controller_mass],
+            start: [self.start],
+            waypoints: vec![crate::sequence::Segment {
+                goal: [r.goal],
+                duration: r.segment,
+            }],
+            profile,
+            tank_initial: self.tank0,
+            budget: BudgetSource::Lockstep,
+            adaptation: Adaptation::None,
+            goal_tolerance: r.goal_tolerance,
+        }
+    }
+
+    /// Run this lane with [`System`](crate::System), exactly (integer ledger, all checks).
+    fn exact(&self, profile: Profile) -> Result<LaneResult> {
+        let mut sys = crate::System::new(&self.config(profile))?;
+        let mut rec = crate::TickRecord::default();
+        let mut out = LaneResult {
+            e_tank_min_window: f64::INFINITY,
+            e_tank_max_window: f64::NEG_INFINITY,
+            ..LaneResult::default()
+        };
+        for _ in 0..sys.total_ticks() {
+            sys.step(&mut rec)?;
+            if rec.in_window {
+                out.e_tank_min_window = out.e_tank_min_window.min(rec.e_tank);
+                out.e_tank_max_window = out.e_tank_max_window.max(rec.e_tank);
+                out.e_tank_end_window = rec.e_tank;
+            }
+            out.budget_sent += rec.dh_budget;
+            out.energy_exchanged += rec.dh_ex;
+        }
+        out.e_tank_final = rec.e_tank;
+        out.final_position = rec.x[0];
+        out.final_position_error = (rec.x[0] - self.raw.goal).abs();
+        if let Some(f) = sys.tank_fault() {
+            out.tank_fault = true;
+            out.tank_fault_at = Some(f.first_op as f64 * self.period);
+            out.tank_fault_count = f.count;
+        }
+        Ok(out)
+    }
 }
 
 /// A batch of 1-DOF scenarios.
@@ -79,6 +186,7 @@ pub struct Batch {
     profile: Profile,
     ticks: u64,
     results: Vec<LaneResult>,
+    failure: Option<(usize, Error)>,
 }
 
 fn coefficients(prefix: &str, p: &MassDamperParams<1>, period: f64) -> Result<[f64; 4]> {
@@ -120,6 +228,11 @@ impl Batch {
                     value,
                     expected,
                 } => bad(&name, value, expected),
+                Error::OutOfRange { name, value, limit } => Error::OutOfRange {
+                    name: format!("batch[{i}].{name}"),
+                    value,
+                    limit,
+                },
                 other => other,
             })?;
             if c.budget != BudgetSource::Lockstep || c.adaptation != Adaptation::None {
@@ -195,6 +308,19 @@ impl Batch {
                 x0: c.plant.position[0],
                 v0: c.plant.velocity[0],
                 tank0: c.tank_initial,
+                raw: Raw {
+                    duration: c.duration,
+                    plant_mass: c.plant.mass[0],
+                    plant_damping: c.plant.damping[0],
+                    model_mass: c.model.mass[0],
+                    model_damping: c.model.damping[0],
+                    model_x0: c.model.position[0],
+                    model_v0: c.model.velocity[0],
+                    controller_mass: c.controller_mass[0],
+                    goal: seg.goal[0],
+                    segment: seg.duration,
+                    goal_tolerance: c.goal_tolerance,
+                },
             });
         }
         let n = params.len();
@@ -203,6 +329,7 @@ impl Batch {
             profile: first.profile,
             ticks,
             results: vec![LaneResult::default(); n],
+            failure: None,
         })
     }
 
@@ -221,6 +348,7 @@ impl Batch {
 
     /// Run every scenario from its initial state over all ticks; returns the per-lane results.
     pub fn run(&mut self) -> &[LaneResult] {
+        self.failure = None;
         self.run_range(0, self.params.len());
         &self.results
     }
@@ -228,7 +356,19 @@ impl Batch {
     /// Run lanes `[from, to)` (for splitting a batch across threads).
     pub fn run_range(&mut self, from: usize, to: usize) {
         let (params, results) = (&self.params[from..to], &mut self.results[from..to]);
-        run_lanes(params, results, self.profile, self.ticks);
+        if let Some((lane, e)) = run_lanes(params, results, self.profile, self.ticks) {
+            let lane = from + lane;
+            if self.failure.as_ref().is_none_or(|(l, _)| lane < *l) {
+                self.failure = Some((lane, e));
+            }
+        }
+    }
+
+    /// The first lane (by index) that [`System`](crate::System) refuses to run to the end, and
+    /// its error (the system's own, e.g. a runaway position or a non-finite energy); that lane's
+    /// result is left at its default. `None` when every lane ran.
+    pub fn failure(&self) -> Option<&(usize, Error)> {
+        self.failure.as_ref()
     }
 
     /// Results of the last run.
@@ -247,28 +387,65 @@ impl Batch {
                 profile: self.profile,
                 ticks: self.ticks,
                 results: vec![LaneResult::default(); p.len()],
+                failure: None,
             })
             .collect()
     }
 }
 
-fn run_lanes(params: &[Params], results: &mut [LaneResult], profile: Profile, ticks: u64) {
+/// Whether a lane came near a bound where [`System`](crate::System) could saturate its ledger or
+/// refuse a signal: its energy flow (with the initial level) or its largest |position| within a
+/// relative margin of 1e-6 of the bound, or anything non-finite. Far larger than the kernel's
+/// disagreement with the system (~1e-12 relative), so a lane not flagged cannot have reached a
+/// bound in the system either.
+fn near_a_bound(p: &Params, flow: f64, x_peak: f64) -> bool {
+    const MARGIN: f64 = 1.0 - 1e-6;
+    !(flow + p.tank0.abs() < LEDGER_MAX_J * MARGIN && x_peak < FEEDBACK_POSITION.max * MARGIN)
+}
+
+/// Run the lanes; lanes near a bound are re-run exactly. Returns the first lane the system
+/// refuses, with its error.
+fn run_lanes(
+    params: &[Params],
+    results: &mut [LaneResult],
+    profile: Profile,
+    ticks: u64,
+) -> Option<(usize, Error)> {
+    let mut failure = None;
     let mut i = 0;
     while i < params.len() {
         let n = (params.len() - i).min(LANES);
         let mut block = [params[i.min(params.len() - 1)]; LANES];
         block[..n].copy_from_slice(&params[i..i + n]);
-        let out = match profile {
+        let (out, flow, x_peak) = match profile {
             Profile::Linear => kernel::<false>(&block, ticks),
             Profile::MinimumJerk => kernel::<true>(&block, ticks),
         };
         results[i..i + n].copy_from_slice(&out[..n]);
+        for l in 0..n {
+            let p = &params[i + l];
+            if near_a_bound(p, flow[l], x_peak[l]) {
+                match p.exact(profile) {
+                    Ok(r) => results[i + l] = r,
+                    Err(e) => {
+                        results[i + l] = LaneResult::default();
+                        if failure.is_none() {
+                            failure = Some((i + l, e));
+                        }
+                    }
+                }
+            }
+        }
         i += n;
     }
+    failure
 }
 
+/// Per-lane results, energy flow Σ|ΔH_budget| + Σ|ΔH_ex| [J] and largest |position| [m].
+type KernelOut = ([LaneResult; LANES], [f64; LANES], [f64; LANES]);
+
 #[inline(always)]
-fn kernel<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> [LaneResult; LANES] {
+fn kernel<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> KernelOut {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f")
@@ -290,19 +467,13 @@ fn kernel<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> [LaneResult;
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]
-unsafe fn kernel_avx512<const MIN_JERK: bool>(
-    p: &[Params; LANES],
-    ticks: u64,
-) -> [LaneResult; LANES] {
+unsafe fn kernel_avx512<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> KernelOut {
     kernel_generic::<MIN_JERK, true>(p, ticks)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn kernel_avx2<const MIN_JERK: bool>(
-    p: &[Params; LANES],
-    ticks: u64,
-) -> [LaneResult; LANES] {
+unsafe fn kernel_avx2<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> KernelOut {
     kernel_generic::<MIN_JERK, true>(p, ticks)
 }
 
@@ -343,7 +514,7 @@ macro_rules! lanes {
 fn kernel_generic<const MIN_JERK: bool, const FMA: bool>(
     p: &[Params; LANES],
     ticks: u64,
-) -> [LaneResult; LANES] {
+) -> KernelOut {
     let (p_decay, p_phi1, p_phi2, p_invm) = (
         lanes!(p.p_decay),
         lanes!(p.p_phi1),
@@ -382,6 +553,7 @@ fn kernel_generic<const MIN_JERK: bool, const FMA: bool>(
         [0.0; LANES],
     );
     let (mut sum_b, mut sum_ex) = ([0.0; LANES], [0.0; LANES]);
+    let (mut flow, mut x_peak) = ([0.0f64; LANES], [0.0f64; LANES]);
     for k in 0..ticks {
         let kf = k as f64;
         let started = if k == 0 { 0.0 } else { 1.0 };
@@ -426,6 +598,13 @@ fn kernel_generic<const MIN_JERK: bool, const FMA: bool>(
             tank[l] = t;
             sum_b[l] += b;
             sum_ex[l] += ex;
+            flow[l] += b.abs() + ex.abs();
+            // the position the loop controller is fed this tick (NaN is caught by `flow`)
+            x_peak[l] = if x[l].abs() > x_peak[l] {
+                x[l].abs()
+            } else {
+                x_peak[l]
+            };
             tmin[l] = if in_window && t < tmin[l] { t } else { tmin[l] };
             tmax[l] = if in_window && t > tmax[l] { t } else { tmax[l] };
             tend[l] = if in_window { t } else { tend[l] };
@@ -460,9 +639,10 @@ fn kernel_generic<const MIN_JERK: bool, const FMA: bool>(
             energy_exchanged: sum_ex[l],
             final_position: x_prev[l],
             final_position_error: (x_prev[l] - (start[l] + delta[l])).abs(),
+            ..LaneResult::default()
         };
     }
-    out
+    (out, flow, x_peak)
 }
 
 #[cfg(test)]

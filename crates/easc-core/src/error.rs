@@ -19,6 +19,32 @@ pub enum Error {
         /// What would be valid, e.g. `a finite number > 0 [kg]`.
         expected: &'static str,
     },
+    /// A configuration value is outside its range in [`limits`](crate::limits) (construction
+    /// time).
+    #[error("parameter `{name}` = {} {} is out of range: expected {limit}", crate::limits::Num(*.value), .limit.unit)]
+    OutOfRange {
+        /// Dotted path of the parameter, e.g. `tank.initial`.
+        name: String,
+        /// The rejected value.
+        value: f64,
+        /// The range it violates (its `key` is the model language's spelling).
+        limit: &'static crate::limits::Limit,
+    },
+    /// A finite signal entering a component at tick time is outside its range in
+    /// [`limits`](crate::limits); the component's state is unchanged.
+    #[error("{signal} = {} {} at degree of freedom {dof} in {component} is out of range: expected {limit}", crate::limits::Num(*.value), .limit.unit)]
+    SignalOutOfRange {
+        /// The component that rejected the signal.
+        component: &'static str,
+        /// Which signal.
+        signal: &'static str,
+        /// Index of the offending degree of freedom.
+        dof: usize,
+        /// The rejected value.
+        value: f64,
+        /// The range.
+        limit: &'static crate::limits::Limit,
+    },
     /// A signal entering a component at tick time is NaN or infinite.
     #[error("non-finite {signal} signal at degree of freedom {dof} in {component}")]
     NonFiniteSignal {
@@ -46,6 +72,8 @@ impl Error {
     pub const fn kind(&self) -> &'static str {
         match self {
             Error::InvalidParameter { .. } => "invalid_parameter",
+            Error::OutOfRange { .. } => "out_of_range",
+            Error::SignalOutOfRange { .. } => "signal_out_of_range",
             Error::NonFiniteSignal { .. } => "non_finite_signal",
             Error::NonFiniteEnergy { .. } => "non_finite_energy",
         }
@@ -95,6 +123,49 @@ pub(crate) fn finite(name: impl FnOnce() -> String, v: f64, unit: &'static str) 
             value: format!("{v}"),
             expected: unit,
         })
+    }
+}
+
+/// Check every component of a signal against a run-time range (a NaN is reported as
+/// non-finite, a finite value out of range as [`Error::SignalOutOfRange`]). Costs what a
+/// finiteness check costs when every value is in range.
+#[inline]
+pub(crate) fn check_signal_range<const N: usize>(
+    component: &'static str,
+    signal: &'static str,
+    v: &[f64; N],
+    limit: &'static crate::limits::Limit,
+) -> Result<()> {
+    for (dof, x) in v.iter().enumerate() {
+        if !(*x >= limit.min && *x <= limit.max) {
+            return Err(signal_error(component, signal, dof, *x, limit));
+        }
+    }
+    Ok(())
+}
+
+#[cold]
+fn signal_error(
+    component: &'static str,
+    signal: &'static str,
+    dof: usize,
+    value: f64,
+    limit: &'static crate::limits::Limit,
+) -> Error {
+    if value.is_finite() {
+        Error::SignalOutOfRange {
+            component,
+            signal,
+            dof,
+            value,
+            limit,
+        }
+    } else {
+        Error::NonFiniteSignal {
+            component,
+            signal,
+            dof,
+        }
     }
 }
 

@@ -35,6 +35,7 @@ pub mod batch;
 pub mod control;
 pub mod energy;
 mod error;
+pub mod limits;
 pub mod plant;
 pub mod ports;
 pub mod sequence;

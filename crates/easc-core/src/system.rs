@@ -3,7 +3,7 @@
 //! plant, with feedback and energy state flowing back.
 
 use crate::control::{LoopController, LoopOutput, PidGains};
-use crate::energy::EnergyTank;
+use crate::energy::{EnergyTank, TankFault};
 use crate::error::{positive, Error, Result};
 use crate::plant::{Environment, MassDamper, MassDamperParams, WallContact};
 use crate::ports::{Force, Position};
@@ -347,6 +347,11 @@ impl<const N: usize> System<N> {
     pub fn position(&self) -> Position<N> {
         self.plant.position()
     }
+    /// The tank's latched fault, if a ledger result ever left its range (see
+    /// [`EnergyTank`]); its `first_op` is the tick index.
+    pub fn tank_fault(&self) -> Option<TankFault> {
+        self.lc.tank_fault()
+    }
 }
 
 /// The components of a [`System`] except the EaSC, whose construction computes the preview.
@@ -362,6 +367,8 @@ struct Components<const N: usize> {
 
 impl<const N: usize> Components<N> {
     fn new(cfg: &ScenarioConfig<N>) -> Result<Self> {
+        // Every parameter against the one table of ranges (crate::limits) first.
+        crate::limits::check_scenario(cfg)?;
         let period = positive(|| "period".into(), cfg.period, "a finite period > 0 [s]")?;
         positive(
             || "duration".into(),
@@ -445,6 +452,12 @@ pub struct Summary {
     pub final_kinetic_energy: f64,
     /// Ticks simulated.
     pub ticks: u64,
+    /// The tank's ledger left its range and saturated (see [`EnergyTank`]).
+    pub tank_fault: bool,
+    /// Time of the first saturated tick [s]; `None` without a fault.
+    pub tank_fault_at: Option<f64>,
+    /// Ledger operations affected by the fault (saturated, or a budget dropped).
+    pub tank_fault_count: u64,
 }
 
 impl Summary {
@@ -522,8 +535,21 @@ impl Summary {
         s
     }
 
+    /// Record the tank fault of a finished run (`fault` from [`System::tank_fault`], `period`
+    /// the loop period, so that the fault's tick index becomes a time).
+    pub fn record_tank_fault(&mut self, fault: Option<TankFault>, period: f64) {
+        self.tank_fault = fault.is_some();
+        self.tank_fault_at = fault.map(|f| f.first_op as f64 * period);
+        self.tank_fault_count = fault.map_or(0, |f| f.count);
+    }
+
+    /// [`record_tank_fault`](Self::record_tank_fault) from a system after its run.
+    pub fn record_faults<const N: usize>(&mut self, sys: &System<N>) {
+        self.record_tank_fault(sys.tank_fault(), sys.period());
+    }
+
     /// Name/value pairs in a stable order (for JSON and tables).
-    pub fn fields(&self) -> [(&'static str, Option<f64>); 18] {
+    pub fn fields(&self) -> [(&'static str, Option<f64>); 21] {
         [
             ("budget_sent_J", Some(self.budget_sent)),
             ("energy_exchanged_J", Some(self.energy_exchanged)),
@@ -552,6 +578,9 @@ impl Summary {
             ("max_model_deviation_m", Some(self.max_model_deviation)),
             ("final_kinetic_energy_J", Some(self.final_kinetic_energy)),
             ("ticks", Some(self.ticks as f64)),
+            ("tank_fault", Some(if self.tank_fault { 1.0 } else { 0.0 })),
+            ("tank_fault_at_s", self.tank_fault_at),
+            ("tank_fault_count", Some(self.tank_fault_count as f64)),
         ]
     }
 }
@@ -560,13 +589,14 @@ impl Summary {
 pub fn simulate<const N: usize>(cfg: &ScenarioConfig<N>) -> Result<(Vec<TickRecord<N>>, Summary)> {
     let mut sys = System::new(cfg)?;
     let trace = sys.run()?;
-    let summary = Summary::from_trace(
+    let mut summary = Summary::from_trace(
         &trace,
         sys.goal(),
         sys.goal_tolerance(),
         sys.sequence_controller().preview().total(),
         sys.plant().kinetic_energy(),
     );
+    summary.record_faults(&sys);
     Ok((trace, summary))
 }
 

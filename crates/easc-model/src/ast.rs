@@ -730,6 +730,17 @@ fn period(n: &Node, path: &str, d: &mut Diagnostics) -> Option<f64> {
         );
         return None;
     }
+    // the one table of ranges (easc_core::limits)
+    let limit = &easc_core::limits::PERIOD;
+    if path == "rates.loop" && !limit.contains(v) {
+        d.error_help(
+            Code::OutOfRange,
+            n.span,
+            format!("`{path}` = {} s is out of range", easc_core::limits::Num(v)),
+            format!("expected {limit}"),
+        );
+        return None;
+    }
     Some(v)
 }
 

@@ -158,6 +158,57 @@ fn span_for(name: &str, p: &Parts<'_>, m: &ModelAst) -> Span {
     c.map_or(m.components_span, |c| c.span)
 }
 
+/// The component, the path of a parameter as the model spells it, and where its value is
+/// written, for a core parameter name such as `plant.mass[0]`, `tank.initial`,
+/// `controller.mass[0]` or `trajectory.waypoints[1].goal[0]`.
+fn locate(name: &str, key: &str, p: &Parts<'_>, m: &ModelAst) -> (String, Span) {
+    let head = name.split(['.', '[']).next().unwrap_or("");
+    let index = name
+        .rfind('[')
+        .filter(|_| name.ends_with(']'))
+        .map_or("", |i| &name[i..]);
+    let comp = match head {
+        "plant" => Some(p.plant),
+        "model" => Some(p.robot_model),
+        "controller" if name.starts_with("controller.mass") => Some(p.loop_controller),
+        "controller" => Some(p.control_law),
+        "lc_model" => Some(p.lc_model),
+        "trajectory" | "adaptation" | "goal_tolerance" => Some(p.planner),
+        "tank" => Some(p.tank),
+        "environment" => p.environment,
+        "model_environment" => p.env_model,
+        "duration" => return ("duration".into(), m.duration_span),
+        _ => None,
+    };
+    let Some(c) = comp else {
+        return (name.to_string(), m.components_span);
+    };
+    let find = |params: &Params, k: &str| params.0.iter().find(|(n, _, _)| n == k).map(|e| e.1);
+    let (path, span) = match head {
+        "trajectory" => {
+            let rest = name.strip_prefix("trajectory.").unwrap_or(name);
+            let top = if rest.starts_with("waypoints") {
+                "waypoints"
+            } else {
+                "start"
+            };
+            (rest.to_string(), find(&c.params, top))
+        }
+        "adaptation" => {
+            let inner = match c.params.get("adaptation") {
+                Some(PValue::Adaptation(_, f)) => find(f, key),
+                _ => None,
+            };
+            (
+                format!("adaptation.{key}"),
+                inner.or_else(|| find(&c.params, "adaptation")),
+            )
+        }
+        _ => (format!("{key}{index}"), find(&c.params, key)),
+    };
+    (format!("{}.params.{path}", c.name), span.unwrap_or(c.span))
+}
+
 /// Lower a checked model. Problems the checker cannot see (the simulator's own limits, a
 /// rejection by `easc-core`) are reported as `E601`/`E602`.
 pub fn lower(m: &ModelAst, d: &mut Diagnostics) -> Option<AnyScenario> {
@@ -209,6 +260,25 @@ pub fn lower(m: &ModelAst, d: &mut Diagnostics) -> Option<AnyScenario> {
     // Let the core validate everything it would refuse at run time, now.
     let res = easc_core::with_scenario!(&any, cfg => System::new(cfg).map(|_| ()));
     if let Err(e) = res {
+        if let easc_core::Error::OutOfRange { name, value, limit } = &e {
+            // the one table of ranges (easc_core::limits): name the key where it is written
+            let (path, span) = locate(name, limit.key, &p, m);
+            let unit = if limit.unit.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", limit.unit)
+            };
+            d.error_help(
+                Code::OutOfRange,
+                span,
+                format!(
+                    "`{path}` = {}{unit} is out of range",
+                    easc_core::limits::Num(*value)
+                ),
+                format!("expected {limit}"),
+            );
+            return None;
+        }
         let span = match &e {
             easc_core::Error::InvalidParameter { name, .. } => span_for(name, &p, m),
             _ => m.components_span,

@@ -752,6 +752,10 @@ impl PyMassDamper {
                     velocity: vin("velocity", v0, true)?,
                     integrator,
                 };
+                easc_core::limits::check_mass_damper("mass_damper", &p).map_err(core_err)?;
+                easc_core::limits::PERIOD
+                    .check(|| "mass_damper.period".into(), period)
+                    .map_err(core_err)?;
                 Ok(Box::new(
                     MassDamper::new("mass_damper", p, period).map_err(core_err)?,
                 ))
@@ -1096,6 +1100,7 @@ impl PyEnergyEstimator {
                 velocity: [0.0; N],
                 integrator: Integrator::ExactZoh,
             };
+            easc_core::limits::check_mass_damper("model", &robot).map_err(core_err)?;
             let e = EnergyEstimator::new(g, robot, None, period).map_err(core_err)?;
             Ok(Box::new(Est {
                 e,

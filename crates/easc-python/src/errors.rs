@@ -5,11 +5,13 @@ use pyo3::PyErr;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// A core error as a Python exception: every `easc_core::Error` is bad input (a parameter out
-/// of its domain or a non-finite signal), so it is a `ValueError`; the message names the
-/// parameter or signal and starts with the error's stable kind.
+/// of its domain or its range in `easc_core::limits`, a non-finite or out-of-range signal), so
+/// it is a `ValueError`; the message names the parameter or signal (and the range) and ends
+/// with the error's stable kind.
 pub fn core_err(e: easc_core::Error) -> PyErr {
     let hint = match &e {
-        easc_core::Error::InvalidParameter { name, .. } => keyword_of(name)
+        easc_core::Error::InvalidParameter { name, .. }
+        | easc_core::Error::OutOfRange { name, .. } => keyword_of(name)
             .map(|k| format!("; keyword argument `{k}`"))
             .unwrap_or_default(),
         _ => String::new(),

@@ -487,16 +487,9 @@ impl<const N: usize> Stack<N> {
     /// if `x` is rejected.
     #[inline]
     fn step(&mut self, x: &[f64; N]) -> Result<[f64; N], easc_core::Error> {
-        // Reject a bad measurement before any component ticks, so no state changes.
-        for (dof, v) in x.iter().enumerate() {
-            if !v.is_finite() {
-                return Err(easc_core::Error::NonFiniteSignal {
-                    component: "controller",
-                    signal: "position feedback",
-                    dof,
-                });
-            }
-        }
+        // Reject a bad measurement (non-finite, or outside the loop controller's run-time range
+        // easc_core::limits::FEEDBACK_POSITION) before any component ticks, so no state changes.
+        easc_core::limits::check_feedback("controller", x)?;
         let x = Position(*x);
         self.easc.tick_into(&self.feedback, &mut self.seq);
         self.lc

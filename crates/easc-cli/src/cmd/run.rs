@@ -43,13 +43,14 @@ pub fn run_scenario(any: &AnyScenario, divider: u32, dir: &Path) -> Result<Strin
         let err = |e: easc_core::Error| format!("error[{}]: {e}", e.kind());
         let mut sys = System::multi_rate(cfg, divider).map_err(err)?;
         let trace = sys.run().map_err(err)?;
-        let summary = Summary::from_trace(
+        let mut summary = Summary::from_trace(
             &trace,
             sys.goal(),
             sys.goal_tolerance(),
             sys.sequence_controller().preview().total(),
             sys.plant().kinetic_energy(),
         );
+        summary.record_faults(&sys);
         output::write_run(dir, cfg, &trace, &summary)
             .map_err(|e| format!("error[io]: cannot write {}: {e}", dir.display()))?;
         Ok(format!(

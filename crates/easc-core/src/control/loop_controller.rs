@@ -1,6 +1,7 @@
 use super::{Pid, PidGains};
-use crate::energy::{EnergyObserver, EnergyTank, ObserverOutput};
-use crate::error::{check_signal, positive, Error, Result};
+use crate::energy::{EnergyObserver, EnergyTank, ObserverOutput, TankFault};
+use crate::error::{check_signal, check_signal_range, positive, Error, Result};
+use crate::limits::FEEDBACK_POSITION;
 use crate::ports::{Force, ForcePosition, Position};
 
 /// Everything the loop controller outputs in one tick.
@@ -47,7 +48,10 @@ impl<const N: usize> Default for LoopOutput<N> {
 ///    feedback only can know).
 ///
 /// Steering and feedback are taken in the same tick. Errors: a non-finite setpoint, feedback or
-/// budget is rejected and the controller's state is left unchanged.
+/// budget, and a setpoint or position feedback outside
+/// [`FEEDBACK_POSITION`](crate::limits::FEEDBACK_POSITION) (±10⁶ m: a runaway plant or a
+/// forged measurement), are rejected and the controller's state is left unchanged. A ledger
+/// result out of range saturates the tank and latches its fault ([`tank_fault`](Self::tank_fault)).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoopController<const N: usize> {
     pid: Pid<N>,
@@ -75,6 +79,7 @@ impl<const N: usize> LoopController<N> {
                 "a finite mass > 0 [kg]",
             )?;
         }
+        crate::limits::KINETIC_MASS.check_all("controller.mass", &mass)?;
         check_signal("loop controller", "initial position", &initial_position.0).map_err(|_| {
             Error::InvalidParameter {
                 name: "controller.initial_position".into(),
@@ -100,7 +105,18 @@ impl<const N: usize> LoopController<N> {
         feedback: &Position<N>,
         out: &mut LoopOutput<N>,
     ) -> Result<()> {
-        check_signal("loop controller", "setpoint", &setpoint.0)?;
+        check_signal_range(
+            "loop controller",
+            "setpoint",
+            &setpoint.0,
+            &FEEDBACK_POSITION,
+        )?;
+        check_signal_range(
+            "loop controller",
+            "position feedback",
+            &feedback.0,
+            &FEEDBACK_POSITION,
+        )?;
         let prev = *self.observer.sampler.previous_feedback();
         let ObserverOutput { dh_ex, e_tank, .. } =
             self.observer.observe(&self.held, feedback, dh_budget)?;
@@ -139,6 +155,12 @@ impl<const N: usize> LoopController<N> {
     /// may arrive separately from setpoints).
     pub fn credit(&mut self, dh_budget: f64) -> Result<f64> {
         self.observer.tank.credit(dh_budget)
+    }
+
+    /// The tank's latched fault, if a ledger result ever left its range.
+    #[inline]
+    pub fn tank_fault(&self) -> Option<TankFault> {
+        self.observer.tank.fault()
     }
 
     /// The force currently held [N].

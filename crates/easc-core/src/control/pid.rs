@@ -51,7 +51,8 @@ impl<const N: usize> PidGains<N> {
                 )?;
             }
         }
-        Ok(())
+        // and the one table of ranges
+        crate::limits::check_gains(prefix, self)
     }
 }
 
@@ -89,6 +90,7 @@ impl<const N: usize> Pid<N> {
             period,
             "a finite period > 0 [s]",
         )?;
+        crate::limits::PERIOD.check(|| format!("{prefix}.period"), period)?;
         gains.validate(prefix)?;
         Ok(Self {
             gains,

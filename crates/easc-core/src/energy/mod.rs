@@ -11,4 +11,4 @@ mod tank;
 
 pub use observer::{EnergyObserver, ObserverOutput};
 pub use sampling::EnergySampler;
-pub use tank::{EnergyTank, TankSnapshot, ATTOJOULES_PER_JOULE};
+pub use tank::{EnergyTank, TankFault, TankSnapshot, ATTOJOULES_PER_JOULE};

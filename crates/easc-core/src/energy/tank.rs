@@ -1,4 +1,5 @@
 use crate::error::{Error, Result};
+use crate::limits::{LEDGER, LEDGER_MAX_AJ, TANK_INITIAL};
 
 /// Attojoules per joule: the resolution of the tank's ledger.
 pub const ATTOJOULES_PER_JOULE: f64 = 1e18;
@@ -14,16 +15,44 @@ pub const ATTOJOULES_PER_JOULE: f64 = 1e18;
 ///   ~10⁻¹⁶ relative precision of the `f64` quanta themselves for quanta above 10 mJ);
 /// - the level does not depend on the order in which quanta arrive, which the distributed runtime
 ///   relies on ("credited = sent, exactly" over a lossless link);
-/// - the range is ±1.7·10²⁰ J, beyond any robot.
+/// - `level = initial + credited − debited` holds exactly in attojoules at all times (a property
+///   test checks it).
 ///
-/// `level = initial + credited − debited` holds exactly in attojoules at all times (a property
-/// test checks it). A non-finite quantum is rejected with [`Error::NonFiniteEnergy`] and the
-/// tank is unchanged.
+/// **Range.** The initial level, Σ credited, Σ debited and the level are each kept within
+/// ±[`LEDGER_MAX_J`](crate::limits::LEDGER_MAX_J) (5·10¹⁹ J), so no sum can overflow an `i128`
+/// (see [`limits`](crate::limits)); every operation is checked. The initial level must lie in
+/// [`TANK_INITIAL`](crate::limits::TANK_INITIAL) (refused otherwise).
+///
+/// **Faults.** What each input does when it does not fit:
+///
+/// - a non-finite quantum is refused with [`Error::NonFiniteEnergy`] and the tank is unchanged;
+/// - a finite quantum whose result would leave the range (one huge quantum, or a sum that grows
+///   past the bound) **saturates**: the part that fits is booked, exactly, so the identity above
+///   still holds, and a [`TankFault`] is latched with the index of the first such operation and a
+///   count. From then on the tank **stops crediting**: budget quanta are dropped (and counted),
+///   exchanged energy is still debited (saturating), so the level can only fall — the safe side
+///   for an energy-aware controller. The fault stays until [`reset`](Self::reset).
+///
+/// Nothing here wraps or panics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct EnergyTank {
     initial: i128,
     credited: i128,
     debited: i128,
+    level: i128,
+    ops: u64,
+    fault: Option<TankFault>,
+}
+
+/// A latched ledger fault: a result left the ledger's range and was saturated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TankFault {
+    /// Index (from 0) of the ledger operation that first saturated. In a
+    /// [`System`](crate::System) and a loop controller there is one operation per tick, so
+    /// this is the tick index.
+    pub first_op: u64,
+    /// Operations affected so far: saturated, or (after the fault) with a budget dropped.
+    pub count: u64,
 }
 
 /// A saved tank state (the ledger), for snapshot/restore and replay.
@@ -37,7 +66,15 @@ pub struct TankSnapshot {
     pub debited_aj: i128,
 }
 
-/// Round joules to attojoules (half away from zero). The caller guarantees finiteness.
+/// Largest |attojoules| a conversion returns: above the ledger bound, so any such quantum
+/// saturates the ledger, and small enough that adding it to a sum within the bound cannot
+/// overflow an `i128`.
+const CONVERT_MAX_AJ: f64 = 1e38;
+const MAX: i128 = LEDGER_MAX_AJ;
+
+/// Round joules to attojoules (half away from zero). The caller guarantees finiteness; a
+/// finite value beyond ±1e20 J is clamped to ±1e38 aJ (outside the ledger's range, so the
+/// ledger saturates on it instead of taking a wrong value).
 #[inline(always)]
 pub(crate) fn to_attojoules(j: f64) -> i128 {
     let a = j * ATTOJOULES_PER_JOULE;
@@ -45,7 +82,8 @@ pub(crate) fn to_attojoules(j: f64) -> i128 {
     if a.abs() < 4.611_686_018_427_388e18 {
         (a + 0.5f64.copysign(a)) as i64 as i128
     } else {
-        a.round() as i128
+        // `as` saturates and maps NaN to 0; the clamp makes the bound explicit.
+        a.round().clamp(-CONVERT_MAX_AJ, CONVERT_MAX_AJ) as i128
     }
 }
 
@@ -59,8 +97,25 @@ pub(crate) fn to_joules(aj: i128) -> f64 {
     }
 }
 
+#[inline(always)]
+fn in_range(x: i128) -> bool {
+    x.unsigned_abs() <= MAX as u128
+}
+
+/// `a + b` if the result is within the ledger's range.
+#[inline(always)]
+fn add_in_range(a: i128, b: i128) -> Option<i128> {
+    a.checked_add(b).filter(|x| in_range(*x))
+}
+
+fn clamp(x: i128) -> i128 {
+    x.clamp(-MAX, MAX)
+}
+
 impl EnergyTank {
-    /// A tank holding `initial` joules.
+    /// A tank holding `initial` joules; `initial` must lie in
+    /// [`TANK_INITIAL`](crate::limits::TANK_INITIAL) (the error names `tank.initial` and the
+    /// range).
     pub fn new(initial: f64) -> Result<Self> {
         if !initial.is_finite() {
             return Err(Error::InvalidParameter {
@@ -69,14 +124,22 @@ impl EnergyTank {
                 expected: "a finite energy [J]",
             });
         }
+        TANK_INITIAL.check(|| "tank.initial".into(), initial)?;
+        let aj = to_attojoules(initial);
         Ok(Self {
-            initial: to_attojoules(initial),
+            initial: aj,
             credited: 0,
             debited: 0,
+            level: aj,
+            ops: 0,
+            fault: None,
         })
     }
 
     /// One tick of eq. 5. Returns the new level in joules.
+    ///
+    /// Non-finite quanta are refused (nothing changes); a result out of range saturates and
+    /// latches the fault (see the type's docs).
     #[inline]
     pub fn update(&mut self, budget: f64, exchanged: f64) -> Result<f64> {
         if !budget.is_finite() {
@@ -93,9 +156,78 @@ impl EnergyTank {
                 value: exchanged,
             });
         }
-        self.credited += to_attojoules(budget);
-        self.debited += to_attojoules(exchanged);
-        Ok(self.level())
+        Ok(self.book(to_attojoules(budget), to_attojoules(exchanged)))
+    }
+
+    /// Book one operation in attojoules: the checked fast path, else [`saturate`](Self::saturate).
+    #[inline(always)]
+    fn book(&mut self, budget: i128, exchanged: i128) -> f64 {
+        let op = self.ops;
+        self.ops = op.saturating_add(1);
+        if self.fault.is_none() {
+            if let (Some(c), Some(d)) = (
+                add_in_range(self.credited, budget),
+                add_in_range(self.debited, exchanged),
+            ) {
+                // |initial|, |c|, |d| ≤ MAX and 3·MAX < i128::MAX: the sum is exact.
+                if let Some(level) = self
+                    .initial
+                    .checked_add(c)
+                    .and_then(|x| x.checked_sub(d))
+                    .filter(|x| in_range(*x))
+                {
+                    self.credited = c;
+                    self.debited = d;
+                    self.level = level;
+                    return to_joules(level);
+                }
+            }
+        }
+        self.saturate(budget, exchanged, op)
+    }
+
+    /// The slow path: book what fits, latch the fault, drop budget once faulted.
+    #[cold]
+    #[inline(never)]
+    fn saturate(&mut self, budget: i128, exchanged: i128, op: u64) -> f64 {
+        let mut affected = false;
+        // credit: dropped once faulted; else clamped so that the sum and the level fit
+        let mut c = self.credited;
+        if self.fault.is_some() {
+            affected |= budget != 0;
+        } else {
+            let want = self.credited.saturating_add(budget);
+            c = clamp(want);
+            // every term is within ±MAX, so these cannot overflow
+            let level = self.initial.saturating_add(c).saturating_sub(self.debited);
+            if level > MAX {
+                c = c.saturating_sub(level - MAX);
+            } else if level < -MAX {
+                c = c.saturating_add(-MAX - level);
+            }
+            affected |= c != want;
+        }
+        // debit: clamped so that the sum and the level fit
+        let want = self.debited.saturating_add(exchanged);
+        let mut d = clamp(want);
+        let level = self.initial.saturating_add(c).saturating_sub(d);
+        if level < -MAX {
+            d = d.saturating_sub(-MAX - level);
+        } else if level > MAX {
+            d = d.saturating_add(level - MAX);
+        }
+        affected |= d != want;
+        self.credited = c;
+        self.debited = d;
+        self.level = self.initial.saturating_add(c).saturating_sub(d);
+        if affected {
+            let f = self.fault.get_or_insert(TankFault {
+                first_op: op,
+                count: 0,
+            });
+            f.count = f.count.saturating_add(1);
+        }
+        to_joules(self.level)
     }
 
     /// Credit a budget quantum only (the distributed runtime credits budgets as they arrive).
@@ -105,11 +237,11 @@ impl EnergyTank {
     }
 
     /// Credit an exact number of attojoules (a distributed runtime forwarding an integer ledger
-    /// credits what was sent, to the attojoule, with no float round trip).
+    /// credits what was sent, to the attojoule, with no float round trip). Checked like
+    /// [`update`](Self::update): a result out of range saturates and latches the fault.
     #[inline]
     pub fn credit_attojoules(&mut self, aj: i128) -> f64 {
-        self.credited += aj;
-        self.level()
+        self.book(aj, 0)
     }
 
     /// Debit an exchanged quantum only.
@@ -121,13 +253,13 @@ impl EnergyTank {
     /// Current level `E_tank` [J].
     #[inline]
     pub fn level(&self) -> f64 {
-        to_joules(self.initial + self.credited - self.debited)
+        to_joules(self.level)
     }
 
     /// Current level in attojoules (exact).
     #[inline]
     pub fn level_attojoules(&self) -> i128 {
-        self.initial + self.credited - self.debited
+        self.level
     }
 
     /// Initial level [J].
@@ -145,6 +277,17 @@ impl EnergyTank {
         to_joules(self.debited)
     }
 
+    /// The latched fault, if a result ever left the ledger's range.
+    #[inline]
+    pub fn fault(&self) -> Option<TankFault> {
+        self.fault
+    }
+
+    /// Ledger operations booked so far (one per tick in a loop controller).
+    pub fn operations(&self) -> u64 {
+        self.ops
+    }
+
     /// The ledger, exact.
     pub fn snapshot(&self) -> TankSnapshot {
         TankSnapshot {
@@ -154,17 +297,43 @@ impl EnergyTank {
         }
     }
 
-    /// Restore a ledger saved with [`snapshot`](Self::snapshot).
-    pub fn restore(&mut self, s: TankSnapshot) {
+    /// Restore a ledger saved with [`snapshot`](Self::snapshot). A snapshot that does not fit
+    /// the ledger's range (a forged or corrupted one) is refused with
+    /// [`Error::OutOfRange`] and the tank is unchanged.
+    pub fn restore(&mut self, s: TankSnapshot) -> Result<()> {
+        let bad = |name: &'static str, aj: i128| Error::OutOfRange {
+            name: name.into(),
+            value: aj as f64 / ATTOJOULES_PER_JOULE,
+            limit: &LEDGER,
+        };
+        if !in_range(s.initial_aj) {
+            return Err(bad("tank.initial", s.initial_aj));
+        }
+        if !in_range(s.credited_aj) {
+            return Err(bad("tank.credited", s.credited_aj));
+        }
+        if !in_range(s.debited_aj) {
+            return Err(bad("tank.debited", s.debited_aj));
+        }
+        // each term is within ±MAX: exact
+        let level = s.initial_aj + s.credited_aj - s.debited_aj;
+        if !in_range(level) {
+            return Err(bad("tank.level", level));
+        }
         self.initial = s.initial_aj;
         self.credited = s.credited_aj;
         self.debited = s.debited_aj;
+        self.level = level;
+        Ok(())
     }
 
-    /// Back to the initial level with empty sums.
+    /// Back to the initial level with empty sums; clears the fault and the operation count.
     pub fn reset(&mut self) {
         self.credited = 0;
         self.debited = 0;
+        self.level = self.initial;
+        self.ops = 0;
+        self.fault = None;
     }
 }
 
@@ -234,7 +403,8 @@ mod tests {
             initial_aj: 0,
             credited_aj: per * (n - 1_000_000),
             debited_aj: 0,
-        });
+        })
+        .unwrap();
         for _ in 0..1_000_000 {
             t.credit(q).unwrap();
         }
