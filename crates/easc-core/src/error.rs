@@ -39,6 +39,19 @@ pub enum Error {
         /// The rejected value.
         value: f64,
     },
+    /// A run, buffer or file would not fit in the memory or disk available, or exceeds a stated
+    /// limit; refused before anything is allocated or written.
+    #[error("{what} needs an estimated {estimate} bytes, more than the limit of {limit} bytes ({limit_source})")]
+    TooLarge {
+        /// What was asked for, e.g. `the in-memory trace of 100000001 ticks`.
+        what: String,
+        /// Estimated size [bytes].
+        estimate: u64,
+        /// The limit it exceeds [bytes].
+        limit: u64,
+        /// Where the limit comes from, e.g. `memory available to this process`.
+        limit_source: &'static str,
+    },
 }
 
 impl Error {
@@ -48,6 +61,7 @@ impl Error {
             Error::InvalidParameter { .. } => "invalid_parameter",
             Error::NonFiniteSignal { .. } => "non_finite_signal",
             Error::NonFiniteEnergy { .. } => "non_finite_energy",
+            Error::TooLarge { .. } => "too_large",
         }
     }
 }

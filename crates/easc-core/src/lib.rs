@@ -35,6 +35,7 @@ pub mod batch;
 pub mod control;
 pub mod energy;
 mod error;
+pub mod memory;
 pub mod plant;
 pub mod ports;
 pub mod sequence;
@@ -45,5 +46,6 @@ pub use ports::{
     Causality, Force, ForcePosition, Momentum, Position, Quantity, Velocity, VelocityMomentum,
 };
 pub use system::{
-    simulate, AnyScenario, PaperScenario, ScenarioConfig, Summary, System, TickRecord,
+    simulate, simulate_summary, AnyScenario, PaperScenario, ScenarioConfig, Summary,
+    SummaryBuilder, System, TickRecord,
 };

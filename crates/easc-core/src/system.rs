@@ -309,14 +309,64 @@ impl<const N: usize> System<N> {
         Ok(())
     }
 
-    /// Run to the end, recording every tick (the trace is allocated once, up front).
+    /// Ticks left to run.
+    pub fn remaining_ticks(&self) -> u64 {
+        self.total_ticks - self.ticks
+    }
+
+    /// Bytes an in-memory trace of the remaining ticks takes.
+    pub fn trace_bytes(&self) -> u64 {
+        crate::memory::bytes_for(self.remaining_ticks(), std::mem::size_of::<TickRecord<N>>())
+    }
+
+    /// Run to the end, recording every tick in memory. The trace is reserved once, up front,
+    /// and fallibly: a trace that would not fit in the memory available to the process is
+    /// refused with [`Error::TooLarge`] (naming the tick count, the estimate and the limit)
+    /// before any tick runs. For long runs use [`run_with`](Self::run_with), which keeps
+    /// nothing.
     pub fn run(&mut self) -> Result<Vec<TickRecord<N>>> {
-        let n = (self.total_ticks - self.ticks) as usize;
-        let mut trace = vec![TickRecord::default(); n];
-        for rec in trace.iter_mut() {
-            self.step(rec)?;
+        let n = self.remaining_ticks();
+        let mut trace =
+            crate::memory::try_vec(n, || format!("the in-memory trace of {n} ticks ({N} DOF)"))?;
+        let mut rec = TickRecord::default();
+        for _ in 0..n {
+            self.step(&mut rec)?;
+            trace.push(rec);
         }
         Ok(trace)
+    }
+
+    /// Run the remaining ticks, handing each record to `sink` as it is produced; nothing is kept,
+    /// so memory stays constant whatever the length. `sink` returns
+    /// [`ControlFlow::Break`](std::ops::ControlFlow::Break) to stop early (the record it was
+    /// given is the last one). Returns the ticks run by this call.
+    pub fn run_with(
+        &mut self,
+        mut sink: impl FnMut(&TickRecord<N>) -> std::ops::ControlFlow<()>,
+    ) -> Result<u64> {
+        let start = self.ticks;
+        let mut rec = TickRecord::default();
+        while self.ticks < self.total_ticks {
+            self.step(&mut rec)?;
+            if sink(&rec).is_break() {
+                break;
+            }
+        }
+        Ok(self.ticks - start)
+    }
+
+    /// The summary of a run whose records went through `builder`, from this system's goal,
+    /// preview and plant (call after the run).
+    pub fn finish_summary(&self, builder: SummaryBuilder<N>) -> Summary {
+        builder.finish(
+            self.sequence_controller().preview().total(),
+            self.plant().kinetic_energy(),
+        )
+    }
+
+    /// A [`SummaryBuilder`] for this system's goal and tolerance.
+    pub fn summary_builder(&self) -> SummaryBuilder<N> {
+        SummaryBuilder::new(&self.goal, self.goal_tolerance)
     }
 
     /// The sequence controller.
@@ -447,8 +497,115 @@ pub struct Summary {
     pub ticks: u64,
 }
 
+/// The [`Summary`] of a run computed as it goes, one record at a time, in constant memory:
+/// [`push`](Self::push) every tick's record, then [`finish`](Self::finish). The result is the
+/// same, bit for bit, as [`Summary::from_trace`] over the same records.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SummaryBuilder<const N: usize> {
+    s: Summary,
+    goal: [f64; N],
+    tolerance: f64,
+    window_ticks: u64,
+    negative: u64,
+    reached: Option<f64>,
+    last: Option<([f64; N], f64)>,
+}
+
+impl<const N: usize> SummaryBuilder<N> {
+    /// A builder for a run towards `goal` with the given goal tolerance [m].
+    pub fn new(goal: &[f64; N], tolerance: f64) -> Self {
+        Self {
+            s: Summary {
+                e_tank_min_window: f64::INFINITY,
+                e_tank_max_window: f64::NEG_INFINITY,
+                e_tank_min_after: f64::INFINITY,
+                e_tank_max_after: f64::NEG_INFINITY,
+                ..Default::default()
+            },
+            goal: *goal,
+            tolerance,
+            window_ticks: 0,
+            negative: 0,
+            reached: None,
+            last: None,
+        }
+    }
+
+    fn dist(&self, x: &[f64; N]) -> f64 {
+        let mut d = 0.0;
+        for i in 0..N {
+            d += (x[i] - self.goal[i]) * (x[i] - self.goal[i]);
+        }
+        d.sqrt()
+    }
+
+    /// Account for one tick's record. Allocates nothing.
+    #[inline]
+    pub fn push(&mut self, r: &TickRecord<N>) {
+        let s = &mut self.s;
+        s.ticks += 1;
+        s.budget_sent += r.dh_budget;
+        s.energy_exchanged += r.dh_ex;
+        if r.in_window {
+            self.window_ticks += 1;
+            s.energy_exchanged_in_window += r.dh_ex;
+            s.e_tank_min_window = s.e_tank_min_window.min(r.e_tank);
+            s.e_tank_max_window = s.e_tank_max_window.max(r.e_tank);
+            s.e_tank_end_window = r.e_tank;
+            s.window_end = r.t;
+            if r.e_tank < 0.0 {
+                self.negative += 1;
+            }
+        } else {
+            s.e_tank_min_after = s.e_tank_min_after.min(r.e_tank);
+            s.e_tank_max_after = s.e_tank_max_after.max(r.e_tank);
+        }
+        let mut dev = 0.0;
+        for i in 0..N {
+            dev += (r.x[i] - r.x_model[i]) * (r.x[i] - r.x_model[i]);
+        }
+        s.max_model_deviation = s.max_model_deviation.max(dev.sqrt());
+        if self.dist(&r.x) <= self.tolerance {
+            self.reached.get_or_insert(r.t);
+        } else {
+            self.reached = None;
+        }
+        self.last = Some((r.x, r.e_tank));
+    }
+
+    /// Ticks pushed so far.
+    pub fn ticks(&self) -> u64 {
+        self.s.ticks
+    }
+
+    /// The summary of the records pushed, with the plan's preview budget [J] and the plant's
+    /// kinetic energy at the end [J].
+    pub fn finish(self, preview_budget: f64, final_kinetic_energy: f64) -> Summary {
+        let last = self.last.map(|(x, e_tank)| (self.dist(&x), e_tank));
+        let mut s = self.s;
+        s.preview_budget = preview_budget;
+        s.final_kinetic_energy = final_kinetic_energy;
+        if let Some((error, e_tank)) = last {
+            s.e_tank_final = e_tank;
+            s.final_position_error = error;
+        }
+        if s.e_tank_min_after == f64::INFINITY {
+            s.e_tank_min_after = s.e_tank_final;
+            s.e_tank_max_after = s.e_tank_final;
+        }
+        s.fraction_negative_window = if self.window_ticks > 0 {
+            self.negative as f64 / self.window_ticks as f64
+        } else {
+            0.0
+        };
+        s.energy_returned_after_window = s.e_tank_final - s.e_tank_end_window;
+        s.goal_reached = self.reached;
+        s
+    }
+}
+
 impl Summary {
-    /// Compute from a trace.
+    /// Compute from a trace (a [`SummaryBuilder`] fed every record).
     pub fn from_trace<const N: usize>(
         trace: &[TickRecord<N>],
         goal: &[f64; N],
@@ -456,70 +613,11 @@ impl Summary {
         preview_budget: f64,
         final_kinetic_energy: f64,
     ) -> Self {
-        let mut s = Summary {
-            preview_budget,
-            final_kinetic_energy,
-            ticks: trace.len() as u64,
-            e_tank_min_window: f64::INFINITY,
-            e_tank_max_window: f64::NEG_INFINITY,
-            e_tank_min_after: f64::INFINITY,
-            e_tank_max_after: f64::NEG_INFINITY,
-            ..Default::default()
-        };
-        let dist = |x: &[f64; N]| {
-            let mut d = 0.0;
-            for i in 0..N {
-                d += (x[i] - goal[i]) * (x[i] - goal[i]);
-            }
-            d.sqrt()
-        };
-        let mut window_ticks = 0usize;
-        let mut negative = 0usize;
-        let mut reached: Option<f64> = None;
+        let mut b = SummaryBuilder::new(goal, tolerance);
         for r in trace {
-            s.budget_sent += r.dh_budget;
-            s.energy_exchanged += r.dh_ex;
-            if r.in_window {
-                window_ticks += 1;
-                s.energy_exchanged_in_window += r.dh_ex;
-                s.e_tank_min_window = s.e_tank_min_window.min(r.e_tank);
-                s.e_tank_max_window = s.e_tank_max_window.max(r.e_tank);
-                s.e_tank_end_window = r.e_tank;
-                s.window_end = r.t;
-                if r.e_tank < 0.0 {
-                    negative += 1;
-                }
-            } else {
-                s.e_tank_min_after = s.e_tank_min_after.min(r.e_tank);
-                s.e_tank_max_after = s.e_tank_max_after.max(r.e_tank);
-            }
-            let mut dev = 0.0;
-            for i in 0..N {
-                dev += (r.x[i] - r.x_model[i]) * (r.x[i] - r.x_model[i]);
-            }
-            s.max_model_deviation = s.max_model_deviation.max(dev.sqrt());
-            if dist(&r.x) <= tolerance {
-                reached.get_or_insert(r.t);
-            } else {
-                reached = None;
-            }
+            b.push(r);
         }
-        if let Some(last) = trace.last() {
-            s.e_tank_final = last.e_tank;
-            s.final_position_error = dist(&last.x);
-        }
-        if s.e_tank_min_after == f64::INFINITY {
-            s.e_tank_min_after = s.e_tank_final;
-            s.e_tank_max_after = s.e_tank_final;
-        }
-        s.fraction_negative_window = if window_ticks > 0 {
-            negative as f64 / window_ticks as f64
-        } else {
-            0.0
-        };
-        s.energy_returned_after_window = s.e_tank_final - s.e_tank_end_window;
-        s.goal_reached = reached;
-        s
+        b.finish(preview_budget, final_kinetic_energy)
     }
 
     /// Name/value pairs in a stable order (for JSON and tables).
@@ -556,7 +654,8 @@ impl Summary {
     }
 }
 
-/// Build, run and summarise a scenario.
+/// Build, run and summarise a scenario, keeping the trace in memory (refused up front with
+/// [`Error::TooLarge`] if it would not fit; see [`System::run`]).
 pub fn simulate<const N: usize>(cfg: &ScenarioConfig<N>) -> Result<(Vec<TickRecord<N>>, Summary)> {
     let mut sys = System::new(cfg)?;
     let trace = sys.run()?;
@@ -568,6 +667,17 @@ pub fn simulate<const N: usize>(cfg: &ScenarioConfig<N>) -> Result<(Vec<TickReco
         sys.plant().kinetic_energy(),
     );
     Ok((trace, summary))
+}
+
+/// Build, run and summarise a scenario in constant memory (no trace is kept).
+pub fn simulate_summary<const N: usize>(cfg: &ScenarioConfig<N>) -> Result<Summary> {
+    let mut sys = System::new(cfg)?;
+    let mut b = sys.summary_builder();
+    sys.run_with(|r| {
+        b.push(r);
+        std::ops::ControlFlow::Continue(())
+    })?;
+    Ok(sys.finish_summary(b))
 }
 
 /// A scenario of any supported dimension (1, 2, 3 or 6 DOF), for front ends that read the

@@ -3,7 +3,18 @@
 //! CSV columns (SI units): `t` [s], `sp` [m], `x` [m], `x_model` [m], `v` [m/s], `F` [N],
 //! `dH_budget` [J], `dH_ex` [J], `E_tank` [J], `E_kin` [J], `E_pot` [J], `rate` [-],
 //! `in_window` [0/1]. With more than one DOF the vector columns are `sp_0, sp_1, …`.
+//!
+//! Every host writes through the same pieces: [`OutputDir`] (a run's folder is written whole
+//! into a temporary folder and renamed into place; an earlier run is never mixed in),
+//! [`CsvWriter`] (rows streamed as the run goes) and [`stream_run`] (a simulated run streamed to
+//! disk in constant memory, finalized on interruption).
 #![warn(missing_docs)]
+
+pub mod dir;
+pub mod stream;
+
+pub use dir::OutputDir;
+pub use stream::{stream_run, RunStatus, StreamError};
 
 use easc_core::{ScenarioConfig, Summary, TickRecord};
 use serde_json::{json, Map, Value};
@@ -58,11 +69,25 @@ pub fn header<const N: usize>() -> Vec<String> {
     h
 }
 
-/// Write the time series as CSV.
-pub fn write_csv<const N: usize>(path: &Path, trace: &[TickRecord<N>]) -> io::Result<()> {
-    let mut w = BufWriter::new(fs::File::create(path)?);
-    writeln!(w, "{}", header::<N>().join(","))?;
-    for r in trace {
+/// Writes `timeseries.csv` one row at a time, as the run goes (constant memory; buffer `w`
+/// with a [`BufWriter`] for files).
+#[derive(Debug)]
+pub struct CsvWriter<W: Write, const N: usize> {
+    w: W,
+    rows: u64,
+}
+
+impl<W: Write, const N: usize> CsvWriter<W, N> {
+    /// Start a CSV: writes the header.
+    pub fn new(mut w: W) -> io::Result<Self> {
+        writeln!(w, "{}", header::<N>().join(","))?;
+        Ok(Self { w, rows: 0 })
+    }
+
+    /// Write one row.
+    #[inline]
+    pub fn push(&mut self, r: &TickRecord<N>) -> io::Result<()> {
+        let w = &mut self.w;
         write!(w, "{}", r.t)?;
         for v in [&r.sp, &r.x, &r.x_model, &r.v, &r.f] {
             for x in v.iter() {
@@ -80,8 +105,42 @@ pub fn write_csv<const N: usize>(path: &Path, trace: &[TickRecord<N>]) -> io::Re
             r.rate,
             u8::from(r.in_window)
         )?;
+        self.rows += 1;
+        Ok(())
     }
-    w.flush()
+
+    /// Rows written so far.
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// Flush and hand back the writer.
+    pub fn finish(mut self) -> io::Result<W> {
+        self.w.flush()?;
+        Ok(self.w)
+    }
+}
+
+/// Largest CSV row for `N` DOF [bytes]: every value at its longest shortest-round-trip form
+/// (`-1.2345678901234567e-300`, 24 characters) plus its separator.
+pub const fn csv_row_max_bytes<const N: usize>() -> u64 {
+    (COLUMNS.len() as u64 + 5 * (N as u64 - 1)) * 25
+}
+
+/// Upper bound of the size of a CSV of `ticks` rows [bytes] (saturating).
+pub fn csv_bytes_estimate<const N: usize>(ticks: u64) -> u64 {
+    ticks
+        .saturating_add(1)
+        .saturating_mul(csv_row_max_bytes::<N>())
+}
+
+/// Write the time series as CSV.
+pub fn write_csv<const N: usize>(path: &Path, trace: &[TickRecord<N>]) -> io::Result<()> {
+    let mut csv = CsvWriter::<_, N>::new(BufWriter::new(fs::File::create(path)?))?;
+    for r in trace {
+        csv.push(r)?;
+    }
+    csv.finish().map(drop)
 }
 
 fn num(v: f64) -> Value {
@@ -92,8 +151,33 @@ fn arr<const N: usize>(a: &[f64; N]) -> Value {
     Value::Array(a.iter().map(|v| num(*v)).collect())
 }
 
-/// The summary as JSON: the figures of merit plus the parameters that produced them.
+/// The summary as JSON: the figures of merit plus the parameters that produced them, for a
+/// complete run.
 pub fn summary_json<const N: usize>(cfg: &ScenarioConfig<N>, s: &Summary) -> Value {
+    summary_json_status(cfg, s, RunStatus::Complete)
+}
+
+/// [`summary_json`] with how the run ended in `run`: `{"status": "complete"}`, or
+/// `{"status": "interrupted", "signal": "SIGINT", "interrupted_at_s": t, "ticks": n}` (the
+/// figures then cover the ticks up to `t`).
+pub fn summary_json_status<const N: usize>(
+    cfg: &ScenarioConfig<N>,
+    s: &Summary,
+    status: RunStatus,
+) -> Value {
+    let run = match status {
+        RunStatus::Complete => json!({"status": "complete", "ticks": s.ticks}),
+        RunStatus::Interrupted {
+            signal,
+            at_s,
+            ticks,
+        } => json!({
+            "status": "interrupted",
+            "signal": RunStatus::signal_name(signal),
+            "interrupted_at_s": num(at_s),
+            "ticks": ticks,
+        }),
+    };
     let mut figures = Map::new();
     for (k, v) in s.fields() {
         figures.insert(k.to_string(), v.map_or(Value::Null, num));
@@ -101,6 +185,7 @@ pub fn summary_json<const N: usize>(cfg: &ScenarioConfig<N>, s: &Summary) -> Val
     json!({
         "scenario": cfg.name,
         "dimension": N,
+        "run": run,
         "figures": figures,
         "parameters": {
             "period_s": cfg.period,

@@ -102,7 +102,11 @@ pub struct SequenceController<const N: usize> {
 }
 
 impl<const N: usize> SequenceController<N> {
-    /// Build; computes the preview profile of the nominal plan once (allocation happens here).
+    /// Build. With [`BudgetSource::Preview`] the preview profile of the nominal plan is computed
+    /// here, once (bounded: a plan whose profile would not fit is refused with
+    /// [`Error::TooLarge`](crate::Error::TooLarge) naming its tick count and the limit). With
+    /// [`BudgetSource::Lockstep`] nothing proportional to the plan is computed here: the
+    /// profile only holds the plan's total, summed on first use in constant memory.
     pub fn new(
         trajectory: Trajectory<N>,
         estimator: EnergyEstimator<N>,
@@ -117,7 +121,12 @@ impl<const N: usize> SequenceController<N> {
         )?;
         adaptation.validate()?;
         let end_phase = (trajectory.duration() / period - 1e-9).ceil().max(0.0);
-        let profile = estimator.preview(&trajectory, period, end_phase as usize);
+        let profile = match source {
+            BudgetSource::Preview => {
+                estimator.try_preview(&trajectory, period, end_phase as u64)?
+            }
+            BudgetSource::Lockstep => estimator.lazy_total(&trajectory, period, end_phase as u64),
+        };
         Ok(Self {
             trajectory,
             estimator,

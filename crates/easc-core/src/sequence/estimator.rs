@@ -1,9 +1,11 @@
 use super::Trajectory;
 use crate::control::{Pid, PidGains};
 use crate::energy::EnergySampler;
-use crate::error::Result;
+use crate::error::{Error, Result};
+use crate::memory::{bytes_for, check_fits, try_vec};
 use crate::plant::{Environment, MassDamper, MassDamperParams, WallContact};
 use crate::ports::{Force, ForcePosition, Position};
+use std::sync::OnceLock;
 
 /// What the estimator produces each tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -97,31 +99,86 @@ impl<const N: usize> EnergyEstimator<N> {
 
     /// Run a copy of this estimator over `trajectory` sampled every `period` for `ticks + 1`
     /// ticks (nominal time `0, T, …, ticks·T`) and return the budget profile. Allocates (it is
-    /// a planning-time call, not a per-tick one).
+    /// a planning-time call, not a per-tick one); aborts like any allocation if the profile does
+    /// not fit in memory — see [`try_preview`](Self::try_preview) for the bounded form.
     pub fn preview(
         &self,
         trajectory: &Trajectory<N>,
         period: f64,
         ticks: usize,
     ) -> BudgetProfile<N> {
+        let mut p = BudgetProfile::empty(period);
+        p.quanta.reserve_exact(ticks + 1);
+        p.cumulative.reserve_exact(ticks + 1);
+        p.x_model.reserve_exact(ticks + 1);
+        self.fill(trajectory, &mut p, ticks);
+        p
+    }
+
+    /// [`preview`](Self::preview), refused up front with [`Error::TooLarge`] (naming the tick
+    /// count, the estimate and the limit) if the profile would exceed [`PREVIEW_MAX_BYTES`] or
+    /// the memory available to the process.
+    pub fn try_preview(
+        &self,
+        trajectory: &Trajectory<N>,
+        period: f64,
+        ticks: u64,
+    ) -> Result<BudgetProfile<N>> {
+        let n = ticks.saturating_add(1);
+        let estimate = bytes_for(n, BudgetProfile::<N>::BYTES_PER_TICK);
+        let what = || {
+            format!(
+                "the preview budget profile of the plan ({n} ticks of {period} s, budget source \"preview\")"
+            )
+        };
+        if estimate > PREVIEW_MAX_BYTES {
+            return Err(Error::TooLarge {
+                what: what(),
+                estimate,
+                limit: PREVIEW_MAX_BYTES,
+                limit_source: "the preview limit: a shorter plan, a longer period or budget source \"lockstep\" fits",
+            });
+        }
+        check_fits(what, estimate)?;
+        let mut p = BudgetProfile::empty(period);
+        p.quanta = try_vec(n, what)?;
+        p.cumulative = try_vec(n, what)?;
+        p.x_model = try_vec(n, what)?;
+        self.fill(trajectory, &mut p, ticks as usize);
+        Ok(p)
+    }
+
+    /// A profile that holds only the plan's total, computed on first use by streaming a copy of
+    /// this estimator over the plan in constant memory (for the lockstep budget source, whose
+    /// ticks never read the profile).
+    pub fn lazy_total(
+        &self,
+        trajectory: &Trajectory<N>,
+        period: f64,
+        ticks: u64,
+    ) -> BudgetProfile<N> {
+        let mut p = BudgetProfile::empty(period);
+        p.lazy = Some(Box::new(LazyTotal {
+            estimator: *self,
+            trajectory: trajectory.clone(),
+            ticks,
+            total: OnceLock::new(),
+        }));
+        p
+    }
+
+    /// The preview loop: sample `ticks + 1` nominal ticks into `p` (one summation order for
+    /// every form, so totals agree bit for bit).
+    fn fill(&self, trajectory: &Trajectory<N>, p: &mut BudgetProfile<N>, ticks: usize) {
         let mut est = *self;
-        let mut quanta = Vec::with_capacity(ticks + 1);
-        let mut cumulative = Vec::with_capacity(ticks + 1);
-        let mut x_model = Vec::with_capacity(ticks + 1);
         let mut sum = 0.0;
         for j in 0..=ticks {
-            let (sp, _) = trajectory.evaluate(j as f64 * period);
+            let (sp, _) = trajectory.evaluate(j as f64 * p.period);
             let o = est.step(&sp);
             sum += o.dh_budget;
-            quanta.push(o.dh_budget);
-            cumulative.push(sum);
-            x_model.push(o.x_model.0);
-        }
-        BudgetProfile {
-            period,
-            quanta,
-            cumulative,
-            x_model,
+            p.quanta.push(o.dh_budget);
+            p.cumulative.push(sum);
+            p.x_model.push(o.x_model.0);
         }
     }
 
@@ -135,24 +192,83 @@ impl<const N: usize> EnergyEstimator<N> {
     }
 }
 
+/// Largest preview budget profile built in memory [bytes] (256 MiB: 11 million ticks at one
+/// DOF, 4 million at six).
+pub const PREVIEW_MAX_BYTES: u64 = 256 << 20;
+
+/// Longest plan whose total a lazy profile computes [ticks]: about ten seconds of streaming on
+/// one core. Beyond it [`BudgetProfile::total`] is NaN ("not computed").
+pub const LAZY_TOTAL_MAX_TICKS: u64 = 1 << 30;
+
+/// The plan a lazy profile sums on first use.
+#[derive(Debug, Clone, PartialEq)]
+struct LazyTotal<const N: usize> {
+    estimator: EnergyEstimator<N>,
+    trajectory: Trajectory<N>,
+    ticks: u64,
+    total: OnceLock<f64>,
+}
+
+impl<const N: usize> LazyTotal<N> {
+    /// The same sum as [`EnergyEstimator::fill`], in constant memory.
+    fn compute(&self, period: f64) -> f64 {
+        if self.ticks > LAZY_TOTAL_MAX_TICKS {
+            return f64::NAN;
+        }
+        let mut est = self.estimator;
+        let mut sum = 0.0;
+        for j in 0..=self.ticks {
+            let (sp, _) = self.trajectory.evaluate(j as f64 * period);
+            sum += est.step(&sp).dh_budget;
+        }
+        sum
+    }
+}
+
 /// The budget profile of a planned trajectory, computed ahead of time by
-/// [`EnergyEstimator::preview`].
+/// [`EnergyEstimator::preview`] / [`EnergyEstimator::try_preview`], or only its total, on first
+/// use, by [`EnergyEstimator::lazy_total`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct BudgetProfile<const N: usize> {
     /// Sample period [s].
     pub period: f64,
-    /// `ΔH_budget` at nominal tick `j` [J].
+    /// `ΔH_budget` at nominal tick `j` [J] (empty in a lazy profile).
     pub quanta: Vec<f64>,
-    /// Running sum of `quanta` [J].
+    /// Running sum of `quanta` [J] (empty in a lazy profile).
     pub cumulative: Vec<f64>,
-    /// Model position at nominal tick `j` [m].
+    /// Model position at nominal tick `j` [m] (empty in a lazy profile).
     pub x_model: Vec<[f64; N]>,
+    lazy: Option<Box<LazyTotal<N>>>,
 }
 
 impl<const N: usize> BudgetProfile<N> {
+    /// Bytes one nominal tick of a built profile takes.
+    pub const BYTES_PER_TICK: usize =
+        2 * std::mem::size_of::<f64>() + std::mem::size_of::<[f64; N]>();
+
+    fn empty(period: f64) -> Self {
+        Self {
+            period,
+            quanta: Vec::new(),
+            cumulative: Vec::new(),
+            x_model: Vec::new(),
+            lazy: None,
+        }
+    }
+
     /// Total budget of the plan [J] — what the sequence will need if the robot behaves as modelled.
+    /// A lazy profile computes it on the first call (constant memory, time proportional to the
+    /// plan; NaN, "not computed", for plans longer than [`LAZY_TOTAL_MAX_TICKS`]).
     pub fn total(&self) -> f64 {
-        self.cumulative.last().copied().unwrap_or(0.0)
+        match &self.lazy {
+            Some(l) => *l.total.get_or_init(|| l.compute(self.period)),
+            None => self.cumulative.last().copied().unwrap_or(0.0),
+        }
+    }
+
+    /// True if only the total is available (the per-tick vectors are empty).
+    pub fn is_lazy(&self) -> bool {
+        self.lazy.is_some()
     }
 
     /// Last nominal tick index.
