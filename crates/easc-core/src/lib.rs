@@ -36,6 +36,7 @@ pub mod control;
 pub mod energy;
 mod error;
 pub mod limits;
+pub mod memory;
 pub mod plant;
 pub mod ports;
 pub mod sequence;
@@ -46,5 +47,6 @@ pub use ports::{
     Causality, Force, ForcePosition, Momentum, Position, Quantity, Velocity, VelocityMomentum,
 };
 pub use system::{
-    simulate, AnyScenario, PaperScenario, ScenarioConfig, Summary, System, TickRecord,
+    simulate, simulate_summary, AnyScenario, PaperScenario, ScenarioConfig, Summary,
+    SummaryBuilder, System, TickRecord,
 };
