@@ -81,7 +81,7 @@ fn bench(c: &mut Criterion) {
                 std::thread::sleep(Duration::from_micros(200));
             }
         }
-        sink.finish(&serde_json::json!({}), 0).unwrap();
+        sink.finish(&serde_json::json!({}), 0, &[]).unwrap();
         n
     });
     let mut k = 0u64;
@@ -121,7 +121,7 @@ fn bench(c: &mut Criterion) {
             k += 1;
         })
     });
-    sink.finish(&serde_json::json!({}), 0).unwrap();
+    sink.finish(&serde_json::json!({}), 0, &[]).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
 }
 

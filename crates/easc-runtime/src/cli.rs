@@ -9,16 +9,20 @@
 //! | `easc replay <file.mcap> [--json]`        | [`ReplayArgs`]   | [`replay`]          |
 //!
 //! Exit codes: 0 success; 1 the run/replay worked but found a problem (watchdog tripped,
-//! records dropped, replay not bit-exact); 2 bad input (settings, file).
+//! records dropped, run interrupted by SIGINT/SIGTERM, recording failed, replay not EXACT, a
+//! recording cut short and read up to its last complete chunk); 2 bad input (settings, a
+//! corrupt or unreadable file: the error names the file and the byte offset).
 
 use crate::error::{Result, RuntimeError};
 use crate::executor::{run_scenario, ExecutorConfig, RunReport, SafeBehaviour};
 use crate::record::export::{render_summary, summary_json, write_csv};
-use crate::record::read_recording;
+use crate::record::{read_recording_with, ReadLimits, Recording, DEFAULT_MAX_FILE_BYTES};
 use crate::rt::RtSettings;
 use clap::{Args, Subcommand, ValueEnum};
 use easc_core::AnyScenario;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, OnceLock};
 
 /// Safe behaviour after a watchdog trip.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -54,7 +58,8 @@ pub struct RealtimeArgs {
     /// Safe behaviour after a watchdog trip or a stall.
     #[arg(long, value_enum, default_value_t = SafeArg::Brake)]
     pub safe: SafeArg,
-    /// SCHED_FIFO priority of the loop thread (1-99; the sequence thread gets one less).
+    /// SCHED_FIFO priority of the loop thread (2-99; the sequence thread gets one less). The run
+    /// is refused if the OS will not grant it.
     #[arg(long)]
     pub fifo: Option<i32>,
     /// Lock memory (mlockall).
@@ -154,10 +159,47 @@ pub fn run_realtime_any_rates(
     divider: Option<u32>,
     args: &RealtimeArgs,
 ) -> Result<RunReport> {
+    ignore_file_size_signal();
     easc_core::with_scenario!(scenario, cfg => {
-        let ex = args.executor_config(cfg.period, cfg.duration, divider)?;
+        let mut ex = args.executor_config(cfg.period, cfg.duration, divider)?;
+        ex.interrupt = Some(stop_on_signals());
         run_scenario(cfg, &ex).map(|(r, _)| r)
     })
+}
+
+/// The stop request of `easc run --realtime`: SIGINT and SIGTERM store their number here
+/// (registered once per process with `signal-hook`; reset to 0 for each run). The executor's
+/// loop layer checks it once per tick and ends the run cleanly (recording and outputs
+/// finalized, marked interrupted). A second signal after the first exits at once with status
+/// 128 + signal, leaving a recording that `easc log` recovers up to its last complete chunk.
+pub fn stop_on_signals() -> Arc<AtomicUsize> {
+    static FLAGS: OnceLock<(Arc<AtomicUsize>, Arc<AtomicBool>)> = OnceLock::new();
+    let (which, seen) = FLAGS.get_or_init(|| {
+        let which = Arc::new(AtomicUsize::new(0));
+        let seen = Arc::new(AtomicBool::new(false));
+        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            // order matters: the shutdown checks the flag set by the first signal
+            let r = signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, seen.clone())
+                .and_then(|_| signal_hook::flag::register(sig, seen.clone()))
+                .and_then(|_| signal_hook::flag::register_usize(sig, which.clone(), sig as usize));
+            if let Err(e) = r {
+                eprintln!("easc: warning: cannot handle signal {sig}: {e} (it will end the run without finalizing it)");
+            }
+        }
+        (which, seen)
+    });
+    which.store(0, Ordering::SeqCst);
+    seen.store(false, Ordering::SeqCst);
+    which.clone()
+}
+
+/// Make a write beyond `RLIMIT_FSIZE` fail with `EFBIG` (an error naming the file) instead of
+/// killing the process with `SIGXFSZ`, so what was written is kept and reported.
+pub fn ignore_file_size_signal() {
+    // SAFETY: installing SIG_IGN for one signal has no preconditions.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
 }
 
 fn fail(e: &RuntimeError) -> i32 {
@@ -190,6 +232,7 @@ pub fn realtime_rates(scenario: &AnyScenario, divider: Option<u32>, args: &Realt
                     r.counters.records_dropped
                 );
             }
+            warn_run_end(&r);
             let json = serde_json::to_string_pretty(&r.to_json()).expect("json");
             if args.json {
                 println!("{json}");
@@ -201,16 +244,25 @@ pub fn realtime_rates(scenario: &AnyScenario, divider: Option<u32>, args: &Realt
                     return fail(&RuntimeError::io("write report", p, e));
                 }
             }
-            if r.counters.watchdog_tick.is_some()
-                || r.counters.stall_tick.is_some()
-                || r.counters.records_dropped > 0
-            {
-                1
-            } else {
-                0
-            }
+            i32::from(r.found_problem())
         }
         Err(e) => fail(&e),
+    }
+}
+
+/// Warnings on stderr for a run that was interrupted or whose recording failed.
+pub fn warn_run_end(r: &RunReport) {
+    if let Some(i) = &r.interrupted {
+        eprintln!(
+            "easc: warning: interrupted by {} before loop tick {} (t = {} s); the report{} were finalized",
+            i.signal_name(),
+            i.at_tick,
+            i.t_s,
+            if r.recording.is_some() && r.recording_error.is_none() { " and the recording" } else { "" }
+        );
+    }
+    if let Some(e) = &r.recording_error {
+        eprintln!("easc: warning: recording failed: {e}");
     }
 }
 
@@ -230,6 +282,7 @@ pub fn record_simulation_any_rates(
     divider: u32,
     path: &Path,
 ) -> Result<(easc_core::Summary, u64)> {
+    ignore_file_size_signal();
     easc_core::with_scenario!(scenario, cfg => {
         crate::simulation::record_simulation_multi_rate(cfg, divider, path).map(|(_, s, n)| (s, n))
     })
@@ -252,6 +305,29 @@ pub enum LogCommand {
     Export(LogExportArgs),
 }
 
+/// The read limit shared by `easc log` and `easc replay`.
+#[derive(Debug, Clone, Copy, Args)]
+pub struct ReadLimitArgs {
+    /// Largest recording read (bytes); a larger file is refused.
+    #[arg(long, default_value_t = DEFAULT_MAX_FILE_BYTES, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_bytes: u64,
+}
+
+impl Default for ReadLimitArgs {
+    fn default() -> Self {
+        Self {
+            max_bytes: DEFAULT_MAX_FILE_BYTES,
+        }
+    }
+}
+
+impl ReadLimitArgs {
+    /// The [`ReadLimits`] these options describe.
+    pub fn limits(&self) -> ReadLimits {
+        ReadLimits::with_max_file_bytes(self.max_bytes)
+    }
+}
+
 /// `easc log summary <file.mcap>`.
 #[derive(Debug, Clone, Args)]
 pub struct LogSummaryArgs {
@@ -260,6 +336,9 @@ pub struct LogSummaryArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+    /// Read limit.
+    #[command(flatten)]
+    pub limit: ReadLimitArgs,
 }
 
 /// `easc log export <file.mcap> --csv <out>`.
@@ -270,6 +349,9 @@ pub struct LogExportArgs {
     /// Output CSV file (default: the recording's name with `.csv`).
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Read limit.
+    #[command(flatten)]
+    pub limit: ReadLimitArgs,
 }
 
 /// `easc replay <file.mcap>`.
@@ -280,6 +362,9 @@ pub struct ReplayArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+    /// Read limit.
+    #[command(flatten)]
+    pub limit: ReadLimitArgs,
 }
 
 /// Dispatch `easc log`.
@@ -290,42 +375,66 @@ pub fn log(args: &LogArgs) -> i32 {
     }
 }
 
-/// `easc log summary`: exit 0, or 2 if the file is not a readable easc recording.
+/// Read a recording for `easc log`; a file cut short gets one warning line on stderr naming
+/// what was lost. Returns the recording and the exit code its state calls for (0 complete,
+/// 1 cut short: the output covers the recovered part).
+fn read_for_log(file: &Path, limit: &ReadLimitArgs) -> Result<(Recording, i32)> {
+    let rec = read_recording_with(file, &limit.limits())?;
+    let code = match rec.integrity.loss_line() {
+        Some(l) => {
+            eprintln!("easc: warning: {}: {l}", file.display());
+            1
+        }
+        None => 0,
+    };
+    Ok((rec, code))
+}
+
+/// `easc log summary`: exit 0; 1 if the file was cut short (the summary covers its complete
+/// chunks, a warning says what was lost); 2 if the file is not a readable easc recording or is
+/// corrupt.
 pub fn log_summary(args: &LogSummaryArgs) -> i32 {
-    match read_recording(&args.file) {
-        Ok(rec) => {
+    match read_for_log(&args.file, &args.limit) {
+        Ok((rec, code)) => {
             let v = summary_json(&rec);
             if args.json {
                 println!("{}", serde_json::to_string_pretty(&v).expect("json"));
             } else {
                 print!("{}", render_summary(&args.file, &v));
             }
-            0
+            code
         }
         Err(e) => fail(&e),
     }
 }
 
-/// `easc log export --csv`: exit 0, or 2 on a bad file.
+/// `easc log export --csv`: exit 0; 1 if the file was cut short (the CSV holds the ticks of its
+/// complete chunks); 2 on a bad or corrupt file, or if the CSV cannot be written.
 pub fn log_export(args: &LogExportArgs) -> i32 {
+    ignore_file_size_signal();
     let out = args
         .csv
         .clone()
         .unwrap_or_else(|| args.file.with_extension("csv"));
-    match read_recording(&args.file).and_then(|rec| write_csv(&rec, &out)) {
-        Ok(n) => {
+    match read_for_log(&args.file, &args.limit)
+        .and_then(|(rec, code)| write_csv(&rec, &out).map(|n| (n, code)))
+    {
+        Ok((n, code)) => {
             println!("wrote {} ({n} rows)", out.display());
-            0
+            code
         }
         Err(e) => fail(&e),
     }
 }
 
-/// `easc replay`: exit 0 if E_tank and ΔH_ex are reproduced bit for bit over a complete
-/// recording, 1 if not (or if records were dropped), 2 on a bad file.
+/// `easc replay`: prints the verdict and exits with its code ([`crate::replay::Verdict`]):
+/// 0 EXACT (every tick of the run reproduced bit for bit), 1 INCOMPLETE (the recorded ticks
+/// match, but ticks of the run are missing: dropped records, a cut file) or MISMATCH; 2 on a
+/// bad or corrupt file.
 pub fn replay(args: &ReplayArgs) -> i32 {
-    match crate::replay::replay(&args.file) {
+    match crate::replay::replay_with(&args.file, &args.limit.limits()) {
         Ok(r) => {
+            let (verdict, why) = r.verdict();
             if args.json {
                 println!(
                     "{}",
@@ -333,32 +442,17 @@ pub fn replay(args: &ReplayArgs) -> i32 {
                 );
             } else {
                 println!(
-                    "replayed {} ticks of {}: E_tank bit-exact on {} ticks, ΔH_ex on {}; final E_tank recorded {} J, replayed {} J{}",
+                    "replayed {} ticks of {}: E_tank bit-exact on {} ticks, ΔH_ex on {}; final E_tank recorded {} J, replayed {} J — {}: {why}",
                     r.ticks,
                     args.file.display(),
                     r.e_tank_matches,
                     r.dh_ex_matches,
                     r.e_tank_recorded,
                     r.e_tank_replayed,
-                    match r.first_mismatch {
-                        None => " — EXACT".to_string(),
-                        Some((k, a, b)) => format!(" — first mismatch at tick {k}: {a} vs {b}"),
-                    }
+                    verdict.name(),
                 );
             }
-            if !r.complete() {
-                eprintln!(
-                    "easc: warning: the recording is incomplete ({} of {} ticks recorded, {} records dropped): only the recorded prefix was replayed",
-                    r.ticks,
-                    r.ticks_in_run.map(|n| n.to_string()).unwrap_or_else(|| "?".into()),
-                    r.records_dropped
-                );
-            }
-            if r.exact() && r.complete() {
-                0
-            } else {
-                1
-            }
+            verdict.exit_code()
         }
         Err(e) => fail(&e),
     }

@@ -20,7 +20,8 @@ use easc_core::sequence::{
 };
 use easc_core::ScenarioConfig;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
 
 /// What the loop controller does once the watchdog has tripped (latched until the run ends).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -97,6 +98,12 @@ pub struct ExecutorConfig {
     /// last one, with the layer name (`"loop"`, `"sequence"`) — e.g. to register the thread
     /// with a tracer, or (in the tests) to count allocations made during the ticks.
     pub thread_hooks: Option<ThreadHooks>,
+    /// Stop request: when this holds a non-zero value (a signal number, stored by a signal
+    /// handler — `easc run --realtime` registers SIGINT and SIGTERM, see
+    /// [`crate::cli::run_realtime_any_rates`]) the loop layer stops before its next tick, and the
+    /// run ends normally: the recording and the report are finalized and say it was
+    /// interrupted. One atomic load per tick, no syscall.
+    pub interrupt: Option<Arc<AtomicUsize>>,
 }
 
 /// See [`ExecutorConfig::thread_hooks`].
@@ -125,6 +132,7 @@ impl Default for ExecutorConfig {
             tank_event_epsilon: 1e-6,
             faults: FaultPlan::default(),
             thread_hooks: None,
+            interrupt: None,
         }
     }
 }
@@ -206,6 +214,17 @@ impl ExecutorConfig {
                 "strictly increasing ticks",
             );
         }
+        if let Some(p) = self.rt.fifo_priority {
+            let (lo, hi) = rt::fifo_range();
+            // the loop thread gets P, the sequence thread P − 1: both must be valid
+            if p <= lo || p > hi {
+                return bad(
+                    "--fifo",
+                    p.to_string(),
+                    "a SCHED_FIFO priority in 2..=99 (the loop thread gets P, the sequence thread P-1; valid SCHED_FIFO priorities are 1..=99)",
+                );
+            }
+        }
         let ticks = (self.duration_s * 1e9 / self.loop_period_ns as f64).round() as u64 + 1;
         Ok(ticks)
     }
@@ -243,6 +262,55 @@ pub struct RunReport {
     pub loop_period_ns: u64,
     /// Sequence period in loop ticks.
     pub divider: u32,
+    /// The run was stopped early by a stop request (a signal), see
+    /// [`ExecutorConfig::interrupt`].
+    pub interrupted: Option<Interruption>,
+    /// The recording failed (e.g. a full disk): the error, naming the file and what was kept.
+    /// The run itself went on to its end.
+    pub recording_error: Option<String>,
+}
+
+/// When and how a run was stopped early.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Interruption {
+    /// The signal number (SIGINT = 2, SIGTERM = 15; any other value: a stop requested by code).
+    pub signal: usize,
+    /// The first loop tick not run.
+    pub at_tick: u64,
+    /// Its nominal time `at_tick · T` \[s\].
+    pub t_s: f64,
+    /// UNIX time when the loop layer stopped \[ns\].
+    pub unix_ns: u64,
+}
+
+impl Interruption {
+    /// `SIGINT`, `SIGTERM`, or `signal N`.
+    pub fn signal_name(&self) -> String {
+        match self.signal as i32 {
+            libc::SIGINT => "SIGINT".into(),
+            libc::SIGTERM => "SIGTERM".into(),
+            n => format!("signal {n}"),
+        }
+    }
+    /// As JSON.
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "signal": self.signal_name(),
+            "at_tick": self.at_tick,
+            "t_s": self.t_s,
+            "unix_ns": self.unix_ns,
+        })
+    }
+    /// Key/value pairs for the recording's `easc.run_end` metadata.
+    pub fn run_end(&self) -> Vec<(&'static str, String)> {
+        vec![
+            ("ended", "interrupted".into()),
+            ("signal", self.signal_name()),
+            ("at_tick", self.at_tick.to_string()),
+            ("t_s", self.t_s.to_string()),
+            ("unix_ns", self.unix_ns.to_string()),
+        ]
+    }
 }
 
 const EVENT_KINDS: [EventKind; 8] = [
@@ -282,7 +350,20 @@ impl RunReport {
             "e_tank_final_J": self.e_tank_final,
             "rt": self.rt.to_json(),
             "recording": self.recording.as_ref().map(|p| p.display().to_string()),
+            "recording_error": self.recording_error,
+            "interrupted": self.interrupted.as_ref().map(Interruption::to_json),
         })
+    }
+
+    /// `true` when the run or its recording did not go as asked: the watchdog tripped, a stall
+    /// latched the safe behaviour, records were dropped, the run was interrupted or the
+    /// recording failed (`easc run --realtime` then exits 1).
+    pub fn found_problem(&self) -> bool {
+        self.counters.watchdog_tick.is_some()
+            || self.counters.stall_tick.is_some()
+            || self.counters.records_dropped > 0
+            || self.interrupted.is_some()
+            || self.recording_error.is_some()
     }
 
     /// A short human-readable report.
@@ -340,6 +421,17 @@ impl RunReport {
         }
         if let Some(k) = self.counters.watchdog_tick {
             s += &format!("  WATCHDOG tripped at loop tick {k}: safe behaviour, no budget credited after it\n");
+        }
+        if let Some(i) = &self.interrupted {
+            s += &format!(
+                "  INTERRUPTED by {} before loop tick {} (t = {} s): the run stopped early; outputs and recording were finalized\n",
+                i.signal_name(),
+                i.at_tick,
+                i.t_s
+            );
+        }
+        if let Some(e) = &self.recording_error {
+            s += &format!("  RECORDING FAILED: {e}\n");
         }
         if let Some(p) = &self.recording {
             s += &format!(
@@ -450,6 +542,8 @@ struct LoopResult {
     tank: TankSnapshot,
     e_tank: f64,
     error: Option<RuntimeError>,
+    /// (first tick not run, signal) when a stop request ended the loop.
+    interrupted: Option<(u64, usize)>,
 }
 
 struct SeqResult {
@@ -480,6 +574,11 @@ where
     let period = period_ns as f64 * 1e-9;
     let div = ex.divider as u64;
     let mut outcome = RtOutcome::default();
+    if let Some(p) = ex.rt.fifo_priority {
+        // asked for real-time priorities: refuse the run up front if the OS will not grant
+        // them, rather than run the two layers at priorities other than asked
+        rt::probe_fifo(p)?;
+    }
     if ex.rt.mlockall {
         outcome.mlockall = rt::lock_memory();
     }
@@ -562,7 +661,7 @@ where
 
     let kd = cfg.controller.kd;
     let loop_prio = ex.rt.fifo_priority;
-    let seq_prio = ex.rt.fifo_priority.map(|p| (p - 1).max(1));
+    let seq_prio = ex.rt.fifo_priority.map(|p| p - 1);
 
     let (loop_res, seq_res, rec_res) = std::thread::scope(|s| {
         // ---- recorder thread ----
@@ -745,7 +844,7 @@ where
                     ex,
                     kd,
                 });
-                if r.error.is_some() {
+                if r.error.is_some() || r.interrupted.is_some() {
                     // abort: the sequence layer stops at its next wake-up
                     stop_ref.store(true, Ordering::Release);
                 }
@@ -822,18 +921,38 @@ where
         recording: ex.record.clone(),
         loop_period_ns: period_ns,
         divider: ex.divider,
+        interrupted: lr.interrupted.map(|(k, signal)| Interruption {
+            signal,
+            at_tick: k,
+            t_s: k as f64 * period,
+            unix_ns: unix_at_t0.saturating_add(k * period_ns),
+        }),
+        recording_error: None,
     };
     if let Some(sink) = sink {
-        let rec_err = rec_res.and_then(|r| r.err());
-        let stats = stats_json(
-            &report.loop_stats,
-            &report.sequence_stats,
-            &report.counters,
-            serde_json::json!({"rt": report.rt.to_json(), "e_tank_final_J": report.e_tank_final}),
-        );
-        report.records_written = sink.finish(&stats, t_end - t0)?;
-        if let Some(e) = rec_err {
-            return Err(e);
+        match rec_res.and_then(|r| r.err()) {
+            // the recorder failed (a full disk…): the file keeps what was written before
+            Some(e) => report.recording_error = Some(e.to_string()),
+            None => {
+                let stats = stats_json(
+                    &report.loop_stats,
+                    &report.sequence_stats,
+                    &report.counters,
+                    serde_json::json!({
+                        "rt": report.rt.to_json(),
+                        "e_tank_final_J": report.e_tank_final,
+                        "interrupted": report.interrupted.as_ref().map(Interruption::to_json),
+                    }),
+                );
+                let (end_ns, run_end) = match &report.interrupted {
+                    Some(i) => (i.at_tick * period_ns, i.run_end()),
+                    None => (t_end - t0, vec![("ended", "completed".to_string())]),
+                };
+                match sink.finish(&stats, end_ns, &run_end) {
+                    Ok(n) => report.records_written = n,
+                    Err(e) => report.recording_error = Some(e.to_string()),
+                }
+            }
         }
     }
     if let Some(e) = lr.error.take() {
@@ -902,11 +1021,20 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
     let mut fault_idx = 0usize;
     let overruns = &ex.faults.loop_overruns;
     let mut error = None;
+    let mut interrupted = None;
+    let interrupt = ex.interrupt.as_deref();
     let mut k: u64 = 0;
     if let Some(h) = ex.thread_hooks {
         (h.start)("loop");
     }
     while k < total {
+        if let Some(f) = interrupt {
+            let sig = f.load(Ordering::Relaxed);
+            if sig != 0 {
+                interrupted = Some((k, sig));
+                break;
+            }
+        }
         let release0 = t0 + k * period_ns;
         sleep_until(release0);
         let wake = monotonic_ns();
@@ -1131,5 +1259,6 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
         tank: lc.tank().snapshot(),
         e_tank: lc.tank().level(),
         error,
+        interrupted,
     }
 }

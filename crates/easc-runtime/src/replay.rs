@@ -2,7 +2,7 @@
 //! [`EnergyObserver`] and compare its E_tank (and ΔH_ex) with the recorded values bit for bit.
 
 use crate::error::{Result, RuntimeError};
-use crate::record::{read_recording, Recording};
+use crate::record::{read_recording_with, ReadLimits, Recording};
 use easc_core::energy::{EnergyObserver, EnergyTank};
 use easc_core::ports::{Force, ForcePosition, Position};
 use std::path::Path;
@@ -16,8 +16,10 @@ pub struct ReplayReport {
     pub e_tank_matches: u64,
     /// Ticks whose replayed ΔH_ex has the same bits as the recorded one.
     pub dh_ex_matches: u64,
-    /// First tick that differs: (tick, recorded E_tank, replayed E_tank).
+    /// First tick whose E_tank differs: (tick, recorded E_tank, replayed E_tank).
     pub first_mismatch: Option<(u64, f64, f64)>,
+    /// First tick whose ΔH_ex differs: (tick, recorded ΔH_ex, replayed ΔH_ex).
+    pub first_dh_ex_mismatch: Option<(u64, f64, f64)>,
     /// Recorded final E_tank \[J\].
     pub e_tank_recorded: f64,
     /// Replayed final E_tank \[J\].
@@ -26,6 +28,41 @@ pub struct ReplayReport {
     pub ticks_in_run: Option<u64>,
     /// Records the run dropped because its recording queue was full (from `/easc/stats`).
     pub records_dropped: u64,
+    /// The file was cut short: what was lost ([`crate::record::Integrity::loss_line`]).
+    pub cut: Option<String>,
+    /// The run was interrupted (the `interrupted` entry of `/easc/stats`).
+    pub interrupted: Option<serde_json::Value>,
+}
+
+/// What a replay concludes. The printed verdict and the exit code of `easc replay` both come
+/// from here, so they always agree.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// Every tick the run executed is in the recording and replays bit for bit (exit 0).
+    Exact,
+    /// The recorded ticks replay bit for bit, but the recording lacks ticks of the run: records
+    /// dropped, or the file was cut / the run did not finish (exit 1).
+    Incomplete,
+    /// A replayed E_tank or ΔH_ex differs from the recorded one (exit 1).
+    Mismatch,
+}
+
+impl Verdict {
+    /// Upper-case name as printed.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Verdict::Exact => "EXACT",
+            Verdict::Incomplete => "INCOMPLETE",
+            Verdict::Mismatch => "MISMATCH",
+        }
+    }
+    /// Exit code of `easc replay`.
+    pub const fn exit_code(self) -> i32 {
+        match self {
+            Verdict::Exact => 0,
+            Verdict::Incomplete | Verdict::Mismatch => 1,
+        }
+    }
 }
 
 impl ReplayReport {
@@ -37,9 +74,78 @@ impl ReplayReport {
     pub fn complete(&self) -> bool {
         self.records_dropped == 0 && self.ticks_in_run == Some(self.ticks)
     }
+    /// The verdict and why.
+    pub fn verdict(&self) -> (Verdict, String) {
+        if !self.exact() {
+            let mut why = Vec::new();
+            if let Some((k, a, b)) = self.first_mismatch {
+                why.push(format!(
+                    "E_tank first differs at tick {k}: recorded {a} J, replayed {b} J"
+                ));
+            }
+            if let Some((k, a, b)) = self.first_dh_ex_mismatch {
+                why.push(format!(
+                    "ΔH_ex first differs at tick {k}: recorded {a} J, replayed {b} J"
+                ));
+            }
+            return (
+                Verdict::Mismatch,
+                format!(
+                    "{} of {} ticks differ; {}",
+                    self.ticks - self.e_tank_matches.min(self.dh_ex_matches),
+                    self.ticks,
+                    why.join("; ")
+                ),
+            );
+        }
+        if self.complete() {
+            let how = match &self.interrupted {
+                Some(i) => format!(
+                    " (the run was interrupted by {} at tick {}; every tick it ran is here)",
+                    i["signal"].as_str().unwrap_or("a signal"),
+                    i["at_tick"]
+                ),
+                None => String::new(),
+            };
+            return (
+                Verdict::Exact,
+                format!(
+                    "all {} ticks of the run reproduced bit for bit{how}",
+                    self.ticks
+                ),
+            );
+        }
+        let mut why = Vec::new();
+        if self.records_dropped > 0 {
+            why.push(format!(
+                "the run dropped {} records (recording queue full)",
+                self.records_dropped
+            ));
+        }
+        match self.ticks_in_run {
+            Some(n) if n != self.ticks => why.push(format!("the run executed {n} ticks")),
+            Some(_) => {}
+            None => why.push("no /easc/stats: the run did not finish".to_string()),
+        }
+        if let Some(c) = &self.cut {
+            why.push(c.clone());
+        }
+        (
+            Verdict::Incomplete,
+            format!(
+                "the {} recorded ticks replay bit for bit, but the recording is incomplete: {}",
+                self.ticks,
+                why.join("; ")
+            ),
+        )
+    }
     /// As JSON.
     pub fn to_json(&self) -> serde_json::Value {
+        let (v, why) = self.verdict();
         serde_json::json!({
+            "verdict": v.name(),
+            "reason": why,
+            "exit_code": v.exit_code(),
             "ticks": self.ticks,
             "e_tank_bit_exact_ticks": self.e_tank_matches,
             "dh_ex_bit_exact_ticks": self.dh_ex_matches,
@@ -48,6 +154,9 @@ impl ReplayReport {
             "ticks_in_run": self.ticks_in_run,
             "records_dropped": self.records_dropped,
             "first_mismatch": self.first_mismatch.map(|(k, a, b)| serde_json::json!({"tick": k, "recorded": a, "replayed": b})),
+            "first_dh_ex_mismatch": self.first_dh_ex_mismatch.map(|(k, a, b)| serde_json::json!({"tick": k, "recorded": a, "replayed": b})),
+            "cut": self.cut,
+            "interrupted": self.interrupted,
             "e_tank_final_recorded_J": self.e_tank_recorded,
             "e_tank_final_replayed_J": self.e_tank_replayed,
         })
@@ -67,6 +176,13 @@ fn replay_n<const N: usize>(rec: &Recording, path: &Path) -> Result<ReplayReport
         e_tank_matches: 0,
         dh_ex_matches: 0,
         first_mismatch: None,
+        first_dh_ex_mismatch: None,
+        cut: rec.integrity.loss_line(),
+        interrupted: rec
+            .stats
+            .as_ref()
+            .map(|s| s["extra"]["interrupted"].clone())
+            .filter(|v| !v.is_null()),
         e_tank_recorded: rec
             .rows
             .last()
@@ -102,6 +218,8 @@ fn replay_n<const N: usize>(rec: &Recording, path: &Path) -> Result<ReplayReport
         }
         if o.dh_ex.to_bits() == row.dh_ex.to_bits() {
             r.dh_ex_matches += 1;
+        } else if r.first_dh_ex_mismatch.is_none() {
+            r.first_dh_ex_mismatch = Some((row.tick, row.dh_ex, o.dh_ex));
         }
         r.e_tank_replayed = o.e_tank;
         held.0.copy_from_slice(&row.steering);
@@ -144,6 +262,11 @@ pub fn replay_recording(rec: &Recording, path: &Path) -> Result<ReplayReport> {
 
 /// Read `path` and replay it.
 pub fn replay(path: &Path) -> Result<ReplayReport> {
-    let rec = read_recording(path)?;
+    replay_with(path, &ReadLimits::default())
+}
+
+/// [`replay`] with other read limits.
+pub fn replay_with(path: &Path, limits: &ReadLimits) -> Result<ReplayReport> {
+    let rec = read_recording_with(path, limits)?;
     replay_recording(&rec, path)
 }

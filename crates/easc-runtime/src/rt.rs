@@ -65,15 +65,49 @@ pub fn lock_memory() -> Applied {
     }
 }
 
-/// Give the calling thread `SCHED_FIFO` at `priority`.
-pub fn set_fifo(priority: i32) -> Applied {
+/// The valid `SCHED_FIFO` priorities `(min, max)` (1, 99 on Linux).
+pub fn fifo_range() -> (i32, i32) {
     // SAFETY: sched_get_priority_* are plain queries.
-    let (lo, hi) = unsafe {
+    unsafe {
         (
             libc::sched_get_priority_min(libc::SCHED_FIFO),
             libc::sched_get_priority_max(libc::SCHED_FIFO),
         )
-    };
+    }
+}
+
+/// Check, on a short-lived thread, that this process may give a thread `SCHED_FIFO` at
+/// `priority` (the loop) and `priority − 1` (the sequence); an error names the flag, the value
+/// and the OS's answer otherwise.
+pub fn probe_fifo(priority: i32) -> crate::error::Result<()> {
+    let r = std::thread::Builder::new()
+        .name("easc-rt-probe".into())
+        .spawn(move || [set_fifo(priority), set_fifo(priority - 1)])
+        .ok()
+        .and_then(|h| h.join().ok());
+    match r {
+        Some([Applied::Applied(_), Applied::Applied(_)]) => Ok(()),
+        Some([a, b]) => {
+            let why = match if !a.is_applied() { a } else { b } {
+                Applied::Refused(s) | Applied::Applied(s) => s,
+                Applied::NotRequested => String::new(),
+            };
+            Err(crate::error::RuntimeError::InvalidSetting {
+                name: "--fifo",
+                value: format!("{priority} (refused: {why})"),
+                expected: "a SCHED_FIFO priority this process may use (run as root, with CAP_SYS_NICE, or with RLIMIT_RTPRIO >= P); or leave out --fifo to run at normal priority",
+            })
+        }
+        None => Err(crate::error::RuntimeError::Thread {
+            thread: "easc-rt-probe",
+            detail: "could not start or join".into(),
+        }),
+    }
+}
+
+/// Give the calling thread `SCHED_FIFO` at `priority`.
+pub fn set_fifo(priority: i32) -> Applied {
+    let (lo, hi) = fifo_range();
     if priority < lo || priority > hi {
         return Applied::Refused(format!(
             "SCHED_FIFO priority {priority} outside {lo}..={hi}"

@@ -91,6 +91,6 @@ pub fn record_simulation_multi_rate<const N: usize>(
         &counters,
         serde_json::json!({"e_tank_final_J": summary.e_tank_final}),
     );
-    let written = sink.finish(&stats, end)?;
+    let written = sink.finish(&stats, end, &[("ended", "completed".to_string())])?;
     Ok((trace, summary, written))
 }

@@ -309,6 +309,7 @@ fn a_full_recording_queue_drops_counts_and_says_so() {
         let code = easc_runtime::cli::replay(&easc_runtime::cli::ReplayArgs {
             file: path.clone(),
             json: false,
+            limit: Default::default(),
         });
         assert_eq!(code, 1);
     }

@@ -89,7 +89,7 @@ fn replay_finds_a_tampered_tank_value() {
         })
         .unwrap();
     }
-    sink.finish(&serde_json::json!({}), 0).unwrap();
+    sink.finish(&serde_json::json!({}), 0, &[]).unwrap();
     let r = replay(&path).unwrap();
     assert!(!r.exact());
     assert_eq!(r.e_tank_matches, trace.len() as u64 - 1);
@@ -97,7 +97,8 @@ fn replay_finds_a_tampered_tank_value() {
     assert_eq!(
         cli::replay(&cli::ReplayArgs {
             file: path,
-            json: false
+            json: false,
+            limit: Default::default(),
         }),
         1
     );
@@ -117,7 +118,7 @@ fn replay_finds_a_tampered_tank_value() {
         })
         .unwrap();
     }
-    sink.finish(&serde_json::json!({"records_dropped": 1}), 0)
+    sink.finish(&serde_json::json!({"records_dropped": 1}), 0, &[])
         .unwrap();
     let rec = read_recording(&gap).unwrap();
     assert_eq!(rec.first_unaccounted_gap(), Some(100));
@@ -145,10 +146,10 @@ fn malformed_files_are_rejected_with_a_reason() {
     let bytes = std::fs::read(&good).unwrap();
     let cut = tmp("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
-    assert_eq!(
-        read_recording(&cut).unwrap_err().kind(),
-        "malformed_recording"
-    );
+    // a cut file is read up to its last complete chunk (see tests below), and says so
+    let r = read_recording(&cut).unwrap();
+    assert!(!r.integrity.complete);
+    assert!(r.integrity.cut_at.is_some());
     // an MCAP file without easc run info
     let other = tmp("other.mcap");
     {
@@ -173,16 +174,18 @@ fn malformed_files_are_rejected_with_a_reason() {
     }
     let e = read_recording(&other).unwrap_err();
     assert!(e.to_string().contains("/easc/run_info"), "{e}");
-    for f in [&garbage, &cut, &other] {
+    for f in [&garbage, &other] {
         let s = cli::LogSummaryArgs {
             file: f.clone(),
             json: true,
+            limit: Default::default(),
         };
         assert_eq!(cli::log_summary(&s), 2);
         assert_eq!(
             cli::replay(&cli::ReplayArgs {
                 file: f.clone(),
-                json: false
+                json: false,
+                limit: Default::default(),
             }),
             2
         );
@@ -199,6 +202,7 @@ fn csv_export_round_trips_every_value() {
         command: cli::LogCommand::Export(cli::LogExportArgs {
             file: path.clone(),
             csv: Some(out.clone()),
+            limit: Default::default(),
         }),
     });
     assert_eq!(code, 0);
@@ -242,6 +246,7 @@ fn csv_export_round_trips_every_value() {
     let bad = cli::LogExportArgs {
         file: path,
         csv: Some(tmp("no/such/dir/x.csv")),
+        limit: Default::default(),
     };
     assert_eq!(cli::log_export(&bad), 2);
     let rec = read_recording(&tmp("adapted.mcap")).unwrap();
@@ -276,7 +281,8 @@ fn summary_reports_the_energy_figures() {
     assert_eq!(
         cli::log_summary(&cli::LogSummaryArgs {
             file: path,
-            json: false
+            json: false,
+            limit: Default::default(),
         }),
         0
     );
@@ -291,7 +297,8 @@ fn any_scenario_front_ends() {
     assert_eq!(
         cli::replay(&cli::ReplayArgs {
             file: path,
-            json: true
+            json: true,
+            limit: Default::default(),
         }),
         0
     );
@@ -319,7 +326,8 @@ fn any_scenario_front_ends() {
     assert_eq!(
         cli::log_summary(&cli::LogSummaryArgs {
             file: rt_path,
-            json: false
+            json: false,
+            limit: Default::default(),
         }),
         0
     );

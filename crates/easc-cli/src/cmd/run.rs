@@ -170,8 +170,13 @@ fn realtime(any: &AnyScenario, divider: u32, args: &RunArgs) -> Outcome {
         eprintln!("error[io]: cannot write {}: {e}", file.display());
         return Outcome::fail(2);
     }
-    let code =
-        i32::from(report.counters.watchdog_tick.is_some() || report.counters.records_dropped > 0);
+    easc_runtime::cli::warn_run_end(&report);
+    let code = i32::from(
+        report.counters.watchdog_tick.is_some()
+            || report.counters.records_dropped > 0
+            || report.interrupted.is_some()
+            || report.recording_error.is_some(),
+    );
     Outcome {
         code,
         runs: Vec::new(),

@@ -153,6 +153,9 @@ pub fn summary_json(rec: &Recording) -> serde_json::Value {
         "e_tank_max_J": f(emax),
         "events": events,
         "stats": rec.stats,
+        "integrity": rec.integrity.to_json(),
+        "run_end": rec.metadata.get("easc.run_end"),
+        "interrupted": rec.stats.as_ref().map(|s| s["extra"]["interrupted"].clone()).filter(|v| !v.is_null()),
     })
 }
 
@@ -192,6 +195,39 @@ pub fn render_summary(path: &Path, v: &serde_json::Value) -> String {
         g("e_tank_max_J")
     );
     s += &format!("  events: {}\n", g("events"));
+    let it = &v["integrity"];
+    if it["complete"].as_bool() == Some(true) {
+        s += &format!(
+            "  file: complete, {} bytes, {} chunks, {} messages, CRCs checked{}\n",
+            it["file_bytes"],
+            it["chunks"],
+            it["messages"],
+            if it["data_crc_verified"].as_bool() == Some(true) {
+                " (data section too)"
+            } else {
+                ""
+            }
+        );
+    } else {
+        s += &format!(
+            "  file: CUT SHORT at byte offset {} of {} ({}): {} bytes lost; recovered {} complete chunks, {} messages ({} discarded: ticks missing their other messages)\n",
+            it["cut_at_offset"],
+            it["file_bytes"],
+            t(&it["cut_record"]),
+            it["bytes_lost"],
+            it["chunks"],
+            it["messages"],
+            it["messages_discarded"]
+        );
+    }
+    if let Some(i) = v.get("interrupted").filter(|x| !x.is_null()) {
+        s += &format!(
+            "  INTERRUPTED by {} before loop tick {} (t = {} s); the recording was finalized\n",
+            t(&i["signal"]),
+            i["at_tick"],
+            i["t_s"]
+        );
+    }
     if let Some(st) = v.get("stats").filter(|x| !x.is_null()) {
         s += &format!(
             "  records dropped by the real-time queues: {}\n",

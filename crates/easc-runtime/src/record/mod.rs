@@ -8,9 +8,11 @@
 pub mod cdr;
 pub mod export;
 mod reader;
+mod scan;
 mod writer;
 
-pub use reader::{read_recording, Recording, TickRow};
+pub use reader::{read_recording, read_recording_with, Recording, TickRow};
+pub use scan::{Integrity, ReadLimits, DEFAULT_MAX_FILE_BYTES};
 pub use writer::McapSink;
 
 use crate::stats::LayerStats;

@@ -1,4 +1,5 @@
 use super::cdr::{CdrError, CdrReader};
+use super::scan::{self, ChannelInfo, Integrity, ReadLimits};
 use super::topics;
 use crate::error::{Result, RuntimeError};
 use std::collections::BTreeMap;
@@ -80,6 +81,10 @@ pub struct Recording {
     pub time_range: Option<(u64, u64)>,
     /// MCAP profile and library of the writer.
     pub library: String,
+    /// MCAP metadata records: name → key/value pairs (`easc.run_end` says how the run ended).
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// How much of the file was read, and what was lost if it was cut short.
+    pub integrity: Integrity,
 }
 
 #[derive(Default)]
@@ -92,7 +97,7 @@ struct Partial {
 
 const PER_TICK_ALL: u16 = (1 << 9) - 1;
 
-fn expect_schema(path: &Path, ch: &mcap::Channel<'_>, name: &str, encoding: &str) -> Result<()> {
+fn expect_schema(path: &Path, ch: &ChannelInfo, name: &str, encoding: &str) -> Result<()> {
     let s = ch.schema.as_ref().ok_or_else(|| {
         RuntimeError::malformed(
             path,
@@ -126,28 +131,26 @@ fn json_u64s(path: &Path, v: &serde_json::Value, key: &str) -> Result<Vec<u64>> 
         })
 }
 
-/// Read an easc MCAP recording. Rejects files that are not MCAP, lack `/easc/run_info`, carry
-/// per-tick messages whose layout does not match the schema, or whose per-tick topics disagree
-/// (each loop tick must have all nine per-tick messages).
+/// Read an easc MCAP recording with the default [`ReadLimits`]; see [`read_recording_with`].
 pub fn read_recording(path: &Path) -> Result<Recording> {
-    let bytes = std::fs::read(path).map_err(|e| RuntimeError::io("read recording", path, e))?;
-    let stream = mcap::MessageStream::new(&bytes)
-        .map_err(|e| RuntimeError::malformed(path, format!("not an MCAP file: {e}")))?;
+    read_recording_with(path, &ReadLimits::default())
+}
+
+/// Read an easc MCAP recording. Rejects files that are not MCAP, are corrupt (a CRC or a length
+/// that does not hold: the error names the byte offset), exceed `limits`, lack
+/// `/easc/run_info`, carry per-tick messages whose layout does not match the schema, or whose
+/// per-tick topics disagree (each loop tick must have all nine per-tick messages).
+///
+/// A file cut short (no footer: kill -9, a full disk, truncation) is read up to its last
+/// complete record; loop ticks at the cut that lack some of their nine messages are discarded.
+/// [`Recording::integrity`] says what was lost.
+pub fn read_recording_with(path: &Path, limits: &ReadLimits) -> Result<Recording> {
     let mut rec = Recording::default();
-    if let Ok(Some(h)) = mcap::read::LinearReader::new(&bytes).map(|mut r| {
-        r.next().and_then(|x| x.ok()).and_then(|x| match x {
-            mcap::records::Record::Header(h) => Some(h),
-            _ => None,
-        })
-    }) {
-        rec.library = h.library;
-    }
     let mut parts: Vec<Partial> = Vec::new();
     let mut dof: Option<usize> = None;
     let cdr =
         |topic: &str, e: CdrError| RuntimeError::malformed(path, format!("topic {topic}: {e:?}"));
-    for m in stream {
-        let m = m.map_err(|e| RuntimeError::malformed(path, format!("corrupt MCAP: {e}")))?;
+    let scanned = scan::scan(path, limits, |m| {
         let topic = m.channel.topic.as_str();
         let schema = m.channel.schema.as_ref();
         let entry = rec.topics.entry(topic.to_string()).or_insert_with(|| {
@@ -164,7 +167,7 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
             Some((a, b)) => (a.min(m.log_time), b.max(m.log_time)),
         });
         let json = |what: &str| -> Result<serde_json::Value> {
-            serde_json::from_slice(&m.data)
+            serde_json::from_slice(m.data)
                 .map_err(|e| RuntimeError::malformed(path, format!("topic {what}: bad JSON: {e}")))
         };
         let per_tick = topics::PER_TICK.iter().position(|t| *t == topic);
@@ -225,8 +228,8 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
             topics::EVENTS => rec.events.push(json(topic)?),
             topics::STATS => rec.stats = Some(json(topic)?),
             topics::TIMING_SEQUENCE => {
-                expect_schema(path, &m.channel, "easc_msgs/msg/Timing", "ros2msg")?;
-                let mut r = CdrReader::new(&m.data).map_err(|e| cdr(topic, e))?;
+                expect_schema(path, m.channel, "easc_msgs/msg/Timing", "ros2msg")?;
+                let mut r = CdrReader::new(m.data).map_err(|e| cdr(topic, e))?;
                 let row = (|| -> Result<_, CdrError> {
                     let tick = r.u64("tick")?;
                     let _t = r.f64("t")?;
@@ -250,11 +253,12 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
                     )
                 })?;
                 let idx = m.sequence as usize;
-                if idx > parts.len() + 1_000_000 {
+                if idx > parts.len() {
+                    // the writer numbers the ticks it writes 0, 1, 2, … on every per-tick topic
                     return Err(RuntimeError::malformed(
                         path,
                         format!(
-                            "{topic}: sequence {idx} far beyond the {} ticks seen",
+                            "{topic}: sequence {idx} skips ahead of the {} ticks seen",
                             parts.len()
                         ),
                     ));
@@ -275,8 +279,8 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
                     8 => "easc_msgs/msg/Timing",
                     _ => "easc_msgs/msg/Scalar",
                 };
-                expect_schema(path, &m.channel, sname, "ros2msg")?;
-                let mut r = CdrReader::new(&m.data).map_err(|e| cdr(topic, e))?;
+                expect_schema(path, m.channel, sname, "ros2msg")?;
+                let mut r = CdrReader::new(m.data).map_err(|e| cdr(topic, e))?;
                 let row = &mut p.row;
                 let (tick, t) = (|| -> Result<_, CdrError> {
                     let tick = r.u64("tick")?;
@@ -336,12 +340,26 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
             }
             _ => {} // unknown topics are allowed (a user may add their own)
         }
-    }
+        Ok(())
+    })?;
     if dof.is_none() {
         return Err(RuntimeError::malformed(
             path,
             format!("no {} message: not an easc recording", topics::RUN_INFO),
         ));
+    }
+    rec.library = scanned.library;
+    rec.metadata = scanned.metadata;
+    rec.integrity = scanned.integrity;
+    if !rec.integrity.complete {
+        // a cut file: the ticks at the cut may lack messages that were in the lost part
+        let keep = parts
+            .iter()
+            .rposition(|p| p.have == PER_TICK_ALL)
+            .map_or(0, |i| i + 1);
+        for p in parts.drain(keep..) {
+            rec.integrity.messages_discarded += p.have.count_ones() as u64;
+        }
     }
     rec.rows.reserve(parts.len());
     for (i, p) in parts.into_iter().enumerate() {

@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 /// ros2msg schema texts for `N` degrees of freedom.
 pub(crate) fn ros2_schemas(n: usize) -> [(&'static str, String); 4] {
@@ -59,7 +60,20 @@ pub struct McapSink<const N: usize> {
     event_seq: u32,
     written: u64,
     path: PathBuf,
+    /// The recording file (a second handle, to tell how much is on disk after an error).
+    file: File,
+    /// Uncompressed bytes in the open chunk (estimate: message data + record headers).
+    chunk_bytes: u64,
+    /// Chunks written and flushed to the file.
+    chunks_flushed: u64,
+    last_flush: Instant,
 }
+
+/// A chunk is closed and flushed to the file once it holds this many uncompressed bytes…
+pub const CHUNK_BYTES: u64 = 1 << 20;
+/// …or this long after the last flush: a recording cut by kill -9, a power cut of the process
+/// or a full disk loses at most the open chunk.
+pub const FLUSH_INTERVAL: Duration = Duration::from_millis(250);
 
 fn meta(pairs: &[(&str, &str)]) -> BTreeMap<String, String> {
     pairs
@@ -80,12 +94,20 @@ impl<const N: usize> McapSink<N> {
         }
         let file = File::create(path).map_err(|e| RuntimeError::io("create recording", path, e))?;
         let mk = |e: mcap::McapError| RuntimeError::io("write recording", path, e);
+        let probe = file
+            .try_clone()
+            .map_err(|e| RuntimeError::io("create recording", path, e))?;
+        // Chunks are built in memory and written whole (no placeholder headers patched by
+        // seeking), closed by `maybe_flush` at tick boundaries: the file on disk is always a
+        // sequence of complete records plus at most one partial record at its end.
         let mut w = mcap::WriteOptions::new()
             .profile("")
             .library(concat!("easc-runtime ", env!("CARGO_PKG_VERSION")))
             .compression_threads(0)
             .compression_level(1)
-            .create(BufWriter::with_capacity(1 << 20, file))
+            .disable_seeking(true)
+            .chunk_size(None)
+            .create(BufWriter::with_capacity(1 << 16, file))
             .map_err(mk)?;
         let schemas = ros2_schemas(N);
         let mut ids = [0u16; 4];
@@ -143,26 +165,75 @@ impl<const N: usize> McapSink<N> {
             event_seq: 0,
             written: 0,
             path: path.to_path_buf(),
+            file: probe,
+            chunk_bytes: 0,
+            chunks_flushed: 0,
+            last_flush: Instant::now(),
         };
         let data = serde_json::to_vec(&info.to_json()).expect("json");
         s.put(run_info, 0, 0, &data)?;
+        // schemas, channels and the run info on disk at once: any later cut keeps them
+        s.flush_chunk()?;
         Ok(s)
     }
 
+    /// An I/O error naming the file and what stays readable.
+    fn write_error(&self, operation: &'static str, e: impl std::fmt::Display) -> RuntimeError {
+        let on_disk = self.file.metadata().map(|m| m.len()).ok();
+        RuntimeError::io(
+            operation,
+            &self.path,
+            format!(
+                "{e}; kept: the {} chunks written before ({} bytes on disk), readable with `easc log summary` (the rest of the run is not recorded)",
+                self.chunks_flushed,
+                on_disk.map_or("?".into(), |n| n.to_string())
+            ),
+        )
+    }
+
+    /// Close the open chunk and write it to the file.
+    fn flush_chunk(&mut self) -> Result<()> {
+        if let Err(e) = self.w.flush() {
+            return Err(self.write_error("write recording", e));
+        }
+        self.chunks_flushed += 1;
+        self.chunk_bytes = 0;
+        self.last_flush = Instant::now();
+        Ok(())
+    }
+
+    /// Called after each complete tick / record: flush when the chunk is full or old enough.
+    fn maybe_flush(&mut self) -> Result<()> {
+        if self.chunk_bytes >= CHUNK_BYTES
+            || (self.chunk_bytes > 0 && self.last_flush.elapsed() >= FLUSH_INTERVAL)
+        {
+            self.flush_chunk()?;
+        }
+        Ok(())
+    }
+
+    /// Chunks written to the file so far.
+    pub fn chunks_flushed(&self) -> u64 {
+        self.chunks_flushed
+    }
+
     fn put(&mut self, channel_id: u16, sequence: u32, rel_ns: u64, data: &[u8]) -> Result<()> {
-        let t = self.start_unix_ns + rel_ns;
-        self.w
-            .write_to_known_channel(
-                &mcap::records::MessageHeader {
-                    channel_id,
-                    sequence,
-                    log_time: t,
-                    publish_time: t,
-                },
-                data,
-            )
-            .map_err(|e| RuntimeError::io("write recording", &self.path, e))?;
+        let t = self.start_unix_ns.saturating_add(rel_ns);
+        let r = self.w.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id,
+                sequence,
+                log_time: t,
+                publish_time: t,
+            },
+            data,
+        );
+        if let Err(e) = r {
+            return Err(self.write_error("write recording", e));
+        }
         self.written += 1;
+        // opcode, length, channel, sequence, two times
+        self.chunk_bytes += 9 + 22 + data.len() as u64;
         Ok(())
     }
 
@@ -217,7 +288,7 @@ impl<const N: usize> McapSink<N> {
             .bool(r.safe_mode);
         self.put_buf(self.ch.timing_loop, seq, at)?;
         self.loop_seq = self.loop_seq.wrapping_add(1);
-        Ok(())
+        self.maybe_flush()
     }
 
     /// Write one sequence tick's timing.
@@ -233,7 +304,7 @@ impl<const N: usize> McapSink<N> {
             .bool(false);
         self.put_buf(self.ch.timing_seq, seq, r.release_ns)?;
         self.seq_seq = self.seq_seq.wrapping_add(1);
-        Ok(())
+        self.maybe_flush()
     }
 
     /// Write one event.
@@ -249,16 +320,38 @@ impl<const N: usize> McapSink<N> {
         let data = serde_json::to_vec(&v).expect("json");
         self.put(self.ch.events, seq, e.t_ns, &data)?;
         self.event_seq = self.event_seq.wrapping_add(1);
-        Ok(())
+        self.maybe_flush()
     }
 
-    /// Write `/easc/stats`, finish the file (summary and indexes). Returns messages written.
-    pub fn finish(mut self, stats: &serde_json::Value, end_rel_ns: u64) -> Result<u64> {
+    /// Write `/easc/stats` and the `easc.run_end` metadata record (how the run ended: e.g.
+    /// `interrupted` = `SIGINT`), finish the file (summary, footer) and flush it. Returns
+    /// messages written.
+    pub fn finish(
+        mut self,
+        stats: &serde_json::Value,
+        end_rel_ns: u64,
+        run_end: &[(&str, String)],
+    ) -> Result<u64> {
         let data = serde_json::to_vec(stats).expect("json");
         self.put(self.ch.stats, 0, end_rel_ns, &data)?;
-        self.w
-            .finish()
-            .map_err(|e| RuntimeError::io("finish recording", &self.path, e))?;
+        self.flush_chunk()?;
+        let md = mcap::records::Metadata {
+            name: "easc.run_end".into(),
+            metadata: run_end
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.clone()))
+                .collect(),
+        };
+        if let Err(e) = self.w.write_metadata(&md) {
+            return Err(self.write_error("write recording", e));
+        }
+        if let Err(e) = self.w.finish() {
+            return Err(self.write_error("finish recording", e));
+        }
+        let Self { w, path, .. } = self;
+        w.into_inner()
+            .into_inner()
+            .map_err(|e| RuntimeError::io("finish recording", &path, e.error()))?;
         Ok(self.written)
     }
 }
