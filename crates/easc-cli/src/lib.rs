@@ -2,11 +2,12 @@
 //! command (`easc._easc.cli_main`) and draw figures for the runs it wrote.
 #![warn(missing_docs)]
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::ffi::OsString;
 use std::path::PathBuf;
 
 pub mod cmd;
+pub mod rules;
 
 /// What a CLI invocation did.
 #[derive(Debug, Default)]
@@ -65,13 +66,26 @@ enum Command {
     Launch(easc_zenoh::cli::LaunchArgs),
 }
 
+/// Parse the command line (the first argument is the program name) and check its flag
+/// combinations ([`rules`]); a refused one is a usage error.
+pub fn parse<I, T>(args: I) -> Result<Cli, clap::Error>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let mut cmd = Cli::command();
+    let m = cmd.try_get_matches_from_mut(args)?;
+    rules::check(&mut cmd, &m)?;
+    Cli::from_arg_matches(&m).map_err(|e| e.format(&mut cmd))
+}
+
 /// Parse arguments (the first is the program name) and run the command.
 pub fn main_with_args<I, T>(args: I) -> Outcome
 where
     I: IntoIterator<Item = T>,
     T: Into<OsString> + Clone,
 {
-    let cli = match Cli::try_parse_from(args) {
+    let cli = match parse(args) {
         Ok(c) => c,
         Err(e) => {
             let code = if e.use_stderr() { 2 } else { 0 };

@@ -18,6 +18,7 @@ use crate::record::read_recording;
 use crate::rt::RtSettings;
 use clap::{Args, Subcommand, ValueEnum};
 use easc_core::AnyScenario;
+use easc_model::cli::Range;
 use std::path::{Path, PathBuf};
 
 /// Safe behaviour after a watchdog trip.
@@ -33,44 +34,45 @@ pub enum SafeArg {
 #[derive(Debug, Clone, Args)]
 pub struct RealtimeArgs {
     /// Loop-controller rate (Hz) (e.g. 1000 or 10000; default: the model's loop period).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = LOOP_HZ.parser())]
     pub loop_hz: Option<f64>,
     /// Sequence-controller period in loop ticks (10 at 1 kHz = a 100 Hz EaSC; default: the
     /// model's rates, or 10).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
     pub divider: Option<u32>,
     /// Run length (s) (default: the scenario's duration).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = DURATION_S.parser())]
     pub duration: Option<f64>,
     /// Write an MCAP recording.
     #[arg(long)]
     pub record: Option<PathBuf>,
     /// Watchdog timeout (ms): longest time without setpoints before the safe behaviour.
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(long, default_value_t = 50.0, allow_negative_numbers = true, value_parser = WATCHDOG_MS.parser())]
     pub watchdog_ms: f64,
     /// Stall limit (ms): a loop wake-up later than this latches the safe behaviour (0 = never).
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true, value_parser = STALL_LIMIT_MS.parser())]
     pub stall_limit_ms: f64,
     /// Safe behaviour after a watchdog trip or a stall.
     #[arg(long, value_enum, default_value_t = SafeArg::Brake)]
     pub safe: SafeArg,
     /// SCHED_FIFO priority of the loop thread (1-99; the sequence thread gets one less).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(i32).range(1..=99))]
     pub fifo: Option<i32>,
     /// Lock memory (mlockall).
     #[arg(long)]
     pub mlockall: bool,
     /// Pin the loop thread to this CPU.
-    #[arg(long)]
+    #[arg(long, value_parser = cpu_index())]
     pub loop_cpu: Option<usize>,
     /// Pin the sequence thread to this CPU.
-    #[arg(long)]
+    #[arg(long, value_parser = cpu_index())]
     pub sequence_cpu: Option<usize>,
-    /// Capacity of the recording queue (records).
-    #[arg(long, default_value_t = 1 << 15)]
+    /// Capacity of the recording queue (records; with --record).
+    #[arg(long, default_value_t = 1 << 15, requires = "record",
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(16..=1 << 20))]
     pub record_queue: usize,
     /// Simulated-plant sub-steps per loop period.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub substeps: u32,
     /// Print the report as JSON instead of text.
     #[arg(long)]
@@ -78,6 +80,20 @@ pub struct RealtimeArgs {
     /// Also write the report (timing statistics, counters, rt outcome) as JSON to this file.
     #[arg(long)]
     pub report: Option<PathBuf>,
+}
+
+/// `--loop-hz`: the rates the executor runs.
+pub const LOOP_HZ: Range = Range::closed(1.0, 100_000.0, "Hz");
+/// `--duration`: the longest run the executor accepts (one day).
+pub const DURATION_S: Range = Range::above(0.0, 86_400.0, "s");
+/// `--watchdog-ms`: more than nothing, at most a minute.
+pub const WATCHDOG_MS: Range = Range::above(0.0, 60_000.0, "ms");
+/// `--stall-limit-ms`: 0 (none) to a minute.
+pub const STALL_LIMIT_MS: Range = Range::closed(0.0, 60_000.0, "ms");
+
+/// `--loop-cpu`, `--sequence-cpu`: an index a CPU set can hold (`0..CPU_SETSIZE`).
+fn cpu_index() -> clap::builder::RangedU64ValueParser<usize> {
+    clap::builder::RangedU64ValueParser::<usize>::new().range(0..libc::CPU_SETSIZE as u64)
 }
 
 impl RealtimeArgs {
@@ -91,7 +107,7 @@ impl RealtimeArgs {
         model_divider: Option<u32>,
     ) -> Result<ExecutorConfig> {
         let hz = self.loop_hz.unwrap_or(1.0 / model_period);
-        if !(hz.is_finite() && (1.0..=100_000.0).contains(&hz)) {
+        if !LOOP_HZ.contains(hz) {
             return Err(RuntimeError::InvalidSetting {
                 name: "--loop-hz",
                 value: format!("{hz}"),
@@ -99,18 +115,18 @@ impl RealtimeArgs {
             });
         }
         let period_ns = (1e9 / hz).round() as u64;
-        if !(self.stall_limit_ms.is_finite() && self.stall_limit_ms >= 0.0) {
+        if !STALL_LIMIT_MS.contains(self.stall_limit_ms) {
             return Err(RuntimeError::InvalidSetting {
                 name: "--stall-limit-ms",
                 value: format!("{}", self.stall_limit_ms),
-                expected: "a finite limit >= 0 [ms] (0 = none)",
+                expected: "a finite limit in [0, 60000] ms (0 = none)",
             });
         }
-        if !(self.watchdog_ms.is_finite() && self.watchdog_ms > 0.0) {
+        if !WATCHDOG_MS.contains(self.watchdog_ms) {
             return Err(RuntimeError::InvalidSetting {
                 name: "--watchdog-ms",
                 value: format!("{}", self.watchdog_ms),
-                expected: "a finite timeout > 0 [ms]",
+                expected: "a finite timeout in (0, 60000] ms",
             });
         }
         Ok(ExecutorConfig {
@@ -440,8 +456,49 @@ mod tests {
         }
         // bad values are clap errors, not panics
         assert!(Top::try_parse_from(["easc", "run", "m", "--safe", "explode"]).is_err());
-        let t = Top::try_parse_from(["easc", "run", "m", "--loop-hz=-5"]).unwrap();
-        let Cmd::Run { rt, .. } = t.cmd else { panic!() };
+        // out-of-range numbers are refused at parse time, naming the flag, value and range
+        for (flag, value, range) in [
+            ("--loop-hz", "-5", "[1, 100000] Hz"),
+            ("--loop-hz", "nan", "[1, 100000] Hz"),
+            ("--duration", "0", "(0, 86400] s"),
+            ("--duration", "inf", "(0, 86400] s"),
+            ("--watchdog-ms", "1e300", "(0, 60000] ms"),
+            ("--stall-limit-ms", "-1", "[0, 60000] ms"),
+        ] {
+            let e = Top::try_parse_from(["easc", "run", "m", flag, value]).unwrap_err();
+            assert_eq!(e.kind(), clap::error::ErrorKind::ValueValidation, "{e}");
+            let msg = e.to_string();
+            assert!(
+                msg.contains(flag) && msg.contains(&format!("'{value}'")) && msg.contains(range),
+                "{msg}"
+            );
+        }
+        for args in [
+            &["--fifo", "100"][..],
+            &["--fifo", "0"],
+            &["--divider", "0"],
+            &["--substeps", "0"],
+            &["--loop-cpu", "1024"],
+            &["--record", "r.mcap", "--record-queue", "100000000000"],
+        ] {
+            let e = Top::try_parse_from([&["easc", "run", "m"][..], args].concat()).unwrap_err();
+            assert_eq!(
+                e.kind(),
+                clap::error::ErrorKind::ValueValidation,
+                "{args:?}: {e}"
+            );
+            assert!(e.to_string().contains(args[args.len() - 2]), "{e}");
+        }
+        // the recording queue is only used with a recording
+        let e = Top::try_parse_from(["easc", "run", "m", "--record-queue", "64"]).unwrap_err();
+        assert_eq!(e.kind(), clap::error::ErrorKind::MissingRequiredArgument);
+        assert!(e.to_string().contains("--record <RECORD>"), "{e}");
+        // struct-literal settings are checked again when the executor is configured
+        let t = Top::try_parse_from(["easc", "run", "m"]).unwrap();
+        let Cmd::Run { mut rt, .. } = t.cmd else {
+            panic!()
+        };
+        rt.loop_hz = Some(-5.0);
         let e = rt.executor_config(1e-3, 1.0, None).unwrap_err();
         assert!(e.to_string().contains("--loop-hz"), "{e}");
     }
