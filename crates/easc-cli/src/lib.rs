@@ -90,10 +90,17 @@ where
         Command::Replay(a) => Outcome::fail(easc_runtime::cli::replay(&a)),
         Command::Serve(a) => Outcome::fail(easc_zenoh::cli::serve(&a)),
         Command::Launch(mut a) => {
-            // Under the Python front end this process is the interpreter; it names the
-            // `easc` command that offers `serve` in EASC_EXE.
+            // `launch` starts this very program (never whichever `easc` is first on PATH): the
+            // native binary itself, or, under the Python front end, where this process is the
+            // interpreter, `python -m easc` of the same interpreter. `--exe` overrides.
             if a.exe.is_none() {
-                a.exe = std::env::var_os("EASC_EXE").map(Into::into);
+                if let Ok(me) = std::env::current_exe() {
+                    let stem = me.file_stem().map(|s| s.to_string_lossy().to_lowercase());
+                    if stem.is_some_and(|s| s.starts_with("python")) {
+                        a.exe = Some(me);
+                        a.exe_args = vec!["-m".into(), "easc".into()];
+                    }
+                }
             }
             let code = easc_zenoh::cli::launch(&a);
             let runs = if code == 0 {

@@ -59,6 +59,21 @@ pub struct NetArgs {
     /// Authenticate but do not enable the access-control rules (diagnosis only).
     #[arg(long)]
     pub no_acl: bool,
+    /// Accept unauthenticated peers on an endpoint that is not loopback (without it, a node
+    /// refuses such an endpoint unless `--user` is given: see docs/distributed.md).
+    #[arg(long)]
+    pub insecure: bool,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub tuning: TuningArgs,
+    /// No progress or rejection messages on stderr.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Limits and operating-system tuning of a node (`launch` passes them to both).
+#[derive(Debug, Clone, Args, Default)]
+pub struct TuningArgs {
     /// Largest budget quantum accepted (J) (default: the model's limit, or 1 J).
     #[arg(long)]
     pub max_budget: Option<f64>,
@@ -89,9 +104,33 @@ pub struct NetArgs {
     /// polling thread would starve the node's own receive thread).
     #[arg(long = "cpu")]
     pub cpus: Vec<usize>,
-    /// No progress or rejection messages on stderr.
-    #[arg(long)]
-    pub quiet: bool,
+}
+
+impl TuningArgs {
+    /// The same flags as arguments of a child process.
+    pub fn argv(&self) -> Vec<String> {
+        let mut v = Vec::new();
+        let mut opt = |name: &str, x: Option<String>| {
+            if let Some(x) = x {
+                v.extend([format!("--{name}"), x]);
+            }
+        };
+        opt("max-budget", self.max_budget.map(|x| x.to_string()));
+        opt("max-force", self.max_force.map(|x| x.to_string()));
+        opt("max-position", self.max_position.map(|x| x.to_string()));
+        opt("cpu-latency-us", self.cpu_latency_us.map(|x| x.to_string()));
+        opt("realtime", self.realtime.map(|x| x.to_string()));
+        for c in &self.cpus {
+            v.extend(["--cpu".to_string(), c.to_string()]);
+        }
+        if self.low_latency {
+            v.push("--low-latency".into());
+        }
+        if self.spin {
+            v.push("--spin".into());
+        }
+        v
+    }
 }
 
 /// `serve sequence`: the EaSC as its own process.
@@ -122,6 +161,9 @@ pub struct SequenceArgs {
     /// Give up when the loop is silent this long (ms).
     #[arg(long, default_value_t = 5000)]
     pub silence_timeout_ms: u64,
+    /// Give up when no state report of a loop node arrives this long after the start (s).
+    #[arg(long, default_value_t = 20.0)]
+    pub start_timeout_s: f64,
 }
 
 /// `serve loop`: loop controller + simulated robot as its own process.
@@ -152,6 +194,10 @@ pub struct LoopArgs {
     /// Tick on each setpoint instead of the clock (latency benchmarks).
     #[arg(long)]
     pub on_message: bool,
+    /// Give up with an error when no sequence node has sent a setpoint for this long: at the
+    /// start, or after the watchdog tripped (s; 0: wait for ever).
+    #[arg(long, default_value_t = 60.0)]
+    pub wait_timeout_s: f64,
 }
 
 /// `serve`: one of the two nodes.
@@ -193,6 +239,10 @@ pub struct LaunchArgs {
     /// Executable offering `serve sequence|loop` (default: this program).
     #[arg(long)]
     pub exe: Option<PathBuf>,
+    /// Arguments before `serve` for `exe` (set by a host that runs easc inside an interpreter,
+    /// e.g. `-m easc` under Python).
+    #[arg(skip)]
+    pub exe_args: Vec<String>,
     /// Watchdog of the loop node (ms).
     #[arg(long, default_value_t = 200.0)]
     pub watchdog_ms: f64,
@@ -201,6 +251,12 @@ pub struct LaunchArgs {
     /// holds the previous one (a one-tick communication delay, counted in `loop.json`).
     #[arg(long, default_value_t = 20.0)]
     pub grace_ms: f64,
+    /// Tick the loop on each setpoint instead of its clock (latency benchmarks).
+    #[arg(long)]
+    pub on_message: bool,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub tuning: TuningArgs,
     /// No progress messages.
     #[arg(long)]
     pub quiet: bool,
@@ -277,19 +333,21 @@ fn limits(net: &NetArgs, l: &Loaded) -> Limits {
     let d = Limits::default();
     let model = l.deployment.as_ref().map(|d| d.limits);
     Limits {
-        max_position: net.max_position.unwrap_or(d.max_position),
+        max_position: net.tuning.max_position.unwrap_or(d.max_position),
         max_budget: net
+            .tuning
             .max_budget
             .or(model.as_ref().and_then(|m| m.max_budget_per_tick))
             .unwrap_or(d.max_budget),
         max_force: net
+            .tuning
             .max_force
             .or(model.as_ref().and_then(|m| m.max_force))
             .unwrap_or(d.max_force),
     }
 }
 
-fn net_options(net: &NetArgs, l: &Loaded) -> Result<NetOptions> {
+fn net_options(role: net::Role, net: &NetArgs, l: &Loaded) -> Result<NetOptions> {
     let credentials = match (&net.user, &net.password_file, &net.users_file) {
         (Some(user), Some(pw), Some(users)) => Some(Credentials {
             user: user.clone(),
@@ -304,11 +362,19 @@ fn net_options(net: &NetArgs, l: &Loaded) -> Result<NetOptions> {
         connect: net.connect.clone(),
         zenoh_config: net.zenoh_config.clone(),
         credentials,
-        low_latency: net.low_latency,
+        low_latency: net.tuning.low_latency,
+        insecure: net.insecure,
     };
     if let Some(d) = &l.deployment {
-        if o.connect.is_empty() && !d.endpoints.is_empty() {
-            o.connect = d.endpoints.clone();
+        // the deployment's endpoints are the loop node's: it listens there, the sequence
+        // connects there
+        let given = if role == net::Role::Loop {
+            &mut o.listen
+        } else {
+            &mut o.connect
+        };
+        if given.is_empty() && !d.endpoints.is_empty() {
+            *given = d.endpoints.clone();
         }
         if o.zenoh_config.is_none() {
             o.zenoh_config = d.config_file.as_ref().map(|p| match &l.dir {
@@ -336,6 +402,7 @@ fn one_receive_thread() {
 /// CPU affinity, CPU latency and real-time settings. The guard holds the CPU latency request.
 fn tune(net: &NetArgs) -> Result<Option<crate::tuning::CpuLatencyGuard>> {
     one_receive_thread();
+    let net = &net.tuning;
     if net.spin && net.realtime.is_some() && net.cpus.len() == 1 {
         return Err(NetError::InvalidOption {
             name: "spin",
@@ -381,14 +448,23 @@ fn serve_sequence_impl(args: &SequenceArgs) -> Result<()> {
     let _tuning = tune(&args.net)?;
     let l = load(&args.scenario)?;
     let mut opt = SequenceOptions::new(keys(&args.net, &l)?);
-    opt.net = net_options(&args.net, &l)?;
+    opt.net = net_options(net::Role::Sequence, &args.net, &l)?;
     opt.limits = limits(&args.net, &l);
     opt.epoch = args.epoch;
+    if !(args.start_timeout_s.is_finite() && args.start_timeout_s > 0.0) {
+        return Err(NetError::InvalidOption {
+            name: "start-timeout-s",
+            value: args.start_timeout_s.to_string(),
+            expected: "a time > 0 [s]",
+        });
+    }
+    opt.start_timeout = Duration::from_secs_f64(args.start_timeout_s);
+    opt.stop = Some(stop_on_signals()?);
     opt.pace = args.pace_us.map(Duration::from_micros);
     opt.pipelined = args.pipelined;
     opt.silence_timeout = Duration::from_millis(args.silence_timeout_ms);
     opt.quiet = args.net.quiet;
-    opt.spin = args.net.spin;
+    opt.spin = args.net.tuning.spin;
     easc_core::with_scenario!(&l.scenario, cfg => {
         let rep = run_sequence(cfg, &opt)?;
         let mut rt: Vec<f64> = rep.round_trips.clone();
@@ -416,8 +492,24 @@ fn serve_sequence_impl(args: &SequenceArgs) -> Result<()> {
                 rep.late_reports
             );
         }
+        if rep.interrupted {
+            return Err(NetError::Interrupted {
+                what: "sequence node",
+                ticks: rep.trace.len() as u64,
+            });
+        }
     });
     Ok(())
+}
+
+/// A flag that SIGTERM and SIGINT set (signal-hook's flag registration): the node stops at
+/// its next tick and writes its report and outputs.
+fn stop_on_signals() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+        signal_hook::flag::register(sig, stop.clone()).map_err(|e| NetError::io("signal handler", e))?;
+    }
+    Ok(stop)
 }
 
 /// `serve loop`: run the loop node until the plan ends (`--exit-on-end`) or `--max-seconds`.
@@ -432,7 +524,7 @@ fn serve_loop_impl(args: &LoopArgs) -> Result<()> {
     let _tuning = tune(&args.net)?;
     let l = load(&args.scenario)?;
     let mut opt = LoopOptions::new(keys(&args.net, &l)?);
-    opt.net = net_options(&args.net, &l)?;
+    opt.net = net_options(net::Role::Loop, &args.net, &l)?;
     opt.limits = limits(&args.net, &l);
     if !(args.watchdog_ms.is_finite() && args.watchdog_ms > 0.0) {
         return Err(NetError::InvalidOption {
@@ -460,7 +552,16 @@ fn serve_loop_impl(args: &LoopArgs) -> Result<()> {
         Trigger::Clock
     };
     opt.quiet = args.net.quiet;
-    opt.spin = args.net.spin;
+    opt.spin = args.net.tuning.spin;
+    if !(args.wait_timeout_s.is_finite() && args.wait_timeout_s >= 0.0) {
+        return Err(NetError::InvalidOption {
+            name: "wait-timeout-s",
+            value: args.wait_timeout_s.to_string(),
+            expected: "a time >= 0 [s] (0: wait for ever)",
+        });
+    }
+    opt.wait_timeout = (args.wait_timeout_s > 0.0).then(|| Duration::from_secs_f64(args.wait_timeout_s));
+    opt.stop = Some(stop_on_signals()?);
     let rep = easc_core::with_scenario!(&l.scenario, cfg => run_loop(cfg, &opt)?);
     if let Some(p) = &args.report {
         output::write_json(p, &rep.to_json())?;
@@ -470,11 +571,17 @@ fn serve_loop_impl(args: &LoopArgs) -> Result<()> {
             "easc loop: {} ticks, {} accepted, {} rejected, {} ignored, watchdog trips {}, E_tank {:.6} J",
             rep.ticks,
             rep.ledger.accepted,
-            rep.ledger.invalid + rep.ledger.stale,
+            rep.ledger.rejected(),
             rep.ledger.ignored,
             rep.watchdog_trips,
             rep.e_tank
         );
+    }
+    if rep.interrupted {
+        return Err(NetError::Interrupted {
+            what: "loop node",
+            ticks: rep.ticks,
+        });
     }
     Ok(())
 }
@@ -572,6 +679,7 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
     if args.quiet {
         common.push("--quiet".to_string());
     }
+    common.extend(args.tuning.argv());
     let secrets = if args.secure {
         Some(write_secrets(&args.out)?)
     } else {
@@ -592,7 +700,8 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
     };
     let spawn = |role: &'static str, extra: Vec<String>| -> Result<Child> {
         let mut c = Command::new(&exe);
-        c.arg("serve")
+        c.args(&args.exe_args)
+            .arg("serve")
             .arg(role)
             .args(scenario_argv(&args.scenario))
             .args(&common)
@@ -616,9 +725,16 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
                 args.watchdog_ms.to_string(),
                 "--grace-ms".into(),
                 args.grace_ms.to_string(),
+                "--wait-timeout-s".into(),
+                "30".into(),
                 "--report".into(),
                 args.out.join("loop.json").display().to_string(),
             ],
+            if args.on_message {
+                vec!["--on-message".into()]
+            } else {
+                vec![]
+            },
             creds("loop"),
         ]
         .concat(),

@@ -55,6 +55,14 @@ pub enum NetError {
         /// The OS error.
         source: std::io::Error,
     },
+    /// Stopped by SIGTERM/SIGINT before the end of the plan (the report was written).
+    #[error("{what} interrupted by a signal after {ticks} ticks (report and outputs written)")]
+    Interrupted {
+        /// Which node.
+        what: &'static str,
+        /// Ticks run.
+        ticks: u64,
+    },
     /// A child process of `launch` failed.
     #[error("{role} process: {message}")]
     Child {
@@ -77,6 +85,7 @@ impl NetError {
             NetError::Ledger(_) => "ledger",
             NetError::Io { .. } => "io",
             NetError::Child { .. } => "child",
+            NetError::Interrupted { .. } => "interrupted",
         }
     }
 

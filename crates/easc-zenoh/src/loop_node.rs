@@ -74,8 +74,11 @@ pub struct LoopOptions {
     /// Clock trigger: busy-poll for a late setpoint during the grace time instead of sleeping
     /// in the channel. (The message trigger ticks inside Zenoh's subscriber callback.)
     pub spin: bool,
-    /// Set from outside to stop the node.
+    /// Set from outside to stop the node (e.g. by SIGTERM/SIGINT); the report says so.
     pub stop: Option<Arc<AtomicBool>>,
+    /// Give up with an error when no sequence session is followed for this long: at the start,
+    /// and after the watchdog tripped (`None`: wait for ever).
+    pub wait_timeout: Option<Duration>,
     /// No messages on stderr.
     pub quiet: bool,
 }
@@ -95,6 +98,7 @@ impl LoopOptions {
             session_id: None,
             spin: false,
             stop: None,
+            wait_timeout: None,
             quiet: false,
         }
     }
@@ -143,6 +147,10 @@ pub struct LoopReport {
     pub ended: bool,
     /// Up messages published.
     pub up_sent: u64,
+    /// Budget the followed session declared that the credit line withheld (aJ): (credit, debit).
+    pub withheld_aj: (i128, i128),
+    /// Stopped from outside (signal) before the plan ended.
+    pub interrupted: bool,
 }
 
 impl LoopReport {
@@ -161,9 +169,17 @@ impl LoopReport {
             "rejected": {
                 "decode": self.decode_rejected,
                 "range": self.range_rejected,
-                "stale_session": self.ledger.stale,
-                "invalid_totals": self.ledger.invalid - self.decode_rejected - self.range_rejected,
+                "session_busy": self.ledger.stale,
+                "seq_jump": self.ledger.seq_jump,
+                "total_backwards": self.ledger.total_backwards,
+                "total_jump": self.ledger.total_jump,
+                "total": self.ledger.rejected(),
             },
+            "takeovers": self.ledger.takeovers,
+            "clipped_by_credit_line": self.ledger.clipped,
+            "withheld_credit_aj": self.withheld_aj.0.to_string(),
+            "withheld_debit_aj": self.withheld_aj.1.to_string(),
+            "interrupted": self.interrupted,
             "ignored_already_credited": self.ledger.ignored,
             "accepted": self.ledger.accepted,
             "skipped_sequence_numbers": self.ledger.skipped,
@@ -242,12 +258,19 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
         position: plant.position().0.to_vec(),
         ended: false,
         up_sent: 0,
+        withheld_aj: (0, 0),
+        interrupted: false,
     };
     let node = Node {
         opt: opt.clone(),
         period,
         environment: cfg.plant_environment,
-        ledger: BudgetLedger::new(opt.limits.max_budget_aj()),
+        // another sequence session may take over only after the watchdog time of silence,
+        // counted in this node's own ticks
+        ledger: BudgetLedger::new(
+            opt.limits.max_budget_aj(),
+            (opt.watchdog.as_secs_f64() / period).ceil().max(1.0) as u64,
+        ),
         setpoint: plant.position(),
         plant,
         lc,
@@ -261,10 +284,20 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
         accepted: 0,
         k: 0,
         last_message: Instant::now(),
+        accepted_at: Instant::now(),
         done: false,
         error: None,
     };
     set_timer_slack();
+    if !opt.quiet {
+        eprintln!(
+            "easc loop: waiting for setpoints on {} (listening on {}){}",
+            opt.keys.down,
+            net::listen_endpoints(Role::Loop, &opt.net).join(", "),
+            opt.wait_timeout
+                .map_or(String::new(), |t| format!(", for at most {:.1} s", t.as_secs_f64()))
+        );
+    }
     let rep = match opt.trigger {
         Trigger::Clock => run_clock(&session, node),
         Trigger::Message => run_on_message(&session, node),
@@ -297,6 +330,8 @@ struct Node<const N: usize> {
     k: u64,
     /// When the last down message arrived (message trigger: the watchdog's clock).
     last_message: Instant,
+    /// When the last down message was accepted (or the node started).
+    accepted_at: Instant,
     /// No more ticks (plan ended with `exit_on_end`, or an error).
     done: bool,
     /// The error that stopped a tick run in the subscriber callback.
@@ -304,8 +339,9 @@ struct Node<const N: usize> {
 }
 
 impl<const N: usize> Node<N> {
-    /// Step 1 for one message: decode, range check, ledger, exact credit.
-    fn accept(&mut self, bytes: &[u8]) {
+    /// Step 1 for one message: decode, range check, ledger (at this node's tick), exact
+    /// credit. `true` when the message was accepted.
+    fn accept(&mut self, bytes: &[u8]) -> bool {
         let opt = &self.opt;
         let down = &mut self.down;
         let rep = &mut self.rep;
@@ -314,22 +350,23 @@ impl<const N: usize> Node<N> {
             rep.decode_rejected += 1;
             ledger.count_invalid();
             log_reject(opt.quiet, rep.decode_rejected, e.kind(), &e);
-            return;
+            return false;
         }
         if let Err(e) = opt.limits.check_down(down) {
             rep.range_rejected += 1;
             ledger.count_invalid();
             log_reject(opt.quiet, rep.range_rejected, e.kind(), &e);
-            return;
+            return false;
         }
-        match ledger.offer_down(down) {
+        match ledger.offer_down(self.k, down) {
             Ok(c) => {
                 // integer attojoules; cannot fail for a finite, range-checked quantum
                 if let Err(e) = credit_exact(&mut self.lc, c.net_aj()) {
                     log_reject(opt.quiet, 1, "tank", &e);
-                    return;
+                    return false;
                 }
                 self.setpoint = Position(down.setpoint);
+                self.accepted_at = Instant::now();
                 self.following = true;
                 self.tripped = false;
                 self.accepted += 1;
@@ -337,14 +374,19 @@ impl<const N: usize> Node<N> {
                     rep.ended = true;
                 }
                 if c.new_epoch && !opt.quiet {
-                    eprintln!("easc loop: following sequence session {}", down.epoch);
+                    eprintln!(
+                        "easc loop: following sequence session {}{}",
+                        down.epoch,
+                        if c.takeover { " (the previous one fell silent)" } else { "" }
+                    );
                 }
+                true
             }
             Err(e) => {
-                let st = ledger.stats();
                 if e.kind() != "already_credited" {
-                    log_reject(opt.quiet, st.stale + st.invalid, e.kind(), &e);
+                    log_reject(opt.quiet, ledger.stats().rejected(), e.kind(), &e);
                 }
+                false
             }
         }
     }
@@ -417,7 +459,7 @@ impl<const N: usize> Node<N> {
             dh_ex: out.dh_ex,
             credited_aj: ledger.credited_aj(),
             debited_aj: ledger.debited_aj(),
-            rejected: (st.stale + st.invalid).min(u32::MAX as u64) as u32,
+            rejected: st.rejected().min(u32::MAX as u64) as u32,
             ignored: st.ignored.min(u32::MAX as u64) as u32,
         };
         let n = up
@@ -440,13 +482,33 @@ impl<const N: usize> Node<N> {
     }
 
     /// Asked to stop from outside, or out of time.
-    fn stopped(&self, start: Instant) -> bool {
+    fn stopped(&mut self, start: Instant) -> bool {
         let stop = self
             .opt
             .stop
             .as_ref()
             .is_some_and(|s| s.load(Ordering::Relaxed));
+        if stop && !self.rep.ended {
+            self.rep.interrupted = true;
+        }
         stop || self.opt.max_duration.is_some_and(|d| start.elapsed() >= d)
+    }
+
+    /// No session followed (or the followed one silent) for longer than `wait_timeout` since
+    /// the last accepted message (or the start): the error to stop with.
+    fn waited_too_long(&self) -> Option<NetError> {
+        let since = self.accepted_at;
+        let t = self.opt.wait_timeout?;
+        let waiting = !self.following || self.tripped;
+        (waiting && since.elapsed() >= t).then(|| NetError::Timeout {
+            what: if self.following {
+                "setpoint from the followed sequence session after the watchdog tripped"
+            } else {
+                "setpoint from a sequence node"
+            },
+            waited_ms: since.elapsed().as_millis() as u64,
+            timeout_ms: t.as_millis() as u64,
+        })
     }
 
     /// The report at the end of the run.
@@ -457,6 +519,7 @@ impl<const N: usize> Node<N> {
         rep.highest = self.ledger.highest();
         rep.credited_aj = self.ledger.credited_aj();
         rep.debited_aj = self.ledger.debited_aj();
+        rep.withheld_aj = self.ledger.withheld_aj();
         rep.tank = self.lc.tank().snapshot();
         rep.e_tank = self.lc.tank().level();
         rep.position = self.plant.position().0.to_vec();
@@ -504,7 +567,9 @@ fn run_clock<const N: usize>(session: &zenoh::Session, mut node: Node<N>) -> Res
             let until = Instant::now() + grace;
             while node.accepted == accepted_before {
                 match crate::recv_until(&subscriber, until, opt.spin) {
-                    Ok(Some(s)) => node.accept(&s.payload().to_bytes()),
+                    Ok(Some(s)) => {
+                        node.accept(&s.payload().to_bytes());
+                    }
                     Ok(None) => {
                         node.rep.grace_expired += 1;
                         break;
@@ -527,6 +592,9 @@ fn run_clock<const N: usize>(session: &zenoh::Session, mut node: Node<N>) -> Res
         node.tick(silent)?;
         if node.stopped(start) || node.finished() {
             break;
+        }
+        if let Some(e) = node.waited_too_long() {
+            return Err(e);
         }
     }
     Ok(node.report())
@@ -551,8 +619,12 @@ fn run_on_message<const N: usize>(session: &zenoh::Session, node: Node<N>) -> Re
             if n.done {
                 return;
             }
+            // only an accepted setpoint makes a tick (and resets the watchdog): a flood of
+            // rejected messages neither runs the robot nor ages the followed session
+            if !n.accept(&s.payload().to_bytes()) {
+                return;
+            }
             n.last_message = Instant::now();
-            n.accept(&s.payload().to_bytes());
             if let Err(e) = n.tick(false) {
                 n.error = Some(e);
                 n.done = true;
@@ -573,6 +645,10 @@ fn run_on_message<const N: usize>(session: &zenoh::Session, node: Node<N>) -> Re
             let mut n = node.lock().map_err(|_| poisoned())?;
             if n.done || n.stopped(start) {
                 break;
+            }
+            if let Some(e) = n.waited_too_long() {
+                n.done = true;
+                return Err(e);
             }
             let due = n.last_message + opt.watchdog;
             let now = Instant::now();

@@ -115,6 +115,42 @@ pub struct NetOptions {
     /// Zenoh's low-latency transport (no priorities/batching pipeline). Every peer of the
     /// deployment, monitors included, must set it too, or the link is refused.
     pub low_latency: bool,
+    /// Allow an endpoint that is not loopback without credentials (refused otherwise).
+    pub insecure: bool,
+}
+
+/// An endpoint on this machine only: `tcp/127.x.x.x:…`, `tcp/[::1]:…` or `tcp/localhost:…`
+/// (`0.0.0.0` and `[::]` listen on every interface: not loopback).
+pub fn is_loopback(endpoint: &str) -> bool {
+    let addr = endpoint.split_once('/').map_or(endpoint, |(_, a)| a);
+    let addr = addr.split('#').next().unwrap_or(addr);
+    let host = match addr.rsplit_once(':') {
+        Some((h, _)) => h,
+        None => addr,
+    };
+    let host = host.trim_start_matches('[').trim_end_matches(']');
+    host == "localhost"
+        || host
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
+}
+
+/// Authenticated mode is the default off loopback: without credentials, every endpoint must be
+/// loopback unless `insecure` is set. The error names the endpoint and the remedies.
+pub fn check_exposure(endpoints: &[String], net: &NetOptions) -> Result<()> {
+    if net.credentials.is_some() || net.insecure {
+        return Ok(());
+    }
+    match endpoints.iter().find(|e| !is_loopback(e)) {
+        None => Ok(()),
+        Some(e) => Err(NetError::InvalidOption {
+            name: "endpoint",
+            value: e.clone(),
+            expected: "a loopback endpoint (tcp/127.0.0.1:PORT) without credentials; off \
+                       loopback, authenticate with --user/--password-file/--users-file \
+                       (launch: --secure), or accept unauthenticated peers with --insecure",
+        }),
+    }
 }
 
 /// Access control of the loop node (default deny), by authenticated user name:
@@ -213,6 +249,31 @@ pub fn config_json(role: Role, keys: &Keys, net: &NetOptions) -> Value {
     c
 }
 
+/// The endpoints `role` listens on under `net` (before a configuration file's own).
+pub fn listen_endpoints(role: Role, net: &NetOptions) -> Vec<String> {
+    endpoints_of(&config_json(role, &Keys::new("easc/x").expect("valid"), net)["listen"])
+}
+
+/// The endpoints `role` connects to under `net` (before a configuration file's own).
+pub fn connect_endpoints(role: Role, net: &NetOptions) -> Vec<String> {
+    let c = config_json(role, &Keys::new("easc/x").expect("valid"), net);
+    endpoints_of(&c["connect"]["endpoints"])
+}
+
+/// Every endpoint string under a JSON value (a list, or Zenoh's per-mode object of lists).
+fn endpoints_of(v: &Value) -> Vec<String> {
+    match v {
+        Value::String(s) => vec![s.clone()],
+        Value::Array(a) => a.iter().flat_map(endpoints_of).collect(),
+        Value::Object(o) => o
+            .iter()
+            .filter(|(k, _)| k.as_str() != "retry")
+            .flat_map(|(_, v)| endpoints_of(v))
+            .collect(),
+        _ => vec![],
+    }
+}
+
 /// Open a Zenoh session for `role`. Without a configuration file the session is configured
 /// entirely by [`config_json`]; with one, the file is the base and only what was given
 /// explicitly (endpoints, credentials with their access control) is set on top.
@@ -223,28 +284,65 @@ pub fn open(role: Role, keys: &Keys, net: &NetOptions) -> Result<zenoh::Session>
         None => zenoh::Config::from_json5(&ours.to_string())
             .map_err(|e| NetError::zenoh("configuration", e))?,
         Some(p) => {
-            let mut cfg =
-                zenoh::Config::from_file(p).map_err(|e| NetError::zenoh("config file", e))?;
-            let mut set = |path: &str, v: &Value| {
+            if !p.is_file() {
+                return Err(NetError::io(
+                    p,
+                    std::io::Error::new(
+                        std::io::ErrorKind::NotFound,
+                        "Zenoh configuration file not found (--zenoh-config, or deployment.config of the model)",
+                    ),
+                ));
+            }
+            let mut cfg = zenoh::Config::from_file(p).map_err(|e| NetError::Zenoh {
+                what: "config file",
+                message: format!("{}: {e}", p.display()),
+            })?;
+            let set = |cfg: &mut zenoh::Config, path: &str, v: &Value| {
                 cfg.insert_json5(path, &v.to_string())
                     .map_err(|e| NetError::zenoh("configuration", e))
             };
-            if !net.listen.is_empty() {
-                set("listen/endpoints", &ours["listen"]["endpoints"])?;
-            }
-            if !net.connect.is_empty() {
-                set("connect/endpoints", &ours["connect"]["endpoints"])?;
+            // endpoints: the ones given, else the role's defaults unless the file sets its own
+            let default = zenoh::Config::default();
+            for key in ["listen/endpoints", "connect/endpoints"] {
+                let given = if key.starts_with("listen") {
+                    &net.listen
+                } else {
+                    &net.connect
+                };
+                let unset = cfg.get_json(key).ok() == default.get_json(key).ok();
+                if !given.is_empty() || unset {
+                    let v = if key.starts_with("listen") {
+                        &ours["listen"]["endpoints"]
+                    } else {
+                        &ours["connect"]["endpoints"]
+                    };
+                    set(&mut cfg, key, v)?;
+                }
             }
             if net.credentials.is_some() {
                 set(
+                    &mut cfg,
                     "transport/auth/usrpwd",
                     &ours["transport"]["auth"]["usrpwd"],
                 )?;
-                set("access_control", &ours["access_control"])?;
+                if ours.get("access_control").is_some() {
+                    set(&mut cfg, "access_control", &ours["access_control"])?;
+                }
             }
             cfg
         }
     };
+    let mut endpoints = Vec::new();
+    for key in ["listen/endpoints", "connect/endpoints"] {
+        if let Some(v) = cfg
+            .get_json(key)
+            .ok()
+            .and_then(|s| serde_json::from_str::<Value>(&s).ok())
+        {
+            endpoints.extend(endpoints_of(&v));
+        }
+    }
+    check_exposure(&endpoints, net)?;
     zenoh::open(cfg)
         .wait()
         .map_err(|e| NetError::zenoh("open session", e))

@@ -22,7 +22,9 @@ use easc_core::sequence::{
     EnergyEstimator, SequenceController, SequenceFeedback, SequenceOutput, Trajectory,
 };
 use easc_core::{Force, Position, ScenarioConfig, Summary, TickRecord};
-use easc_wire::{BudgetSender, Down, Limits, Up, MAX_MESSAGE_LEN};
+use easc_wire::{BudgetSender, Down, Limits, ReportGuard, ReportStats, Up, MAX_MESSAGE_LEN};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use serde_json::{json, Value};
 use std::time::{Duration, Instant};
 use zenoh::qos::{CongestionControl, Priority};
@@ -54,6 +56,12 @@ pub struct SequenceOptions {
     pub max_ticks: Option<u64>,
     /// Busy-poll for reports instead of sleeping in the channel.
     pub spin: bool,
+    /// Another loop session's reports are accepted only after the followed one has been silent
+    /// this long.
+    pub takeover: Duration,
+    /// Set from outside to stop the node (e.g. by SIGTERM/SIGINT): it sends the end of the plan
+    /// and returns what it ran.
+    pub stop: Option<Arc<AtomicBool>>,
     /// No messages on stderr.
     pub quiet: bool,
 }
@@ -72,6 +80,8 @@ impl SequenceOptions {
             max_ticks: None,
             pipelined: false,
             spin: false,
+            takeover: Duration::from_millis(200),
+            stop: None,
             quiet: false,
         }
     }
@@ -104,6 +114,10 @@ pub struct SequenceReport<const N: usize> {
     pub round_trips: Vec<f64>,
     /// Rejections the loop reported (its counter at the end).
     pub loop_rejected: u32,
+    /// The report gate's counters, by kind.
+    pub report_stats: ReportStats,
+    /// Stopped from outside before the end of the plan.
+    pub interrupted: bool,
 }
 
 impl<const N: usize> SequenceReport<N> {
@@ -122,6 +136,16 @@ impl<const N: usize> SequenceReport<N> {
             "reports": self.reports,
             "late_reports": self.late_reports,
             "rejected_reports": self.rejected_reports,
+            "rejected_reports_by_kind": {
+                "decode": self.report_stats.decode,
+                "range": self.report_stats.range,
+                "session_busy": self.report_stats.session_busy,
+                "seq_jump": self.report_stats.seq_jump,
+                "ledger": self.report_stats.ledger,
+            },
+            "ignored_reports": self.report_stats.ignored,
+            "loop_sessions_followed": self.report_stats.sessions,
+            "interrupted": self.interrupted,
             "lost_reports": self.lost_reports,
             "loop_rejected": self.loop_rejected,
         })
@@ -130,39 +154,62 @@ impl<const N: usize> SequenceReport<N> {
 
 struct Link<'a, const N: usize> {
     sub: &'a zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
-    limits: Limits,
+    guard: ReportGuard,
     up: Up<N>,
     last_loop: Option<(u64, u64)>,
     reports: u64,
-    rejected: u64,
     lost: u64,
     quiet: bool,
     spin: bool,
     counting: bool,
+    start: Instant,
+    period: f64,
+    stop: Option<Arc<AtomicBool>>,
 }
 
 impl<const N: usize> Link<'_, N> {
-    /// Next valid report, or `None` after `timeout`.
-    fn next(&mut self, timeout: Duration) -> Result<Option<&Up<N>>> {
+    /// This node's clock for the report gate: loop periods elapsed plus setpoints sent (a loop
+    /// ticks at most once per period on its clock, or once per setpoint on messages).
+    fn now(&self, sender: &BudgetSender) -> u64 {
+        (self.start.elapsed().as_secs_f64() / self.period) as u64 + sender.sent_messages()
+    }
+
+    fn stopped(&self) -> bool {
+        self.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed))
+    }
+
+    /// Next report that passes the gate, or `None` after `timeout` or when stopped.
+    fn next(&mut self, timeout: Duration, sender: &BudgetSender) -> Result<Option<&Up<N>>> {
         let deadline = Instant::now() + timeout;
         loop {
-            let s = match crate::recv_until(self.sub, deadline, self.spin) {
+            if self.stopped() {
+                return Ok(None);
+            }
+            // wake at least every 100 ms to look at the stop flag
+            let until = deadline.min(Instant::now() + Duration::from_millis(100));
+            let s = match crate::recv_until(self.sub, until, self.spin) {
                 Ok(Some(s)) => s,
-                Ok(None) => return Ok(None),
+                Ok(None) if Instant::now() >= deadline => return Ok(None),
+                Ok(None) => continue,
                 Err(e) => return Err(NetError::zenoh("receive", e)),
             };
             let bytes = s.payload().to_bytes();
-            if let Err(e) = self
-                .up
-                .decode_into(&bytes)
-                .and_then(|()| self.limits.check_up(&self.up))
-            {
-                self.rejected += 1;
-                if !self.quiet && (self.rejected <= 10 || self.rejected % 1000 == 0) {
-                    eprintln!(
-                        "easc sequence: rejected state report #{}: {e}",
-                        self.rejected
-                    );
+            let verdict = match self.up.decode_into(&bytes) {
+                Err(e) => {
+                    self.guard.count_invalid();
+                    Err(e.to_string())
+                }
+                Ok(()) => {
+                    let now = self.now(sender);
+                    self.guard
+                        .offer(now, &self.up, sender)
+                        .map_err(|e| format!("{} ({})", e, e.kind()))
+                }
+            };
+            if let Err(e) = verdict {
+                let n = self.guard.stats().rejected() + self.guard.stats().ignored;
+                if !self.quiet && (n <= 10 || n % 1000 == 0) {
+                    eprintln!("easc sequence: state report #{n} not used: {e}");
                 }
                 continue;
             }
@@ -232,21 +279,34 @@ pub fn run_sequence<const N: usize>(
         .map_err(|e| NetError::zenoh("declare publisher", e))?;
     let mut link = Link::<N> {
         sub: &sub,
-        limits: opt.limits,
+        guard: ReportGuard::new(
+            opt.limits,
+            (opt.takeover.as_secs_f64() / cfg.period).ceil().max(1.0) as u64,
+        ),
         up: Up::default(),
         last_loop: None,
         reports: 0,
-        rejected: 0,
         lost: 0,
         quiet: opt.quiet,
         spin: opt.spin,
         counting: false,
+        start: Instant::now(),
+        period: cfg.period,
+        stop: opt.stop.clone(),
     };
+    if !opt.quiet {
+        eprintln!(
+            "easc sequence: waiting for the loop's state on {} (connecting to {}), for at most {:.1} s",
+            opt.keys.up,
+            net::connect_endpoints(Role::Sequence, &opt.net).join(", "),
+            opt.start_timeout.as_secs_f64()
+        );
+    }
     let mut trace = vec![TickRecord::<N>::default(); total as usize];
     let mut round_trips = Vec::with_capacity(total as usize);
     let mut late_reports = 0u64;
-    let mut loop_ledger;
-    let mut loop_rejected;
+    let mut loop_ledger = (None, 0, 0);
+    let mut loop_rejected = 0;
 
     // the first report: where the robot is and what the tank holds. While the subscription
     // is still being set up along the route (the first ~30 ms after the link opens), Zenoh may
@@ -257,12 +317,12 @@ pub fn run_sequence<const N: usize>(
         waited_ms: opt.start_timeout.as_millis() as u64,
         timeout_ms: opt.start_timeout.as_millis() as u64,
     };
-    let mut first = *link.next(opt.start_timeout)?.ok_or(start_timeout)?;
+    let mut first = *link.next(opt.start_timeout, &sender)?.ok_or(start_timeout)?;
     let settled_at = Instant::now() + Duration::from_millis(200);
     let give_up = Instant::now() + Duration::from_secs(2);
     let mut in_a_row = 0;
     while (in_a_row < 20 || Instant::now() < settled_at) && Instant::now() < give_up {
-        let Some(up) = link.next(opt.silence_timeout)? else {
+        let Some(up) = link.next(opt.silence_timeout, &sender)? else {
             break;
         };
         in_a_row = if up.epoch == first.epoch && up.seq == first.seq + 1 {
@@ -284,10 +344,19 @@ pub fn run_sequence<const N: usize>(
     let mut so = SequenceOutput::<N>::default();
     let mut buf = [0u8; MAX_MESSAGE_LEN];
     let mut next_send = Instant::now();
-    let mut last_velocity;
+    let mut last_velocity = first.velocity;
     let mut j = 0u64;
+    let mut interrupted = false;
     loop {
-        let end = j == total;
+        if !interrupted && link.stopped() {
+            // asked to stop: end the plan here (the loop is told, the trace is what ran)
+            interrupted = true;
+            trace.truncate(j as usize);
+            if !opt.quiet {
+                eprintln!("easc sequence: interrupted after {j} ticks; ending the plan");
+            }
+        }
+        let end = j == total || interrupted;
         if !end {
             easc.tick_into(&fb, &mut so);
             let r = &mut trace[j as usize];
@@ -329,24 +398,34 @@ pub fn run_sequence<const N: usize>(
             .map_err(|e| NetError::zenoh("publish setpoint", e))?;
         // wait for the report acknowledging this message
         let up = loop {
-            let Some(up) = link.next(opt.silence_timeout)? else {
+            let Some(up) = link.next(opt.silence_timeout, &sender)? else {
+                if link.stopped() && end {
+                    break None; // interrupted while waiting for the end's acknowledgement
+                }
+                if link.stopped() {
+                    break Some(None);
+                }
                 return Err(NetError::Timeout {
                     what: "acknowledging state report from the loop",
                     waited_ms: opt.silence_timeout.as_millis() as u64,
                     timeout_ms: opt.silence_timeout.as_millis() as u64,
                 });
             };
-            if up.down_epoch == epoch {
-                sender.verify(up.applied_seq, up.credited_aj, up.debited_aj)?;
-                if up.applied_seq >= Some(d.seq) {
-                    break *up;
-                }
+            // (the gate has checked the report's ledger against this sender's own)
+            if up.down_epoch == epoch && up.applied_seq >= Some(d.seq) {
+                break Some(Some(*up));
             }
             if opt.pipelined && !end {
                 // streaming: every report is the next tick's feedback, acknowledged or not
-                break *up;
+                break Some(Some(*up));
             }
             late_reports += 1;
+        };
+        let up = match up {
+            Some(Some(up)) => up,
+            // interrupted: go round once more to send the end of the plan
+            Some(None) => continue,
+            None => break,
         };
         round_trips.push(sent_at.elapsed().as_secs_f64());
         loop_ledger = (up.applied_seq, up.credited_aj, up.debited_aj);
@@ -394,9 +473,11 @@ pub fn run_sequence<const N: usize>(
         loop_ledger,
         reports: link.reports,
         late_reports,
-        rejected_reports: link.rejected,
+        rejected_reports: link.guard.stats().rejected(),
         lost_reports: link.lost,
         round_trips,
         loop_rejected,
+        report_stats: *link.guard.stats(),
+        interrupted,
     })
 }
