@@ -364,6 +364,15 @@ impl<const N: usize> System<N> {
         )
     }
 
+    /// The summary of `trace`, a run of this system (call after the run).
+    pub fn summarize(&self, trace: &[TickRecord<N>]) -> Summary {
+        let mut b = self.summary_builder();
+        for r in trace {
+            b.push(r);
+        }
+        self.finish_summary(b)
+    }
+
     /// A [`SummaryBuilder`] for this system's goal and tolerance.
     pub fn summary_builder(&self) -> SummaryBuilder<N> {
         SummaryBuilder::new(&self.goal, self.goal_tolerance)
@@ -659,13 +668,7 @@ impl Summary {
 pub fn simulate<const N: usize>(cfg: &ScenarioConfig<N>) -> Result<(Vec<TickRecord<N>>, Summary)> {
     let mut sys = System::new(cfg)?;
     let trace = sys.run()?;
-    let summary = Summary::from_trace(
-        &trace,
-        sys.goal(),
-        sys.goal_tolerance(),
-        sys.sequence_controller().preview().total(),
-        sys.plant().kinetic_energy(),
-    );
+    let summary = sys.summarize(&trace);
     Ok((trace, summary))
 }
 

@@ -233,14 +233,84 @@ pub fn load_path(path: &Path) -> Result<Model, Diagnostics> {
     Ok(m)
 }
 
+/// Largest model file read [bytes] (4 MiB; the shipped examples are a few kilobytes).
+pub const MAX_MODEL_BYTES: u64 = 4 << 20;
+
+/// Read a model file: a regular file of at most [`MAX_MODEL_BYTES`], UTF-8. FIFOs, devices
+/// (`/dev/zero`) and directories are refused before they are opened; at most
+/// `MAX_MODEL_BYTES + 1` bytes are ever read.
 pub(crate) fn read(path: &Path) -> Result<String, Diagnostics> {
-    std::fs::read_to_string(path).map_err(|e| {
+    read_limited(path, MAX_MODEL_BYTES).map_err(|msg| {
         let mut d = Diagnostics::new(path.display().to_string());
-        d.error(
-            Code::Syntax,
-            Span::new(1, 1),
-            format!("cannot read the model file: {e}"),
-        );
+        d.error(Code::Syntax, Span::new(1, 1), msg);
         d
     })
+}
+
+fn read_limited(path: &Path, limit: u64) -> Result<String, String> {
+    use std::io::Read;
+    let cannot = |e: std::io::Error| format!("cannot read the model file: {e}");
+    let kind = |m: &std::fs::Metadata| {
+        let t = m.file_type();
+        if t.is_dir() {
+            Some("a directory")
+        } else if t.is_file() {
+            None
+        } else {
+            Some("not a regular file (a FIFO, socket or device such as /dev/zero)")
+        }
+    };
+    let too_big = |n: &str| {
+        format!("the model file is {n} bytes, more than the limit of {limit} bytes: refusing to read it")
+    };
+    let meta = std::fs::metadata(path).map_err(cannot)?;
+    if let Some(k) = kind(&meta) {
+        return Err(format!("cannot read the model file: it is {k}"));
+    }
+    if meta.len() > limit {
+        return Err(too_big(&meta.len().to_string()));
+    }
+    let file = std::fs::File::open(path).map_err(cannot)?;
+    // the file may have been replaced since the check: check what was opened
+    if let Some(k) = file.metadata().ok().as_ref().and_then(kind) {
+        return Err(format!("cannot read the model file: it is {k}"));
+    }
+    let mut bytes = Vec::new();
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(cannot)?;
+    if bytes.len() as u64 > limit {
+        return Err(too_big("more than"));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        format!(
+            "cannot read the model file: not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        )
+    })
+}
+
+#[cfg(test)]
+mod read_tests {
+    use super::*;
+
+    #[test]
+    fn refuses_devices_directories_and_oversized_files() {
+        let e = read_limited(Path::new("/dev/zero"), MAX_MODEL_BYTES).unwrap_err();
+        assert!(e.contains("not a regular file"), "{e}");
+        let e = read_limited(Path::new("/"), MAX_MODEL_BYTES).unwrap_err();
+        assert!(e.contains("a directory"), "{e}");
+        let p = std::env::temp_dir().join(format!("easc-read-{}.yaml", std::process::id()));
+        std::fs::write(&p, "x".repeat(101)).unwrap();
+        let e = read_limited(&p, 100).unwrap_err();
+        assert!(
+            e.contains("101 bytes") && e.contains("limit of 100 bytes"),
+            "{e}"
+        );
+        assert_eq!(read_limited(&p, 101).unwrap().len(), 101);
+        std::fs::write(&p, b"a: \xff").unwrap();
+        let e = read_limited(&p, 100).unwrap_err();
+        assert!(e.contains("offset 3"), "{e}");
+        let _ = std::fs::remove_file(p);
+    }
 }

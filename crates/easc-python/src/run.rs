@@ -11,7 +11,7 @@ use easc_core::sequence::{
 use easc_core::{AnyScenario, ScenarioConfig, Summary, System, TickRecord};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyMemoryError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -112,22 +112,53 @@ enum Trace {
     D6(Vec<TickRecord<6>>),
 }
 
+/// A core error as a Python exception: `MemoryError` for a run refused because it would not fit
+/// (the message names the estimate and the limit in bytes), else as [`core_err`].
+fn run_err(e: easc_core::Error) -> PyErr {
+    match e {
+        easc_core::Error::TooLarge { .. } => PyMemoryError::new_err(format!("{e} ({})", e.kind())),
+        e => core_err(e),
+    }
+}
+
+/// Refuse, before any tick runs, an in-memory run of `ticks` ticks whose trace and NumPy
+/// columns (`5·N + 7` float columns and one bool column) would not fit in the memory
+/// available to the process.
+fn check_columns_fit<const N: usize>(what: &str, ticks: u64) -> Result<(), easc_core::Error> {
+    let per_tick = std::mem::size_of::<TickRecord<N>>() + (5 * N + 7) * 8 + 1;
+    let estimate = easc_core::memory::bytes_for(ticks, per_tick);
+    easc_core::memory::check_fits(
+        || format!("{what}: the trace of {ticks} ticks and its NumPy columns"),
+        estimate,
+    )
+}
+
+fn simulate_n<const N: usize>(
+    cfg: &ScenarioConfig<N>,
+) -> Result<(Vec<TickRecord<N>>, Summary), easc_core::Error> {
+    let mut sys = System::new(cfg)?;
+    check_columns_fit::<N>("simulate", sys.remaining_ticks())?;
+    let trace = sys.run()?;
+    let summary = sys.summarize(&trace);
+    Ok((trace, summary))
+}
+
 fn simulate_any(any: &AnyScenario) -> Result<(Trace, Summary), easc_core::Error> {
     Ok(match any {
         AnyScenario::D1(c) => {
-            let (t, s) = easc_core::simulate(c)?;
+            let (t, s) = simulate_n(c)?;
             (Trace::D1(t), s)
         }
         AnyScenario::D2(c) => {
-            let (t, s) = easc_core::simulate(c)?;
+            let (t, s) = simulate_n(c)?;
             (Trace::D2(t), s)
         }
         AnyScenario::D3(c) => {
-            let (t, s) = easc_core::simulate(c)?;
+            let (t, s) = simulate_n(c)?;
             (Trace::D3(t), s)
         }
         AnyScenario::D6(c) => {
-            let (t, s) = easc_core::simulate(c)?;
+            let (t, s) = simulate_n(c)?;
             (Trace::D6(t), s)
         }
     })
@@ -160,7 +191,7 @@ pub fn simulate<'py>(
 ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
     let any = config.inner.clone();
     let (trace, summary) =
-        py.detach(|| guard("simulate", || simulate_any(&any).map_err(core_err)))?;
+        py.detach(|| guard("simulate", || simulate_any(&any).map_err(run_err)))?;
     let cols = match &trace {
         Trace::D1(t) => columns(py, t)?,
         Trace::D2(t) => columns(py, t)?,
@@ -375,7 +406,13 @@ where
 }
 
 fn run_sys<const N: usize>(py: Python<'_>, s: &mut System<N>) -> PyResult<Py<PyDict>> {
-    let trace = py.detach(|| guard("System.run", || s.run().map_err(core_err)))?;
+    let trace = py.detach(|| {
+        guard("System.run", || {
+            check_columns_fit::<N>("System.run", s.remaining_ticks())
+                .and_then(|()| s.run())
+                .map_err(run_err)
+        })
+    })?;
     Ok(columns(py, &trace)?.unbind())
 }
 
@@ -385,10 +422,10 @@ impl PySystem {
     fn new(config: PyRef<'_, PyScenarioConfig>) -> PyResult<Self> {
         guard("System()", || {
             let sys = match &config.inner {
-                AnyScenario::D1(c) => AnySystem::D1(Box::new(System::new(c).map_err(core_err)?)),
-                AnyScenario::D2(c) => AnySystem::D2(Box::new(System::new(c).map_err(core_err)?)),
-                AnyScenario::D3(c) => AnySystem::D3(Box::new(System::new(c).map_err(core_err)?)),
-                AnyScenario::D6(c) => AnySystem::D6(Box::new(System::new(c).map_err(core_err)?)),
+                AnyScenario::D1(c) => AnySystem::D1(Box::new(System::new(c).map_err(run_err)?)),
+                AnyScenario::D2(c) => AnySystem::D2(Box::new(System::new(c).map_err(run_err)?)),
+                AnyScenario::D3(c) => AnySystem::D3(Box::new(System::new(c).map_err(run_err)?)),
+                AnyScenario::D6(c) => AnySystem::D6(Box::new(System::new(c).map_err(run_err)?)),
             };
             Ok(Self { sys })
         })
@@ -580,10 +617,10 @@ impl PyController {
     fn new(config: PyRef<'_, PyScenarioConfig>) -> PyResult<Self> {
         guard("Controller()", || {
             let stack = match &config.inner {
-                AnyScenario::D1(c) => AnyStack::D1(Box::new(Stack::new(c).map_err(core_err)?)),
-                AnyScenario::D2(c) => AnyStack::D2(Box::new(Stack::new(c).map_err(core_err)?)),
-                AnyScenario::D3(c) => AnyStack::D3(Box::new(Stack::new(c).map_err(core_err)?)),
-                AnyScenario::D6(c) => AnyStack::D6(Box::new(Stack::new(c).map_err(core_err)?)),
+                AnyScenario::D1(c) => AnyStack::D1(Box::new(Stack::new(c).map_err(run_err)?)),
+                AnyScenario::D2(c) => AnyStack::D2(Box::new(Stack::new(c).map_err(run_err)?)),
+                AnyScenario::D3(c) => AnyStack::D3(Box::new(Stack::new(c).map_err(run_err)?)),
+                AnyScenario::D6(c) => AnyStack::D6(Box::new(Stack::new(c).map_err(run_err)?)),
             };
             Ok(Self { stack })
         })

@@ -1,13 +1,13 @@
 //! Parameter sweeps run in Rust across cores (std scoped threads, GIL released).
 //!
-//! Each worker owns one trace buffer that it reuses for every scenario it runs, so a sweep
-//! allocates per worker, not per scenario (the preview profile of a scenario is still built at
-//! its construction). The calling thread only waits and reports progress.
+//! Each scenario's summary is computed as it runs, without a trace, so a sweep's memory does
+//! not grow with the run length (a preview profile is still built, bounded, for scenarios with
+//! the preview budget source). The calling thread only waits and reports progress.
 
 use easc_core::batch::{Batch, LaneResult};
 use easc_core::plant::Integrator;
 use easc_core::sequence::{Adaptation, BudgetSource};
-use easc_core::{AnyScenario, ScenarioConfig, Summary, System, TickRecord};
+use easc_core::{AnyScenario, ScenarioConfig, Summary, System};
 use numpy::{IntoPyArray, PyReadonlyArray2};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
 use pyo3::prelude::*;
@@ -19,25 +19,9 @@ use std::time::Duration;
 use crate::errors::guard;
 use crate::scenario::{set_scalar, PyScenarioConfig, SWEEP_KEYS};
 
-/// Run one scenario reusing `buf`; returns its summary.
-fn run_one<const N: usize>(
-    cfg: &ScenarioConfig<N>,
-    buf: &mut Vec<TickRecord<N>>,
-) -> Result<Summary, easc_core::Error> {
-    let mut sys = System::new(cfg)?;
-    let n = sys.total_ticks() as usize;
-    buf.clear();
-    buf.resize(n, TickRecord::default());
-    for rec in buf.iter_mut() {
-        sys.step(rec)?;
-    }
-    Ok(Summary::from_trace(
-        buf,
-        sys.goal(),
-        sys.goal_tolerance(),
-        sys.sequence_controller().preview().total(),
-        sys.plant().kinetic_energy(),
-    ))
+/// Run one scenario; returns its summary (streamed: no trace is kept).
+fn run_one<const N: usize>(cfg: &ScenarioConfig<N>) -> Result<Summary, easc_core::Error> {
+    easc_core::simulate_summary(cfg)
 }
 
 struct Job<'a> {
@@ -58,7 +42,6 @@ fn worker<const N: usize>(
     base: &ScenarioConfig<N>,
 ) -> (Vec<(usize, Summary)>, Option<Failure>) {
     let mut out = Vec::new();
-    let mut buf: Vec<TickRecord<N>> = Vec::new();
     let mut cfg = base.clone();
     loop {
         if job.stop.load(Ordering::Relaxed) {
@@ -71,7 +54,7 @@ fn worker<const N: usize>(
         for (j, name) in job.names.iter().enumerate() {
             set_scalar(&mut cfg, name, job.values[i * job.width + j]);
         }
-        match run_one(&cfg, &mut buf) {
+        match run_one(&cfg) {
             Ok(s) => {
                 job.ticks.fetch_add(s.ticks, Ordering::Relaxed);
                 out.push((i, s));

@@ -15,11 +15,12 @@ pub const MARKER: &str = ".easc-output";
 
 /// Names easc writes into an output folder (folders written before the [`MARKER`] existed are
 /// recognised by holding only these).
-pub const KNOWN_ENTRIES: [&str; 8] = [
+pub const KNOWN_ENTRIES: [&str; 9] = [
     MARKER,
     "timeseries.csv",
     "summary.json",
     "realtime.json",
+    "figure.png",
     "report.json",
     "ideal",
     "friction",

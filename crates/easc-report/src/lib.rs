@@ -121,17 +121,19 @@ impl<W: Write, const N: usize> CsvWriter<W, N> {
     }
 }
 
-/// Largest CSV row for `N` DOF [bytes]: every value at its longest shortest-round-trip form
-/// (`-1.2345678901234567e-300`, 24 characters) plus its separator.
-pub const fn csv_row_max_bytes<const N: usize>() -> u64 {
+/// Estimated CSV row for `N` DOF [bytes]: 25 bytes per value (17 significant digits, sign,
+/// point and separator). Values are written in their shortest exact decimal form without an
+/// exponent, so rows of very small or very large values are longer; a disk that fills up
+/// during the run is still reported, naming the file.
+pub const fn csv_row_bytes_estimate<const N: usize>() -> u64 {
     (COLUMNS.len() as u64 + 5 * (N as u64 - 1)) * 25
 }
 
-/// Upper bound of the size of a CSV of `ticks` rows [bytes] (saturating).
+/// Estimated size of a CSV of `ticks` rows [bytes] (saturating).
 pub fn csv_bytes_estimate<const N: usize>(ticks: u64) -> u64 {
     ticks
         .saturating_add(1)
-        .saturating_mul(csv_row_max_bytes::<N>())
+        .saturating_mul(csv_row_bytes_estimate::<N>())
 }
 
 /// Write the time series as CSV.

@@ -59,23 +59,46 @@ fn ns_per_tick<const N: usize>(
 
 /// The batch measurement's scenarios: the 1-DOF scenario made batchable (lockstep budget,
 /// no adaptation) with the real friction spread over 0.5–5 N·s/m.
-fn batch_configs(cfg: &ScenarioConfig<1>, n: usize) -> Vec<ScenarioConfig<1>> {
-    (0..n)
-        .map(|i| {
-            let mut c = cfg.clone();
-            c.budget = BudgetSource::Lockstep;
-            c.adaptation = Adaptation::None;
-            c.plant_environment = None;
-            c.model_environment = None;
-            c.waypoints.truncate(1);
-            c.plant.damping = [0.5 + 4.5 * i as f64 / (n.max(2) - 1) as f64];
-            c
-        })
-        .collect()
+fn batch_configs(cfg: &ScenarioConfig<1>, n: usize) -> Result<Vec<ScenarioConfig<1>>, String> {
+    let mut v =
+        easc_core::memory::try_vec(n as u64, || format!("--batch {n}: the batch's scenarios"))
+            .map_err(|e| e.to_string())?;
+    v.extend((0..n).map(|i| {
+        let mut c = cfg.clone();
+        c.budget = BudgetSource::Lockstep;
+        c.adaptation = Adaptation::None;
+        c.plant_environment = None;
+        c.model_environment = None;
+        c.waypoints.truncate(1);
+        c.plant.damping = [0.5 + 4.5 * i as f64 / (n.max(2) - 1) as f64];
+        c
+    }));
+    Ok(v)
+}
+
+/// Bytes one scenario of the batch measurement takes at its peak: its configuration (with its
+/// name and waypoint on the heap), the kernel's parameters and results, and their copies in
+/// the per-thread parts.
+fn batch_bytes_per_scenario(cfg: &ScenarioConfig<1>) -> u64 {
+    const KERNEL_PARAMS: usize = 25 * std::mem::size_of::<f64>();
+    let heap = cfg.name.len() + std::mem::size_of::<easc_core::sequence::Segment<1>>() + 32;
+    (std::mem::size_of::<ScenarioConfig<1>>()
+        + heap
+        + 2 * (KERNEL_PARAMS + std::mem::size_of::<easc_core::batch::LaneResult>())) as u64
+}
+
+/// Refuse a batch that would not fit in the memory available, before building it.
+fn check_batch_fits(cfg: &ScenarioConfig<1>, n: usize) -> Result<(), String> {
+    let estimate = easc_core::memory::bytes_for(n as u64, batch_bytes_per_scenario(cfg) as usize);
+    easc_core::memory::check_fits(
+        || format!("--batch {n} (scenarios of the batch measurement)"),
+        estimate,
+    )
+    .map_err(|e| e.to_string())
 }
 
 fn batch_throughput(cfg: &ScenarioConfig<1>, n: usize, threads: usize) -> Result<f64, String> {
-    let batch = Batch::new(&batch_configs(cfg, n)).map_err(|e| e.to_string())?;
+    let batch = Batch::new(&batch_configs(cfg, n)?).map_err(|e| e.to_string())?;
     let mut best = 0.0f64;
     for _ in 0..3 {
         let mut parts = batch.split(threads);
@@ -108,6 +131,13 @@ pub fn bench(args: &BenchArgs) -> Outcome {
     if args.repeats == 0 || args.ticks == 0 || args.batch == 0 {
         eprintln!("error: --repeats, --ticks and --batch must be > 0");
         return Outcome::fail(2);
+    }
+    if let AnyScenario::D1(cfg) = &any {
+        // refused up front, before the tick measurement runs
+        if let Err(e) = check_batch_fits(cfg, args.batch) {
+            eprintln!("error: {e}");
+            return Outcome::fail(2);
+        }
     }
     let samples = match with_scenario!(&any, cfg => ns_per_tick(cfg, args.repeats, args.ticks)) {
         Ok(s) => s,

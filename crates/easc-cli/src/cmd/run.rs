@@ -3,9 +3,11 @@
 use super::scenario;
 use crate::Outcome;
 use clap::Args;
-use easc_core::{with_scenario, AnyScenario, Summary, System};
-use easc_report as output;
+use easc_core::{with_scenario, AnyScenario, System};
+use easc_report::{self as output, OutputDir, RunStatus};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicUsize;
+use std::sync::Arc;
 
 /// `easc run`.
 #[derive(Debug, Args)]
@@ -16,14 +18,19 @@ pub struct RunArgs {
     /// Run the paper's three scenarios instead (same as `easc paper`).
     #[arg(long)]
     pub all: bool,
-    /// Output folder (with --all, one subfolder per scenario).
+    /// Output folder (with --all, one subfolder per scenario). Written whole: into a temporary
+    /// folder next to it, renamed into place when complete.
     #[arg(long, short, default_value = "out")]
     pub out: PathBuf,
+    /// Replace an output folder that holds an earlier easc run (replaced whole, never mixed).
+    #[arg(long)]
+    pub force: bool,
     /// Run against the wall clock: loop and sequence layers on their own threads and periods,
     /// with timing statistics and the watchdog (docs/realtime.md).
     #[arg(long, conflicts_with = "all")]
     pub realtime: bool,
-    /// Real-time and recording options (`--record` also works without `--realtime`).
+    /// Real-time and recording options. Without `--realtime`, `--duration`, `--divider` and
+    /// `--record` apply to the simulation; the others are refused.
     #[command(flatten)]
     pub rt: easc_runtime::cli::RealtimeArgs,
 }
@@ -34,25 +41,55 @@ pub struct PaperArgs {
     /// Output folder; one subfolder per scenario (ideal, friction, adapted).
     #[arg(long, short, default_value = "out")]
     pub out: PathBuf,
+    /// Replace an output folder that holds an earlier easc run (replaced whole, never mixed).
+    #[arg(long)]
+    pub force: bool,
 }
 
-/// Simulate `any` with its sequence layer every `divider` loop ticks and write its outputs
-/// into `dir`. Nothing is written if the run fails.
-pub fn run_scenario(any: &AnyScenario, divider: u32, dir: &Path) -> Result<String, String> {
+/// SIGINT and SIGTERM caught for the length of a simulated run: the run reads the flag every
+/// few thousand ticks and finalizes its outputs. The handlers are removed on drop.
+struct Interrupts {
+    flag: Arc<AtomicUsize>,
+    ids: Vec<signal_hook::SigId>,
+}
+
+impl Interrupts {
+    fn catch() -> Self {
+        let flag = Arc::new(AtomicUsize::new(0));
+        let ids = [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM]
+            .into_iter()
+            .filter_map(|sig| {
+                signal_hook::flag::register_usize(sig, Arc::clone(&flag), sig as usize).ok()
+            })
+            .collect();
+        Self { flag, ids }
+    }
+}
+
+impl Drop for Interrupts {
+    fn drop(&mut self) {
+        for id in self.ids.drain(..) {
+            signal_hook::low_level::unregister(id);
+        }
+    }
+}
+
+/// Simulate `any` with its sequence layer every `divider` loop ticks, streaming its outputs
+/// into `dir` (a temporary output folder: nothing appears at the target if the run fails).
+/// `Ok` holds the line to print and how the run ended.
+pub fn run_scenario(
+    any: &AnyScenario,
+    divider: u32,
+    dir: &Path,
+    shown: &Path,
+    stop: &AtomicUsize,
+) -> Result<(String, RunStatus), String> {
     with_scenario!(any, cfg => {
-        let err = |e: easc_core::Error| format!("error[{}]: {e}", e.kind());
-        let mut sys = System::multi_rate(cfg, divider).map_err(err)?;
-        let trace = sys.run().map_err(err)?;
-        let summary = Summary::from_trace(
-            &trace,
-            sys.goal(),
-            sys.goal_tolerance(),
-            sys.sequence_controller().preview().total(),
-            sys.plant().kinetic_energy(),
-        );
-        output::write_run(dir, cfg, &trace, &summary)
-            .map_err(|e| format!("error[io]: cannot write {}: {e}", dir.display()))?;
-        Ok(format!(
+        let mut sys = System::multi_rate(cfg, divider)
+            .map_err(|e| format!("error[{}]: {e}", e.kind()))?;
+        let (summary, status) =
+            output::stream_run(&mut sys, cfg, dir, stop).map_err(|e| e.to_string())?;
+        let line = format!(
             "{:<9} E_tank min/max in window {:+.4}/{:+.4} J, final {:+.4} J, returned after window {:+.4} J, goal {} -> {}",
             cfg.name,
             summary.e_tank_min_window,
@@ -60,19 +97,71 @@ pub fn run_scenario(any: &AnyScenario, divider: u32, dir: &Path) -> Result<Strin
             summary.e_tank_final,
             summary.energy_returned_after_window,
             summary.goal_reached.map_or("never reached".to_string(), |t| format!("reached at {t:.3} s")),
-            dir.display()
-        ))
+            shown.display()
+        );
+        Ok((line, status))
     })
 }
 
-fn run_many(items: Vec<(String, AnyScenario)>, out: &Path) -> Outcome {
+/// Start the output folder `out`, or say why not (exit code 2).
+fn begin_output(out: &Path, force: bool) -> Result<OutputDir, Outcome> {
+    OutputDir::begin(out, force).map_err(|e| {
+        eprintln!("easc: error[output]: {e}");
+        Outcome::fail(2)
+    })
+}
+
+/// Rename a finished output folder into place.
+fn commit(dir: OutputDir) -> Result<PathBuf, Outcome> {
+    let target = dir.target().to_path_buf();
+    dir.commit().map_err(|e| {
+        eprintln!(
+            "easc: error[io]: cannot move the run into {}: {e}",
+            target.display()
+        );
+        Outcome::fail(2)
+    })
+}
+
+fn report_interrupted(status: RunStatus, out: &Path) -> bool {
+    if let RunStatus::Interrupted {
+        signal,
+        at_s,
+        ticks,
+    } = status
+    {
+        eprintln!(
+            "easc: interrupted by {} at t = {at_s} s after {ticks} ticks; the outputs so far are in {} (summary.json says so)",
+            RunStatus::signal_name(signal),
+            out.display()
+        );
+        return true;
+    }
+    false
+}
+
+fn run_many(items: Vec<(String, AnyScenario)>, out: &Path, force: bool) -> Outcome {
+    let dir = match begin_output(out, force) {
+        Ok(d) => d,
+        Err(o) => return o,
+    };
+    let stop = Interrupts::catch();
     let mut runs = Vec::new();
+    let mut interrupted = false;
     for (name, any) in items {
-        let dir = out.join(&name);
-        match run_scenario(&any, 1, &dir) {
-            Ok(line) => {
+        let sub = dir.path().join(&name);
+        if let Err(e) = std::fs::create_dir(&sub) {
+            eprintln!("easc: error[io]: cannot create {}: {e}", sub.display());
+            return Outcome::fail(2);
+        }
+        match run_scenario(&any, 1, &sub, &out.join(&name), &stop.flag) {
+            Ok((line, status)) => {
                 println!("{line}");
-                runs.push(dir);
+                runs.push(out.join(&name));
+                if report_interrupted(status, &out.join(&name)) {
+                    interrupted = true;
+                    break;
+                }
             }
             Err(e) => {
                 eprintln!("{name}: {e}");
@@ -80,7 +169,13 @@ fn run_many(items: Vec<(String, AnyScenario)>, out: &Path) -> Outcome {
             }
         }
     }
-    Outcome::ok(runs)
+    if let Err(o) = commit(dir) {
+        return o;
+    }
+    Outcome {
+        code: i32::from(interrupted),
+        runs,
+    }
 }
 
 /// The paper's three scenarios.
@@ -89,7 +184,32 @@ pub fn paper(args: &PaperArgs) -> Outcome {
         .iter()
         .map(|(n, _)| (n.to_string(), scenario::paper(n).expect("built in")))
         .collect();
-    run_many(items, &args.out)
+    run_many(items, &args.out, args.force)
+}
+
+/// The options of `RealtimeArgs` that only the real-time executor reads, with whether each was
+/// given (a value other than its default).
+fn realtime_only(rt: &easc_runtime::cli::RealtimeArgs) -> Vec<(&'static str, bool)> {
+    #[derive(clap::Parser)]
+    struct Defaults {
+        #[command(flatten)]
+        rt: easc_runtime::cli::RealtimeArgs,
+    }
+    let d = <Defaults as clap::Parser>::parse_from(["easc"]).rt;
+    vec![
+        ("--loop-hz", rt.loop_hz.is_some()),
+        ("--watchdog-ms", rt.watchdog_ms != d.watchdog_ms),
+        ("--stall-limit-ms", rt.stall_limit_ms != d.stall_limit_ms),
+        ("--safe", rt.safe != d.safe),
+        ("--fifo", rt.fifo.is_some()),
+        ("--mlockall", rt.mlockall),
+        ("--loop-cpu", rt.loop_cpu.is_some()),
+        ("--sequence-cpu", rt.sequence_cpu.is_some()),
+        ("--record-queue", rt.record_queue != d.record_queue),
+        ("--substeps", rt.substeps != d.substeps),
+        ("--json", rt.json),
+        ("--report", rt.report.is_some()),
+    ]
 }
 
 /// `easc run`.
@@ -97,22 +217,46 @@ pub fn run(args: &RunArgs) -> Outcome {
     if args.all {
         return paper(&PaperArgs {
             out: args.out.clone(),
+            force: args.force,
         });
+    }
+    if !args.realtime {
+        if let Some((flag, _)) = realtime_only(&args.rt)
+            .into_iter()
+            .find(|(_, given)| *given)
+        {
+            let why = if flag == "--loop-hz" {
+                "the simulation runs at the model's loop period (set `rates.loop` in the model)"
+            } else {
+                "the simulation has no threads, clock, watchdog or timing report"
+            };
+            eprintln!("easc: error[usage]: {flag} applies only with --realtime: {why}; add --realtime or drop {flag}");
+            return Outcome::fail(2);
+        }
     }
     let path = args
         .model
         .as_ref()
         .expect("clap requires a model without --all");
-    let (any, divider) = match scenario::load(path) {
+    let (mut any, divider) = match scenario::load(path) {
         Ok(m) => (m.scenario, m.rates.ratio()),
         Err(diag) => {
             eprintln!("{diag}");
             return Outcome::fail(1);
         }
     };
+    let dir = match begin_output(&args.out, args.force) {
+        Ok(d) => d,
+        Err(o) => return o,
+    };
     if args.realtime {
-        return realtime(&any, divider, args);
+        return realtime(&any, divider, args, dir);
     }
+    // Simulation: --duration and --divider apply here too (validated by the system).
+    if let Some(d) = args.rt.duration {
+        with_scenario!(&mut any, cfg => cfg.duration = d);
+    }
+    let divider = args.rt.divider.unwrap_or(divider);
     if let Some(rec) = &args.rt.record {
         match easc_runtime::cli::record_simulation_any_rates(&any, divider, rec) {
             Ok((_, n)) => println!("recorded {n} messages to {}", rec.display()),
@@ -122,20 +266,28 @@ pub fn run(args: &RunArgs) -> Outcome {
             }
         }
     }
-    match run_scenario(&any, divider, &args.out) {
-        Ok(line) => {
-            println!("{line}");
-            Outcome::ok(vec![args.out.clone()])
-        }
+    let stop = Interrupts::catch();
+    let (line, status) = match run_scenario(&any, divider, dir.path(), &args.out, &stop.flag) {
+        Ok(r) => r,
         Err(e) => {
             eprintln!("{}: {e}", path.display());
-            Outcome::fail(1)
+            return Outcome::fail(1);
         }
+    };
+    drop(stop);
+    if let Err(o) = commit(dir) {
+        return o;
+    }
+    println!("{line}");
+    let interrupted = report_interrupted(status, &args.out);
+    Outcome {
+        code: i32::from(interrupted),
+        runs: vec![args.out.clone()],
     }
 }
 
 /// `easc run --realtime`: the executor's report goes to stdout and `<out>/realtime.json`.
-fn realtime(any: &AnyScenario, divider: u32, args: &RunArgs) -> Outcome {
+fn realtime(any: &AnyScenario, divider: u32, args: &RunArgs, dir: OutputDir) -> Outcome {
     let report = match easc_runtime::cli::run_realtime_any_rates(any, Some(divider), &args.rt) {
         Ok(r) => r,
         Err(e) => {
@@ -160,15 +312,19 @@ fn realtime(any: &AnyScenario, divider: u32, args: &RunArgs) -> Outcome {
     } else {
         print!("{}", report.render());
     }
-    let file = args.out.join("realtime.json");
-    if let Err(e) = std::fs::create_dir_all(&args.out).and_then(|_| {
-        std::fs::write(
-            &file,
-            serde_json::to_string_pretty(&js).expect("json") + "\n",
-        )
-    }) {
-        eprintln!("error[io]: cannot write {}: {e}", file.display());
+    let file = dir.path().join("realtime.json");
+    if let Err(e) = std::fs::write(
+        &file,
+        serde_json::to_string_pretty(&js).expect("json") + "\n",
+    ) {
+        eprintln!(
+            "error[io]: cannot write {}: {e}",
+            args.out.join("realtime.json").display()
+        );
         return Outcome::fail(2);
+    }
+    if let Err(o) = commit(dir) {
+        return o;
     }
     let code =
         i32::from(report.counters.watchdog_tick.is_some() || report.counters.records_dropped > 0);
