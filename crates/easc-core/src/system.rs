@@ -358,10 +358,21 @@ impl<const N: usize> System<N> {
     /// The summary of a run whose records went through `builder`, from this system's goal,
     /// preview and plant (call after the run).
     pub fn finish_summary(&self, builder: SummaryBuilder<N>) -> Summary {
-        builder.finish(
+        let mut s = builder.finish(
             self.sequence_controller().preview().total(),
             self.plant().kinetic_energy(),
-        )
+        );
+        s.record_faults(self);
+        s
+    }
+
+    /// The summary of `trace`, a run of this system (call after the run).
+    pub fn summarize(&self, trace: &[TickRecord<N>]) -> Summary {
+        let mut b = self.summary_builder();
+        for r in trace {
+            b.push(r);
+        }
+        self.finish_summary(b)
     }
 
     /// A [`SummaryBuilder`] for this system's goal and tolerance.
@@ -688,14 +699,7 @@ impl Summary {
 pub fn simulate<const N: usize>(cfg: &ScenarioConfig<N>) -> Result<(Vec<TickRecord<N>>, Summary)> {
     let mut sys = System::new(cfg)?;
     let trace = sys.run()?;
-    let mut summary = Summary::from_trace(
-        &trace,
-        sys.goal(),
-        sys.goal_tolerance(),
-        sys.sequence_controller().preview().total(),
-        sys.plant().kinetic_energy(),
-    );
-    summary.record_faults(&sys);
+    let summary = sys.summarize(&trace);
     Ok((trace, summary))
 }
 
