@@ -545,3 +545,364 @@ fn multi_rate_paths_follow_the_model_rates() {
     assert_eq!((r.divider, r.loop_period_ns), (20, 500_000)); // the command line wins
     assert_eq!(r.ticks_total, 101);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Recordings that survive faults: cut files, corruption, signals, a full disk.
+
+/// A recording of `ticks` synthetic loop ticks whose values are functions of the tick (so what
+/// is read back can be checked value by value), finished normally. Returns its bytes.
+fn synthetic_recording(path: &std::path::Path, ticks: u64) -> Vec<u8> {
+    let info = RunInfo {
+        scenario: "synthetic".into(),
+        dof: 1,
+        mode: "simulation",
+        loop_period: 1e-3,
+        divider: 1,
+        tank_initial: 0.5,
+        initial_feedback: vec![0.0],
+        hardware: "test".into(),
+        start_unix_ns: 0,
+        settings: serde_json::Value::Null,
+    };
+    let mut sink = McapSink::<1>::create(path, &info).unwrap();
+    for k in 0..ticks {
+        sink.write_loop(&synthetic_row(k)).unwrap();
+    }
+    sink.finish(&serde_json::json!({"loop": {"ticks_run": ticks}}), 0, &[])
+        .unwrap();
+    std::fs::read(path).unwrap()
+}
+
+fn synthetic_row(k: u64) -> LoopRecord<1> {
+    let x = k as f64;
+    LoopRecord {
+        tick: k,
+        t: x * 1e-3,
+        feedback_stamp_ns: k * 1_000_000,
+        steering_stamp_ns: k * 1_000_000 + 500,
+        feedback: [x.sin()],
+        steering: [x.cos()],
+        setpoint: [x * 0.25],
+        e_tank: 1.0 / (x + 1.0),
+        dh_ex: x * 1e-6,
+        ..LoopRecord::default()
+    }
+}
+
+/// (start offset, end offset, loop ticks) of every chunk, from the `mcap` crate's own summary
+/// reader (independent of easc's reader).
+fn chunks_of(bytes: &[u8]) -> Vec<(u64, u64, u64)> {
+    let summary = mcap::Summary::read(bytes).unwrap().unwrap();
+    summary
+        .chunk_indexes
+        .iter()
+        .map(|ci| {
+            let n = summary
+                .stream_chunk(bytes, ci)
+                .unwrap()
+                .filter(|m| m.as_ref().unwrap().channel.topic == topics::E_TANK)
+                .count() as u64;
+            (
+                ci.chunk_start_offset,
+                ci.chunk_start_offset + ci.chunk_length,
+                n,
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn a_cut_recording_keeps_every_complete_chunk() {
+    let path = tmp("chunks.mcap");
+    let bytes = synthetic_recording(&path, 20_000);
+    let chunks = chunks_of(&bytes);
+    assert!(chunks.len() >= 8, "{} chunks", chunks.len());
+    assert_eq!(chunks.iter().map(|c| c.2).sum::<u64>(), 20_000);
+    let cut = tmp("chunks-cut.mcap");
+    // cut at every chunk end (a boundary), one byte before it, in the middle and one byte in
+    let mut cuts = Vec::new();
+    for &(start, end, _) in &chunks {
+        cuts.extend([end, end - 1, (start + end) / 2, start + 1]);
+    }
+    for at in cuts {
+        std::fs::write(&cut, &bytes[..at as usize]).unwrap();
+        let whole: Vec<_> = chunks.iter().filter(|c| c.1 <= at).collect();
+        let expect_ticks: u64 = whole.iter().map(|c| c.2).sum();
+        if whole.is_empty() {
+            // cut inside the first chunk (schemas, channels, run info): nothing to recover
+            let e = read_recording(&cut).unwrap_err().to_string();
+            assert!(
+                e.contains("cut at byte offset") && e.contains("nothing to recover"),
+                "{e}"
+            );
+            continue;
+        }
+        let rec = read_recording(&cut).unwrap();
+        let it = &rec.integrity;
+        assert!(!it.complete, "cut at {at}");
+        assert_eq!(it.chunks, whole.len() as u64, "cut at {at}");
+        assert_eq!(rec.rows.len() as u64, expect_ticks, "cut at {at}");
+        assert_eq!(it.messages_discarded, 0, "ticks never span chunks");
+        let cut_at = it.cut_at.unwrap();
+        assert!(cut_at >= whole.last().map_or(0, |c| c.1) && cut_at <= at);
+        assert_eq!(it.bytes_lost, at - cut_at);
+        for (k, r) in rec.rows.iter().enumerate() {
+            let w = synthetic_row(k as u64);
+            assert_eq!(r.tick, w.tick);
+            assert_eq!(r.feedback, w.feedback.to_vec());
+            assert_eq!(r.steering, w.steering.to_vec());
+            assert_eq!(r.e_tank.to_bits(), w.e_tank.to_bits());
+        }
+        let line = it.loss_line().unwrap();
+        assert!(line.contains(&format!("byte offset {cut_at}")), "{line}");
+        // the CLI: summary and export work on the recovered part and exit 1 (documented)
+        let s = cli::LogSummaryArgs {
+            file: cut.clone(),
+            json: true,
+            limit: Default::default(),
+        };
+        assert_eq!(cli::log_summary(&s), 1);
+        let csv = tmp("chunks-cut.csv");
+        let e = cli::LogExportArgs {
+            file: cut.clone(),
+            csv: Some(csv.clone()),
+            limit: Default::default(),
+        };
+        assert_eq!(cli::log_export(&e), 1);
+        let lines = std::fs::read_to_string(&csv).unwrap().lines().count() as u64;
+        assert_eq!(lines, expect_ticks + 1);
+    }
+    // cut inside the summary section: every chunk is there
+    let data_end = chunks.last().unwrap().1;
+    let at = (data_end as usize + bytes.len()) / 2;
+    std::fs::write(&cut, &bytes[..at]).unwrap();
+    let rec = read_recording(&cut).unwrap();
+    assert_eq!(rec.rows.len(), 20_000);
+    assert!(!rec.integrity.complete);
+    // the whole file: complete, data-section CRC verified
+    let rec = read_recording(&path).unwrap();
+    assert!(rec.integrity.complete && rec.integrity.data_crc_verified);
+    assert_eq!(rec.integrity.chunks, chunks.len() as u64);
+    assert_eq!(rec.integrity.loss_line(), None);
+}
+
+#[test]
+fn a_tick_split_across_chunks_by_another_writer_is_discarded_not_fatal() {
+    // the `mcap` crate's own chunking (as in recordings from other tools) cuts anywhere
+    let path = tmp("split.mcap");
+    {
+        let mut w = mcap::WriteOptions::new()
+            .chunk_size(Some(10_000))
+            .create(std::io::BufWriter::new(
+                std::fs::File::create(&path).unwrap(),
+            ))
+            .unwrap();
+        let info = serde_json::json!({"format": "easc-recording", "version": 1, "dof": 1,
+            "tank_initial_bits": 0u64, "initial_feedback_bits": [0u64]});
+        let ri = w
+            .add_channel(0, topics::RUN_INFO, "json", &Default::default())
+            .unwrap();
+        let sch = w
+            .add_schema("easc_msgs/msg/Scalar", "ros2msg", b"")
+            .unwrap();
+        let hdr = |channel_id, sequence| mcap::records::MessageHeader {
+            channel_id,
+            sequence,
+            log_time: 0,
+            publish_time: 0,
+        };
+        w.write_to_known_channel(&hdr(ri, 0), &serde_json::to_vec(&info).unwrap())
+            .unwrap();
+        let e = w
+            .add_channel(sch, topics::E_TANK, "cdr", &Default::default())
+            .unwrap();
+        let mut cdr = vec![0, 1, 0, 0];
+        cdr.extend(7u64.to_le_bytes());
+        cdr.extend(0f64.to_le_bytes());
+        cdr.extend(1f64.to_le_bytes());
+        for k in 0..2000 {
+            w.write_to_known_channel(&hdr(e, k), &cdr).unwrap();
+        }
+        w.finish().unwrap();
+    }
+    let bytes = std::fs::read(&path).unwrap();
+    let chunks = chunks_of(&bytes);
+    let cut = tmp("split-cut.mcap");
+    std::fs::write(&cut, &bytes[..chunks[3].1 as usize]).unwrap();
+    // every "tick" lacks eight of its nine topics: all are discarded, none read as complete
+    let rec = read_recording(&cut).unwrap();
+    assert_eq!(rec.rows.len(), 0);
+    let on_e_tank: u64 = chunks[..4].iter().map(|c| c.2).sum();
+    assert_eq!(rec.integrity.messages_discarded, on_e_tank);
+    // the same in a complete file is an error
+    let e = read_recording(&path).unwrap_err();
+    assert!(e.to_string().contains("lacks messages"), "{e}");
+}
+
+#[test]
+fn corruption_is_an_error_naming_the_file_and_the_offset() {
+    let path = tmp("crc.mcap");
+    let bytes = synthetic_recording(&path, 6_000);
+    let chunks = chunks_of(&bytes);
+    let bad = tmp("crc-bad.mcap");
+    let (start, end, _) = chunks[2];
+    // a flipped bit in the compressed records of a chunk: zstd or the chunk CRC catches it
+    for at in [end - 20, (start + end) / 2, start + 60] {
+        let mut b = bytes.clone();
+        b[at as usize] ^= 0x10;
+        std::fs::write(&bad, &b).unwrap();
+        let e = read_recording(&bad).unwrap_err();
+        assert_eq!(e.kind(), "malformed_recording");
+        let s = e.to_string();
+        assert!(s.contains("crc-bad.mcap"), "{s}");
+        assert!(s.contains(&format!("chunk at byte offset {start}")), "{s}");
+        // a cut file is checked the same way
+        std::fs::write(&bad, &b[..end as usize + 5]).unwrap();
+        let s = read_recording(&bad).unwrap_err().to_string();
+        assert!(s.contains(&format!("chunk at byte offset {start}")), "{s}");
+    }
+    // an uncompressed chunk changed in its data: only the CRC can tell
+    let raw = tmp("crc-raw.mcap");
+    {
+        let mut w = mcap::WriteOptions::new()
+            .compression(None)
+            .create(std::io::BufWriter::new(
+                std::fs::File::create(&raw).unwrap(),
+            ))
+            .unwrap();
+        let ch = w
+            .add_channel(0, topics::RUN_INFO, "json", &Default::default())
+            .unwrap();
+        let info = serde_json::json!({"format": "easc-recording", "version": 1, "dof": 1,
+            "tank_initial_bits": 0u64, "initial_feedback_bits": [0u64]});
+        w.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: 0,
+                log_time: 0,
+                publish_time: 0,
+            },
+            &serde_json::to_vec(&info).unwrap(),
+        )
+        .unwrap();
+        w.finish().unwrap();
+    }
+    let mut b = std::fs::read(&raw).unwrap();
+    let c = chunks_of(&b)[0];
+    // the run info's "format" value, inside the (uncompressed) chunk
+    let i = b.windows(14).position(|w| w == b"easc-recording").unwrap();
+    assert!((c.0..c.1).contains(&(i as u64)));
+    b[i] = b'E';
+    std::fs::write(&bad, &b).unwrap();
+    let s = read_recording(&bad).unwrap_err().to_string();
+    assert!(
+        s.contains("CRC mismatch") && s.contains(&format!("byte offset {}", c.0)),
+        "{s}"
+    );
+    // a flip outside any chunk (in a message index) is caught by the data-section CRC
+    let mut b = bytes.clone();
+    b[chunks[1].1 as usize + 12] ^= 1;
+    std::fs::write(&bad, &b).unwrap();
+    let s = read_recording(&bad).unwrap_err().to_string();
+    assert!(
+        s.contains("data section") && s.contains("CRC mismatch"),
+        "{s}"
+    );
+    // a length that exceeds the file: refused with the offset, nothing allocated for it
+    let mut b = bytes.clone();
+    b[start as usize + 1..start as usize + 9]
+        .copy_from_slice(&(5_800_000_000_000_000_000u64).to_le_bytes());
+    std::fs::write(&bad, &b).unwrap();
+    let s = read_recording(&bad).unwrap_err().to_string();
+    assert!(
+        s.contains(&format!(
+            "chunk record at byte offset {start} declares 5800000000000000000 bytes"
+        )),
+        "{s}"
+    );
+    // a file over the read limit is refused, naming the limit
+    let small = easc_runtime::record::ReadLimits::with_max_file_bytes(1000);
+    let s = easc_runtime::record::read_recording_with(&path, &small)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        s.contains("crc.mcap") && s.contains("limit of 1000 bytes"),
+        "{s}"
+    );
+    // the CLI exits 2 on each
+    let s = cli::LogSummaryArgs {
+        file: bad.clone(),
+        json: false,
+        limit: Default::default(),
+    };
+    assert_eq!(cli::log_summary(&s), 2);
+}
+
+#[test]
+fn replay_verdict_and_exit_code_always_agree() {
+    let cfg = ScenarioConfig::paper(PaperScenario::Friction);
+    let good = tmp("verdict-good.mcap");
+    record_simulation(&cfg, &good).unwrap();
+    let bytes = std::fs::read(&good).unwrap();
+    let code = |file: &std::path::Path| {
+        cli::replay(&cli::ReplayArgs {
+            file: file.to_path_buf(),
+            json: true,
+            limit: Default::default(),
+        })
+    };
+    // complete and exact
+    let r = replay(&good).unwrap();
+    let (v, why) = r.verdict();
+    assert_eq!((v.name(), v.exit_code(), code(&good)), ("EXACT", 0, 0));
+    assert!(why.contains(&format!("all {} ticks", r.ticks)), "{why}");
+    assert_eq!(r.to_json()["exit_code"], 0);
+    // cut: the recorded prefix replays bit for bit, the verdict says INCOMPLETE and why
+    let cut = tmp("verdict-cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let r = replay(&cut).unwrap();
+    assert!(r.exact() && r.ticks > 0);
+    let (v, why) = r.verdict();
+    assert_eq!((v.name(), v.exit_code(), code(&cut)), ("INCOMPLETE", 1, 1));
+    assert!(why.contains("cut at byte offset"), "{why}");
+    assert_eq!(r.to_json()["verdict"], "INCOMPLETE");
+    // ΔH_ex tampered while E_tank is right: once printed "EXACT" with exit 1
+    let (trace, _) = simulate(&cfg).unwrap();
+    let info = RunInfo {
+        scenario: "dh".into(),
+        dof: 1,
+        mode: "simulation",
+        loop_period: cfg.period,
+        divider: 1,
+        tank_initial: cfg.tank_initial,
+        initial_feedback: vec![0.0],
+        hardware: "test".into(),
+        start_unix_ns: 0,
+        settings: serde_json::Value::Null,
+    };
+    let dh = tmp("verdict-dh.mcap");
+    let mut sink = McapSink::<1>::create(&dh, &info).unwrap();
+    for (k, t) in trace.iter().enumerate() {
+        sink.write_loop(&LoopRecord {
+            tick: k as u64,
+            t: t.t,
+            feedback: t.x,
+            steering: t.f,
+            dh_budget: t.dh_budget,
+            dh_ex: if k == 77 { t.dh_ex + 1.0 } else { t.dh_ex },
+            e_tank: t.e_tank,
+            ..LoopRecord::default()
+        })
+        .unwrap();
+    }
+    let n = trace.len() as u64;
+    sink.finish(&serde_json::json!({"loop": {"ticks_run": n}}), 0, &[])
+        .unwrap();
+    let r = replay(&dh).unwrap();
+    assert!(r.first_mismatch.is_none());
+    assert_eq!(r.first_dh_ex_mismatch.unwrap().0, 77);
+    let (v, why) = r.verdict();
+    assert_eq!((v.name(), v.exit_code(), code(&dh)), ("MISMATCH", 1, 1));
+    assert!(why.contains("ΔH_ex first differs at tick 77"), "{why}");
+    assert_eq!(r.to_json()["first_dh_ex_mismatch"]["tick"], 77);
+}

@@ -11,7 +11,7 @@ mod reader;
 mod scan;
 mod writer;
 
-pub use reader::{read_recording, read_recording_with, Recording, TickRow};
+pub use reader::{read_recording, read_recording_bytes, read_recording_with, Recording, TickRow};
 pub use scan::{Integrity, ReadLimits, DEFAULT_MAX_FILE_BYTES};
 pub use writer::McapSink;
 

@@ -145,12 +145,18 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
 /// complete record; loop ticks at the cut that lack some of their nine messages are discarded.
 /// [`Recording::integrity`] says what was lost.
 pub fn read_recording_with(path: &Path, limits: &ReadLimits) -> Result<Recording> {
+    let bytes = scan::read_limited(path, limits)?;
+    read_recording_bytes(path, &bytes, limits)
+}
+
+/// [`read_recording_with`] on the bytes of a file already in memory (`path` names it in errors).
+pub fn read_recording_bytes(path: &Path, bytes: &[u8], limits: &ReadLimits) -> Result<Recording> {
     let mut rec = Recording::default();
     let mut parts: Vec<Partial> = Vec::new();
     let mut dof: Option<usize> = None;
     let cdr =
         |topic: &str, e: CdrError| RuntimeError::malformed(path, format!("topic {topic}: {e:?}"));
-    let scanned = scan::scan(path, limits, |m| {
+    let scanned = scan::scan_bytes(path, bytes, limits, &mut |m| {
         let topic = m.channel.topic.as_str();
         let schema = m.channel.schema.as_ref();
         let entry = rec.topics.entry(topic.to_string()).or_insert_with(|| {
@@ -343,6 +349,15 @@ pub fn read_recording_with(path: &Path, limits: &ReadLimits) -> Result<Recording
         Ok(())
     })?;
     if dof.is_none() {
+        if let Some(at) = scanned.integrity.cut_at {
+            return Err(RuntimeError::malformed(
+                path,
+                format!(
+                    "the file was cut at byte offset {at} of {}, before the end of its first chunk (the run info): nothing to recover",
+                    scanned.integrity.file_bytes
+                ),
+            ));
+        }
         return Err(RuntimeError::malformed(
             path,
             format!("no {} message: not an easc recording", topics::RUN_INFO),

@@ -241,14 +241,9 @@ impl<'a> Cur<'a> {
     }
 }
 
-/// Read `path` (at most `limits.max_file_bytes`) and scan it, calling `on_msg` for every message
-/// in file order. Corruption is an error naming the file and the byte offset; a cut file is
-/// scanned up to its last complete record and [`Integrity::cut_at`] says where it was cut.
-pub(crate) fn scan(
-    path: &Path,
-    limits: &ReadLimits,
-    mut on_msg: impl FnMut(&Msg<'_>) -> Result<()>,
-) -> Result<ScanOut> {
+/// Read `path`, at most `limits.max_file_bytes` (a larger file, or a special file that never
+/// ends such as `/dev/zero`, is refused naming the limit).
+pub(crate) fn read_limited(path: &Path, limits: &ReadLimits) -> Result<Vec<u8>> {
     let f = std::fs::File::open(path).map_err(|e| RuntimeError::io("read recording", path, e))?;
     let mut bytes = Vec::new();
     f.take(limits.max_file_bytes.saturating_add(1))
@@ -258,12 +253,12 @@ pub(crate) fn scan(
         return Err(RuntimeError::malformed(
             path,
             format!(
-                "larger than the limit of {} bytes for a recording read into memory (byte offset {} reached; raise it with --max-bytes)",
+                "larger than the limit of {} bytes for a recording (read refused at byte offset {}; raise it with --max-bytes)",
                 limits.max_file_bytes, limits.max_file_bytes
             ),
         ));
     }
-    scan_bytes(path, &bytes, limits, &mut on_msg)
+    Ok(bytes)
 }
 
 struct State<'p> {
@@ -465,6 +460,9 @@ impl State<'_> {
     }
 }
 
+/// Scan the bytes of a file (`path` names it in errors), calling `on_msg` for every message in
+/// file order. Corruption is an error naming the file and the byte offset; a cut file is scanned
+/// up to its last complete record and [`Integrity::cut_at`] says where it was cut.
 pub(crate) fn scan_bytes(
     path: &Path,
     bytes: &[u8],
