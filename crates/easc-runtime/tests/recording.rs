@@ -906,3 +906,176 @@ fn replay_verdict_and_exit_code_always_agree() {
     assert!(why.contains("ΔH_ex first differs at tick 77"), "{why}");
     assert_eq!(r.to_json()["first_dh_ex_mismatch"]["tick"], 77);
 }
+
+/// The `easc` binary (EASC_BIN, else `$CARGO_TARGET_DIR/release/easc`, else the workspace's
+/// `target/release/easc`): build it with `cargo build --release -p easc-cli`.
+fn easc_bin() -> PathBuf {
+    let p = std::env::var_os("EASC_BIN")
+        .map(PathBuf::from)
+        .or_else(|| {
+            std::env::var_os("CARGO_TARGET_DIR").map(|d| PathBuf::from(d).join("release/easc"))
+        })
+        .unwrap_or_else(|| {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/release/easc")
+        });
+    assert!(
+        p.exists(),
+        "{} not found: this test drives the real binary (cargo build --release -p easc-cli)",
+        p.display()
+    );
+    p
+}
+
+fn example(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples")
+        .join(name)
+}
+
+#[test]
+fn sigint_and_sigterm_finalize_the_recording_and_the_report() {
+    for (sig, name) in [(libc::SIGINT, "SIGINT"), (libc::SIGTERM, "SIGTERM")] {
+        let dir = tmp(&format!("signal-{name}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let rec = dir.join("run.mcap");
+        let out = dir.join("out");
+        let mut child = std::process::Command::new(easc_bin())
+            .arg("run")
+            .arg(example("paper-ideal.yaml"))
+            .args(["--realtime", "--duration", "20", "--record"])
+            .arg(&rec)
+            .arg("--out")
+            .arg(&out)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(1500));
+        // SAFETY: kill(2) on our own child.
+        assert_eq!(unsafe { libc::kill(child.id() as i32, sig) }, 0);
+        let t = std::time::Instant::now();
+        let o = child.wait_with_output().unwrap();
+        assert!(
+            t.elapsed().as_secs_f64() < 5.0,
+            "the run did not stop promptly"
+        );
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{stderr}");
+        assert!(
+            stderr.contains(&format!("interrupted by {name}")),
+            "{stderr}"
+        );
+        // the recording is complete (footer, CRCs), with stats and the run-end metadata
+        let r = read_recording(&rec).unwrap();
+        assert!(r.integrity.complete && r.integrity.data_crc_verified);
+        let stats = r.stats.as_ref().expect("/easc/stats written");
+        let intr = &stats["extra"]["interrupted"];
+        assert_eq!(intr["signal"], name);
+        let at = intr["at_tick"].as_u64().unwrap();
+        assert!(at > 0 && at < 20_001, "stopped at tick {at}");
+        let md = &r.metadata["easc.run_end"];
+        assert_eq!(md["ended"], "interrupted");
+        assert_eq!(md["signal"], name);
+        assert_eq!(md["at_tick"], at.to_string());
+        // every tick run is recorded and replays bit for bit: the verdict is EXACT
+        let ran = stats["loop"]["ticks_run"].as_u64().unwrap();
+        let skipped = stats["loop"]["ticks_skipped"].as_u64().unwrap();
+        assert_eq!(r.rows.len() as u64, ran);
+        assert_eq!(
+            ran + skipped,
+            at,
+            "ticks run + skipped = ticks before the stop"
+        );
+        assert_eq!(r.rows.last().unwrap().tick, at - 1);
+        let rp = replay(&rec).unwrap();
+        assert_eq!(rp.verdict().0.name(), "EXACT");
+        // the report in the output folder says so too
+        let js: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("realtime.json")).unwrap()).unwrap();
+        assert_eq!(js["interrupted"]["signal"], name);
+        assert_eq!(js["interrupted"]["at_tick"], at);
+        let summary = summary_of(&rec);
+        assert_eq!(summary["interrupted"]["signal"], name);
+    }
+}
+
+fn summary_of(path: &std::path::Path) -> serde_json::Value {
+    easc_runtime::record::export::summary_json(&read_recording(path).unwrap())
+}
+
+#[test]
+fn a_full_disk_names_the_file_and_keeps_what_was_written() {
+    use std::os::unix::process::CommandExt;
+    let limit: u64 = 300_000;
+    let dir = tmp("fsize");
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |args: &[&std::ffi::OsStr]| {
+        let mut c = std::process::Command::new(easc_bin());
+        c.args(args);
+        // SAFETY: setrlimit is async-signal-safe; nothing else runs between fork and exec.
+        unsafe {
+            c.pre_exec(move || {
+                let l = libc::rlimit {
+                    rlim_cur: limit,
+                    rlim_max: limit,
+                };
+                if libc::setrlimit(libc::RLIMIT_FSIZE, &l) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                Ok(())
+            });
+        }
+        c.output().unwrap()
+    };
+    // the simulation path: `easc run <model> --record`
+    let rec = dir.join("sim.mcap");
+    let o = run(&[
+        "run".as_ref(),
+        example("paper-ideal.yaml").as_os_str(),
+        "--record".as_ref(),
+        rec.as_os_str(),
+        "--out".as_ref(),
+        dir.join("sim-out").as_os_str(),
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("sim.mcap") && stderr.contains("File too large"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("chunks written before"), "{stderr}");
+    let r = read_recording(&rec).unwrap();
+    assert!(!r.integrity.complete && r.integrity.chunks >= 1 && !r.rows.is_empty());
+    assert!(std::fs::metadata(&rec).unwrap().len() <= limit);
+    // the real-time path: the run goes on to its end, the report says the recording failed
+    let rec = dir.join("rt.mcap");
+    let out = dir.join("rt-out");
+    let o = run(&[
+        "run".as_ref(),
+        example("paper-ideal.yaml").as_os_str(),
+        "--realtime".as_ref(),
+        "--duration".as_ref(),
+        "3".as_ref(),
+        "--record".as_ref(),
+        rec.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("recording failed") && stderr.contains("rt.mcap"),
+        "{stderr}"
+    );
+    let js: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("realtime.json")).unwrap()).unwrap();
+    assert!(js["recording_error"]
+        .as_str()
+        .unwrap()
+        .contains("File too large"));
+    let r = read_recording(&rec).unwrap();
+    assert!(!r.integrity.complete && !r.rows.is_empty());
+    let rp = replay(&rec).unwrap();
+    assert!(rp.exact(), "the recovered ticks replay bit for bit");
+    assert_eq!(rp.verdict().0.name(), "INCOMPLETE");
+}

@@ -86,7 +86,7 @@ impl Integrity {
         Some(format!(
             "the file was cut at byte offset {at} of {} ({}): {} bytes lost; recovered {} complete chunks ({} messages){}; messages in the lost part: unknown",
             self.file_bytes,
-            self.cut_record.as_deref().unwrap_or("no footer"),
+            self.cut_record.as_deref().unwrap_or("?"),
             self.bytes_lost,
             self.chunks,
             self.messages,
@@ -501,9 +501,11 @@ pub(crate) fn scan_bytes(
             }
             out.integrity.cut_at = Some(pos);
             out.integrity.bytes_lost = left;
-            if left > 0 {
-                out.integrity.cut_record = Some(format!("a record header with {left} of 9 bytes"));
-            }
+            out.integrity.cut_record = Some(if left > 0 {
+                format!("a record header with {left} of 9 bytes")
+            } else {
+                "no footer: the file ends after a complete record".to_string()
+            });
             break;
         }
         let p = pos as usize;

@@ -178,13 +178,20 @@ impl<const N: usize> McapSink<N> {
     }
 
     /// An I/O error naming the file and what stays readable.
-    fn write_error(&self, operation: &'static str, e: impl std::fmt::Display) -> RuntimeError {
+    fn write_error(&self, operation: &'static str, e: &dyn std::error::Error) -> RuntimeError {
         let on_disk = self.file.metadata().map(|m| m.len()).ok();
+        // the OS error (e.g. "No space left on device") is the source of the library's error
+        let mut why = e.to_string();
+        let mut src = e.source();
+        while let Some(x) = src {
+            why += &format!(": {x}");
+            src = x.source();
+        }
         RuntimeError::io(
             operation,
             &self.path,
             format!(
-                "{e}; kept: the {} chunks written before ({} bytes on disk), readable with `easc log summary` (the rest of the run is not recorded)",
+                "{why}; kept: the chunks written before ({} chunks, {} bytes on disk), readable with `easc log summary` (the rest of the run is not recorded)",
                 self.chunks_flushed,
                 on_disk.map_or("?".into(), |n| n.to_string())
             ),
@@ -194,7 +201,7 @@ impl<const N: usize> McapSink<N> {
     /// Close the open chunk and write it to the file.
     fn flush_chunk(&mut self) -> Result<()> {
         if let Err(e) = self.w.flush() {
-            return Err(self.write_error("write recording", e));
+            return Err(self.write_error("write recording", &e));
         }
         self.chunks_flushed += 1;
         self.chunk_bytes = 0;
@@ -229,7 +236,7 @@ impl<const N: usize> McapSink<N> {
             data,
         );
         if let Err(e) = r {
-            return Err(self.write_error("write recording", e));
+            return Err(self.write_error("write recording", &e));
         }
         self.written += 1;
         // opcode, length, channel, sequence, two times
@@ -343,10 +350,10 @@ impl<const N: usize> McapSink<N> {
                 .collect(),
         };
         if let Err(e) = self.w.write_metadata(&md) {
-            return Err(self.write_error("write recording", e));
+            return Err(self.write_error("write recording", &e));
         }
         if let Err(e) = self.w.finish() {
-            return Err(self.write_error("finish recording", e));
+            return Err(self.write_error("finish recording", &e));
         }
         let Self { w, path, .. } = self;
         w.into_inner()
