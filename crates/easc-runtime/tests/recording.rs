@@ -939,7 +939,7 @@ fn sigint_and_sigterm_finalize_the_recording_and_the_report() {
         std::fs::create_dir_all(&dir).unwrap();
         let rec = dir.join("run.mcap");
         let out = dir.join("out");
-        let mut child = std::process::Command::new(easc_bin())
+        let child = std::process::Command::new(easc_bin())
             .arg("run")
             .arg(example("paper-ideal.yaml"))
             .args(["--realtime", "--duration", "20", "--record"])
