@@ -250,3 +250,157 @@ fn bench_prints_the_figures_users_size_budgets_with() {
     let o = easc(&["bench", "ideal", "--repeats", "0"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// `easc ARGS` in `dir`: (exit code, stderr).
+fn easc_in(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_easc"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run easc");
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn realtime_options_are_refused_where_they_would_be_ignored() {
+    let dir = tmp("rt-only");
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = examples().join("paper-ideal.yaml");
+    let m = model.to_str().unwrap();
+    for opt in [
+        &["--divider", "5"][..],
+        &["--watchdog-ms", "100"],
+        &["--stall-limit-ms", "5"],
+        &["--safe", "hold-position"],
+        &["--fifo", "10"],
+        &["--mlockall"],
+        &["--loop-cpu", "0"],
+        &["--sequence-cpu", "0"],
+        &["--substeps", "5"],
+        &["--json"],
+        &["--report", "r.json"],
+    ] {
+        let (code, err) = easc_in(&dir, &[&["run", m][..], opt].concat());
+        assert_eq!(code, Some(2), "{opt:?}: {err}");
+        assert!(
+            err.contains(&format!(
+                "error: {} applies only to real-time runs: add --realtime",
+                opt[0]
+            )),
+            "{opt:?}: {err}"
+        );
+        let (code, err) = easc_in(&dir, &[&["run", "--all"][..], opt].concat());
+        assert_eq!(code, Some(2), "--all {opt:?}: {err}");
+        assert!(
+            err.contains(&format!("error: {} cannot be used with --all", opt[0])),
+            "{err}"
+        );
+    }
+    let (code, err) = easc_in(&dir, &["run", "--all", "--record", "x.mcap"]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("--record cannot be used with --all"), "{err}");
+    // nothing was written by any refused command
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn an_output_never_overwrites_an_input_or_another_output() {
+    let dir = tmp("overwrite");
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("m.yaml");
+    let text = std::fs::read_to_string(examples().join("paper-ideal.yaml")).unwrap();
+    std::fs::write(&model, &text).unwrap();
+    let (code, err) = easc_in(
+        &dir,
+        &["run", "m.yaml", "--record", "r.mcap", "--out", "sim"],
+    );
+    assert_eq!(code, Some(0), "{err}");
+    let rec = std::fs::read(dir.join("r.mcap")).unwrap();
+    for (args, needle) in [
+        (
+            &["run", "m.yaml", "--record", "m.yaml"][..],
+            "--record m.yaml is the input <MODEL> m.yaml",
+        ),
+        (
+            &["run", "m.yaml", "--record", "./m.yaml"],
+            "--record ./m.yaml is the input <MODEL> m.yaml",
+        ),
+        (
+            &["run", "m.yaml", "--out", "m.yaml"],
+            "--out m.yaml is the input <MODEL> m.yaml",
+        ),
+        (
+            &["run", "m.yaml", "--realtime", "--report", "m.yaml"],
+            "--report m.yaml is the input <MODEL> m.yaml",
+        ),
+        (
+            &[
+                "run",
+                "m.yaml",
+                "--realtime",
+                "--record",
+                "x.mcap",
+                "--report",
+                "x.mcap",
+            ],
+            "--record x.mcap and --report x.mcap name the same file",
+        ),
+        (
+            &["log", "export", "r.mcap", "--csv", "r.mcap"],
+            "--csv r.mcap is the input <FILE> r.mcap",
+        ),
+        (
+            &["diagram", "m.yaml", "-o", "m.yaml"],
+            "--out m.yaml is the input <MODEL> m.yaml",
+        ),
+    ] {
+        let (code, err) = easc_in(&dir, args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(
+            err.contains("destroy") || !needle.contains("input"),
+            "{err}"
+        );
+    }
+    assert_eq!(
+        std::fs::read_to_string(&model).unwrap(),
+        text,
+        "the model is intact"
+    );
+    assert_eq!(
+        std::fs::read(dir.join("r.mcap")).unwrap(),
+        rec,
+        "the recording is intact"
+    );
+    assert!(!dir.join("x.mcap").exists());
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn numeric_flags_out_of_range_name_the_flag_value_and_range() {
+    let model = examples().join("paper-ideal.yaml");
+    let m = model.to_str().unwrap();
+    for (flag, value, range) in [
+        ("--loop-hz", "0", "[1, 100000] Hz"),
+        ("--loop-hz", "1e6", "[1, 100000] Hz"),
+        ("--duration", "-1", "(0, 86400] s"),
+        ("--duration", "nan", "(0, 86400] s"),
+        ("--watchdog-ms", "inf", "(0, 60000] ms"),
+        ("--stall-limit-ms", "1e300", "[0, 60000] ms"),
+        ("--fifo", "100", "1..=99"),
+        ("--divider", "0", "1..=100000"),
+        ("--substeps", "0", "1..=1000"),
+        ("--loop-cpu", "99999", "0..1024"),
+    ] {
+        let (code, err) = easc_in(Path::new("."), &["run", m, "--realtime", flag, value]);
+        assert_eq!(code, Some(2), "{flag} {value}: {err}");
+        assert!(
+            err.contains(&format!("invalid value '{value}' for '{flag} <")) && err.contains(range),
+            "{flag} {value}: {err}"
+        );
+    }
+}
