@@ -391,7 +391,7 @@ fn numeric_flags_out_of_range_name_the_flag_value_and_range() {
         ("--duration", "nan", "(0, 86400] s"),
         ("--watchdog-ms", "inf", "(0, 60000] ms"),
         ("--stall-limit-ms", "1e300", "[0, 60000] ms"),
-        ("--fifo", "100", "1..=99"),
+        ("--fifo", "100", "2..=99"),
         ("--divider", "0", "1..=100000"),
         ("--substeps", "0", "1..=1000"),
         ("--loop-cpu", "99999", "0..1024"),
