@@ -469,3 +469,178 @@ def test_every_flag_is_classified():
             assert flag in RUN_VALID, f"no valid value of `easc run --{flag}` in RUN_VALID"
     for cmd in LEAVES:
         assert cmd in BASE, f"no base command for `easc {cmd}`"
+
+
+# ---------------------------------------------------------------------------------------------
+# Flags that must do what they say
+
+
+@pytest.mark.xfail(strict=False, reason="owned by mem: --duration is ignored without --realtime")
+def test_simulation_honours_or_refuses_duration(easc_bin, tmp_path):
+    proc = run(["run", MODEL, "--duration", "0.5", "--out", tmp_path / "o"], timeout=60)
+    assert_clean(proc)
+    if proc.returncode:
+        assert "--duration" in proc.stderr
+        return
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert s["figures"]["ticks"] == 501, "0.5 s at 1 ms is 501 ticks"
+
+
+@pytest.mark.xfail(strict=False, reason="owned by mem: --loop-hz is ignored without --realtime")
+def test_simulation_honours_or_refuses_loop_hz(easc_bin, tmp_path):
+    proc = run(["run", MODEL, "--loop-hz", "500", "--out", tmp_path / "o"], timeout=60)
+    assert_clean(proc)
+    if proc.returncode:
+        assert "--loop-hz" in proc.stderr
+        return
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert s["parameters"]["period_s"] == 0.002
+
+
+@pytest.mark.xfail(strict=False, reason="owned by mem: cmd/run.rs never writes --report")
+def test_realtime_report_is_written(easc_bin, tmp_path):
+    report = tmp_path / "r.json"
+    proc = run(["run", MODEL, "--realtime", "--duration", "0.05", "--report", report,
+                "--out", tmp_path / "o"], timeout=60)
+    assert_clean(proc, allowed=(0,))
+    assert json.loads(report.read_text())["ticks_total"] == 51
+
+
+def test_realtime_options_are_honoured(easc_bin, tmp_path):
+    """Every real-time option given reaches the executor: read back from its report and from the
+    settings the recording holds."""
+    rec = tmp_path / "r.mcap"
+    proc = run(["run", MODEL, "--realtime", "--duration", "0.05", "--loop-hz", "500",
+                "--divider", "5", "--record", rec, "--record-queue", "64", "--substeps", "4",
+                "--safe", "hold-position", "--watchdog-ms", "100", "--stall-limit-ms", "0",
+                "--json", "--out", tmp_path / "o"], timeout=60)
+    assert_clean(proc, allowed=(0,))
+    r = json.loads(proc.stdout)
+    assert (r["loop_period_ns"], r["sequence_divider"], r["ticks_total"]) == (2_000_000, 5, 26)
+    assert r["recording"] == str(rec)
+    assert json.loads((tmp_path / "o" / "realtime.json").read_text())["ticks_total"] == 26
+    proc = run(["log", "summary", rec, "--json"])
+    assert_clean(proc, allowed=(0,))
+    info = json.loads(proc.stdout)["run_info"]
+    assert (info["loop_period_s"], info["sequence_divider"]) == (0.002, 5)
+    st = info["settings"]
+    assert (st["record_queue"], st["safe_behaviour"], st["watchdog_timeout_s"], st["stall_limit_s"]) \
+        == (64, "hold_position", 0.1, None)
+
+
+def test_json_and_quiet_flags(easc_bin, ctx):
+    proc = run(["log", "summary", ctx["rec"], "--json"])
+    assert_clean(proc, allowed=(0,))
+    assert json.loads(proc.stdout)["loop_ticks_recorded"] == 3001
+    proc = run(["replay", ctx["rec"], "--json"])
+    assert_clean(proc, allowed=(0,))
+    r = json.loads(proc.stdout)
+    assert r["exact"] and r["ticks"] == 3001
+    loud, quiet = run(["check", MODEL]), run(["check", "--quiet", MODEL])
+    assert (loud.returncode, quiet.returncode) == (0, 0)
+    assert loud.stdout.count("ok —") == 1 and quiet.stdout == ""
+
+
+def test_diagram_jpg_is_a_jpeg_or_a_clear_error(easc_bin, tmp_path):
+    out = tmp_path / "x.jpg"
+    proc = run(["diagram", MODEL, "-o", out])
+    assert_clean(proc, allowed=(0, 2))
+    if shutil.which("dot"):
+        assert proc.returncode == 0, proc.stderr
+        assert out.read_bytes()[:3] == b"\xff\xd8\xff", "not JPEG data"
+    else:
+        assert "Graphviz `dot` was not found" in proc.stderr and not out.exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# Every shipped example in every host `easc check` accepts it for
+
+EXAMPLE_MODELS = sorted(p.name for p in EXAMPLES.glob("*.yaml"))
+_SUMMARY = re.compile(r"(\d+) components \((\d+) composites\), (\d+) connections \((\d+) \{power\} pairs\)")
+
+
+@pytest.fixture(scope="session")
+def checked():
+    """{example: the figures of its `easc check` line}, for the examples it accepts."""
+    out = {}
+    for name in EXAMPLE_MODELS:
+        proc = run(["check", EXAMPLES / name])
+        assert_clean(proc, allowed=(0, 1))
+        if proc.returncode == 0:
+            out[name] = tuple(map(int, _SUMMARY.search(proc.stdout).groups()))
+    return out
+
+
+def _accepted(name, checked):
+    if name not in checked:
+        pytest.skip(f"`easc check` refuses {name}")
+
+
+@pytest.mark.parametrize("name", EXAMPLE_MODELS)
+def test_example_simulates_records_and_replays(name, easc_bin, checked, tmp_path):
+    """The simulation closes its energy ledger, writes one row per tick, and its recording
+    replays E_tank bit for bit."""
+    _accepted(name, checked)
+    rec = tmp_path / "r.mcap"
+    proc = run(["run", EXAMPLES / name, "--record", rec, "--out", tmp_path / "o"], timeout=120)
+    assert_clean(proc, allowed=(0,))
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    f, p = s["figures"], s["parameters"]
+    assert f["ticks"] == round(p["duration_s"] / p["period_s"]) + 1
+    rows = (tmp_path / "o" / "timeseries.csv").read_text().count("\n") - 1
+    assert rows == f["ticks"]
+    assert math.isclose(f["e_tank_final_J"], p["tank_initial_J"] + f["budget_sent_J"] - f["energy_exchanged_J"],
+                        rel_tol=1e-9, abs_tol=1e-9)
+    proc = run(["replay", rec, "--json"], timeout=60)
+    assert_clean(proc, allowed=(0,))
+    r = json.loads(proc.stdout)
+    assert r["exact"] and r["e_tank_final_replayed_J"] == f["e_tank_final_J"]
+
+
+@pytest.mark.parametrize("name", EXAMPLE_MODELS)
+def test_example_runs_in_real_time(name, easc_bin, checked, tmp_path):
+    """A short real-time run schedules duration x rate + 1 ticks and closes its ledger."""
+    _accepted(name, checked)
+    proc = run(["run", EXAMPLES / name, "--realtime", "--duration", "0.2", "--watchdog-ms", "1000",
+                "--stall-limit-ms", "0", "--json", "--out", tmp_path / "o"], timeout=60)
+    assert_clean(proc, allowed=(0,))
+    r = json.loads(proc.stdout)
+    assert r["ticks_total"] == round(0.2e9 / r["loop_period_ns"]) + 1
+    assert r["loop"]["ticks_run"] + r["loop"]["ticks_skipped"] == r["ticks_total"]
+    sim = run(["run", EXAMPLES / name, "--out", tmp_path / "sim"], timeout=120)
+    initial = json.loads((tmp_path / "sim" / "summary.json").read_text())["parameters"]["tank_initial_J"]
+    assert math.isclose(r["e_tank_final_J"], initial + r["budget_credited_J"] - r["energy_exchanged_J"],
+                        rel_tol=1e-9, abs_tol=1e-9)
+
+
+@pytest.mark.parametrize("name", EXAMPLE_MODELS)
+def test_example_is_drawn(name, easc_bin, checked, tmp_path):
+    """The DOT diagram has one block per primitive and one edge per wire, {power} pairs drawn
+    once, as `easc check` counts them; with Graphviz it renders to an image."""
+    _accepted(name, checked)
+    components, composites, connections, pairs = checked[name]
+    proc = run(["diagram", EXAMPLES / name])
+    assert_clean(proc, allowed=(0,))
+    lines = [ln.strip() for ln in proc.stdout.splitlines()]
+    edges = [ln for ln in lines if " -> " in ln]
+    blocks = [ln for ln in lines if ln.startswith('"') and " -> " not in ln]
+    assert len(blocks) == components - composites
+    assert len(edges) == connections - pairs
+    assert sum("{power}" in e for e in edges) == pairs
+    if shutil.which("dot"):
+        proc = run(["diagram", EXAMPLES / name, "-o", tmp_path / "d.pdf"])
+        assert_clean(proc, allowed=(0,))
+        assert (tmp_path / "d.pdf").read_bytes()[:5] == b"%PDF-"
+
+
+PY_EXAMPLES = [("paper_scenarios.py", []), ("friction_sweep.py", ["-n", "20"]), ("custom_plant.py", [])]
+
+
+@pytest.mark.parametrize("script,args", PY_EXAMPLES, ids=[s for s, _ in PY_EXAMPLES])
+def test_python_example_runs(script, args, tmp_path):
+    pytest.importorskip("easc")
+    pytest.importorskip("matplotlib")
+    proc = subprocess.run([os.environ.get("PYTHON", "python3"), EXAMPLES / script, "--out", tmp_path / "o", *args],
+                          capture_output=True, text=True, timeout=120)
+    assert_clean(proc, allowed=(0,))
+    assert any((tmp_path / "o").iterdir()), "wrote nothing"
