@@ -288,6 +288,7 @@ CONTRADICTIONS = [
     ("diagram -o x.txt", ["diagram", MODEL, "-o", "{tmp}/x{n}.txt"], ["--out", ".txt", ".jpg"], None),
     ("diagram -f png to stdout", ["diagram", MODEL, "-f", "png"], ["--format png", "--out"], None),
     ("diagram --dot with text output", ["diagram", MODEL, "--dot", "/usr/bin/dot"], ["--dot"], None),
+    ("schema -o x.png", ["schema", "-o", "{tmp}/s{n}.png"], ["--out", ".png", ".json"], None),
     ("serve loop model and --paper", ["serve", "loop", MODEL, *_net(["--paper", "ideal", "--max-seconds", "1"])],
      ["--paper"], None),
     ("serve loop --user alone", ["serve", "loop", *_net(["--paper", "ideal", "--user", "u"])],

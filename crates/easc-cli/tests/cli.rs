@@ -404,3 +404,22 @@ fn numeric_flags_out_of_range_name_the_flag_value_and_range() {
         );
     }
 }
+
+#[test]
+fn schema_is_written_only_to_a_json_file() {
+    let dir = tmp("schema");
+    std::fs::create_dir_all(&dir).unwrap();
+    let (code, err) = easc_in(&dir, &["schema", "-o", "s.png"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--out s.png: the schema is JSON") && err.contains(".json"),
+        "{err}"
+    );
+    assert!(!dir.join("s.png").exists());
+    let (code, err) = easc_in(&dir, &["schema", "-o", "s.json"]);
+    assert_eq!(code, Some(0), "{err}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("s.json")).unwrap()).unwrap();
+    assert!(v["$schema"].is_string(), "{v}");
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -467,6 +467,16 @@ pub struct SchemaArgs {
 /// Print or write the JSON Schema. Returns 0, or 2 if the file cannot be written.
 pub fn schema(args: &SchemaArgs) -> i32 {
     let text = crate::schema::json_schema_text();
+    if let Some(p) = &args.out {
+        if let Some(ext) = p.extension().filter(|e| !e.eq_ignore_ascii_case("json")) {
+            eprintln!(
+                "error: --out {}: the schema is JSON, but the extension is .{}; give a .json file",
+                p.display(),
+                ext.to_string_lossy()
+            );
+            return 2;
+        }
+    }
     match &args.out {
         Some(p) => match std::fs::write(p, text) {
             Ok(()) => 0,
