@@ -52,7 +52,7 @@ enum Command {
     Bench(cmd::bench::BenchArgs),
     /// Check model files against the composition metamodel; report every problem.
     Check(easc_model::cli::CheckArgs),
-    /// Draw a model's composition as a block diagram (DOT, Mermaid, SVG, PNG).
+    /// Draw a model's composition as a block diagram (DOT, Mermaid, or an image via Graphviz).
     Diagram(easc_model::cli::DiagramArgs),
     /// Print the JSON Schema of model files.
     Schema(easc_model::cli::SchemaArgs),
