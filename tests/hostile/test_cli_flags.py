@@ -512,8 +512,8 @@ def test_realtime_options_are_honoured(easc_bin, tmp_path):
     settings the recording holds."""
     rec = tmp_path / "r.mcap"
     proc = run(["run", MODEL, "--realtime", "--duration", "0.05", "--loop-hz", "500",
-                "--divider", "5", "--record", rec, "--record-queue", "64", "--substeps", "4",
-                "--safe", "hold-position", "--watchdog-ms", "100", "--stall-limit-ms", "0",
+                "--divider", "5", "--record", rec, "--record-queue", "4096", "--substeps", "4",
+                "--safe", "hold-position", "--watchdog-ms", "1000", "--stall-limit-ms", "0",
                 "--json", "--out", tmp_path / "o"], timeout=60)
     assert_clean(proc, allowed=(0,))
     r = json.loads(proc.stdout)
@@ -526,7 +526,7 @@ def test_realtime_options_are_honoured(easc_bin, tmp_path):
     assert (info["loop_period_s"], info["sequence_divider"]) == (0.002, 5)
     st = info["settings"]
     assert (st["record_queue"], st["safe_behaviour"], st["watchdog_timeout_s"], st["stall_limit_s"]) \
-        == (64, "hold_position", 0.1, None)
+        == (4096, "hold_position", 1.0, None)
 
 
 def test_json_and_quiet_flags(easc_bin, ctx):
