@@ -376,8 +376,9 @@ pub fn log(args: &LogArgs) -> i32 {
 }
 
 /// Read a recording for `easc log`; a file cut short gets one warning line on stderr naming
-/// what was lost. Returns the recording and the exit code its state calls for (0 complete,
-/// 1 cut short: the output covers the recovered part).
+/// what was lost. Returns the recording and the exit code its state calls for (0 all data
+/// present — a cut only in the summary section still gets its warning line; 1 data lost: the
+/// output covers the recovered part).
 fn read_for_log(file: &Path, limit: &ReadLimitArgs) -> Result<(Recording, i32)> {
     let rec = read_recording_with(file, &limit.limits())?;
     let code = match rec.integrity.loss_line() {
@@ -385,7 +386,12 @@ fn read_for_log(file: &Path, limit: &ReadLimitArgs) -> Result<(Recording, i32)> 
             eprintln!("easc: warning: {}: {l}", file.display());
             1
         }
-        None => 0,
+        None => {
+            if let Some(l) = rec.integrity.summary_cut_line() {
+                eprintln!("easc: warning: {}: {l}", file.display());
+            }
+            0
+        }
     };
     Ok((rec, code))
 }
@@ -450,6 +456,13 @@ pub fn replay(args: &ReplayArgs) -> i32 {
                     r.e_tank_recorded,
                     r.e_tank_replayed,
                     verdict.name(),
+                );
+            }
+            if verdict.exit_code() != 0 {
+                eprintln!(
+                    "easc: warning: replay of {}: {}: {why}",
+                    args.file.display(),
+                    verdict.name()
                 );
             }
             verdict.exit_code()

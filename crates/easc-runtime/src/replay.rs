@@ -70,9 +70,10 @@ impl ReplayReport {
     pub fn exact(&self) -> bool {
         self.e_tank_matches == self.ticks && self.dh_ex_matches == self.ticks
     }
-    /// The recording holds every tick the run executed (none dropped, the run finished).
+    /// The recording holds every tick the run executed (none dropped, the run finished, the
+    /// file's data section is whole).
     pub fn complete(&self) -> bool {
-        self.records_dropped == 0 && self.ticks_in_run == Some(self.ticks)
+        self.records_dropped == 0 && self.ticks_in_run == Some(self.ticks) && self.cut.is_none()
     }
     /// The verdict and why.
     pub fn verdict(&self) -> (Verdict, String) {

@@ -208,6 +208,11 @@ pub fn render_summary(path: &Path, v: &serde_json::Value) -> String {
                 ""
             }
         );
+    } else if it["data_complete"].as_bool() == Some(true) {
+        s += &format!(
+            "  file: summary section (indexes) cut at byte offset {} of {}: all {} chunks of data present, {} messages\n",
+            it["cut_at_offset"], it["file_bytes"], it["chunks"], it["messages"]
+        );
     } else {
         s += &format!(
             "  file: CUT SHORT at byte offset {} of {} ({}): {} bytes lost; recovered {} complete chunks, {} messages ({} discarded: ticks missing their other messages)\n",

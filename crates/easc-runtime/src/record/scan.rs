@@ -62,6 +62,9 @@ pub struct Integrity {
     pub file_bytes: u64,
     /// The file ends with a footer and the closing magic (not cut).
     pub complete: bool,
+    /// The whole data section is present (its data-end record was read): a file cut only in
+    /// its summary section (indexes) lost no data.
+    pub data_complete: bool,
     /// Complete chunks read.
     pub chunks: u64,
     /// Messages read (all topics).
@@ -80,8 +83,11 @@ pub struct Integrity {
 }
 
 impl Integrity {
-    /// One line saying what was lost (for warnings), or `None` for a complete file.
+    /// One line saying what was lost (for warnings), or `None` when no data was lost.
     pub fn loss_line(&self) -> Option<String> {
+        if self.data_complete {
+            return None;
+        }
         let at = self.cut_at?;
         Some(format!(
             "the file was cut at byte offset {at} of {} ({}): {} bytes lost; recovered {} complete chunks ({} messages){}; messages in the lost part: unknown",
@@ -97,11 +103,23 @@ impl Integrity {
             }
         ))
     }
+    /// A file whose data is all there but whose summary section (indexes) was cut: one line
+    /// saying so, else `None`.
+    pub fn summary_cut_line(&self) -> Option<String> {
+        match self.cut_at {
+            Some(at) if self.data_complete => Some(format!(
+                "the summary section (indexes) was cut at byte offset {at} of {}: all {} chunks of data are present",
+                self.file_bytes, self.chunks
+            )),
+            _ => None,
+        }
+    }
     /// As JSON.
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::json!({
             "file_bytes": self.file_bytes,
             "complete": self.complete,
+            "data_complete": self.data_complete,
             "chunks": self.chunks,
             "messages": self.messages,
             "cut_at_offset": self.cut_at,
@@ -244,11 +262,47 @@ impl<'a> Cur<'a> {
 /// Read `path`, at most `limits.max_file_bytes` (a larger file, or a special file that never
 /// ends such as `/dev/zero`, is refused naming the limit).
 pub(crate) fn read_limited(path: &Path, limits: &ReadLimits) -> Result<Vec<u8>> {
-    let f = std::fs::File::open(path).map_err(|e| RuntimeError::io("read recording", path, e))?;
-    let mut bytes = Vec::new();
-    f.take(limits.max_file_bytes.saturating_add(1))
-        .read_to_end(&mut bytes)
+    let mut f =
+        std::fs::File::open(path).map_err(|e| RuntimeError::io("read recording", path, e))?;
+    let meta = f
+        .metadata()
         .map_err(|e| RuntimeError::io("read recording", path, e))?;
+    if meta.is_file() && meta.len() > limits.max_file_bytes {
+        return Err(RuntimeError::malformed(
+            path,
+            format!(
+                "{} bytes, larger than the limit of {} bytes for a recording (raise it with --max-bytes)",
+                meta.len(),
+                limits.max_file_bytes
+            ),
+        ));
+    }
+    // the magic first: a device or pipe that is not MCAP (/dev/zero) is refused at once
+    let mut bytes = vec![0u8; 8];
+    let mut got = 0;
+    while got < 8 {
+        match f.read(&mut bytes[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(RuntimeError::io("read recording", path, e)),
+        }
+    }
+    bytes.truncate(got);
+    if !MAGIC.starts_with(&bytes) {
+        return Err(RuntimeError::malformed(
+            path,
+            "not an MCAP file: no MCAP magic at byte offset 0",
+        ));
+    }
+    f.take(
+        limits
+            .max_file_bytes
+            .saturating_sub(got as u64)
+            .saturating_add(1),
+    )
+    .read_to_end(&mut bytes)
+    .map_err(|e| RuntimeError::io("read recording", path, e))?;
     if bytes.len() as u64 > limits.max_file_bytes {
         return Err(RuntimeError::malformed(
             path,
@@ -476,7 +530,7 @@ pub(crate) fn scan_bytes(
         return Err(RuntimeError::malformed(
             path,
             if MAGIC.starts_with(bytes) {
-                format!("not an MCAP file: only {len} bytes, cut before any record")
+                format!("the file was cut at byte offset {len}, inside the MCAP magic: nothing to recover")
             } else {
                 "not an MCAP file: no MCAP magic at byte offset 0".to_string()
             },
@@ -551,7 +605,10 @@ pub(crate) fn scan_bytes(
                 c.u64("summary offset start").map_err(|e| st.bad(e))?;
                 let crc = c.u32("summary crc").map_err(|e| st.bad(e))?;
                 let end = pos + 9 + rlen;
-                if len - end != 8 || &bytes[end as usize..] != MAGIC {
+                let rest = &bytes[end as usize..];
+                // a file cut inside its closing magic is cut, not corrupt
+                let cut_magic = !closed && rest.len() < 8 && MAGIC.starts_with(rest);
+                if !cut_magic && rest != MAGIC {
                     return Err(st.bad(format!(
                         "footer at byte offset {pos} is followed by {} bytes instead of the closing MCAP magic",
                         len - end
@@ -570,7 +627,15 @@ pub(crate) fn scan_bytes(
                         return Err(st.bad(format!("summary section at byte offset {s_start}: CRC mismatch: stored {crc:#010x}, computed {got:#010x} (corrupt)")));
                     }
                 }
-                out.integrity.complete = true;
+                out.integrity.data_complete = data_end;
+                if cut_magic {
+                    out.integrity.cut_at = Some(end);
+                    out.integrity.bytes_lost = rest.len() as u64;
+                    out.integrity.cut_record =
+                        Some(format!("the closing magic with {} of 8 bytes", rest.len()));
+                } else {
+                    out.integrity.complete = true;
+                }
                 break;
             }
             op::DATA_END => {
@@ -583,6 +648,7 @@ pub(crate) fn scan_bytes(
                     out.integrity.data_crc_verified = true;
                 }
                 data_end = true;
+                out.integrity.data_complete = true;
                 summary_start = Some(pos + 9 + rlen);
             }
             _ if data_end => {} // summary section: repeats schemas, channels, indexes
