@@ -119,6 +119,12 @@ def test_a_signal_finalizes_the_recording_and_the_report(tmp_path, easc_bin, sig
     assert report["interrupted"]["signal"] == name and report["interrupted"]["at_tick"] == at
     p, v = replay(rec)
     assert p.returncode == 0 and v["verdict"] == "EXACT" and v["ticks"] == s["loop_ticks_recorded"]
+    # the Python `mcap` reader opens the finalized file: same message counts, the run-end metadata
+    with open(rec, "rb") as f:
+        r = mcap_reader.make_reader(f)
+        n = sum(1 for _, c, _ in r.iter_messages(topics=["/easc/E_tank"]))
+        md = {m.name: m.metadata for m in r.iter_metadata()}
+    assert n == s["loop_ticks_recorded"] and md["easc.run_end"]["signal"] == name
     assert export_rows(rec, tmp_path) == (0, s["loop_ticks_recorded"])
 
 
@@ -135,7 +141,7 @@ def test_kill_9_keeps_every_flushed_chunk(tmp_path, easc_bin):
     assert not it["complete"] and it["chunks"] >= 2 and it["file_bytes"] == len(data)
     assert it["cut_at_offset"] + it["bytes_lost"] == len(data)
     n = s["loop_ticks_recorded"]
-    assert n > 0 and s["first_tick"] == 0
+    assert n > 0 and s["unaccounted_gap_at_row"] is None
     assert export_rows(rec, tmp_path) == (1, n)
     p, v = replay(rec)
     # the recovered ticks replay bit for bit; the verdict says the recording is incomplete
@@ -237,7 +243,7 @@ def test_a_full_disk_names_the_file_and_keeps_what_was_written(tmp_path, easc_bi
     rec = tmp_path / "rt.mcap"
     assert rec.stat().st_size <= 200_000
     p, s = summary(rec)
-    assert p.returncode == 1 and s["loop_ticks_recorded"] > 0 and s["first_tick"] == 0
+    assert p.returncode == 1 and s["loop_ticks_recorded"] > 0 and s["unaccounted_gap_at_row"] is None
     p, v = replay(rec)
     assert p.returncode == 1 and v["verdict"] == "INCOMPLETE"
     assert v["e_tank_bit_exact_ticks"] == v["ticks"] == s["loop_ticks_recorded"]
@@ -249,6 +255,24 @@ def test_a_full_disk_names_the_file_and_keeps_what_was_written(tmp_path, easc_bi
     assert "sim.mcap" in p.stderr and "File too large" in p.stderr
     p, s = summary(sim)
     assert p.returncode == 1 and s["loop_ticks_recorded"] > 0
+
+
+def test_a_really_full_disk_keeps_what_was_written(tmp_path, easc_bin):
+    """ENOSPC on a 256 KiB tmpfs (needs root to mount; the RLIMIT_FSIZE case above runs anywhere)."""
+    mnt = tmp_path / "small"
+    mnt.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(mnt)], capture_output=True).returncode:
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        p = run(["run", MODEL, "--realtime", "--duration", "3", "--record", mnt / "rt.mcap", "--out", tmp_path / "out"])
+        assert_clean(p, allowed=(1,))
+        assert "No space left on device" in p.stderr and "rt.mcap" in p.stderr
+        p, s = summary(mnt / "rt.mcap")
+        assert p.returncode == 1 and s["loop_ticks_recorded"] > 0 and s["integrity"]["chunks"] >= 2
+        p, v = replay(mnt / "rt.mcap")
+        assert v["verdict"] == "INCOMPLETE" and v["e_tank_bit_exact_ticks"] == v["ticks"] == s["loop_ticks_recorded"]
+    finally:
+        subprocess.run(["umount", str(mnt)], capture_output=True)
 
 
 @pytest.mark.parametrize("prio", ["100", "1", "0", "-5"])

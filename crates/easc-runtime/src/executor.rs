@@ -932,7 +932,10 @@ where
     if let Some(sink) = sink {
         match rec_res.and_then(|r| r.err()) {
             // the recorder failed (a full disk…): the file keeps what was written before
-            Some(e) => report.recording_error = Some(e.to_string()),
+            Some(e) => {
+                report.records_written = sink.messages_written();
+                report.recording_error = Some(e.to_string());
+            }
             None => {
                 let stats = stats_json(
                     &report.loop_stats,
@@ -948,6 +951,7 @@ where
                     Some(i) => (i.at_tick * period_ns, i.run_end()),
                     None => (t_end - t0, vec![("ended", "completed".to_string())]),
                 };
+                report.records_written = sink.messages_written();
                 match sink.finish(&stats, end_ns, &run_end) {
                     Ok(n) => report.records_written = n,
                     Err(e) => report.recording_error = Some(e.to_string()),

@@ -1043,7 +1043,7 @@ fn a_full_disk_names_the_file_and_keeps_what_was_written() {
         stderr.contains("sim.mcap") && stderr.contains("File too large"),
         "{stderr}"
     );
-    assert!(stderr.contains("chunks written before"), "{stderr}");
+    assert!(stderr.contains("every chunk written before"), "{stderr}");
     let r = read_recording(&rec).unwrap();
     assert!(!r.integrity.complete && r.integrity.chunks >= 1 && !r.rows.is_empty());
     assert!(std::fs::metadata(&rec).unwrap().len() <= limit);

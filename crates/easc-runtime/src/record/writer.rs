@@ -191,7 +191,7 @@ impl<const N: usize> McapSink<N> {
             operation,
             &self.path,
             format!(
-                "{why}; kept: the chunks written before ({} chunks, {} bytes on disk), readable with `easc log summary` (the rest of the run is not recorded)",
+                "{why}; kept: every chunk written before the error (at least {} chunks, {} bytes on disk), readable with `easc log summary` (the rest of the run is not recorded)",
                 self.chunks_flushed,
                 on_disk.map_or("?".into(), |n| n.to_string())
             ),
@@ -222,6 +222,11 @@ impl<const N: usize> McapSink<N> {
     /// Chunks written to the file so far.
     pub fn chunks_flushed(&self) -> u64 {
         self.chunks_flushed
+    }
+
+    /// Messages handed to the writer so far.
+    pub fn messages_written(&self) -> u64 {
+        self.written
     }
 
     fn put(&mut self, channel_id: u16, sequence: u32, rel_ns: u64, data: &[u8]) -> Result<()> {
