@@ -67,8 +67,6 @@ struct Raw {
     plant_damping: f64,
     model_mass: f64,
     model_damping: f64,
-    model_x0: f64,
-    model_v0: f64,
     controller_mass: f64,
     goal: f64,
     segment: f64,
@@ -103,6 +101,9 @@ struct Params {
     x0: f64,
     v0: f64,
     tank0: f64,
+    /// Initial state of the estimator's robot model (as in the system, not the plan's start).
+    mx0: f64,
+    mv0: f64,
     raw: Raw,
 }
 
@@ -130,7 +131,7 @@ impl Params {
             duration: r.duration,
             plant: md(r.plant_mass, r.plant_damping, self.x0, self.v0),
             plant_environment: None,
-            model: md(r.model_mass, r.model_damping, r.model_x0, r.model_v0),
+            model: md(r.model_mass, r.model_damping, self.mx0, self.mv0),
             model_environment: None,
             controller: gains(self.kp, self.ki, self.kd, self.lim),
             lc_model: gains(self.mkp, self.mki, self.mkd, self.mlim),
@@ -308,14 +309,14 @@ impl Batch {
                 x0: c.plant.position[0],
                 v0: c.plant.velocity[0],
                 tank0: c.tank_initial,
+                mx0: c.model.position[0],
+                mv0: c.model.velocity[0],
                 raw: Raw {
                     duration: c.duration,
                     plant_mass: c.plant.mass[0],
                     plant_damping: c.plant.damping[0],
                     model_mass: c.model.mass[0],
                     model_damping: c.model.damping[0],
-                    model_x0: c.model.position[0],
-                    model_v0: c.model.velocity[0],
                     controller_mass: c.controller_mass[0],
                     goal: seg.goal[0],
                     segment: seg.duration,
@@ -539,8 +540,8 @@ fn kernel_generic<const MIN_JERK: bool, const FMA: bool>(
     // state
     let mut x = lanes!(p.x0);
     let mut v = lanes!(p.v0);
-    let mut xm = lanes!(p.start);
-    let mut vm = [0.0; LANES];
+    let mut xm = lanes!(p.mx0);
+    let mut vm = lanes!(p.mv0);
     let (mut integ, mut e_prev, mut f_held, mut x_prev) =
         ([0.0; LANES], [0.0; LANES], [0.0; LANES], x);
     let (mut minteg, mut me_prev, mut mf_held, mut xm_prev) =

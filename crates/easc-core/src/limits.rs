@@ -127,11 +127,18 @@ impl Limit {
     }
 }
 
-impl fmt::Display for Limit {
-    /// `[1e-6, 1e6] kg`, `(0, 10] s`; "or none" where an infinite value is accepted.
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+impl Limit {
+    /// The interval without the unit: `[1e-6, 1e6]`, `(0, 1e9]`.
+    pub fn interval(&self) -> String {
         let open = if self.min_open { '(' } else { '[' };
-        write!(f, "{open}{}, {}]", Num(self.min), Num(self.max))?;
+        format!("{open}{}, {}]", Num(self.min), Num(self.max))
+    }
+}
+
+impl fmt::Display for Limit {
+    /// `[1e-6, 1e6] kg`, `(0, 10] s`; "(or none)" where an infinite value is accepted.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.interval())?;
         if !self.unit.is_empty() {
             write!(f, " {}", self.unit)?;
         }

@@ -377,7 +377,8 @@ pub(crate) fn quantity(
             Code::OutOfRange,
             node.span,
             format!(
-                "`{path}` = {v} {} is out of range",
+                "`{path}` = {} {} is out of range",
+                easc_core::limits::Num(v),
                 if dim == Dim::ONE {
                     "".into()
                 } else {
@@ -513,12 +514,14 @@ fn waypoints(
             ok = false;
             continue;
         };
-        let goal = f
-            .required("goal", "<position [m]>", d)
-            .and_then(|g| vector(g, &f.path("goal"), Dim::LENGTH, Range::Any, n, d));
-        let dur = f
-            .required("duration", "<time [s]>", d)
-            .and_then(|g| quantity(g, &f.path("duration"), Dim::TIME, Range::Pos, d));
+        let goal = f.required("goal", "<position [m]>", d).and_then(|g| {
+            let r = Range::Table(&easc_core::limits::GOAL);
+            vector(g, &f.path("goal"), Dim::LENGTH, r, n, d)
+        });
+        let dur = f.required("duration", "<time [s]>", d).and_then(|g| {
+            let r = Range::Table(&easc_core::limits::SEGMENT_DURATION);
+            quantity(g, &f.path("duration"), Dim::TIME, r, d)
+        });
         match (goal, dur) {
             (Some(g), Some(t)) => out.push((g, t)),
             _ => ok = false,
@@ -661,7 +664,8 @@ pub fn parse_model(root: &Node, d: &mut Diagnostics) -> ModelAst {
     }
     if let Some(v) = f.required("duration", "<time, e.g. 3 s>", d) {
         m.duration_span = v.span;
-        if let Some(x) = quantity(v, "duration", Dim::TIME, Range::Pos, d) {
+        let r = Range::Table(&easc_core::limits::DURATION);
+        if let Some(x) = quantity(v, "duration", Dim::TIME, r, d) {
             m.duration = x;
         }
     }
@@ -737,7 +741,7 @@ fn period(n: &Node, path: &str, d: &mut Diagnostics) -> Option<f64> {
             Code::OutOfRange,
             n.span,
             format!("`{path}` = {} s is out of range", easc_core::limits::Num(v)),
-            format!("expected {limit}"),
+            format!("expected {} [s]", Range::Table(limit).text()),
         );
         return None;
     }

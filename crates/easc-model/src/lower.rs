@@ -268,6 +268,7 @@ pub fn lower(m: &ModelAst, d: &mut Diagnostics) -> Option<AnyScenario> {
             } else {
                 format!(" {}", limit.unit)
             };
+            // the same words as the checker's own range errors (E105)
             d.error_help(
                 Code::OutOfRange,
                 span,
@@ -275,7 +276,7 @@ pub fn lower(m: &ModelAst, d: &mut Diagnostics) -> Option<AnyScenario> {
                     "`{path}` = {}{unit} is out of range",
                     easc_core::limits::Num(*value)
                 ),
-                format!("expected {limit}"),
+                format!("expected a value in {} [{}]", limit.interval(), limit.unit),
             );
             return None;
         }

@@ -2,6 +2,7 @@
 //! parameters with their units, and its default ports.
 
 use crate::units::Dim;
+use easc_core::limits::{self, Limit};
 
 /// Physical quantity carried by a port: the core's own type, so the model and the
 /// components can never disagree on names, units or conjugate pairs.
@@ -133,7 +134,7 @@ pub struct PairSpec {
 }
 
 /// Domain of a numeric parameter.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Range {
     /// Any finite value.
     Any,
@@ -145,6 +146,8 @@ pub enum Range {
     UnitOpen,
     /// In [0, 1].
     UnitClosed,
+    /// The range of the one table in `easc_core::limits` (what every host enforces).
+    Table(&'static Limit),
 }
 
 impl Range {
@@ -156,16 +159,18 @@ impl Range {
             Range::Pos => v > 0.0,
             Range::UnitOpen => v > 0.0 && v <= 1.0,
             Range::UnitClosed => (0.0..=1.0).contains(&v),
+            Range::Table(l) => l.contains(v),
         }
     }
-    /// Text for messages.
-    pub fn text(self) -> &'static str {
+    /// Text for messages (without the unit).
+    pub fn text(self) -> String {
         match self {
-            Range::Any => "a finite value",
-            Range::NonNeg => "a finite value >= 0",
-            Range::Pos => "a finite value > 0",
-            Range::UnitOpen => "a value in (0, 1]",
-            Range::UnitClosed => "a value in [0, 1]",
+            Range::Any => "a finite value".into(),
+            Range::NonNeg => "a finite value >= 0".into(),
+            Range::Pos => "a finite value > 0".into(),
+            Range::UnitOpen => "a value in (0, 1]".into(),
+            Range::UnitClosed => "a value in [0, 1]".into(),
+            Range::Table(l) => format!("a value in {}", l.interval()),
         }
     }
 }
@@ -217,13 +222,29 @@ const fn opt(name: &'static str, ty: PType, default: &'static str) -> ParamSpec 
 
 /// The fields of `adaptation: {policy: tank_servo, ...}` (see easc-core `TankServo`).
 pub const TANK_SERVO: &[ParamSpec] = &[
-    opt("band", PType::Scalar(Dim::ENERGY, Range::Pos), "0.05 J"),
-    opt("floor", PType::Scalar(Dim::ENERGY, Range::Any), "0 J"),
-    opt("min_rate", PType::Scalar(Dim::ONE, Range::UnitOpen), "0.05"),
-    opt("slew", PType::Scalar(Dim::RATE, Range::Pos), "20 1/s"),
+    opt(
+        "band",
+        PType::Scalar(Dim::ENERGY, Range::Table(&limits::SERVO_BAND)),
+        "0.05 J",
+    ),
+    opt(
+        "floor",
+        PType::Scalar(Dim::ENERGY, Range::Table(&limits::SERVO_FLOOR)),
+        "0 J",
+    ),
+    opt(
+        "min_rate",
+        PType::Scalar(Dim::ONE, Range::Table(&limits::SERVO_MIN_RATE)),
+        "0.05",
+    ),
+    opt(
+        "slew",
+        PType::Scalar(Dim::RATE, Range::Table(&limits::SERVO_SLEW)),
+        "20 1/s",
+    ),
     opt(
         "kinetic_credit",
-        PType::Scalar(Dim::ONE, Range::UnitClosed),
+        PType::Scalar(Dim::ONE, Range::Table(&limits::SERVO_KINETIC_CREDIT)),
         "0",
     ),
 ];
@@ -268,23 +289,39 @@ pub struct KindSpec {
 use Direction::{In, Out};
 
 const GAINS: &[ParamSpec] = &[
-    req("kp", PType::Vector(Dim::STIFFNESS, Range::NonNeg)),
-    req("ki", PType::Vector(Dim::INTEGRAL_GAIN, Range::NonNeg)),
-    req("kd", PType::Vector(Dim::DAMPING, Range::NonNeg)),
+    req(
+        "kp",
+        PType::Vector(Dim::STIFFNESS, Range::Table(&limits::KP)),
+    ),
+    req(
+        "ki",
+        PType::Vector(Dim::INTEGRAL_GAIN, Range::Table(&limits::KI)),
+    ),
+    req("kd", PType::Vector(Dim::DAMPING, Range::Table(&limits::KD))),
     opt(
         "force_limit",
-        PType::Vector(Dim::FORCE, Range::Pos),
+        PType::Vector(Dim::FORCE, Range::Table(&limits::FORCE_LIMIT)),
         "none (no limit; omit the key)",
     ),
 ];
 
 const MASS_DAMPER: &[ParamSpec] = &[
-    req("mass", PType::Vector(Dim::MASS, Range::Pos)),
-    req("damping", PType::Vector(Dim::DAMPING, Range::NonNeg)),
-    opt("position", PType::Vector(Dim::LENGTH, Range::Any), "0 m"),
+    req(
+        "mass",
+        PType::Vector(Dim::MASS, Range::Table(&limits::MASS)),
+    ),
+    req(
+        "damping",
+        PType::Vector(Dim::DAMPING, Range::Table(&limits::DAMPING)),
+    ),
+    opt(
+        "position",
+        PType::Vector(Dim::LENGTH, Range::Table(&limits::POSITION)),
+        "0 m",
+    ),
     opt(
         "velocity",
-        PType::Vector(Dim::VELOCITY, Range::Any),
+        PType::Vector(Dim::VELOCITY, Range::Table(&limits::VELOCITY)),
         "0 m/s",
     ),
     opt(
@@ -295,11 +332,17 @@ const MASS_DAMPER: &[ParamSpec] = &[
 ];
 
 const WALL: &[ParamSpec] = &[
-    req("position", PType::Vector(Dim::LENGTH, Range::Any)),
-    req("stiffness", PType::Vector(Dim::STIFFNESS, Range::NonNeg)),
+    req(
+        "position",
+        PType::Vector(Dim::LENGTH, Range::Table(&limits::WALL_POSITION)),
+    ),
+    req(
+        "stiffness",
+        PType::Vector(Dim::STIFFNESS, Range::Table(&limits::WALL_STIFFNESS)),
+    ),
     opt(
         "damping",
-        PType::Vector(Dim::DAMPING, Range::NonNeg),
+        PType::Vector(Dim::DAMPING, Range::Table(&limits::WALL_DAMPING)),
         "0 N*s/m",
     ),
 ];
@@ -370,7 +413,10 @@ pub const KINDS: &[KindSpec] = &[
         composite: false,
         children: &[],
         params: &[
-            req("start", PType::Vector(Dim::LENGTH, Range::Any)),
+            req(
+                "start",
+                PType::Vector(Dim::LENGTH, Range::Table(&limits::START)),
+            ),
             req("waypoints", PType::Waypoints),
             opt(
                 "profile",
@@ -379,7 +425,7 @@ pub const KINDS: &[KindSpec] = &[
             ),
             opt(
                 "goal_tolerance",
-                PType::Scalar(Dim::LENGTH, Range::Pos),
+                PType::Scalar(Dim::LENGTH, Range::Table(&limits::GOAL_TOLERANCE)),
                 "0.01 m",
             ),
             opt("adaptation", PType::Adaptation, "none"),
@@ -499,7 +545,10 @@ pub const KINDS: &[KindSpec] = &[
         role: "loop controller (Fig. 3): control law + energy observer",
         composite: true,
         children: &[("control_law", 1, 1), ("energy_observer", 1, 1)],
-        params: &[req("kinetic_mass", PType::Vector(Dim::MASS, Range::Pos))],
+        params: &[req(
+            "kinetic_mass",
+            PType::Vector(Dim::MASS, Range::Table(&limits::KINETIC_MASS)),
+        )],
         ports: &[],
         pairs: &[],
         feedthrough: &[],
@@ -556,7 +605,7 @@ pub const KINDS: &[KindSpec] = &[
         children: &[],
         params: &[opt(
             "initial",
-            PType::Scalar(Dim::ENERGY, Range::Any),
+            PType::Scalar(Dim::ENERGY, Range::Table(&limits::TANK_INITIAL)),
             "0 J",
         )],
         ports: &[

@@ -17,7 +17,7 @@ const QUANTITY_PATTERN: &str =
 const CONNECTION_PATTERN: &str = r"^\s*[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*\s*->\s*[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*\s*$";
 const NAME_PATTERN: &str = r"^[A-Za-z_][A-Za-z0-9_]*$";
 
-fn range_text(r: Range) -> &'static str {
+fn range_text(r: Range) -> String {
     r.text()
 }
 
@@ -31,9 +31,14 @@ fn scalar(dim: Dim, r: Range) -> Value {
             Range::NonNeg | Range::UnitClosed => v["minimum"] = json!(0),
             Range::Pos | Range::UnitOpen => v["exclusiveMinimum"] = json!(0),
             Range::Any => {}
+            Range::Table(l) if l.min_open => v["exclusiveMinimum"] = json!(l.min),
+            Range::Table(l) => v["minimum"] = json!(l.min),
         }
         if matches!(r, Range::UnitOpen | Range::UnitClosed) {
             v["maximum"] = json!(1);
+        }
+        if let Range::Table(l) = r {
+            v["maximum"] = json!(l.max);
         }
         v
     } else {

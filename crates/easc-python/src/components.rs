@@ -131,10 +131,14 @@ macro_rules! with_n {
 /// The level is kept as an exact integer ledger in attojoules (initial + Σ credited − Σ
 /// debited), so 10^9 ticks lose no accuracy.
 ///
+/// Every operation is checked: a non-finite quantum raises ``ValueError`` and changes nothing;
+/// a result beyond the ledger's range (±5e19 J) saturates, latches ``fault`` and stops
+/// crediting budget (never wraps).
+///
 /// Parameters
 /// ----------
 /// initial : float, default 0.0
-///     Initial level [J], finite.
+///     Initial level [J], in [-1e12, 1e12] (``easc_core::limits::TANK_INITIAL``).
 ///
 /// Examples
 /// --------
@@ -199,9 +203,28 @@ impl PyEnergyTank {
     fn debited(&self) -> f64 {
         self.tank.debited()
     }
+    /// The latched ledger fault, or ``None``: ``{"first_op": int, "count": int}`` once a result
+    /// left the ledger's range (±5e19 J) and saturated; the tank then credits no more budget.
+    #[getter]
+    fn fault<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        fault_dict(py, self.tank.fault())
+    }
     fn __repr__(&self) -> String {
         format!("EnergyTank(level={})", self.tank.level())
     }
+}
+
+/// A tank fault as ``{"first_op": int, "count": int}`` (``first_op`` is the tick index in a
+/// loop controller), or ``None``.
+pub fn fault_dict<'py>(
+    py: Python<'py>,
+    f: Option<easc_core::energy::TankFault>,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
+    let Some(f) = f else { return Ok(None) };
+    let d = PyDict::new(py);
+    d.set_item("first_op", f.first_op)?;
+    d.set_item("count", f.count)?;
+    Ok(Some(d))
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -651,6 +651,11 @@ impl PyController {
     fn rate(&self) -> f64 {
         with_stack!(&self.stack, s => s.seq.rate)
     }
+    /// The tank's latched ledger fault (``{"first_op", "count"}``), or ``None``.
+    #[getter]
+    fn tank_fault<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        crate::components::fault_dict(py, with_stack!(&self.stack, s => s.lc.tank_fault()))
+    }
     /// Budget window open at the last tick.
     #[getter]
     fn in_window(&self) -> bool {

@@ -31,13 +31,15 @@ fn run_one<const N: usize>(
     for rec in buf.iter_mut() {
         sys.step(rec)?;
     }
-    Ok(Summary::from_trace(
+    let mut s = Summary::from_trace(
         buf,
         sys.goal(),
         sys.goal_tolerance(),
         sys.sequence_controller().preview().total(),
         sys.plant().kinetic_energy(),
-    ))
+    );
+    s.record_faults(&sys);
+    Ok(s)
 }
 
 struct Job<'a> {
@@ -156,8 +158,14 @@ fn batch_worker(
         };
         let ticks = batch.ticks();
         let t0 = std::time::Instant::now();
-        let res = batch.run();
+        batch.run();
         kernel_ns.fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
+        if let Some((lane, e)) = batch.failure() {
+            // a lane the system refuses to run (the batch re-ran it with System: same error)
+            job.stop.store(true, Ordering::Relaxed);
+            return Some((from + lane, e.clone()));
+        }
+        let res = batch.results();
         job.ticks
             .fetch_add(ticks * res.len() as u64, Ordering::Relaxed);
         if let Ok(mut slot) = out[c].lock() {
@@ -459,6 +467,18 @@ pub fn sweep_raw<'py>(
         d.set_item(
             "final_position_error_m",
             col(|r| r.final_position_error).into_pyarray(py),
+        )?;
+        d.set_item(
+            "tank_fault",
+            col(|r| if r.tank_fault { 1.0 } else { 0.0 }).into_pyarray(py),
+        )?;
+        d.set_item(
+            "tank_fault_at_s",
+            col(|r| r.tank_fault_at.unwrap_or(f64::NAN)).into_pyarray(py),
+        )?;
+        d.set_item(
+            "tank_fault_count",
+            col(|r| r.tank_fault_count as f64).into_pyarray(py),
         )?;
         let ticks = if rows > 0 {
             job.ticks.load(Ordering::Relaxed) / rows as u64

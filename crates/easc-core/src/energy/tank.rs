@@ -186,40 +186,41 @@ impl EnergyTank {
         self.saturate(budget, exchanged, op)
     }
 
-    /// The slow path: book what fits, latch the fault, drop budget once faulted.
+    /// The slow path: book the part of the operation that fits, latch the fault; once faulted,
+    /// drop budget. The booked state lies between the state before and the one asked for.
     #[cold]
     #[inline(never)]
     fn saturate(&mut self, budget: i128, exchanged: i128, op: u64) -> f64 {
-        let mut affected = false;
-        // credit: dropped once faulted; else clamped so that the sum and the level fit
-        let mut c = self.credited;
-        if self.fault.is_some() {
-            affected |= budget != 0;
+        let faulted = self.fault.is_some();
+        // each sum clamped to its bound (saturating: no overflow whatever the inputs)
+        let want_c = if faulted {
+            self.credited
         } else {
-            let want = self.credited.saturating_add(budget);
-            c = clamp(want);
-            // every term is within ±MAX, so these cannot overflow
-            let level = self.initial.saturating_add(c).saturating_sub(self.debited);
-            if level > MAX {
-                c = c.saturating_sub(level - MAX);
-            } else if level < -MAX {
-                c = c.saturating_add(-MAX - level);
-            }
-            affected |= c != want;
+            self.credited.saturating_add(budget)
+        };
+        let want_d = self.debited.saturating_add(exchanged);
+        let (mut c, mut d) = (clamp(want_c), clamp(want_d));
+        // then the level: every term is within ±MAX, so these sums are exact
+        let level = self.initial + c - d;
+        if level > MAX {
+            // too much energy in: cut the new credit first, then the energy returned (ΔH_ex < 0)
+            let mut excess = level - MAX;
+            let cut = excess.min((c - self.credited).max(0));
+            c -= cut;
+            excess -= cut;
+            d += excess;
+        } else if level < -MAX {
+            // too much energy out: cut the new debit first, then the negative budget
+            let mut deficit = -MAX - level;
+            let cut = deficit.min((d - self.debited).max(0));
+            d -= cut;
+            deficit -= cut;
+            c += deficit;
         }
-        // debit: clamped so that the sum and the level fit
-        let want = self.debited.saturating_add(exchanged);
-        let mut d = clamp(want);
-        let level = self.initial.saturating_add(c).saturating_sub(d);
-        if level < -MAX {
-            d = d.saturating_sub(-MAX - level);
-        } else if level > MAX {
-            d = d.saturating_add(level - MAX);
-        }
-        affected |= d != want;
+        let affected = c != want_c || d != want_d || (faulted && budget != 0);
         self.credited = c;
         self.debited = d;
-        self.level = self.initial.saturating_add(c).saturating_sub(d);
+        self.level = self.initial + c - d;
         if affected {
             let f = self.fault.get_or_insert(TankFault {
                 first_op: op,

@@ -1,0 +1,272 @@
+//! Issue 9, class 2: the batch kernel and the full System agree at the extremes — both refuse
+//! the same out-of-range inputs with the same error, or both give the same result, with the
+//! same tank fault. A property test over values at and beyond the ends of the table.
+use easc_core::batch::Batch;
+use easc_core::limits;
+use easc_core::{simulate, Error, PaperScenario, ScenarioConfig};
+use proptest::prelude::*;
+
+/// The batch's error for lane 0 without its `batch[0].` prefix.
+fn unprefixed(e: &Error) -> String {
+    e.to_string().replace("batch[0].", "")
+}
+
+/// Compare one scenario through both paths.
+fn agree(c: &ScenarioConfig<1>) -> Result<(), String> {
+    let sys = simulate(c);
+    let batch = Batch::new(std::slice::from_ref(c));
+    match (sys, batch) {
+        (Err(a), Err(b)) => {
+            if a.to_string() != unprefixed(&b) || a.kind() != b.kind() {
+                return Err(format!("different refusals: system `{a}`, batch `{b}`"));
+            }
+        }
+        (Err(a), Ok(mut b)) => {
+            b.run();
+            match b.failure() {
+                Some((0, e)) if e == &a => {}
+                other => return Err(format!("system refuses `{a}`, batch gives {other:?}")),
+            }
+        }
+        (Ok(_), Err(b)) => return Err(format!("batch refuses `{b}`, system runs")),
+        (Ok((trace, s)), Ok(mut b)) => {
+            b.run();
+            if let Some((_, e)) = b.failure() {
+                return Err(format!("batch fails `{e}`, system runs"));
+            }
+            let r = b.results()[0];
+            let pairs = [
+                ("e_tank_final", r.e_tank_final, s.e_tank_final),
+                (
+                    "e_tank_min_window",
+                    r.e_tank_min_window,
+                    s.e_tank_min_window,
+                ),
+                (
+                    "e_tank_max_window",
+                    r.e_tank_max_window,
+                    s.e_tank_max_window,
+                ),
+                (
+                    "e_tank_end_window",
+                    r.e_tank_end_window,
+                    s.e_tank_end_window,
+                ),
+                ("budget_sent", r.budget_sent, s.budget_sent),
+                ("energy_exchanged", r.energy_exchanged, s.energy_exchanged),
+                (
+                    "final_position",
+                    r.final_position,
+                    trace.last().unwrap().x[0],
+                ),
+            ];
+            // The kernel fuses multiply-adds where the CPU can (the system does not). In a stiff,
+            // force-limited loop near its stability limit the two trajectories drift apart
+            // (~1e-6 of the energy flow over a run, seen with kp = 1e9 N/m, m = 900 kg,
+            // T = 1 ms). So figures are compared to 1e-4 of the run's largest energy figure:
+            // that still tells a right figure from a wrong one — a wrapped ledger is off by
+            // ~1e20 J, a saturated one by the whole excess over the bound.
+            let scale = pairs
+                .iter()
+                .filter(|p| p.0 != "final_position")
+                .map(|p| p.1.abs().max(p.2.abs()))
+                .fold(c.tank_initial.abs(), f64::max);
+            for (name, x, y) in pairs {
+                let tol = if name == "final_position" {
+                    1e-4 * (1.0 + x.abs().max(y.abs()))
+                } else {
+                    1e-4 * (1.0 + scale)
+                };
+                if !(x == y || (x - y).abs() <= tol) {
+                    return Err(format!("{name}: batch {x} vs system {y}"));
+                }
+            }
+            if (r.tank_fault, r.tank_fault_at, r.tank_fault_count)
+                != (s.tank_fault, s.tank_fault_at, s.tank_fault_count)
+            {
+                return Err(format!("fault: batch {r:?} vs system {s:?}"));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn base() -> ScenarioConfig<1> {
+    ScenarioConfig::paper(PaperScenario::Ideal)
+}
+
+#[test]
+fn the_issues_cases_agree() {
+    // 1e21 J initial tank: refused by both, naming tank.initial and the range
+    let mut c = base();
+    c.tank_initial = 1e21;
+    agree(&c).unwrap();
+    let e = simulate(&c).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "parameter `tank.initial` = 1e21 J is out of range: expected [-1e12, 1e12] J"
+    );
+    // gains of 1e300: refused by both
+    for set in [
+        |c: &mut ScenarioConfig<1>| c.controller.kp = [1e300],
+        |c: &mut ScenarioConfig<1>| c.controller.ki = [1e300],
+        |c: &mut ScenarioConfig<1>| c.lc_model.kd = [1e300],
+    ] {
+        let mut c = base();
+        set(&mut c);
+        agree(&c).unwrap();
+        assert_eq!(simulate(&c).unwrap_err().kind(), "out_of_range");
+    }
+    // gains of 1e-300: both run, to the same result
+    let mut c = base();
+    c.controller.kp = [1e-300];
+    c.lc_model.kp = [1e-300];
+    agree(&c).unwrap();
+    // masses at the ends of the range run; just beyond them both refuse
+    for m in [limits::MASS.min, limits::MASS.max] {
+        let mut c = base();
+        c.plant.mass = [m];
+        c.model.mass = [m];
+        agree(&c).unwrap();
+    }
+    for m in [
+        limits::MASS.min / 2.0,
+        limits::MASS.max * 2.0,
+        1e-300,
+        1e300,
+    ] {
+        let mut c = base();
+        c.plant.mass = [m];
+        agree(&c).unwrap();
+        assert!(simulate(&c)
+            .unwrap_err()
+            .to_string()
+            .contains("plant.mass[0]"));
+    }
+}
+
+#[test]
+fn a_runaway_lane_fails_in_both_with_the_systems_error() {
+    // a light cart and a stiff, undamped loop at a long period: the discrete loop is unstable
+    // and the cart leaves the run-time position range (±1e6 m) within the run
+    let mut c = base();
+    c.period = 1e-2;
+    c.duration = 30.0;
+    c.waypoints[0].duration = 1.0;
+    c.plant.mass = [1e-3];
+    c.model.mass = [1e-3];
+    c.controller.kp = [1e6];
+    c.lc_model.kp = [1e6];
+    let e = simulate(&c).unwrap_err();
+    assert_eq!(e.kind(), "signal_out_of_range", "{e}");
+    agree(&c).unwrap();
+    // next to good lanes in one batch: only that lane fails, the others are untouched
+    let good = {
+        let mut g = c.clone();
+        g.plant.mass = [1.0];
+        g.model.mass = [1.0];
+        g.controller.kp = [400.0];
+        g.lc_model.kp = [400.0];
+        g
+    };
+    let mut b = Batch::new(&[good.clone(), c.clone(), good.clone()]).unwrap();
+    b.run();
+    assert_eq!(
+        b.failure().map(|(i, e)| (*i, e.kind())),
+        Some((1, "signal_out_of_range"))
+    );
+    let (_, s) = simulate(&good).unwrap();
+    assert!((b.results()[2].e_tank_final - s.e_tank_final).abs() < 1e-12);
+}
+
+/// A scenario whose ledger saturates without any refused signal: a 1 µg cart at the end of
+/// the position range, the stiffest and most damped loop and plant the table allows, at 1 µs.
+/// The plant's damping dissipates ~1e20 W: Σ ΔH_ex passes the bound 5e19 J within the run.
+fn saturating() -> ScenarioConfig<1> {
+    let mut c = base();
+    c.period = 1e-6;
+    c.duration = 3000.0 * c.period;
+    c.waypoints[0].duration = 1000.0 * c.period;
+    c.controller.kp = [1e9];
+    c.lc_model.kp = [1e9];
+    c.controller.kd = [1e9];
+    c.lc_model.kd = [1e9];
+    c.plant.mass = [1e-6];
+    c.model.mass = [1e-6];
+    c.controller_mass = [1e-6];
+    c.plant.damping = [1e9];
+    c.model.damping = [1e9];
+    c.start = [1e4];
+    c
+}
+
+#[test]
+fn a_saturating_run_reports_the_fault_in_both_and_never_wraps() {
+    let c = saturating();
+    let (trace, s) = simulate(&c).unwrap();
+    assert!(s.tank_fault);
+    let at = s.tank_fault_at.unwrap();
+    assert!(s.tank_fault_count >= 1);
+    // the first saturated tick is the first whose exact sum would leave the bound: before it,
+    // every level is the exact ledger (|E| ≤ 5e19 J), from it on the level is clamped
+    for r in &trace {
+        assert!(r.e_tank.abs() <= limits::LEDGER_MAX_J, "{}", r.e_tank);
+    }
+    let k = (at / c.period).round() as usize;
+    assert!(k > 0 && k < trace.len());
+    // the fields of summary.json
+    let f: Vec<_> = s.fields().iter().map(|(n, v)| (*n, *v)).collect();
+    assert!(f.contains(&("tank_fault", Some(1.0))));
+    assert!(f.contains(&("tank_fault_at_s", Some(at))));
+    assert!(f.contains(&("tank_fault_count", Some(s.tank_fault_count as f64))));
+    agree(&c).unwrap();
+}
+
+fn extreme(lim: &'static limits::Limit) -> impl Strategy<Value = f64> {
+    let (lo, hi) = (lim.min, lim.max);
+    let inside: Vec<f64> = [lo, hi, 1e-300, 0.0, -1e-300, hi / 3.0]
+        .into_iter()
+        .filter(|x| lim.contains(*x))
+        .collect();
+    prop_oneof![
+        6 => proptest::sample::select(inside),
+        2 => lo.max(-1e3)..hi.min(1e3),
+        1 => proptest::sample::select(vec![
+            hi * 1.5,
+            if lo > 0.0 { lo / 2.0 } else { lo - 1.0 },
+            1e300,
+            -1e300,
+        ]),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    #[test]
+    fn batch_and_system_agree_at_the_extremes(
+        kp in extreme(&limits::KP),
+        kd in extreme(&limits::KD),
+        ki in extreme(&limits::KI),
+        mass in extreme(&limits::MASS),
+        damping in extreme(&limits::DAMPING),
+        tank in extreme(&limits::TANK_INITIAL),
+        v0 in extreme(&limits::VELOCITY),
+        limit in prop_oneof![Just(f64::INFINITY), extreme(&limits::FORCE_LIMIT)],
+        saturate in any::<bool>(),
+    ) {
+        let mut c = if saturate { saturating() } else { base() };
+        c.duration = 500.0 * c.period; // 501 ticks: enough to diverge, short enough for many cases
+        c.controller.kp = [kp];
+        c.lc_model.kd = [kd];
+        c.controller.ki = [ki];
+        c.plant.mass = [mass];
+        c.model.damping = [damping];
+        c.tank_initial = tank;
+        c.plant.velocity = [v0];
+        c.controller.force_limit = [limit];
+        if let Err(why) = agree(&c) {
+            prop_assert!(false, "{}", why);
+        }
+    }
+}
