@@ -184,6 +184,9 @@ const SERVO: &[&str] = &["setpoint_computing.adaptation"];
 
 /// `rates.loop`: the sample period.
 pub const PERIOD: Limit = Limit::new("loop", &["rates"], "s", 1e-6, 10.0);
+/// `rates.sequence` in loop periods (the sequence layer's divider; the burst buffer holds one
+/// output per loop period).
+pub const SEQUENCE_RATIO: Limit = Limit::new("sequence", &["rates"], "loop periods", 1.0, 1e5);
 /// `duration`: simulated time.
 pub const DURATION: Limit = Limit::new("duration", &["model"], "s", 0.0, 1e9).open();
 /// `mass` of a plant or robot model.
@@ -262,6 +265,7 @@ pub const LEDGER: Limit = Limit::new("E_tank", &["energy_tank"], "J", -LEDGER_MA
 /// The whole table (for documentation and the model checker).
 pub const TABLE: &[&Limit] = &[
     &PERIOD,
+    &SEQUENCE_RATIO,
     &DURATION,
     &MASS,
     &DAMPING,

@@ -203,7 +203,7 @@ impl<const N: usize> System<N> {
     /// and budgets in a burst, from the feedback it has then; the loop controller consumes one
     /// per tick. `divider = 1` is [`System::new`]. The burst buffer is allocated here, once.
     pub fn multi_rate(cfg: &ScenarioConfig<N>, divider: u32) -> Result<Self> {
-        if divider == 0 || divider > 100_000 {
+        if !crate::limits::SEQUENCE_RATIO.contains(divider as f64) {
             return Err(Error::InvalidParameter {
                 name: "rates.sequence".into(),
                 value: format!("{divider} loop periods"),

@@ -649,7 +649,21 @@ pub fn parse_model(root: &Node, d: &mut Diagnostics) -> ModelAst {
                 m.loop_period = l;
                 m.sequence_period = s;
                 let ratio = s / l;
-                if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) || ratio.round() < 1.0 {
+                let limit = &easc_core::limits::SEQUENCE_RATIO;
+                if ratio.round() > limit.max {
+                    d.error_help(
+                        Code::BadRate,
+                        r.get("sequence").map_or(v.span, |n| n.span),
+                        format!(
+                            "`rates.sequence` = {} s is {} loop periods, out of range",
+                            easc_core::limits::Num(s),
+                            easc_core::limits::Num(ratio.round())
+                        ),
+                        format!("expected {} loop periods", limit.interval()),
+                    );
+                } else if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0)
+                    || ratio.round() < 1.0
+                {
                     d.error_help(
                         Code::BadRate,
                         r.get("sequence").map_or(v.span, |n| n.span),
