@@ -219,7 +219,7 @@ def test_energy_tank_refuses_huge_initial_and_saturates_huge_quanta():
 )
 def test_scenario_config_names_the_keyword_and_range(key, value):
     with pytest.raises(ValueError, match=rf"out of range: expected .*keyword argument `{key}`"):
-        easc.ScenarioConfig.paper("ideal", **{key: value})
+        easc.ScenarioConfig.paper("ideal").replace(**{key: value})
 
 
 @pytest.mark.parametrize(
@@ -252,3 +252,22 @@ def test_sweep_batch_and_system_agree_at_the_extremes(params):
         a, b = rb[name], rs[name]
         for x, y in zip(a, b):
             assert x == pytest.approx(y, rel=1e-9, abs=1e-9), (name, a, b)
+
+
+def test_sweep_batch_and_system_report_the_same_saturation():
+    # the saturating scenario above, as a ScenarioConfig, swept over the initial level
+    base = easc.ScenarioConfig.paper("ideal").replace(
+        period=1e-6, duration=3e-3, waypoints=[(1.0, 1e-3)], start=1e4,
+        controller_kp=1e9, lc_model_kp=1e9, controller_kd=1e9, lc_model_kd=1e9,
+        plant_mass=1e-6, model_mass=1e-6, controller_mass=1e-6,
+        plant_damping=1e9, model_damping=1e9,
+    )
+    _, s = easc.simulate(base)
+    assert s["tank_fault"] == 1.0 and s["tank_fault_at_s"] == pytest.approx(1e-3)
+    params = {"tank_initial": [0.0, 1e12, -1e12]}
+    b = easc.sweep(base, params, method="batch", threads=1, progress=False)
+    y = easc.sweep(base, params, method="system", threads=1, progress=False)
+    for name in ("tank_fault", "tank_fault_at_s", "tank_fault_count", "e_tank_final_J"):
+        assert list(b[name]) == list(y[name]), (name, b[name], y[name])
+    assert list(y["tank_fault"]) == [1.0, 1.0, 1.0]
+    assert all(abs(x) <= LEDGER_MAX_J for x in y["e_tank_final_J"])

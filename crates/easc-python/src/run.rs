@@ -583,7 +583,9 @@ impl PyController {
     }
 
     /// One tick: measured position ``x`` [m] in (float, or a sequence for N DOF), force [N] out.
-    /// A non-finite ``x`` raises ``ValueError`` and leaves the controller unchanged.
+    /// A non-finite ``x``, or one outside the loop controller's run-time range [-1e6, 1e6] m
+    /// (``easc_core::limits::FEEDBACK_POSITION``), raises ``ValueError`` and leaves the
+    /// controller unchanged.
     fn step<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         guard(
             "Controller.step",
