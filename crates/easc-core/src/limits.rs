@@ -127,11 +127,18 @@ impl Limit {
     }
 }
 
-impl fmt::Display for Limit {
-    /// `[1e-6, 1e6] kg`, `(0, 10] s`; "or none" where an infinite value is accepted.
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+impl Limit {
+    /// The interval without the unit: `[1e-6, 1e6]`, `(0, 1e9]`.
+    pub fn interval(&self) -> String {
         let open = if self.min_open { '(' } else { '[' };
-        write!(f, "{open}{}, {}]", Num(self.min), Num(self.max))?;
+        format!("{open}{}, {}]", Num(self.min), Num(self.max))
+    }
+}
+
+impl fmt::Display for Limit {
+    /// `[1e-6, 1e6] kg`, `(0, 10] s`; "(or none)" where an infinite value is accepted.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.interval())?;
         if !self.unit.is_empty() {
             write!(f, " {}", self.unit)?;
         }
@@ -177,6 +184,9 @@ const SERVO: &[&str] = &["setpoint_computing.adaptation"];
 
 /// `rates.loop`: the sample period.
 pub const PERIOD: Limit = Limit::new("loop", &["rates"], "s", 1e-6, 10.0);
+/// `rates.sequence` in loop periods (the sequence layer's divider; the burst buffer holds one
+/// output per loop period).
+pub const SEQUENCE_RATIO: Limit = Limit::new("sequence", &["rates"], "loop periods", 1.0, 1e5);
 /// `duration`: simulated time.
 pub const DURATION: Limit = Limit::new("duration", &["model"], "s", 0.0, 1e9).open();
 /// `mass` of a plant or robot model.
@@ -255,6 +265,7 @@ pub const LEDGER: Limit = Limit::new("E_tank", &["energy_tank"], "J", -LEDGER_MA
 /// The whole table (for documentation and the model checker).
 pub const TABLE: &[&Limit] = &[
     &PERIOD,
+    &SEQUENCE_RATIO,
     &DURATION,
     &MASS,
     &DAMPING,

@@ -377,7 +377,8 @@ pub(crate) fn quantity(
             Code::OutOfRange,
             node.span,
             format!(
-                "`{path}` = {v} {} is out of range",
+                "`{path}` = {} {} is out of range",
+                easc_core::limits::Num(v),
                 if dim == Dim::ONE {
                     "".into()
                 } else {
@@ -513,12 +514,14 @@ fn waypoints(
             ok = false;
             continue;
         };
-        let goal = f
-            .required("goal", "<position [m]>", d)
-            .and_then(|g| vector(g, &f.path("goal"), Dim::LENGTH, Range::Any, n, d));
-        let dur = f
-            .required("duration", "<time [s]>", d)
-            .and_then(|g| quantity(g, &f.path("duration"), Dim::TIME, Range::Pos, d));
+        let goal = f.required("goal", "<position [m]>", d).and_then(|g| {
+            let r = Range::Table(&easc_core::limits::GOAL);
+            vector(g, &f.path("goal"), Dim::LENGTH, r, n, d)
+        });
+        let dur = f.required("duration", "<time [s]>", d).and_then(|g| {
+            let r = Range::Table(&easc_core::limits::SEGMENT_DURATION);
+            quantity(g, &f.path("duration"), Dim::TIME, r, d)
+        });
         match (goal, dur) {
             (Some(g), Some(t)) => out.push((g, t)),
             _ => ok = false,
@@ -646,7 +649,21 @@ pub fn parse_model(root: &Node, d: &mut Diagnostics) -> ModelAst {
                 m.loop_period = l;
                 m.sequence_period = s;
                 let ratio = s / l;
-                if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) || ratio.round() < 1.0 {
+                let limit = &easc_core::limits::SEQUENCE_RATIO;
+                if ratio.round() > limit.max {
+                    d.error_help(
+                        Code::BadRate,
+                        r.get("sequence").map_or(v.span, |n| n.span),
+                        format!(
+                            "`rates.sequence` = {} s is {} loop periods, out of range",
+                            easc_core::limits::Num(s),
+                            easc_core::limits::Num(ratio.round())
+                        ),
+                        format!("expected {} loop periods", limit.interval()),
+                    );
+                } else if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0)
+                    || ratio.round() < 1.0
+                {
                     d.error_help(
                         Code::BadRate,
                         r.get("sequence").map_or(v.span, |n| n.span),
@@ -661,7 +678,8 @@ pub fn parse_model(root: &Node, d: &mut Diagnostics) -> ModelAst {
     }
     if let Some(v) = f.required("duration", "<time, e.g. 3 s>", d) {
         m.duration_span = v.span;
-        if let Some(x) = quantity(v, "duration", Dim::TIME, Range::Pos, d) {
+        let r = Range::Table(&easc_core::limits::DURATION);
+        if let Some(x) = quantity(v, "duration", Dim::TIME, r, d) {
             m.duration = x;
         }
     }
@@ -737,7 +755,7 @@ fn period(n: &Node, path: &str, d: &mut Diagnostics) -> Option<f64> {
             Code::OutOfRange,
             n.span,
             format!("`{path}` = {} s is out of range", easc_core::limits::Num(v)),
-            format!("expected {limit}"),
+            format!("expected {} [s]", Range::Table(limit).text()),
         );
         return None;
     }

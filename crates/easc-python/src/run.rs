@@ -620,7 +620,9 @@ impl PyController {
     }
 
     /// One tick: measured position ``x`` [m] in (float, or a sequence for N DOF), force [N] out.
-    /// A non-finite ``x`` raises ``ValueError`` and leaves the controller unchanged.
+    /// A non-finite ``x``, or one outside the loop controller's run-time range [-1e6, 1e6] m
+    /// (``easc_core::limits::FEEDBACK_POSITION``), raises ``ValueError`` and leaves the
+    /// controller unchanged.
     fn step<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         guard(
             "Controller.step",
@@ -687,6 +689,11 @@ impl PyController {
     #[getter]
     fn rate(&self) -> f64 {
         with_stack!(&self.stack, s => s.seq.rate)
+    }
+    /// The tank's latched ledger fault (``{"first_op", "count"}``), or ``None``.
+    #[getter]
+    fn tank_fault<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        crate::components::fault_dict(py, with_stack!(&self.stack, s => s.lc.tank_fault()))
     }
     /// Budget window open at the last tick.
     #[getter]
