@@ -177,9 +177,13 @@ pub struct LaunchArgs {
     #[command(flatten)]
     #[allow(missing_docs)]
     pub scenario: ScenarioArgs,
-    /// Output folder (`timeseries.csv`, `summary.json`, `loop.json`).
+    /// Output folder (`timeseries.csv`, `summary.json`, `loop.json`), written whole: into a
+    /// temporary folder next to it, renamed into place when both nodes succeeded.
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace an output folder that holds an earlier easc run (replaced whole, never mixed).
+    #[arg(long)]
+    pub force: bool,
     /// Authenticate both nodes with fresh random passwords (written to `<out>/secrets/`, with a
     /// `monitor` user for observers) and enable access control.
     #[arg(long)]
@@ -555,7 +559,8 @@ pub fn launch(args: &LaunchArgs) -> i32 {
 fn launch_impl(args: &LaunchArgs) -> Result<()> {
     let l = load(&args.scenario)?; // fail early, before any process starts
     let duration = easc_core::with_scenario!(&l.scenario, cfg => cfg.duration);
-    std::fs::create_dir_all(&args.out).map_err(|e| NetError::io(&args.out, e))?;
+    let dir = output::begin(&args.out, args.force)?;
+    let out = dir.path().to_path_buf();
     let exe = match &args.exe {
         Some(e) => e.clone(),
         None => std::env::current_exe().map_err(|e| NetError::io("current executable", e))?,
@@ -573,7 +578,7 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
         common.push("--quiet".to_string());
     }
     let secrets = if args.secure {
-        Some(write_secrets(&args.out)?)
+        Some(write_secrets(&out)?)
     } else {
         None
     };
@@ -617,7 +622,7 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
                 "--grace-ms".into(),
                 args.grace_ms.to_string(),
                 "--report".into(),
-                args.out.join("loop.json").display().to_string(),
+                out.join("loop.json").display().to_string(),
             ],
             creds("loop"),
         ]
@@ -636,7 +641,7 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
                 "--connect".into(),
                 ep(pl),
                 "--out".into(),
-                args.out.display().to_string(),
+                out.display().to_string(),
             ],
             creds("sequence"),
         ]
@@ -663,6 +668,7 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
     }
     match (seq_status, loop_status) {
         (Some(s), Some(l)) if s.success() && l.success() => {
+            output::commit(dir)?;
             if !args.quiet {
                 eprintln!("easc launch: outputs in {}", args.out.display());
             }

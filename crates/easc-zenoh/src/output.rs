@@ -7,7 +7,20 @@ use easc_core::{ScenarioConfig, Summary, TickRecord};
 use serde_json::Value;
 use std::path::Path;
 
-pub use easc_report::{header, COLUMNS};
+pub use easc_report::{header, OutputDir, COLUMNS};
+
+/// Start a run's output folder `out`: the run writes into a temporary folder next to it, renamed
+/// into place by [`commit`]; a folder holding an earlier run is refused unless `force` (then it
+/// is replaced whole). See [`easc_report::OutputDir`].
+pub fn begin(out: &Path, force: bool) -> Result<OutputDir> {
+    OutputDir::begin(out, force).map_err(|e| NetError::io(out, e))
+}
+
+/// Rename a finished output folder into place.
+pub fn commit(dir: OutputDir) -> Result<std::path::PathBuf> {
+    let target = dir.target().to_path_buf();
+    dir.commit().map_err(|e| NetError::io(target, e))
+}
 
 /// Write the time series.
 pub fn write_csv<const N: usize>(path: &Path, trace: &[TickRecord<N>]) -> Result<()> {
