@@ -208,3 +208,61 @@ def test_run_flags_are_honoured_or_refused(easc_bin, tmp_path):
         assert_clean(p, allowed=(2,))
         assert flag[0] in p.stderr and "--realtime" in p.stderr, p.stderr
         assert not (tmp_path / "y").exists()
+
+
+# The Python API, each case in a child interpreter under RLIMIT_AS (an abort there would kill
+# the interpreter: the child's exit code shows it). Skipped when the package is not installed.
+PY_CASES = {
+    "simulate": "easc.simulate(c)",
+    "System.run": "easc.System(c).run()",
+}
+
+
+def _py(code: str, limit: int = LIMIT_AS) -> subprocess.CompletedProcess:
+    import sys
+
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                          preexec_fn=limited(limit))
+
+
+@pytest.mark.parametrize("name", sorted(PY_CASES))
+def test_python_in_memory_runs_that_cannot_fit_raise_memory_error(name):
+    pytest.importorskip("easc", reason="the easc Python package is not installed")
+    code = (
+        "import easc\n"
+        "c = easc.ScenarioConfig.paper('ideal').replace(duration=1e5)\n"  # 1e8 ticks: ~20 GB
+        "try:\n"
+        f"    {PY_CASES[name]}\n"
+        "    print('ran')\n"
+        "except MemoryError as e:\n"
+        "    print('MemoryError', e)\n"
+        # the interpreter lives on and still runs a small scenario
+        "cols, s = easc.simulate(easc.ScenarioConfig.paper('ideal'))\n"
+        "print('after', len(cols['t']), s['e_tank_final_J'])\n"
+    )
+    p = _py(code)
+    assert p.returncode == 0, p.stderr[-2000:]
+    lines = p.stdout.splitlines()
+    assert lines[0].startswith("MemoryError"), p.stdout
+    assert "100000001 ticks" in lines[0] and re.search(r"needs an estimated \d+ bytes, more than the limit of \d+ bytes", lines[0])
+    assert lines[1] == "after 3001 0.48469610389473566"
+
+
+def test_python_sweep_streams_long_runs_in_bounded_memory(easc_bin, tmp_path):
+    pytest.importorskip("easc", reason="the easc Python package is not installed")
+    # two 1e6-tick runs (an in-memory trace each would be ~110 MB) under a 256 MiB limit
+    code = (
+        "import easc, json\n"
+        "base = easc.ScenarioConfig.paper('friction').replace(duration=1000.0)\n"
+        "r = easc.sweep(base, {'tank_initial': [0.0, 1.0]}, method='system', progress=False)\n"
+        "print(json.dumps([float(v) for v in r['e_tank_final_J']]))\n"
+    )
+    p = _py(code, 256 << 20)
+    assert p.returncode == 0, p.stderr[-2000:]
+    low, high = json.loads(p.stdout)
+    # reference: the same 1000 s run streamed by the CLI
+    out = tmp_path / "ref"
+    r = run(["run", EXAMPLES / "paper-friction.yaml", "-o", out, "--duration", "1000"], preexec_fn=limited())
+    assert_clean(r, allowed=(0,))
+    assert low == figures(out)["figures"]["e_tank_final_J"]
+    assert high == pytest.approx(low + 1.0, abs=1e-12)
