@@ -439,7 +439,9 @@ impl PySystem {
         )
     }
 
-    /// Run the remaining ticks in Rust and return their columns (as ``simulate``).
+    /// Run the remaining ticks in Rust and return their columns (as ``simulate``). Raises
+    /// ``MemoryError`` (naming the estimate and the limit in bytes) before any tick runs if they
+    /// would not fit in memory.
     fn run(&mut self, py: Python<'_>) -> PyResult<Py<PyDict>> {
         with_system!(&mut self.sys, s => run_sys(py, s))
     }
@@ -492,7 +494,7 @@ struct Stack<const N: usize> {
 impl<const N: usize> Stack<N> {
     fn new(cfg: &ScenarioConfig<N>) -> Result<Self, easc_core::Error> {
         // Validate the whole scenario exactly as the simulated system does (the EaSC built
-        // below computes the preview once).
+        // below computes the preview once, bounded, for the preview budget source).
         System::validate(cfg)?;
         let period = cfg.period;
         let plant = MassDamper::new("plant", cfg.plant, period)?;

@@ -124,20 +124,26 @@ impl OutputDir {
                 }
             }
         }
-        fs::create_dir_all(parent)?;
+        let at = |p: &Path| {
+            let p = p.display().to_string();
+            move |e: io::Error| io::Error::new(e.kind(), format!("cannot create {p}: {e}"))
+        };
+        fs::create_dir_all(parent).map_err(at(parent))?;
         let tmp = parent.join(format!(
             ".{}.easc-tmp-{}",
             name.to_string_lossy(),
             std::process::id()
         ));
         if tmp.exists() {
-            fs::remove_dir_all(&tmp)?;
+            fs::remove_dir_all(&tmp).map_err(at(&tmp))?;
         }
-        fs::create_dir(&tmp)?;
+        fs::create_dir(&tmp).map_err(at(&tmp))?;
+        let marker = tmp.join(MARKER);
         fs::write(
-            tmp.join(MARKER),
+            &marker,
             format!("written by easc {}\n", env!("CARGO_PKG_VERSION")),
-        )?;
+        )
+        .map_err(at(&marker))?;
         Ok(Self {
             target: abs,
             tmp,
@@ -158,6 +164,10 @@ impl OutputDir {
     /// Rename the temporary folder into place, replacing the earlier run (if `begin` accepted
     /// one) whole. Returns the target.
     pub fn commit(mut self) -> io::Result<PathBuf> {
+        let ctx = |what: &str, p: &Path| {
+            let m = format!("cannot {what} {}", p.display());
+            move |e: io::Error| io::Error::new(e.kind(), format!("{m}: {e}"))
+        };
         let old = self.tmp.with_file_name(format!(
             ".{}.easc-old-{}",
             self.target
@@ -168,17 +178,18 @@ impl OutputDir {
         ));
         let had_old = self.target.is_dir();
         if had_old {
-            fs::rename(&self.target, &old)?;
+            fs::rename(&self.target, &old)
+                .map_err(ctx("move aside the earlier run in", &self.target))?;
         }
         if let Err(e) = fs::rename(&self.tmp, &self.target) {
             if had_old {
                 let _ = fs::rename(&old, &self.target);
             }
-            return Err(e);
+            return Err(ctx("rename the finished run into", &self.target)(e));
         }
         self.committed = true;
         if had_old {
-            fs::remove_dir_all(&old)?;
+            fs::remove_dir_all(&old).map_err(ctx("remove the earlier run at", &old))?;
         }
         Ok(self.target.clone())
     }
