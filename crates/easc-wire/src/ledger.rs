@@ -12,10 +12,10 @@
 //! silent for the takeover time, counted in the loop's own ticks; numbering may not run ahead
 //! of the loop's clock). It credits differences of the totals — so duplicates, reordering and
 //! loss never credit a quantum twice or invent one — and never more than its **credit line**:
-//! `max_quantum` per loop tick since the session opened, plus one. The bound is the receiver's
+//! `max_quantum` per loop tick since the session opened, plus `1 + slack` (8 ticks). The bound is the receiver's
 //! own tick count times the model's per-tick limit, never a figure derived from what a sender
 //! writes (its sequence numbers or totals); what a message declares beyond the line stays owed
-//! and is credited by a later message once the line allows.
+//! and is credited on later ticks ([`BudgetLedger::release`]) while the session is live.
 //!
 //! Hence, per epoch and stream, at every instant: **credited ≤ the total declared by its
 //! newest accepted message**, so for a sender nobody forges, credited ≤ sent; and with a
@@ -196,7 +196,8 @@ pub struct Credit {
     /// Sequence numbers skipped since the last accepted message (lost or still in flight).
     pub skipped: u64,
     /// Part of what the message declared that the credit line did not allow yet (aJ, both
-    /// streams): owed, credited by a later message of the session once the line allows.
+    /// streams): owed, credited on later ticks by [`BudgetLedger::release`] while the session
+    /// is live.
     pub withheld_aj: i128,
 }
 
@@ -209,7 +210,7 @@ impl Credit {
 
 /// Counters of a receiver: what it accepted, and every rejection by kind. A rejection changes
 /// nothing but its counter.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub struct LedgerStats {
     /// Messages accepted.
     pub accepted: u64,
@@ -264,7 +265,7 @@ impl LedgerStats {
 pub const RETIRED_SESSIONS: usize = 8;
 
 /// One stream (credit or debit) of the followed session, in the sender's units (aJ).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 struct Stream {
     /// The sender's total up to which this session's budget is not owed (see "zero credit").
     base: i128,
@@ -289,16 +290,19 @@ impl Stream {
 ///
 /// ```text
 /// owed   = total − covered              (covered = what this session's budget already covers)
-/// line   = max_quantum · (now − t_open + 1) − credited_in_session
-/// credit = min(owed, line)              (the rest stays owed, withheld until the line allows)
+/// line   = max_quantum · (now − t_open + 1 + slack) − credited_in_session
+/// credit = min(owed, line)              (the rest stays owed: credited by `release` on later
+///                                        ticks while the session is live)
 /// ```
 ///
 /// so a session is **never credited more than `max_quantum` per receiver tick it has been
-/// followed, plus one** — whatever sequence numbers or totals it sends. Totals that go
+/// followed, plus `1 + slack`** ([`SEQ_SLACK`](crate::SEQ_SLACK) = 8 ticks by default: the
+/// delay a legitimate opening message may have) — whatever sequence numbers or totals it sends. Totals that go
 /// backwards or grow by more than `max_quantum` per sequence number are rejected as forged.
 ///
 /// **Zero credit at opening.** A session opens with an empty credit line: it grows by
-/// `max_quantum` per receiver tick from the opening tick (one quantum at the opening tick), and
+/// `max_quantum` per receiver tick from the opening tick (`1 + slack` quanta at the opening
+/// tick), and
 /// whatever the opening message declares beyond it stays owed until the line allows. Budget of
 /// an epoch that was followed before (one of the last [`RETIRED_SESSIONS`], or the session it
 /// replaces) is owed only beyond what was covered then: no quantum is credited twice. Hence,
@@ -306,16 +310,13 @@ impl Stream {
 /// sender nobody else forges, credited ≤ sent at every step; a legitimate sender, restarted or
 /// not, whose quanta stay within `max_quantum` per receiver tick is credited exactly what it
 /// sent once its last message is delivered.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct BudgetLedger {
     gate: SessionGate,
-    /// Highest sequence number accepted in the followed epoch (the gate's may go back when the
-    /// epoch is reopened after a silence; this one never does within an epoch).
-    applied: Option<u64>,
     credit: Stream,
     debit: Stream,
     max_quantum_aj: i128,
-    retired: [(u64, i128, i128, u64); RETIRED_SESSIONS],
+    retired: [(u64, i128, i128); RETIRED_SESSIONS],
     retired_next: usize,
     stats: LedgerStats,
 }
@@ -327,11 +328,10 @@ impl BudgetLedger {
     pub fn new(max_quantum_aj: i128, takeover_ticks: u64) -> Self {
         Self {
             gate: SessionGate::new(takeover_ticks),
-            applied: None,
             credit: Stream::default(),
             debit: Stream::default(),
             max_quantum_aj: max_quantum_aj.max(0),
-            retired: [(0, 0, 0, 0); RETIRED_SESSIONS],
+            retired: [(0, 0, 0); RETIRED_SESSIONS],
             retired_next: 0,
             stats: LedgerStats::default(),
         }
@@ -348,19 +348,18 @@ impl BudgetLedger {
     pub fn epoch(&self) -> u64 {
         self.gate.epoch()
     }
-    /// Highest sequence number accepted in the followed epoch: the credited totals are covered
-    /// by the sender's totals through it.
+    /// Highest sequence number accepted in the followed session (since it was opened).
     pub fn highest(&self) -> Option<u64> {
-        self.applied
+        self.gate.highest()
     }
-    /// Positive budget credited from the followed epoch (aJ), over all the times it was
-    /// followed while remembered (see [`RETIRED_SESSIONS`]).
+    /// Positive budget credited in the followed session since it was opened (aJ): at most the
+    /// sender's total through [`highest`](Self::highest).
     pub fn credited_aj(&self) -> i128 {
-        self.credit.covered()
+        self.credit.credited
     }
-    /// Negative budget debited from the followed epoch (aJ), likewise.
+    /// Negative budget debited in the followed session since it was opened (aJ), likewise.
     pub fn debited_aj(&self) -> i128 {
-        self.debit.covered()
+        self.debit.credited
     }
     /// Budget the followed session declared and has not been credited (aJ): (credit, debit).
     pub fn withheld_aj(&self) -> (i128, i128) {
@@ -383,16 +382,15 @@ impl BudgetLedger {
         self.stats.invalid += 1;
     }
 
-    /// What the sender's totals of `epoch` are already covered up to, and through which
-    /// sequence number, if it was followed.
-    fn covered_before(&self, epoch: u64) -> (i128, i128, Option<u64>) {
+    /// What the sender's totals of `epoch` are already covered up to, if it was followed.
+    fn covered_before(&self, epoch: u64) -> (i128, i128) {
         if epoch == self.gate.epoch() {
-            return (self.credit.covered(), self.debit.covered(), self.applied);
+            return (self.credit.covered(), self.debit.covered());
         }
         self.retired
             .iter()
             .find(|r| r.0 == epoch && epoch != 0)
-            .map_or((0, 0, None), |r| (r.1, r.2, Some(r.3)))
+            .map_or((0, 0), |r| (r.1, r.2))
     }
 
     /// Offer the ledger fields of a down message at receiver tick `now` (the loop's own tick
@@ -422,13 +420,39 @@ impl BudgetLedger {
         debit_total_aj: i128,
     ) -> Result<Credit, LedgerReject> {
         let admission = self.gate.admit(now, epoch, seq)?;
+        match self.credit_for(admission, now, epoch, seq, credit_total_aj, debit_total_aj) {
+            // totals a forger pushed out of reach of the sender's own must not lock the
+            // session: after the takeover time of silence the message reopens it
+            Err(LedgerReject::TotalBackwards { .. } | LedgerReject::TotalJump { .. })
+                if matches!(admission, Admission::Next { .. })
+                    && self.gate.silent_ticks(now) >= self.gate.takeover_ticks() =>
+            {
+                let reopen = Admission::Open {
+                    takeover: true,
+                    same_epoch: true,
+                };
+                self.credit_for(reopen, now, epoch, seq, credit_total_aj, debit_total_aj)
+            }
+            r => r,
+        }
+    }
+
+    fn credit_for(
+        &mut self,
+        admission: Admission,
+        now: u64,
+        epoch: u64,
+        seq: u64,
+        credit_total_aj: i128,
+        debit_total_aj: i128,
+    ) -> Result<Credit, LedgerReject> {
         let opening = matches!(admission, Admission::Open { .. });
         let q = self.max_quantum_aj;
         // the streams this message continues (or opens)
-        let (mut c, mut d, steps, applied) = match admission {
-            Admission::Next { steps } => (self.credit, self.debit, steps, self.applied),
+        let (mut c, mut d, steps) = match admission {
+            Admission::Next { steps } => (self.credit, self.debit, steps),
             Admission::Open { .. } => {
-                let (cc, cd, applied) = self.covered_before(epoch);
+                let (cc, cd) = self.covered_before(epoch);
                 let from = |total: i128, covered: i128| Stream {
                     base: covered,
                     credited: 0,
@@ -438,12 +462,13 @@ impl BudgetLedger {
                     from(credit_total_aj, cc),
                     from(debit_total_aj, cd),
                     seq.saturating_add(1),
-                    applied,
                 )
             }
         };
         let open_tick = if opening { now } else { self.gate.open_tick() };
-        let ticks = now.saturating_sub(open_tick).saturating_add(1);
+        let ticks = now
+            .saturating_sub(open_tick)
+            .saturating_add(1 + self.gate.seq_slack());
         let line_total = (ticks.min(1 << 62) as i128).saturating_mul(q);
         let jump_max = (steps.min(1 << 62) as i128).saturating_mul(q);
         let mut grant = [0i128; 2];
@@ -486,12 +511,8 @@ impl BudgetLedger {
         if let Admission::Open { takeover, .. } = admission {
             let old = self.gate.epoch();
             if old != 0 && old != epoch {
-                self.retired[self.retired_next] = (
-                    old,
-                    self.credit.covered(),
-                    self.debit.covered(),
-                    self.applied.unwrap_or(0),
-                );
+                self.retired[self.retired_next] =
+                    (old, self.credit.covered(), self.debit.covered());
                 self.retired_next = (self.retired_next + 1) % RETIRED_SESSIONS;
             }
             self.stats.epochs += 1;
@@ -499,7 +520,6 @@ impl BudgetLedger {
                 self.stats.takeovers += 1;
             }
         }
-        self.applied = applied.max(Some(seq));
         self.gate.commit(admission, now, epoch, seq);
         self.credit = c;
         self.debit = d;
@@ -519,6 +539,37 @@ impl BudgetLedger {
             skipped,
             withheld_aj: withheld,
         })
+    }
+
+    /// Once per receiver tick: credit what the followed session declared and the credit line
+    /// withheld, as far as the line allows now — only while the session is live (silent for
+    /// less than the takeover time), so a session that stops sending stops receiving. Apply
+    /// the returned credit to the tank like an offer's. Allocates nothing.
+    pub fn release(&mut self, now: u64) -> Credit {
+        let gate = self.gate;
+        if gate.epoch() == 0 || gate.silent_ticks(now) >= gate.takeover_ticks() {
+            return Credit::default();
+        }
+        let ticks = now
+            .saturating_sub(gate.open_tick())
+            .saturating_add(1 + gate.seq_slack());
+        let line_total = (ticks.min(1 << 62) as i128).saturating_mul(self.max_quantum_aj);
+        let mut grant = [0i128; 2];
+        for (i, s) in [&mut self.credit, &mut self.debit].into_iter().enumerate() {
+            let owed = s.claimed.saturating_sub(s.covered()).max(0);
+            let line = line_total.saturating_sub(s.credited).max(0);
+            grant[i] = owed.min(line);
+            s.credited += grant[i];
+        }
+        self.stats.lifetime_credit_aj = self.stats.lifetime_credit_aj.saturating_add(grant[0]);
+        self.stats.lifetime_debit_aj = self.stats.lifetime_debit_aj.saturating_add(grant[1]);
+        let (wc, wd) = self.withheld_aj();
+        Credit {
+            credit_aj: grant[0],
+            debit_aj: grant[1],
+            withheld_aj: wc.saturating_add(wd),
+            ..Credit::default()
+        }
     }
 
     /// [`offer`](Self::offer) the ledger fields of a decoded down message at receiver tick

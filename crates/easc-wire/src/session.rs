@@ -19,6 +19,10 @@
 //!    a duplicate or reordered older message), `seq_jump` (same session, numbering ahead of the
 //!    receiver's clock), `session_busy` (another session while the followed one is live).
 //!
+//! Rule 3 also reopens the sender's own session when a forger (or a late duplicate) left its
+//! numbering out of the sender's reach; a reopened session starts from zero credit and never
+//! owes again what was covered before (see [`crate::BudgetLedger`]).
+//!
 //! A rogue sender therefore cannot take a live session over, and cannot hold one once it stops
 //! sending: after the takeover time the legitimate sender's next message opens it again.
 
@@ -47,7 +51,7 @@ pub enum Admission {
 }
 
 /// The session a receiver follows (see the module documentation). `Copy`, no allocation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct SessionGate {
     takeover_ticks: u64,
     seq_slack: u64,
@@ -99,6 +103,11 @@ impl SessionGate {
     /// Receiver tick of the last accepted message.
     pub fn last_accept(&self) -> u64 {
         self.last_accept
+    }
+    /// How far (ticks) numbering may run ahead of the clock; also the head start of a
+    /// session's credit line (a message delayed that long must still be credited in full).
+    pub fn seq_slack(&self) -> u64 {
+        self.seq_slack
     }
     /// The takeover time (receiver ticks).
     pub fn takeover_ticks(&self) -> u64 {
@@ -167,8 +176,14 @@ impl SessionGate {
     /// Record an accepted message (after [`admit`](Self::admit) returned `a` for it).
     pub fn commit(&mut self, a: Admission, now: u64, epoch: u64, seq: u64) {
         if let Admission::Open { .. } = a {
+            // the numbering bound restarts here; a session reopened in its own epoch (a late
+            // duplicate after a silence) keeps numbering from its highest so far
+            self.open_seq = if epoch == self.epoch && self.epoch != 0 {
+                seq.max(self.highest)
+            } else {
+                seq
+            };
             self.epoch = epoch;
-            self.open_seq = seq;
             self.open_tick = now;
         }
         self.highest = seq;

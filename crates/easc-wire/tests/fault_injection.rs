@@ -295,29 +295,25 @@ fn run(seed: u64, t: &mut Totals) {
         "seed {seed}: lifetime credit > sent"
     );
     if lossless {
-        // nothing lost: every quantum credited exactly once, bit for bit
+        // nothing lost: every quantum credited exactly once, bit for bit (over the whole run: a
+        // late duplicate arriving after the takeover time may reopen the session, which then
+        // credits from zero and never again what it covered)
         assert_eq!(down.dropped, 0);
-        assert_eq!(ledger.highest(), Some(ticks - 1));
         assert_eq!(
-            ledger.credited_aj(),
+            st.lifetime_credit_aj,
             sender.credit_total_aj(),
             "seed {seed}"
         );
-        assert_eq!(ledger.debited_aj(), sender.debit_total_aj(), "seed {seed}");
+        assert_eq!(st.lifetime_debit_aj, sender.debit_total_aj(), "seed {seed}");
         assert_eq!(tank.snapshot().credited_aj, net_sent);
         t.lossless_runs += 1;
     }
     if let (Some(k), Some(old)) = (restart_at, old_senders.first()) {
-        // the old session contributed at most what it sent, and nothing after the new one began
-        assert!(ledger.epoch() >= old.epoch());
+        // only the two sessions that really sent were ever followed, and together they were
+        // credited at most what they sent (checked above); the old one may be followed again
+        // only after the new one fell silent for the takeover time
         assert!(
-            st.lifetime_credit_aj
-                - if ledger.epoch() == sender.epoch() {
-                    ledger.credited_aj()
-                } else {
-                    0
-                }
-                <= old.credit_total_aj(),
+            ledger.epoch() == old.epoch() || ledger.epoch() == sender.epoch(),
             "seed {seed}, restart at {k}"
         );
     }

@@ -507,7 +507,8 @@ fn serve_sequence_impl(args: &SequenceArgs) -> Result<()> {
 fn stop_on_signals() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
-        signal_hook::flag::register(sig, stop.clone()).map_err(|e| NetError::io("signal handler", e))?;
+        signal_hook::flag::register(sig, stop.clone())
+            .map_err(|e| NetError::io("signal handler", e))?;
     }
     Ok(stop)
 }
@@ -560,7 +561,8 @@ fn serve_loop_impl(args: &LoopArgs) -> Result<()> {
             expected: "a time >= 0 [s] (0: wait for ever)",
         });
     }
-    opt.wait_timeout = (args.wait_timeout_s > 0.0).then(|| Duration::from_secs_f64(args.wait_timeout_s));
+    opt.wait_timeout =
+        (args.wait_timeout_s > 0.0).then(|| Duration::from_secs_f64(args.wait_timeout_s));
     opt.stop = Some(stop_on_signals()?);
     let rep = easc_core::with_scenario!(&l.scenario, cfg => run_loop(cfg, &opt)?);
     if let Some(p) = &args.report {

@@ -294,8 +294,10 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
             "easc loop: waiting for setpoints on {} (listening on {}){}",
             opt.keys.down,
             net::listen_endpoints(Role::Loop, &opt.net).join(", "),
-            opt.wait_timeout
-                .map_or(String::new(), |t| format!(", for at most {:.1} s", t.as_secs_f64()))
+            opt.wait_timeout.map_or(String::new(), |t| format!(
+                ", for at most {:.1} s",
+                t.as_secs_f64()
+            ))
         );
     }
     let rep = match opt.trigger {
@@ -377,7 +379,11 @@ impl<const N: usize> Node<N> {
                     eprintln!(
                         "easc loop: following sequence session {}{}",
                         down.epoch,
-                        if c.takeover { " (the previous one fell silent)" } else { "" }
+                        if c.takeover {
+                            " (the previous one fell silent)"
+                        } else {
+                            ""
+                        }
                     );
                 }
                 true
@@ -394,6 +400,13 @@ impl<const N: usize> Node<N> {
     /// Steps 2 and 3 of tick `k`: watchdog (`silent`: no setpoint for the watchdog time),
     /// control, state report, plant step.
     fn tick(&mut self, silent: bool) -> Result<()> {
+        // budget declared earlier that the credit line withheld, as far as it allows now
+        let owed = self.ledger.release(self.k);
+        if owed.net_aj() != 0 {
+            if let Err(e) = credit_exact(&mut self.lc, owed.net_aj()) {
+                log_reject(self.opt.quiet, 1, "tank", &e);
+            }
+        }
         let finishing = self.finished();
         let plant = &mut self.plant;
         let lc = &mut self.lc;

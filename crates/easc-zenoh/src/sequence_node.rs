@@ -23,9 +23,9 @@ use easc_core::sequence::{
 };
 use easc_core::{Force, Position, ScenarioConfig, Summary, TickRecord};
 use easc_wire::{BudgetSender, Down, Limits, ReportGuard, ReportStats, Up, MAX_MESSAGE_LEN};
+use serde_json::{json, Value};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use serde_json::{json, Value};
 use std::time::{Duration, Instant};
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
@@ -175,7 +175,9 @@ impl<const N: usize> Link<'_, N> {
     }
 
     fn stopped(&self) -> bool {
-        self.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed))
+        self.stop
+            .as_ref()
+            .is_some_and(|s| s.load(Ordering::Relaxed))
     }
 
     /// Next report that passes the gate, or `None` after `timeout` or when stopped.
@@ -317,7 +319,9 @@ pub fn run_sequence<const N: usize>(
         waited_ms: opt.start_timeout.as_millis() as u64,
         timeout_ms: opt.start_timeout.as_millis() as u64,
     };
-    let mut first = *link.next(opt.start_timeout, &sender)?.ok_or(start_timeout)?;
+    let mut first = *link
+        .next(opt.start_timeout, &sender)?
+        .ok_or(start_timeout)?;
     let settled_at = Instant::now() + Duration::from_millis(200);
     let give_up = Instant::now() + Duration::from_secs(2);
     let mut in_a_row = 0;
