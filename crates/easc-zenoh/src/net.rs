@@ -421,6 +421,49 @@ mod tests {
     }
 
     #[test]
+    fn unauthenticated_endpoints_off_loopback_are_refused() {
+        for e in [
+            "tcp/127.0.0.1:7450",
+            "tcp/127.8.9.1:1",
+            "tcp/[::1]:7450",
+            "tcp/localhost:7450",
+        ] {
+            assert!(is_loopback(e), "{e}");
+        }
+        for e in [
+            "tcp/0.0.0.0:7450",
+            "tcp/[::]:7450",
+            "tcp/10.0.0.2:7450",
+            "tcp/robot.local:7450",
+        ] {
+            assert!(!is_loopback(e), "{e}");
+        }
+        let open = NetOptions::default();
+        let off = [
+            "tcp/127.0.0.1:1".to_string(),
+            "tcp/10.0.0.2:7450".to_string(),
+        ];
+        let e = check_exposure(&off, &open).unwrap_err();
+        assert!(e.to_string().contains("tcp/10.0.0.2:7450"), "{e}");
+        assert!(check_exposure(&off[..1], &open).is_ok());
+        let insecure = NetOptions {
+            insecure: true,
+            ..Default::default()
+        };
+        assert!(check_exposure(&off, &insecure).is_ok());
+        let secure = NetOptions {
+            credentials: Some(Credentials {
+                user: "loop".into(),
+                password: "pw".into(),
+                users_file: "users.txt".into(),
+                acl: true,
+            }),
+            ..Default::default()
+        };
+        assert!(check_exposure(&off, &secure).is_ok());
+    }
+
+    #[test]
     fn key_prefixes() {
         let k = Keys::new("easc/cart1/").unwrap();
         assert_eq!(k.down, "easc/cart1/down/setpoint");

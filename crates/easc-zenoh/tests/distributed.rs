@@ -56,6 +56,25 @@ fn serve(role: &str, args: &[String]) -> Child {
         .unwrap()
 }
 
+/// A loop node for the paper's ideal scenario on `ep`, exiting on the end of the plan.
+fn ideal_loop(ep: &str, report: &Path, max_s: &str, watchdog_ms: &str, extra: &[&str]) -> Child {
+    let mut a = s(&[
+        "--paper",
+        "ideal",
+        "--listen",
+        ep,
+        "--exit-on-end",
+        "--max-seconds",
+        max_s,
+        "--watchdog-ms",
+        watchdog_ms,
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    a.extend(s(extra));
+    serve("loop", &a)
+}
+
 fn s(v: &[&str]) -> Vec<String> {
     v.iter().map(|x| x.to_string()).collect()
 }
@@ -310,7 +329,7 @@ fn rogue_peers_never_reach_the_tank() {
     // only the genuine sequence was ever followed, nothing forged even reached the decoder
     assert_eq!(r["sessions_followed"], 1, "{r}");
     assert_eq!(r["epoch"].as_u64().unwrap(), d["epoch"].as_u64().unwrap());
-    assert_eq!(r["rejected"]["stale_session"], 0, "{r}");
+    assert_eq!(r["rejected"]["session_busy"], 0, "{r}");
     assert_eq!(r["rejected"]["decode"], 0);
     assert_eq!(r["rejected"]["range"], 0);
     assert_eq!(aj(&r["lifetime_credit_aj"]), aj(&d["sent_credit_aj"]));
@@ -349,22 +368,7 @@ fn sequence_restart_resumes_without_stale_budget() {
     let (port, _) = easc_zenoh::cli::free_ports().unwrap();
     let ep = format!("tcp/127.0.0.1:{port}");
     let report = out.join("loop.json");
-    let mut lp = serve(
-        "loop",
-        &s(&[
-            "--paper",
-            "ideal",
-            "--listen",
-            &ep,
-            "--exit-on-end",
-            "--max-seconds",
-            "30",
-            "--watchdog-ms",
-            "50",
-            "--report",
-            report.to_str().unwrap(),
-        ]),
-    );
+    let mut lp = ideal_loop(&ep, &report, "30", "50", &[]);
     // a bystander records every setpoint message on the link
     let keys = Keys::new("easc/cart").unwrap();
     let (tap_port, _) = easc_zenoh::cli::free_ports().unwrap();
@@ -470,7 +474,7 @@ fn sequence_restart_resumes_without_stale_budget() {
     assert_eq!(r["epoch"], 2000);
     assert!(r["watchdog_trips"].as_u64().unwrap() >= 1, "{r}");
     assert!(
-        r["rejected"]["stale_session"].as_u64().unwrap() >= replayed as u64,
+        r["rejected"]["session_busy"].as_u64().unwrap() >= replayed as u64,
         "{r}"
     );
     // B: exactly what it sent
@@ -621,4 +625,215 @@ fn message_triggered_loop_matches_one_process_and_keeps_its_watchdog() {
     assert_eq!(aj(&lp["credited_aj"]), aj(&d["sent_credit_aj"]));
     assert_eq!(aj(&lp["tank"]["credited_aj"]), aj(&d["sent_credit_aj"]));
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The attack on an unauthenticated run: while the real sequence is followed, a peer
+/// sends down messages of a new session with a huge id, a huge sequence number and a matching
+/// huge running total, and forged state reports (another loop session, the robot 0.3 m short
+/// of the goal with an empty tank) to the sequence node. Nothing of it is acted on: the run
+/// ends as an undisturbed one does (the same tank, bit for bit, when no tick was delayed), and
+/// every forged message is counted by kind in both reports.
+#[test]
+fn rogue_session_and_forged_reports_change_nothing_and_are_counted() {
+    use easc_wire::Up;
+    let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
+    let out = tmp("rogue-session");
+    let (port, port_s) = easc_zenoh::cli::free_ports().unwrap();
+    let (ep, ep_s) = (
+        format!("tcp/127.0.0.1:{port}"),
+        format!("tcp/127.0.0.1:{port_s}"),
+    );
+    let report = out.join("loop.json");
+    let mut lp = ideal_loop(&ep, &report, "60", "200", &["--grace-ms", "20"]);
+    let keys = Keys::new("easc/cart").unwrap();
+    let rogue = net::open(
+        Role::Monitor,
+        &keys,
+        &NetOptions {
+            connect: vec![ep.clone(), ep_s.clone()],
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    // the rogue starts once the real session is followed (a state report says so)
+    let following = Arc::new(AtomicBool::new(false));
+    let f = following.clone();
+    let _watch = rogue
+        .declare_subscriber(keys.up.as_str())
+        .callback(move |smp| {
+            if let Ok(u) = Up::<1>::decode(&smp.payload().to_bytes()) {
+                if u.down_epoch != 0 && u.epoch != 77 {
+                    f.store(true, Ordering::Relaxed);
+                }
+            }
+        })
+        .wait()
+        .unwrap();
+    let mut sp = serve(
+        "sequence",
+        &s(&[
+            "--paper",
+            "ideal",
+            "--connect",
+            &ep,
+            "--listen",
+            &ep_s,
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+    );
+    let t0 = Instant::now();
+    while !following.load(Ordering::Relaxed) {
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "the run never started"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let down = rogue.declare_publisher(keys.down.as_str()).wait().unwrap();
+    let up = rogue.declare_publisher(keys.up.as_str()).wait().unwrap();
+    let mut sent = 0u64;
+    let mut b = [0u8; easc_wire::MAX_MESSAGE_LEN];
+    for i in 0..200u64 {
+        let seq = (1u64 << 40) - 1 + i;
+        let d = Down::<1> {
+            epoch: u64::MAX - 1,
+            seq,
+            tick: seq,
+            setpoint: [5.0],
+            dh_budget: 1.0,
+            credit_total_aj: (seq as i128 + 1) * 1_000_000_000_000_000_000,
+            ..Default::default()
+        };
+        let n = d.encode(&mut b).unwrap();
+        down.put(&b[..n]).wait().unwrap();
+        let u = Up::<1> {
+            epoch: 77,
+            seq: i,
+            tick: i,
+            idle: false,
+            position: [0.7],
+            e_tank: 0.0,
+            ..Default::default()
+        };
+        let n = u.encode(&mut b).unwrap();
+        up.put(&b[..n]).wait().unwrap();
+        sent += 1;
+        std::thread::sleep(Duration::from_millis(3));
+    }
+    assert!(wait(&mut sp, 60), "sequence failed");
+    assert!(wait(&mut lp, 30), "loop failed");
+    let _ = rogue.close().wait();
+    let r = json(&report);
+    let summary = json(&out.join("summary.json"));
+    let d = &summary["distributed"];
+    // the loop: only the real session followed; each rogue message counted as busy
+    assert_eq!(r["sessions_followed"], 1, "{r}");
+    assert_eq!(r["epoch"].as_u64(), d["epoch"].as_u64());
+    assert_eq!(r["rejected"]["session_busy"].as_u64().unwrap(), sent, "{r}");
+    assert_eq!(r["rejected"]["total"].as_u64().unwrap(), sent, "{r}");
+    assert_eq!(aj(&r["lifetime_credit_aj"]), aj(&d["sent_credit_aj"]));
+    assert_eq!(d["credited_equals_sent"], true, "{d}");
+    // the sequence: each forged report counted as a second source
+    assert_eq!(
+        d["rejected_reports_by_kind"]["session_busy"]
+            .as_u64()
+            .unwrap(),
+        sent,
+        "{d}"
+    );
+    assert_eq!(d["loop_sessions_followed"], 1);
+    // the figures: those of one process (bit for bit when no tick was delayed)
+    let (_, reference) = simulate(&cfg).unwrap();
+    let mut sys = System::new(&cfg).unwrap();
+    sys.run().unwrap();
+    let tank = sys.loop_controller().tank().snapshot();
+    let delayed = d["late_reports"].as_u64().unwrap();
+    let final_error = summary["figures"]["final_position_error_m"]
+        .as_f64()
+        .unwrap();
+    let ref_error = reference
+        .fields()
+        .into_iter()
+        .find(|(n, _)| *n == "final_position_error_m")
+        .and_then(|(_, v)| v)
+        .unwrap();
+    if delayed == 0 {
+        assert_eq!(aj(&r["tank"]["credited_aj"]), tank.credited_aj);
+        assert_eq!(aj(&r["tank"]["debited_aj"]), tank.debited_aj);
+        assert!(
+            (final_error - ref_error).abs() < 1e-12,
+            "{final_error} vs {ref_error}"
+        );
+    } else {
+        assert!(
+            (final_error - ref_error).abs() < 1e-3,
+            "{final_error} vs {ref_error}"
+        );
+    }
+    let e_tank = r["tank"]["level_J"].as_f64().unwrap();
+    let ref_tank = sys.loop_controller().tank().level();
+    assert!(
+        (e_tank - ref_tank).abs() < 1e-9 + 0.01 * delayed as f64,
+        "E_tank {e_tank} J, one process {ref_tank} J ({delayed} delayed ticks)"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// Every shipped example that loads (what `easc check` accepts) runs under `launch`, with its
+/// deployment section (key prefix, limits, Zenoh configuration file): exit 0, and the loop
+/// credited exactly what the sequence sent.
+#[test]
+fn every_shipped_example_runs_under_launch() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let mut ran = Vec::new();
+    let mut files: Vec<_> = std::fs::read_dir(root.join("examples"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
+        .collect();
+    files.sort();
+    for model in files {
+        if easc_model::load_path(&model).is_err() {
+            continue;
+        }
+        let name = model.file_stem().unwrap().to_string_lossy().to_string();
+        let out = tmp(&format!("example-{name}"));
+        let o = Command::new(BIN)
+            .arg("launch")
+            .arg(&model)
+            .args(["--duration", "0.5", "--quiet", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let d = json(&out.join("summary.json"))["distributed"].clone();
+        assert_eq!(d["credited_equals_sent"], true, "{name}: {d}");
+        let lp = json(&out.join("loop.json"));
+        assert_eq!(
+            aj(&lp["lifetime_credit_aj"]),
+            aj(&d["sent_credit_aj"]),
+            "{name}"
+        );
+        assert_eq!(
+            aj(&lp["lifetime_debit_aj"]),
+            aj(&d["sent_debit_aj"]),
+            "{name}"
+        );
+        assert_eq!(lp["rejected"]["total"], 0, "{name}: {lp}");
+        ran.push(name);
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    for must in [
+        "paper-ideal",
+        "paper-friction",
+        "paper-adapted",
+        "planar-2dof-wall",
+    ] {
+        assert!(ran.iter().any(|n| n == must), "{must} did not run: {ran:?}");
+    }
 }
