@@ -6,7 +6,7 @@ use clap::Args;
 use easc_core::{with_scenario, AnyScenario, System};
 use easc_report::{self as output, OutputDir, RunStatus};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicUsize;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
 use std::sync::Arc;
 
 /// `easc run`.
@@ -47,7 +47,8 @@ pub struct PaperArgs {
 }
 
 /// SIGINT and SIGTERM caught for the length of a simulated run: the run reads the flag every
-/// few thousand ticks and finalizes its outputs. The handlers are removed on drop.
+/// few thousand ticks and finalizes its outputs; a second signal exits at once (code 1). The
+/// handlers are removed on drop.
 struct Interrupts {
     flag: Arc<AtomicUsize>,
     ids: Vec<signal_hook::SigId>,
@@ -56,12 +57,18 @@ struct Interrupts {
 impl Interrupts {
     fn catch() -> Self {
         let flag = Arc::new(AtomicUsize::new(0));
-        let ids = [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM]
-            .into_iter()
-            .filter_map(|sig| {
-                signal_hook::flag::register_usize(sig, Arc::clone(&flag), sig as usize).ok()
-            })
-            .collect();
+        let seen = Arc::new(AtomicBool::new(false));
+        let mut ids = Vec::new();
+        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            // registered first, so it sees `seen` as the earlier signal left it
+            ids.extend(
+                signal_hook::flag::register_conditional_shutdown(sig, 1, Arc::clone(&seen)).ok(),
+            );
+            ids.extend(signal_hook::flag::register(sig, Arc::clone(&seen)).ok());
+            ids.extend(
+                signal_hook::flag::register_usize(sig, Arc::clone(&flag), sig as usize).ok(),
+            );
+        }
         Self { flag, ids }
     }
 }
