@@ -30,6 +30,7 @@ fn aj_clamped(x: f64) -> i128 {
 /// Quanta in joules, from tiny to far beyond the bound (5e19 J).
 fn quantum() -> impl Strategy<Value = f64> {
     prop_oneof![
+        6 => -4.5f64..4.5, // the conversion's fast path (below 2^62 aJ)
         4 => -1e3f64..1e3,
         3 => -3e19f64..3e19,
         1 => -1e25f64..1e25,
@@ -92,6 +93,32 @@ proptest! {
             prop_assert!(f.count >= 1 && f.count <= t.operations() - f.first_op);
         }
         prop_assert_eq!(t.operations(), ops.len() as u64);
+    }
+
+    #[test]
+    fn small_quanta_near_the_bound_latch_exactly_where_the_exact_sum_leaves_it(
+        room in 0i128..(1i128 << 68),
+        quanta in proptest::collection::vec(0.0f64..4.5, 1..300),
+    ) {
+        // a ledger `room` attojoules below the bound, then small credits (the unchecked fast
+        // path while the tank can prove there is room, the checked path near the bound)
+        let mut t = EnergyTank::new(0.0).unwrap();
+        t.restore(TankSnapshot { initial_aj: 0, credited_aj: M - room, debited_aj: 0 }).unwrap();
+        let mut exact = M - room;
+        for (k, q) in quanta.iter().enumerate() {
+            t.credit(*q).unwrap();
+            if t.fault().is_none() {
+                exact += aj(*q);
+                prop_assert!(exact <= M, "passed the bound unnoticed at {}", k);
+                prop_assert_eq!(t.level_attojoules(), exact);
+            } else {
+                let f = t.fault().unwrap();
+                // latched at the first credit whose exact sum would pass the bound
+                prop_assert_eq!(f.first_op as usize, k.min(f.first_op as usize));
+                prop_assert!(exact + aj(quanta[f.first_op as usize]) > M);
+                prop_assert_eq!(t.level_attojoules(), M);
+            }
+        }
     }
 
     #[test]

@@ -41,6 +41,8 @@ pub struct EnergyTank {
     debited: i128,
     level: i128,
     ops: u64,
+    /// Fast-path operations left before the ledger must be checked again (see `headroom`).
+    safe_ops: u64,
     fault: Option<TankFault>,
 }
 
@@ -72,6 +74,15 @@ pub struct TankSnapshot {
 const CONVERT_MAX_AJ: f64 = 1e38;
 const MAX: i128 = LEDGER_MAX_AJ;
 
+/// Quanta below this many attojoules (2^62, 4.6 J) take the conversion's fast path.
+const SMALL_AJ: f64 = 4.611_686_018_427_388e18;
+
+/// Round an attojoule value below [`SMALL_AJ`] half away from zero.
+#[inline(always)]
+fn round_small(a: f64) -> i128 {
+    (a + 0.5f64.copysign(a)) as i64 as i128
+}
+
 /// Round joules to attojoules (half away from zero). The caller guarantees finiteness; a
 /// finite value beyond ±1e20 J is clamped to ±1e38 aJ (outside the ledger's range, so the
 /// ledger saturates on it instead of taking a wrong value).
@@ -79,8 +90,8 @@ const MAX: i128 = LEDGER_MAX_AJ;
 pub(crate) fn to_attojoules(j: f64) -> i128 {
     let a = j * ATTOJOULES_PER_JOULE;
     // Fast path: |a| < 2^62 fits an i64 (|ΔH| < 4.6 J per tick).
-    if a.abs() < 4.611_686_018_427_388e18 {
-        (a + 0.5f64.copysign(a)) as i64 as i128
+    if a.abs() < SMALL_AJ {
+        round_small(a)
     } else {
         // `as` saturates and maps NaN to 0; the clamp makes the bound explicit.
         a.round().clamp(-CONVERT_MAX_AJ, CONVERT_MAX_AJ) as i128
@@ -126,14 +137,17 @@ impl EnergyTank {
         }
         TANK_INITIAL.check(|| "tank.initial".into(), initial)?;
         let aj = to_attojoules(initial);
-        Ok(Self {
+        let mut t = Self {
             initial: aj,
             credited: 0,
             debited: 0,
             level: aj,
             ops: 0,
+            safe_ops: 0,
             fault: None,
-        })
+        };
+        t.safe_ops = t.headroom();
+        Ok(t)
     }
 
     /// One tick of eq. 5. Returns the new level in joules.
@@ -156,11 +170,44 @@ impl EnergyTank {
                 value: exchanged,
             });
         }
+        let (b, e) = (
+            budget * ATTOJOULES_PER_JOULE,
+            exchanged * ATTOJOULES_PER_JOULE,
+        );
+        // The fast path: both quanta below 2^62 aJ (4.6 J) and the ledger at least
+        // `safe_ops` such steps from every bound (see `headroom`), so plain sums cannot leave
+        // the range: no check beyond one counter. Everything else takes the checked path.
+        if self.safe_ops != 0 && b.abs() < SMALL_AJ && e.abs() < SMALL_AJ {
+            self.safe_ops -= 1;
+            self.ops = self.ops.saturating_add(1);
+            self.credited += round_small(b);
+            self.debited += round_small(e);
+            self.level = self.initial + self.credited - self.debited;
+            return Ok(to_joules(self.level));
+        }
         Ok(self.book(to_attojoules(budget), to_attojoules(exchanged)))
     }
 
-    /// Book one operation in attojoules: the checked fast path, else [`saturate`](Self::saturate).
-    #[inline(always)]
+    /// How many fast-path operations (each moving Σ credited and Σ debited by less than 2^62 aJ,
+    /// so the level by less than 2^63 aJ) the ledger can take before any term could reach the
+    /// bound; 0 once faulted (every operation is then checked).
+    fn headroom(&self) -> u64 {
+        if self.fault.is_some() {
+            return 0;
+        }
+        let worst = self
+            .credited
+            .unsigned_abs()
+            .max(self.debited.unsigned_abs())
+            .max(self.level.unsigned_abs());
+        // the invariant keeps every term within ±MAX
+        let room = (MAX as u128).saturating_sub(worst) >> 63;
+        room.min(u64::MAX as u128 >> 1) as u64
+    }
+
+    /// Book one operation in attojoules, checked; out of range goes to
+    /// [`saturate`](Self::saturate).
+    #[inline]
     fn book(&mut self, budget: i128, exchanged: i128) -> f64 {
         let op = self.ops;
         self.ops = op.saturating_add(1);
@@ -179,11 +226,14 @@ impl EnergyTank {
                     self.credited = c;
                     self.debited = d;
                     self.level = level;
+                    self.safe_ops = self.headroom();
                     return to_joules(level);
                 }
             }
         }
-        self.saturate(budget, exchanged, op)
+        let l = self.saturate(budget, exchanged, op);
+        self.safe_ops = self.headroom();
+        l
     }
 
     /// The slow path: book the part of the operation that fits, latch the fault; once faulted,
@@ -325,6 +375,7 @@ impl EnergyTank {
         self.credited = s.credited_aj;
         self.debited = s.debited_aj;
         self.level = level;
+        self.safe_ops = self.headroom();
         Ok(())
     }
 
@@ -335,6 +386,7 @@ impl EnergyTank {
         self.level = self.initial;
         self.ops = 0;
         self.fault = None;
+        self.safe_ops = self.headroom();
     }
 }
 
