@@ -1,8 +1,9 @@
 //! Memory limits: size estimates checked against what this process can still get, before
 //! anything is allocated, and fallible reservation instead of an abort.
 //!
-//! The memory available to the process is the smaller of the system's `MemAvailable`
-//! (`/proc/meminfo`) and the room left under the address-space limit (`RLIMIT_AS`, read from
+//! The memory available to the process is the smaller of three quarters of the system's
+//! `MemAvailable` (`/proc/meminfo`; the last quarter is left to the rest of the machine, so an
+//! accepted run cannot push it into swapping or the OOM killer) and the room left under the address-space limit (`RLIMIT_AS`, read from
 //! `/proc/self/limits` and `/proc/self/status`). Where `/proc` cannot be read (not Linux) only
 //! the fallible reservation protects the process.
 
@@ -10,8 +11,12 @@ use crate::error::{Error, Result};
 
 /// Memory available to this process [bytes] and where that figure comes from, if known.
 pub fn available() -> Option<(u64, &'static str)> {
-    let system =
-        meminfo_available().map(|b| (b, "memory available on this machine (MemAvailable)"));
+    let system = meminfo_available().map(|b| {
+        (
+            b / 4 * 3,
+            "3/4 of the memory available on this machine (MemAvailable)",
+        )
+    });
     let rlimit = address_space_left().map(|b| {
         (
             b,
