@@ -319,9 +319,14 @@ pub fn run_sequence<const N: usize>(
         waited_ms: opt.start_timeout.as_millis() as u64,
         timeout_ms: opt.start_timeout.as_millis() as u64,
     };
-    let mut first = *link
-        .next(opt.start_timeout, &sender)?
-        .ok_or(start_timeout)?;
+    let first = link.next(opt.start_timeout, &sender)?.copied();
+    if first.is_none() && link.stopped() {
+        return Err(NetError::Interrupted {
+            what: "sequence node (waiting for the loop's first state report)",
+            ticks: 0,
+        });
+    }
+    let mut first = first.ok_or(start_timeout)?;
     let settled_at = Instant::now() + Duration::from_millis(200);
     let give_up = Instant::now() + Duration::from_secs(2);
     let mut in_a_row = 0;
