@@ -343,7 +343,7 @@ fn thousand_randomised_faulty_links_never_create_energy() {
         t.restarts
     );
     eprintln!(
-        "runs {} (lossless {}), restarts {}, accepted {}, ignored {}, busy {}, invalid {}, reports verified {}, runs ending with budget withheld {}",
+        "runs {} (lossless {}), restarts {}, accepted {}, ignored {}, busy {}, invalid {}, reports verified {}, runs whose last session credited less than its sender's total (withheld, or reopened by a late duplicate) {}",
         t.runs, t.lossless_runs, t.restarts, t.delivered, t.ignored, t.stale, t.invalid, t.verified_reports, t.withheld_runs
     );
 }
