@@ -23,9 +23,11 @@
 //! # Security
 //!
 //! With credentials (`--user`, `--password-file`, `--users-file`) a node authenticates with
-//! Zenoh's user/password scheme, accepts only peers listed in the users file, and enables
-//! the loop node enables Zenoh access control with default *deny* (see [`acl`]): only user
-//! `sequence` may put on `P/down/**`; `sequence` and `monitor` may subscribe to `P/up/**`.
+//! Zenoh's user/password scheme and accepts only peers listed in the users file, and the loop
+//! node enables Zenoh access control with default *deny* (see [`acl`]): only user `sequence`
+//! may put on `P/down/**`; `sequence` and `monitor` may subscribe to `P/up/**`. Without
+//! credentials every endpoint must be loopback ([`check_exposure`]) unless `--insecure` is
+//! given. The threat model of each mode is in `docs/distributed.md`.
 
 use crate::error::{NetError, Result};
 use serde_json::{json, Value};
