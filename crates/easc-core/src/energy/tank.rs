@@ -40,9 +40,12 @@ pub struct EnergyTank {
     credited: i128,
     debited: i128,
     level: i128,
+    /// Operations booked before the current fast-path grant (see [`operations`](Self::operations)).
     ops: u64,
     /// Fast-path operations left before the ledger must be checked again (see `headroom`).
     safe_ops: u64,
+    /// `safe_ops` when it was granted: the fast path counts operations by counting it down.
+    granted: u64,
     fault: Option<TankFault>,
 }
 
@@ -144,9 +147,10 @@ impl EnergyTank {
             level: aj,
             ops: 0,
             safe_ops: 0,
+            granted: 0,
             fault: None,
         };
-        t.safe_ops = t.headroom();
+        t.grant();
         Ok(t)
     }
 
@@ -179,13 +183,19 @@ impl EnergyTank {
         // the range: no check beyond one counter. Everything else takes the checked path.
         if self.safe_ops != 0 && b.abs() < SMALL_AJ && e.abs() < SMALL_AJ {
             self.safe_ops -= 1;
-            self.ops = self.ops.saturating_add(1);
             self.credited += round_small(b);
             self.debited += round_small(e);
             self.level = self.initial + self.credited - self.debited;
             return Ok(to_joules(self.level));
         }
         Ok(self.book(to_attojoules(budget), to_attojoules(exchanged)))
+    }
+
+    /// Settle the operation count and grant the fast path what the ledger has room for.
+    fn grant(&mut self) {
+        self.ops = self.operations();
+        self.safe_ops = self.headroom();
+        self.granted = self.safe_ops;
     }
 
     /// How many fast-path operations (each moving Σ credited and Σ debited by less than 2^62 aJ,
@@ -209,8 +219,10 @@ impl EnergyTank {
     /// [`saturate`](Self::saturate).
     #[inline]
     fn book(&mut self, budget: i128, exchanged: i128) -> f64 {
-        let op = self.ops;
+        let op = self.operations();
         self.ops = op.saturating_add(1);
+        self.safe_ops = 0;
+        self.granted = 0;
         if self.fault.is_none() {
             if let (Some(c), Some(d)) = (
                 add_in_range(self.credited, budget),
@@ -226,13 +238,13 @@ impl EnergyTank {
                     self.credited = c;
                     self.debited = d;
                     self.level = level;
-                    self.safe_ops = self.headroom();
+                    self.grant();
                     return to_joules(level);
                 }
             }
         }
         let l = self.saturate(budget, exchanged, op);
-        self.safe_ops = self.headroom();
+        self.grant();
         l
     }
 
@@ -336,7 +348,8 @@ impl EnergyTank {
 
     /// Ledger operations booked so far (one per tick in a loop controller).
     pub fn operations(&self) -> u64 {
-        self.ops
+        // the fast path counts down `safe_ops` from `granted` instead of counting up
+        self.ops.saturating_add(self.granted - self.safe_ops)
     }
 
     /// The ledger, exact.
@@ -375,7 +388,7 @@ impl EnergyTank {
         self.credited = s.credited_aj;
         self.debited = s.debited_aj;
         self.level = level;
-        self.safe_ops = self.headroom();
+        self.grant();
         Ok(())
     }
 
@@ -385,8 +398,10 @@ impl EnergyTank {
         self.debited = 0;
         self.level = self.initial;
         self.ops = 0;
+        self.safe_ops = 0;
+        self.granted = 0;
         self.fault = None;
-        self.safe_ops = self.headroom();
+        self.grant();
     }
 }
 
