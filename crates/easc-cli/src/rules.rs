@@ -15,9 +15,9 @@ use clap::{Arg, ArgMatches, Args, Command};
 use std::path::{Path, PathBuf};
 
 /// Options of [`easc_runtime::cli::RealtimeArgs`] that a simulation run (`easc run` without
-/// `--realtime`) honours as well; every other one is refused there. (`--duration` and
-/// `--loop-hz` are honoured or refused by the simulation path itself, `cmd/run.rs`.)
-pub const SIMULATION_FLAGS: [&str; 3] = ["record", "duration", "loop_hz"];
+/// `--realtime`) honours as well; every other one given on the command line is refused there,
+/// whatever its value (a default given explicitly included).
+pub const SIMULATION_FLAGS: [&str; 2] = ["record", "duration"];
 
 /// Argument ids that name files a command reads.
 pub const INPUTS: [&str; 8] = [

@@ -235,6 +235,18 @@ pub fn realtime(scenario: &AnyScenario, args: &RealtimeArgs) -> i32 {
 
 /// [`realtime`] with the model's sequence rate as the default for `--divider`.
 pub fn realtime_rates(scenario: &AnyScenario, divider: Option<u32>, args: &RealtimeArgs) -> i32 {
+    realtime_run(scenario, divider, args).1
+}
+
+/// [`realtime_rates`], also returning the run's report (`None` if the run could not start) for
+/// a host that keeps it elsewhere too. The `--report` file is written atomically (a temporary
+/// file in its folder, renamed into place); if that fails the exit code is 2 and the report is
+/// still returned.
+pub fn realtime_run(
+    scenario: &AnyScenario,
+    divider: Option<u32>,
+    args: &RealtimeArgs,
+) -> (Option<RunReport>, i32) {
     match run_realtime_any_rates(scenario, divider, args) {
         Ok(r) => {
             for (k, v) in r.rt.lines() {
@@ -255,14 +267,39 @@ pub fn realtime_rates(scenario: &AnyScenario, divider: Option<u32>, args: &Realt
             } else {
                 print!("{}", r.render());
             }
+            let mut code = i32::from(r.found_problem());
             if let Some(p) = &args.report {
-                if let Err(e) = std::fs::write(p, json + "\n") {
-                    return fail(&RuntimeError::io("write report", p, e));
+                if let Err(e) = write_file_atomic(p, (json + "\n").as_bytes()) {
+                    code = fail(&RuntimeError::io("write report", p, e));
                 }
             }
-            i32::from(r.found_problem())
+            (Some(r), code)
         }
-        Err(e) => fail(&e),
+        Err(e) => (None, fail(&e)),
+    }
+}
+
+/// Write `bytes` to `path` whole or not at all: into a temporary file next to it (synced), then
+/// renamed over it. On error the temporary file is removed and `path` is left as it was.
+pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    let name = path.file_name().ok_or_else(|| {
+        std::io::Error::new(std::io::ErrorKind::InvalidInput, "the path names no file")
+    })?;
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(name);
+    tmp_name.push(format!(".tmp-{}", std::process::id()));
+    let tmp = path.with_file_name(tmp_name);
+    let written = std::fs::File::create(&tmp).and_then(|mut f| {
+        f.write_all(bytes)?;
+        f.sync_all()
+    });
+    match written.and_then(|()| std::fs::rename(&tmp, path)) {
+        Ok(()) => Ok(()),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
     }
 }
 

@@ -29,8 +29,8 @@ pub struct RunArgs {
     /// with timing statistics and the watchdog (docs/realtime.md).
     #[arg(long, conflicts_with = "all")]
     pub realtime: bool,
-    /// Real-time and recording options. Without `--realtime`, `--duration`, `--divider` and
-    /// `--record` apply to the simulation; the others are refused.
+    /// Real-time and recording options. Without `--realtime`, `--duration` and `--record` apply
+    /// to the simulation; the others are refused (crate::rules).
     #[command(flatten)]
     pub rt: easc_runtime::cli::RealtimeArgs,
 }
@@ -194,31 +194,6 @@ pub fn paper(args: &PaperArgs) -> Outcome {
     run_many(items, &args.out, args.force)
 }
 
-/// The options of `RealtimeArgs` that only the real-time executor reads, with whether each was
-/// given (a value other than its default).
-fn realtime_only(rt: &easc_runtime::cli::RealtimeArgs) -> Vec<(&'static str, bool)> {
-    #[derive(clap::Parser)]
-    struct Defaults {
-        #[command(flatten)]
-        rt: easc_runtime::cli::RealtimeArgs,
-    }
-    let d = <Defaults as clap::Parser>::parse_from(["easc"]).rt;
-    vec![
-        ("--loop-hz", rt.loop_hz.is_some()),
-        ("--watchdog-ms", rt.watchdog_ms != d.watchdog_ms),
-        ("--stall-limit-ms", rt.stall_limit_ms != d.stall_limit_ms),
-        ("--safe", rt.safe != d.safe),
-        ("--fifo", rt.fifo.is_some()),
-        ("--mlockall", rt.mlockall),
-        ("--loop-cpu", rt.loop_cpu.is_some()),
-        ("--sequence-cpu", rt.sequence_cpu.is_some()),
-        ("--record-queue", rt.record_queue != d.record_queue),
-        ("--substeps", rt.substeps != d.substeps),
-        ("--json", rt.json),
-        ("--report", rt.report.is_some()),
-    ]
-}
-
 /// `easc run`.
 pub fn run(args: &RunArgs) -> Outcome {
     if args.all {
@@ -227,20 +202,7 @@ pub fn run(args: &RunArgs) -> Outcome {
             force: args.force,
         });
     }
-    if !args.realtime {
-        if let Some((flag, _)) = realtime_only(&args.rt)
-            .into_iter()
-            .find(|(_, given)| *given)
-        {
-            let why = if flag == "--loop-hz" {
-                "the simulation runs at the model's loop period (set `rates.loop` in the model)"
-            } else {
-                "the simulation has no threads, clock, watchdog or timing report"
-            };
-            eprintln!("easc: error[usage]: {flag} applies only with --realtime: {why}; add --realtime or drop {flag}");
-            return Outcome::fail(2);
-        }
-    }
+    // A real-time-only option without --realtime is refused before this runs (crate::rules).
     let path = args
         .model
         .as_ref()
@@ -259,11 +221,10 @@ pub fn run(args: &RunArgs) -> Outcome {
     if args.realtime {
         return realtime(&any, divider, args, dir);
     }
-    // Simulation: --duration and --divider apply here too (validated by the system).
+    // Simulation: --duration applies here too (validated by the system).
     if let Some(d) = args.rt.duration {
         with_scenario!(&mut any, cfg => cfg.duration = d);
     }
-    let divider = args.rt.divider.unwrap_or(divider);
     if let Some(rec) = &args.rt.record {
         match easc_runtime::cli::record_simulation_any_rates(&any, divider, rec) {
             Ok((_, n)) => println!("recorded {n} messages to {}", rec.display()),
@@ -293,39 +254,19 @@ pub fn run(args: &RunArgs) -> Outcome {
     }
 }
 
-/// `easc run --realtime`: the executor's report goes to stdout and `<out>/realtime.json`.
+/// `easc run --realtime`: the executor's report goes to stdout, `<out>/realtime.json` and the
+/// `--report` file if given; the exit code is the shared one of
+/// [`easc_runtime::cli::realtime_rates`] (1 for a watchdog trip, a stall, dropped records, an
+/// interruption or a failed recording; 2 if a report file cannot be written).
 fn realtime(any: &AnyScenario, divider: u32, args: &RunArgs, dir: OutputDir) -> Outcome {
-    let report = match easc_runtime::cli::run_realtime_any_rates(any, Some(divider), &args.rt) {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("easc: error[{}]: {e}", e.kind());
-            return Outcome::fail(2);
-        }
+    let (report, code) = easc_runtime::cli::realtime_run(any, Some(divider), &args.rt);
+    let Some(report) = report else {
+        return Outcome::fail(code);
     };
-    for (k, v) in report.rt.lines() {
-        if matches!(v, easc_runtime::rt::Applied::Refused(_)) {
-            eprintln!("easc: warning: {k}: {v}");
-        }
-    }
-    if report.counters.records_dropped > 0 {
+    let json = serde_json::to_string_pretty(&report.to_json()).expect("json") + "\n";
+    if let Err(e) = std::fs::write(dir.path().join("realtime.json"), json) {
         eprintln!(
-            "easc: warning: recording queue full: {} records dropped (the recording is incomplete)",
-            report.counters.records_dropped
-        );
-    }
-    let js = report.to_json();
-    if args.rt.json {
-        println!("{}", serde_json::to_string_pretty(&js).expect("json"));
-    } else {
-        print!("{}", report.render());
-    }
-    let file = dir.path().join("realtime.json");
-    if let Err(e) = std::fs::write(
-        &file,
-        serde_json::to_string_pretty(&js).expect("json") + "\n",
-    ) {
-        eprintln!(
-            "error[io]: cannot write {}: {e}",
+            "easc: error[io]: cannot write {}: {e}",
             args.out.join("realtime.json").display()
         );
         return Outcome::fail(2);
@@ -333,13 +274,6 @@ fn realtime(any: &AnyScenario, divider: u32, args: &RunArgs, dir: OutputDir) -> 
     if let Err(o) = commit(dir) {
         return o;
     }
-    easc_runtime::cli::warn_run_end(&report);
-    let code = i32::from(
-        report.counters.watchdog_tick.is_some()
-            || report.counters.records_dropped > 0
-            || report.interrupted.is_some()
-            || report.recording_error.is_some(),
-    );
     Outcome {
         code,
         runs: Vec::new(),
