@@ -21,15 +21,41 @@ pub struct BenchArgs {
     /// Model file, or the name of a paper scenario (ideal, friction, adapted).
     #[arg(default_value = "ideal")]
     pub scenario: String,
-    /// Repeats for the median.
-    #[arg(long, default_value_t = 21)]
+    /// Repeats for the median (1 to 1000).
+    #[arg(long, default_value_t = 21, allow_negative_numbers = true, value_parser = count::<usize>(MAX_REPEATS))]
     pub repeats: usize,
-    /// Ticks per repeat.
-    #[arg(long, default_value_t = 200_000)]
+    /// Ticks per repeat (1 to 1,000,000).
+    #[arg(long, default_value_t = 200_000, allow_negative_numbers = true, value_parser = count::<u64>(MAX_TICKS))]
     pub ticks: u64,
-    /// Scenarios in the batch measurement.
-    #[arg(long, default_value_t = 10_000)]
+    /// Scenarios in the batch measurement (at least 1; a batch that does not fit in the memory
+    /// available is refused before anything runs).
+    #[arg(long, default_value_t = 10_000, allow_negative_numbers = true, value_parser = count::<usize>(MAX_BATCH))]
     pub batch: usize,
+}
+
+/// Largest `--repeats`.
+pub const MAX_REPEATS: u64 = 1000;
+/// Largest `--ticks`: with [`MAX_REPEATS`], 1e9 ticks, within the 1e10 a system runs (a model
+/// whose duration limit the product still exceeds is refused naming both flags).
+pub const MAX_TICKS: u64 = 1_000_000;
+/// Largest `--batch` the parser takes (the memory check refuses what does not fit).
+pub const MAX_BATCH: u64 = u32::MAX as u64;
+
+/// The clap value parser of a count in `1..=max`: anything else (0, too large, not a whole
+/// number such as `1e12`) is refused at parse time, naming the flag, the value and the range.
+fn count<T>(max: u64) -> impl clap::builder::TypedValueParser<Value = T>
+where
+    T: TryFrom<u64> + Clone + Send + Sync + 'static,
+{
+    use clap::builder::TypedValueParser;
+    clap::builder::StringValueParser::new().try_map(move |text| {
+        text.trim()
+            .parse::<u64>()
+            .ok()
+            .filter(|n| (1..=max).contains(n))
+            .and_then(|n| T::try_from(n).ok())
+            .ok_or_else(|| format!("expected a whole number in [1, {max}]"))
+    })
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -44,7 +70,12 @@ fn ns_per_tick<const N: usize>(
 ) -> Result<Vec<f64>, String> {
     let mut long = cfg.clone();
     long.duration = cfg.period * (ticks as f64 * repeats as f64 + 10.0);
-    let mut sys = System::new(&long).map_err(|e| e.to_string())?;
+    let mut sys = System::new(&long).map_err(|e| {
+        format!(
+            "--repeats {repeats} x --ticks {ticks} ({} s of the scenario at its period {} s): {e}",
+            long.duration, cfg.period
+        )
+    })?;
     let mut rec = TickRecord::default();
     let mut out = Vec::with_capacity(repeats);
     for _ in 0..repeats {
@@ -128,10 +159,6 @@ pub fn bench(args: &BenchArgs) -> Outcome {
             }
         },
     };
-    if args.repeats == 0 || args.ticks == 0 || args.batch == 0 {
-        eprintln!("error: --repeats, --ticks and --batch must be > 0");
-        return Outcome::fail(2);
-    }
     if let AnyScenario::D1(cfg) = &any {
         // refused up front, before the tick measurement runs
         if let Err(e) = check_batch_fits(cfg, args.batch) {
