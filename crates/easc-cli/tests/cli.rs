@@ -247,8 +247,84 @@ fn bench_prints_the_figures_users_size_budgets_with() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(v["ns_per_tick"].as_f64().unwrap() > 0.0);
     assert!(v["batch_scenario_ticks_per_s"].as_f64().unwrap() > 0.0);
-    let o = easc(&["bench", "ideal", "--repeats", "0"]);
-    assert_eq!(o.status.code(), Some(2));
+    // a batch that does not fit in memory is refused up front, naming the flag and the estimate
+    let o = easc(&["bench", "ideal", "--batch", "4294967295"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--batch 4294967295") && err.contains("bytes"),
+        "{err}"
+    );
+}
+
+#[test]
+fn realtime_report_file_holds_the_run_report_and_the_exit_code_counts_a_stall() {
+    let dir = tmp("rt-report");
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = examples().join("paper-ideal.yaml");
+    let m = model.to_str().unwrap();
+    // 100 kHz with a 20 us stall limit: a loop wake-up that late latches the safe behaviour
+    let o = Command::new(env!("CARGO_BIN_EXE_easc"))
+        .args([
+            "run",
+            m,
+            "--realtime",
+            "--duration",
+            "0.05",
+            "--loop-hz",
+            "100000",
+            "--stall-limit-ms",
+            "0.02",
+            "--json",
+            "--report",
+            "r.json",
+            "--out",
+            "o",
+        ])
+        .current_dir(&dir)
+        .output()
+        .expect("run easc");
+    let err = String::from_utf8_lossy(&o.stderr);
+    let report = std::fs::read(dir.join("r.json")).expect("--report written");
+    assert_eq!(report, o.stdout, "--report holds the printed JSON report");
+    assert_eq!(
+        std::fs::read(dir.join("o/realtime.json")).unwrap(),
+        report,
+        "and <out>/realtime.json"
+    );
+    let r: serde_json::Value = serde_json::from_slice(&report).unwrap();
+    assert_eq!(r["ticks_total"], 5001, "0.05 s at 10 us");
+    // no temporary file is left next to the report
+    let mut names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["o", "r.json"]);
+    let problem = !r["stall_tick"].is_null()
+        || !r["watchdog_tick"].is_null()
+        || r["records_dropped"].as_u64().unwrap_or(0) > 0;
+    assert_eq!(o.status.code(), Some(i32::from(problem)), "{err}");
+    // a report that cannot be written is an error naming it (the run's outputs are kept)
+    std::fs::write(dir.join("f"), "").unwrap();
+    let (code, err) = easc_in(
+        &dir,
+        &[
+            "run",
+            m,
+            "--realtime",
+            "--duration",
+            "0.01",
+            "--report",
+            "f/r.json",
+            "--out",
+            "o2",
+        ],
+    );
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("f/r.json"), "{err}");
+    assert!(dir.join("o2/realtime.json").is_file());
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 /// `easc ARGS` in `dir`: (exit code, stderr).
@@ -282,6 +358,12 @@ fn realtime_options_are_refused_where_they_would_be_ignored() {
         &["--substeps", "5"],
         &["--json"],
         &["--report", "r.json"],
+        &["--loop-hz", "1000"],
+        // the defaults, given explicitly, are refused too: the flag was given
+        &["--watchdog-ms", "50"],
+        &["--stall-limit-ms", "20"],
+        &["--safe", "brake"],
+        &["--substeps", "10"],
     ] {
         let (code, err) = easc_in(&dir, &[&["run", m][..], opt].concat());
         assert_eq!(code, Some(2), "{opt:?}: {err}");
@@ -384,19 +466,36 @@ fn an_output_never_overwrites_an_input_or_another_output() {
 fn numeric_flags_out_of_range_name_the_flag_value_and_range() {
     let model = examples().join("paper-ideal.yaml");
     let m = model.to_str().unwrap();
-    for (flag, value, range) in [
-        ("--loop-hz", "0", "[1, 100000] Hz"),
-        ("--loop-hz", "1e6", "[1, 100000] Hz"),
-        ("--duration", "-1", "(0, 86400] s"),
-        ("--duration", "nan", "(0, 86400] s"),
-        ("--watchdog-ms", "inf", "(0, 60000] ms"),
-        ("--stall-limit-ms", "1e300", "[0, 60000] ms"),
-        ("--fifo", "100", "2..=99"),
-        ("--divider", "0", "1..=100000"),
-        ("--substeps", "0", "1..=1000"),
-        ("--loop-cpu", "99999", "0..1024"),
-    ] {
-        let (code, err) = easc_in(Path::new("."), &["run", m, "--realtime", flag, value]);
+    let run: &[&str] = &["run", m, "--realtime"];
+    // `easc bench`: refused at parse time (before the model loads: `nosuch.yaml` is never read)
+    let bench: &[&str] = &["bench", "nosuch.yaml"];
+    for (cmd, flag, value, range) in [
+        (bench, "--repeats", "0", "[1, 1000]"),
+        (bench, "--repeats", "1e12", "[1, 1000]"),
+        (bench, "--repeats", "1000000000000", "[1, 1000]"),
+        (bench, "--ticks", "0", "[1, 1000000]"),
+        (bench, "--ticks", "1000000000000000000", "[1, 1000000]"),
+        (bench, "--ticks", "-1", "[1, 1000000]"),
+        (bench, "--batch", "0", "[1, 4294967295]"),
+        (bench, "--batch", "1.5", "[1, 4294967295]"),
+    ]
+    .into_iter()
+    .chain(
+        [
+            ("--loop-hz", "0", "[1, 100000] Hz"),
+            ("--loop-hz", "1e6", "[1, 100000] Hz"),
+            ("--duration", "-1", "(0, 86400] s"),
+            ("--duration", "nan", "(0, 86400] s"),
+            ("--watchdog-ms", "inf", "(0, 60000] ms"),
+            ("--stall-limit-ms", "1e300", "[0, 60000] ms"),
+            ("--fifo", "100", "2..=99"),
+            ("--divider", "0", "1..=100000"),
+            ("--substeps", "0", "1..=1000"),
+            ("--loop-cpu", "99999", "0..1024"),
+        ]
+        .map(|(f, v, r)| (run, f, v, r)),
+    ) {
+        let (code, err) = easc_in(Path::new("."), &[cmd, &[flag, value]].concat());
         assert_eq!(code, Some(2), "{flag} {value}: {err}");
         assert!(
             err.contains(&format!("invalid value '{value}' for '{flag} <")) && err.contains(range),
