@@ -85,6 +85,7 @@ KIND = {
     "grace-ms": FLOAT, "max-seconds": FLOAT,
     "divider": INT, "fifo": INT, "loop-cpu": INT, "sequence-cpu": INT, "record-queue": INT,
     "substeps": INT, "repeats": INT, "ticks": INT, "batch": INT, "cpu-latency-us": INT,
+    "max-bytes": INT,
     "cpu": INT, "epoch": INT, "pace-us": INT, "silence-timeout-ms": INT, "base-port": INT,
     "safe": ENUM, "format": ENUM, "paper": ENUM,
     "out": PATH_OUT, "record": PATH_OUT, "report": PATH_OUT, "csv": PATH_OUT,
@@ -97,6 +98,7 @@ KIND = {
 # Value-less flags, each with where its behaviour is asserted.
 SWITCHES = {
     "all": "test_run_options_with_all_are_refused, test_contradictions",
+    "force": "test_memory.py::test_output_folder_reuse_needs_force_and_is_replaced_whole",
     "realtime": "test_realtime_options_need_realtime (the real-time host: test_example_runs)",
     "mlockall": "test_realtime_options_need_realtime",
     "json": "test_realtime_options_need_realtime; log summary/replay --json: test_json_flags",
@@ -118,7 +120,7 @@ ABSURD = {
     "substeps": ["0", "1000000000"], "repeats": ["0", "1000000000000"],
     "ticks": ["0", "1000000000000000000"], "batch": ["0", "1000000000"],
     "cpu": ["100000"], "silence-timeout-ms": ["0"], "base-port": ["65535"],
-    "realtime": ["0", "100"],
+    "realtime": ["0", "100"], "max-bytes": ["0"],
 }
 ZERO_IS_BAD = {
     "loop-hz", "duration", "watchdog-ms", "period", "max-budget", "max-force", "max-position",
@@ -126,7 +128,7 @@ ZERO_IS_BAD = {
 }
 
 # Flags of `easc run` that a simulation honours (the rest are real-time options).
-RUN_SIMULATION = {"all", "out", "realtime", "record", "duration", "loop-hz"}
+RUN_SIMULATION = {"all", "out", "force", "realtime", "record", "duration", "loop-hz"}
 # A valid value of each `easc run` option, for the combination cases.
 RUN_VALID = {
     "loop-hz": "1000", "divider": "1", "duration": "0.05", "record": "{tmp}/v.mcap",
@@ -261,7 +263,7 @@ def _realtime_only_cases() -> list[Case]:
 def _with_all_cases() -> list[Case]:
     cases = []
     for flag, takes_value in LEAVES.get("run", []):
-        if flag in ("all", "out"):
+        if flag in ("all", "out", "force"):
             continue
         value = [RUN_VALID[flag]] if takes_value else []
         cases.append(Case(f"run --all --{flag}", ["run", "--all", "--out", "{tmp}/a{n}",
@@ -383,10 +385,6 @@ def _param(case: Case):
 # Known defects in code other helpers own (issue 9, class 5; listed in helper 'cli''s report):
 # each is a failing case until its owner fixes it.
 KNOWN: dict[str, tuple[str, str]] = {
-    'run --report={file}/under-a-file': ("mem", "accepted"),
-    'bench --repeats=1000000000000': ("mem", "names `duration`"),
-    'bench --ticks=1000000000000000000': ("mem", "names `duration`"),
-    'bench --batch=1000000000': ("mem", "aborts"),
     'serve sequence --period=1e30': ("net", "hangs"),
     'serve sequence --password-file=/nonexistent/easc-hostile/in': ("net", "hangs"),
     'serve sequence --users-file=/nonexistent/easc-hostile/in': ("net", "hangs"),
@@ -476,7 +474,6 @@ def test_every_flag_is_classified():
 # Flags that must do what they say
 
 
-@pytest.mark.xfail(strict=False, reason="owned by mem: --duration is ignored without --realtime")
 def test_simulation_honours_or_refuses_duration(easc_bin, tmp_path):
     proc = run(["run", MODEL, "--duration", "0.5", "--out", tmp_path / "o"], timeout=60)
     assert_clean(proc)
@@ -487,7 +484,6 @@ def test_simulation_honours_or_refuses_duration(easc_bin, tmp_path):
     assert s["figures"]["ticks"] == 501, "0.5 s at 1 ms is 501 ticks"
 
 
-@pytest.mark.xfail(strict=False, reason="owned by mem: --loop-hz is ignored without --realtime")
 def test_simulation_honours_or_refuses_loop_hz(easc_bin, tmp_path):
     proc = run(["run", MODEL, "--loop-hz", "500", "--out", tmp_path / "o"], timeout=60)
     assert_clean(proc)
@@ -498,7 +494,6 @@ def test_simulation_honours_or_refuses_loop_hz(easc_bin, tmp_path):
     assert s["parameters"]["period_s"] == 0.002
 
 
-@pytest.mark.xfail(strict=False, reason="owned by mem: cmd/run.rs never writes --report")
 def test_realtime_report_is_written(easc_bin, tmp_path):
     report = tmp_path / "r.json"
     proc = run(["run", MODEL, "--realtime", "--duration", "0.05", "--report", report,
