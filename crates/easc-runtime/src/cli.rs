@@ -529,6 +529,30 @@ mod tests {
     use super::*;
     use clap::{CommandFactory, Parser};
 
+    #[test]
+    fn a_file_written_atomically_is_replaced_whole_or_left_as_it_was() {
+        let dir = std::env::temp_dir().join(format!("easc-atomic-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("r.json");
+        std::fs::write(&f, "old").unwrap();
+        write_file_atomic(&f, b"new").unwrap();
+        assert_eq!(std::fs::read(&f).unwrap(), b"new");
+        // the target is a folder: the rename fails, the folder is kept, no temporary file stays
+        let sub = dir.join("d");
+        std::fs::create_dir(&sub).unwrap();
+        std::fs::write(sub.join("x"), "kept").unwrap();
+        assert!(write_file_atomic(&sub, b"new").is_err());
+        assert_eq!(std::fs::read(sub.join("x")).unwrap(), b"kept");
+        let mut names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["d", "r.json"]);
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
     #[derive(Debug, Parser)]
     #[command(name = "easc")]
     struct Top {
