@@ -200,7 +200,7 @@ def test_run_flags_are_honoured_or_refused(easc_bin, tmp_path):
     assert figures(out)["figures"]["ticks"] == 1001  # 1 s at 1 kHz, tick 0 included
     assert figures(out)["parameters"]["duration_s"] == 1.0
     p = run(["run", EXAMPLES / "paper-ideal.yaml", "-o", tmp_path / "x", "--duration=-1"])
-    assert_clean(p, allowed=(1,))
+    assert_clean(p, allowed=(2,))  # refused when the command line is read
     assert "duration" in p.stderr
     for flag in (["--loop-hz", "1000"], ["--watchdog-ms", "10"], ["--fifo", "50"], ["--json"],
                  ["--report", str(tmp_path / "r.json")], ["--mlockall"], ["--safe", "hold-position"]):

@@ -72,13 +72,7 @@ pub fn record_simulation_multi_rate<const N: usize>(
             ..LoopRecord::default()
         })?;
     }
-    let summary = Summary::from_trace(
-        &trace,
-        sys.goal(),
-        sys.goal_tolerance(),
-        sys.sequence_controller().preview().total(),
-        sys.plant().kinetic_energy(),
-    );
+    let summary = sys.summarize(&trace);
     let end = (n as f64 * period * 1e9) as u64;
     // no timing in a simulation; the loop's tick count makes the recording checkably complete
     let loop_stats = LayerStats {
