@@ -93,6 +93,13 @@ impl ReportGuard {
         }
     }
 
+    /// The same gate allowing report numbers to run `slack` ticks ahead of the caller's clock
+    /// (delivery jitter: a burst of reports queued in the link).
+    pub fn with_seq_slack(mut self, slack: u64) -> Self {
+        self.gate = self.gate.with_seq_slack(slack);
+        self
+    }
+
     /// Loop session followed (0: none).
     pub fn epoch(&self) -> u64 {
         self.gate.epoch()

@@ -29,7 +29,7 @@ use easc_core::energy::EnergyTank;
 
 use crate::codec::Down;
 use crate::error::{LedgerReject, LedgerViolation};
-use crate::session::{Admission, SessionGate};
+use crate::session::{Admission, SessionGate, SEQ_SLACK};
 
 /// Running totals after one stamped quantum.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -296,8 +296,8 @@ impl Stream {
 /// ```
 ///
 /// so a session is **never credited more than `max_quantum` per receiver tick it has been
-/// followed, plus `1 + slack`** ([`SEQ_SLACK`](crate::SEQ_SLACK) = 8 ticks by default: the
-/// delay a legitimate opening message may have) — whatever sequence numbers or totals it sends. Totals that go
+/// followed, plus `1 + slack`** ([`SEQ_SLACK`] = 8 ticks: the delay a legitimate opening
+/// message may have) — whatever sequence numbers or totals it sends. Totals that go
 /// backwards or grow by more than `max_quantum` per sequence number are rejected as forged.
 ///
 /// **Zero credit at opening.** A session opens with an empty credit line: it grows by
@@ -313,6 +313,8 @@ impl Stream {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct BudgetLedger {
     gate: SessionGate,
+    /// Ticks of credit line a session has at its opening tick beyond the one of that tick.
+    head_start: u64,
     credit: Stream,
     debit: Stream,
     max_quantum_aj: i128,
@@ -328,6 +330,7 @@ impl BudgetLedger {
     pub fn new(max_quantum_aj: i128, takeover_ticks: u64) -> Self {
         Self {
             gate: SessionGate::new(takeover_ticks),
+            head_start: SEQ_SLACK,
             credit: Stream::default(),
             debit: Stream::default(),
             max_quantum_aj: max_quantum_aj.max(0),
@@ -338,7 +341,8 @@ impl BudgetLedger {
     }
 
     /// The same ledger with a numbering slack of `slack` messages (see
-    /// [`SessionGate::with_seq_slack`]).
+    /// [`SessionGate::with_seq_slack`]): bursts of messages queued in the link. The credit line
+    /// does not change (its head start stays [`SEQ_SLACK`] ticks).
     pub fn with_seq_slack(mut self, slack: u64) -> Self {
         self.gate = self.gate.with_seq_slack(slack);
         self
@@ -468,7 +472,7 @@ impl BudgetLedger {
         let open_tick = if opening { now } else { self.gate.open_tick() };
         let ticks = now
             .saturating_sub(open_tick)
-            .saturating_add(1 + self.gate.seq_slack());
+            .saturating_add(1 + self.head_start);
         let line_total = (ticks.min(1 << 62) as i128).saturating_mul(q);
         let jump_max = (steps.min(1 << 62) as i128).saturating_mul(q);
         let mut grant = [0i128; 2];
@@ -552,7 +556,7 @@ impl BudgetLedger {
         }
         let ticks = now
             .saturating_sub(gate.open_tick())
-            .saturating_add(1 + gate.seq_slack());
+            .saturating_add(1 + self.head_start);
         let line_total = (ticks.min(1 << 62) as i128).saturating_mul(self.max_quantum_aj);
         let mut grant = [0i128; 2];
         for (i, s) in [&mut self.credit, &mut self.debit].into_iter().enumerate() {

@@ -104,8 +104,7 @@ impl SessionGate {
     pub fn last_accept(&self) -> u64 {
         self.last_accept
     }
-    /// How far (ticks) numbering may run ahead of the clock; also the head start of a
-    /// session's credit line (a message delayed that long must still be credited in full).
+    /// How far (ticks) numbering may run ahead of the clock.
     pub fn seq_slack(&self) -> u64 {
         self.seq_slack
     }

@@ -32,6 +32,8 @@ const W: u64 = 3;
 const D: u64 = 2;
 /// Numbering slack of the gate in the model (as in the nodes: at least the delay).
 const SLACK: u64 = D + 1;
+/// Head start of a session's credit line (ticks), as shipped.
+const HEAD: u64 = easc_wire::SEQ_SLACK;
 /// Ticks the sender keeps sending after the attack ends (enough for a takeover and more).
 const RESUME: u64 = W + 3;
 
@@ -253,7 +255,7 @@ impl Model for World {
             let st = s.ledger.stats();
             ok_epoch
                 && st.lifetime_credit_aj
-                    <= Q * (s.now as i128 + 1 + (SLACK as i128) * st.epochs as i128)
+                    <= Q * (s.now as i128 + 1 + (HEAD as i128) * st.epochs as i128)
                 && s.ledger.debited_aj() == 0
         })];
         if !self.lossy && !self.adversary && !self.restart {

@@ -170,6 +170,11 @@ fn run(seed: u64, t: &mut Totals) {
             let n = d.encode(&mut buf).unwrap();
             down.send(&mut rng, now, &buf[..n]);
         }
+        // loop side: each tick releases what the credit line withheld
+        if now % period_us == 0 {
+            let c = ledger.release(now / period_us);
+            credit_exact(&mut tank, c.net_aj()).unwrap();
+        }
         // loop side: deliveries due now
         while let Some(bytes) = down.due(now) {
             let before = ledger;

@@ -267,10 +267,13 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
         environment: cfg.plant_environment,
         // another sequence session may take over only after the watchdog time of silence,
         // counted in this node's own ticks
+        // (numbering may run ahead of this node's ticks by 100 ms of messages queued in the
+        // link, e.g. a streaming sequence answering a backlog of state reports)
         ledger: BudgetLedger::new(
             opt.limits.max_budget_aj(),
             (opt.watchdog.as_secs_f64() / period).ceil().max(1.0) as u64,
-        ),
+        )
+        .with_seq_slack((0.1 / period).ceil() as u64 + easc_wire::SEQ_SLACK),
         setpoint: plant.position(),
         plant,
         lc,

@@ -281,10 +281,13 @@ pub fn run_sequence<const N: usize>(
         .map_err(|e| NetError::zenoh("declare publisher", e))?;
     let mut link = Link::<N> {
         sub: &sub,
+        // report numbers may run ahead of this node's clock by the delivery jitter of the
+        // link: up to 100 ms of queued reports
         guard: ReportGuard::new(
             opt.limits,
             (opt.takeover.as_secs_f64() / cfg.period).ceil().max(1.0) as u64,
-        ),
+        )
+        .with_seq_slack((0.1 / cfg.period).ceil() as u64 + easc_wire::SEQ_SLACK),
         up: Up::default(),
         last_loop: None,
         reports: 0,
