@@ -688,7 +688,14 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
     }
     common.extend(args.tuning.argv());
     let secrets = if args.secure {
-        Some(write_secrets(&out)?)
+        let s = write_secrets(&out)?;
+        // a monitor needs its password while the run goes, before the folder is moved into place
+        eprintln!(
+            "easc launch: credentials in {} (moved to {} when the run ends)",
+            s.display(),
+            args.out.join("secrets").display()
+        );
+        Some(s)
     } else {
         None
     };

@@ -88,15 +88,20 @@ def test_zenoh_python_monitor_reads_state_anonymous_reads_nothing():
     proc = subprocess.Popen(
         [str(BIN), "launch", "--paper", "ideal", "--duration", "2", "--secure", "--quiet",
          "--base-port", str(port), "--out", str(out)],
-        stdin=subprocess.DEVNULL,
+        stdin=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )
     try:
-        pw_file = out / "secrets" / "monitor.password"
+        # launch names the folder of the credentials (the run's temporary folder) on stderr
         t0 = time.time()
-        while not pw_file.exists() or not pw_file.read_text().strip():
-            assert time.time() - t0 < 20, "launch wrote no secrets"
-            time.sleep(0.01)
+        line = proc.stderr.readline()
+        while "credentials in " not in line:
+            assert line and time.time() - t0 < 20, "launch named no credentials"
+            line = proc.stderr.readline()
+        secrets = Path(line.split("credentials in ", 1)[1].split(" (moved to ", 1)[0])
+        pw_file = secrets / "monitor.password"
+        assert pw_file.exists()
         password = pw_file.read_text().strip()
+        threading.Thread(target=proc.stderr.read, daemon=True).start()
         got, anon = [], []
         lock = threading.Lock()
         monitor = open_session(port, "monitor", password)
