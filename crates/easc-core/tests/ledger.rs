@@ -15,16 +15,10 @@ fn aj(x: f64) -> i128 {
     aj_clamped(x)
 }
 
-/// The tank's documented conversion (what is under test here is the ledger's arithmetic, not
-/// the rounding, which `tank.rs` tests): half away from zero in f64 below 2^62 aJ, clamped to
-/// ±1e38 aJ (far outside the ledger) above.
+/// The tank's documented conversion, written independently of it: the product `x·1e18` in f64,
+/// rounded half away from zero (`f64::round`), clamped to ±1e38 aJ (far outside the ledger).
 fn aj_clamped(x: f64) -> i128 {
-    let a = x * 1e18;
-    if a.abs() < 4.611_686_018_427_388e18 {
-        (a + 0.5f64.copysign(a)) as i64 as i128
-    } else {
-        a.round().clamp(-1e38, 1e38) as i128
-    }
+    (x * 1e18).round().clamp(-1e38, 1e38) as i128
 }
 
 /// Quanta in joules, from tiny to far beyond the bound (5e19 J).
@@ -310,4 +304,26 @@ fn loop_controller_tank_fault_is_visible_and_crediting_stops() {
     assert_eq!((f.first_op, f.count), (0, 1));
     assert_eq!(lc.credit(1.0).unwrap(), LEDGER_MAX_J);
     assert_eq!(lc.tank_fault().unwrap().count, 2);
+}
+
+/// Rounding cases where `a + 0.5` would round twice: above 2^52 aJ (spacing 1 aJ) and just
+/// below one half. The rule is the f64 product `j·1e18` rounded half away from zero. For the
+/// first two, that is also the exact decimal value rounded (worked out with Python's
+/// `fractions`: …500.745 and …151.206); 2.5e-18 and 1.5e-18 J give products of exactly 2.5 and
+/// 1.5 in f64.
+#[test]
+fn conversion_rounds_once() {
+    for (j, expect) in [
+        (0.006583413951936501, 6_583_413_951_936_501i128),
+        (0.004742180001222151, 4_742_180_001_222_151),
+        (0.49999999999999994e-18, 0),
+        (2.5e-18, 3),
+        (1.5e-18, 2),
+    ] {
+        for sign in [1i128, -1] {
+            let mut t = EnergyTank::new(0.0).unwrap();
+            t.update(sign as f64 * j, 0.0).unwrap();
+            assert_eq!(t.level_attojoules(), sign * expect, "{} J", sign as f64 * j);
+        }
+    }
 }

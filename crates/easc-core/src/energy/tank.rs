@@ -83,7 +83,11 @@ const SMALL_AJ: f64 = 4.611_686_018_427_388e18;
 /// Round an attojoule value below [`SMALL_AJ`] half away from zero.
 #[inline(always)]
 fn round_small(a: f64) -> i128 {
-    (a + 0.5f64.copysign(a)) as i64 as i128
+    // `a + 0.5` would round twice (wrong above 2^52 aJ and for 0.5 − ulp); the truncation and
+    // the fraction `a − trunc(a)` are both exact for |a| < 2^62.
+    let i = a as i64;
+    let f = a - i as f64;
+    (i + i64::from(f >= 0.5) - i64::from(f <= -0.5)) as i128
 }
 
 /// Round joules to attojoules (half away from zero). The caller guarantees finiteness; a
