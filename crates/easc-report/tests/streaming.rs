@@ -23,11 +23,13 @@ fn scratch(name: &str) -> PathBuf {
 
 #[test]
 fn streamed_csv_and_summary_equal_the_in_memory_outputs() {
-    // (scenario, FNV-1a and length of timeseries.csv written by the in-memory writer)
+    // (scenario, FNV-1a and length of timeseries.csv). These pin the files of the tank whose
+    // attojoule conversion rounds once: the pre-streaming files differed from them only by the
+    // old double rounding (`a + 0.5` above 2^52 aJ), at most 7.2e-16 J in any column.
     let golden = [
-        (PaperScenario::Ideal, 0xb862_30db_756b_a286u64, 567_746usize),
-        (PaperScenario::Friction, 0x811a_4458_24cc_7071, 592_758),
-        (PaperScenario::Adapted, 0x5019_adb5_53bd_925b, 1_093_179),
+        (PaperScenario::Ideal, 0x1013_1d12_7ebd_0785u64, 567_733usize),
+        (PaperScenario::Friction, 0x06c8_54f2_69d9_da6f, 592_750),
+        (PaperScenario::Adapted, 0xa8c8_d752_80a9_adb0, 1_093_189),
     ];
     let base = scratch("equal");
     for (which, hash, len) in golden {
