@@ -33,7 +33,9 @@ CPULAT=${CPULAT-0}
 RT=${RT-50}
 CPU=${CPU-1}
 SPIN=${SPIN:-0}
-if [ "$SPIN" = 1 ]; then EXTRA+=(--spin); fi
+# --spin busy-polls the sequence node; an --on-message loop never polls (and refuses it)
+SEQ_EXTRA=()
+if [ "$SPIN" = 1 ]; then SEQ_EXTRA+=(--spin); fi
 if [ "$LOWLATENCY" = 1 ]; then EXTRA+=(--low-latency); fi
 if [ -n "$CPULAT" ]; then EXTRA+=(--cpu-latency-us "$CPULAT"); fi
 if [ -n "$RT" ]; then EXTRA+=(--realtime "$RT"); fi
@@ -44,7 +46,7 @@ PORT=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); pr
   --exit-on-end --max-seconds $((SECS * 3 + 30)) --quiet --report "$OUT/loop.json" "${EXTRA[@]}" &
 LOOP=$!
 "$BIN" serve sequence --paper ideal --duration "$SECS" --pace-us 1000 \
-  --connect "tcp/127.0.0.1:$PORT" --listen "tcp/127.0.0.1:0" --quiet --report "$OUT/sequence.json" "${EXTRA[@]}"
+  --connect "tcp/127.0.0.1:$PORT" --listen "tcp/127.0.0.1:0" --quiet --report "$OUT/sequence.json" "${EXTRA[@]}" "${SEQ_EXTRA[@]}"
 wait $LOOP
 python3 - "$OUT" <<'PY'
 import json, sys, os

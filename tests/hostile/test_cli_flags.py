@@ -82,7 +82,7 @@ FLOAT, INT, ENUM, PATH_IN, PATH_OUT, TEXT = "float", "int", "enum", "path-in", "
 KIND = {
     "loop-hz": FLOAT, "duration": FLOAT, "watchdog-ms": FLOAT, "stall-limit-ms": FLOAT,
     "period": FLOAT, "max-budget": FLOAT, "max-force": FLOAT, "max-position": FLOAT,
-    "grace-ms": FLOAT, "max-seconds": FLOAT,
+    "grace-ms": FLOAT, "max-seconds": FLOAT, "start-timeout-s": FLOAT, "wait-timeout-s": FLOAT,
     "divider": INT, "fifo": INT, "loop-cpu": INT, "sequence-cpu": INT, "record-queue": INT,
     "substeps": INT, "repeats": INT, "ticks": INT, "batch": INT, "cpu-latency-us": INT,
     "max-bytes": INT,
@@ -92,7 +92,7 @@ KIND = {
     "zenoh-config": PATH_IN, "password-file": PATH_IN, "users-file": PATH_IN, "exe": PATH_IN,
     "dot": PATH_IN,
     "robot": TEXT, "listen": TEXT, "connect": TEXT, "user": TEXT,
-    ("serve loop", "realtime"): INT, ("serve sequence", "realtime"): INT,
+    ("serve loop", "realtime"): INT, ("serve sequence", "realtime"): INT, ("launch", "realtime"): INT,
 }
 
 # Value-less flags, each with where its behaviour is asserted.
@@ -110,6 +110,7 @@ SWITCHES = {
     "exit-on-end": "used by every `easc launch` (test_contradictions launch cases)",
     "on-message": "test_contradictions (with --grace-ms, --spin)",
     "secure": "a launch option (network hosts)",
+    "insecure": "serve: accept unauthenticated peers on a non-loopback endpoint (test_network.py)",
 }
 
 # Values that are out of range for one flag though they parse as its type; zero where zero
@@ -124,7 +125,7 @@ ABSURD = {
 }
 ZERO_IS_BAD = {
     "loop-hz", "duration", "watchdog-ms", "period", "max-budget", "max-force", "max-position",
-    "max-seconds",
+    "max-seconds", "start-timeout-s",
 }
 
 # Flags of `easc run` that a simulation honours (the rest are real-time options).
@@ -297,19 +298,22 @@ CONTRADICTIONS = [
      ["--password-file"], None),
     ("serve loop --password-file without --user",
      ["serve", "loop", *_net(["--paper", "ideal", "--max-seconds", "1", "--password-file", "{file}"])],
-     ["--password-file"], "net"),
+     ["--password-file"], None),
     ("serve loop --no-acl without --user",
      ["serve", "loop", *_net(["--paper", "ideal", "--max-seconds", "1", "--no-acl"])],
-     ["--no-acl"], "net"),
+     ["--no-acl"], None),
     ("serve loop --on-message --grace-ms",
      ["serve", "loop", *_net(["--paper", "ideal", "--max-seconds", "1", "--on-message", "--grace-ms", "5"])],
-     ["--grace-ms"], "net"),
+     ["--grace-ms"], None),
     ("serve loop --on-message --spin",
      ["serve", "loop", *_net(["--paper", "ideal", "--max-seconds", "1", "--on-message", "--spin"])],
-     ["--spin"], "net"),
+     ["--spin"], None),
     ("serve loop --spin --realtime on one --cpu",
      ["serve", "loop", *_net(["--paper", "ideal", "--max-seconds", "1", "--spin", "--realtime", "10", "--cpu", "0"])],
      ["spin"], None),
+    ("launch --on-message --grace-ms",
+     ["launch", "--paper", "ideal", "--out", "{tmp}/lg{n}", "--on-message", "--grace-ms", "5"],
+     ["--grace-ms"], None),
     ("launch model and --paper", ["launch", MODEL, "--paper", "ideal", "--out", "{tmp}/lc{n}"],
      ["--paper"], None),
 ]
@@ -385,65 +389,6 @@ def _param(case: Case):
 # Known defects in code other helpers own (issue 9, class 5; listed in helper 'cli''s report):
 # each is a failing case until its owner fixes it.
 KNOWN: dict[str, tuple[str, str]] = {
-    'serve sequence --period=1e30': ("net", "hangs"),
-    'serve sequence --password-file=/nonexistent/easc-hostile/in': ("net", "hangs"),
-    'serve sequence --users-file=/nonexistent/easc-hostile/in': ("net", "hangs"),
-    'serve sequence --max-budget=nan': ("net", "hangs"),
-    'serve sequence --max-budget=inf': ("net", "hangs"),
-    'serve sequence --max-budget=-1': ("net", "hangs"),
-    'serve sequence --max-budget=1e30': ("net", "hangs"),
-    'serve sequence --max-budget=0': ("net", "hangs"),
-    'serve sequence --max-force=nan': ("net", "hangs"),
-    'serve sequence --max-force=inf': ("net", "hangs"),
-    'serve sequence --max-force=-1': ("net", "hangs"),
-    'serve sequence --max-force=1e30': ("net", "hangs"),
-    'serve sequence --max-force=0': ("net", "hangs"),
-    'serve sequence --max-position=nan': ("net", "hangs"),
-    'serve sequence --max-position=inf': ("net", "hangs"),
-    'serve sequence --max-position=-1': ("net", "hangs"),
-    'serve sequence --max-position=1e30': ("net", "hangs"),
-    'serve sequence --max-position=0': ("net", "hangs"),
-    'serve sequence --out={file}/under-a-file': ("net", "hangs"),
-    'serve sequence --report={file}/under-a-file': ("net", "hangs"),
-    'serve sequence --silence-timeout-ms=0': ("net", "hangs"),
-    'serve loop --period=nan': ("net", "names --grace-ms"),
-    'serve loop --period=inf': ("net", "names --grace-ms"),
-    'serve loop --period=-1': ("net", "names --grace-ms"),
-    'serve loop --period=1e30': ("net", "panics"),
-    'serve loop --duration=nan': ("net", "accepted"),
-    'serve loop --duration=inf': ("net", "accepted"),
-    'serve loop --duration=-1': ("net", "accepted"),
-    'serve loop --duration=1e30': ("net", "accepted"),
-    'serve loop --duration=0': ("net", "accepted"),
-    'serve loop --password-file=/nonexistent/easc-hostile/in': ("net", "accepted"),
-    'serve loop --users-file=/nonexistent/easc-hostile/in': ("net", "accepted"),
-    'serve loop --max-budget=1e30': ("net", "accepted"),
-    'serve loop --max-force=1e30': ("net", "accepted"),
-    'serve loop --max-position=1e30': ("net", "accepted"),
-    'serve loop --watchdog-ms=1e30': ("net", "panics"),
-    'serve loop --grace-ms=1e30': ("net", "panics"),
-    'serve loop --max-seconds=nan': ("net", "panics"),
-    'serve loop --max-seconds=inf': ("net", "panics"),
-    'serve loop --max-seconds=-1': ("net", "panics"),
-    'serve loop --max-seconds=1e30': ("net", "panics"),
-    'serve loop --max-seconds=0': ("net", "accepted"),
-    'launch --period=-1': ("net", "child refuses"),
-    'launch --period=1e30': ("net", "hangs"),
-    'launch --duration=nan': ("net", "panics"),
-    'launch --duration=inf': ("net", "panics"),
-    'launch --duration=-1': ("net", "child refuses"),
-    'launch --duration=1e30': ("net", "panics"),
-    'launch --duration=0': ("net", "hangs"),
-    'launch --base-port=65535': ("net", "accepted"),
-    'launch --watchdog-ms=nan': ("net", "hangs"),
-    'launch --watchdog-ms=inf': ("net", "hangs"),
-    'launch --watchdog-ms=-1': ("net", "hangs"),
-    'launch --watchdog-ms=1e30': ("net", "hangs"),
-    'launch --watchdog-ms=0': ("net", "hangs"),
-    'launch --grace-ms=nan': ("net", "hangs"),
-    'launch --grace-ms=inf': ("net", "hangs"),
-    'launch --grace-ms=-1': ("net", "hangs"),
-    'launch --grace-ms=1e30': ("net", "hangs"),
 }
 
 ALL_CASES = (_bad_value_cases() + _realtime_only_cases() + _with_all_cases()
@@ -640,3 +585,24 @@ def test_python_example_runs(script, args, tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert_clean(proc, allowed=(0,))
     assert any((tmp_path / "o").iterdir()), "wrote nothing"
+
+
+def test_launch_stops_at_once_when_a_node_fails(easc_bin, tmp_path):
+    """A loop node that cannot listen (its port is taken) exits 1; launch stops the sequence
+    node, which would otherwise wait for the loop's first report for its start timeout (20 s),
+    and exits 1 naming the loop, writing no output folder."""
+    import socket
+    import time
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        t0 = time.monotonic()
+        proc = run(["launch", "--paper", "ideal", "--duration", "0.3", "--out", tmp_path / "o",
+                    "--base-port", str(port), "--robot", "hostile-taken"], timeout=60)
+        waited = time.monotonic() - t0
+    assert_clean(proc, allowed=(1,))
+    assert "loop process" in proc.stderr and "Address already in use" in proc.stderr
+    assert waited < 10, f"launch waited {waited:.1f} s after the loop node failed"
+    assert not (tmp_path / "o").exists()

@@ -9,10 +9,32 @@ use crate::output;
 use crate::sequence_node::{run_sequence, SequenceOptions};
 use clap::{Args, Subcommand};
 use easc_core::{AnyScenario, PaperScenario, ScenarioConfig};
+use easc_model::cli::Range;
 use easc_wire::Limits;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+
+/// `--period`: the loop periods the nodes run (10 µs to 1 s).
+pub const PERIOD_S: Range = Range::closed(1e-5, 1.0, "s");
+/// `--duration`: more than nothing, at most a day.
+pub const DURATION_S: Range = Range::above(0.0, 86_400.0, "s");
+/// `--max-budget`: the largest budget quantum per tick a node accepts.
+pub const MAX_BUDGET_J: Range = Range::above(0.0, 1e3, "J");
+/// `--max-force`.
+pub const MAX_FORCE_N: Range = Range::above(0.0, 1e6, "N");
+/// `--max-position`.
+pub const MAX_POSITION_M: Range = Range::above(0.0, 1e4, "m");
+/// `--watchdog-ms`.
+pub const WATCHDOG_MS: Range = Range::above(0.0, 60_000.0, "ms");
+/// `--grace-ms` (0: never wait).
+pub const GRACE_MS: Range = Range::closed(0.0, 60_000.0, "ms");
+/// `--max-seconds`: at most about 11.6 days.
+pub const MAX_SECONDS: Range = Range::above(0.0, 1e6, "s");
+/// `--wait-timeout-s` (0: wait for ever).
+pub const WAIT_TIMEOUT_S: Range = Range::closed(0.0, 1e6, "s");
+/// `--start-timeout-s`.
+pub const START_TIMEOUT_S: Range = Range::above(0.0, 1e6, "s");
 
 /// Which scenario to run: a model file, or a paper scenario by name.
 #[derive(Debug, Clone, Args, Default)]
@@ -24,10 +46,10 @@ pub struct ScenarioArgs {
     #[arg(long, value_parser = ["ideal", "friction", "adapted"])]
     pub paper: Option<String>,
     /// Override the loop period (s).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = PERIOD_S.parser())]
     pub period: Option<f64>,
     /// Override the simulated duration (s).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = DURATION_S.parser())]
     pub duration: Option<f64>,
 }
 
@@ -75,25 +97,26 @@ pub struct NetArgs {
 #[derive(Debug, Clone, Args, Default)]
 pub struct TuningArgs {
     /// Largest budget quantum accepted (J) (default: the model's limit, or 1 J).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = MAX_BUDGET_J.parser())]
     pub max_budget: Option<f64>,
     /// Largest force accepted (N) (default: the model's limit, or 10 kN).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = MAX_FORCE_N.parser())]
     pub max_force: Option<f64>,
     /// Largest |setpoint| / |position| accepted (m) (default 1 km).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = MAX_POSITION_M.parser())]
     pub max_position: Option<f64>,
     /// Zenoh's low-latency transport (every peer, monitors included, must use it too).
     #[arg(long)]
     pub low_latency: bool,
     /// Busy-poll for messages instead of sleeping: the sequence node while it awaits each
-    /// acknowledgement, the clock-triggered loop node while it waits for a late setpoint (a
-    /// loop node with `--on-message` ticks in Zenoh's callback and never polls).
+    /// acknowledgement, the clock-triggered loop node while it waits for a late setpoint (not
+    /// with `serve loop --on-message`, which ticks in Zenoh's callback and never polls;
+    /// `launch --on-message` gives it to the sequence node only).
     #[arg(long)]
     pub spin: bool,
     /// Keep every CPU's wake-up latency at most this many µs while the node runs (Linux PM
     /// QoS, `/dev/cpu_dma_latency`; 0: idle CPUs poll instead of halting; needs root).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
     pub cpu_latency_us: Option<u32>,
     /// Run the node's threads (Zenoh's included) under SCHED_FIFO at this priority (1..=99;
     /// needs root).
@@ -102,7 +125,7 @@ pub struct TuningArgs {
     /// Run the node's threads (Zenoh's included) only on this CPU (repeatable). Both nodes on
     /// one CPU avoid cross-CPU wake-ups; not with `--spin --realtime` on a single CPU (the
     /// polling thread would starve the node's own receive thread).
-    #[arg(long = "cpu")]
+    #[arg(long = "cpu", value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..1024))]
     pub cpus: Vec<usize>,
 }
 
@@ -112,9 +135,10 @@ impl TuningArgs {
         let mut v = Vec::new();
         let mut opt = |name: &str, x: Option<String>| {
             if let Some(x) = x {
-                v.extend([format!("--{name}"), x]);
+                v.push(format!("--{name}={x}"));
             }
         };
+        // `--flag=value`: a value is never read as a flag
         opt("max-budget", self.max_budget.map(|x| x.to_string()));
         opt("max-force", self.max_force.map(|x| x.to_string()));
         opt("max-position", self.max_position.map(|x| x.to_string()));
@@ -152,17 +176,17 @@ pub struct SequenceArgs {
     #[arg(long)]
     pub epoch: Option<u64>,
     /// Send one setpoint per this many microseconds at most (benchmarks).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     pub pace_us: Option<u64>,
     /// Streaming: answer every state report at once instead of waiting for the one that
     /// acknowledges the last setpoint.
     #[arg(long)]
     pub pipelined: bool,
     /// Give up when the loop is silent this long (ms).
-    #[arg(long, default_value_t = 5000)]
+    #[arg(long, default_value_t = 5000, value_parser = clap::value_parser!(u64).range(1..=3_600_000))]
     pub silence_timeout_ms: u64,
     /// Give up when no state report of a loop node arrives this long after the start (s).
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true, value_parser = START_TIMEOUT_S.parser())]
     pub start_timeout_s: f64,
 }
 
@@ -176,27 +200,28 @@ pub struct LoopArgs {
     #[allow(missing_docs)]
     pub net: NetArgs,
     /// Watchdog: hold position when no setpoint was accepted for this long (ms).
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(long, default_value_t = 50.0, allow_negative_numbers = true, value_parser = WATCHDOG_MS.parser())]
     pub watchdog_ms: f64,
     /// How long a tick waits for its setpoint if it is not there at the deadline (ms)
     /// (default: half a period; 0: never wait).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = GRACE_MS.parser())]
     pub grace_ms: Option<f64>,
     /// Exit after the sequence's end-of-plan message.
     #[arg(long)]
     pub exit_on_end: bool,
     /// Exit after this many seconds in any case.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = MAX_SECONDS.parser())]
     pub max_seconds: Option<f64>,
     /// Write the loop's report (ledger, counters, timing) as JSON here.
     #[arg(long)]
     pub report: Option<PathBuf>,
-    /// Tick on each setpoint instead of the clock (latency benchmarks).
-    #[arg(long)]
+    /// Tick on each setpoint instead of the clock (latency benchmarks); not with `--grace-ms`
+    /// or `--spin`, which only a clock-triggered loop uses.
+    #[arg(long, conflicts_with_all = ["grace_ms", "spin"])]
     pub on_message: bool,
     /// Give up with an error when no sequence node has sent a setpoint for this long: at the
     /// start, or after the watchdog tripped (s; 0: wait for ever).
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, allow_negative_numbers = true, value_parser = WAIT_TIMEOUT_S.parser())]
     pub wait_timeout_s: f64,
 }
 
@@ -238,7 +263,7 @@ pub struct LaunchArgs {
     #[arg(long)]
     pub robot: Option<String>,
     /// Ports: loop on this, sequence on this + 1 (default: two free ports).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=65534))]
     pub base_port: Option<u16>,
     /// Executable offering `serve sequence|loop` (default: this program).
     #[arg(long)]
@@ -248,15 +273,17 @@ pub struct LaunchArgs {
     #[arg(skip)]
     pub exe_args: Vec<String>,
     /// Watchdog of the loop node (ms).
-    #[arg(long, default_value_t = 200.0)]
+    #[arg(long, default_value_t = 200.0, allow_negative_numbers = true, value_parser = WATCHDOG_MS.parser())]
     pub watchdog_ms: f64,
     /// How long a loop tick waits for its setpoint (ms). The default lets the simulated robot
     /// wait for the sequence node as a one-process run does; a tick whose setpoint takes longer
     /// holds the previous one (a one-tick communication delay, counted in `loop.json`).
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true, value_parser = GRACE_MS.parser())]
     pub grace_ms: f64,
-    /// Tick the loop on each setpoint instead of its clock (latency benchmarks).
-    #[arg(long)]
+    /// Tick the loop on each setpoint instead of its clock (latency benchmarks); not with
+    /// `--grace-ms`, which only a clock-triggered loop uses (`--spin` then reaches the
+    /// sequence node only).
+    #[arg(long, conflicts_with = "grace_ms")]
     pub on_message: bool,
     #[command(flatten)]
     #[allow(missing_docs)]
@@ -405,6 +432,27 @@ fn one_receive_thread() {
 /// What a serve command sets up before its Zenoh session: one receive thread, and the opt-in
 /// CPU affinity, CPU latency and real-time settings. The guard holds the CPU latency request.
 fn tune(net: &NetArgs) -> Result<Option<crate::tuning::CpuLatencyGuard>> {
+    // authentication options mean nothing without the user they authenticate
+    if net.user.is_none() {
+        let given = [
+            (
+                "password-file",
+                net.password_file.as_ref().map(|p| p.display().to_string()),
+            ),
+            (
+                "users-file",
+                net.users_file.as_ref().map(|p| p.display().to_string()),
+            ),
+            ("no-acl", net.no_acl.then(|| "given".to_string())),
+        ];
+        if let Some((name, value)) = given.into_iter().find_map(|(n, v)| Some((n, v?))) {
+            return Err(NetError::InvalidOption {
+                name,
+                value,
+                expected: "--user <name> with --password-file and --users-file (authentication options are unused without --user)",
+            });
+        }
+    }
     one_receive_thread();
     let net = &net.tuning;
     if net.spin && net.realtime.is_some() && net.cpus.len() == 1 {
@@ -451,6 +499,12 @@ pub fn serve_sequence(args: &SequenceArgs) -> i32 {
 fn serve_sequence_impl(args: &SequenceArgs) -> Result<()> {
     let _tuning = tune(&args.net)?;
     let l = load(&args.scenario)?;
+    // outputs that cannot be written are refused before the run, not after it
+    if let Some(out) = &args.out {
+        std::fs::create_dir_all(out)
+            .map_err(|e| NetError::io(format!("--out {}", out.display()), e))?;
+    }
+    report_folder(args.report.as_deref())?;
     let mut opt = SequenceOptions::new(keys(&args.net, &l)?);
     opt.net = net_options(net::Role::Sequence, &args.net, &l)?;
     opt.limits = limits(&args.net, &l);
@@ -506,6 +560,17 @@ fn serve_sequence_impl(args: &SequenceArgs) -> Result<()> {
     Ok(())
 }
 
+/// Create the folder a `--report` file goes into, so a report that cannot be written is
+/// refused before the run (the error names the path).
+fn report_folder(report: Option<&Path>) -> Result<()> {
+    let Some(p) = report else { return Ok(()) };
+    match p.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => std::fs::create_dir_all(dir)
+            .map_err(|e| NetError::io(format!("--report {}", p.display()), e)),
+        _ => Ok(()),
+    }
+}
+
 /// A flag that SIGTERM and SIGINT set (signal-hook's flag registration): the node stops at
 /// its next tick and writes its report and outputs.
 fn stop_on_signals() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
@@ -528,6 +593,7 @@ pub fn serve_loop(args: &LoopArgs) -> i32 {
 fn serve_loop_impl(args: &LoopArgs) -> Result<()> {
     let _tuning = tune(&args.net)?;
     let l = load(&args.scenario)?;
+    report_folder(args.report.as_deref())?;
     let mut opt = LoopOptions::new(keys(&args.net, &l)?);
     opt.net = net_options(net::Role::Loop, &args.net, &l)?;
     opt.limits = limits(&args.net, &l);
@@ -550,7 +616,7 @@ fn serve_loop_impl(args: &LoopArgs) -> Result<()> {
     }
     opt.grace = Duration::from_secs_f64(grace);
     opt.exit_on_end = args.exit_on_end;
-    opt.max_duration = args.max_seconds.map(Duration::from_secs_f64);
+    opt.max_duration = args.max_seconds.map(Duration::from_secs_f64); // in MAX_SECONDS
     opt.trigger = if args.on_message {
         Trigger::Message
     } else {
@@ -633,11 +699,12 @@ fn scenario_argv(s: &ScenarioArgs) -> Vec<String> {
     if let Some(p) = &s.paper {
         v.extend(["--paper".to_string(), p.clone()]);
     }
+    // `--flag=value`: a value is never read as a flag
     if let Some(p) = s.period {
-        v.extend(["--period".to_string(), p.to_string()]);
+        v.push(format!("--period={p}"));
     }
     if let Some(d) = s.duration {
-        v.extend(["--duration".to_string(), d.to_string()]);
+        v.push(format!("--duration={d}"));
     }
     v
 }
@@ -650,6 +717,33 @@ fn wait_child(c: &mut Child, timeout: Duration) -> Option<std::process::ExitStat
         }
         if t0.elapsed() > timeout {
             return None;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Wait until `first` exits or `limit` passes, or `other` exits with an error first. Returns the
+/// exit of `first` (None: still running) and that of `other` if it ended.
+fn wait_first(
+    first: &mut Child,
+    other: &mut Child,
+    limit: Duration,
+) -> (
+    Option<std::process::ExitStatus>,
+    Option<std::process::ExitStatus>,
+) {
+    let t0 = Instant::now();
+    loop {
+        if let Ok(Some(s)) = first.try_wait() {
+            return (Some(s), None);
+        }
+        if let Ok(Some(o)) = other.try_wait() {
+            if !o.success() {
+                return (None, Some(o));
+            }
+        }
+        if t0.elapsed() > limit {
+            return (None, None);
         }
         std::thread::sleep(Duration::from_millis(10));
     }
@@ -668,6 +762,15 @@ pub fn launch(args: &LaunchArgs) -> i32 {
 fn launch_impl(args: &LaunchArgs) -> Result<()> {
     let l = load(&args.scenario)?; // fail early, before any process starts
     let duration = easc_core::with_scenario!(&l.scenario, cfg => cfg.duration);
+    // how long the run may take: 4 x the plan + a minute (bounded: a model's duration is)
+    let limit = Duration::try_from_secs_f64(duration * 4.0 + 60.0)
+        .ok()
+        .filter(|d| MAX_SECONDS.contains(d.as_secs_f64()))
+        .ok_or(NetError::InvalidOption {
+            name: "duration",
+            value: duration.to_string(),
+            expected: "a duration in (0, 86400] s",
+        })?;
     let dir = output::begin(&args.out, args.force)?;
     let out = dir.path().to_path_buf();
     let exe = match &args.exe {
@@ -675,7 +778,14 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
         None => std::env::current_exe().map_err(|e| NetError::io("current executable", e))?,
     };
     let (pl, ps) = match args.base_port {
-        Some(p) => (p, p + 1),
+        Some(p) => (
+            p,
+            p.checked_add(1).ok_or(NetError::InvalidOption {
+                name: "base-port",
+                value: p.to_string(),
+                expected: "a port in 1..=65534 (the sequence node takes base-port + 1)",
+            })?,
+        ),
         None => free_ports()?,
     };
     let ep = |p: u16| format!("tcp/127.0.0.1:{p}");
@@ -686,7 +796,7 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
     if args.quiet {
         common.push("--quiet".to_string());
     }
-    common.extend(args.tuning.argv());
+    let tuning = args.tuning.argv();
     let secrets = if args.secure {
         Some(write_secrets(&out)?)
     } else {
@@ -712,6 +822,12 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
             .arg(role)
             .args(scenario_argv(&args.scenario))
             .args(&common)
+            .args(
+                tuning
+                    .iter()
+                    // `--on-message` loops never poll: `--spin` is the sequence node's then
+                    .filter(|a| role == "sequence" || !args.on_message || *a != "--spin"),
+            )
             .args(extra);
         c.stdin(Stdio::null());
         c.spawn().map_err(|e| NetError::Child {
@@ -726,21 +842,16 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
                 "--listen".into(),
                 ep(pl),
                 "--exit-on-end".into(),
-                "--max-seconds".into(),
-                (duration * 4.0 + 60.0).to_string(),
-                "--watchdog-ms".into(),
-                args.watchdog_ms.to_string(),
-                "--grace-ms".into(),
-                args.grace_ms.to_string(),
-                "--wait-timeout-s".into(),
-                "30".into(),
+                format!("--max-seconds={}", limit.as_secs_f64()),
+                format!("--watchdog-ms={}", args.watchdog_ms),
+                "--wait-timeout-s=30".into(),
                 "--report".into(),
                 out.join("loop.json").display().to_string(),
             ],
             if args.on_message {
                 vec!["--on-message".into()]
             } else {
-                vec![]
+                vec![format!("--grace-ms={}", args.grace_ms)]
             },
             creds("loop"),
         ]
@@ -772,14 +883,25 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
             return Err(e);
         }
     };
-    let limit = Duration::from_secs_f64(duration * 4.0 + 60.0);
-    let seq_status = wait_child(&mut sp, limit);
+    // wait for the sequence; a loop that fails first stops the run at once
+    let (seq_status, loop_early) = wait_first(&mut sp, &mut lp, limit);
     if seq_status.is_none() {
         let _ = sp.kill();
         let _ = sp.wait();
     }
-    // the loop exits on the end-of-plan message; stop it if it does not
-    let loop_status = wait_child(&mut lp, Duration::from_secs(10));
+    // the loop exits on the end-of-plan message; stop it if it does not (at once when the
+    // sequence failed: no end of plan comes)
+    let loop_status = match loop_early {
+        Some(s) => Some(s),
+        None => {
+            let grace = if seq_status.is_some_and(|s| s.success()) {
+                Duration::from_secs(10)
+            } else {
+                Duration::ZERO
+            };
+            wait_child(&mut lp, grace)
+        }
+    };
     if loop_status.is_none() {
         let _ = lp.kill();
         let _ = lp.wait();
@@ -793,12 +915,16 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
             Ok(())
         }
         (s, l) => Err(NetError::Child {
-            role: if s.is_some_and(|s| s.success()) {
-                "loop"
-            } else {
-                "sequence"
+            // the child that failed (its own error is on stderr above)
+            role: match (s, l) {
+                (Some(s), _) if !s.success() => "sequence",
+                (_, Some(l)) if !l.success() => "loop",
+                (None, _) => "sequence",
+                _ => "loop",
             },
-            message: format!("sequence exit {s:?}, loop exit {l:?} (None: stopped after timeout)"),
+            message: format!(
+                "sequence exit {s:?}, loop exit {l:?} (None: stopped, after its time limit or because the other node failed)"
+            ),
         }),
     }
 }
