@@ -304,3 +304,36 @@ def test_replay_text_says_exact_only_when_it_exits_0(tmp_path, sim_recording):
         assert p.returncode == code
         assert ("— EXACT:" in p.stdout) == (code == 0), p.stdout
         assert ("— INCOMPLETE:" in p.stdout) == (code == 1), p.stdout
+
+
+@pytest.mark.parametrize("sig,name", [(signal.SIGINT, "SIGINT"), (signal.SIGTERM, "SIGTERM")])
+def test_a_signal_finalizes_a_simulated_recording(tmp_path, easc_bin, sig, name):
+    """`easc run --record` without --realtime streams its recording: a signal mid-run ends it
+    with a complete file (footer, statistics) that says where it stopped, and exit 1."""
+    model = tmp_path / "long.yaml"
+    lines = (EXAMPLES / "paper-ideal.yaml").read_text().splitlines()
+    lines = [("duration: 2000 s" if ln.startswith("duration:") else ln) for ln in lines]
+    model.write_text("\n".join(lines) + "\n")
+    rec = tmp_path / "sim.mcap"
+    proc = subprocess.Popen([easc_bin, "run", str(model), "--record", str(rec), "-o", str(tmp_path / "o")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for_chunks(rec)
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=60)
+    assert_clean(subprocess.CompletedProcess(proc.args, proc.returncode, out, err), allowed=(1,))
+    assert f"interrupted by {name}" in err
+    p, info = summary(rec)
+    assert_clean(p, allowed=(0,))  # a finalized file: nothing lost
+    assert info["interrupted"]["signal"] == name
+    ticks = info["interrupted"]["at_tick"]
+    assert 0 < ticks < 2_000_001
+    # the independent reader sees the file whole, and one /easc/E_tank message per tick run
+    from mcap.reader import make_reader
+    with open(rec, "rb") as f:
+        r = make_reader(f)
+        s = r.get_summary()
+        chans = {c.id: c.topic for c in s.channels.values()}
+        counts = {chans[k]: v for k, v in s.statistics.channel_message_counts.items()}
+        assert counts["/easc/E_tank"] == ticks
+        ends = [m.metadata for m in r.iter_metadata() if m.name == "easc.run_end"]
+    assert ends and ends[0]["ended"] == "interrupted" and ends[0]["signal"] == name

@@ -335,9 +335,21 @@ pub fn record_simulation_any_rates(
     divider: u32,
     path: &Path,
 ) -> Result<(easc_core::Summary, u64)> {
+    record_simulation_any_streamed(scenario, divider, path, &AtomicUsize::new(0))
+        .map(|r| (r.summary, r.messages))
+}
+
+/// [`record_simulation_any_rates`] in constant memory, stopped early (and finalized) when
+/// `stop` holds a signal number (see [`crate::simulation::record_simulation_streamed`]).
+pub fn record_simulation_any_streamed(
+    scenario: &AnyScenario,
+    divider: u32,
+    path: &Path,
+    stop: &AtomicUsize,
+) -> Result<crate::simulation::RecordedRun> {
     ignore_file_size_signal();
     easc_core::with_scenario!(scenario, cfg => {
-        crate::simulation::record_simulation_multi_rate(cfg, divider, path).map(|(_, s, n)| (s, n))
+        crate::simulation::record_simulation_streamed(cfg, divider, path, stop)
     })
 }
 

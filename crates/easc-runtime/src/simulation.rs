@@ -3,10 +3,12 @@
 //! `simulation`, log times are simulated time since the UNIX epoch 0).
 
 use crate::error::Result;
+use crate::executor::Interruption;
 use crate::record::{stats_json, LoopRecord, McapSink, RunCounters, RunInfo};
 use crate::stats::LayerStats;
 use easc_core::{ScenarioConfig, Summary, System, TickRecord};
 use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Simulate `cfg` and write every tick to `path`. Returns the trace, its summary (as
 /// [`easc_core::simulate`] computes it) and the number of MCAP messages written.
@@ -21,13 +23,59 @@ pub fn record_simulation<const N: usize>(
 }
 
 /// [`record_simulation`] of a multi-rate [`System`] whose sequence layer runs every `divider`
-/// loop ticks ([`System::multi_rate`]).
+/// loop ticks ([`System::multi_rate`]). The trace is reserved up front, fallibly: a run whose
+/// trace would not fit in memory is refused before any tick with the estimate and the limit.
 pub fn record_simulation_multi_rate<const N: usize>(
     cfg: &ScenarioConfig<N>,
     divider: u32,
     path: &Path,
 ) -> Result<(Vec<TickRecord<N>>, Summary, u64)> {
-    let mut sys = System::multi_rate(cfg, divider)?;
+    let sys = System::multi_rate(cfg, divider)?;
+    let n = sys.total_ticks() - sys.ticks();
+    let mut trace = easc_core::memory::try_vec(n, || {
+        format!("the in-memory trace of a recorded simulation of {n} ticks ({N} DOF)")
+    })?;
+    let run = stream_simulation(sys, cfg, divider, path, &AtomicUsize::new(0), |r| {
+        trace.push(*r)
+    })?;
+    Ok((trace, run.summary, run.messages))
+}
+
+/// How a streamed, recorded simulation ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedRun {
+    /// The run's summary (of the ticks run).
+    pub summary: Summary,
+    /// MCAP messages written.
+    pub messages: u64,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Set if a signal stopped the run before its end (`unix_ns` is 0: simulated time).
+    pub interrupted: Option<Interruption>,
+}
+
+/// Simulate `cfg` (sequence layer every `divider` loop ticks) and stream every tick to `path`
+/// in constant memory: nothing is kept. `stop` holds the number of a signal that asks the run
+/// to stop (0: none); it is read every 4096 ticks, and an interrupted run still finalizes its
+/// recording (statistics, footer) and says so (`ended` metadata, `interrupted` in the stats).
+pub fn record_simulation_streamed<const N: usize>(
+    cfg: &ScenarioConfig<N>,
+    divider: u32,
+    path: &Path,
+    stop: &AtomicUsize,
+) -> Result<RecordedRun> {
+    let sys = System::multi_rate(cfg, divider)?;
+    stream_simulation(sys, cfg, divider, path, stop, |_| {})
+}
+
+fn stream_simulation<const N: usize>(
+    mut sys: System<N>,
+    cfg: &ScenarioConfig<N>,
+    divider: u32,
+    path: &Path,
+    stop: &AtomicUsize,
+    mut keep: impl FnMut(&TickRecord<N>),
+) -> Result<RecordedRun> {
     let period = sys.period();
     let info = RunInfo {
         scenario: cfg.name.clone(),
@@ -42,16 +90,30 @@ pub fn record_simulation_multi_rate<const N: usize>(
         settings: serde_json::Value::Null,
     };
     let mut sink = McapSink::<N>::create(path, &info)?;
-    let n = (sys.total_ticks() - sys.ticks()) as usize;
-    let mut trace = vec![TickRecord::<N>::default(); n];
     let mut counters = RunCounters::default();
-    for (k, rec) in trace.iter_mut().enumerate() {
-        sys.step(rec)?;
+    let mut builder = sys.summary_builder();
+    let mut rec = TickRecord::<N>::default();
+    let mut k = 0u64;
+    let mut interrupted = None;
+    while sys.ticks() < sys.total_ticks() {
+        if k % 4096 == 0 {
+            let signal = stop.load(Ordering::Relaxed);
+            if signal != 0 {
+                interrupted = Some(Interruption {
+                    signal,
+                    at_tick: k,
+                    t_s: k as f64 * period,
+                    unix_ns: 0,
+                });
+                break;
+            }
+        }
+        sys.step(&mut rec)?;
         let t_ns = (rec.t * 1e9).round() as u64;
         counters.budget_sent += rec.dh_budget;
         counters.budget_credited += rec.dh_budget;
         sink.write_loop(&LoopRecord {
-            tick: k as u64,
+            tick: k,
             t: rec.t,
             feedback_stamp_ns: t_ns,
             steering_stamp_ns: t_ns,
@@ -71,20 +133,31 @@ pub fn record_simulation_multi_rate<const N: usize>(
             e_pot: rec.e_pot,
             ..LoopRecord::default()
         })?;
+        builder.push(&rec);
+        keep(&rec);
+        k += 1;
     }
-    let summary = sys.summarize(&trace);
-    let end = (n as f64 * period * 1e9) as u64;
+    let summary = sys.finish_summary(builder);
+    let end = (k as f64 * period * 1e9) as u64;
     // no timing in a simulation; the loop's tick count makes the recording checkably complete
     let loop_stats = LayerStats {
-        ticks_run: n as u64,
+        ticks_run: k,
         ..LayerStats::default()
     };
-    let stats = stats_json(
-        &loop_stats,
-        &LayerStats::default(),
-        &counters,
-        serde_json::json!({"e_tank_final_J": summary.e_tank_final}),
-    );
-    let written = sink.finish(&stats, end, &[("ended", "completed".to_string())])?;
-    Ok((trace, summary, written))
+    let mut extra = serde_json::json!({"e_tank_final_J": summary.e_tank_final});
+    let run_end = match &interrupted {
+        None => vec![("ended", "completed".to_string())],
+        Some(i) => {
+            extra["interrupted"] = i.to_json();
+            i.run_end()
+        }
+    };
+    let stats = stats_json(&loop_stats, &LayerStats::default(), &counters, extra);
+    let messages = sink.finish(&stats, end, &run_end)?;
+    Ok(RecordedRun {
+        summary,
+        messages,
+        ticks: k,
+        interrupted,
+    })
 }

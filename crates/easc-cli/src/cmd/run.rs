@@ -225,16 +225,29 @@ pub fn run(args: &RunArgs) -> Outcome {
     if let Some(d) = args.rt.duration {
         with_scenario!(&mut any, cfg => cfg.duration = d);
     }
+    let stop = Interrupts::catch();
     if let Some(rec) = &args.rt.record {
-        match easc_runtime::cli::record_simulation_any_rates(&any, divider, rec) {
-            Ok((_, n)) => println!("recorded {n} messages to {}", rec.display()),
+        match easc_runtime::cli::record_simulation_any_streamed(&any, divider, rec, &stop.flag) {
+            Ok(r) => {
+                println!("recorded {} messages to {}", r.messages, rec.display());
+                if let Some(i) = &r.interrupted {
+                    // the recording is finalized and says so; the outputs are not written
+                    eprintln!(
+                        "easc: interrupted by {} at t = {} s after {} ticks; {} is complete up to there",
+                        i.signal_name(),
+                        i.t_s,
+                        r.ticks,
+                        rec.display()
+                    );
+                    return Outcome::fail(1);
+                }
+            }
             Err(e) => {
                 eprintln!("{}: error[{}]: {e}", rec.display(), e.kind());
                 return Outcome::fail(2);
             }
         }
     }
-    let stop = Interrupts::catch();
     let (line, status) = match run_scenario(&any, divider, dir.path(), &args.out, &stop.flag) {
         Ok(r) => r,
         Err(e) => {
