@@ -151,6 +151,9 @@ pub struct LoopReport {
     pub withheld_aj: (i128, i128),
     /// Stopped from outside (signal) before the plan ended.
     pub interrupted: bool,
+    /// The tank's ledger saturated (see [`easc_core::energy::TankFault`]): from then on budget
+    /// was dropped, never wrapped.
+    pub tank_fault: Option<easc_core::energy::TankFault>,
 }
 
 impl LoopReport {
@@ -195,6 +198,7 @@ impl LoopReport {
                 "credited_aj": self.tank.credited_aj.to_string(),
                 "debited_aj": self.tank.debited_aj.to_string(),
                 "level_J": self.e_tank,
+                "fault": self.tank_fault.map(|f| json!({"first_op": f.first_op, "count": f.count})),
             },
             "position_m": self.position,
             "ended": self.ended,
@@ -260,6 +264,7 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
         up_sent: 0,
         withheld_aj: (0, 0),
         interrupted: false,
+        tank_fault: None,
     };
     let node = Node {
         opt: opt.clone(),
@@ -538,6 +543,7 @@ impl<const N: usize> Node<N> {
         rep.withheld_aj = self.ledger.withheld_aj();
         rep.tank = self.lc.tank().snapshot();
         rep.e_tank = self.lc.tank().level();
+        rep.tank_fault = self.lc.tank_fault();
         rep.position = self.plant.position().0.to_vec();
         rep
     }

@@ -168,6 +168,13 @@ fn paper_scenarios_split_across_two_processes_match_one_process() {
                 cfg.name
             );
         }
+        // the report carries the tank's fault state; a paper run never saturates the ledger
+        assert!(
+            lp["tank"].get("fault").is_some_and(|f| f.is_null()),
+            "{}: {}",
+            cfg.name,
+            lp["tank"]
+        );
         eprintln!(
             "{}: {delayed} delayed ticks, tank {}",
             cfg.name, lp["tank"]["level_J"]
