@@ -38,6 +38,7 @@ mod error;
 pub mod limits;
 pub mod memory;
 pub mod plant;
+pub mod policy;
 pub mod ports;
 pub mod sequence;
 pub mod system;

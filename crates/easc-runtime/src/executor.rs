@@ -23,26 +23,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
-/// What the loop controller does once the watchdog has tripped (latched until the run ends).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum SafeBehaviour {
-    /// Damp the robot to rest: `F = −Kd·v̂` with the controller's derivative gain per DOF and
-    /// `v̂` the backward-difference velocity of the feedback (zero force where `Kd = 0`).
-    #[default]
-    Brake,
-    /// Hold the position measured when the watchdog tripped, with the PID control law.
-    HoldPosition,
-}
-
-impl SafeBehaviour {
-    /// Lower-case name.
-    pub const fn name(self) -> &'static str {
-        match self {
-            SafeBehaviour::Brake => "brake",
-            SafeBehaviour::HoldPosition => "hold_position",
-        }
-    }
-}
+pub use easc_core::policy::SafeBehaviour;
 
 /// Deterministic faults injected into a run (for tests and demonstrations). Checked with one
 /// comparison per tick; nothing is allocated during the run.
