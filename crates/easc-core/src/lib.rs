@@ -35,6 +35,7 @@ pub mod batch;
 pub mod control;
 pub mod energy;
 mod error;
+pub mod layers;
 pub mod limits;
 pub mod memory;
 pub mod plant;

@@ -388,3 +388,13 @@ mod tests {
         }
     }
 }
+
+/// Momentum feedback the loop layer accepts at run time [N·s] (velocity/momentum causality,
+/// eq. 2): a mass at the parameter ranges' extremes (1e6 kg at 1e4 m/s) stays well inside it.
+pub const FEEDBACK_MOMENTUM: Limit = Limit::new(
+    "momentum feedback",
+    &["loop_controller"],
+    "N*s",
+    -1e12,
+    1e12,
+);

@@ -154,11 +154,13 @@ signal!(
 ///
 /// Implemented by the two zero-sized markers [`ForcePosition`] and [`VelocityMomentum`]. The
 /// associated types make the pairing rule a compile-time property.
-pub trait Causality<const N: usize>: Copy + Default + 'static {
+pub trait Causality<const N: usize>:
+    Copy + Default + fmt::Debug + PartialEq + Send + Sync + 'static
+{
     /// The signal sent by the controller (force or velocity).
-    type Steering: Copy + Default + PartialEq + fmt::Debug;
+    type Steering: Copy + Default + PartialEq + fmt::Debug + Send + Sync;
     /// The signal sampled from the robot (position or momentum).
-    type Feedback: Copy + Default + PartialEq + fmt::Debug;
+    type Feedback: Copy + Default + PartialEq + fmt::Debug + Send + Sync;
     /// Quantity of the steering signal.
     const STEERING: Quantity;
     /// Quantity of the feedback signal.

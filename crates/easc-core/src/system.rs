@@ -2,14 +2,15 @@
 //! EaSC (setpoint computing + energy estimator) → loop controller (PID + energy observer) →
 //! plant, with feedback and energy state flowing back.
 
-use crate::control::{LoopController, LoopOutput, PidGains};
+use crate::control::{ControlLaw, Pid, PidGains};
 use crate::energy::{EnergyTank, TankFault};
 use crate::error::{positive, Error, Result};
-use crate::plant::{Environment, MassDamper, MassDamperParams, WallContact};
+use crate::layers::{Down, LoopLayer, LoopParams, SequenceLayer, Up};
+use crate::plant::{Environment, MassDamper, MassDamperParams, PhysicalSystem, WallContact};
 use crate::ports::{Force, Position};
 use crate::sequence::{
-    Adaptation, BudgetSource, EnergyEstimator, Profile, Segment, SequenceController,
-    SequenceFeedback, SequenceOutput, TankServo, Trajectory,
+    Adaptation, BudgetSource, EnergyEstimator, Profile, Segment, SequenceController, TankServo,
+    Trajectory,
 };
 
 /// Everything needed to build a [`System`]: plain data, validated by [`System::new`].
@@ -160,25 +161,34 @@ impl<const N: usize> Default for TickRecord<N> {
     }
 }
 
-/// A closed-loop system: EaSC + loop controller + plant (paper Fig. 7).
+/// A closed-loop system: the two layers closed around a simulated physical system (paper
+/// Fig. 7) — the in-process host.
 ///
-/// Order within tick `k` (all signals of a power pair are taken in the same tick):
-/// 1. read `x(k)` from the plant;
-/// 2. EaSC tick with the feedback of tick `k−1` → `sp(k)`, `ΔH_budget(k)`;
-/// 3. loop-controller tick → `ΔH_ex(k)`, `E_tank(k)`, `F(k)`;
-/// 4. the plant integrates one interval with `F(k)` held.
+/// Generic over the control law `L`, the physical system `P` and its environment `E` (the
+/// paper's use case, [`System::new`], is a [`Pid`] on a [`MassDamper`] with an optional
+/// [`WallContact`]). Order within tick `k` (all signals of a power pair are taken in the same
+/// tick):
+/// 1. read `Fb(k)` from the physical system;
+/// 2. sequence layer (every `divider` ticks, a burst) with the up message of tick `k−1` →
+///    down message `sp(k)`, `ΔH_budget(k)`;
+/// 3. loop layer → `ΔH_ex(k)`, `E_tank(k)`, `St(k)`, up message;
+/// 4. the physical system integrates one interval with `St(k)` and the environment's force
+///    held.
 #[derive(Debug, Clone)]
-pub struct System<const N: usize> {
-    easc: SequenceController<N>,
-    lc: LoopController<N>,
-    plant: MassDamper<N>,
-    environment: Option<WallContact<N>>,
-    feedback: SequenceFeedback<N>,
-    seq: SequenceOutput<N>,
-    burst: Vec<SequenceOutput<N>>,
-    divider: u32,
+pub struct System<
+    const N: usize,
+    L: ControlLaw<N> = Pid<N>,
+    P: PhysicalSystem<N, Port = L::Port> = MassDamper<N>,
+    E: Environment<N> + Clone + std::fmt::Debug = Option<WallContact<N>>,
+> {
+    sequence: SequenceLayer<N>,
+    lc: LoopLayer<L, N>,
+    plant: P,
+    environment: E,
+    down: Down<N>,
+    up: Up<N>,
+    burst: Vec<Down<N>>,
     slot: usize,
-    out: LoopOutput<N>,
     period: f64,
     ticks: u64,
     total_ticks: u64,
@@ -200,44 +210,71 @@ impl<const N: usize> System<N> {
 
     /// A system whose sequence layer runs every `divider` loop ticks (sequence period =
     /// `divider · period`). At each of its ticks the EaSC computes the next `divider` setpoints
-    /// and budgets in a burst, from the feedback it has then; the loop controller consumes one
+    /// and budgets in a burst, from the feedback it has then; the loop layer consumes one
     /// per tick. `divider = 1` is [`System::new`]. The burst buffer is allocated here, once.
     pub fn multi_rate(cfg: &ScenarioConfig<N>, divider: u32) -> Result<Self> {
-        if !crate::limits::SEQUENCE_RATIO.contains(divider as f64) {
-            return Err(Error::InvalidParameter {
-                name: "rates.sequence".into(),
-                value: format!("{divider} loop periods"),
-                expected: "a whole multiple of the loop period, 1 to 100000",
-            });
-        }
-        let Components {
-            period,
-            ticks,
-            plant,
-            trajectory,
-            estimator,
-            tank,
-            lc,
-        } = Components::new(cfg)?;
-        let easc =
-            SequenceController::new(trajectory, estimator, cfg.budget, cfg.adaptation, period)?;
-        let goal = *easc.trajectory().goal();
+        let c = Components::new(cfg)?;
+        let sequence = c.sequence_layer(cfg, divider)?;
+        System::from_layers(
+            sequence,
+            c.lc,
+            c.plant,
+            cfg.plant_environment,
+            c.ticks as u64 + 1,
+            cfg.goal_tolerance,
+        )
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &MassDamper<N> {
+        &self.plant
+    }
+    /// The force the loop layer holds now [N].
+    pub fn held_force(&self) -> Force<N> {
+        *self.lc.held()
+    }
+}
+
+impl<const N: usize, L, P, E> System<N, L, P, E>
+where
+    L: ControlLaw<N>,
+    P: PhysicalSystem<N, Port = L::Port>,
+    E: Environment<N> + Clone + std::fmt::Debug,
+{
+    /// A system from its parts: any control law, physical system and environment (the
+    /// plug-in constructor; [`System::new`] builds the paper's parts from a configuration).
+    /// `total_ticks` includes tick 0.
+    pub fn from_layers(
+        sequence: SequenceLayer<N>,
+        lc: LoopLayer<L, N>,
+        plant: P,
+        environment: E,
+        total_ticks: u64,
+        goal_tolerance: f64,
+    ) -> Result<Self> {
+        let goal = *sequence.controller().trajectory().goal();
+        let period = lc.params().period;
+        let divider = sequence.divider();
         Ok(Self {
-            feedback: SequenceFeedback::initial(plant.position(), tank.level()),
-            easc,
+            burst: crate::memory::try_vec(divider as u64, || {
+                format!("the sequence burst of {divider} setpoints")
+            })
+            .map(|mut v| {
+                v.resize(divider as usize, Down::default());
+                v
+            })?,
+            sequence,
             lc,
             plant,
-            environment: cfg.plant_environment,
-            seq: SequenceOutput::default(),
-            burst: vec![SequenceOutput::default(); divider as usize],
-            divider,
+            environment,
+            down: Down::default(),
+            up: Up::default(),
             slot: 0,
-            out: LoopOutput::default(),
             period,
             ticks: 0,
-            total_ticks: ticks as u64 + 1,
+            total_ticks,
             goal,
-            goal_tolerance: cfg.goal_tolerance,
+            goal_tolerance,
         })
     }
 
@@ -257,54 +294,43 @@ impl<const N: usize> System<N> {
     /// One tick of the whole structure, written into `rec`. Allocates nothing.
     #[inline]
     pub fn step(&mut self, rec: &mut TickRecord<N>) -> Result<()> {
-        let x = self.plant.position();
-        if self.divider == 1 {
-            self.easc.tick_into(&self.feedback, &mut self.seq);
+        let k = self.ticks;
+        let fb = self.plant.feedback();
+        if self.burst.len() == 1 {
+            self.sequence.next(&mut self.down);
         } else {
             if self.slot == 0 {
-                for out in self.burst.iter_mut() {
-                    self.easc.tick_into(&self.feedback, out);
-                }
+                self.sequence.burst(&mut self.burst);
             }
-            self.seq = self.burst[self.slot];
+            self.down = self.burst[self.slot];
             self.slot += 1;
             if self.slot == self.burst.len() {
                 self.slot = 0;
             }
         }
-        self.lc
-            .tick_into(&self.seq.setpoint, self.seq.dh_budget, &x, &mut self.out)?;
-        let mut f = self.out.force;
+        self.lc.offer(&self.down, k)?;
+        let steering = self.lc.tick(k, &fb, &mut self.up)?;
+        let x = self.plant.position();
         let v = self.plant.velocity();
-        if let Some(env) = &self.environment {
-            let fe = env.force(&x.0, &v.0);
-            for i in 0..N {
-                f.0[i] += fe[i];
-            }
-        }
+        let fe = self.environment.force(&x.0, &v.0);
+        let up = &self.up;
         *rec = TickRecord {
-            t: self.ticks as f64 * self.period,
-            sp: self.seq.setpoint.0,
+            t: k as f64 * self.period,
+            sp: self.down.setpoint,
             x: x.0,
-            x_model: self.seq.x_model.0,
+            x_model: self.down.x_model,
             v: v.0,
-            f: self.out.force.0,
-            dh_budget: self.seq.dh_budget,
-            dh_ex: self.out.dh_ex,
-            e_tank: self.out.e_tank,
-            e_kin: self.out.e_kin,
-            e_pot: self.out.e_pot,
-            rate: self.seq.rate,
-            in_window: self.seq.in_window,
+            f: up.steering,
+            dh_budget: up.dh_budget,
+            dh_ex: up.dh_ex,
+            e_tank: up.e_tank,
+            e_kin: up.e_kin,
+            e_pot: up.e_pot,
+            rate: self.down.rate,
+            in_window: self.down.in_window,
         };
-        self.plant.step_unchecked(&f);
-        self.feedback = SequenceFeedback {
-            position: x,
-            force: self.out.force,
-            e_kin: self.out.e_kin,
-            e_pot: self.out.e_pot,
-            e_tank: self.out.e_tank,
-        };
+        self.plant.advance(&steering, &fe);
+        self.sequence.feedback(&self.up);
         self.ticks += 1;
         Ok(())
     }
@@ -360,9 +386,9 @@ impl<const N: usize> System<N> {
     pub fn finish_summary(&self, builder: SummaryBuilder<N>) -> Summary {
         let mut s = builder.finish(
             self.sequence_controller().preview().total(),
-            self.plant().kinetic_energy(),
+            self.plant.kinetic_energy(),
         );
-        s.record_faults(self);
+        s.record_tank_fault(self.tank_fault(), self.period);
         s
     }
 
@@ -380,17 +406,25 @@ impl<const N: usize> System<N> {
         SummaryBuilder::new(&self.goal, self.goal_tolerance)
     }
 
-    /// The sequence controller.
-    pub fn sequence_controller(&self) -> &SequenceController<N> {
-        &self.easc
+    /// The sequence layer.
+    pub fn sequence_layer(&self) -> &SequenceLayer<N> {
+        &self.sequence
     }
-    /// The loop controller.
-    pub fn loop_controller(&self) -> &LoopController<N> {
+    /// The EaSC inside the sequence layer.
+    pub fn sequence_controller(&self) -> &SequenceController<N> {
+        self.sequence.controller()
+    }
+    /// The loop layer.
+    pub fn loop_layer(&self) -> &LoopLayer<L, N> {
         &self.lc
     }
-    /// The plant.
-    pub fn plant(&self) -> &MassDamper<N> {
+    /// The physical system.
+    pub fn physical_system(&self) -> &P {
         &self.plant
+    }
+    /// The last up message (feedback and energy state of the last tick).
+    pub fn last_up(&self) -> &Up<N> {
+        &self.up
     }
     /// Final waypoint [m].
     pub fn goal(&self) -> &[f64; N] {
@@ -399,10 +433,6 @@ impl<const N: usize> System<N> {
     /// Goal tolerance [m].
     pub fn goal_tolerance(&self) -> f64 {
         self.goal_tolerance
-    }
-    /// Hold a force on the plant from outside (used by tests and executors).
-    pub fn held_force(&self) -> Force<N> {
-        *self.lc.held_force()
     }
     /// Robot position now [m].
     pub fn position(&self) -> Position<N> {
@@ -415,19 +445,30 @@ impl<const N: usize> System<N> {
     }
 }
 
-/// The components of a [`System`] except the EaSC, whose construction computes the preview.
-struct Components<const N: usize> {
-    period: f64,
-    ticks: f64,
-    plant: MassDamper<N>,
+/// The paper's components of a [`System`] except the EaSC, whose construction computes the
+/// preview. Every host builds its layers here, so each is validated once, the same way.
+pub struct Components<const N: usize> {
+    /// Loop period [s].
+    pub period: f64,
+    /// `duration / period`, rounded.
+    pub ticks: f64,
+    /// The physical system (simulation hosts).
+    pub plant: MassDamper<N>,
     trajectory: Trajectory<N>,
     estimator: EnergyEstimator<N>,
-    tank: EnergyTank,
-    lc: LoopController<N>,
+    /// The loop layer.
+    pub lc: LoopLayer<Pid<N>, N>,
 }
 
 impl<const N: usize> Components<N> {
-    fn new(cfg: &ScenarioConfig<N>) -> Result<Self> {
+    /// Validate `cfg` against the one table of ranges and build the components.
+    pub fn new(cfg: &ScenarioConfig<N>) -> Result<Self> {
+        Self::with_initial(cfg, None)
+    }
+
+    /// As [`new`](Self::new), with the robot's position at the start measured by the host
+    /// (real hardware) instead of the configured plant's.
+    pub fn with_initial(cfg: &ScenarioConfig<N>, initial: Option<Position<N>>) -> Result<Self> {
         // Every parameter against the one table of ranges (crate::limits) first.
         crate::limits::check_scenario(cfg)?;
         let period = positive(|| "period".into(), cfg.period, "a finite period > 0 [s]")?;
@@ -455,11 +496,11 @@ impl<const N: usize> Components<N> {
             EnergyEstimator::new(cfg.lc_model, cfg.model, cfg.model_environment, period)?;
         cfg.adaptation.validate()?;
         let tank = EnergyTank::new(cfg.tank_initial)?;
-        let lc = LoopController::new(
-            cfg.controller,
-            period,
-            cfg.controller_mass,
-            plant.position(),
+        let law = Pid::new("controller", cfg.controller, period)?;
+        let lc = LoopLayer::new(
+            law,
+            LoopParams::new(period, cfg.controller_mass),
+            initial.unwrap_or_else(|| plant.position()),
             tank,
         )?;
         Ok(Self {
@@ -468,9 +509,26 @@ impl<const N: usize> Components<N> {
             plant,
             trajectory,
             estimator,
-            tank,
             lc,
         })
+    }
+
+    /// The sequence layer of `cfg` at `divider` loop ticks per sequence tick (computes the
+    /// preview when the budget source asks for it).
+    pub fn sequence_layer(
+        &self,
+        cfg: &ScenarioConfig<N>,
+        divider: u32,
+    ) -> Result<SequenceLayer<N>> {
+        let easc = SequenceController::new(
+            self.trajectory.clone(),
+            self.estimator,
+            cfg.budget,
+            cfg.adaptation,
+            self.period,
+        )?;
+        let x0 = *self.lc.observer().sampler.previous_feedback();
+        SequenceLayer::new(easc, divider, x0, self.lc.tank().level())
     }
 }
 
@@ -653,7 +711,12 @@ impl Summary {
     }
 
     /// [`record_tank_fault`](Self::record_tank_fault) from a system after its run.
-    pub fn record_faults<const N: usize>(&mut self, sys: &System<N>) {
+    pub fn record_faults<const N: usize, L, P, E>(&mut self, sys: &System<N, L, P, E>)
+    where
+        L: ControlLaw<N>,
+        P: PhysicalSystem<N, Port = L::Port>,
+        E: Environment<N> + Clone + std::fmt::Debug,
+    {
         self.record_tank_fault(sys.tank_fault(), sys.period());
     }
 

@@ -474,7 +474,7 @@ impl PySystem {
     #[getter]
     #[allow(non_snake_case)]
     fn E_tank(&self) -> f64 {
-        with_system!(&self.sys, s => s.loop_controller().tank().level())
+        with_system!(&self.sys, s => s.loop_layer().tank().level())
     }
 }
 

@@ -112,7 +112,7 @@ fn paper_scenarios_split_across_two_processes_match_one_process() {
         let (trace, reference) = simulate(&cfg).unwrap();
         let mut sys = System::new(&cfg).unwrap();
         sys.run().unwrap();
-        let tank = sys.loop_controller().tank().snapshot();
+        let tank = sys.loop_layer().tank().snapshot();
         let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
         assert_eq!(csv.lines().count(), trace.len() + 1);
         assert!(csv
@@ -621,7 +621,7 @@ fn message_triggered_loop_matches_one_process_and_keeps_its_watchdog() {
     }
     let mut sys = System::new(&cfg).unwrap();
     sys.run().unwrap();
-    let tank = sys.loop_controller().tank().snapshot();
+    let tank = sys.loop_layer().tank().snapshot();
     assert_eq!(aj(&lp["tank"]["credited_aj"]), tank.credited_aj);
     assert_eq!(aj(&lp["tank"]["debited_aj"]), tank.debited_aj);
     // a short plan and a loop that stays up: silence after the plan trips the watchdog once
@@ -754,7 +754,7 @@ fn rogue_session_and_forged_reports_change_nothing_and_are_counted() {
     let (_, reference) = simulate(&cfg).unwrap();
     let mut sys = System::new(&cfg).unwrap();
     sys.run().unwrap();
-    let tank = sys.loop_controller().tank().snapshot();
+    let tank = sys.loop_layer().tank().snapshot();
     let delayed = d["late_reports"].as_u64().unwrap();
     let final_error = summary["figures"]["final_position_error_m"]
         .as_f64()
@@ -779,7 +779,7 @@ fn rogue_session_and_forged_reports_change_nothing_and_are_counted() {
         );
     }
     let e_tank = r["tank"]["level_J"].as_f64().unwrap();
-    let ref_tank = sys.loop_controller().tank().level();
+    let ref_tank = sys.loop_layer().tank().level();
     assert!(
         (e_tank - ref_tank).abs() < 1e-9 + 0.01 * delayed as f64,
         "E_tank {e_tank} J, one process {ref_tank} J ({delayed} delayed ticks)"

@@ -1,7 +1,9 @@
 //! The loop controller (paper section 5.3): a control law plus an energy observer.
 
+mod law;
 mod loop_controller;
 mod pid;
 
+pub use law::ControlLaw;
 pub use loop_controller::{LoopController, LoopOutput};
 pub use pid::{Pid, PidGains};

@@ -11,4 +11,6 @@ mod tank;
 
 pub use observer::{EnergyObserver, ObserverOutput};
 pub use sampling::EnergySampler;
-pub use tank::{EnergyTank, TankFault, TankSnapshot, ATTOJOULES_PER_JOULE};
+pub use tank::{
+    to_attojoules, to_joules, EnergyTank, TankFault, TankSnapshot, ATTOJOULES_PER_JOULE,
+};

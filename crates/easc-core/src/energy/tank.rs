@@ -94,7 +94,7 @@ fn round_small(a: f64) -> i128 {
 /// finite value beyond ±1e20 J is clamped to ±1e38 aJ (outside the ledger's range, so the
 /// ledger saturates on it instead of taking a wrong value).
 #[inline(always)]
-pub(crate) fn to_attojoules(j: f64) -> i128 {
+pub fn to_attojoules(j: f64) -> i128 {
     let a = j * ATTOJOULES_PER_JOULE;
     // Fast path: |a| < 2^62 fits an i64 (|ΔH| < 4.6 J per tick).
     if a.abs() < SMALL_AJ {
@@ -107,7 +107,7 @@ pub(crate) fn to_attojoules(j: f64) -> i128 {
 
 /// Attojoules to joules.
 #[inline(always)]
-pub(crate) fn to_joules(aj: i128) -> f64 {
+pub fn to_joules(aj: i128) -> f64 {
     if let Ok(small) = i64::try_from(aj) {
         small as f64 / ATTOJOULES_PER_JOULE
     } else {
@@ -193,6 +193,30 @@ impl EnergyTank {
             return Ok(to_joules(self.level));
         }
         Ok(self.book(to_attojoules(budget), to_attojoules(exchanged)))
+    }
+
+    /// One tick of eq. 5 with the budget given exactly in attojoules (as the loop layer
+    /// receives it, [`Down::budget_aj`](crate::layers::Down::budget_aj)) and the exchanged
+    /// energy in joules. Same checks, fault rules and fast path as [`update`](Self::update):
+    /// `update_exact(to_attojoules(b), e)` books exactly what `update(b, e)` books.
+    #[inline]
+    pub fn update_exact(&mut self, budget_aj: i128, exchanged: f64) -> Result<f64> {
+        if !exchanged.is_finite() {
+            return Err(Error::NonFiniteEnergy {
+                component: "energy tank",
+                what: "dH_ex",
+                value: exchanged,
+            });
+        }
+        let e = exchanged * ATTOJOULES_PER_JOULE;
+        if self.safe_ops != 0 && budget_aj.unsigned_abs() < SMALL_AJ as u128 && e.abs() < SMALL_AJ {
+            self.safe_ops -= 1;
+            self.credited += budget_aj;
+            self.debited += round_small(e);
+            self.level = self.initial + self.credited - self.debited;
+            return Ok(to_joules(self.level));
+        }
+        Ok(self.book(budget_aj, to_attojoules(exchanged)))
     }
 
     /// Settle the operation count and grant the fast path what the ledger has room for.

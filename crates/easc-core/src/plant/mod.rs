@@ -7,6 +7,8 @@
 
 mod environment;
 mod mass_damper;
+mod physical;
 
 pub use environment::{Environment, WallContact};
 pub use mass_damper::{Integrator, MassDamper, MassDamperParams};
+pub use physical::{FreeSpace, PhysicalSystem};

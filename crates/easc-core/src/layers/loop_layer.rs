@@ -1,0 +1,359 @@
+use super::{Down, Up};
+use crate::control::ControlLaw;
+use crate::energy::{EnergyObserver, EnergyTank, TankFault};
+use crate::error::{check_signal, check_signal_range, positive, Error, Result};
+use crate::limits::{Limit, FEEDBACK_MOMENTUM, FEEDBACK_POSITION};
+use crate::policy::SafeBehaviour;
+use crate::ports::{Causality, Position, Quantity};
+
+type Steering<L, const N: usize> = <<L as ControlLaw<N>>::Port as Causality<N>>::Steering;
+type Feedback<L, const N: usize> = <<L as ControlLaw<N>>::Port as Causality<N>>::Feedback;
+
+/// Why the safe behaviour was latched.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TripCause {
+    /// No setpoint for longer than the watchdog time.
+    Watchdog,
+    /// The host woke the loop too late (a stall; see the real-time host).
+    Stall,
+    /// A deadline miss under the `safe_stop` policy.
+    DeadlineMiss,
+}
+
+impl TripCause {
+    /// Lower-case name.
+    pub const fn name(self) -> &'static str {
+        match self {
+            TripCause::Watchdog => "watchdog",
+            TripCause::Stall => "stall",
+            TripCause::DeadlineMiss => "deadline_miss",
+        }
+    }
+}
+
+/// Settings of a [`LoopLayer`] besides its control law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopParams<const N: usize> {
+    /// Loop period `T` [s].
+    pub period: f64,
+    /// Robot mass per DOF the layer estimates `E_kin` with (`kinetic_mass`) [kg].
+    pub kinetic_mass: [f64; N],
+    /// Watchdog: the longest run of loop ticks without a setpoint before the safe behaviour
+    /// (`u64::MAX`: never).
+    pub watchdog_ticks: u64,
+    /// What the layer does once tripped.
+    pub safe_behaviour: SafeBehaviour,
+}
+
+impl<const N: usize> LoopParams<N> {
+    /// A layer at `period` with `kinetic_mass`, no watchdog, braking when tripped.
+    pub fn new(period: f64, kinetic_mass: [f64; N]) -> Self {
+        Self {
+            period,
+            kinetic_mass,
+            watchdog_ticks: u64::MAX,
+            safe_behaviour: SafeBehaviour::Brake,
+        }
+    }
+}
+
+/// What the loop layer counted over its run (the energy account of the link).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LoopCounters {
+    /// Σ budget booked into the tank [aJ].
+    pub credited_aj: i128,
+    /// Σ budget that arrived while the safe behaviour was active and was not booked [aJ].
+    pub discarded_aj: i128,
+    /// Σ ΔH_ex [J].
+    pub exchanged: f64,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Ticks run without a setpoint for that tick (outside the safe behaviour).
+    pub starved: u64,
+    /// Ticks run in the safe behaviour.
+    pub safe_ticks: u64,
+    /// Tick and cause of the trip, if the safe behaviour was latched.
+    pub tripped: Option<(u64, TripCause)>,
+}
+
+/// The loop layer (paper Fig. 3): a control law, the energy observer on its power port (eq. 4)
+/// with the tank (eq. 5), a watchdog and a safe behaviour. Generic over the control law and
+/// so over the causality of its port (force/position, eq. 1, or velocity/momentum, eq. 2).
+///
+/// A host hands it every [`Down`] message as it arrives ([`offer`](Self::offer)) and calls
+/// [`tick`](Self::tick) once per loop period with the feedback; the tick returns the steering
+/// to hold and fills the [`Up`] message. Within tick `k`:
+///
+/// 1. the feedback `Fb(k)` is range-checked (refused: nothing changes);
+/// 2. the watchdog: no setpoint for more than `watchdog_ticks` latches the safe behaviour;
+/// 3. `ΔH_ex(k) = St(k−1)·(Fb(k) − Fb(k−1))` and `E_tank(k) = E_tank(k−1) + ΔH_budget(k) −
+///    ΔH_ex(k)`, where `ΔH_budget(k)` is the exact sum of the budgets offered since the last
+///    tick — one ledger operation per tick, whatever the transport;
+/// 4. `St(k)` from the control law (or the safe behaviour), held until the next tick;
+/// 5. `E_pot` from the law, `E_kin` estimated from the layer's own signals.
+///
+/// Budget offered while the safe behaviour is active is counted as discarded and never booked.
+/// Before the first setpoint the law holds the robot where it is. Allocates nothing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoopLayer<L: ControlLaw<N>, const N: usize> {
+    law: L,
+    observer: EnergyObserver<L::Port, N>,
+    held: Steering<L, N>,
+    params: LoopParams<N>,
+    inv_period: f64,
+    setpoint: Down<N>,
+    have_setpoint: bool,
+    fresh: bool,
+    pending_aj: i128,
+    last_delivery: Option<u64>,
+    last_tick: Option<u64>,
+    safe: bool,
+    hold: Option<Position<N>>,
+    counters: LoopCounters,
+}
+
+fn feedback_limit(q: Quantity) -> &'static Limit {
+    match q {
+        Quantity::Momentum => &FEEDBACK_MOMENTUM,
+        _ => &FEEDBACK_POSITION,
+    }
+}
+
+impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
+    /// Build around `law`, with the robot's feedback at the start and the tank.
+    pub fn new(
+        law: L,
+        params: LoopParams<N>,
+        initial_feedback: Feedback<L, N>,
+        tank: EnergyTank,
+    ) -> Result<Self> {
+        positive(
+            || "lc.period".into(),
+            params.period,
+            "a finite period > 0 [s]",
+        )?;
+        for (i, m) in params.kinetic_mass.iter().enumerate() {
+            positive(
+                || format!("lc.kinetic_mass[{i}]"),
+                *m,
+                "a finite mass > 0 [kg]",
+            )?;
+        }
+        crate::limits::KINETIC_MASS.check_all("lc.kinetic_mass", &params.kinetic_mass)?;
+        let fb = <L::Port as Causality<N>>::feedback(&initial_feedback);
+        check_signal("loop layer", "initial feedback", fb).map_err(|_| {
+            Error::InvalidParameter {
+                name: "lc.initial_feedback".into(),
+                value: format!("{fb:?}"),
+                expected: "finite feedback",
+            }
+        })?;
+        Ok(Self {
+            law,
+            observer: EnergyObserver::new(initial_feedback, tank),
+            held: Default::default(),
+            params,
+            inv_period: 1.0 / params.period,
+            setpoint: Down::default(),
+            have_setpoint: false,
+            fresh: false,
+            pending_aj: 0,
+            last_delivery: None,
+            last_tick: None,
+            safe: false,
+            hold: None,
+            counters: LoopCounters::default(),
+        })
+    }
+
+    /// Take a down message that arrived at loop tick `now` (the host's clock, in loop ticks).
+    /// Its setpoint is range-checked (refused: nothing changes); its budget is booked with the
+    /// next tick's exchange, exactly. While the safe behaviour is active the message is
+    /// counted and its budget discarded.
+    #[inline]
+    pub fn offer(&mut self, down: &Down<N>, now: u64) -> Result<()> {
+        check_signal_range("loop layer", "setpoint", &down.setpoint, &FEEDBACK_POSITION)?;
+        self.last_delivery = Some(now);
+        if self.safe {
+            self.counters.discarded_aj = self.counters.discarded_aj.saturating_add(down.budget_aj);
+            return Ok(());
+        }
+        self.pending_aj = self.pending_aj.saturating_add(down.budget_aj);
+        self.setpoint = *down;
+        self.have_setpoint = true;
+        self.fresh |= down.tick == now;
+        Ok(())
+    }
+
+    /// Book budget without a setpoint (a budget the link released later, see easc-wire's
+    /// ledger), with the next tick's exchange. Discarded in the safe behaviour.
+    #[inline]
+    pub fn credit(&mut self, budget_aj: i128) {
+        if self.safe {
+            self.counters.discarded_aj = self.counters.discarded_aj.saturating_add(budget_aj);
+        } else {
+            self.pending_aj = self.pending_aj.saturating_add(budget_aj);
+        }
+    }
+
+    /// Latch the safe behaviour now (a host-side cause: a stall, a deadline policy). The
+    /// position to hold is the one measured at the next tick.
+    pub fn trip(&mut self, now: u64, cause: TripCause) {
+        if !self.safe {
+            self.safe = true;
+            self.hold = None;
+            self.counters.tripped = Some((now, cause));
+            self.counters.discarded_aj = self.counters.discarded_aj.saturating_add(self.pending_aj);
+            self.pending_aj = 0;
+        }
+    }
+
+    /// Whether the watchdog would trip at tick `now` (no setpoint for longer than the
+    /// watchdog time since the last delivery; never before the first one).
+    #[inline]
+    fn silent(&self, now: u64) -> bool {
+        match self.last_delivery {
+            Some(t) => !self.fresh && now.saturating_sub(t) > self.params.watchdog_ticks,
+            None => false,
+        }
+    }
+
+    /// One loop tick at tick `now` with the feedback `Fb(now)`; returns the steering to hold
+    /// and fills `up`. A refused feedback (non-finite, out of range) or energy quantum leaves
+    /// the layer exactly as it was.
+    #[inline]
+    pub fn tick(
+        &mut self,
+        now: u64,
+        feedback: &Feedback<L, N>,
+        up: &mut Up<N>,
+    ) -> Result<Steering<L, N>> {
+        let fb = <L::Port as Causality<N>>::feedback(feedback);
+        check_signal_range(
+            "loop layer",
+            feedback_limit(<L::Port as Causality<N>>::FEEDBACK).key,
+            fb,
+            feedback_limit(<L::Port as Causality<N>>::FEEDBACK),
+        )?;
+        if !self.safe && self.silent(now) {
+            self.trip(now, TripCause::Watchdog);
+        }
+        let previous = *self.observer.sampler.previous_feedback();
+        let budget = if self.safe { 0 } else { self.pending_aj };
+        let saved = self.observer.sampler;
+        let dh_ex = self.observer.sampler.sample(&self.held, feedback)?;
+        let e_tank = match self.observer.tank.update_exact(budget, dh_ex) {
+            Ok(e) => e,
+            Err(e) => {
+                self.observer.sampler = saved;
+                return Err(e);
+            }
+        };
+        self.pending_aj = 0;
+        let held_before = self.held;
+        let setpoint;
+        let steering = if self.safe {
+            let hold = *self.hold.get_or_insert_with(|| self.law.position(feedback));
+            match self.params.safe_behaviour {
+                SafeBehaviour::HoldPosition => {
+                    setpoint = hold;
+                    self.law.steer(&hold, feedback)
+                }
+                SafeBehaviour::Brake => {
+                    // keep the law's state moving with the robot, then damp to rest over the
+                    // interval that really elapsed
+                    setpoint = self.law.position(feedback);
+                    let _ = self.law.steer(&setpoint, feedback);
+                    let gap = self.last_tick.map_or(1, |t| now.saturating_sub(t).max(1));
+                    self.law
+                        .brake(feedback, &previous, gap as f64 * self.params.period)
+                }
+            }
+        } else {
+            setpoint = if self.have_setpoint {
+                Position(self.setpoint.setpoint)
+            } else {
+                self.law.position(feedback)
+            };
+            self.law.steer(&setpoint, feedback)
+        };
+        self.held = steering;
+        let c = &mut self.counters;
+        c.ticks += 1;
+        c.credited_aj += budget;
+        c.exchanged += dh_ex;
+        if self.safe {
+            c.safe_ticks += 1;
+        } else if !self.fresh {
+            c.starved += 1;
+        }
+        *up = Up {
+            tick: now,
+            feedback: *fb,
+            position: self.law.position(feedback).0,
+            steering: *<L::Port as Causality<N>>::steering(&steering),
+            dh_ex,
+            dh_budget: crate::energy::to_joules(budget),
+            e_kin: self.law.kinetic_energy(
+                &self.params.kinetic_mass,
+                feedback,
+                &previous,
+                &held_before,
+                self.inv_period,
+            ),
+            e_pot: self.law.potential_energy(),
+            e_tank,
+            setpoint: setpoint.0,
+            fresh: self.fresh,
+            safe: self.safe,
+        };
+        self.fresh = false;
+        self.last_tick = Some(now);
+        Ok(steering)
+    }
+
+    /// The setpoint message in use (the last one offered).
+    pub fn setpoint(&self) -> &Down<N> {
+        &self.setpoint
+    }
+    /// Whether a setpoint has arrived yet.
+    pub fn has_setpoint(&self) -> bool {
+        self.have_setpoint
+    }
+    /// The safe behaviour is active.
+    pub fn is_safe(&self) -> bool {
+        self.safe
+    }
+    /// The steering held now.
+    pub fn held(&self) -> &Steering<L, N> {
+        &self.held
+    }
+    /// The control law.
+    pub fn law(&self) -> &L {
+        &self.law
+    }
+    /// The tank.
+    pub fn tank(&self) -> &EnergyTank {
+        &self.observer.tank
+    }
+    /// The tank's latched fault (its `first_op` is the tick index).
+    pub fn tank_fault(&self) -> Option<TankFault> {
+        self.observer.tank.fault()
+    }
+    /// The energy observer.
+    pub fn observer(&self) -> &EnergyObserver<L::Port, N> {
+        &self.observer
+    }
+    /// What the layer counted.
+    pub fn counters(&self) -> &LoopCounters {
+        &self.counters
+    }
+    /// Its settings.
+    pub fn params(&self) -> &LoopParams<N> {
+        &self.params
+    }
+    /// Budget offered and not booked yet [aJ].
+    pub fn pending_aj(&self) -> i128 {
+        self.pending_aj
+    }
+}

@@ -1,0 +1,115 @@
+use super::{Down, Up};
+use crate::energy::to_attojoules;
+use crate::error::{Error, Result};
+use crate::ports::{Force, Position};
+use crate::sequence::{SequenceController, SequenceFeedback, SequenceOutput};
+
+/// The sequence layer (paper Fig. 3/4, the EaSC): setpoint computing with adaptation and the
+/// energy estimator, run every `divider` loop ticks.
+///
+/// At each of its ticks it reads the latest [`Up`] message and computes the [`Down`] messages
+/// of the next `divider` loop ticks in one burst ([`burst`](Self::burst)), numbered with the
+/// loop ticks they are for; `divider = 1` is one setpoint per loop tick. It never touches the
+/// physical world. Allocates nothing per tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SequenceLayer<const N: usize> {
+    easc: SequenceController<N>,
+    feedback: SequenceFeedback<N>,
+    divider: u32,
+    next_tick: u64,
+    out: SequenceOutput<N>,
+    sent_aj: i128,
+}
+
+impl<const N: usize> SequenceLayer<N> {
+    /// The layer around an EaSC, at `divider` loop ticks per sequence tick, with the robot's
+    /// position and the tank level at the start.
+    pub fn new(
+        easc: SequenceController<N>,
+        divider: u32,
+        initial_position: Position<N>,
+        initial_tank: f64,
+    ) -> Result<Self> {
+        if !crate::limits::SEQUENCE_RATIO.contains(divider as f64) {
+            return Err(Error::InvalidParameter {
+                name: "rates.sequence".into(),
+                value: format!("{divider} loop periods"),
+                expected: "a whole multiple of the loop period, 1 to 100000",
+            });
+        }
+        Ok(Self {
+            easc,
+            feedback: SequenceFeedback::initial(initial_position, initial_tank),
+            divider,
+            next_tick: 0,
+            out: SequenceOutput::default(),
+            sent_aj: 0,
+        })
+    }
+
+    /// Read an up message (the latest one wins; the EaSC acts on it at its next tick).
+    #[inline]
+    pub fn feedback(&mut self, up: &Up<N>) {
+        self.feedback = SequenceFeedback {
+            position: Position(up.position),
+            force: Force(up.steering),
+            e_kin: up.e_kin,
+            e_pot: up.e_pot,
+            e_tank: up.e_tank,
+        };
+    }
+
+    /// One sequence tick: the down messages of the next `out.len()` loop ticks (normally
+    /// [`divider`](Self::divider) of them), from the feedback read last.
+    #[inline]
+    pub fn burst(&mut self, out: &mut [Down<N>]) {
+        for d in out.iter_mut() {
+            self.next(d);
+        }
+    }
+
+    /// The down message of the next loop tick.
+    #[inline]
+    pub fn next(&mut self, d: &mut Down<N>) {
+        self.easc.tick_into(&self.feedback, &mut self.out);
+        let o = &self.out;
+        let budget_aj = to_attojoules(o.dh_budget);
+        self.sent_aj = self.sent_aj.saturating_add(budget_aj);
+        *d = Down {
+            tick: self.next_tick,
+            setpoint: o.setpoint.0,
+            setpoint_velocity: o.setpoint_velocity.0,
+            budget_aj,
+            x_model: o.x_model.0,
+            rate: o.rate,
+            tau: o.tau,
+            in_window: o.in_window,
+        };
+        self.next_tick += 1;
+    }
+
+    /// Loop ticks per sequence tick.
+    pub fn divider(&self) -> u32 {
+        self.divider
+    }
+    /// The loop tick the next down message is for.
+    pub fn next_tick(&self) -> u64 {
+        self.next_tick
+    }
+    /// Σ budget sent down so far [aJ].
+    pub fn sent_aj(&self) -> i128 {
+        self.sent_aj
+    }
+    /// The EaSC.
+    pub fn controller(&self) -> &SequenceController<N> {
+        &self.easc
+    }
+    /// Whether the budget window is open for the next tick.
+    pub fn window_open(&self) -> bool {
+        self.easc.window_open()
+    }
+    /// The plan has reached its end (and its window closed).
+    pub fn plan_done(&self) -> bool {
+        !self.easc.window_open()
+    }
+}
