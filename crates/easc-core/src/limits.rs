@@ -258,6 +258,16 @@ pub fn check_feedback<const N: usize>(component: &'static str, x: &[f64; N]) -> 
     crate::error::check_signal_range(component, "position feedback", x, &FEEDBACK_POSITION)
 }
 
+/// Momentum feedback the loop layer accepts at run time [N·s] (velocity/momentum causality,
+/// eq. 2): a mass at the parameter ranges' extremes (1e6 kg at 1e4 m/s) stays well inside it.
+pub const FEEDBACK_MOMENTUM: Limit = Limit::new(
+    "momentum feedback",
+    &["loop_controller"],
+    "N*s",
+    -1e12,
+    1e12,
+);
+
 /// The energy ledger's range: level, Σ credited and Σ debited (what a restored snapshot must
 /// fit; at run time a result beyond it saturates with a fault).
 pub const LEDGER: Limit = Limit::new("E_tank", &["energy_tank"], "J", -LEDGER_MAX_J, LEDGER_MAX_J);
@@ -388,13 +398,3 @@ mod tests {
         }
     }
 }
-
-/// Momentum feedback the loop layer accepts at run time [N·s] (velocity/momentum causality,
-/// eq. 2): a mass at the parameter ranges' extremes (1e6 kg at 1e4 m/s) stays well inside it.
-pub const FEEDBACK_MOMENTUM: Limit = Limit::new(
-    "momentum feedback",
-    &["loop_controller"],
-    "N*s",
-    -1e12,
-    1e12,
-);
