@@ -9,8 +9,8 @@ use crate::layers::{Down, LoopLayer, LoopParams, SequenceLayer, Up};
 use crate::plant::{Environment, MassDamper, MassDamperParams, PhysicalSystem, WallContact};
 use crate::ports::{Force, Position};
 use crate::sequence::{
-    Adaptation, BudgetSource, EnergyEstimator, Profile, Segment, SequenceController, TankServo,
-    Trajectory,
+    Adaptation, BudgetSource, EnergyEstimator, Estimator, Profile, Segment, SequenceController,
+    TankServo, Trajectory,
 };
 
 /// Everything needed to build a [`System`]: plain data, validated by [`System::new`].
@@ -180,8 +180,9 @@ pub struct System<
     L: ControlLaw<N> = Pid<N>,
     P: PhysicalSystem<N, Port = L::Port> = MassDamper<N>,
     E: Environment<N> + Clone + std::fmt::Debug = Option<WallContact<N>>,
+    M: Estimator<N> = EnergyEstimator<N>,
 > {
-    sequence: SequenceLayer<N>,
+    sequence: SequenceLayer<N, M>,
     lc: LoopLayer<L, N>,
     plant: P,
     environment: E,
@@ -235,17 +236,18 @@ impl<const N: usize> System<N> {
     }
 }
 
-impl<const N: usize, L, P, E> System<N, L, P, E>
+impl<const N: usize, L, P, E, M> System<N, L, P, E, M>
 where
     L: ControlLaw<N>,
     P: PhysicalSystem<N, Port = L::Port>,
     E: Environment<N> + Clone + std::fmt::Debug,
+    M: Estimator<N>,
 {
     /// A system from its parts: any control law, physical system and environment (the
     /// plug-in constructor; [`System::new`] builds the paper's parts from a configuration).
     /// `total_ticks` includes tick 0.
     pub fn from_layers(
-        sequence: SequenceLayer<N>,
+        sequence: SequenceLayer<N, M>,
         lc: LoopLayer<L, N>,
         plant: P,
         environment: E,
@@ -407,11 +409,11 @@ where
     }
 
     /// The sequence layer.
-    pub fn sequence_layer(&self) -> &SequenceLayer<N> {
+    pub fn sequence_layer(&self) -> &SequenceLayer<N, M> {
         &self.sequence
     }
     /// The EaSC inside the sequence layer.
-    pub fn sequence_controller(&self) -> &SequenceController<N> {
+    pub fn sequence_controller(&self) -> &SequenceController<N, M> {
         self.sequence.controller()
     }
     /// The loop layer.
@@ -711,11 +713,12 @@ impl Summary {
     }
 
     /// [`record_tank_fault`](Self::record_tank_fault) from a system after its run.
-    pub fn record_faults<const N: usize, L, P, E>(&mut self, sys: &System<N, L, P, E>)
+    pub fn record_faults<const N: usize, L, P, E, M>(&mut self, sys: &System<N, L, P, E, M>)
     where
         L: ControlLaw<N>,
         P: PhysicalSystem<N, Port = L::Port>,
         E: Environment<N> + Clone + std::fmt::Debug,
+        M: Estimator<N>,
     {
         self.record_tank_fault(sys.tank_fault(), sys.period());
     }

@@ -11,18 +11,32 @@ struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 static BYTES: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Only the measuring thread counts: the test harness's own threads allocate at times of
+    // their choosing (output capture, timing), which says nothing about the code under test.
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn counting() -> bool {
+    COUNTING.try_with(|c| c.get()).unwrap_or(false)
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        BYTES.fetch_add(l.size(), Ordering::SeqCst);
+        if counting() {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+            BYTES.fetch_add(l.size(), Ordering::SeqCst);
+        }
         unsafe { SysAlloc.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         unsafe { SysAlloc.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        BYTES.fetch_add(n, Ordering::SeqCst);
+        if counting() {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+            BYTES.fetch_add(n, Ordering::SeqCst);
+        }
         unsafe { SysAlloc.realloc(p, l, n) }
     }
 }
@@ -32,7 +46,9 @@ static A: Counting = Counting;
 
 fn allocations_during(f: impl FnOnce()) -> (usize, usize) {
     let (a0, b0) = (ALLOCS.load(Ordering::SeqCst), BYTES.load(Ordering::SeqCst));
+    COUNTING.with(|c| c.set(true));
     f();
+    COUNTING.with(|c| c.set(false));
     (
         ALLOCS.load(Ordering::SeqCst) - a0,
         BYTES.load(Ordering::SeqCst) - b0,

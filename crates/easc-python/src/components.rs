@@ -11,7 +11,9 @@ use easc_core::plant::{Integrator, MassDamper, MassDamperParams};
 use easc_core::ports::{
     Causality, Force, ForcePosition, Momentum, Position, Velocity, VelocityMomentum,
 };
-use easc_core::sequence::{EnergyEstimator, EstimatorOutput, Profile, Segment, Trajectory};
+use easc_core::sequence::{
+    EnergyEstimator, Estimator, EstimatorOutput, Profile, Segment, Trajectory,
+};
 use numpy::IntoPyArray;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -985,7 +987,7 @@ fn est_out<'py, const N: usize>(
     match (&e.out, which) {
         (None, _) => Ok(py.None().into_bound(py)),
         (Some(o), 0) => vout(py, &o.x_model.0),
-        (Some(o), 1) => vout(py, &o.force_model.0),
+        (Some(o), 1) => vout(py, &o.steering_model),
         (Some(o), _) => Ok(o.e_kin_model.into_pyobject(py)?.into_any()),
     }
 }

@@ -2,7 +2,9 @@ use super::{Down, Up};
 use crate::energy::to_attojoules;
 use crate::error::{Error, Result};
 use crate::ports::{Force, Position};
-use crate::sequence::{SequenceController, SequenceFeedback, SequenceOutput};
+use crate::sequence::{
+    EnergyEstimator, Estimator, SequenceController, SequenceFeedback, SequenceOutput,
+};
 
 /// The sequence layer (paper Fig. 3/4, the EaSC): setpoint computing with adaptation and the
 /// energy estimator, run every `divider` loop ticks.
@@ -12,8 +14,8 @@ use crate::sequence::{SequenceController, SequenceFeedback, SequenceOutput};
 /// loop ticks they are for; `divider = 1` is one setpoint per loop tick. It never touches the
 /// physical world. Allocates nothing per tick.
 #[derive(Debug, Clone, PartialEq)]
-pub struct SequenceLayer<const N: usize> {
-    easc: SequenceController<N>,
+pub struct SequenceLayer<const N: usize, M: Estimator<N> = EnergyEstimator<N>> {
+    easc: SequenceController<N, M>,
     feedback: SequenceFeedback<N>,
     divider: u32,
     next_tick: u64,
@@ -21,11 +23,11 @@ pub struct SequenceLayer<const N: usize> {
     sent_aj: i128,
 }
 
-impl<const N: usize> SequenceLayer<N> {
+impl<const N: usize, M: Estimator<N>> SequenceLayer<N, M> {
     /// The layer around an EaSC, at `divider` loop ticks per sequence tick, with the robot's
     /// position and the tank level at the start.
     pub fn new(
-        easc: SequenceController<N>,
+        easc: SequenceController<N, M>,
         divider: u32,
         initial_position: Position<N>,
         initial_tank: f64,
@@ -101,7 +103,7 @@ impl<const N: usize> SequenceLayer<N> {
         self.sent_aj
     }
     /// The EaSC.
-    pub fn controller(&self) -> &SequenceController<N> {
+    pub fn controller(&self) -> &SequenceController<N, M> {
         &self.easc
     }
     /// Whether the budget window is open for the next tick.

@@ -1,4 +1,4 @@
-use super::{Adaptation, BudgetProfile, EnergyEstimator, EstimatorOutput, Trajectory};
+use super::{Adaptation, BudgetProfile, EnergyEstimator, Estimator, EstimatorOutput, Trajectory};
 use crate::error::{positive, Result};
 use crate::ports::{Force, Position, Velocity};
 
@@ -87,9 +87,9 @@ impl<const N: usize> Default for SequenceOutput<N> {
 /// The EaSC never touches the physical world: it only reads feedback and writes setpoints and
 /// budgets.
 #[derive(Debug, Clone, PartialEq)]
-pub struct SequenceController<const N: usize> {
+pub struct SequenceController<const N: usize, M: Estimator<N> = EnergyEstimator<N>> {
     trajectory: Trajectory<N>,
-    estimator: EnergyEstimator<N>,
+    estimator: M,
     profile: BudgetProfile<N>,
     source: BudgetSource,
     adaptation: Adaptation,
@@ -101,7 +101,7 @@ pub struct SequenceController<const N: usize> {
     ticks: u64,
 }
 
-impl<const N: usize> SequenceController<N> {
+impl<const N: usize, M: Estimator<N>> SequenceController<N, M> {
     /// Build. With [`BudgetSource::Preview`] the preview profile of the nominal plan is computed
     /// here, once (bounded: a plan whose profile would not fit is refused with
     /// [`Error::TooLarge`](crate::Error::TooLarge) naming its tick count and the limit). With
@@ -109,7 +109,7 @@ impl<const N: usize> SequenceController<N> {
     /// profile only holds the plan's total, summed on first use in constant memory.
     pub fn new(
         trajectory: Trajectory<N>,
-        estimator: EnergyEstimator<N>,
+        estimator: M,
         source: BudgetSource,
         adaptation: Adaptation,
         period: f64,
@@ -211,7 +211,7 @@ impl<const N: usize> SequenceController<N> {
         &self.trajectory
     }
     /// The estimator.
-    pub fn estimator(&self) -> &EnergyEstimator<N> {
+    pub fn estimator(&self) -> &M {
         &self.estimator
     }
     /// Budget source in use.

@@ -1,21 +1,22 @@
 use super::Trajectory;
-use crate::control::{Pid, PidGains};
+use crate::control::{ControlLaw, Pid, PidGains};
 use crate::energy::EnergySampler;
 use crate::error::{Error, Result};
 use crate::memory::{bytes_for, check_fits, try_vec};
-use crate::plant::{Environment, MassDamper, MassDamperParams, WallContact};
-use crate::ports::{Force, ForcePosition, Position};
-use std::sync::OnceLock;
+use crate::plant::{Environment, MassDamper, MassDamperParams, PhysicalSystem, WallContact};
+use crate::ports::{Causality, Position};
+use std::sync::{Arc, OnceLock};
 
 /// What the estimator produces each tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EstimatorOutput<const N: usize> {
     /// `ΔH_budget(k)` [J] (eq. 3) for the interval that just ended.
     pub dh_budget: f64,
-    /// Model position `x̃(k)` [m] (`F̃b_rbt`).
+    /// Model position `x̃(k)` [m].
     pub x_model: Position<N>,
-    /// Model steering `F̃(k)` [N] (`S̃t_LC`), held over the next interval.
-    pub force_model: Force<N>,
+    /// Model steering `S̃t_LC(k)` (force [N], or velocity [m/s] on a velocity/momentum port),
+    /// held over the next interval.
+    pub steering_model: [f64; N],
     /// Kinetic energy of the robot model [J].
     pub e_kin_model: f64,
 }
@@ -25,100 +26,37 @@ impl<const N: usize> Default for EstimatorOutput<N> {
         Self {
             dh_budget: 0.0,
             x_model: Position::ZERO,
-            force_model: Force::ZERO,
+            steering_model: [0.0; N],
             e_kin_model: 0.0,
         }
     }
 }
 
-/// Energy estimator (paper section 5.2, Fig. 5/6): simulates a loop-controller model, a robot
-/// model and optionally an environment model, and samples the energy on the LC-model/robot-model
-/// power port:
-///
-/// `ΔH_budget(k) = S̃t_LC(k)·(F̃b_rbt(k) − F̃b_rbt(k−1))` (eq. 3), with the held-steering index
-/// convention of [`EnergySampler`].
-///
-/// Two modes:
-/// - **lockstep** — [`step`](Self::step) with the setpoint actually sent this tick;
-/// - **preview** — [`preview`](Self::preview) runs a copy over a planned trajectory ahead of time
-///   and returns its [`BudgetProfile`] (the energy the sequence is expected to need, known before
-///   it runs: paper section 6.3).
-///
-/// The environment model's force acts on the robot model but is not part of `S̃t_LC`: the budget
-/// is the energy the LC model sends to the robot model.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EnergyEstimator<const N: usize> {
-    lc_model: Pid<N>,
-    robot_model: MassDamper<N>,
-    environment: Option<WallContact<N>>,
-    sampler: EnergySampler<ForcePosition, N>,
-    held: Force<N>,
-}
-
-impl<const N: usize> EnergyEstimator<N> {
-    /// Build from the LC model's gains, the robot model and an optional environment model.
-    pub fn new(
-        lc_gains: PidGains<N>,
-        robot: MassDamperParams<N>,
-        environment: Option<WallContact<N>>,
-        period: f64,
-    ) -> Result<Self> {
-        let robot_model = MassDamper::new("model", robot, period)?;
-        Ok(Self {
-            lc_model: Pid::new("lc_model", lc_gains, period)?,
-            sampler: EnergySampler::new(robot_model.position()),
-            robot_model,
-            environment,
-            held: Force::ZERO,
-        })
-    }
-
-    /// One lockstep tick with the setpoint sent this tick (assumed finite).
-    #[inline]
-    pub fn step(&mut self, setpoint: &Position<N>) -> EstimatorOutput<N> {
-        let x = self.robot_model.position();
-        let dh_budget = self.sampler.sample_unchecked(&self.held, &x);
-        let force = self.lc_model.step(setpoint, &x);
-        let mut total = force;
-        if let Some(env) = &self.environment {
-            let fe = env.force(&x.0, &self.robot_model.velocity().0);
-            for i in 0..N {
-                total.0[i] += fe[i];
-            }
-        }
-        let e_kin_model = self.robot_model.kinetic_energy();
-        self.robot_model.step_unchecked(&total);
-        self.held = force;
-        EstimatorOutput {
-            dh_budget,
-            x_model: x,
-            force_model: force,
-            e_kin_model,
-        }
-    }
+/// The energy-estimator slot of the EaSC (paper Fig. 5): anything that, given the setpoint
+/// sent this tick, predicts the energy the loop controller will exchange with the robot.
+/// [`EnergyEstimator`] (models of the loop controller, the robot and the environment) is the
+/// paper's; the preview methods are provided.
+pub trait Estimator<const N: usize>: Clone + std::fmt::Debug + Send + Sync + 'static {
+    /// One lockstep tick with the setpoint sent this tick (assumed finite). Allocates nothing.
+    fn step(&mut self, setpoint: &Position<N>) -> EstimatorOutput<N>;
 
     /// Run a copy of this estimator over `trajectory` sampled every `period` for `ticks + 1`
     /// ticks (nominal time `0, T, …, ticks·T`) and return the budget profile. Allocates (it is
     /// a planning-time call, not a per-tick one); aborts like any allocation if the profile does
     /// not fit in memory — see [`try_preview`](Self::try_preview) for the bounded form.
-    pub fn preview(
-        &self,
-        trajectory: &Trajectory<N>,
-        period: f64,
-        ticks: usize,
-    ) -> BudgetProfile<N> {
+    fn preview(&self, trajectory: &Trajectory<N>, period: f64, ticks: usize) -> BudgetProfile<N> {
         let mut p = BudgetProfile::empty(period);
         p.quanta.reserve_exact(ticks + 1);
         p.cumulative.reserve_exact(ticks + 1);
         p.x_model.reserve_exact(ticks + 1);
-        self.fill(trajectory, &mut p, ticks);
+        fill(self, trajectory, &mut p, ticks);
         p
     }
 
     /// [`preview`](Self::preview), refused up front with [`Error::TooLarge`] (naming the tick
     /// count, the estimate and the limit) if the profile would exceed [`PREVIEW_MAX_BYTES`] or
     /// the memory available to the process.
-    pub fn try_preview(
+    fn try_preview(
         &self,
         trajectory: &Trajectory<N>,
         period: f64,
@@ -144,51 +82,155 @@ impl<const N: usize> EnergyEstimator<N> {
         p.quanta = try_vec(n, what)?;
         p.cumulative = try_vec(n, what)?;
         p.x_model = try_vec(n, what)?;
-        self.fill(trajectory, &mut p, ticks as usize);
+        fill(self, trajectory, &mut p, ticks as usize);
         Ok(p)
     }
 
     /// A profile that holds only the plan's total, computed on first use by streaming a copy of
     /// this estimator over the plan in constant memory (for the lockstep budget source, whose
     /// ticks never read the profile).
-    pub fn lazy_total(
-        &self,
-        trajectory: &Trajectory<N>,
-        period: f64,
-        ticks: u64,
-    ) -> BudgetProfile<N> {
+    fn lazy_total(&self, trajectory: &Trajectory<N>, period: f64, ticks: u64) -> BudgetProfile<N> {
         let mut p = BudgetProfile::empty(period);
-        p.lazy = Some(Box::new(LazyTotal {
-            estimator: *self,
-            trajectory: trajectory.clone(),
-            ticks,
+        let est = self.clone();
+        let trajectory = trajectory.clone();
+        p.lazy = Some(Arc::new(LazyTotal {
+            compute: Box::new(move || {
+                if ticks > LAZY_TOTAL_MAX_TICKS {
+                    return f64::NAN;
+                }
+                // the same sum as `fill`, in constant memory
+                let mut est = est.clone();
+                let mut sum = 0.0;
+                for j in 0..=ticks {
+                    let (sp, _) = trajectory.evaluate(j as f64 * period);
+                    sum += est.step(&sp).dh_budget;
+                }
+                sum
+            }),
             total: OnceLock::new(),
         }));
         p
     }
+}
 
-    /// The preview loop: sample `ticks + 1` nominal ticks into `p` (one summation order for
-    /// every form, so totals agree bit for bit).
-    fn fill(&self, trajectory: &Trajectory<N>, p: &mut BudgetProfile<N>, ticks: usize) {
-        let mut est = *self;
-        let mut sum = 0.0;
-        for j in 0..=ticks {
-            let (sp, _) = trajectory.evaluate(j as f64 * p.period);
-            let o = est.step(&sp);
-            sum += o.dh_budget;
-            p.quanta.push(o.dh_budget);
-            p.cumulative.push(sum);
-            p.x_model.push(o.x_model.0);
+/// The preview loop: sample `ticks + 1` nominal ticks into `p` (one summation order for every
+/// form, so totals agree bit for bit).
+fn fill<const N: usize, M: Estimator<N>>(
+    m: &M,
+    trajectory: &Trajectory<N>,
+    p: &mut BudgetProfile<N>,
+    ticks: usize,
+) {
+    let mut est = m.clone();
+    let mut sum = 0.0;
+    for j in 0..=ticks {
+        let (sp, _) = trajectory.evaluate(j as f64 * p.period);
+        let o = est.step(&sp);
+        sum += o.dh_budget;
+        p.quanta.push(o.dh_budget);
+        p.cumulative.push(sum);
+        p.x_model.push(o.x_model.0);
+    }
+}
+
+/// Energy estimator (paper section 5.2, Fig. 5/6): simulates a loop-controller model `L`, a
+/// robot model `R` and an environment model `E`, and samples the energy on the
+/// LC-model/robot-model power port:
+///
+/// `ΔH_budget(k) = S̃t_LC(k)·(F̃b_rbt(k) − F̃b_rbt(k−1))` (eq. 3), with the held-steering index
+/// convention of [`EnergySampler`].
+///
+/// Two modes:
+/// - **lockstep** — [`step`](Estimator::step) with the setpoint actually sent this tick;
+/// - **preview** — [`preview`](Estimator::preview) runs a copy over a planned trajectory ahead
+///   of time and returns its [`BudgetProfile`] (the energy the sequence is expected to need,
+///   known before it runs: paper section 6.3).
+///
+/// The environment model's force acts on the robot model but is not part of `S̃t_LC`: the budget
+/// is the energy the LC model sends to the robot model. The models are the same plug-in traits
+/// the loop layer and the simulated physical system use ([`ControlLaw`], [`PhysicalSystem`],
+/// [`Environment`]); the defaults are the paper's PID, mass-damper and optional wall.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnergyEstimator<
+    const N: usize,
+    L: ControlLaw<N> = Pid<N>,
+    R: PhysicalSystem<N, Port = L::Port> = MassDamper<N>,
+    E: Environment<N> + Clone + std::fmt::Debug = Option<WallContact<N>>,
+> {
+    lc_model: L,
+    robot_model: R,
+    environment: E,
+    sampler: EnergySampler<L::Port, N>,
+    held: <L::Port as Causality<N>>::Steering,
+}
+
+impl<const N: usize> EnergyEstimator<N> {
+    /// Build from the LC model's gains, the robot model and an optional environment model.
+    pub fn new(
+        lc_gains: PidGains<N>,
+        robot: MassDamperParams<N>,
+        environment: Option<WallContact<N>>,
+        period: f64,
+    ) -> Result<Self> {
+        let robot_model = MassDamper::new("model", robot, period)?;
+        Ok(Self::from_models(
+            Pid::new("lc_model", lc_gains, period)?,
+            robot_model,
+            environment,
+        ))
+    }
+}
+
+impl<const N: usize, L, R, E> EnergyEstimator<N, L, R, E>
+where
+    L: ControlLaw<N>,
+    R: PhysicalSystem<N, Port = L::Port>,
+    E: Environment<N> + Clone + std::fmt::Debug,
+{
+    /// An estimator from its three models (any control law, robot model and environment model
+    /// on the same port).
+    pub fn from_models(lc_model: L, robot_model: R, environment: E) -> Self {
+        Self {
+            sampler: EnergySampler::new(robot_model.feedback()),
+            lc_model,
+            robot_model,
+            environment,
+            held: Default::default(),
         }
     }
 
     /// The robot model.
-    pub fn robot_model(&self) -> &MassDamper<N> {
+    pub fn robot_model(&self) -> &R {
         &self.robot_model
     }
     /// The loop-controller model.
-    pub fn lc_model(&self) -> &Pid<N> {
+    pub fn lc_model(&self) -> &L {
         &self.lc_model
+    }
+}
+
+impl<const N: usize, L, R, E> Estimator<N> for EnergyEstimator<N, L, R, E>
+where
+    L: ControlLaw<N> + Sync,
+    R: PhysicalSystem<N, Port = L::Port> + Sync,
+    E: Environment<N> + Clone + std::fmt::Debug + Send + Sync + 'static,
+{
+    #[inline]
+    fn step(&mut self, setpoint: &Position<N>) -> EstimatorOutput<N> {
+        let x = self.robot_model.position();
+        let fb = self.robot_model.feedback();
+        let dh_budget = self.sampler.sample_unchecked(&self.held, &fb);
+        let steering = self.lc_model.steer(setpoint, &fb);
+        let fe = self.environment.force(&x.0, &self.robot_model.velocity().0);
+        let e_kin_model = self.robot_model.kinetic_energy();
+        self.robot_model.advance(&steering, &fe);
+        self.held = steering;
+        EstimatorOutput {
+            dh_budget,
+            x_model: x,
+            steering_model: *<L::Port as Causality<N>>::steering(&steering),
+            e_kin_model,
+        }
     }
 }
 
@@ -200,35 +242,33 @@ pub const PREVIEW_MAX_BYTES: u64 = 256 << 20;
 /// one core. Beyond it [`BudgetProfile::total`] is NaN ("not computed").
 pub const LAZY_TOTAL_MAX_TICKS: u64 = 1 << 30;
 
-/// The plan a lazy profile sums on first use.
-#[derive(Debug, Clone, PartialEq)]
-struct LazyTotal<const N: usize> {
-    estimator: EnergyEstimator<N>,
-    trajectory: Trajectory<N>,
-    ticks: u64,
+/// The plan total a lazy profile sums on first use (shared by clones of the profile).
+struct LazyTotal {
+    compute: Box<dyn Fn() -> f64 + Send + Sync>,
     total: OnceLock<f64>,
 }
 
-impl<const N: usize> LazyTotal<N> {
-    /// The same sum as [`EnergyEstimator::fill`], in constant memory.
-    fn compute(&self, period: f64) -> f64 {
-        if self.ticks > LAZY_TOTAL_MAX_TICKS {
-            return f64::NAN;
-        }
-        let mut est = self.estimator;
-        let mut sum = 0.0;
-        for j in 0..=self.ticks {
-            let (sp, _) = self.trajectory.evaluate(j as f64 * period);
-            sum += est.step(&sp).dh_budget;
-        }
-        sum
+impl std::fmt::Debug for LazyTotal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LazyTotal")
+            .field("total", &self.total.get())
+            .finish()
+    }
+}
+
+/// Two lazy totals are equal when they are the same computation.
+fn same_lazy(a: &Option<Arc<LazyTotal>>, b: &Option<Arc<LazyTotal>>) -> bool {
+    match (a, b) {
+        (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+        (None, None) => true,
+        _ => false,
     }
 }
 
 /// The budget profile of a planned trajectory, computed ahead of time by
-/// [`EnergyEstimator::preview`] / [`EnergyEstimator::try_preview`], or only its total, on first
-/// use, by [`EnergyEstimator::lazy_total`].
-#[derive(Debug, Clone, PartialEq)]
+/// [`Estimator::preview`] / [`Estimator::try_preview`], or only its total, on first use, by
+/// [`Estimator::lazy_total`].
+#[derive(Debug, Clone)]
 pub struct BudgetProfile<const N: usize> {
     /// Sample period [s].
     pub period: f64,
@@ -238,7 +278,17 @@ pub struct BudgetProfile<const N: usize> {
     pub cumulative: Vec<f64>,
     /// Model position at nominal tick `j` [m] (empty in a lazy profile).
     pub x_model: Vec<[f64; N]>,
-    lazy: Option<Box<LazyTotal<N>>>,
+    lazy: Option<Arc<LazyTotal>>,
+}
+
+impl<const N: usize> PartialEq for BudgetProfile<N> {
+    fn eq(&self, o: &Self) -> bool {
+        self.period == o.period
+            && self.quanta == o.quanta
+            && self.cumulative == o.cumulative
+            && self.x_model == o.x_model
+            && same_lazy(&self.lazy, &o.lazy)
+    }
 }
 
 impl<const N: usize> BudgetProfile<N> {
@@ -261,7 +311,7 @@ impl<const N: usize> BudgetProfile<N> {
     /// plan; NaN, "not computed", for plans longer than [`LAZY_TOTAL_MAX_TICKS`]).
     pub fn total(&self) -> f64 {
         match &self.lazy {
-            Some(l) => *l.total.get_or_init(|| l.compute(self.period)),
+            Some(l) => *l.total.get_or_init(|| (l.compute)()),
             None => self.cumulative.last().copied().unwrap_or(0.0),
         }
     }

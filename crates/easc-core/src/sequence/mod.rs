@@ -9,6 +9,7 @@ mod trajectory;
 pub use adaptation::{Adaptation, TankServo};
 pub use controller::{BudgetSource, SequenceController, SequenceFeedback, SequenceOutput};
 pub use estimator::{
-    BudgetProfile, EnergyEstimator, EstimatorOutput, LAZY_TOTAL_MAX_TICKS, PREVIEW_MAX_BYTES,
+    BudgetProfile, EnergyEstimator, Estimator, EstimatorOutput, LAZY_TOTAL_MAX_TICKS,
+    PREVIEW_MAX_BYTES,
 };
 pub use trajectory::{Profile, Segment, Trajectory};
