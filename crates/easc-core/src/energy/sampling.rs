@@ -58,6 +58,26 @@ impl<C: Causality<N>, const N: usize> EnergySampler<C, N> {
         Ok(self.sample_unchecked(held_steering, feedback))
     }
 
+    /// `ΔH(k)` [J] for the held steering and the feedback `Fb(k)`, without storing `Fb(k)`:
+    /// a caller that may still refuse the tick calls [`advance`](Self::advance) once it has
+    /// accepted it (so a refused tick leaves the sampler as it was, with nothing to undo).
+    #[inline]
+    pub fn exchanged(&self, held_steering: &C::Steering, feedback: &C::Feedback) -> f64 {
+        let (st, fb) = (C::steering(held_steering), C::feedback(feedback));
+        let prev = C::feedback(&self.previous);
+        let mut delta = [0.0; N];
+        for i in 0..N {
+            delta[i] = fb[i] - prev[i];
+        }
+        dot(st, &delta)
+    }
+
+    /// Store `Fb(k)` as the previous sample (after [`exchanged`](Self::exchanged)).
+    #[inline]
+    pub fn advance(&mut self, feedback: &C::Feedback) {
+        self.previous = *feedback;
+    }
+
     /// [`sample`](Self::sample) for signals the caller knows to be finite (e.g. computed by
     /// models whose inputs were checked).
     #[inline]

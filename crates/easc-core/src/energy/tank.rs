@@ -111,8 +111,16 @@ pub fn to_joules(aj: i128) -> f64 {
     if let Ok(small) = i64::try_from(aj) {
         small as f64 / ATTOJOULES_PER_JOULE
     } else {
-        aj as f64 / ATTOJOULES_PER_JOULE
+        to_joules_wide(aj)
     }
+}
+
+/// The rare wide case of [`to_joules`], kept out of line so that the common one does not pay
+/// for a 128-bit conversion the compiler would otherwise compute on both branches.
+#[cold]
+#[inline(never)]
+fn to_joules_wide(aj: i128) -> f64 {
+    aj as f64 / ATTOJOULES_PER_JOULE
 }
 
 #[inline(always)]

@@ -57,15 +57,12 @@ impl<const N: usize> LoopParams<N> {
     }
 }
 
-/// What the loop layer counted over its run (the energy account of the link).
+/// What the loop layer counted over its run besides the tank's own ledger (Σ credited and
+/// Σ debited are the tank's, exact: [`EnergyTank::credited`], [`EnergyTank::debited`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LoopCounters {
-    /// Σ budget booked into the tank [aJ].
-    pub credited_aj: i128,
     /// Σ budget that arrived while the safe behaviour was active and was not booked [aJ].
     pub discarded_aj: i128,
-    /// Σ ΔH_ex [J].
-    pub exchanged: f64,
     /// Ticks run.
     pub ticks: u64,
     /// Ticks run without a setpoint for that tick (outside the safe behaviour).
@@ -101,16 +98,21 @@ pub struct LoopLayer<L: ControlLaw<N>, const N: usize> {
     held: Steering<L, N>,
     params: LoopParams<N>,
     inv_period: f64,
-    setpoint: Down<N>,
+    setpoint: Position<N>,
     have_setpoint: bool,
     fresh: bool,
     pending_aj: i128,
-    last_delivery: Option<u64>,
-    last_tick: Option<u64>,
+    /// Loop tick of the last delivery (`NEVER` before the first).
+    last_delivery: u64,
+    /// Loop tick of the last tick run (`NEVER` before the first).
+    last_tick: u64,
     safe: bool,
     hold: Option<Position<N>>,
     counters: LoopCounters,
 }
+
+/// "No tick yet" for the tick-valued fields.
+const NEVER: u64 = u64::MAX;
 
 fn feedback_limit(q: Quantity) -> &'static Limit {
     match q {
@@ -154,12 +156,12 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             held: Default::default(),
             params,
             inv_period: 1.0 / params.period,
-            setpoint: Down::default(),
+            setpoint: Position::ZERO,
             have_setpoint: false,
             fresh: false,
             pending_aj: 0,
-            last_delivery: None,
-            last_tick: None,
+            last_delivery: NEVER,
+            last_tick: NEVER,
             safe: false,
             hold: None,
             counters: LoopCounters::default(),
@@ -173,13 +175,13 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
     #[inline]
     pub fn offer(&mut self, down: &Down<N>, now: u64) -> Result<()> {
         check_signal_range("loop layer", "setpoint", &down.setpoint, &FEEDBACK_POSITION)?;
-        self.last_delivery = Some(now);
+        self.last_delivery = now;
         if self.safe {
             self.counters.discarded_aj = self.counters.discarded_aj.saturating_add(down.budget_aj);
             return Ok(());
         }
         self.pending_aj = self.pending_aj.saturating_add(down.budget_aj);
-        self.setpoint = *down;
+        self.setpoint = Position(down.setpoint);
         self.have_setpoint = true;
         self.fresh |= down.tick == now;
         Ok(())
@@ -212,10 +214,9 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
     /// watchdog time since the last delivery; never before the first one).
     #[inline]
     fn silent(&self, now: u64) -> bool {
-        match self.last_delivery {
-            Some(t) => !self.fresh && now.saturating_sub(t) > self.params.watchdog_ticks,
-            None => false,
-        }
+        self.last_delivery != NEVER
+            && !self.fresh
+            && now.saturating_sub(self.last_delivery) > self.params.watchdog_ticks
     }
 
     /// One loop tick at tick `now` with the feedback `Fb(now)`; returns the steering to hold
@@ -240,15 +241,11 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         }
         let previous = *self.observer.sampler.previous_feedback();
         let budget = if self.safe { 0 } else { self.pending_aj };
-        let saved = self.observer.sampler;
-        let dh_ex = self.observer.sampler.sample(&self.held, feedback)?;
-        let e_tank = match self.observer.tank.update_exact(budget, dh_ex) {
-            Ok(e) => e,
-            Err(e) => {
-                self.observer.sampler = saved;
-                return Err(e);
-            }
-        };
+        // ΔH_ex and the tank first, then commit the sample: a refused quantum (an overflowed
+        // exchange) leaves the layer as it was
+        let dh_ex = self.observer.sampler.exchanged(&self.held, feedback);
+        let e_tank = self.observer.tank.update_exact(budget, dh_ex)?;
+        self.observer.sampler.advance(feedback);
         self.pending_aj = 0;
         let held_before = self.held;
         let setpoint;
@@ -264,14 +261,18 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
                     // interval that really elapsed
                     setpoint = self.law.position(feedback);
                     let _ = self.law.steer(&setpoint, feedback);
-                    let gap = self.last_tick.map_or(1, |t| now.saturating_sub(t).max(1));
+                    let gap = if self.last_tick == NEVER {
+                        1
+                    } else {
+                        now.saturating_sub(self.last_tick).max(1)
+                    };
                     self.law
                         .brake(feedback, &previous, gap as f64 * self.params.period)
                 }
             }
         } else {
             setpoint = if self.have_setpoint {
-                Position(self.setpoint.setpoint)
+                self.setpoint
             } else {
                 self.law.position(feedback)
             };
@@ -280,8 +281,6 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         self.held = steering;
         let c = &mut self.counters;
         c.ticks += 1;
-        c.credited_aj += budget;
-        c.exchanged += dh_ex;
         if self.safe {
             c.safe_ticks += 1;
         } else if !self.fresh {
@@ -308,12 +307,12 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             safe: self.safe,
         };
         self.fresh = false;
-        self.last_tick = Some(now);
+        self.last_tick = now;
         Ok(steering)
     }
 
-    /// The setpoint message in use (the last one offered).
-    pub fn setpoint(&self) -> &Down<N> {
+    /// The setpoint in use (the last one offered) [m].
+    pub fn setpoint(&self) -> &Position<N> {
         &self.setpoint
     }
     /// Whether a setpoint has arrived yet.

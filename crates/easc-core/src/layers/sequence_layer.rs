@@ -19,7 +19,6 @@ pub struct SequenceLayer<const N: usize, M: Estimator<N> = EnergyEstimator<N>> {
     feedback: SequenceFeedback<N>,
     divider: u32,
     next_tick: u64,
-    out: SequenceOutput<N>,
     sent_aj: i128,
 }
 
@@ -44,7 +43,6 @@ impl<const N: usize, M: Estimator<N>> SequenceLayer<N, M> {
             feedback: SequenceFeedback::initial(initial_position, initial_tank),
             divider,
             next_tick: 0,
-            out: SequenceOutput::default(),
             sent_aj: 0,
         })
     }
@@ -73,8 +71,8 @@ impl<const N: usize, M: Estimator<N>> SequenceLayer<N, M> {
     /// The down message of the next loop tick.
     #[inline]
     pub fn next(&mut self, d: &mut Down<N>) {
-        self.easc.tick_into(&self.feedback, &mut self.out);
-        let o = &self.out;
+        let mut o = SequenceOutput::default();
+        self.easc.tick_into(&self.feedback, &mut o);
         let budget_aj = to_attojoules(o.dh_budget);
         self.sent_aj = self.sent_aj.saturating_add(budget_aj);
         *d = Down {
