@@ -102,6 +102,7 @@ pub struct LoopLayer<L: ControlLaw<N>, const N: usize> {
     have_setpoint: bool,
     fresh: bool,
     pending_aj: i128,
+    pending_j: f64,
     /// Loop tick of the last delivery (`NEVER` before the first).
     last_delivery: u64,
     /// Loop tick of the last tick run (`NEVER` before the first).
@@ -160,6 +161,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             have_setpoint: false,
             fresh: false,
             pending_aj: 0,
+            pending_j: 0.0,
             last_delivery: NEVER,
             last_tick: NEVER,
             safe: false,
@@ -181,6 +183,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             return Ok(());
         }
         self.pending_aj = self.pending_aj.saturating_add(down.budget_aj);
+        self.pending_j += down.dh_budget;
         self.setpoint = Position(down.setpoint);
         self.have_setpoint = true;
         self.fresh |= down.tick == now;
@@ -195,6 +198,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             self.counters.discarded_aj = self.counters.discarded_aj.saturating_add(budget_aj);
         } else {
             self.pending_aj = self.pending_aj.saturating_add(budget_aj);
+            self.pending_j += crate::energy::to_joules(budget_aj);
         }
     }
 
@@ -207,6 +211,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             self.counters.tripped = Some((now, cause));
             self.counters.discarded_aj = self.counters.discarded_aj.saturating_add(self.pending_aj);
             self.pending_aj = 0;
+            self.pending_j = 0.0;
         }
     }
 
@@ -240,13 +245,18 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             self.trip(now, TripCause::Watchdog);
         }
         let previous = *self.observer.sampler.previous_feedback();
-        let budget = if self.safe { 0 } else { self.pending_aj };
+        let (budget, budget_j) = if self.safe {
+            (0, 0.0)
+        } else {
+            (self.pending_aj, self.pending_j)
+        };
         // ΔH_ex and the tank first, then commit the sample: a refused quantum (an overflowed
         // exchange) leaves the layer as it was
         let dh_ex = self.observer.sampler.exchanged(&self.held, feedback);
         let e_tank = self.observer.tank.update_exact(budget, dh_ex)?;
         self.observer.sampler.advance(feedback);
         self.pending_aj = 0;
+        self.pending_j = 0.0;
         let held_before = self.held;
         let setpoint;
         let steering = if self.safe {
@@ -292,7 +302,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             position: self.law.position(feedback).0,
             steering: *<L::Port as Causality<N>>::steering(&steering),
             dh_ex,
-            dh_budget: crate::energy::to_joules(budget),
+            dh_budget: budget_j,
             e_kin: self.law.kinetic_energy(
                 &self.params.kinetic_mass,
                 feedback,

@@ -37,8 +37,12 @@ pub struct Down<const N: usize> {
     pub setpoint: [f64; N],
     /// Setpoint velocity d sp/dt [m/s] (time scaling included).
     pub setpoint_velocity: [f64; N],
-    /// `ΔH_budget(k)`, exactly, in attojoules (1e-18 J): the tank books it to the attojoule.
+    /// `ΔH_budget(k)`, exactly, in attojoules (1e-18 J): what the tank books, to the attojoule.
     pub budget_aj: i128,
+    /// `ΔH_budget(k)` [J] as the estimator computed it, for records and reports only (the
+    /// sequence layer sets `budget_aj = to_attojoules(dh_budget)`; a joule value converted
+    /// back from attojoules can differ in its last bits, so records keep this one).
+    pub dh_budget: f64,
     /// Position of the robot model in the estimator [m] (for records).
     pub x_model: [f64; N],
     /// Time-scaling rate in use (1 = nominal).
@@ -56,6 +60,7 @@ impl<const N: usize> Default for Down<N> {
             setpoint: [0.0; N],
             setpoint_velocity: [0.0; N],
             budget_aj: 0,
+            dh_budget: 0.0,
             x_model: [0.0; N],
             rate: 1.0,
             tau: 0.0,
@@ -65,10 +70,11 @@ impl<const N: usize> Default for Down<N> {
 }
 
 impl<const N: usize> Down<N> {
-    /// `ΔH_budget(k)` [J].
-    #[inline]
-    pub fn dh_budget(&self) -> f64 {
-        crate::energy::to_joules(self.budget_aj)
+    /// A down message whose budget is `dh_budget` joules (booked as `to_attojoules(dh_budget)`).
+    pub fn with_budget(mut self, dh_budget: f64) -> Self {
+        self.budget_aj = crate::energy::to_attojoules(dh_budget);
+        self.dh_budget = dh_budget;
+        self
     }
 }
 
@@ -88,7 +94,8 @@ pub struct Up<const N: usize> {
     pub steering: [f64; N],
     /// `ΔH_ex(k)` [J] (eq. 4).
     pub dh_ex: f64,
-    /// `ΔH_budget` booked this tick [J].
+    /// `ΔH_budget` booked this tick [J]: the sum of the offered messages' joule values (the
+    /// tank booked their exact attojoules).
     pub dh_budget: f64,
     /// `E_kin` [J].
     pub e_kin: f64,

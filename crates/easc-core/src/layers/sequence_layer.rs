@@ -80,6 +80,7 @@ impl<const N: usize, M: Estimator<N>> SequenceLayer<N, M> {
             setpoint: o.setpoint.0,
             setpoint_velocity: o.setpoint_velocity.0,
             budget_aj,
+            dh_budget: o.dh_budget,
             x_model: o.x_model.0,
             rate: o.rate,
             tau: o.tau,
