@@ -302,6 +302,8 @@ pub struct Loaded {
     pub deployment: Option<easc_model::Deployment>,
     /// Folder of the model file (relative paths of the deployment resolve against it).
     pub dir: Option<PathBuf>,
+    /// Loop ticks per sequence tick (the model's `rates.sequence`; 1 for a paper scenario).
+    pub sequence_divider: u32,
 }
 
 /// Load what `ScenarioArgs` names, with overrides applied.
@@ -323,12 +325,14 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded> {
                 scenario: m.scenario,
                 deployment: m.deployment,
                 dir: m.dir,
+                sequence_divider: m.rates.ratio(),
             }
         }
         (None, Some(name)) => Loaded {
             scenario: AnyScenario::D1(ScenarioConfig::paper(paper_by_name(name)?)),
             deployment: None,
             dir: None,
+            sequence_divider: 1,
         },
     };
     easc_core::with_scenario!(&mut loaded.scenario, cfg => {
@@ -509,6 +513,7 @@ fn serve_sequence_impl(args: &SequenceArgs) -> Result<()> {
     opt.net = net_options(net::Role::Sequence, &args.net, &l)?;
     opt.limits = limits(&args.net, &l);
     opt.epoch = args.epoch;
+    opt.sequence_divider = l.sequence_divider;
     if !(args.start_timeout_s.is_finite() && args.start_timeout_s > 0.0) {
         return Err(NetError::InvalidOption {
             name: "start-timeout-s",
@@ -605,6 +610,7 @@ fn serve_loop_impl(args: &LoopArgs) -> Result<()> {
         });
     }
     opt.watchdog = Duration::from_secs_f64(args.watchdog_ms / 1e3);
+    opt.sequence_divider = l.sequence_divider;
     let period = easc_core::with_scenario!(&l.scenario, cfg => cfg.period);
     let grace = args.grace_ms.map_or(period / 2.0, |g| g / 1e3);
     if !(grace.is_finite() && grace >= 0.0) {

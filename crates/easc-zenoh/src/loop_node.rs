@@ -1,37 +1,48 @@
-//! The loop node: loop controller (PID + energy observer + tank) and the simulated robot,
-//! ticking at its own period, fed by setpoints and budgets from the network.
+//! The loop node: the core's loop layer ([`LoopLayer`]: control law, energy observer and
+//! tank, watchdog, safe behaviour) and the simulated physical system, ticking at its own
+//! period, fed by setpoints and budgets from the network ([`LoopHost`] is that control path
+//! without the network).
 //!
 //! Per tick `k` (clock trigger, absolute schedule `start + k·T`):
 //!
-//! 0. sleep until the tick's deadline; if the setpoint for this tick has not arrived, wait for
-//!    it at most `grace` (default half a period), then go on with the one held;
+//! 0. sleep until the tick's deadline; if the setpoint for this tick has not arrived (nor is
+//!    queued from a burst), wait for it at most `grace` (default half a period), then go on
+//!    with the one held;
 //! 1. drain the down messages that arrived: decode (malformed → rejected, counted), range-check
 //!    against the [`Limits`] (rejected, counted), offer to the [`BudgetLedger`] (stale session,
-//!    duplicate, reordered, forged totals → nothing credited, counted); an accepted message is
-//!    credited to the tank exactly ([`credit_exact`]) and its setpoint becomes the one held;
-//! 2. watchdog: when no message has been accepted for `watchdog` while following a session, the
-//!    node holds the position measured at that moment as setpoint and credits nothing more until
-//!    a newer message of the followed (or a newer) session arrives;
-//! 3. loop-controller tick with `x(k)` (`ΔH_ex(k)`, `E_tank(k)`, `F(k)`), up message with the
-//!    state of tick `k`, then the plant integrates one period with `F(k)` held.
+//!    duplicate, reordered, forged totals → nothing credited, counted); an accepted message
+//!    becomes a core [`CoreDown`] whose budget is the ledger's net credit for it, offered to
+//!    the loop layer at the tick it is for (budget the credit line withheld and releases later
+//!    goes to [`LoopLayer::credit`]);
+//! 2. the loop layer's tick: its watchdog (no setpoint for the watchdog time, counted in this
+//!    node's ticks, latches its safe behaviour — brake or hold position — and books no more
+//!    budget, until the ledger opens a newer session: [`LoopLayer::resume`]), `ΔH_ex(k)`,
+//!    `E_tank(k)` with the budget of the tick booked exactly, `F(k)`;
+//! 3. the up message of tick `k` from the core's up message, then the physical system
+//!    integrates one period with `F(k)` and the environment's force held.
 //!
-//! Before the first accepted message the controller does not run: the robot rests, force 0,
+//! Before the first accepted message the loop layer does not run: the robot rests, force 0,
 //! and the node publishes its state every tick (a sequence node starts from it).
 //!
 //! Deadline misses: a tick that wakes more than a period late is counted and the schedule
 //! restarts from that moment, instead of running the missed ticks back to back (which would
 //! outrun the sequence node). The simulated robot's time is the tick count, so a stall of the
-//! process pauses the simulated world rather than skipping any of its steps. Lost messages are never replaced: a tick without a
-//! new setpoint holds the last one, and no budget is credited that was not received.
+//! process pauses the simulated world rather than skipping any of its steps. Lost messages are
+//! never replaced: a tick without a new setpoint holds the last one, and no budget is credited
+//! that was not received.
 
 use crate::error::{NetError, Result};
 use crate::net::{self, Keys, NetOptions, Role};
-use easc_core::control::{LoopController, LoopOutput};
-use easc_core::energy::{EnergyTank, TankSnapshot};
-use easc_core::plant::{Environment, MassDamper, WallContact};
-use easc_core::{Force, Position, ScenarioConfig};
-use easc_wire::{credit_exact, BudgetLedger, Down, LedgerStats, Limits, Up, MAX_MESSAGE_LEN};
+use easc_core::control::Pid;
+use easc_core::energy::TankSnapshot;
+use easc_core::layers::{Down as CoreDown, LoopLayer, TripCause, Up as CoreUp};
+use easc_core::plant::{Environment, MassDamper, PhysicalSystem, WallContact};
+use easc_core::policy::SafeBehaviour;
+use easc_core::system::Components;
+use easc_core::ScenarioConfig;
+use easc_wire::{BudgetLedger, Down, LedgerStats, Limits, Up, MAX_MESSAGE_LEN};
 use serde_json::{json, Value};
+use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -59,8 +70,14 @@ pub struct LoopOptions {
     pub net: NetOptions,
     /// Range limits for what arrives.
     pub limits: Limits,
-    /// Hold position when no setpoint was accepted for this long.
+    /// The loop layer's watchdog: its safe behaviour when no setpoint was accepted for this
+    /// long (counted in loop ticks).
     pub watchdog: Duration,
+    /// What the loop layer does once its watchdog tripped.
+    pub safe_behaviour: SafeBehaviour,
+    /// Loop ticks per sequence tick (the model's `rates.sequence`): the sequence node sends
+    /// the setpoints of that many ticks at once; they wait for their ticks here.
+    pub sequence_divider: u32,
     /// Stop after the followed session sent its end-of-plan message.
     pub exit_on_end: bool,
     /// Stop after this long in any case.
@@ -84,13 +101,16 @@ pub struct LoopOptions {
 }
 
 impl LoopOptions {
-    /// Defaults for a robot under `keys`: loopback endpoints, default limits, 50 ms watchdog.
+    /// Defaults for a robot under `keys`: loopback endpoints, default limits, 50 ms watchdog,
+    /// the core's default safe behaviour, a sequence at the loop's rate.
     pub fn new(keys: Keys) -> Self {
         Self {
             keys,
             net: NetOptions::default(),
             limits: Limits::default(),
             watchdog: Duration::from_millis(50),
+            safe_behaviour: SafeBehaviour::default(),
+            sequence_divider: 1,
             exit_on_end: false,
             max_duration: None,
             trigger: Trigger::Clock,
@@ -115,7 +135,7 @@ pub struct LoopReport {
     pub active_ticks: u64,
     /// Times the watchdog tripped.
     pub watchdog_trips: u64,
-    /// Ticks spent holding position after a trip.
+    /// Ticks spent in the safe behaviour after a trip.
     pub watchdog_ticks: u64,
     /// Ticks that woke more than one period late.
     pub late_ticks: u64,
@@ -214,24 +234,381 @@ pub(crate) fn log_reject(quiet: bool, count: u64, what: &str, e: &dyn std::fmt::
     }
 }
 
+/// A down message the ledger accepted, as the core's [`CoreDown`] (its budget the ledger's net
+/// credit for it), waiting for the loop tick it is for.
+#[derive(Debug, Clone, Copy)]
+struct Due<const N: usize> {
+    down: CoreDown<N>,
+    /// The end-of-plan message.
+    end: bool,
+}
+
+/// The loop node's control path without the network: the link's guard (decode, range check,
+/// [`BudgetLedger`]), the core's [`LoopLayer`] (control law, energy observer and tank,
+/// watchdog, safe behaviour) and the simulated physical system with its environment, stepped
+/// as [`easc_core::System`] steps them. A transport hands it the bytes of each down message
+/// ([`accept`](Self::accept)) and asks for one tick per loop period
+/// ([`tick`](Self::tick)), which returns the encoded up message. Allocates nothing per
+/// message or tick.
+///
+/// What the ledger accepts is offered to the loop layer at the loop tick the message is for
+/// (a sequence layer at a lower rate sends the setpoints of several ticks at once; they wait
+/// in a queue sized once, for a burst of `sequence_divider` messages plus the link's numbering
+/// slack); a message for a tick already past is offered at once. Budget the credit line
+/// withheld and released later goes to [`LoopLayer::credit`]. When the ledger opens a new
+/// session after the watchdog tripped (a restarted sequence), the layer
+/// [resumes](LoopLayer::resume).
+pub struct LoopHost<const N: usize> {
+    lc: LoopLayer<Pid<N>, N>,
+    plant: MassDamper<N>,
+    environment: Option<WallContact<N>>,
+    ledger: BudgetLedger,
+    limits: Limits,
+    quiet: bool,
+    exit_on_end: bool,
+    queue: VecDeque<Due<N>>,
+    wire: Down<N>,
+    up: CoreUp<N>,
+    rep: LoopReport,
+    following: bool,
+    /// Messages accepted so far.
+    accepted: u64,
+    /// Highest loop tick a message of the followed session was accepted for.
+    latest_tick: Option<u64>,
+    /// Next tick.
+    k: u64,
+}
+
+impl<const N: usize> LoopHost<N> {
+    /// The control path of `cfg` under `opt` (limits, watchdog, safe behaviour, sequence
+    /// divider), its components built and validated by [`Components`], session `session_id`.
+    pub fn new(cfg: &ScenarioConfig<N>, opt: &LoopOptions, session_id: u64) -> Result<Self> {
+        opt.limits.validate().map_err(|e| NetError::InvalidOption {
+            name: "limits",
+            value: e.to_string(),
+            expected: "finite limits > 0",
+        })?;
+        if !easc_core::limits::SEQUENCE_RATIO.contains(opt.sequence_divider as f64) {
+            return Err(NetError::InvalidOption {
+                name: "rates.sequence",
+                value: format!("{} loop periods", opt.sequence_divider),
+                expected: "a whole multiple of the loop period, 1 to 100000",
+            });
+        }
+        let c = Components::new(cfg)?;
+        let period: f64 = c.period;
+        let period_ns = (period * 1e9).round().max(1.0) as u128;
+        let watchdog_ticks = (opt.watchdog.as_nanos() / period_ns).min(u64::MAX as u128) as u64;
+        let lc = c.lc.with_watchdog(watchdog_ticks, opt.safe_behaviour);
+        // numbering may run ahead of this node's ticks by 100 ms of messages queued in the
+        // link (e.g. a streaming sequence answering a backlog of state reports) and by one
+        // burst of a sequence layer at a lower rate
+        let slack = (0.1 / period).ceil() as u64 + easc_wire::SEQ_SLACK;
+        let burst = opt.sequence_divider as u64;
+        let mut queue = VecDeque::new();
+        let capacity = slack + burst;
+        queue
+            .try_reserve(capacity as usize)
+            .map_err(|_| NetError::InvalidOption {
+                name: "rates.sequence",
+                value: format!("a queue of {capacity} setpoints"),
+                expected: "a queue that fits in memory",
+            })?;
+        let plant = c.plant;
+        let rep = LoopReport {
+            session_id,
+            ticks: 0,
+            active_ticks: 0,
+            watchdog_trips: 0,
+            watchdog_ticks: 0,
+            late_ticks: 0,
+            max_lateness: 0.0,
+            grace_expired: 0,
+            decode_rejected: 0,
+            range_rejected: 0,
+            ledger: LedgerStats::default(),
+            epoch: 0,
+            highest: None,
+            credited_aj: 0,
+            debited_aj: 0,
+            tank: lc.tank().snapshot(),
+            e_tank: lc.tank().level(),
+            position: plant.position().0.to_vec(),
+            ended: false,
+            up_sent: 0,
+            withheld_aj: (0, 0),
+            interrupted: false,
+            tank_fault: None,
+        };
+        Ok(Self {
+            lc,
+            plant,
+            environment: cfg.plant_environment,
+            // another sequence session may take over only after the watchdog time of
+            // silence, counted in this node's own ticks
+            ledger: BudgetLedger::new(
+                opt.limits.max_budget_aj(),
+                (opt.watchdog.as_secs_f64() / period).ceil().max(1.0) as u64,
+            )
+            .with_seq_slack(slack + burst),
+            limits: opt.limits,
+            quiet: opt.quiet,
+            exit_on_end: opt.exit_on_end,
+            queue,
+            wire: Down::default(),
+            up: CoreUp::default(),
+            rep,
+            following: false,
+            accepted: 0,
+            latest_tick: None,
+            k: 0,
+        })
+    }
+
+    /// Step 1 for one message at this node's next tick: decode (malformed: rejected,
+    /// counted), range check against the [`Limits`] (rejected, counted), ledger (stale
+    /// session, duplicate, reordered, forged totals: nothing credited, counted). An accepted
+    /// message waits for its tick. `true` when the message was accepted.
+    pub fn accept(&mut self, bytes: &[u8]) -> bool {
+        let quiet = self.quiet;
+        let down = &mut self.wire;
+        let rep = &mut self.rep;
+        if let Err(e) = down.decode_into(bytes) {
+            rep.decode_rejected += 1;
+            self.ledger.count_invalid();
+            log_reject(quiet, rep.decode_rejected, e.kind(), &e);
+            return false;
+        }
+        if let Err(e) = self.limits.check_down(down) {
+            rep.range_rejected += 1;
+            self.ledger.count_invalid();
+            log_reject(quiet, rep.range_rejected, e.kind(), &e);
+            return false;
+        }
+        let c = match self.ledger.offer_down(self.k, down) {
+            Ok(c) => c,
+            Err(e) => {
+                if e.kind() != "already_credited" {
+                    log_reject(quiet, self.ledger.stats().rejected(), e.kind(), &e);
+                }
+                return false;
+            }
+        };
+        let due = Due {
+            down: CoreDown {
+                tick: down.tick,
+                setpoint: down.setpoint,
+                budget_aj: c.net_aj(),
+                in_window: down.in_window,
+                ..CoreDown::default()
+            },
+            end: down.end,
+        };
+        let epoch = down.epoch;
+        if c.new_epoch {
+            // what the previous session still had queued is due now (its budget was
+            // credited by the ledger and is booked, or discarded in the safe behaviour)
+            self.offer_due(u64::MAX);
+            // a new session after the watchdog tripped: the loop layer follows it again
+            self.lc.resume(self.k);
+            self.latest_tick = None;
+            if !quiet {
+                eprintln!(
+                    "easc loop: following sequence session {}{}",
+                    epoch,
+                    if c.takeover {
+                        " (the previous one fell silent)"
+                    } else {
+                        ""
+                    }
+                );
+            }
+        }
+        if self.queue.len() == self.queue.capacity() {
+            // more queued than a burst and the link's slack: the oldest is due now
+            if let Some(d) = self.queue.pop_front() {
+                self.offer(&d);
+            }
+        }
+        self.queue.push_back(due);
+        self.latest_tick = Some(
+            self.latest_tick
+                .map_or(due.down.tick, |t| t.max(due.down.tick)),
+        );
+        self.following = true;
+        self.accepted += 1;
+        true
+    }
+
+    /// Offer the queued messages for ticks up to `now` to the loop layer, in order.
+    fn offer_due(&mut self, now: u64) {
+        while let Some(d) = self.queue.front().copied() {
+            if d.down.tick > now {
+                break;
+            }
+            self.queue.pop_front();
+            self.offer(&d);
+        }
+    }
+
+    /// Offer one message at this tick; a setpoint the layer refuses still books its budget
+    /// (the ledger credited it: no energy is lost).
+    fn offer(&mut self, d: &Due<N>) {
+        if d.end {
+            self.rep.ended = true;
+        }
+        if let Err(e) = self.lc.offer(&d.down, self.k) {
+            self.lc.credit(d.down.budget_aj);
+            self.rep.range_rejected += 1;
+            log_reject(self.quiet, self.rep.range_rejected, "setpoint", &e);
+        }
+    }
+
+    /// Whether a message for this tick (or a later one) has arrived.
+    pub fn has_setpoint_for_tick(&self) -> bool {
+        self.latest_tick.is_some_and(|t| t >= self.k)
+    }
+
+    /// Steps 2 and 3 of the next tick: the messages due are offered, withheld budget the
+    /// credit line releases now is credited, the loop layer ticks (watchdog, `ΔH_ex(k)`,
+    /// `E_tank(k)`, steering), the up message of tick `k` is encoded into `buf` (its length
+    /// returned) and the physical system integrates one period. Before the first accepted
+    /// message the layer does not run (the robot rests); once the followed session ended its
+    /// plan and the node stops on it, the tick reports the final state without another
+    /// control tick (a one-process run ends with the plant step of the last tick).
+    pub fn tick(&mut self, buf: &mut [u8]) -> Result<usize> {
+        let k = self.k;
+        self.offer_due(k);
+        // budget declared earlier that the credit line withheld, as far as it allows now
+        let owed = self.ledger.release(k);
+        if owed.net_aj() != 0 {
+            self.lc.credit(owed.net_aj());
+        }
+        let finishing = self.finished() && self.lc.pending_aj() == 0;
+        let x = self.plant.position();
+        let v = self.plant.velocity();
+        let mut wire = Up::<N> {
+            epoch: self.rep.session_id,
+            seq: k,
+            tick: k,
+            idle: !self.following,
+            position: x.0,
+            velocity: v.0,
+            e_tank: self.lc.tank().level(),
+            ..Up::default()
+        };
+        let mut steering = None;
+        if finishing {
+            wire.force = self.lc.held().0;
+        } else if self.following {
+            let was_safe = self.up.safe;
+            let st = self.lc.tick(k, &self.plant.feedback(), &mut self.up)?;
+            let up = &self.up;
+            if up.safe && !was_safe {
+                self.rep.watchdog_trips += 1;
+                if !self.quiet {
+                    eprintln!(
+                        "easc loop: watchdog: no setpoint for {} ticks, {} (position {:?})",
+                        self.lc.params().watchdog_ticks,
+                        self.lc.params().safe_behaviour,
+                        up.position
+                    );
+                }
+            }
+            wire.position = up.position;
+            wire.force = up.steering;
+            wire.e_kin = up.e_kin;
+            wire.e_pot = up.e_pot;
+            wire.e_tank = up.e_tank;
+            wire.dh_ex = up.dh_ex;
+            steering = Some(st);
+        }
+        let ledger = &self.ledger;
+        let st = ledger.stats();
+        wire.watchdog = self.lc.is_safe();
+        wire.down_epoch = ledger.epoch();
+        wire.applied_seq = ledger.highest();
+        wire.credited_aj = ledger.credited_aj();
+        wire.debited_aj = ledger.debited_aj();
+        wire.rejected = st.rejected().min(u32::MAX as u64) as u32;
+        wire.ignored = st.ignored.min(u32::MAX as u64) as u32;
+        let n = wire
+            .encode(buf)
+            .map_err(|e| NetError::zenoh("encode state", e))?;
+        if let Some(st) = steering {
+            // the environment's force at the start of the interval, as System::step adds it
+            let fe = self.environment.force(&x.0, &v.0);
+            self.plant.advance(&st, &fe);
+        }
+        self.rep.up_sent += 1;
+        self.k += 1;
+        self.rep.ticks = self.k;
+        Ok(n)
+    }
+
+    /// Latch the safe behaviour now (the message trigger's watchdog: no message for the
+    /// watchdog time on the wall clock, the loop's ticks being the messages themselves).
+    pub fn trip_watchdog(&mut self) {
+        if self.following {
+            self.lc.trip(self.k, TripCause::Watchdog);
+        }
+    }
+
+    /// The followed session ended its plan and the node stops on it.
+    pub fn finished(&self) -> bool {
+        self.rep.ended && self.exit_on_end
+    }
+
+    /// The next tick.
+    pub fn next_tick(&self) -> u64 {
+        self.k
+    }
+    /// Messages accepted so far.
+    pub fn accepted(&self) -> u64 {
+        self.accepted
+    }
+    /// A sequence session is followed.
+    pub fn following(&self) -> bool {
+        self.following
+    }
+    /// The loop layer.
+    pub fn loop_layer(&self) -> &LoopLayer<Pid<N>, N> {
+        &self.lc
+    }
+    /// The simulated physical system.
+    pub fn physical_system(&self) -> &MassDamper<N> {
+        &self.plant
+    }
+    /// The link's ledger.
+    pub fn ledger(&self) -> &BudgetLedger {
+        &self.ledger
+    }
+
+    /// The report at the end of the run.
+    pub fn report(&self) -> LoopReport {
+        let mut rep = self.rep.clone();
+        let c = self.lc.counters();
+        rep.active_ticks = c.ticks;
+        rep.watchdog_ticks = c.safe_ticks;
+        rep.ledger = *self.ledger.stats();
+        rep.epoch = self.ledger.epoch();
+        rep.highest = self.ledger.highest();
+        rep.credited_aj = self.ledger.credited_aj();
+        rep.debited_aj = self.ledger.debited_aj();
+        rep.withheld_aj = self.ledger.withheld_aj();
+        rep.tank = self.lc.tank().snapshot();
+        rep.e_tank = self.lc.tank().level();
+        rep.tank_fault = self.lc.tank_fault();
+        rep.position = self.plant.position().0.to_vec();
+        rep
+    }
+}
+
 /// Run the loop node until the plan ends (`exit_on_end`), `max_duration` passes or `stop` is
 /// set.
 pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> Result<LoopReport> {
-    opt.limits.validate().map_err(|e| NetError::InvalidOption {
-        name: "limits",
-        value: e.to_string(),
-        expected: "finite limits > 0",
-    })?;
-    let period = cfg.period;
-    let plant = MassDamper::new("plant", cfg.plant, period)?;
-    let tank = EnergyTank::new(cfg.tank_initial)?;
-    let lc = LoopController::new(
-        cfg.controller,
-        period,
-        cfg.controller_mass,
-        plant.position(),
-        tank,
-    )?;
+    let session_id = opt.session_id.unwrap_or_else(net::unix_nanos);
+    let host = LoopHost::new(cfg, opt, session_id)?;
     let session = net::open(Role::Loop, &opt.keys, &opt.net)?;
     let publisher = session
         .declare_publisher(opt.keys.up.clone())
@@ -240,57 +617,12 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
         .express(true)
         .wait()
         .map_err(|e| NetError::zenoh("declare publisher", e))?;
-    let session_id = opt.session_id.unwrap_or_else(net::unix_nanos);
-    let rep = LoopReport {
-        session_id,
-        ticks: 0,
-        active_ticks: 0,
-        watchdog_trips: 0,
-        watchdog_ticks: 0,
-        late_ticks: 0,
-        max_lateness: 0.0,
-        grace_expired: 0,
-        decode_rejected: 0,
-        range_rejected: 0,
-        ledger: LedgerStats::default(),
-        epoch: 0,
-        highest: None,
-        credited_aj: 0,
-        debited_aj: 0,
-        tank: lc.tank().snapshot(),
-        e_tank: lc.tank().level(),
-        position: plant.position().0.to_vec(),
-        ended: false,
-        up_sent: 0,
-        withheld_aj: (0, 0),
-        interrupted: false,
-        tank_fault: None,
-    };
     let node = Node {
         opt: opt.clone(),
-        period,
-        environment: cfg.plant_environment,
-        // another sequence session may take over only after the watchdog time of silence,
-        // counted in this node's own ticks
-        // (numbering may run ahead of this node's ticks by 100 ms of messages queued in the
-        // link, e.g. a streaming sequence answering a backlog of state reports)
-        ledger: BudgetLedger::new(
-            opt.limits.max_budget_aj(),
-            (opt.watchdog.as_secs_f64() / period).ceil().max(1.0) as u64,
-        )
-        .with_seq_slack((0.1 / period).ceil() as u64 + easc_wire::SEQ_SLACK),
-        setpoint: plant.position(),
-        plant,
-        lc,
+        period: cfg.period,
+        host,
         publisher,
-        rep,
-        down: Down::default(),
-        out: LoopOutput::default(),
         buf: [0u8; MAX_MESSAGE_LEN],
-        following: false,
-        tripped: false,
-        accepted: 0,
-        k: 0,
         last_message: Instant::now(),
         accepted_at: Instant::now(),
         done: false,
@@ -318,26 +650,13 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
     rep
 }
 
-/// The state of a running loop node: what one tick reads and writes.
+/// A running loop node: the control path and its transport.
 struct Node<const N: usize> {
     opt: LoopOptions,
     period: f64,
-    plant: MassDamper<N>,
-    lc: LoopController<N>,
-    environment: Option<WallContact<N>>,
+    host: LoopHost<N>,
     publisher: zenoh::pubsub::Publisher<'static>,
-    ledger: BudgetLedger,
-    rep: LoopReport,
-    down: Down<N>,
-    out: LoopOutput<N>,
     buf: [u8; MAX_MESSAGE_LEN],
-    setpoint: Position<N>,
-    following: bool,
-    tripped: bool,
-    /// Messages accepted so far.
-    accepted: u64,
-    /// Next tick.
-    k: u64,
     /// When the last down message arrived (message trigger: the watchdog's clock).
     last_message: Instant,
     /// When the last down message was accepted (or the node started).
@@ -349,157 +668,28 @@ struct Node<const N: usize> {
 }
 
 impl<const N: usize> Node<N> {
-    /// Step 1 for one message: decode, range check, ledger (at this node's tick), exact
-    /// credit. `true` when the message was accepted.
+    /// Step 1 for one message (see [`LoopHost::accept`]).
     fn accept(&mut self, bytes: &[u8]) -> bool {
-        let opt = &self.opt;
-        let down = &mut self.down;
-        let rep = &mut self.rep;
-        let ledger = &mut self.ledger;
-        if let Err(e) = down.decode_into(bytes) {
-            rep.decode_rejected += 1;
-            ledger.count_invalid();
-            log_reject(opt.quiet, rep.decode_rejected, e.kind(), &e);
-            return false;
+        let ok = self.host.accept(bytes);
+        if ok {
+            self.accepted_at = Instant::now();
         }
-        if let Err(e) = opt.limits.check_down(down) {
-            rep.range_rejected += 1;
-            ledger.count_invalid();
-            log_reject(opt.quiet, rep.range_rejected, e.kind(), &e);
-            return false;
-        }
-        match ledger.offer_down(self.k, down) {
-            Ok(c) => {
-                // integer attojoules; cannot fail for a finite, range-checked quantum
-                if let Err(e) = credit_exact(&mut self.lc, c.net_aj()) {
-                    log_reject(opt.quiet, 1, "tank", &e);
-                    return false;
-                }
-                self.setpoint = Position(down.setpoint);
-                self.accepted_at = Instant::now();
-                self.following = true;
-                self.tripped = false;
-                self.accepted += 1;
-                if down.end {
-                    rep.ended = true;
-                }
-                if c.new_epoch && !opt.quiet {
-                    eprintln!(
-                        "easc loop: following sequence session {}{}",
-                        down.epoch,
-                        if c.takeover {
-                            " (the previous one fell silent)"
-                        } else {
-                            ""
-                        }
-                    );
-                }
-                true
-            }
-            Err(e) => {
-                if e.kind() != "already_credited" {
-                    log_reject(opt.quiet, ledger.stats().rejected(), e.kind(), &e);
-                }
-                false
-            }
-        }
+        ok
     }
 
-    /// Steps 2 and 3 of tick `k`: watchdog (`silent`: no setpoint for the watchdog time),
-    /// control, state report, plant step.
-    fn tick(&mut self, silent: bool) -> Result<()> {
-        // budget declared earlier that the credit line withheld, as far as it allows now
-        let owed = self.ledger.release(self.k);
-        if owed.net_aj() != 0 {
-            if let Err(e) = credit_exact(&mut self.lc, owed.net_aj()) {
-                log_reject(self.opt.quiet, 1, "tank", &e);
-            }
-        }
-        let finishing = self.finished();
-        let plant = &mut self.plant;
-        let lc = &mut self.lc;
-        let rep = &mut self.rep;
-        if self.following && !self.tripped && silent {
-            self.tripped = true;
-            rep.watchdog_trips += 1;
-            self.setpoint = plant.position();
-            if !self.opt.quiet {
-                eprintln!(
-                    "easc loop: watchdog: no setpoint for {:?}, holding position {:?}",
-                    self.opt.watchdog, self.setpoint.0
-                );
-            }
-        }
-        let x = plant.position();
-        let v = plant.velocity();
-        let mut f = Force::<N>::ZERO;
-        if finishing {
-            // the plan is over and this node stops: report the final state without another
-            // control tick (a one-process run ends with the plant step of the last tick)
-            self.out = LoopOutput {
-                force: *lc.held_force(),
-                e_tank: lc.tank().level(),
-                ..LoopOutput::default()
-            };
-        } else if self.following {
-            lc.tick_into(&self.setpoint, 0.0, &x, &mut self.out)?;
-            f = self.out.force;
-            if let Some(env) = &self.environment {
-                let fe = env.force(&x.0, &v.0);
-                for (fi, e) in f.0.iter_mut().zip(fe) {
-                    *fi += e;
-                }
-            }
-            rep.active_ticks += 1;
-            if self.tripped {
-                rep.watchdog_ticks += 1;
-            }
-        } else {
-            self.out = LoopOutput {
-                e_tank: lc.tank().level(),
-                ..LoopOutput::default()
-            };
-        }
-        let ledger = &self.ledger;
-        let st = ledger.stats();
-        let out = &self.out;
-        let up = Up::<N> {
-            epoch: rep.session_id,
-            seq: self.k,
-            tick: self.k,
-            watchdog: self.tripped,
-            idle: !self.following,
-            down_epoch: ledger.epoch(),
-            applied_seq: ledger.highest(),
-            position: x.0,
-            velocity: v.0,
-            force: out.force.0,
-            e_kin: out.e_kin,
-            e_pot: out.e_pot,
-            e_tank: out.e_tank,
-            dh_ex: out.dh_ex,
-            credited_aj: ledger.credited_aj(),
-            debited_aj: ledger.debited_aj(),
-            rejected: st.rejected().min(u32::MAX as u64) as u32,
-            ignored: st.ignored.min(u32::MAX as u64) as u32,
-        };
-        let n = up
-            .encode(&mut self.buf)
-            .expect("the loop's own state is finite");
+    /// One tick of the control path, its state report published.
+    fn tick(&mut self) -> Result<()> {
+        let n = self.host.tick(&mut self.buf)?;
         self.publisher
             .put(&self.buf[..n])
             .wait()
             .map_err(|e| NetError::zenoh("publish state", e))?;
-        rep.up_sent += 1;
-        plant.step_unchecked(&f);
-        self.k += 1;
-        rep.ticks = self.k;
         Ok(())
     }
 
     /// The followed session ended its plan and the node stops on it.
     fn finished(&self) -> bool {
-        self.rep.ended && self.opt.exit_on_end
+        self.host.finished()
     }
 
     /// Asked to stop from outside, or out of time.
@@ -509,8 +699,8 @@ impl<const N: usize> Node<N> {
             .stop
             .as_ref()
             .is_some_and(|s| s.load(Ordering::Relaxed));
-        if stop && !self.rep.ended {
-            self.rep.interrupted = true;
+        if stop && !self.host.rep.ended {
+            self.host.rep.interrupted = true;
         }
         stop || self.opt.max_duration.is_some_and(|d| start.elapsed() >= d)
     }
@@ -520,9 +710,10 @@ impl<const N: usize> Node<N> {
     fn waited_too_long(&self) -> Option<NetError> {
         let since = self.accepted_at;
         let t = self.opt.wait_timeout?;
-        let waiting = !self.following || self.tripped;
+        let following = self.host.following();
+        let waiting = !following || self.host.loop_layer().is_safe();
         (waiting && since.elapsed() >= t).then(|| NetError::Timeout {
-            what: if self.following {
+            what: if following {
                 "setpoint from the followed sequence session after the watchdog tripped"
             } else {
                 "setpoint from a sequence node"
@@ -534,18 +725,7 @@ impl<const N: usize> Node<N> {
 
     /// The report at the end of the run.
     fn report(&self) -> LoopReport {
-        let mut rep = self.rep.clone();
-        rep.ledger = *self.ledger.stats();
-        rep.epoch = self.ledger.epoch();
-        rep.highest = self.ledger.highest();
-        rep.credited_aj = self.ledger.credited_aj();
-        rep.debited_aj = self.ledger.debited_aj();
-        rep.withheld_aj = self.ledger.withheld_aj();
-        rep.tank = self.lc.tank().snapshot();
-        rep.e_tank = self.lc.tank().level();
-        rep.tank_fault = self.lc.tank_fault();
-        rep.position = self.plant.position().0.to_vec();
-        rep
+        self.host.report()
     }
 }
 
@@ -558,8 +738,6 @@ fn run_clock<const N: usize>(session: &zenoh::Session, mut node: Node<N>) -> Res
         .wait()
         .map_err(|e| NetError::zenoh("declare subscriber", e))?;
     let period = node.period;
-    let watchdog_s = opt.watchdog.as_secs_f64();
-    let mut last_accept_tick: u64 = 0;
     let mut accepted_before: u64 = 0;
     let start = Instant::now();
     let mut anchor = start;
@@ -567,7 +745,7 @@ fn run_clock<const N: usize>(session: &zenoh::Session, mut node: Node<N>) -> Res
     let grace = opt.grace;
     let t_period = Duration::from_secs_f64(period);
     loop {
-        let k = node.k;
+        let k = node.host.next_tick();
         // 0. wait for the tick
         let deadline = anchor + t_period.mul_f64((k - anchor_tick) as f64);
         if let Some(d) = deadline.checked_duration_since(Instant::now()) {
@@ -575,25 +753,33 @@ fn run_clock<const N: usize>(session: &zenoh::Session, mut node: Node<N>) -> Res
         }
         let now = Instant::now();
         let late = now.saturating_duration_since(deadline).as_secs_f64();
-        node.rep.max_lateness = node.rep.max_lateness.max(late);
+        let rep = &mut node.host.rep;
+        rep.max_lateness = rep.max_lateness.max(late);
         if late > period {
             // a deadline miss: counted, and the schedule restarts from now instead of
             // running the missed ticks back to back (the simulated robot's time is the
             // tick count, so nothing is skipped)
-            node.rep.late_ticks += 1;
+            rep.late_ticks += 1;
             anchor = now;
             anchor_tick = k;
         }
-        // the setpoint of this tick is normally here already; give it `grace`
-        if node.following && !node.tripped && node.accepted == accepted_before && !grace.is_zero() {
+        // the setpoint of this tick is normally here already (or queued, from a burst);
+        // give it `grace`
+        let host = &node.host;
+        if host.following()
+            && !host.loop_layer().is_safe()
+            && host.accepted() == accepted_before
+            && !host.has_setpoint_for_tick()
+            && !grace.is_zero()
+        {
             let until = Instant::now() + grace;
-            while node.accepted == accepted_before {
+            while node.host.accepted() == accepted_before {
                 match crate::recv_until(&subscriber, until, opt.spin) {
                     Ok(Some(s)) => {
                         node.accept(&s.payload().to_bytes());
                     }
                     Ok(None) => {
-                        node.rep.grace_expired += 1;
+                        node.host.rep.grace_expired += 1;
                         break;
                     }
                     Err(e) => return Err(NetError::zenoh("receive", e)),
@@ -604,14 +790,11 @@ fn run_clock<const N: usize>(session: &zenoh::Session, mut node: Node<N>) -> Res
         while let Ok(Some(s)) = subscriber.try_recv() {
             node.accept(&s.payload().to_bytes());
         }
-        if node.accepted != accepted_before {
-            last_accept_tick = k;
-            accepted_before = node.accepted;
-        }
-        // 2., 3. watchdog, measured in ticks of this node, so a stall of the node itself
-        // (during which no setpoint could have been asked for) does not trip it; control
-        let silent = (k - last_accept_tick) as f64 * period > watchdog_s;
-        node.tick(silent)?;
+        accepted_before = node.host.accepted();
+        // 2., 3. the loop layer's watchdog counts this node's ticks, so a stall of the node
+        // itself (during which no setpoint could have been asked for) does not trip it;
+        // control, state report, plant step
+        node.tick()?;
         if node.stopped(start) || node.finished() {
             break;
         }
@@ -624,7 +807,8 @@ fn run_clock<const N: usize>(session: &zenoh::Session, mut node: Node<N>) -> Res
 
 /// Message trigger: the tick runs inside Zenoh's subscriber callback, on the thread that read
 /// the setpoint from the socket, with no hand-off to another thread. This thread only runs the
-/// watchdog (an idle tick with `silent` set when no message arrived for the watchdog time) and
+/// watchdog (when no message arrived for the watchdog time: the loop layer's safe behaviour
+/// latched with [`LoopHost::trip_watchdog`], and an idle tick) and
 /// waits for the end. The node is behind a mutex that only this thread contends for, once per
 /// watchdog interval.
 fn run_on_message<const N: usize>(session: &zenoh::Session, node: Node<N>) -> Result<LoopReport> {
@@ -647,7 +831,7 @@ fn run_on_message<const N: usize>(session: &zenoh::Session, node: Node<N>) -> Re
                 return;
             }
             n.last_message = Instant::now();
-            if let Err(e) = n.tick(false) {
+            if let Err(e) = n.tick() {
                 n.error = Some(e);
                 n.done = true;
             }
@@ -675,9 +859,11 @@ fn run_on_message<const N: usize>(session: &zenoh::Session, node: Node<N>) -> Re
             let due = n.last_message + opt.watchdog;
             let now = Instant::now();
             if now >= due {
-                // no message for the watchdog time: an idle tick (watchdog trip when following)
+                // no message for the watchdog time on the wall clock (the ticks are the
+                // messages here): the loop layer's safe behaviour, and an idle tick
                 n.last_message = now;
-                n.tick(true)?;
+                n.host.trip_watchdog();
+                n.tick()?;
                 continue;
             }
             // wake for the watchdog, the time limit, and to look at the stop flag

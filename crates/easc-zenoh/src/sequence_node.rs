@@ -1,27 +1,30 @@
-//! The sequence node: the EaSC (setpoint computing + energy estimator) of a scenario, driven by
-//! the loop's state reports.
+//! The sequence node: the core's sequence layer (the EaSC: setpoint computing + energy
+//! estimator + adaptation) of a scenario, at the model's sequence rate, driven by the loop's
+//! state reports ([`SequenceHost`] is that control path without the network).
 //!
 //! The node starts from the first state report it receives (position and tank level; force and
 //! energies are 0 while the loop is idle, exactly the feedback a one-process run starts from).
-//! Then, for each of its ticks `j`: compute `sp(j)` and `ΔH_budget(j)` from the feedback, stamp
-//! them in its [`BudgetSender`] (sequence number, running totals), publish them for the loop
-//! tick after the report, and wait for the report that acknowledges them (`applied_seq`);
-//! that report is the feedback of tick `j + 1`. If a setpoint misses its loop tick, the loop
-//! holds the previous one for a tick and the plan runs one tick later (the communication
-//! delay); reports that do not acknowledge the latest setpoint are counted as `late_reports`.
+//! Then, for each of its ticks (one every `divider` loop ticks, the model's `rates.sequence`):
+//! the layer computes the setpoints and budgets of the next `divider` loop ticks in one burst,
+//! stamped in its [`BudgetSender`] (sequence number, running totals) and published for the
+//! loop ticks after the report; the node waits for the reports that acknowledge them
+//! (`applied_seq`, at or after each message's tick), one record per loop tick; the report of
+//! the burst's last tick is the feedback of the next burst. If a setpoint misses its loop
+//! tick, the loop holds the previous one for a tick and the plan runs one tick later (the
+//! communication delay); reports that acknowledge nothing new are counted as `late_reports`.
 //!
 //! Every report of the loop is checked against this node's own accounting
 //! ([`BudgetSender::verify`]): the loop never credited more than was sent, and exactly the
 //! totals through the sequence number it acknowledges. After the last tick an end-of-plan
-//! message (budget 0) is sent and the run's time series and summary are returned.
+//! message (budget 0) is sent and the run's time series and summary (the core's
+//! [`SummaryBuilder`]) are returned.
 
 use crate::error::{NetError, Result};
 use crate::net::{self, Keys, NetOptions, Role};
+use easc_core::layers::{Down as CoreDown, SequenceLayer, Up as CoreUp};
 use easc_core::plant::MassDamper;
-use easc_core::sequence::{
-    EnergyEstimator, SequenceController, SequenceFeedback, SequenceOutput, Trajectory,
-};
-use easc_core::{Force, Position, ScenarioConfig, Summary, TickRecord};
+use easc_core::system::Components;
+use easc_core::{ScenarioConfig, Summary, SummaryBuilder, TickRecord};
 use easc_wire::{BudgetSender, Down, Limits, ReportGuard, ReportStats, Up, MAX_MESSAGE_LEN};
 use serde_json::{json, Value};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -52,8 +55,11 @@ pub struct SequenceOptions {
     /// the last setpoint (the loop never waits; the communication delay is then whatever the
     /// round trip takes, in ticks).
     pub pipelined: bool,
-    /// Stop after this many ticks (`None`: the scenario's duration).
+    /// Stop after this many loop ticks (`None`: the scenario's duration).
     pub max_ticks: Option<u64>,
+    /// Loop ticks per sequence tick (the model's `rates.sequence`): a burst of that many
+    /// setpoints per sequence tick.
+    pub sequence_divider: u32,
     /// Busy-poll for reports instead of sleeping in the channel.
     pub spin: bool,
     /// Another loop session's reports are accepted only after the followed one has been silent
@@ -78,6 +84,7 @@ impl SequenceOptions {
             start_timeout: Duration::from_secs(20),
             pace: None,
             max_ticks: None,
+            sequence_divider: 1,
             pipelined: false,
             spin: false,
             takeover: Duration::from_millis(200),
@@ -92,7 +99,7 @@ impl SequenceOptions {
 pub struct SequenceReport<const N: usize> {
     /// Session id.
     pub epoch: u64,
-    /// One row per sequence tick, as in a one-process run.
+    /// One row per loop tick of the plan, as in a one-process run.
     pub trace: Vec<TickRecord<N>>,
     /// Figures of merit computed from `trace`.
     pub summary: Summary,
@@ -110,7 +117,8 @@ pub struct SequenceReport<const N: usize> {
     pub rejected_reports: u64,
     /// Gaps in the loop's report numbering (lost up messages).
     pub lost_reports: u64,
-    /// Round trips setpoint → loop → acknowledging report (s), one per tick.
+    /// Round trips burst of setpoints → loop → report acknowledging its last (s), one per
+    /// sequence tick.
     pub round_trips: Vec<f64>,
     /// Rejections the loop reported (its counter at the end).
     pub loop_rejected: u32,
@@ -237,20 +245,233 @@ impl<const N: usize> Link<'_, N> {
     }
 }
 
-/// Build the EaSC of a scenario exactly as [`easc_core::System::new`] does.
-pub fn sequence_controller<const N: usize>(
-    cfg: &ScenarioConfig<N>,
-) -> Result<SequenceController<N>> {
-    let trajectory = Trajectory::new(cfg.start, &cfg.waypoints, cfg.profile)?;
-    let estimator =
-        EnergyEstimator::new(cfg.lc_model, cfg.model, cfg.model_environment, cfg.period)?;
-    Ok(SequenceController::new(
-        trajectory,
-        estimator,
-        cfg.budget,
-        cfg.adaptation,
-        cfg.period,
-    )?)
+/// The sequence node's control path without the network: the core's [`SequenceLayer`] (the
+/// EaSC at the model's sequence rate), the link's [`BudgetSender`], and the run's records
+/// and summary (the core's [`SummaryBuilder`]).
+///
+/// Every `divider` loop ticks the layer computes the setpoints and budgets of the next
+/// `divider` loop ticks in one burst ([`next_burst`](Self::next_burst)), each a wire message
+/// for its loop tick; the loop's state reports complete one record per message
+/// ([`report`](Self::report)), and the report of the burst's last tick is the feedback of
+/// the next burst — the order of [`easc_core::System::multi_rate`], so a run whose every
+/// setpoint reached its tick is identical to the one-process run. Allocates nothing per
+/// message or report (the records are reserved once, fallibly).
+pub struct SequenceHost<const N: usize> {
+    layer: SequenceLayer<N>,
+    sender: BudgetSender,
+    plant: MassDamper<N>,
+    period: f64,
+    total: u64,
+    burst: Vec<(Down<N>, TickRecord<N>)>,
+    filled: usize,
+    trace: Vec<TickRecord<N>>,
+    summary: SummaryBuilder<N>,
+    down: CoreDown<N>,
+    last: Option<Up<N>>,
+}
+
+impl<const N: usize> SequenceHost<N> {
+    /// The control path of `cfg` with a sequence tick every `divider` loop ticks, for session
+    /// `epoch`, over the whole plan or its first `max_ticks` loop ticks; the scenario is
+    /// validated (and the layers built) by [`Components`].
+    pub fn new(
+        cfg: &ScenarioConfig<N>,
+        divider: u32,
+        epoch: u64,
+        max_ticks: Option<u64>,
+    ) -> Result<Self> {
+        if epoch == 0 {
+            return Err(NetError::InvalidOption {
+                name: "epoch",
+                value: "0".into(),
+                expected: "a session id > 0",
+            });
+        }
+        let c = Components::new(cfg)?;
+        let layer = c.sequence_layer(cfg, divider)?;
+        let total = (c.ticks as u64 + 1).min(max_ticks.unwrap_or(u64::MAX));
+        let trace = easc_core::memory::try_vec(total, || {
+            format!("the sequence node's records of {total} ticks ({N} DOF)")
+        })?;
+        let mut burst = easc_core::memory::try_vec(divider as u64, || {
+            format!("the sequence burst of {divider} setpoints")
+        })?;
+        burst.clear();
+        let goal = *layer.controller().trajectory().goal();
+        Ok(Self {
+            layer,
+            sender: BudgetSender::new(epoch),
+            plant: c.plant,
+            period: c.period,
+            total,
+            burst,
+            filled: 0,
+            trace,
+            summary: SummaryBuilder::new(&goal, cfg.goal_tolerance),
+            down: CoreDown::default(),
+            last: None,
+        })
+    }
+
+    /// Start from the loop's state (its report before the plan).
+    pub fn start(&mut self, first: &Up<N>) {
+        self.feedback(first);
+    }
+
+    fn feedback(&mut self, up: &Up<N>) {
+        self.layer.feedback(&CoreUp {
+            tick: up.tick,
+            feedback: up.position,
+            position: up.position,
+            steering: up.force,
+            dh_ex: up.dh_ex,
+            e_kin: up.e_kin,
+            e_pot: up.e_pot,
+            e_tank: up.e_tank,
+            ..CoreUp::default()
+        });
+        self.last = Some(*up);
+    }
+
+    /// Every loop tick of the plan has its record.
+    pub fn done(&self) -> bool {
+        self.trace.len() as u64 == self.total
+    }
+    /// Every message of the current burst has its report.
+    pub fn burst_done(&self) -> bool {
+        self.filled == self.burst.len()
+    }
+    /// The messages of the current burst.
+    pub fn messages(&self) -> impl Iterator<Item = &Down<N>> {
+        self.burst.iter().map(|(d, _)| d)
+    }
+    /// Loop tick of the last report used (the next burst is for the ticks after it).
+    pub fn loop_tick(&self) -> Option<u64> {
+        self.last.map(|u| u.tick)
+    }
+
+    /// One sequence tick: the messages of the next `divider` loop ticks (fewer at the end of
+    /// the plan), for the loop ticks after `loop_tick`, stamped by the sender. Returns how
+    /// many.
+    pub fn next_burst(&mut self, loop_tick: u64) -> Result<usize> {
+        let n = (self.layer.divider() as u64).min(self.total - self.trace.len() as u64);
+        self.burst.clear();
+        self.filled = 0;
+        for m in 0..n {
+            self.layer.next(&mut self.down);
+            let cd = &self.down;
+            let mut d = Down::<N> {
+                epoch: self.sender.epoch(),
+                seq: 0,
+                tick: loop_tick + 1 + m,
+                end: false,
+                in_window: cd.in_window,
+                setpoint: cd.setpoint,
+                // the EaSC's joules, which the sender rounds to `budget_aj` exactly
+                dh_budget: self.layer.output().dh_budget,
+                credit_total_aj: 0,
+                debit_total_aj: 0,
+            };
+            self.sender.stamp_down(&mut d)?;
+            let r = TickRecord {
+                t: (self.trace.len() as u64 + m) as f64 * self.period,
+                sp: cd.setpoint,
+                x_model: cd.x_model,
+                dh_budget: cd.dh_budget(),
+                rate: cd.rate,
+                in_window: cd.in_window,
+                ..TickRecord::default()
+            };
+            self.burst.push((d, r));
+        }
+        Ok(n as usize)
+    }
+
+    /// The end-of-plan message (budget 0, the last setpoint) for the loop tick after
+    /// `loop_tick`.
+    pub fn end_message(&mut self, loop_tick: u64) -> Result<Down<N>> {
+        let mut d = Down::<N> {
+            epoch: self.sender.epoch(),
+            tick: loop_tick + 1,
+            end: true,
+            in_window: false,
+            setpoint: self.down.setpoint,
+            dh_budget: 0.0,
+            ..Down::default()
+        };
+        self.sender.stamp_down(&mut d)?;
+        self.burst.clear();
+        self.filled = 0;
+        self.burst.push((d, TickRecord::default()));
+        Ok(d)
+    }
+
+    /// A state report (already through the report gate): it completes the records of the
+    /// burst's messages it acknowledges (`pipelined`: the next one, acknowledged or not) and
+    /// is the layer's feedback. Returns how many records it completed (0: a late report).
+    pub fn report(&mut self, up: &Up<N>, pipelined: bool) -> usize {
+        let mut used = 0;
+        let epoch = self.sender.epoch();
+        while self.filled < self.burst.len() {
+            let (d, r) = &mut self.burst[self.filled];
+            let end = d.end;
+            // streaming: every report completes the next record, acknowledged or not
+            let streamed = pipelined && !end;
+            if !(streamed || acknowledges(epoch, up, d)) {
+                break;
+            }
+            self.filled += 1;
+            used += 1;
+            if !end {
+                r.x = up.position;
+                r.v = up.velocity;
+                r.f = up.force;
+                r.dh_ex = up.dh_ex;
+                r.e_tank = up.e_tank;
+                r.e_kin = up.e_kin;
+                r.e_pot = up.e_pot;
+                self.summary.push(r);
+                self.trace.push(*r);
+            }
+            if pipelined {
+                break;
+            }
+        }
+        if used > 0 {
+            self.feedback(up);
+        }
+        used
+    }
+
+    /// The sender's ledger.
+    pub fn sender(&self) -> &BudgetSender {
+        &self.sender
+    }
+    /// The sequence layer.
+    pub fn sequence_layer(&self) -> &SequenceLayer<N> {
+        &self.layer
+    }
+    /// The records so far.
+    pub fn trace(&self) -> &[TickRecord<N>] {
+        &self.trace
+    }
+
+    /// The records and their summary (the core's [`SummaryBuilder::finish`], with the plan's
+    /// preview and the plant's kinetic energy at the robot's last reported state).
+    pub fn finish(mut self) -> (Vec<TickRecord<N>>, Summary) {
+        if let Some(u) = self.last {
+            self.plant.set_state(u.position, u.velocity);
+        }
+        let preview = self.layer.controller().preview().total();
+        let summary = self.summary.finish(preview, self.plant.kinetic_energy());
+        (self.trace, summary)
+    }
+}
+
+/// Whether report `up` acknowledges message `d` of session `epoch`: the loop follows the
+/// session, has accepted the message, and reports a tick at or after the one it was for.
+fn acknowledges<const N: usize>(epoch: u64, up: &Up<N>, d: &Down<N>) -> bool {
+    up.down_epoch == epoch && up.applied_seq >= Some(d.seq) && up.tick >= d.tick
 }
 
 /// Run the sequence node to the end of the scenario.
@@ -258,14 +479,8 @@ pub fn run_sequence<const N: usize>(
     cfg: &ScenarioConfig<N>,
     opt: &SequenceOptions,
 ) -> Result<SequenceReport<N>> {
-    // validates the whole scenario the way a one-process run does
-    easc_core::System::new(cfg)?;
-    let mut easc = sequence_controller(cfg)?;
-    let plant = MassDamper::new("plant", cfg.plant, cfg.period)?;
-    let total =
-        ((cfg.duration / cfg.period).round() as u64 + 1).min(opt.max_ticks.unwrap_or(u64::MAX));
     let epoch = opt.epoch.unwrap_or_else(net::unix_nanos);
-    let mut sender = BudgetSender::new(epoch);
+    let mut host = SequenceHost::new(cfg, opt.sequence_divider, epoch, opt.max_ticks)?;
     let session = net::open(Role::Sequence, &opt.keys, &opt.net)?;
     let sub = session
         .declare_subscriber(opt.keys.up.as_str())
@@ -279,15 +494,16 @@ pub fn run_sequence<const N: usize>(
         .express(true)
         .wait()
         .map_err(|e| NetError::zenoh("declare publisher", e))?;
+    let divider = opt.sequence_divider.max(1) as u64;
     let mut link = Link::<N> {
         sub: &sub,
         // report numbers may run ahead of this node's clock by the delivery jitter of the
-        // link: up to 100 ms of queued reports
+        // link: up to 100 ms of queued reports (and a burst's reports)
         guard: ReportGuard::new(
             opt.limits,
             (opt.takeover.as_secs_f64() / cfg.period).ceil().max(1.0) as u64,
         )
-        .with_seq_slack((0.1 / cfg.period).ceil() as u64 + easc_wire::SEQ_SLACK),
+        .with_seq_slack((0.1 / cfg.period).ceil() as u64 + easc_wire::SEQ_SLACK + divider),
         up: Up::default(),
         last_loop: None,
         reports: 0,
@@ -307,8 +523,9 @@ pub fn run_sequence<const N: usize>(
             opt.start_timeout.as_secs_f64()
         );
     }
-    let mut trace = vec![TickRecord::<N>::default(); total as usize];
-    let mut round_trips = Vec::with_capacity(total as usize);
+    let mut round_trips = easc_core::memory::try_vec(host.total.div_ceil(divider) + 1, || {
+        "the sequence node's round-trip times".to_string()
+    })?;
     let mut late_reports = 0u64;
     let mut loop_ledger = (None, 0, 0);
     let mut loop_rejected = 0;
@@ -322,7 +539,7 @@ pub fn run_sequence<const N: usize>(
         waited_ms: opt.start_timeout.as_millis() as u64,
         timeout_ms: opt.start_timeout.as_millis() as u64,
     };
-    let first = link.next(opt.start_timeout, &sender)?.copied();
+    let first = link.next(opt.start_timeout, &host.sender)?.copied();
     if first.is_none() && link.stopped() {
         return Err(NetError::Interrupted {
             what: "sequence node (waiting for the loop's first state report)",
@@ -334,7 +551,7 @@ pub fn run_sequence<const N: usize>(
     let give_up = Instant::now() + Duration::from_secs(2);
     let mut in_a_row = 0;
     while (in_a_row < 20 || Instant::now() < settled_at) && Instant::now() < give_up {
-        let Some(up) = link.next(opt.silence_timeout, &sender)? else {
+        let Some(up) = link.next(opt.silence_timeout, &host.sender)? else {
             break;
         };
         in_a_row = if up.epoch == first.epoch && up.seq == first.seq + 1 {
@@ -345,57 +562,28 @@ pub fn run_sequence<const N: usize>(
         first = *up;
     }
     link.counting = true;
-    let mut fb = SequenceFeedback {
-        position: Position(first.position),
-        force: Force(first.force),
-        e_kin: first.e_kin,
-        e_pot: first.e_pot,
-        e_tank: first.e_tank,
-    };
-    let mut loop_tick = first.tick;
-    let mut so = SequenceOutput::<N>::default();
+    host.start(&first);
     let mut buf = [0u8; MAX_MESSAGE_LEN];
     let mut next_send = Instant::now();
-    let mut last_velocity = first.velocity;
-    let mut j = 0u64;
     let mut interrupted = false;
     loop {
         if !interrupted && link.stopped() {
             // asked to stop: end the plan here (the loop is told, the trace is what ran)
             interrupted = true;
-            trace.truncate(j as usize);
             if !opt.quiet {
-                eprintln!("easc sequence: interrupted after {j} ticks; ending the plan");
+                eprintln!(
+                    "easc sequence: interrupted after {} ticks; ending the plan",
+                    host.trace.len()
+                );
             }
         }
-        let end = j == total || interrupted;
-        if !end {
-            easc.tick_into(&fb, &mut so);
-            let r = &mut trace[j as usize];
-            r.t = j as f64 * cfg.period;
-            r.sp = so.setpoint.0;
-            r.x_model = so.x_model.0;
-            r.dh_budget = so.dh_budget;
-            r.rate = so.rate;
-            r.in_window = so.in_window;
+        let end = host.done() || interrupted;
+        let loop_tick = host.loop_tick().unwrap_or(first.tick);
+        if end {
+            host.end_message(loop_tick)?;
+        } else {
+            host.next_burst(loop_tick)?;
         }
-        let mut d = Down::<N> {
-            epoch,
-            seq: 0,
-            tick: loop_tick + 1,
-            end,
-            in_window: !end && so.in_window,
-            setpoint: so.setpoint.0,
-            dh_budget: if end { 0.0 } else { so.dh_budget },
-            credit_total_aj: 0,
-            debit_total_aj: 0,
-        };
-        sender.stamp_down(&mut d)?;
-        let n = d.encode(&mut buf).map_err(|e| NetError::InvalidOption {
-            name: "setpoint",
-            value: e.to_string(),
-            expected: "finite setpoints and budgets",
-        })?;
         if let Some(p) = opt.pace {
             let now = Instant::now();
             if let Some(w) = next_send.checked_duration_since(now) {
@@ -404,18 +592,24 @@ pub fn run_sequence<const N: usize>(
             next_send = next_send.max(now) + p;
         }
         let sent_at = Instant::now();
-        publisher
-            .put(&buf[..n])
-            .wait()
-            .map_err(|e| NetError::zenoh("publish setpoint", e))?;
-        // wait for the report acknowledging this message
-        let up = loop {
-            let Some(up) = link.next(opt.silence_timeout, &sender)? else {
-                if link.stopped() && end {
-                    break None; // interrupted while waiting for the end's acknowledgement
-                }
+        for d in host.messages() {
+            let n = d.encode(&mut buf).map_err(|e| NetError::InvalidOption {
+                name: "setpoint",
+                value: e.to_string(),
+                expected: "finite setpoints and budgets",
+            })?;
+            publisher
+                .put(&buf[..n])
+                .wait()
+                .map_err(|e| NetError::zenoh("publish setpoint", e))?;
+        }
+        // wait for the reports acknowledging the burst
+        let mut stopped_waiting = false;
+        while !host.burst_done() {
+            let Some(up) = link.next(opt.silence_timeout, &host.sender)?.copied() else {
                 if link.stopped() {
-                    break Some(None);
+                    stopped_waiting = true;
+                    break;
                 }
                 return Err(NetError::Timeout {
                     what: "acknowledging state report from the loop",
@@ -424,72 +618,45 @@ pub fn run_sequence<const N: usize>(
                 });
             };
             // (the gate has checked the report's ledger against this sender's own)
-            if up.down_epoch == epoch && up.applied_seq >= Some(d.seq) {
-                break Some(Some(*up));
+            if host.report(&up, opt.pipelined) == 0 {
+                late_reports += 1;
+                continue;
             }
-            if opt.pipelined && !end {
-                // streaming: every report is the next tick's feedback, acknowledged or not
-                break Some(Some(*up));
+            loop_ledger = (up.applied_seq, up.credited_aj, up.debited_aj);
+            loop_rejected = up.rejected;
+        }
+        if stopped_waiting {
+            if end {
+                break; // interrupted while waiting for the end's acknowledgement
             }
-            late_reports += 1;
-        };
-        let up = match up {
-            Some(Some(up)) => up,
-            // interrupted: go round once more to send the end of the plan
-            Some(None) => continue,
-            None => break,
-        };
+            continue; // interrupted: go round once more to send the end of the plan
+        }
         round_trips.push(sent_at.elapsed().as_secs_f64());
-        loop_ledger = (up.applied_seq, up.credited_aj, up.debited_aj);
-        loop_rejected = up.rejected;
-        loop_tick = up.tick;
-        last_velocity = up.velocity;
         if end {
             break;
         }
-        let r = &mut trace[j as usize];
-        r.x = up.position;
-        r.v = up.velocity;
-        r.f = up.force;
-        r.dh_ex = up.dh_ex;
-        r.e_tank = up.e_tank;
-        r.e_kin = up.e_kin;
-        r.e_pot = up.e_pot;
-        fb = SequenceFeedback {
-            position: Position(up.position),
-            force: Force(up.force),
-            e_kin: up.e_kin,
-            e_pot: up.e_pot,
-            e_tank: up.e_tank,
-        };
-        j += 1;
     }
     let _ = session.close().wait();
-    let mut ke = 0.0;
-    for (m, v) in plant.params().mass.iter().zip(last_velocity) {
-        ke += 0.5 * m * v * v;
-    }
-    let summary = Summary::from_trace(
-        &trace,
-        easc.trajectory().goal(),
-        cfg.goal_tolerance,
-        easc.preview().total(),
-        ke,
-    );
+    let reports = link.reports;
+    let lost_reports = link.lost;
+    let report_stats = *link.guard.stats();
+    let sent_credit_aj = host.sender.credit_total_aj();
+    let sent_debit_aj = host.sender.debit_total_aj();
+    let (trace, summary) = host.finish();
     Ok(SequenceReport {
         epoch,
         trace,
         summary,
-        sent_credit_aj: sender.credit_total_aj(),
-        sent_debit_aj: sender.debit_total_aj(),
+        sent_credit_aj,
+        sent_debit_aj,
         loop_ledger,
-        reports: link.reports,
+        reports,
         late_reports,
-        rejected_reports: link.guard.stats().rejected(),
-        lost_reports: link.lost,
+        rejected_reports: report_stats.rejected(),
+        lost_reports,
         round_trips,
         loop_rejected,
-        report_stats: *link.guard.stats(),
+        report_stats,
         interrupted,
     })
 }

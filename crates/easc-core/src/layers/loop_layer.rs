@@ -166,6 +166,29 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         })
     }
 
+    /// The same layer with its watchdog (`watchdog_ticks`, see [`LoopParams`]) and safe
+    /// behaviour set (a host's `runtime:` policy); call before the first tick.
+    pub fn with_watchdog(mut self, watchdog_ticks: u64, safe_behaviour: SafeBehaviour) -> Self {
+        self.params.watchdog_ticks = watchdog_ticks;
+        self.params.safe_behaviour = safe_behaviour;
+        self
+    }
+
+    /// Leave the safe behaviour at tick `now`, for a host whose setpoint source has been
+    /// re-established (over a network: a sequence session opened anew after the watchdog time
+    /// of silence). Until the next setpoint the law holds the robot where it is; what was
+    /// discarded stays discarded and the first trip stays in the counters. No effect when the
+    /// layer is not tripped.
+    pub fn resume(&mut self, now: u64) {
+        if self.safe {
+            self.safe = false;
+            self.hold = None;
+            self.have_setpoint = false;
+            self.fresh = false;
+            self.last_delivery = Some(now);
+        }
+    }
+
     /// Take a down message that arrived at loop tick `now` (the host's clock, in loop ticks).
     /// Its setpoint is range-checked (refused: nothing changes); its budget is booked with the
     /// next tick's exchange, exactly. While the safe behaviour is active the message is
