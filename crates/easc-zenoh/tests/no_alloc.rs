@@ -60,7 +60,7 @@ fn node_control_paths_allocate_nothing_per_message_or_tick() {
             let mut lp = LoopHost::new(&cfg, &opt, 7).unwrap();
             let mut sq = SequenceHost::new(&cfg, divider, 9, None).unwrap();
             let mut buf = [0u8; MAX_MESSAGE_LEN];
-            let mut step = |lp: &mut LoopHost<1>, buf: &mut [u8; MAX_MESSAGE_LEN]| {
+            let step = |lp: &mut LoopHost<1>, buf: &mut [u8; MAX_MESSAGE_LEN]| {
                 let n = lp.tick(buf).unwrap();
                 Up::<1>::decode(&buf[..n]).unwrap()
             };
