@@ -48,6 +48,7 @@ fn split_run<const N: usize>(
     cfg: &ScenarioConfig<N>,
     divider: u32,
     idle: usize,
+    pipelined: bool,
 ) -> (Vec<TickRecord<N>>, easc_core::Summary, LoopHost<N>) {
     let mut lp = LoopHost::new(cfg, &options(divider, 200, SafeBehaviour::Brake), 7).unwrap();
     let mut sq = SequenceHost::new(cfg, divider, 9, None).unwrap();
@@ -87,7 +88,16 @@ fn same_bits<const N: usize>(a: &TickRecord<N>, b: &TickRecord<N>) -> bool {
 }
 
 fn check_against_system<const N: usize>(cfg: &ScenarioConfig<N>, divider: u32, idle: usize) {
-    let (trace, summary, lp) = split_run(cfg, divider, idle);
+    check_split(cfg, divider, idle, false)
+}
+
+fn check_split<const N: usize>(
+    cfg: &ScenarioConfig<N>,
+    divider: u32,
+    idle: usize,
+    pipelined: bool,
+) {
+    let (trace, summary, lp) = split_run(cfg, divider, idle, pipelined);
     let mut sys = System::multi_rate(cfg, divider).unwrap();
     let reference = sys.run().unwrap();
     assert_eq!(trace.len(), reference.len(), "{} / {divider}", cfg.name);
@@ -126,6 +136,16 @@ fn split_paper_runs_are_the_one_process_runs_bit_for_bit_at_every_sequence_rate(
         for divider in [1, 10, 7] {
             check_against_system(&cfg, divider, 25);
         }
+    }
+}
+
+/// Streaming (`--pipelined`: every report completes the next record, acknowledged or not) in
+/// lockstep is the same run.
+#[test]
+fn streaming_in_lockstep_is_the_same_run() {
+    let cfg = ScenarioConfig::paper(PaperScenario::Adapted);
+    for divider in [1, 10] {
+        check_split(&cfg, divider, 2, true);
     }
 }
 
