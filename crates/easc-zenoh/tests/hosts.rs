@@ -65,7 +65,7 @@ fn split_run<const N: usize>(
         while !sq.burst_done() {
             let up = tick(&mut lp, &mut buf);
             assert_eq!(
-                sq.report(&up, false),
+                sq.report(&up, pipelined),
                 1,
                 "tick {}: one record per report",
                 up.tick
