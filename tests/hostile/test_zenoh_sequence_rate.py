@@ -1,0 +1,57 @@
+"""The model's sequence rate under `easc launch` (two processes over Zenoh) is the rate `easc run`
+simulates in one process: a model whose sequence layer runs every 10 loop ticks, or once for
+the whole plan (the longest ratio the language allows), gives the same energy figures in both
+hosts; a ratio beyond the language's range is refused with a clear error before any process
+starts."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from conftest import EXAMPLES, assert_clean, run
+
+RATES = "rates: { loop: 1 ms, sequence: 1 ms }"
+FIGURES = ("budget_sent_J", "energy_exchanged_J", "e_tank_final_J", "e_tank_min_window_J",
+           "final_position_error_m", "ticks")
+
+
+def model(tmp_path, sequence: str):
+    src = (EXAMPLES / "paper-adapted.yaml").read_text()
+    assert RATES in src
+    p = tmp_path / "adapted.yaml"
+    p.write_text(src.replace(RATES, f"rates: {{ loop: 1 ms, sequence: {sequence} }}"))
+    return p
+
+
+@pytest.mark.parametrize("sequence", ["10 ms", "100 s"])
+def test_launch_honours_the_sequence_rate_of_easc_run(tmp_path, sequence):
+    m = model(tmp_path, sequence)
+    one, two = tmp_path / "run", tmp_path / "launch"
+    assert_clean(run(["run", str(m), "--out", str(one)], timeout=60), allowed=(0,))
+    assert_clean(run(["launch", str(m), "--quiet", "--out", str(two)], timeout=90), allowed=(0,))
+    a = json.loads((one / "summary.json").read_text())["figures"]
+    s = json.loads((two / "summary.json").read_text())
+    b, d = s["figures"], s["distributed"]
+    loop = json.loads((two / "loop.json").read_text())
+    # the ledger across the link: every quantum sent credited exactly once, nothing refused
+    assert d["credited_equals_sent"] is True
+    assert loop["rejected"]["total"] == 0
+    assert loop["accepted"] == a["ticks"] + 1  # one setpoint per loop tick + the end
+    # the plan's budget does not depend on delays; the rest is exact when none occurred
+    assert b["ticks"] == a["ticks"]
+    if d["late_reports"] == 0:
+        for k in FIGURES:
+            assert b[k] == pytest.approx(a[k], rel=1e-12, abs=1e-12), k
+    else:
+        assert abs(b["e_tank_final_J"] - a["e_tank_final_J"]) < 1e-3 * d["late_reports"]
+
+
+def test_a_sequence_rate_beyond_the_range_is_refused(tmp_path):
+    m = model(tmp_path, "101 s")
+    out = tmp_path / "out"
+    p = run(["launch", str(m), "--quiet", "--out", str(out)], timeout=30)
+    assert_clean(p, allowed=(1, 2))
+    assert "rates.sequence" in p.stderr and "100000" in p.stderr
+    assert not out.exists()
