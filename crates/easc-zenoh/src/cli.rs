@@ -199,7 +199,8 @@ pub struct LoopArgs {
     #[command(flatten)]
     #[allow(missing_docs)]
     pub net: NetArgs,
-    /// Watchdog: hold position when no setpoint was accepted for this long (ms).
+    /// Watchdog: the loop layer's safe behaviour (brake) when no setpoint was accepted for this
+    /// long (ms).
     #[arg(long, default_value_t = 50.0, allow_negative_numbers = true, value_parser = WATCHDOG_MS.parser())]
     pub watchdog_ms: f64,
     /// How long a tick waits for its setpoint if it is not there at the deadline (ms)
