@@ -15,11 +15,14 @@ fn watchdog_trips_after_its_ticks_and_resume_books_budget_again() {
     assert_eq!(lc.params().safe_behaviour, SafeBehaviour::HoldPosition);
     let mut up = Up::default();
     let quantum: i128 = 1_000_000_000_000_000; // 1 mJ
-    let down = |tick| Down {
-        tick,
-        setpoint: [0.0],
-        budget_aj: quantum,
-        ..Down::default()
+    assert_eq!(easc_core::energy::to_attojoules(1e-3), quantum);
+    let down = |tick| {
+        Down {
+            tick,
+            setpoint: [0.0],
+            ..Down::default()
+        }
+        .with_budget(1e-3)
     };
     let x = Position([0.0]);
     for k in 0..10 {
@@ -46,9 +49,9 @@ fn watchdog_trips_after_its_ticks_and_resume_books_budget_again() {
     lc.offer(&down(17), 17).unwrap();
     lc.tick(17, &x, &mut up).unwrap();
     assert!(!up.safe);
-    assert_eq!(up.dh_budget, easc_core::energy::to_joules(quantum));
+    assert_eq!(up.dh_budget, 1e-3);
     let c = lc.counters();
-    assert_eq!(c.credited_aj, 11 * quantum);
+    assert_eq!(lc.tank().credited_attojoules(), 11 * quantum);
     assert_eq!(c.discarded_aj, quantum);
     assert_eq!(
         c.tripped,

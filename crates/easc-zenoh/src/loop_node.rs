@@ -399,6 +399,7 @@ impl<const N: usize> LoopHost<N> {
                 tick: down.tick,
                 setpoint: down.setpoint,
                 budget_aj: c.net_aj(),
+                dh_budget: easc_core::energy::to_joules(c.net_aj()),
                 in_window: down.in_window,
                 ..CoreDown::default()
             },

@@ -368,7 +368,7 @@ impl<const N: usize> SequenceHost<N> {
                 in_window: cd.in_window,
                 setpoint: cd.setpoint,
                 // the EaSC's joules, which the sender rounds to `budget_aj` exactly
-                dh_budget: self.layer.output().dh_budget,
+                dh_budget: cd.dh_budget,
                 credit_total_aj: 0,
                 debit_total_aj: 0,
             };
@@ -377,7 +377,7 @@ impl<const N: usize> SequenceHost<N> {
                 t: (self.trace.len() as u64 + m) as f64 * self.period,
                 sp: cd.setpoint,
                 x_model: cd.x_model,
-                dh_budget: cd.dh_budget(),
+                dh_budget: cd.dh_budget,
                 rate: cd.rate,
                 in_window: cd.in_window,
                 ..TickRecord::default()

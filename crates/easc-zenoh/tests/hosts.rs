@@ -251,7 +251,7 @@ fn watchdog_latches_the_safe_behaviour_and_a_new_session_resumes() {
         assert_eq!(lp.loop_layer().pending_aj(), 0);
         assert_eq!(
             lp.ledger().stats().lifetime_credit_aj - lp.ledger().stats().lifetime_debit_aj,
-            c.credited_aj + c.discarded_aj,
+            lp.loop_layer().tank().credited_attojoules() + c.discarded_aj,
             "{safe}"
         );
         assert_eq!(lp.report().watchdog_trips, 1);
@@ -291,7 +291,10 @@ fn late_setpoints_are_booked_once_in_order() {
     assert_eq!(up.tick, tick_left);
     let c = lp.loop_layer().counters();
     assert_eq!(c.discarded_aj, 0);
-    assert_eq!(c.credited_aj, sq.sender().net_aj());
+    assert_eq!(
+        lp.loop_layer().tank().credited_attojoules(),
+        sq.sender().net_aj()
+    );
     assert_eq!(
         lp.loop_layer().tank().snapshot().credited_aj,
         sq.sender().net_aj()

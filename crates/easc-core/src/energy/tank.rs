@@ -376,6 +376,16 @@ impl EnergyTank {
         to_joules(self.debited)
     }
 
+    /// Σ ΔH_budget credited so far, exactly [aJ].
+    pub fn credited_attojoules(&self) -> i128 {
+        self.credited
+    }
+
+    /// Σ ΔH_ex debited so far, exactly [aJ].
+    pub fn debited_attojoules(&self) -> i128 {
+        self.debited
+    }
+
     /// The latched fault, if a result ever left the ledger's range.
     #[inline]
     pub fn fault(&self) -> Option<TankFault> {

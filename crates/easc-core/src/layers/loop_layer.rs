@@ -189,17 +189,26 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             self.hold = None;
             self.have_setpoint = false;
             self.fresh = false;
-            self.last_delivery = Some(now);
+            self.last_delivery = now;
         }
     }
 
     /// Take a down message that arrived at loop tick `now` (the host's clock, in loop ticks).
-    /// Its setpoint is range-checked (refused: nothing changes); its budget is booked with the
+    /// Its setpoint is range-checked and its joule value must be finite (refused: nothing
+    /// changes); its budget is booked with the
     /// next tick's exchange, exactly. While the safe behaviour is active the message is
     /// counted and its budget discarded.
     #[inline]
     pub fn offer(&mut self, down: &Down<N>, now: u64) -> Result<()> {
         check_signal_range("loop layer", "setpoint", &down.setpoint, &FEEDBACK_POSITION)?;
+        if !down.dh_budget.is_finite() {
+            // an estimator whose models diverged: refused like any non-finite quantum
+            return Err(Error::NonFiniteEnergy {
+                component: "energy tank",
+                what: "dH_budget",
+                value: down.dh_budget,
+            });
+        }
         self.last_delivery = now;
         if self.safe {
             self.counters.discarded_aj = self.counters.discarded_aj.saturating_add(down.budget_aj);

@@ -89,12 +89,6 @@ impl<const N: usize, M: Estimator<N>> SequenceLayer<N, M> {
         self.next_tick += 1;
     }
 
-    /// The EaSC's output behind the last down message, in its own units (a host whose link
-    /// carries the budget in joules sends this `dh_budget`, which rounds to the message's
-    /// `budget_aj` exactly).
-    pub fn output(&self) -> &SequenceOutput<N> {
-        &self.out
-    }
     /// Loop ticks per sequence tick.
     pub fn divider(&self) -> u32 {
         self.divider
