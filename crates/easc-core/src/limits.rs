@@ -244,6 +244,11 @@ pub const SERVO_SLEW: Limit = Limit::new("slew", SERVO, "1/s", 0.0, 1e6).open();
 /// `kinetic_credit` of the tank servo.
 pub const SERVO_KINETIC_CREDIT: Limit = Limit::new("kinetic_credit", SERVO, "", 0.0, 1.0);
 
+/// `runtime.watchdog`: the longest silence of the sequence layer before the loop layer latches
+/// its safe behaviour (more than nothing, at most a minute; a real-time host also needs at
+/// least two sequence periods, which the model checker and the executor check).
+pub const WATCHDOG: Limit = Limit::new("watchdog", &["runtime"], "s", 0.0, 60.0).open();
+
 /// Position feedback and setpoints the loop controller accepts at run time [m]: 100 times the
 /// parameter range, so a plan inside the parameter range never reaches it; a plant that runs
 /// away beyond it (a diverging loop) or a forged measurement is refused.
@@ -289,6 +294,7 @@ pub const TABLE: &[&Limit] = &[
     &SERVO_MIN_RATE,
     &SERVO_SLEW,
     &SERVO_KINETIC_CREDIT,
+    &WATCHDOG,
 ];
 
 /// Check every parameter of a scenario against the table; the first value out of range is
