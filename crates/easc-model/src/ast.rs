@@ -4,7 +4,7 @@ use crate::diag::{Code, Diagnostics, Span};
 use crate::meta::{self, Causality, Direction, PType, ParamSpec, Quantity, Range, TANK_SERVO};
 use crate::units::{parse_quantity, Dim, UnitError};
 use crate::yaml::{Key, Node, Value};
-use crate::{DeadlineMissPolicy, Deployment, Limits, Realtime, Runtime};
+use crate::{DeadlineMissPolicy, Deployment, Limits, Realtime, Runtime, SafeBehaviour};
 
 /// A parameter value after unit conversion (SI).
 #[derive(Debug, Clone, PartialEq)]
@@ -709,7 +709,7 @@ pub fn parse_model(root: &Node, d: &mut Diagnostics) -> ModelAst {
         m.connections = connections(v, d);
     }
     if let Some(v) = f.get("runtime") {
-        m.runtime = runtime(v, d);
+        m.runtime = runtime(v, m.sequence_period, d);
     }
     if let Some(v) = f.get("deployment") {
         m.deployment = deployment(v, d);
@@ -986,20 +986,46 @@ fn connections(node: &Node, d: &mut Diagnostics) -> Vec<Connection> {
     out
 }
 
-fn runtime(node: &Node, d: &mut Diagnostics) -> Option<Runtime> {
+/// The `runtime:` section; `sequence_period` (0 if `rates` did not parse) bounds the watchdog
+/// from below: a loop layer fed every sequence period must allow at least two of them.
+fn runtime(node: &Node, sequence_period: f64, d: &mut Diagnostics) -> Option<Runtime> {
     let f = Fields::new(
         node,
         "runtime",
-        &["watchdog", "deadline_miss", "realtime"],
+        &["watchdog", "deadline_miss", "safe_behaviour", "realtime"],
         d,
     )?;
     let mut r = Runtime::default();
     if let Some(v) = f.get("watchdog") {
-        r.watchdog_timeout = quantity(v, "runtime.watchdog", Dim::TIME, Range::Pos, d);
+        let range = Range::Table(&easc_core::limits::WATCHDOG);
+        r.watchdog_timeout = quantity(v, "runtime.watchdog", Dim::TIME, range, d);
+        if let Some(w) = r.watchdog_timeout {
+            if sequence_period > 0.0 && w < 2.0 * sequence_period {
+                d.error_help(
+                    Code::OutOfRange,
+                    v.span,
+                    format!(
+                        "`runtime.watchdog` = {} s is shorter than two sequence periods (`rates.sequence` = {} s)",
+                        easc_core::limits::Num(w),
+                        easc_core::limits::Num(sequence_period)
+                    ),
+                    format!(
+                        "expected at least {} s: the loop layer receives setpoints once per sequence period",
+                        easc_core::limits::Num(2.0 * sequence_period)
+                    ),
+                );
+                r.watchdog_timeout = None;
+            }
+        }
     }
     if let Some(v) = f.get("deadline_miss") {
         if let Some(c) = choice(v, "runtime.deadline_miss", DeadlineMissPolicy::NAMES, d) {
             r.deadline_miss = DeadlineMissPolicy::parse(&c).unwrap_or_default();
+        }
+    }
+    if let Some(v) = f.get("safe_behaviour") {
+        if let Some(c) = choice(v, "runtime.safe_behaviour", SafeBehaviour::NAMES, d) {
+            r.safe_behaviour = SafeBehaviour::parse(&c);
         }
     }
     if let Some(v) = f.get("realtime") {

@@ -53,39 +53,11 @@ impl Rates {
     }
 }
 
-/// What a real-time executor does when a tick misses its deadline.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum DeadlineMissPolicy {
-    /// Stop the run with an error (default).
-    #[default]
-    Abort,
-    /// Count the miss and go on with the next tick.
-    Skip,
-    /// Command zero force and stop.
-    SafeStop,
-}
-
-impl DeadlineMissPolicy {
-    /// Names in model files, in the order of the variants.
-    pub const NAMES: &'static [&'static str] = &["abort", "skip", "safe_stop"];
-    /// Parse a name.
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "abort" => Some(Self::Abort),
-            "skip" => Some(Self::Skip),
-            "safe_stop" => Some(Self::SafeStop),
-            _ => None,
-        }
-    }
-    /// Name in model files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Abort => "abort",
-            Self::Skip => "skip",
-            Self::SafeStop => "safe_stop",
-        }
-    }
-}
+/// What a real-time executor does when a loop tick misses its deadline: the core type
+/// ([`easc_core::policy::DeadlineMiss`]), under the name this crate has always used.
+pub type DeadlineMissPolicy = easc_core::policy::DeadlineMiss;
+pub use easc_core::policy::{RuntimePolicy, SafeBehaviour};
+pub use lower::runtime_policy;
 
 /// Real-time settings of an executor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -100,13 +72,18 @@ pub struct Realtime {
     pub lock_memory: bool,
 }
 
-/// `runtime:` section — read by real-time executors.
+/// `runtime:` section as written — applied by the real-time executor and the Zenoh loop node
+/// through [`runtime_policy`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Runtime {
-    /// Watchdog timeout [s], > 0.
+    /// Watchdog timeout [s], in [`easc_core::limits::WATCHDOG`] and at least two sequence
+    /// periods.
     pub watchdog_timeout: Option<f64>,
-    /// Deadline-miss policy.
+    /// Deadline-miss policy (default `skip`).
     pub deadline_miss: DeadlineMissPolicy,
+    /// Safe behaviour after a watchdog trip, a stall or a `safe_stop`, if given (default
+    /// `brake`).
+    pub safe_behaviour: Option<SafeBehaviour>,
     /// Real-time settings, if given.
     pub realtime: Option<Realtime>,
 }

@@ -293,3 +293,19 @@ pub fn lower(m: &ModelAst, d: &mut Diagnostics) -> Option<AnyScenario> {
     }
     Some(any)
 }
+
+/// The `runtime:` section of a model as the loop layer applies it (the real-time executor and
+/// the Zenoh loop node): `runtime.watchdog`, `runtime.deadline_miss` and
+/// `runtime.safe_behaviour`, each the [`RuntimePolicy`](easc_core::policy::RuntimePolicy)
+/// default where the model does not give it (50 ms, `skip`, `brake`). The values were checked
+/// when the model was loaded (the watchdog against `easc_core::limits::WATCHDOG` and two
+/// sequence periods).
+pub fn runtime_policy(model: &crate::Model) -> easc_core::policy::RuntimePolicy {
+    let mut p = easc_core::policy::RuntimePolicy::default();
+    if let Some(r) = &model.runtime {
+        p.watchdog_s = r.watchdog_timeout.unwrap_or(p.watchdog_s);
+        p.deadline_miss = r.deadline_miss;
+        p.safe_behaviour = r.safe_behaviour.unwrap_or(p.safe_behaviour);
+    }
+    p
+}

@@ -225,8 +225,15 @@ pub fn json_schema() -> Value {
                 "type": "object",
                 "additionalProperties": false,
                 "properties": {
-                    "watchdog": scalar(Dim::TIME, Range::Pos),
-                    "deadline_miss": { "enum": crate::DeadlineMissPolicy::NAMES, "default": "abort" },
+                    "watchdog": scalar(Dim::TIME, Range::Table(&easc_core::limits::WATCHDOG)),
+                    "deadline_miss": {
+                        "enum": crate::DeadlineMissPolicy::NAMES,
+                        "default": crate::DeadlineMissPolicy::default().name(),
+                    },
+                    "safe_behaviour": {
+                        "enum": crate::SafeBehaviour::NAMES,
+                        "default": crate::SafeBehaviour::default().name(),
+                    },
                     "realtime": {
                         "type": "object",
                         "additionalProperties": false,
