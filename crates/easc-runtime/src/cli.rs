@@ -14,11 +14,12 @@
 //! corrupt or unreadable file: the error names the file and the byte offset).
 
 use crate::error::{Result, RuntimeError};
-use crate::executor::{run_scenario, ExecutorConfig, RunReport, SafeBehaviour};
+use crate::executor::{run_scenario, DeadlineMiss, ExecutorConfig, RunReport, SafeBehaviour};
 use crate::record::export::{render_summary, summary_json, write_csv};
 use crate::record::{read_recording_with, ReadLimits, Recording, DEFAULT_MAX_FILE_BYTES};
 use crate::rt::RtSettings;
 use clap::{Args, Subcommand, ValueEnum};
+use easc_core::policy::RuntimePolicy;
 use easc_core::AnyScenario;
 use easc_model::cli::Range;
 use std::path::{Path, PathBuf};
@@ -31,7 +32,39 @@ pub enum SafeArg {
     /// Damp the robot to rest with the controller's derivative gain.
     Brake,
     /// Hold the position measured at the trip.
+    #[value(alias = "hold_position")]
     HoldPosition,
+}
+
+impl From<SafeArg> for SafeBehaviour {
+    fn from(a: SafeArg) -> Self {
+        match a {
+            SafeArg::Brake => SafeBehaviour::Brake,
+            SafeArg::HoldPosition => SafeBehaviour::HoldPosition,
+        }
+    }
+}
+
+/// What a missed loop deadline does (`runtime.deadline_miss`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum DeadlineArg {
+    /// Count it, skip the releases that have passed, go on.
+    Skip,
+    /// End the run with an error naming the tick and the overrun (exit 1).
+    Abort,
+    /// Latch the safe behaviour and run to the end (exit 1).
+    #[value(alias = "safe_stop")]
+    SafeStop,
+}
+
+impl From<DeadlineArg> for DeadlineMiss {
+    fn from(a: DeadlineArg) -> Self {
+        match a {
+            DeadlineArg::Skip => DeadlineMiss::Skip,
+            DeadlineArg::Abort => DeadlineMiss::Abort,
+            DeadlineArg::SafeStop => DeadlineMiss::SafeStop,
+        }
+    }
 }
 
 /// Options of `easc run --realtime` (the scenario/model itself is loaded by the caller).
@@ -50,15 +83,21 @@ pub struct RealtimeArgs {
     /// Write an MCAP recording.
     #[arg(long)]
     pub record: Option<PathBuf>,
-    /// Watchdog timeout (ms): longest time without setpoints before the safe behaviour.
-    #[arg(long, default_value_t = 50.0, allow_negative_numbers = true, value_parser = WATCHDOG_MS.parser())]
-    pub watchdog_ms: f64,
+    /// Watchdog timeout (ms): longest time without setpoints before the safe behaviour
+    /// (default: the model's `runtime.watchdog`, else 50; the flag overrides the model).
+    #[arg(long, allow_negative_numbers = true, value_parser = WATCHDOG_MS.parser())]
+    pub watchdog_ms: Option<f64>,
     /// Stall limit (ms): a loop wake-up later than this latches the safe behaviour (0 = never).
     #[arg(long, default_value_t = 20.0, allow_negative_numbers = true, value_parser = STALL_LIMIT_MS.parser())]
     pub stall_limit_ms: f64,
-    /// Safe behaviour after a watchdog trip or a stall.
-    #[arg(long, value_enum, default_value_t = SafeArg::Brake)]
-    pub safe: SafeArg,
+    /// Safe behaviour after a watchdog trip, a stall or a safe stop (default: the model's
+    /// `runtime.safe_behaviour`, else brake; the flag overrides the model).
+    #[arg(long, value_enum)]
+    pub safe: Option<SafeArg>,
+    /// What a missed loop deadline does (default: the model's `runtime.deadline_miss`, else
+    /// skip; the flag overrides the model).
+    #[arg(long, value_enum)]
+    pub deadline_miss: Option<DeadlineArg>,
     /// SCHED_FIFO priority of the loop thread (2-99; the sequence thread gets one less). The run
     /// is refused if the OS will not grant it.
     #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(i32).range(2..=99))]
@@ -104,12 +143,31 @@ fn cpu_index() -> clap::builder::RangedU64ValueParser<usize> {
 impl RealtimeArgs {
     /// The executor settings these options describe, for a scenario with sample period
     /// `model_period` (s) and duration `model_duration` (s), whose model asks for a sequence
-    /// layer every `model_divider` loop ticks (options given on the command line win).
+    /// layer every `model_divider` loop ticks (options given on the command line win), with
+    /// the default [`RuntimePolicy`].
     pub fn executor_config(
         &self,
         model_period: f64,
         model_duration: f64,
         model_divider: Option<u32>,
+    ) -> Result<ExecutorConfig> {
+        self.executor_config_with(
+            model_period,
+            model_duration,
+            model_divider,
+            &RuntimePolicy::default(),
+        )
+    }
+
+    /// [`executor_config`](Self::executor_config) for a model whose `runtime:` section is
+    /// `policy` (`easc_model::runtime_policy`): its watchdog, deadline-miss policy and safe
+    /// behaviour apply unless `--watchdog-ms`, `--deadline-miss` or `--safe` is given.
+    pub fn executor_config_with(
+        &self,
+        model_period: f64,
+        model_duration: f64,
+        model_divider: Option<u32>,
+        policy: &RuntimePolicy,
     ) -> Result<ExecutorConfig> {
         let hz = self.loop_hz.unwrap_or(1.0 / model_period);
         if !LOOP_HZ.contains(hz) {
@@ -127,27 +185,49 @@ impl RealtimeArgs {
                 expected: "a finite limit in [0, 60000] ms (0 = none)",
             });
         }
-        if !WATCHDOG_MS.contains(self.watchdog_ms) {
+        let (watchdog_ns, watchdog_from) = match self.watchdog_ms {
+            Some(ms) if WATCHDOG_MS.contains(ms) => ((ms * 1e6) as u64, "--watchdog-ms"),
+            Some(ms) => {
+                return Err(RuntimeError::InvalidSetting {
+                    name: "--watchdog-ms",
+                    value: format!("{ms}"),
+                    expected: "a finite timeout in (0, 60000] ms",
+                })
+            }
+            None => {
+                policy
+                    .validate()
+                    .map_err(|_| RuntimeError::InvalidSetting {
+                        name: "runtime.watchdog",
+                        value: format!("{} s", policy.watchdog_s),
+                        expected: "a finite timeout in (0, 60] s",
+                    })?;
+                (policy.watchdog_ns(), "runtime.watchdog")
+            }
+        };
+        let divider = self.divider.or(model_divider).unwrap_or(10);
+        if watchdog_ns < 2 * period_ns * divider as u64 {
+            // name where the watchdog came from: the flag, or the model's runtime section
             return Err(RuntimeError::InvalidSetting {
-                name: "--watchdog-ms",
-                value: format!("{}", self.watchdog_ms),
-                expected: "a finite timeout in (0, 60000] ms",
+                name: watchdog_from,
+                value: format!("{} ms", watchdog_ns as f64 * 1e-6),
+                expected: "at least two sequence periods (divider x loop period)",
             });
         }
         Ok(ExecutorConfig {
             loop_period_ns: period_ns,
-            divider: self.divider.or(model_divider).unwrap_or(10),
+            divider,
             duration_s: self.duration.unwrap_or(model_duration),
-            watchdog_timeout_ns: (self.watchdog_ms * 1e6) as u64,
+            watchdog_timeout_ns: watchdog_ns,
             stall_limit_ns: if self.stall_limit_ms == 0.0 {
                 None
             } else {
                 Some((self.stall_limit_ms * 1e6) as u64)
             },
-            safe_behaviour: match self.safe {
-                SafeArg::Brake => SafeBehaviour::Brake,
-                SafeArg::HoldPosition => SafeBehaviour::HoldPosition,
-            },
+            safe_behaviour: self.safe.map_or(policy.safe_behaviour, SafeBehaviour::from),
+            deadline_miss: self
+                .deadline_miss
+                .map_or(policy.deadline_miss, DeadlineMiss::from),
             rt: RtSettings {
                 fifo_priority: self.fifo,
                 mlockall: self.mlockall,
@@ -175,9 +255,20 @@ pub fn run_realtime_any_rates(
     divider: Option<u32>,
     args: &RealtimeArgs,
 ) -> Result<RunReport> {
+    run_realtime_policy(scenario, divider, &RuntimePolicy::default(), args)
+}
+
+/// [`run_realtime_any_rates`] for a model whose `runtime:` section is `policy`
+/// (`easc_model::runtime_policy(&model)`): the flags given override it.
+pub fn run_realtime_policy(
+    scenario: &AnyScenario,
+    divider: Option<u32>,
+    policy: &RuntimePolicy,
+    args: &RealtimeArgs,
+) -> Result<RunReport> {
     ignore_file_size_signal();
     easc_core::with_scenario!(scenario, cfg => {
-        let mut ex = args.executor_config(cfg.period, cfg.duration, divider)?;
+        let mut ex = args.executor_config_with(cfg.period, cfg.duration, divider, policy)?;
         ex.interrupt = Some(stop_on_signals());
         run_scenario(cfg, &ex).map(|(r, _)| r)
     })
@@ -247,7 +338,20 @@ pub fn realtime_run(
     divider: Option<u32>,
     args: &RealtimeArgs,
 ) -> (Option<RunReport>, i32) {
-    match run_realtime_any_rates(scenario, divider, args) {
+    realtime_run_policy(scenario, divider, &RuntimePolicy::default(), args)
+}
+
+/// [`realtime_run`] for a model whose `runtime:` section is `policy` (what `easc run
+/// --realtime <model>` runs); a run that `deadline_miss: abort` ended prints an error naming
+/// the tick and the overrun on stderr and exits 1, with the report and the recording
+/// finalized.
+pub fn realtime_run_policy(
+    scenario: &AnyScenario,
+    divider: Option<u32>,
+    policy: &RuntimePolicy,
+    args: &RealtimeArgs,
+) -> (Option<RunReport>, i32) {
+    match run_realtime_policy(scenario, divider, policy, args) {
         Ok(r) => {
             for (k, v) in r.rt.lines() {
                 if matches!(v, crate::rt::Applied::Refused(_)) {
@@ -303,8 +407,25 @@ pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     }
 }
 
-/// Warnings on stderr for a run that was interrupted or whose recording failed.
+/// Warnings on stderr for a run that was interrupted or whose recording failed, and the error
+/// of a run that `deadline_miss: abort` ended (a `safe_stop` is a warning).
 pub fn warn_run_end(r: &RunReport) {
+    if let Some(d) = &r.deadline_stop {
+        let level = if d.aborted() {
+            "error[deadline_miss]"
+        } else {
+            "warning"
+        };
+        eprintln!(
+            "easc: {level}: {}; the report{} were finalized",
+            d.message(),
+            if r.recording.is_some() && r.recording_error.is_none() {
+                " and the recording"
+            } else {
+                ""
+            }
+        );
+    }
     if let Some(i) = &r.interrupted {
         eprintln!(
             "easc: warning: interrupted by {} before loop tick {} (t = {} s); the report{} were finalized",

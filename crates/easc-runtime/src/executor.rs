@@ -14,7 +14,7 @@ use crate::rt::{self, Applied, RtOutcome, RtSettings};
 use crate::stats::LayerStats;
 use easc_core::control::{LoopController, LoopOutput};
 use easc_core::energy::{EnergyTank, TankSnapshot};
-use easc_core::ports::{Force, ForcePosition, Position};
+use easc_core::ports::{ForcePosition, Position};
 use easc_core::sequence::{
     EnergyEstimator, SequenceController, SequenceFeedback, SequenceOutput, Trajectory,
 };
@@ -23,7 +23,8 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
-pub use easc_core::policy::SafeBehaviour;
+use easc_core::policy::MissAction;
+pub use easc_core::policy::{DeadlineMiss, SafeBehaviour};
 
 /// Deterministic faults injected into a run (for tests and demonstrations). Checked with one
 /// comparison per tick; nothing is allocated during the run.
@@ -58,8 +59,10 @@ pub struct ExecutorConfig {
     /// periods its derivative and integral terms are wrong and it can inject large forces).
     /// `None` = never \[ns\].
     pub stall_limit_ns: Option<u64>,
-    /// Safe behaviour after a watchdog trip.
+    /// Safe behaviour after a watchdog trip, a stall or a `safe_stop`.
     pub safe_behaviour: SafeBehaviour,
+    /// What a missed loop deadline does (see [`DeadlineMiss`]; default `skip`).
+    pub deadline_miss: DeadlineMiss,
     /// Opt-in real-time settings.
     pub rt: RtSettings,
     /// Setpoint queue capacity, in bursts of `divider` setpoints (≥ 2).
@@ -105,6 +108,7 @@ impl Default for ExecutorConfig {
             watchdog_timeout_ns: 50_000_000,
             stall_limit_ns: Some(20_000_000),
             safe_behaviour: SafeBehaviour::Brake,
+            deadline_miss: DeadlineMiss::Skip,
             rt: RtSettings::default(),
             queue_bursts: 4,
             record: None,
@@ -249,6 +253,58 @@ pub struct RunReport {
     /// The recording failed (e.g. a full disk): the error, naming the file and what was kept.
     /// The run itself went on to its end.
     pub recording_error: Option<String>,
+    /// The first missed deadline that the deadline-miss policy acted on (`abort`: the run
+    /// ended there; `safe_stop`: the safe behaviour latched there).
+    pub deadline_stop: Option<DeadlineStop>,
+}
+
+/// A missed loop deadline that `deadline_miss: abort` or `safe_stop` acted on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DeadlineStop {
+    /// The policy that acted (`Abort` or `SafeStop`).
+    pub policy: DeadlineMiss,
+    /// The loop tick: the one that finished late, or the release the loop woke late for.
+    pub tick: u64,
+    /// How long after its deadline (the next release) the tick finished, or the loop woke \[ns\].
+    pub overrun_ns: u64,
+    /// Releases skipped (0: the tick ran and finished late).
+    pub skipped: u64,
+}
+
+impl DeadlineStop {
+    /// One line: what missed, by how much, and what the policy did.
+    pub fn message(&self) -> String {
+        let what = if self.skipped == 0 {
+            format!("loop tick {} finished", self.tick)
+        } else {
+            format!(
+                "the loop woke for tick {} ({} releases skipped)",
+                self.tick, self.skipped
+            )
+        };
+        let did = match self.policy {
+            DeadlineMiss::Abort => "the run was stopped there, the safe steering written",
+            _ => "the safe behaviour latched there, the run went on to its end",
+        };
+        format!(
+            "{what} {:.3} ms after its deadline (deadline_miss: {}): {did}",
+            self.overrun_ns as f64 * 1e-6,
+            self.policy
+        )
+    }
+    /// As JSON.
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "policy": self.policy.name(),
+            "tick": self.tick,
+            "overrun_s": self.overrun_ns as f64 * 1e-9,
+            "skipped": self.skipped,
+        })
+    }
+    /// The run ended here (`abort`).
+    pub fn aborted(&self) -> bool {
+        self.policy == DeadlineMiss::Abort
+    }
 }
 
 /// When and how a run was stopped early.
@@ -333,6 +389,7 @@ impl RunReport {
             "recording": self.recording.as_ref().map(|p| p.display().to_string()),
             "recording_error": self.recording_error,
             "interrupted": self.interrupted.as_ref().map(Interruption::to_json),
+            "deadline_stop": self.deadline_stop.as_ref().map(DeadlineStop::to_json),
         })
     }
 
@@ -345,6 +402,7 @@ impl RunReport {
             || self.counters.records_dropped > 0
             || self.interrupted.is_some()
             || self.recording_error.is_some()
+            || self.deadline_stop.is_some()
     }
 
     /// A short human-readable report.
@@ -402,6 +460,10 @@ impl RunReport {
         }
         if let Some(k) = self.counters.watchdog_tick {
             s += &format!("  WATCHDOG tripped at loop tick {k}: safe behaviour, no budget credited after it\n");
+        }
+        if let Some(d) = &self.deadline_stop {
+            let head = if d.aborted() { "ABORTED" } else { "SAFE STOP" };
+            s += &format!("  {head}: {}\n", d.message());
         }
         if let Some(i) = &self.interrupted {
             s += &format!(
@@ -525,6 +587,8 @@ struct LoopResult {
     error: Option<RuntimeError>,
     /// (first tick not run, signal) when a stop request ended the loop.
     interrupted: Option<(u64, usize)>,
+    /// The missed deadline the policy acted on.
+    deadline: Option<DeadlineStop>,
 }
 
 struct SeqResult {
@@ -621,6 +685,7 @@ where
             "watchdog_timeout_s": ex.watchdog_timeout_ns as f64 * 1e-9,
             "stall_limit_s": ex.stall_limit_ns.map(|l| l as f64 * 1e-9),
             "safe_behaviour": ex.safe_behaviour.name(),
+            "deadline_miss": ex.deadline_miss.name(),
             "queue_bursts": ex.queue_bursts,
             "record_queue": ex.record_queue,
             "rt": {
@@ -640,7 +705,6 @@ where
         None => None,
     };
 
-    let kd = cfg.controller.kd;
     let loop_prio = ex.rt.fifo_priority;
     let seq_prio = ex.rt.fifo_priority.map(|p| p - 1);
 
@@ -823,9 +887,11 @@ where
                     period_ns,
                     total,
                     ex,
-                    kd,
                 });
-                if r.error.is_some() || r.interrupted.is_some() {
+                if r.error.is_some()
+                    || r.interrupted.is_some()
+                    || r.deadline.is_some_and(|d| d.aborted())
+                {
                     // abort: the sequence layer stops at its next wake-up
                     stop_ref.store(true, Ordering::Release);
                 }
@@ -909,6 +975,7 @@ where
             unix_ns: unix_at_t0.saturating_add(k * period_ns),
         }),
         recording_error: None,
+        deadline_stop: lr.deadline,
     };
     if let Some(sink) = sink {
         match rec_res.and_then(|r| r.err()) {
@@ -926,11 +993,21 @@ where
                         "rt": report.rt.to_json(),
                         "e_tank_final_J": report.e_tank_final,
                         "interrupted": report.interrupted.as_ref().map(Interruption::to_json),
+                        "deadline_stop": report.deadline_stop.as_ref().map(DeadlineStop::to_json),
                     }),
                 );
-                let (end_ns, run_end) = match &report.interrupted {
-                    Some(i) => (i.at_tick * period_ns, i.run_end()),
-                    None => (t_end - t0, vec![("ended", "completed".to_string())]),
+                let (end_ns, run_end) = match (&report.interrupted, &report.deadline_stop) {
+                    (Some(i), _) => (i.at_tick * period_ns, i.run_end()),
+                    (None, Some(d)) if d.aborted() => (
+                        d.tick * period_ns,
+                        vec![
+                            ("ended", "aborted".to_string()),
+                            ("reason", d.message()),
+                            ("at_tick", d.tick.to_string()),
+                            ("overrun_s", (d.overrun_ns as f64 * 1e-9).to_string()),
+                        ],
+                    ),
+                    _ => (t_end - t0, vec![("ended", "completed".to_string())]),
                 };
                 report.records_written = sink.messages_written();
                 match sink.finish(&stats, end_ns, &run_end) {
@@ -964,7 +1041,6 @@ struct LoopCtx<'a, 'q, const N: usize, H> {
     period_ns: u64,
     total: u64,
     ex: &'a ExecutorConfig,
-    kd: [f64; N],
 }
 
 /// The loop layer's schedule. Per tick (see docs/realtime.md): wake at the absolute release,
@@ -983,7 +1059,6 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
         period_ns,
         total,
         ex,
-        kd,
     } = c;
     let period = period_ns as f64 * 1e-9;
     let mut st = LayerStats::default();
@@ -993,6 +1068,7 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
     let mut tripped = false;
     let mut hold = Position::<N>::ZERO;
     let mut prev_fb = *lc.observer().sampler.previous_feedback();
+    let mut deadline = None;
     let mut prev_stamp: Option<u64> = None;
     let mut stall_tick = None;
     let mut last_delivery = t0;
@@ -1038,10 +1114,12 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
             em.event(EventKind::TicksSkipped, k, wake - t0, skipped as f64);
         }
         let release = t0 + k * period_ns;
+        let mut latched_now = false;
         if !tripped {
             if let Some(limit) = ex.stall_limit_ns {
                 if wake - release0 > limit {
                     tripped = true;
+                    latched_now = true;
                     stall_tick = Some(k);
                     em.event(
                         EventKind::Stall,
@@ -1050,6 +1128,15 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
                         (wake - release0) as f64 * 1e-9,
                     );
                 }
+            }
+        }
+        if skipped > 0 {
+            // the releases passed were missed: late by the time since the first one's deadline
+            let miss = (k, wake - (release0 + period_ns), skipped);
+            match deadline_miss(ex.deadline_miss, &mut tripped, &mut deadline, miss) {
+                MissAction::Abort => break,
+                MissAction::SafeStop => latched_now = true,
+                MissAction::Continue => {}
             }
         }
 
@@ -1092,7 +1179,7 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
             }
         }
         starving = !fresh;
-        if stall_tick == Some(k) {
+        if latched_now {
             hold = fb.value;
         }
         // 3. watchdog
@@ -1112,26 +1199,13 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
         }
         // 4. control law + energy observer
         let r = if tripped {
-            match ex.safe_behaviour {
-                SafeBehaviour::HoldPosition => lc.tick_into(&hold, 0.0, &fb.value, &mut out),
-                SafeBehaviour::Brake => {
-                    let r = lc.tick_into(&fb.value, 0.0, &fb.value, &mut out);
-                    if r.is_ok() {
-                        // velocity over the interval that really elapsed between the samples
-                        let dt = match prev_stamp {
-                            Some(p) if fb.stamp_ns > p => (fb.stamp_ns - p) as f64 * 1e-9,
-                            _ => period,
-                        };
-                        let mut f = [0.0; N];
-                        for i in 0..N {
-                            f[i] = -kd[i] * (fb.value.0[i] - prev_fb.0[i]) / dt;
-                        }
-                        out.force = Force(f);
-                        lc.set_held_force(out.force);
-                    }
-                    r
-                }
-            }
+            // the brake's velocity over the interval that really elapsed between the samples
+            let dt = match prev_stamp {
+                Some(p) if fb.stamp_ns > p => (fb.stamp_ns - p) as f64 * 1e-9,
+                _ => period,
+            };
+            ex.safe_behaviour
+                .tick_into(lc, &hold, &fb.value, dt, &mut out)
         } else {
             lc.tick_into(&current.setpoint, budget, &fb.value, &mut out)
         };
@@ -1179,14 +1253,12 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
         st.ticks_run += 1;
         st.wake_latency.record(latency.max(0) as u64);
         st.compute.record(end - wake);
+        let mut late = None;
         if missed {
             st.deadline_misses += 1;
-            em.event(
-                EventKind::DeadlineMiss,
-                k,
-                wake - t0,
-                (end - release - period_ns) as f64 * 1e-9,
-            );
+            let overrun = end - release - period_ns;
+            em.event(EventKind::DeadlineMiss, k, wake - t0, overrun as f64 * 1e-9);
+            late = Some((k, overrun, 0));
         }
         if em.q.is_some() {
             em.push(Record::Loop(LoopRecord {
@@ -1222,12 +1294,20 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
                 safe_mode: tripped,
             }));
         }
+        // the policy acts after this tick's record (the tick itself steered as usual)
+        if let Some(miss) = late {
+            match deadline_miss(ex.deadline_miss, &mut tripped, &mut deadline, miss) {
+                MissAction::Abort => break,
+                MissAction::SafeStop => hold = fb.value,
+                MissAction::Continue => {}
+            }
+        }
         k += 1;
     }
     if let Some(h) = ex.thread_hooks {
         (h.end)("loop");
     }
-    if error.is_some() {
+    if error.is_some() || deadline.is_some_and(|d: DeadlineStop| d.aborted()) {
         let safe = hw.safe_steering();
         let _ = hw.write_steering(&safe, monotonic_ns());
     }
@@ -1245,5 +1325,29 @@ fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
         e_tank: lc.tank().level(),
         error,
         interrupted,
+        deadline,
     }
+}
+
+/// The deadline-miss policy at a missed release `(tick, overrun [ns], releases skipped)`:
+/// [`DeadlineMiss::on_miss`], latching the safe behaviour for `safe_stop` and keeping the
+/// first miss acted on in `first`.
+#[inline]
+fn deadline_miss(
+    policy: DeadlineMiss,
+    tripped: &mut bool,
+    first: &mut Option<DeadlineStop>,
+    (tick, overrun_ns, skipped): (u64, u64, u64),
+) -> MissAction {
+    let action = policy.on_miss(*tripped);
+    if action != MissAction::Continue {
+        *tripped = true;
+        first.get_or_insert(DeadlineStop {
+            policy,
+            tick,
+            overrun_ns,
+            skipped,
+        });
+    }
+    action
 }

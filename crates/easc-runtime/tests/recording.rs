@@ -309,9 +309,10 @@ fn any_scenario_front_ends() {
         divider: None,
         duration: Some(0.1),
         record: Some(rt_path.clone()),
-        watchdog_ms: 50.0,
+        watchdog_ms: Some(50.0),
         stall_limit_ms: 0.0,
-        safe: cli::SafeArg::Brake,
+        safe: Some(cli::SafeArg::Brake),
+        deadline_miss: None,
         fifo: None,
         mlockall: false,
         loop_cpu: None,
@@ -346,7 +347,7 @@ fn any_scenario_front_ends() {
     bad.loop_hz = Some(f64::NAN);
     assert_eq!(cli::realtime(&any, &bad), 2);
     let mut bad = args;
-    bad.watchdog_ms = 1.0; // shorter than two sequence periods
+    bad.watchdog_ms = Some(1.0); // shorter than two sequence periods
     assert_eq!(
         cli::run_realtime_any(&any, &bad).unwrap_err().kind(),
         "invalid_setting"
@@ -525,9 +526,10 @@ fn multi_rate_paths_follow_the_model_rates() {
         divider: None,
         duration: Some(0.05),
         record: None,
-        watchdog_ms: 50.0,
+        watchdog_ms: Some(50.0),
         stall_limit_ms: 0.0,
-        safe: cli::SafeArg::Brake,
+        safe: Some(cli::SafeArg::Brake),
+        deadline_miss: None,
         fifo: None,
         mlockall: false,
         loop_cpu: None,

@@ -207,8 +207,11 @@ pub fn run(args: &RunArgs) -> Outcome {
         .model
         .as_ref()
         .expect("clap requires a model without --all");
-    let (mut any, divider) = match scenario::load(path) {
-        Ok(m) => (m.scenario, m.rates.ratio()),
+    let (mut any, divider, policy) = match scenario::load(path) {
+        Ok(m) => {
+            let policy = easc_model::runtime_policy(&m);
+            (m.scenario, m.rates.ratio(), policy)
+        }
         Err(diag) => {
             eprintln!("{diag}");
             return Outcome::fail(1);
@@ -219,7 +222,7 @@ pub fn run(args: &RunArgs) -> Outcome {
         Err(o) => return o,
     };
     if args.realtime {
-        return realtime(&any, divider, args, dir);
+        return realtime(&any, divider, &policy, args, dir);
     }
     // Simulation: --duration applies here too (validated by the system).
     if let Some(d) = args.rt.duration {
@@ -271,8 +274,16 @@ pub fn run(args: &RunArgs) -> Outcome {
 /// `--report` file if given; the exit code is the shared one of
 /// [`easc_runtime::cli::realtime_rates`] (1 for a watchdog trip, a stall, dropped records, an
 /// interruption or a failed recording; 2 if a report file cannot be written).
-fn realtime(any: &AnyScenario, divider: u32, args: &RunArgs, dir: OutputDir) -> Outcome {
-    let (report, code) = easc_runtime::cli::realtime_run(any, Some(divider), &args.rt);
+/// The model's `runtime:` section (`policy`) applies unless a flag overrides it.
+fn realtime(
+    any: &AnyScenario,
+    divider: u32,
+    policy: &easc_core::policy::RuntimePolicy,
+    args: &RunArgs,
+    dir: OutputDir,
+) -> Outcome {
+    let (report, code) =
+        easc_runtime::cli::realtime_run_policy(any, Some(divider), policy, &args.rt);
     let Some(report) = report else {
         return Outcome::fail(code);
     };
