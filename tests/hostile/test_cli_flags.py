@@ -87,7 +87,7 @@ KIND = {
     "substeps": INT, "repeats": INT, "ticks": INT, "batch": INT, "cpu-latency-us": INT,
     "max-bytes": INT,
     "cpu": INT, "epoch": INT, "pace-us": INT, "silence-timeout-ms": INT, "base-port": INT,
-    "safe": ENUM, "format": ENUM, "paper": ENUM,
+    "safe": ENUM, "deadline-miss": ENUM, "format": ENUM, "paper": ENUM,
     "out": PATH_OUT, "record": PATH_OUT, "report": PATH_OUT, "csv": PATH_OUT,
     "zenoh-config": PATH_IN, "password-file": PATH_IN, "users-file": PATH_IN, "exe": PATH_IN,
     "dot": PATH_IN,
@@ -133,7 +133,8 @@ RUN_SIMULATION = {"all", "out", "force", "realtime", "record", "duration", "loop
 # A valid value of each `easc run` option, for the combination cases.
 RUN_VALID = {
     "loop-hz": "1000", "divider": "1", "duration": "0.05", "record": "{tmp}/v.mcap",
-    "watchdog-ms": "100", "stall-limit-ms": "10", "safe": "brake", "fifo": "10",
+    "watchdog-ms": "100", "stall-limit-ms": "10", "safe": "brake", "deadline-miss": "skip",
+    "fifo": "10",
     "loop-cpu": "0", "sequence-cpu": "0", "record-queue": "64", "substeps": "1",
     "report": "{tmp}/v.json", "out": "{tmp}/v",
 }
@@ -542,8 +543,11 @@ def test_example_simulates_records_and_replays(name, easc_bin, checked, tmp_path
 def test_example_runs_in_real_time(name, easc_bin, checked, tmp_path):
     """A short real-time run schedules duration x rate + 1 ticks and closes its ledger."""
     _accepted(name, checked)
+    # this shared machine is not a real-time host: timing guards off, whatever the model asks
+    # (planar-2dof-wall.yaml asks for `deadline_miss: safe_stop` and a 5 ms watchdog)
     proc = run(["run", EXAMPLES / name, "--realtime", "--duration", "0.2", "--watchdog-ms", "1000",
-                "--stall-limit-ms", "0", "--json", "--out", tmp_path / "o"], timeout=60)
+                "--stall-limit-ms", "0", "--deadline-miss", "skip", "--json", "--out", tmp_path / "o"],
+               timeout=60)
     assert_clean(proc, allowed=(0,))
     r = json.loads(proc.stdout)
     assert r["ticks_total"] == round(0.2e9 / r["loop_period_ns"]) + 1

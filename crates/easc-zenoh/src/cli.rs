@@ -8,6 +8,7 @@ use crate::net::{self, Credentials, Keys, NetOptions};
 use crate::output;
 use crate::sequence_node::{run_sequence, SequenceOptions};
 use clap::{Args, Subcommand};
+use easc_core::policy::{RuntimePolicy, SafeBehaviour};
 use easc_core::{AnyScenario, PaperScenario, ScenarioConfig};
 use easc_model::cli::Range;
 use easc_wire::Limits;
@@ -27,6 +28,26 @@ pub const MAX_FORCE_N: Range = Range::above(0.0, 1e6, "N");
 pub const MAX_POSITION_M: Range = Range::above(0.0, 1e4, "m");
 /// `--watchdog-ms`.
 pub const WATCHDOG_MS: Range = Range::above(0.0, 60_000.0, "ms");
+/// `--safe brake|hold-position` (the spelling of `easc run --realtime --safe`).
+fn safe_parser() -> impl clap::builder::TypedValueParser<Value = SafeBehaviour> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(["brake", "hold-position"]).map(|s| {
+        if s == "brake" {
+            SafeBehaviour::Brake
+        } else {
+            SafeBehaviour::HoldPosition
+        }
+    })
+}
+
+/// The command-line spelling of a safe behaviour (`hold-position`), as [`safe_parser`] reads it.
+fn safe_flag(s: SafeBehaviour) -> &'static str {
+    match s {
+        SafeBehaviour::Brake => "brake",
+        SafeBehaviour::HoldPosition => "hold-position",
+    }
+}
+
 /// `--grace-ms` (0: never wait).
 pub const GRACE_MS: Range = Range::closed(0.0, 60_000.0, "ms");
 /// `--max-seconds`: at most about 11.6 days.
@@ -199,9 +220,15 @@ pub struct LoopArgs {
     #[command(flatten)]
     #[allow(missing_docs)]
     pub net: NetArgs,
-    /// Watchdog: hold position when no setpoint was accepted for this long (ms).
-    #[arg(long, default_value_t = 50.0, allow_negative_numbers = true, value_parser = WATCHDOG_MS.parser())]
-    pub watchdog_ms: f64,
+    /// Watchdog: steer with the safe behaviour when no setpoint was accepted for this long (ms)
+    /// (default: the model's `runtime.watchdog`, else 50; the flag overrides the model).
+    #[arg(long, allow_negative_numbers = true, value_parser = WATCHDOG_MS.parser())]
+    pub watchdog_ms: Option<f64>,
+    /// Safe behaviour after a watchdog trip: brake (damp to rest with the control law's Kd) or
+    /// hold-position (default: the model's `runtime.safe_behaviour`, else brake; the flag
+    /// overrides the model).
+    #[arg(long, value_parser = safe_parser())]
+    pub safe: Option<SafeBehaviour>,
     /// How long a tick waits for its setpoint if it is not there at the deadline (ms)
     /// (default: half a period; 0: never wait).
     #[arg(long, allow_negative_numbers = true, value_parser = GRACE_MS.parser())]
@@ -272,9 +299,14 @@ pub struct LaunchArgs {
     /// e.g. `-m easc` under Python).
     #[arg(skip)]
     pub exe_args: Vec<String>,
-    /// Watchdog of the loop node (ms).
-    #[arg(long, default_value_t = 200.0, allow_negative_numbers = true, value_parser = WATCHDOG_MS.parser())]
-    pub watchdog_ms: f64,
+    /// Watchdog of the loop node (ms) (default: the model's `runtime.watchdog`, else 200 — two
+    /// processes on one machine; the flag overrides the model).
+    #[arg(long, allow_negative_numbers = true, value_parser = WATCHDOG_MS.parser())]
+    pub watchdog_ms: Option<f64>,
+    /// Safe behaviour of the loop node after a watchdog trip: brake or hold-position (default:
+    /// the model's `runtime.safe_behaviour`, else brake; the flag overrides the model).
+    #[arg(long, value_parser = safe_parser())]
+    pub safe: Option<SafeBehaviour>,
     /// How long a loop tick waits for its setpoint (ms). The default lets the simulated robot
     /// wait for the sequence node as a one-process run does; a tick whose setpoint takes longer
     /// holds the previous one (a one-tick communication delay, counted in `loop.json`).
@@ -302,6 +334,11 @@ pub struct Loaded {
     pub deployment: Option<easc_model::Deployment>,
     /// Folder of the model file (relative paths of the deployment resolve against it).
     pub dir: Option<PathBuf>,
+    /// The model's `runtime:` section as the loop node applies it (the default policy for a
+    /// paper scenario).
+    pub policy: RuntimePolicy,
+    /// The model gives `runtime.watchdog` (else `policy.watchdog_s` is the default).
+    pub watchdog_given: bool,
 }
 
 /// Load what `ScenarioArgs` names, with overrides applied.
@@ -320,6 +357,8 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded> {
                 message: d.to_string(),
             })?;
             Loaded {
+                policy: easc_model::runtime_policy(&m),
+                watchdog_given: m.runtime.is_some_and(|r| r.watchdog_timeout.is_some()),
                 scenario: m.scenario,
                 deployment: m.deployment,
                 dir: m.dir,
@@ -329,6 +368,8 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded> {
             scenario: AnyScenario::D1(ScenarioConfig::paper(paper_by_name(name)?)),
             deployment: None,
             dir: None,
+            policy: RuntimePolicy::default(),
+            watchdog_given: false,
         },
     };
     easc_core::with_scenario!(&mut loaded.scenario, cfg => {
@@ -597,14 +638,17 @@ fn serve_loop_impl(args: &LoopArgs) -> Result<()> {
     let mut opt = LoopOptions::new(keys(&args.net, &l)?);
     opt.net = net_options(net::Role::Loop, &args.net, &l)?;
     opt.limits = limits(&args.net, &l);
-    if !(args.watchdog_ms.is_finite() && args.watchdog_ms > 0.0) {
+    // the model's runtime section unless a flag overrides it
+    let watchdog_s = args.watchdog_ms.map_or(l.policy.watchdog_s, |ms| ms / 1e3);
+    if !easc_core::limits::WATCHDOG.contains(watchdog_s) {
         return Err(NetError::InvalidOption {
             name: "watchdog-ms",
-            value: args.watchdog_ms.to_string(),
-            expected: "a time > 0 [ms]",
+            value: (watchdog_s * 1e3).to_string(),
+            expected: "a time in (0, 60000] ms",
         });
     }
-    opt.watchdog = Duration::from_secs_f64(args.watchdog_ms / 1e3);
+    opt.watchdog = Duration::from_secs_f64(watchdog_s);
+    opt.safe_behaviour = args.safe.unwrap_or(l.policy.safe_behaviour);
     let period = easc_core::with_scenario!(&l.scenario, cfg => cfg.period);
     let grace = args.grace_ms.map_or(period / 2.0, |g| g / 1e3);
     if !(grace.is_finite() && grace >= 0.0) {
@@ -759,6 +803,10 @@ pub fn launch(args: &LaunchArgs) -> i32 {
     }
 }
 
+/// The loop node's watchdog under `launch` when neither `--watchdog-ms` nor the model gives one
+/// [ms]: two processes on one (possibly loaded) machine need more slack than one.
+pub const LAUNCH_WATCHDOG_MS: f64 = 200.0;
+
 fn launch_impl(args: &LaunchArgs) -> Result<()> {
     let l = load(&args.scenario)?; // fail early, before any process starts
     let duration = easc_core::with_scenario!(&l.scenario, cfg => cfg.duration);
@@ -850,11 +898,24 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
                 ep(pl),
                 "--exit-on-end".into(),
                 format!("--max-seconds={}", limit.as_secs_f64()),
-                format!("--watchdog-ms={}", args.watchdog_ms),
+                // the loop node reads the model's runtime section itself; launch's own default
+                // watchdog applies only where neither the flag nor the model gives one
+                format!(
+                    "--watchdog-ms={}",
+                    args.watchdog_ms.unwrap_or(if l.watchdog_given {
+                        l.policy.watchdog_s * 1e3
+                    } else {
+                        LAUNCH_WATCHDOG_MS
+                    })
+                ),
                 "--wait-timeout-s=30".into(),
                 "--report".into(),
                 out.join("loop.json").display().to_string(),
             ],
+            // without the flag the loop node takes the model's safe behaviour
+            args.safe
+                .map(|b| vec![format!("--safe={}", safe_flag(b))])
+                .unwrap_or_default(),
             if args.on_message {
                 vec!["--on-message".into()]
             } else {

@@ -10,8 +10,11 @@
 //!    duplicate, reordered, forged totals → nothing credited, counted); an accepted message is
 //!    credited to the tank exactly ([`credit_exact`]) and its setpoint becomes the one held;
 //! 2. watchdog: when no message has been accepted for `watchdog` while following a session, the
-//!    node holds the position measured at that moment as setpoint and credits nothing more until
-//!    a newer message of the followed (or a newer) session arrives;
+//!    node steers with its safe behaviour ([`SafeBehaviour::tick_into`], as the real-time
+//!    executor does: `brake` damps the robot to rest, `hold_position` holds the position
+//!    measured at that moment) and credits nothing more until a newer message of the followed
+//!    (or a newer) session arrives; both come from the model's `runtime:` section unless a flag
+//!    overrides them;
 //! 3. loop-controller tick with `x(k)` (`ΔH_ex(k)`, `E_tank(k)`, `F(k)`), up message with the
 //!    state of tick `k`, then the plant integrates one period with `F(k)` held.
 //!
@@ -29,6 +32,7 @@ use crate::net::{self, Keys, NetOptions, Role};
 use easc_core::control::{LoopController, LoopOutput};
 use easc_core::energy::{EnergyTank, TankSnapshot};
 use easc_core::plant::{Environment, MassDamper, WallContact};
+use easc_core::policy::{RuntimePolicy, SafeBehaviour};
 use easc_core::{Force, Position, ScenarioConfig};
 use easc_wire::{credit_exact, BudgetLedger, Down, LedgerStats, Limits, Up, MAX_MESSAGE_LEN};
 use serde_json::{json, Value};
@@ -59,8 +63,10 @@ pub struct LoopOptions {
     pub net: NetOptions,
     /// Range limits for what arrives.
     pub limits: Limits,
-    /// Hold position when no setpoint was accepted for this long.
+    /// Steer with the safe behaviour when no setpoint was accepted for this long.
     pub watchdog: Duration,
+    /// What the loop does once the watchdog tripped.
+    pub safe_behaviour: SafeBehaviour,
     /// Stop after the followed session sent its end-of-plan message.
     pub exit_on_end: bool,
     /// Stop after this long in any case.
@@ -84,13 +90,16 @@ pub struct LoopOptions {
 }
 
 impl LoopOptions {
-    /// Defaults for a robot under `keys`: loopback endpoints, default limits, 50 ms watchdog.
+    /// Defaults for a robot under `keys`: loopback endpoints, default limits, the default
+    /// [`RuntimePolicy`] (50 ms watchdog, brake).
     pub fn new(keys: Keys) -> Self {
+        let policy = RuntimePolicy::default();
         Self {
             keys,
             net: NetOptions::default(),
             limits: Limits::default(),
-            watchdog: Duration::from_millis(50),
+            watchdog: Duration::from_secs_f64(policy.watchdog_s),
+            safe_behaviour: policy.safe_behaviour,
             exit_on_end: false,
             max_duration: None,
             trigger: Trigger::Clock,
@@ -104,6 +113,19 @@ impl LoopOptions {
     }
 }
 
+/// A watchdog trip of the loop node.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trip {
+    /// The node's tick.
+    pub tick: u64,
+    /// How long no setpoint had been accepted, as the node measured it (s).
+    pub silence_s: f64,
+    /// The robot's position then (m).
+    pub position: Vec<f64>,
+    /// The robot's velocity then (m/s).
+    pub velocity: Vec<f64>,
+}
+
 /// What the loop node did (written as `loop.json` by `launch`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoopReport {
@@ -115,8 +137,14 @@ pub struct LoopReport {
     pub active_ticks: u64,
     /// Times the watchdog tripped.
     pub watchdog_trips: u64,
-    /// Ticks spent holding position after a trip.
+    /// Ticks spent in the safe behaviour after a trip.
     pub watchdog_ticks: u64,
+    /// The first watchdog trip.
+    pub first_trip: Option<Trip>,
+    /// The watchdog time the node ran with (s).
+    pub watchdog_s: f64,
+    /// The safe behaviour it ran with.
+    pub safe_behaviour: SafeBehaviour,
     /// Ticks that woke more than one period late.
     pub late_ticks: u64,
     /// Largest wake-up lateness (s).
@@ -143,6 +171,8 @@ pub struct LoopReport {
     pub e_tank: f64,
     /// Robot position at the end (m).
     pub position: Vec<f64>,
+    /// Robot velocity at the end (m/s).
+    pub velocity: Vec<f64>,
     /// The followed session ended its plan.
     pub ended: bool,
     /// Up messages published.
@@ -166,6 +196,12 @@ impl LoopReport {
             "active_ticks": self.active_ticks,
             "watchdog_trips": self.watchdog_trips,
             "watchdog_ticks": self.watchdog_ticks,
+            "watchdog_s": self.watchdog_s,
+            "safe_behaviour": self.safe_behaviour.name(),
+            "first_trip": self.first_trip.as_ref().map(|t| json!({
+                "tick": t.tick, "silence_s": t.silence_s, "position_m": t.position,
+                "velocity_m_s": t.velocity,
+            })),
             "late_ticks": self.late_ticks,
             "max_lateness_s": self.max_lateness,
             "grace_expired": self.grace_expired,
@@ -201,6 +237,7 @@ impl LoopReport {
                 "fault": self.tank_fault.map(|f| json!({"first_op": f.first_op, "count": f.count})),
             },
             "position_m": self.position,
+            "velocity_m_s": self.velocity,
             "ended": self.ended,
             "up_sent": self.up_sent,
         })
@@ -247,6 +284,9 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
         active_ticks: 0,
         watchdog_trips: 0,
         watchdog_ticks: 0,
+        first_trip: None,
+        watchdog_s: opt.watchdog.as_secs_f64(),
+        safe_behaviour: opt.safe_behaviour,
         late_ticks: 0,
         max_lateness: 0.0,
         grace_expired: 0,
@@ -260,6 +300,7 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
         tank: lc.tank().snapshot(),
         e_tank: lc.tank().level(),
         position: plant.position().0.to_vec(),
+        velocity: plant.velocity().0.to_vec(),
         ended: false,
         up_sent: 0,
         withheld_aj: (0, 0),
@@ -289,6 +330,7 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
         buf: [0u8; MAX_MESSAGE_LEN],
         following: false,
         tripped: false,
+        silence: 0.0,
         accepted: 0,
         k: 0,
         last_message: Instant::now(),
@@ -334,6 +376,9 @@ struct Node<const N: usize> {
     setpoint: Position<N>,
     following: bool,
     tripped: bool,
+    /// How long no message has been accepted, as the caller of [`Node::tick`] measured it
+    /// (s; for the report of a trip).
+    silence: f64,
     /// Messages accepted so far.
     accepted: u64,
     /// Next tick.
@@ -423,10 +468,18 @@ impl<const N: usize> Node<N> {
             self.tripped = true;
             rep.watchdog_trips += 1;
             self.setpoint = plant.position();
+            if rep.first_trip.is_none() {
+                rep.first_trip = Some(Trip {
+                    tick: self.k,
+                    silence_s: self.silence,
+                    position: self.setpoint.0.to_vec(),
+                    velocity: plant.velocity().0.to_vec(),
+                });
+            }
             if !self.opt.quiet {
                 eprintln!(
-                    "easc loop: watchdog: no setpoint for {:?}, holding position {:?}",
-                    self.opt.watchdog, self.setpoint.0
+                    "easc loop: watchdog: no setpoint for {:?}, {} from position {:?}",
+                    self.opt.watchdog, self.opt.safe_behaviour, self.setpoint.0
                 );
             }
         }
@@ -442,7 +495,13 @@ impl<const N: usize> Node<N> {
                 ..LoopOutput::default()
             };
         } else if self.following {
-            lc.tick_into(&self.setpoint, 0.0, &x, &mut self.out)?;
+            if self.tripped {
+                // the simulated robot advances one period per tick: the brake's interval
+                let safe = self.opt.safe_behaviour;
+                safe.tick_into(lc, &self.setpoint, &x, self.period, &mut self.out)?;
+            } else {
+                lc.tick_into(&self.setpoint, 0.0, &x, &mut self.out)?;
+            }
             f = self.out.force;
             if let Some(env) = &self.environment {
                 let fe = env.force(&x.0, &v.0);
@@ -545,6 +604,7 @@ impl<const N: usize> Node<N> {
         rep.e_tank = self.lc.tank().level();
         rep.tank_fault = self.lc.tank_fault();
         rep.position = self.plant.position().0.to_vec();
+        rep.velocity = self.plant.velocity().0.to_vec();
         rep
     }
 }
@@ -610,7 +670,8 @@ fn run_clock<const N: usize>(session: &zenoh::Session, mut node: Node<N>) -> Res
         }
         // 2., 3. watchdog, measured in ticks of this node, so a stall of the node itself
         // (during which no setpoint could have been asked for) does not trip it; control
-        let silent = (k - last_accept_tick) as f64 * period > watchdog_s;
+        node.silence = (k - last_accept_tick) as f64 * period;
+        let silent = node.silence > watchdog_s;
         node.tick(silent)?;
         if node.stopped(start) || node.finished() {
             break;
@@ -676,6 +737,7 @@ fn run_on_message<const N: usize>(session: &zenoh::Session, node: Node<N>) -> Re
             let now = Instant::now();
             if now >= due {
                 // no message for the watchdog time: an idle tick (watchdog trip when following)
+                n.silence = now.duration_since(n.last_message).as_secs_f64();
                 n.last_message = now;
                 n.tick(true)?;
                 continue;
