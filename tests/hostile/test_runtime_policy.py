@@ -105,8 +105,12 @@ def test_deadline_miss_abort_ends_a_missing_run_with_an_error_and_finalized_outp
         assert proc.returncode == 0 and loop["deadline_misses"] == 0 and loop["ticks_skipped"] == 0
         return
     assert d["policy"] == "abort" and proc.returncode == 1
-    assert "error[deadline_miss]" in proc.stderr and f"tick {d['tick']}" in proc.stderr, proc.stderr
-    assert "after its deadline" in proc.stderr and "recording" in proc.stderr
+    if d["skipped"] == 0:
+        named = f"loop tick {d['tick']} finished"
+    else:
+        named = f"loop ticks {d['tick'] - d['skipped']}..={d['tick'] - 1} were skipped"
+    assert "error[deadline_miss]" in proc.stderr and named in proc.stderr, proc.stderr
+    assert "ms after" in proc.stderr and "the recording were finalized" in proc.stderr
     # the run ended at that tick: no tick after it ran
     assert loop["ticks_run"] + loop["ticks_skipped"] <= d["tick"] + 1 < r["ticks_total"]
     assert d["overrun_s"] > 0

@@ -263,9 +263,11 @@ pub struct RunReport {
 pub struct DeadlineStop {
     /// The policy that acted (`Abort` or `SafeStop`).
     pub policy: DeadlineMiss,
-    /// The loop tick: the one that finished late, or the release the loop woke late for.
+    /// The loop tick: the one that finished late, or the one the loop woke for after skipping
+    /// the releases `tick − skipped .. tick`.
     pub tick: u64,
-    /// How long after its deadline (the next release) the tick finished, or the loop woke \[ns\].
+    /// How long after its deadline (the next release) the tick finished, or the loop woke after
+    /// the deadline of the first release it skipped \[ns\].
     pub overrun_ns: u64,
     /// Releases skipped (0: the tick ran and finished late).
     pub skipped: u64,
@@ -274,23 +276,30 @@ pub struct DeadlineStop {
 impl DeadlineStop {
     /// One line: what missed, by how much, and what the policy did.
     pub fn message(&self) -> String {
+        let ms = self.overrun_ns as f64 * 1e-6;
         let what = if self.skipped == 0 {
-            format!("loop tick {} finished", self.tick)
-        } else {
             format!(
-                "the loop woke for tick {} ({} releases skipped)",
-                self.tick, self.skipped
+                "loop tick {} finished {ms:.3} ms after its deadline",
+                self.tick
+            )
+        } else {
+            let first = self.tick - self.skipped;
+            format!(
+                "loop ticks {first}..={} were skipped: the loop woke {ms:.3} ms after the deadline of tick {first}",
+                self.tick - 1
             )
         };
         let did = match self.policy {
-            DeadlineMiss::Abort => "the run was stopped there, the safe steering written",
-            _ => "the safe behaviour latched there, the run went on to its end",
+            DeadlineMiss::Abort => format!(
+                "the run was stopped before tick {}, the safe steering written",
+                self.tick + u64::from(self.skipped == 0)
+            ),
+            _ => format!(
+                "the safe behaviour latched from tick {} on, the run went on to its end",
+                self.tick + u64::from(self.skipped == 0)
+            ),
         };
-        format!(
-            "{what} {:.3} ms after its deadline (deadline_miss: {}): {did}",
-            self.overrun_ns as f64 * 1e-6,
-            self.policy
-        )
+        format!("{what} (deadline_miss: {}): {did}", self.policy)
     }
     /// As JSON.
     pub fn to_json(&self) -> serde_json::Value {

@@ -248,10 +248,17 @@ fn deadline_miss_abort_ends_the_run_with_a_finalized_recording() {
         eprintln!("note: this machine missed a deadline by itself first: {d:?}");
     }
     let msg = d.message();
+    let named = if d.skipped == 0 {
+        format!("loop tick {} finished", d.tick)
+    } else {
+        format!(
+            "loop ticks {}..={} were skipped",
+            d.tick - d.skipped,
+            d.tick - 1
+        )
+    };
     assert!(
-        msg.contains(&format!("tick {}", d.tick))
-            && msg.contains("ms after its deadline")
-            && msg.contains("abort"),
+        msg.contains(&named) && msg.contains("ms after") && msg.contains("deadline_miss: abort"),
         "{msg}"
     );
     assert!(r.render().contains("ABORTED") && r.to_json()["deadline_stop"]["tick"] == d.tick);
