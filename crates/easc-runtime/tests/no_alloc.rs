@@ -89,3 +89,42 @@ fn no_allocation_per_tick_in_either_layer() {
         "allocations during ticks"
     );
 }
+
+/// Hooks for [`deadline_policies_allocate_nothing_per_tick`] (they leave `IN_TICKS`, which the
+/// test above counts, alone).
+fn start_policy(_: &'static str) {
+    COUNTING.with(|c| c.set(true));
+}
+
+/// The loop's paths of `deadline_miss: safe_stop` (latch, hold position) and `abort` (stop,
+/// safe steering) allocate nothing either.
+#[test]
+fn deadline_policies_allocate_nothing_per_tick() {
+    use easc_runtime::executor::{DeadlineMiss, SafeBehaviour};
+    let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
+    for policy in [DeadlineMiss::SafeStop, DeadlineMiss::Abort] {
+        let ex = ExecutorConfig {
+            duration_s: 0.3,
+            stall_limit_ns: None,
+            deadline_miss: policy,
+            safe_behaviour: SafeBehaviour::HoldPosition,
+            faults: FaultPlan {
+                loop_overruns: vec![(100, 3_000_000)],
+                ..FaultPlan::default()
+            },
+            thread_hooks: Some(ThreadHooks {
+                start: start_policy,
+                end,
+            }),
+            ..ExecutorConfig::default()
+        };
+        let (r, _) = run_scenario(&cfg, &ex).unwrap();
+        let d = r.deadline_stop.expect("the injected overrun is a miss");
+        assert_eq!(d.policy, policy);
+        assert_eq!(
+            ALLOCS.load(Ordering::Relaxed),
+            0,
+            "allocations during ticks under {policy}"
+        );
+    }
+}

@@ -331,6 +331,7 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
         following: false,
         tripped: false,
         silence: 0.0,
+        first_trip: None,
         accepted: 0,
         k: 0,
         last_message: Instant::now(),
@@ -379,6 +380,8 @@ struct Node<const N: usize> {
     /// How long no message has been accepted, as the caller of [`Node::tick`] measured it
     /// (s; for the report of a trip).
     silence: f64,
+    /// The first watchdog trip: tick, silence (s), position, velocity.
+    first_trip: Option<(u64, f64, [f64; N], [f64; N])>,
     /// Messages accepted so far.
     accepted: u64,
     /// Next tick.
@@ -468,14 +471,13 @@ impl<const N: usize> Node<N> {
             self.tripped = true;
             rep.watchdog_trips += 1;
             self.setpoint = plant.position();
-            if rep.first_trip.is_none() {
-                rep.first_trip = Some(Trip {
-                    tick: self.k,
-                    silence_s: self.silence,
-                    position: self.setpoint.0.to_vec(),
-                    velocity: plant.velocity().0.to_vec(),
-                });
-            }
+            // kept in fixed-size arrays (no allocation on the control path); see `report`
+            self.first_trip.get_or_insert((
+                self.k,
+                self.silence,
+                self.setpoint.0,
+                plant.velocity().0,
+            ));
             if !self.opt.quiet {
                 eprintln!(
                     "easc loop: watchdog: no setpoint for {:?}, {} from position {:?}",
@@ -605,6 +607,12 @@ impl<const N: usize> Node<N> {
         rep.tank_fault = self.lc.tank_fault();
         rep.position = self.plant.position().0.to_vec();
         rep.velocity = self.plant.velocity().0.to_vec();
+        rep.first_trip = self.first_trip.map(|(tick, silence_s, x, v)| Trip {
+            tick,
+            silence_s,
+            position: x.to_vec(),
+            velocity: v.to_vec(),
+        });
         rep
     }
 }
