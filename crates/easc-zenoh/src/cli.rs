@@ -30,8 +30,14 @@ pub const MAX_POSITION_M: Range = Range::above(0.0, 1e4, "m");
 pub const WATCHDOG_MS: Range = Range::above(0.0, 60_000.0, "ms");
 /// `--safe brake|hold-position` (the spelling of `easc run --realtime --safe`).
 fn safe_parser() -> impl clap::builder::TypedValueParser<Value = SafeBehaviour> {
+    use clap::builder::PossibleValue;
     use clap::builder::TypedValueParser;
-    clap::builder::PossibleValuesParser::new(["brake", "hold-position"]).map(|s| {
+    let values = [
+        PossibleValue::new("brake"),
+        // the model file's spelling too, as `easc run --realtime --safe` accepts it
+        PossibleValue::new("hold-position").alias("hold_position"),
+    ];
+    clap::builder::PossibleValuesParser::new(values).map(|s| {
         if s == "brake" {
             SafeBehaviour::Brake
         } else {
