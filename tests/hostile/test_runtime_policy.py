@@ -120,3 +120,42 @@ def test_deadline_miss_abort_ends_a_missing_run_with_an_error_and_finalized_outp
     assert s["run_end"]["ended"] == "aborted" and s["run_end"]["at_tick"] == str(d["tick"])
     # the ledger closes: E_tank = credited - exchanged (initial 0 J)
     assert abs(r["e_tank_final_J"] - (r["budget_credited_J"] - r["energy_exchanged_J"])) < 1e-12
+
+
+def _free_port() -> int:
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("flags,expected", [
+    ([], (0.02, "hold_position")),
+    (["--watchdog-ms", "70", "--safe", "brake"], (0.07, "brake")),
+])
+def test_the_zenoh_loop_node_takes_the_models_watchdog_and_safe_behaviour(easc_bin, tmp_path, flags, expected):
+    m = _model(tmp_path, "  watchdog: 20 ms\n  safe_behaviour: hold_position")
+    report = tmp_path / "loop.json"
+    proc = run(["serve", "loop", m, "--listen", f"tcp/127.0.0.1:{_free_port()}", "--max-seconds", "0.3",
+                "--quiet", "--report", report, *flags], timeout=60)
+    assert_clean(proc, allowed=(0,))
+    r = json.loads(report.read_text())
+    assert (r["watchdog_s"], r["safe_behaviour"]) == expected
+    assert r["watchdog_trips"] == 0 and r["first_trip"] is None  # no sequence node: never followed
+
+
+@pytest.mark.parametrize("source,flags,watchdog_s,safe", [
+    ("model", [], 0.02, "hold_position"),                 # the model's runtime section
+    ("model", ["--watchdog-ms", "300", "--safe", "brake"], 0.3, "brake"),  # flags override it
+    ("paper", [], 0.2, "brake"),                          # neither: launch's own defaults
+    ("paper", ["--safe", "hold-position"], 0.2, "hold_position"),
+])
+def test_launch_passes_the_runtime_policy_to_its_loop_node(easc_bin, tmp_path, source, flags, watchdog_s, safe):
+    model = _model(tmp_path, "  watchdog: 20 ms\n  safe_behaviour: hold_position")
+    what = [model] if source == "model" else ["--paper", "ideal"]
+    out = tmp_path / "o"
+    proc = run(["launch", *what, "--duration", "0.3", "--quiet", "--out", out, *flags], timeout=120)
+    assert_clean(proc, allowed=(0,))
+    lp = json.loads((out / "loop.json").read_text())
+    assert (lp["watchdog_s"], lp["safe_behaviour"]) == (watchdog_s, safe)
+    assert json.loads((out / "summary.json").read_text())["distributed"]["credited_equals_sent"]
