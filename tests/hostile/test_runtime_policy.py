@@ -159,3 +159,17 @@ def test_launch_passes_the_runtime_policy_to_its_loop_node(easc_bin, tmp_path, s
     lp = json.loads((out / "loop.json").read_text())
     assert (lp["watchdog_s"], lp["safe_behaviour"]) == (watchdog_s, safe)
     assert json.loads((out / "summary.json").read_text())["distributed"]["credited_equals_sent"]
+
+
+@pytest.mark.parametrize("cmd,flags,name", [
+    (["serve", "loop"], ["--period", "0.05"], "runtime.watchdog"),     # the model's 20 ms < 2 x 50 ms
+    (["serve", "loop"], ["--watchdog-ms", "1"], "watchdog-ms"),         # the flag's 1 ms < 2 x 1 ms
+    (["launch"], ["--period", "0.05"], "runtime.watchdog"),           # the loop node of launch says so too
+])
+def test_the_zenoh_loop_node_refuses_a_watchdog_shorter_than_two_periods(easc_bin, tmp_path, cmd, flags, name):
+    m = _model(tmp_path, "  watchdog: 20 ms")
+    extra = (["--listen", f"tcp/127.0.0.1:{_free_port()}", "--max-seconds", "1"] if cmd[0] == "serve"
+             else ["--out", tmp_path / "o", "--duration", "0.2"])
+    proc = run([*cmd, m, *flags, *extra, "--quiet"], timeout=60)
+    assert_clean(proc, allowed=(1,))
+    assert f"`{name}`" in proc.stderr and "at least two loop periods" in proc.stderr, proc.stderr

@@ -646,16 +646,22 @@ fn serve_loop_impl(args: &LoopArgs) -> Result<()> {
     opt.limits = limits(&args.net, &l);
     // the model's runtime section unless a flag overrides it
     let watchdog_s = args.watchdog_ms.map_or(l.policy.watchdog_s, |ms| ms / 1e3);
-    if !easc_core::limits::WATCHDOG.contains(watchdog_s) {
+    let period = easc_core::with_scenario!(&l.scenario, cfg => cfg.period);
+    // a setpoint arrives once per loop period: at least two of them (as the executor asks of
+    // its sequence periods), named by where the value came from
+    if !easc_core::limits::WATCHDOG.contains(watchdog_s) || watchdog_s < 2.0 * period {
         return Err(NetError::InvalidOption {
-            name: "watchdog-ms",
-            value: (watchdog_s * 1e3).to_string(),
-            expected: "a time in (0, 60000] ms",
+            name: if args.watchdog_ms.is_some() {
+                "watchdog-ms"
+            } else {
+                "runtime.watchdog"
+            },
+            value: format!("{} ms", watchdog_s * 1e3),
+            expected: "a time in (0, 60000] ms and at least two loop periods",
         });
     }
     opt.watchdog = Duration::from_secs_f64(watchdog_s);
     opt.safe_behaviour = args.safe.unwrap_or(l.policy.safe_behaviour);
-    let period = easc_core::with_scenario!(&l.scenario, cfg => cfg.period);
     let grace = args.grace_ms.map_or(period / 2.0, |g| g / 1e3);
     if !(grace.is_finite() && grace >= 0.0) {
         return Err(NetError::InvalidOption {
@@ -904,21 +910,18 @@ fn launch_impl(args: &LaunchArgs) -> Result<()> {
                 ep(pl),
                 "--exit-on-end".into(),
                 format!("--max-seconds={}", limit.as_secs_f64()),
-                // the loop node reads the model's runtime section itself; launch's own default
-                // watchdog applies only where neither the flag nor the model gives one
-                format!(
-                    "--watchdog-ms={}",
-                    args.watchdog_ms.unwrap_or(if l.watchdog_given {
-                        l.policy.watchdog_s * 1e3
-                    } else {
-                        LAUNCH_WATCHDOG_MS
-                    })
-                ),
                 "--wait-timeout-s=30".into(),
                 "--report".into(),
                 out.join("loop.json").display().to_string(),
             ],
-            // without the flag the loop node takes the model's safe behaviour
+            // without the flags the loop node reads the model's runtime section itself (its
+            // errors then name `runtime.watchdog`); launch's own default watchdog applies only
+            // where neither the flag nor the model gives one
+            match (args.watchdog_ms, l.watchdog_given) {
+                (Some(ms), _) => vec![format!("--watchdog-ms={ms}")],
+                (None, true) => vec![],
+                (None, false) => vec![format!("--watchdog-ms={LAUNCH_WATCHDOG_MS}")],
+            },
             args.safe
                 .map(|b| vec![format!("--safe={}", safe_flag(b))])
                 .unwrap_or_default(),
