@@ -37,7 +37,7 @@ use easc_core::control::Pid;
 use easc_core::energy::TankSnapshot;
 use easc_core::layers::{Down as CoreDown, LoopLayer, TripCause, Up as CoreUp};
 use easc_core::plant::{Environment, MassDamper, PhysicalSystem, WallContact};
-use easc_core::policy::SafeBehaviour;
+use easc_core::policy::{RuntimePolicy, SafeBehaviour};
 use easc_core::system::Components;
 use easc_core::ScenarioConfig;
 use easc_wire::{BudgetLedger, Down, LedgerStats, Limits, Up, MAX_MESSAGE_LEN};
@@ -101,15 +101,16 @@ pub struct LoopOptions {
 }
 
 impl LoopOptions {
-    /// Defaults for a robot under `keys`: loopback endpoints, default limits, 50 ms watchdog,
-    /// the core's default safe behaviour, a sequence at the loop's rate.
+    /// Defaults for a robot under `keys`: loopback endpoints, default limits, the default
+    /// [`RuntimePolicy`] (50 ms watchdog, brake).
     pub fn new(keys: Keys) -> Self {
+        let policy = RuntimePolicy::default();
         Self {
             keys,
             net: NetOptions::default(),
             limits: Limits::default(),
-            watchdog: Duration::from_millis(50),
-            safe_behaviour: SafeBehaviour::default(),
+            watchdog: Duration::from_secs_f64(policy.watchdog_s),
+            safe_behaviour: policy.safe_behaviour,
             sequence_divider: 1,
             exit_on_end: false,
             max_duration: None,
@@ -122,6 +123,19 @@ impl LoopOptions {
             quiet: false,
         }
     }
+}
+
+/// A watchdog trip of the loop node.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trip {
+    /// The node's tick.
+    pub tick: u64,
+    /// How long no setpoint had been accepted, as the node measured it (s).
+    pub silence_s: f64,
+    /// The robot's position then (m).
+    pub position: Vec<f64>,
+    /// The robot's velocity then (m/s).
+    pub velocity: Vec<f64>,
 }
 
 /// What the loop node did (written as `loop.json` by `launch`).
@@ -137,6 +151,12 @@ pub struct LoopReport {
     pub watchdog_trips: u64,
     /// Ticks spent in the safe behaviour after a trip.
     pub watchdog_ticks: u64,
+    /// The first watchdog trip.
+    pub first_trip: Option<Trip>,
+    /// The watchdog time the node ran with (s).
+    pub watchdog_s: f64,
+    /// The safe behaviour it ran with.
+    pub safe_behaviour: SafeBehaviour,
     /// Ticks that woke more than one period late.
     pub late_ticks: u64,
     /// Largest wake-up lateness (s).
@@ -163,6 +183,8 @@ pub struct LoopReport {
     pub e_tank: f64,
     /// Robot position at the end (m).
     pub position: Vec<f64>,
+    /// Robot velocity at the end (m/s).
+    pub velocity: Vec<f64>,
     /// The followed session ended its plan.
     pub ended: bool,
     /// Up messages published.
@@ -186,6 +208,12 @@ impl LoopReport {
             "active_ticks": self.active_ticks,
             "watchdog_trips": self.watchdog_trips,
             "watchdog_ticks": self.watchdog_ticks,
+            "watchdog_s": self.watchdog_s,
+            "safe_behaviour": self.safe_behaviour.name(),
+            "first_trip": self.first_trip.as_ref().map(|t| json!({
+                "tick": t.tick, "silence_s": t.silence_s, "position_m": t.position,
+                "velocity_m_s": t.velocity,
+            })),
             "late_ticks": self.late_ticks,
             "max_lateness_s": self.max_lateness,
             "grace_expired": self.grace_expired,
@@ -221,6 +249,7 @@ impl LoopReport {
                 "fault": self.tank_fault.map(|f| json!({"first_op": f.first_op, "count": f.count})),
             },
             "position_m": self.position,
+            "velocity_m_s": self.velocity,
             "ended": self.ended,
             "up_sent": self.up_sent,
         })
@@ -321,6 +350,9 @@ impl<const N: usize> LoopHost<N> {
             active_ticks: 0,
             watchdog_trips: 0,
             watchdog_ticks: 0,
+            first_trip: None,
+            watchdog_s: opt.watchdog.as_secs_f64(),
+            safe_behaviour: opt.safe_behaviour,
             late_ticks: 0,
             max_lateness: 0.0,
             grace_expired: 0,
@@ -334,6 +366,7 @@ impl<const N: usize> LoopHost<N> {
             tank: lc.tank().snapshot(),
             e_tank: lc.tank().level(),
             position: plant.position().0.to_vec(),
+            velocity: plant.velocity().0.to_vec(),
             ended: false,
             up_sent: 0,
             withheld_aj: (0, 0),
@@ -507,6 +540,15 @@ impl<const N: usize> LoopHost<N> {
             let up = &self.up;
             if up.safe && !was_safe {
                 self.rep.watchdog_trips += 1;
+                if self.rep.first_trip.is_none() {
+                    let silent = k.saturating_sub(self.lc.last_delivery());
+                    self.rep.first_trip = Some(Trip {
+                        tick: k,
+                        silence_s: silent as f64 * self.lc.params().period,
+                        position: x.0.to_vec(),
+                        velocity: v.0.to_vec(),
+                    });
+                }
                 if !self.quiet {
                     eprintln!(
                         "easc loop: watchdog: no setpoint for {} ticks, {} (position {:?})",
@@ -601,6 +643,7 @@ impl<const N: usize> LoopHost<N> {
         rep.e_tank = self.lc.tank().level();
         rep.tank_fault = self.lc.tank_fault();
         rep.position = self.plant.position().0.to_vec();
+        rep.velocity = self.plant.velocity().0.to_vec();
         rep
     }
 }

@@ -393,6 +393,10 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
     pub fn params(&self) -> &LoopParams<N> {
         &self.params
     }
+    /// Loop tick of the last delivery (`u64::MAX` before the first).
+    pub fn last_delivery(&self) -> u64 {
+        self.last_delivery
+    }
     /// Budget offered and not booked yet [aJ].
     pub fn pending_aj(&self) -> i128 {
         self.pending_aj
