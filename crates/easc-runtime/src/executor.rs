@@ -12,12 +12,11 @@ use crate::record::{
 };
 use crate::rt::{self, Applied, RtOutcome, RtSettings};
 use crate::stats::LayerStats;
-use easc_core::control::{LoopController, LoopOutput};
-use easc_core::energy::{EnergyTank, TankSnapshot};
-use easc_core::ports::{Force, ForcePosition, Position};
-use easc_core::sequence::{
-    EnergyEstimator, SequenceController, SequenceFeedback, SequenceOutput, Trajectory,
-};
+use easc_core::control::{ControlLaw, Pid};
+use easc_core::energy::{to_joules, TankSnapshot};
+use easc_core::layers::{Down, LoopLayer, SequenceLayer, TripCause, Up};
+use easc_core::ports::{Causality, ForcePosition, Position};
+use easc_core::system::Components;
 use easc_core::ScenarioConfig;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -436,24 +435,22 @@ impl RunReport {
     }
 }
 
-#[derive(Clone, Copy)]
-struct SetpointItem<const N: usize> {
-    tick: u64,
-    out: SequenceOutput<N>,
-}
-
-/// Build the EaSC and the loop controller of a scenario at the loop period.
-fn build<const N: usize>(
+/// The paper's two layers of `cfg` as this host runs them, built and validated once by
+/// [`Components`] at the executor's loop period, around the robot position measured at
+/// start-up: the sequence layer every `ex.divider` loop ticks, the loop layer with the
+/// executor's watchdog ([`ExecutorConfig::watchdog_ticks`]) and safe behaviour.
+pub fn build<const N: usize>(
     cfg: &ScenarioConfig<N>,
-    period: f64,
+    ex: &ExecutorConfig,
     initial: Position<N>,
-) -> Result<(SequenceController<N>, LoopController<N>)> {
-    let trajectory = Trajectory::new(cfg.start, &cfg.waypoints, cfg.profile)?;
-    let estimator = EnergyEstimator::new(cfg.lc_model, cfg.model, cfg.model_environment, period)?;
-    let easc = SequenceController::new(trajectory, estimator, cfg.budget, cfg.adaptation, period)?;
-    let tank = EnergyTank::new(cfg.tank_initial)?;
-    let lc = LoopController::new(cfg.controller, period, cfg.controller_mass, initial, tank)?;
-    Ok((easc, lc))
+) -> Result<(SequenceLayer<N>, LoopLayer<Pid<N>, N>)> {
+    let mut at_rate = cfg.clone();
+    at_rate.period = ex.period_s();
+    let c = Components::with_initial(&at_rate, Some(initial))?;
+    let sequence = c.sequence_layer(&at_rate, ex.divider)?;
+    let mut lc = c.lc;
+    lc.set_policy(ex.watchdog_ticks(), ex.safe_behaviour);
+    Ok((sequence, lc))
 }
 
 /// The simulated plant of a scenario, sub-stepped `substeps` times per loop period.
@@ -481,6 +478,322 @@ pub fn run_scenario<const N: usize>(
     Ok((report, plant))
 }
 
+/// Run `cfg`'s two layers (the paper's: a [`Pid`] on a force/position port) in real time
+/// against `hw`. See [`run_layers`].
+pub fn run_realtime<const N: usize, H>(
+    cfg: &ScenarioConfig<N>,
+    hw: &mut H,
+    ex: &ExecutorConfig,
+) -> Result<RunReport>
+where
+    H: HardwareInterface<ForcePosition, N> + Send,
+{
+    run_layers(hw, ex, &cfg.name, |x0| build(cfg, ex, *x0))
+}
+
+/// Host a sequence layer and a loop layer in real time against `hw` — any control law, so
+/// either causality (the hardware's port is the law's). `build` makes the two layers from the
+/// hardware's feedback at start-up; they must run at the executor's loop period and divider.
+///
+/// Threads: the loop layer (period `T`, `SCHED_FIFO` priority `p` if requested), the sequence
+/// layer (period `divider·T`, priority `p − 1`) and, with a recording, a recorder thread at
+/// normal priority. The host keeps only the schedule (releases, skipped ticks, deadline
+/// misses, stalls), the hardware, the queues of [`Down`] and [`Up`] messages, events,
+/// recording and the report; the layers do the rest. Returns when all ticks are done, or at
+/// the first hardware/control fault (after writing the hardware's safe steering once).
+pub fn run_layers<const N: usize, L, H>(
+    hw: &mut H,
+    ex: &ExecutorConfig,
+    scenario: &str,
+    build: impl FnOnce(&Feedback<L, N>) -> Result<(SequenceLayer<N>, LoopLayer<L, N>)>,
+) -> Result<RunReport>
+where
+    L: ControlLaw<N>,
+    H: HardwareInterface<L::Port, N> + Send,
+{
+    let total = ex.validate()?;
+    let mut outcome = RtOutcome::default();
+    if let Some(p) = ex.rt.fifo_priority {
+        // asked for real-time priorities: refuse the run up front if the OS will not grant
+        // them, rather than run the two layers at priorities other than asked
+        rt::probe_fifo(p)?;
+    }
+    if ex.rt.mlockall {
+        outcome.mlockall = rt::lock_memory();
+    }
+    let x0 = hw
+        .initial_feedback(monotonic_ns())
+        .map_err(|source| RuntimeError::Hardware { tick: 0, source })?;
+    let (mut sequence, mut lc) = build(&x0)?;
+    check_layers(&sequence, &lc, ex)?;
+    let mut q = Queues::new(ex);
+    // burst 0 (loop ticks 0..divider) from the initial feedback, before the clock starts
+    send_burst(
+        &mut sequence,
+        &mut q.down.0,
+        (ex.divider as u64).min(total) as usize,
+    );
+    let info = RunInfo {
+        scenario: scenario.to_string(),
+        dof: N,
+        mode: "realtime",
+        loop_period: ex.period_s(),
+        divider: ex.divider,
+        tank_initial: lc.tank().initial(),
+        initial_feedback: <L::Port as Causality<N>>::feedback(&x0).to_vec(),
+        hardware: hw.name().into(),
+        start_unix_ns: 0,
+        settings: ex.settings_json(),
+    };
+    let sched = Schedule::start(ex, total);
+    let mut sink = match &ex.record {
+        Some(path) => Some(McapSink::<N>::create(
+            path,
+            &RunInfo {
+                start_unix_ns: sched.unix_at_t0,
+                ..info
+            },
+        )?),
+        None => None,
+    };
+    let (lr, sr, rec) = run_threads(hw, &mut lc, &mut sequence, &mut q, sink.as_mut(), sched, ex);
+    let (mut lr, sr) = (lr?, sr?);
+    let error = lr.error.take();
+    let mut report = make_report(&lc, &sequence, lr, sr, outcome, sched, ex);
+    if let Some(sink) = sink {
+        finish_recording(sink, rec, &mut report, sched);
+    }
+    match error {
+        Some(e) => Err(e),
+        None => Ok(report),
+    }
+}
+
+type Feedback<L, const N: usize> = <<L as ControlLaw<N>>::Port as Causality<N>>::Feedback;
+
+/// The layers must run at the schedule's rates: the loop layer's period is the executor's
+/// loop period (its energy and velocity estimates use it), the sequence layer's divider the
+/// executor's.
+fn check_layers<const N: usize, L: ControlLaw<N>>(
+    sequence: &SequenceLayer<N>,
+    lc: &LoopLayer<L, N>,
+    ex: &ExecutorConfig,
+) -> Result<()> {
+    if sequence.divider() != ex.divider {
+        return Err(RuntimeError::InvalidSetting {
+            name: "divider",
+            value: format!(
+                "{} (the sequence layer's: {})",
+                ex.divider,
+                sequence.divider()
+            ),
+            expected: "the sequence layer's divider",
+        });
+    }
+    let period = lc.params().period;
+    if (period - ex.period_s()).abs() > 1e-12 * period {
+        return Err(RuntimeError::InvalidSetting {
+            name: "loop_period",
+            value: format!("{} ns (the loop layer's: {period} s)", ex.loop_period_ns),
+            expected: "the loop layer's period",
+        });
+    }
+    Ok(())
+}
+
+impl ExecutorConfig {
+    /// The loop layer's watchdog in loop ticks: `ceil(watchdog_timeout / T)` (the safe
+    /// behaviour latches after more ticks than this without a setpoint).
+    pub fn watchdog_ticks(&self) -> u64 {
+        self.watchdog_timeout_ns
+            .div_ceil(self.loop_period_ns.max(1))
+    }
+
+    /// Loop period `T` \[s\].
+    pub fn period_s(&self) -> f64 {
+        self.loop_period_ns as f64 * 1e-9
+    }
+
+    /// The settings a recording keeps (`run_info.settings`).
+    fn settings_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "watchdog_timeout_s": self.watchdog_timeout_ns as f64 * 1e-9,
+            "watchdog_ticks": self.watchdog_ticks(),
+            "stall_limit_s": self.stall_limit_ns.map(|l| l as f64 * 1e-9),
+            "safe_behaviour": self.safe_behaviour.name(),
+            "queue_bursts": self.queue_bursts,
+            "record_queue": self.record_queue,
+            "rt": {
+                "fifo_priority": self.rt.fifo_priority,
+                "mlockall": self.rt.mlockall,
+                "loop_cpu": self.rt.loop_cpu,
+                "sequence_cpu": self.rt.sequence_cpu,
+            },
+            "faults": {
+                "loop_overruns": self.faults.loop_overruns,
+                "sequence_stall": self.faults.sequence_stall,
+            },
+        })
+    }
+}
+
+/// The queues between the threads, all preallocated before the clock starts: down messages
+/// (sequence → loop, `queue_bursts` bursts), up messages (loop → sequence, the latest wins)
+/// and the recorder's.
+struct Queues<const N: usize> {
+    down: (rtrb::Producer<Down<N>>, rtrb::Consumer<Down<N>>),
+    up: (rtrb::Producer<Up<N>>, rtrb::Consumer<Up<N>>),
+    rec_loop: (rtrb::Producer<Record<N>>, rtrb::Consumer<Record<N>>),
+    rec_seq: (rtrb::Producer<Record<N>>, rtrb::Consumer<Record<N>>),
+}
+
+impl<const N: usize> Queues<N> {
+    fn new(ex: &ExecutorConfig) -> Self {
+        let div = ex.divider as usize;
+        let recording = ex.record.is_some();
+        Self {
+            down: rtrb::RingBuffer::new(ex.queue_bursts * div),
+            up: rtrb::RingBuffer::new(2 * div + 8),
+            rec_loop: rtrb::RingBuffer::new(if recording { ex.record_queue } else { 1 }),
+            rec_seq: rtrb::RingBuffer::new(if recording { 4096 } else { 1 }),
+        }
+    }
+}
+
+/// The clock of a run: loop tick `k` is released at `t0 + k·T`.
+#[derive(Debug, Clone, Copy)]
+struct Schedule {
+    /// Release of loop tick 0 \[ns, monotonic\].
+    t0: u64,
+    /// UNIX time of `t0` \[ns\].
+    unix_at_t0: u64,
+    /// `T` \[ns\].
+    period_ns: u64,
+    /// Loop ticks in the run.
+    total: u64,
+    /// Loop ticks per sequence tick.
+    divider: u64,
+}
+
+impl Schedule {
+    /// t0 a little ahead, so that the threads are up and configured by then.
+    fn start(ex: &ExecutorConfig, total: u64) -> Self {
+        let t0 = monotonic_ns() + 20_000_000;
+        Self {
+            t0,
+            unix_at_t0: realtime_ns() + (t0 - monotonic_ns()),
+            period_ns: ex.loop_period_ns,
+            total,
+            divider: ex.divider as u64,
+        }
+    }
+    fn t_end(&self) -> u64 {
+        self.t0 + self.total * self.period_ns
+    }
+}
+
+/// One wake-up of a periodic thread.
+#[derive(Debug, Clone, Copy)]
+struct Release {
+    /// The tick run (after any skipped releases).
+    tick: u64,
+    /// When the thread woke \[ns, monotonic\].
+    wake: u64,
+    /// Wake-up latency from the release slept for \[ns\].
+    latency: i64,
+    /// Releases skipped before this one.
+    skipped: u64,
+    /// How late the wake-up was after the release slept for \[ns\].
+    late_ns: u64,
+    /// The deadline: the next release after `tick` \[ns, monotonic\].
+    deadline: u64,
+}
+
+/// Sleep until release `j` of a schedule with origin `t0` and period `period` (`count`
+/// releases in all). A wake-up a whole period late or more skips the releases that have
+/// passed (counted in `st`, logged) and runs the current one; `None` once the run's last
+/// release has passed.
+fn wait_release<const N: usize>(
+    t0: u64,
+    period: u64,
+    count: u64,
+    j: u64,
+    st: &mut LayerStats,
+    em: &mut Emitter<'_, N>,
+) -> Option<Release> {
+    let release = t0 + j * period;
+    sleep_until(release);
+    let wake = monotonic_ns();
+    let mut r = Release {
+        tick: j,
+        wake,
+        latency: wake as i64 - release as i64,
+        skipped: 0,
+        late_ns: wake.saturating_sub(release),
+        deadline: release + period,
+    };
+    if wake >= release + period {
+        let jn = (wake - t0) / period;
+        if jn >= count {
+            st.ticks_skipped += count - j;
+            return None;
+        }
+        r.skipped = jn - j;
+        r.tick = jn;
+        r.deadline = t0 + (jn + 1) * period;
+        st.ticks_skipped += r.skipped;
+        em.event(EventKind::TicksSkipped, jn, wake - t0, r.skipped as f64);
+    }
+    Some(r)
+}
+
+impl Release {
+    /// Account for a tick that ended at `end`: timing statistics, and a deadline miss
+    /// (counted, logged). Returns whether the deadline was missed.
+    fn finish<const N: usize>(
+        &self,
+        end: u64,
+        t0: u64,
+        st: &mut LayerStats,
+        em: &mut Emitter<'_, N>,
+    ) -> bool {
+        st.ticks_run += 1;
+        st.wake_latency.record(self.latency.max(0) as u64);
+        st.compute.record(end - self.wake);
+        let missed = end > self.deadline;
+        if missed {
+            st.deadline_misses += 1;
+            em.event(
+                EventKind::DeadlineMiss,
+                self.tick,
+                self.wake - t0,
+                (end - self.deadline) as f64 * 1e-9,
+            );
+        }
+        missed
+    }
+}
+
+/// One sequence tick's burst: the down messages of the next `n` loop ticks, written straight
+/// into the queue. `false` (nothing computed, the plan does not advance) if the queue has no
+/// room for all of them.
+fn send_burst<const N: usize>(
+    layer: &mut SequenceLayer<N>,
+    tx: &mut rtrb::Producer<Down<N>>,
+    n: usize,
+) -> bool {
+    match tx.write_chunk(n) {
+        Ok(mut chunk) => {
+            let (a, b) = chunk.as_mut_slices();
+            layer.burst(a);
+            layer.burst(b);
+            chunk.commit_all();
+            true
+        }
+        Err(_) => false,
+    }
+}
+
 struct Emitter<'a, const N: usize> {
     q: Option<&'a mut rtrb::Producer<Record<N>>>,
     dropped: u64,
@@ -488,7 +801,15 @@ struct Emitter<'a, const N: usize> {
     layer: Layer,
 }
 
-impl<const N: usize> Emitter<'_, N> {
+impl<'a, const N: usize> Emitter<'a, N> {
+    fn new(q: &'a mut rtrb::Producer<Record<N>>, recording: bool, layer: Layer) -> Self {
+        Self {
+            q: recording.then_some(q),
+            dropped: 0,
+            events: [0; 8],
+            layer,
+        }
+    }
     #[inline]
     fn push(&mut self, r: Record<N>) {
         if let Some(q) = self.q.as_deref_mut() {
@@ -510,440 +831,139 @@ impl<const N: usize> Emitter<'_, N> {
     }
 }
 
-struct LoopResult {
+/// What a layer's thread hands back.
+struct ThreadResult {
     stats: LayerStats,
     dropped: u64,
     events: EventCounts,
-    credited: f64,
-    discarded: f64,
-    starved: u64,
-    watchdog_tick: Option<u64>,
-    stall_tick: Option<u64>,
-    exchanged: f64,
-    tank: TankSnapshot,
-    e_tank: f64,
+    priority: Applied,
+    affinity: Applied,
     error: Option<RuntimeError>,
     /// (first tick not run, signal) when a stop request ended the loop.
     interrupted: Option<(u64, usize)>,
 }
 
-struct SeqResult {
-    stats: LayerStats,
-    dropped: u64,
-    events: EventCounts,
-    sent: f64,
-    priority: Applied,
-    affinity: Applied,
+fn joined<T>(
+    thread: &'static str,
+    h: std::io::Result<std::thread::ScopedJoinHandle<'_, T>>,
+) -> Result<T> {
+    let h = h.map_err(|e| RuntimeError::Thread {
+        thread,
+        detail: e.to_string(),
+    })?;
+    h.join().map_err(|_| RuntimeError::Thread {
+        thread,
+        detail: "panicked".into(),
+    })
 }
 
-/// Run `cfg`'s EaSC and loop controller in real time against `hw`.
-///
-/// Threads: the loop layer (period `T`, `SCHED_FIFO` priority `p` if requested), the sequence
-/// layer (period `divider·T`, priority `p − 1`) and, with a recording, a recorder thread at
-/// normal priority. Returns when all ticks are done, or at the first hardware/control fault
-/// (after writing the hardware's safe steering once).
-pub fn run_realtime<const N: usize, H>(
-    cfg: &ScenarioConfig<N>,
+/// The three threads, from start to join: (loop, sequence, recorder).
+fn run_threads<const N: usize, L, H>(
     hw: &mut H,
+    lc: &mut LoopLayer<L, N>,
+    sequence: &mut SequenceLayer<N>,
+    q: &mut Queues<N>,
+    sink: Option<&mut McapSink<N>>,
+    sched: Schedule,
     ex: &ExecutorConfig,
-) -> Result<RunReport>
+) -> (
+    Result<ThreadResult>,
+    Result<ThreadResult>,
+    Option<Result<()>>,
+)
 where
-    H: HardwareInterface<ForcePosition, N> + Send,
+    L: ControlLaw<N>,
+    H: HardwareInterface<L::Port, N> + Send,
 {
-    let total = ex.validate()?;
-    let period_ns = ex.loop_period_ns;
-    let period = period_ns as f64 * 1e-9;
-    let div = ex.divider as u64;
-    let mut outcome = RtOutcome::default();
-    if let Some(p) = ex.rt.fifo_priority {
-        // asked for real-time priorities: refuse the run up front if the OS will not grant
-        // them, rather than run the two layers at priorities other than asked
-        rt::probe_fifo(p)?;
-    }
-    if ex.rt.mlockall {
-        outcome.mlockall = rt::lock_memory();
-    }
-
-    let start_probe = monotonic_ns();
-    let x0 = hw
-        .initial_feedback(start_probe)
-        .map_err(|source| RuntimeError::Hardware { tick: 0, source })?;
-    let (mut easc, mut lc) = build(cfg, period, x0)?;
-    let fb0 = SequenceFeedback::initial(x0, lc.tank().level());
-
-    // Queues, all preallocated here.
-    let (mut sp_tx, mut sp_rx) =
-        rtrb::RingBuffer::<SetpointItem<N>>::new(ex.queue_bursts * div as usize);
-    let (mut fb_tx, mut fb_rx) = rtrb::RingBuffer::<SequenceFeedback<N>>::new(2 * div as usize + 8);
-    let recording = ex.record.is_some();
-    let (mut rec_loop_tx, mut rec_loop_rx) =
-        rtrb::RingBuffer::<Record<N>>::new(if recording { ex.record_queue } else { 1 });
-    let (mut rec_seq_tx, mut rec_seq_rx) =
-        rtrb::RingBuffer::<Record<N>>::new(if recording { 4096 } else { 1 });
-
-    // Prime burst 0 (loop ticks 0..divider) with the initial feedback, before the clock starts.
-    let mut sent = 0.0;
-    let mut out = SequenceOutput::default();
-    for tick in 0..div.min(total) {
-        easc.tick_into(&fb0, &mut out);
-        sent += out.dh_budget;
-        let _ = sp_tx.push(SetpointItem { tick, out });
-    }
-
-    let mut sink = match &ex.record {
-        Some(path) => {
-            let info = RunInfo {
-                scenario: cfg.name.clone(),
-                dof: N,
-                mode: "realtime",
-                loop_period: period,
-                divider: ex.divider,
-                tank_initial: cfg.tank_initial,
-                initial_feedback: x0.0.to_vec(),
-                hardware: hw.name().into(),
-                start_unix_ns: 0, // set below, once t0 is known
-                settings: serde_json::Value::Null,
-            };
-            Some((path.clone(), info))
-        }
-        None => None,
-    };
-
     let stop = AtomicBool::new(false);
     let rec_stop = AtomicBool::new(false);
-    // t0: the release of loop tick 0, a little ahead so the threads are up and configured.
-    let t0 = monotonic_ns() + 20_000_000;
-    let unix_at_t0 = realtime_ns() + (t0 - monotonic_ns());
-    let t_end = t0 + total * period_ns;
-    if let Some((_, info)) = &mut sink {
-        info.start_unix_ns = unix_at_t0;
-        info.settings = serde_json::json!({
-            "watchdog_timeout_s": ex.watchdog_timeout_ns as f64 * 1e-9,
-            "stall_limit_s": ex.stall_limit_ns.map(|l| l as f64 * 1e-9),
-            "safe_behaviour": ex.safe_behaviour.name(),
-            "queue_bursts": ex.queue_bursts,
-            "record_queue": ex.record_queue,
-            "rt": {
-                "fifo_priority": ex.rt.fifo_priority,
-                "mlockall": ex.rt.mlockall,
-                "loop_cpu": ex.rt.loop_cpu,
-                "sequence_cpu": ex.rt.sequence_cpu,
-            },
-            "faults": {
-                "loop_overruns": ex.faults.loop_overruns,
-                "sequence_stall": ex.faults.sequence_stall,
-            },
-        });
-    }
-    let mut sink = match sink {
-        Some((path, info)) => Some(McapSink::<N>::create(&path, &info)?),
-        None => None,
-    };
-
-    let kd = cfg.controller.kd;
-    let loop_prio = ex.rt.fifo_priority;
-    let seq_prio = ex.rt.fifo_priority.map(|p| p - 1);
-
-    let (loop_res, seq_res, rec_res) = std::thread::scope(|s| {
-        // ---- recorder thread ----
-        let recorder_stall = ex.faults.recorder_stall_ns;
-        let recorder = sink.as_mut().map(|sink| {
-            let rx1 = &mut rec_loop_rx;
-            let rx2 = &mut rec_seq_rx;
-            let rec_stop = &rec_stop;
+    let recording = ex.record.is_some();
+    let Queues {
+        down: (down_tx, down_rx),
+        up: (up_tx, up_rx),
+        rec_loop: (rec_loop_tx, rec_loop_rx),
+        rec_seq: (rec_seq_tx, rec_seq_rx),
+    } = q;
+    std::thread::scope(|s| {
+        let recorder = sink.map(|sink| {
+            let (rec_stop, stall) = (&rec_stop, ex.faults.recorder_stall_ns);
             std::thread::Builder::new()
                 .name("easc-recorder".into())
-                .spawn_scoped(s, move || -> Result<()> {
-                    if let Some(d) = recorder_stall {
-                        sleep_until(monotonic_ns() + d);
-                    }
-                    loop {
-                        let mut n = 0;
-                        while let Ok(r) = rx1.pop() {
-                            write_record(sink, &r)?;
-                            n += 1;
-                        }
-                        while let Ok(r) = rx2.pop() {
-                            write_record(sink, &r)?;
-                            n += 1;
-                        }
-                        if n == 0 {
-                            if rec_stop.load(Ordering::Acquire) && rx1.is_empty() && rx2.is_empty()
-                            {
-                                return Ok(());
-                            }
-                            std::thread::sleep(std::time::Duration::from_micros(500));
-                        }
-                    }
+                .spawn_scoped(s, move || {
+                    recorder_thread(sink, rec_loop_rx, rec_seq_rx, rec_stop, stall)
                 })
         });
-
-        // ---- sequence thread ----
-        let stop_ref = &stop;
-        let faults = &ex.faults;
-        let seq_tx_rec = &mut rec_seq_tx;
-        let sp_tx = &mut sp_tx;
-        let fb_rx = &mut fb_rx;
-        let easc = &mut easc;
+        let stop_seq = &stop;
         let seq = std::thread::Builder::new()
             .name("easc-sequence".into())
             .spawn_scoped(s, move || {
-                let (priority, affinity) = rt::apply_thread(seq_prio, ex.rt.sequence_cpu);
-                let mut em = Emitter {
-                    q: recording.then_some(seq_tx_rec),
-                    dropped: 0,
-                    events: [0; 8],
-                    layer: Layer::Sequence,
-                };
-                let mut st = LayerStats::default();
-                let ts = period_ns * div;
-                let mut fb = fb0;
-                let mut next_tick = div.min(total);
-                let mut out = SequenceOutput::default();
-                let mut sent = 0.0;
-                let mut j: u64 = 0;
-                let mut stalled = false;
-                let seq_total = total.div_ceil(div);
-                if let Some(h) = ex.thread_hooks {
-                    (h.start)("sequence");
-                }
-                while j < seq_total && !stop_ref.load(Ordering::Acquire) {
-                    let release = t0 + j * ts;
-                    sleep_until(release);
-                    let wake = monotonic_ns();
-                    if stop_ref.load(Ordering::Acquire) {
-                        break;
-                    }
-                    let latency = wake as i64 - release as i64;
-                    let mut skipped = 0;
-                    if wake >= release + ts {
-                        let jn = (wake - t0) / ts;
-                        if jn >= seq_total {
-                            st.ticks_skipped += seq_total - j;
-                            break;
-                        }
-                        skipped = jn - j;
-                        j = jn;
-                        st.ticks_skipped += skipped;
-                        em.event(EventKind::TicksSkipped, j, wake - t0, skipped as f64);
-                    }
-                    if let Some((at, d)) = faults.sequence_stall {
-                        if at <= j && !stalled {
-                            stalled = true;
-                            sleep_until(wake.saturating_add(d).min(t_end));
-                        }
-                    }
-                    while let Ok(f) = fb_rx.pop() {
-                        fb = f;
-                    }
-                    let first = next_tick.max((j + 1) * div);
-                    let last = ((j + 2) * div).min(total);
-                    let mut produced = 0;
-                    if first < last {
-                        let need = (last - first) as usize;
-                        if sp_tx.slots() < need {
-                            em.event(
-                                EventKind::SequenceBackpressure,
-                                j,
-                                wake - t0,
-                                sp_tx.slots() as f64,
-                            );
-                        } else {
-                            for tick in first..last {
-                                easc.tick_into(&fb, &mut out);
-                                sent += out.dh_budget;
-                                let _ = sp_tx.push(SetpointItem { tick, out });
-                            }
-                            produced = last - first;
-                            next_tick = last;
-                        }
-                    }
-                    let end = monotonic_ns();
-                    let missed = end > release + ts * (skipped + 1);
-                    st.ticks_run += 1;
-                    st.wake_latency.record(latency.max(0) as u64);
-                    st.compute.record(end - wake);
-                    if missed {
-                        st.deadline_misses += 1;
-                        em.event(
-                            EventKind::DeadlineMiss,
-                            j,
-                            wake - t0,
-                            (end - release - ts * (skipped + 1)) as f64 * 1e-9,
-                        );
-                    }
-                    em.push(Record::Sequence(SequenceRecord {
-                        tick: j,
-                        release_ns: j * ts,
-                        wake_latency_ns: latency,
-                        compute_ns: (end - wake) as i64,
-                        skipped_before: skipped,
-                        deadline_missed: missed,
-                        first_loop_tick: first,
-                        produced,
-                    }));
-                    j += 1;
-                }
-                if let Some(h) = ex.thread_hooks {
-                    (h.end)("sequence");
-                }
-                SeqResult {
-                    stats: st,
-                    dropped: em.dropped,
-                    events: em.events,
-                    sent,
-                    priority,
-                    affinity,
-                }
+                let (priority, affinity) =
+                    rt::apply_thread(ex.rt.fifo_priority.map(|p| p - 1), ex.rt.sequence_cpu);
+                let em = Emitter::new(rec_seq_tx, recording, Layer::Sequence);
+                let mut r = sequence_thread(sequence, down_tx, up_rx, em, sched, ex, stop_seq);
+                (r.priority, r.affinity) = (priority, affinity);
+                r
             });
-
-        // ---- loop thread ----
-        let loop_tx_rec = &mut rec_loop_tx;
-        let sp_rx = &mut sp_rx;
-        let fb_tx = &mut fb_tx;
-        let lc = &mut lc;
-        let hw = &mut *hw;
+        let stop_loop = &stop;
         let lp = std::thread::Builder::new()
             .name("easc-loop".into())
             .spawn_scoped(s, move || {
-                let applied = rt::apply_thread(loop_prio, ex.rt.loop_cpu);
-                let mut em = Emitter {
-                    q: recording.then_some(loop_tx_rec),
-                    dropped: 0,
-                    events: [0; 8],
-                    layer: Layer::Loop,
-                };
-                let r = loop_layer(LoopCtx {
+                let (priority, affinity) = rt::apply_thread(ex.rt.fifo_priority, ex.rt.loop_cpu);
+                let em = Emitter::new(rec_loop_tx, recording, Layer::Loop);
+                let mut r = LoopHost {
                     hw,
                     lc,
-                    sp_rx,
-                    fb_tx,
-                    em: &mut em,
-                    t0,
-                    period_ns,
-                    total,
+                    down_rx,
+                    up_tx,
+                    em,
+                    sched,
                     ex,
-                    kd,
-                });
+                    up: Up::default(),
+                    below: false,
+                    starving: false,
+                }
+                .run();
                 if r.error.is_some() || r.interrupted.is_some() {
                     // abort: the sequence layer stops at its next wake-up
-                    stop_ref.store(true, Ordering::Release);
+                    stop_loop.store(true, Ordering::Release);
                 }
-                (r, em.dropped, em.events, applied)
+                (r.priority, r.affinity) = (priority, affinity);
+                r
             });
-        let lp = lp.map_err(|e| RuntimeError::Thread {
-            thread: "easc-loop",
-            detail: e.to_string(),
-        });
-        let loop_out = lp.and_then(|h| {
-            h.join().map_err(|_| RuntimeError::Thread {
-                thread: "easc-loop",
-                detail: "panicked".into(),
-            })
-        });
-        let seq_out = seq
-            .map_err(|e| RuntimeError::Thread {
-                thread: "easc-sequence",
-                detail: e.to_string(),
-            })
-            .and_then(|h| {
-                h.join().map_err(|_| RuntimeError::Thread {
-                    thread: "easc-sequence",
-                    detail: "panicked".into(),
-                })
-            });
+        let loop_out = joined("easc-loop", lp);
+        let seq_out = joined("easc-sequence", seq);
         rec_stop.store(true, Ordering::Release);
-        let rec_out = recorder.map(|r| {
-            r.map_err(|e| RuntimeError::Thread {
-                thread: "easc-recorder",
-                detail: e.to_string(),
-            })
-            .and_then(|h| {
-                h.join().map_err(|_| RuntimeError::Thread {
-                    thread: "easc-recorder",
-                    detail: "panicked".into(),
-                })?
-            })
-        });
+        let rec_out = recorder.map(|r| joined("easc-recorder", r).and_then(|r| r));
         (loop_out, seq_out, rec_out)
-    });
-    let (mut lr, ldropped, levents, (lprio, laff)) = loop_res?;
-    let sr = seq_res?;
-    outcome.loop_priority = lprio;
-    outcome.loop_affinity = laff;
-    outcome.sequence_priority = sr.priority;
-    outcome.sequence_affinity = sr.affinity;
-    lr.dropped = ldropped;
-    lr.events = levents;
-    let mut events = [0u64; 8];
-    for (i, e) in events.iter_mut().enumerate() {
-        *e = lr.events[i] + sr.events[i];
+    })
+}
+
+/// Drain the two recording queues into the file until told to stop and both are empty.
+fn recorder_thread<const N: usize>(
+    sink: &mut McapSink<N>,
+    rx1: &mut rtrb::Consumer<Record<N>>,
+    rx2: &mut rtrb::Consumer<Record<N>>,
+    stop: &AtomicBool,
+    stall_ns: Option<u64>,
+) -> Result<()> {
+    if let Some(d) = stall_ns {
+        sleep_until(monotonic_ns() + d);
     }
-    let counters = RunCounters {
-        records_dropped: lr.dropped + sr.dropped,
-        budget_sent: sent + sr.sent,
-        budget_credited: lr.credited,
-        budget_discarded: lr.discarded,
-        starved_ticks: lr.starved,
-        watchdog_tick: lr.watchdog_tick,
-        stall_tick: lr.stall_tick,
-    };
-    let mut report = RunReport {
-        ticks_total: total,
-        loop_stats: lr.stats,
-        sequence_stats: sr.stats,
-        counters,
-        rt: outcome,
-        events,
-        e_tank_final: lr.e_tank,
-        energy_exchanged: lr.exchanged,
-        tank: lr.tank,
-        records_written: 0,
-        recording: ex.record.clone(),
-        loop_period_ns: period_ns,
-        divider: ex.divider,
-        interrupted: lr.interrupted.map(|(k, signal)| Interruption {
-            signal,
-            at_tick: k,
-            t_s: k as f64 * period,
-            unix_ns: unix_at_t0.saturating_add(k * period_ns),
-        }),
-        recording_error: None,
-    };
-    if let Some(sink) = sink {
-        match rec_res.and_then(|r| r.err()) {
-            // the recorder failed (a full disk…): the file keeps what was written before
-            Some(e) => {
-                report.records_written = sink.messages_written();
-                report.recording_error = Some(e.to_string());
-            }
-            None => {
-                let stats = stats_json(
-                    &report.loop_stats,
-                    &report.sequence_stats,
-                    &report.counters,
-                    serde_json::json!({
-                        "rt": report.rt.to_json(),
-                        "e_tank_final_J": report.e_tank_final,
-                        "interrupted": report.interrupted.as_ref().map(Interruption::to_json),
-                    }),
-                );
-                let (end_ns, run_end) = match &report.interrupted {
-                    Some(i) => (i.at_tick * period_ns, i.run_end()),
-                    None => (t_end - t0, vec![("ended", "completed".to_string())]),
-                };
-                report.records_written = sink.messages_written();
-                match sink.finish(&stats, end_ns, &run_end) {
-                    Ok(n) => report.records_written = n,
-                    Err(e) => report.recording_error = Some(e.to_string()),
-                }
+    loop {
+        let mut n = 0;
+        for rx in [&mut *rx1, &mut *rx2] {
+            while let Ok(r) = rx.pop() {
+                write_record(sink, &r)?;
+                n += 1;
             }
         }
+        if n == 0 {
+            if stop.load(Ordering::Acquire) && rx1.is_empty() && rx2.is_empty() {
+                return Ok(());
+            }
+            std::thread::sleep(std::time::Duration::from_micros(500));
+        }
     }
-    if let Some(e) = lr.error.take() {
-        return Err(e);
-    }
-    Ok(report)
 }
 
 fn write_record<const N: usize>(sink: &mut McapSink<N>, r: &Record<N>) -> Result<()> {
@@ -954,296 +974,349 @@ fn write_record<const N: usize>(sink: &mut McapSink<N>, r: &Record<N>) -> Result
     }
 }
 
-struct LoopCtx<'a, 'q, const N: usize, H> {
-    hw: &'a mut H,
-    lc: &'a mut LoopController<N>,
-    sp_rx: &'a mut rtrb::Consumer<SetpointItem<N>>,
-    fb_tx: &'a mut rtrb::Producer<SequenceFeedback<N>>,
-    em: &'a mut Emitter<'q, N>,
-    t0: u64,
-    period_ns: u64,
-    total: u64,
-    ex: &'a ExecutorConfig,
-    kd: [f64; N],
+/// The sequence thread: at each sequence release (every `divider` loop ticks) read the latest
+/// up message and send the burst of down messages for the next sequence period.
+fn sequence_thread<const N: usize>(
+    layer: &mut SequenceLayer<N>,
+    down_tx: &mut rtrb::Producer<Down<N>>,
+    up_rx: &mut rtrb::Consumer<Up<N>>,
+    mut em: Emitter<'_, N>,
+    sched: Schedule,
+    ex: &ExecutorConfig,
+    stop: &AtomicBool,
+) -> ThreadResult {
+    let Schedule {
+        t0,
+        total,
+        divider: div,
+        ..
+    } = sched;
+    let ts = sched.period_ns * div;
+    let count = total.div_ceil(div);
+    let mut st = LayerStats::default();
+    let mut stall = ex.faults.sequence_stall;
+    let mut j: u64 = 0;
+    if let Some(h) = ex.thread_hooks {
+        (h.start)("sequence");
+    }
+    while j < count && !stop.load(Ordering::Acquire) {
+        let Some(r) = wait_release(t0, ts, count, j, &mut st, &mut em) else {
+            break;
+        };
+        if stop.load(Ordering::Acquire) {
+            break;
+        }
+        j = r.tick;
+        if let Some((_, d)) = stall.take_if(|(at, _)| *at <= j) {
+            sleep_until(r.wake.saturating_add(d).min(sched.t_end()));
+        }
+        while let Ok(up) = up_rx.pop() {
+            layer.feedback(&up);
+        }
+        // the burst for the next sequence period: loop ticks (j+1)·div .. (j+2)·div; a
+        // late wake-up resumes the plan there
+        layer.resume_at((j + 1) * div);
+        let first = layer.next_tick();
+        let last = ((j + 2) * div).min(total);
+        let mut produced = 0;
+        if first < last {
+            if send_burst(layer, down_tx, (last - first) as usize) {
+                produced = last - first;
+            } else {
+                let slots = down_tx.slots() as f64;
+                em.event(EventKind::SequenceBackpressure, j, r.wake - t0, slots);
+            }
+        }
+        let end = monotonic_ns();
+        let missed = r.finish(end, t0, &mut st, &mut em);
+        em.push(Record::Sequence(SequenceRecord {
+            tick: j,
+            release_ns: j * ts,
+            wake_latency_ns: r.latency,
+            compute_ns: (end - r.wake) as i64,
+            skipped_before: r.skipped,
+            deadline_missed: missed,
+            first_loop_tick: first,
+            produced,
+        }));
+        j += 1;
+    }
+    if let Some(h) = ex.thread_hooks {
+        (h.end)("sequence");
+    }
+    ThreadResult {
+        stats: st,
+        dropped: em.dropped,
+        events: em.events,
+        priority: Applied::NotRequested,
+        affinity: Applied::NotRequested,
+        error: None,
+        interrupted: None,
+    }
 }
 
-/// The loop layer's schedule. Per tick (see docs/realtime.md): wake at the absolute release,
-/// skip whole missed periods, read feedback, take the setpoints due, watchdog, control law +
-/// energy observer, write steering, report feedback up, log.
-fn loop_layer<const N: usize, H: HardwareInterface<ForcePosition, N>>(
-    c: LoopCtx<'_, '_, N, H>,
-) -> LoopResult {
-    let LoopCtx {
-        hw,
-        lc,
-        sp_rx,
-        fb_tx,
-        em,
-        t0,
-        period_ns,
-        total,
-        ex,
-        kd,
-    } = c;
-    let period = period_ns as f64 * 1e-9;
-    let mut st = LayerStats::default();
-    let mut out = LoopOutput::<N>::default();
-    let mut current = SequenceOutput::<N>::default();
-    let mut have_setpoint = false;
-    let mut tripped = false;
-    let mut hold = Position::<N>::ZERO;
-    let mut prev_fb = *lc.observer().sampler.previous_feedback();
-    let mut prev_stamp: Option<u64> = None;
-    let mut stall_tick = None;
-    let mut last_delivery = t0;
-    let mut credited = 0.0;
-    let mut discarded = 0.0;
-    let mut exchanged = 0.0;
-    let mut starved = 0;
-    let mut watchdog_tick = None;
-    let mut below = false;
-    let mut starving = false;
-    let mut fault_idx = 0usize;
-    let overruns = &ex.faults.loop_overruns;
-    let mut error = None;
-    let mut interrupted = None;
-    let interrupt = ex.interrupt.as_deref();
-    let mut k: u64 = 0;
-    if let Some(h) = ex.thread_hooks {
-        (h.start)("loop");
-    }
-    while k < total {
-        if let Some(f) = interrupt {
-            let sig = f.load(Ordering::Relaxed);
-            if sig != 0 {
+/// The loop thread: the hardware, the down/up queues and the schedule around the loop layer.
+struct LoopHost<'a, 'q, const N: usize, L: ControlLaw<N>, H> {
+    hw: &'a mut H,
+    lc: &'a mut LoopLayer<L, N>,
+    down_rx: &'a mut rtrb::Consumer<Down<N>>,
+    up_tx: &'a mut rtrb::Producer<Up<N>>,
+    em: Emitter<'q, N>,
+    sched: Schedule,
+    ex: &'a ExecutorConfig,
+    /// The up message of the last tick.
+    up: Up<N>,
+    /// E_tank is below −ε (the `tank_below_zero` / `tank_recovered` hysteresis).
+    below: bool,
+    /// The last tick had no setpoint of its own (one `setpoint_starved` event per streak).
+    starving: bool,
+}
+
+impl<const N: usize, L, H> LoopHost<'_, '_, N, L, H>
+where
+    L: ControlLaw<N>,
+    H: HardwareInterface<L::Port, N>,
+{
+    /// The loop layer's schedule, every release until the end of the run, a stop request or
+    /// a fault (after which the hardware gets its safe steering once).
+    fn run(mut self) -> ThreadResult {
+        let mut st = LayerStats::default();
+        let mut overruns = self.ex.faults.loop_overruns.iter().peekable();
+        let mut error = None;
+        let mut interrupted = None;
+        let Schedule {
+            t0,
+            period_ns,
+            total,
+            ..
+        } = self.sched;
+        let mut k: u64 = 0;
+        if let Some(h) = self.ex.thread_hooks {
+            (h.start)("loop");
+        }
+        while k < total {
+            if let Some(sig) = self.stop_requested() {
                 interrupted = Some((k, sig));
                 break;
             }
-        }
-        let release0 = t0 + k * period_ns;
-        sleep_until(release0);
-        let wake = monotonic_ns();
-        let latency = wake as i64 - release0 as i64;
-        let mut skipped = 0;
-        if wake >= release0 + period_ns {
-            // Deadline-miss policy: skip the releases that have passed, run the current one.
-            let kn = (wake - t0) / period_ns;
-            skipped = kn - k;
-            if kn >= total {
-                st.ticks_skipped += total - k;
+            let Some(r) = wait_release(t0, period_ns, total, k, &mut st, &mut self.em) else {
+                break;
+            };
+            k = r.tick;
+            // an injected overrun: at this tick, or the first tick run after it
+            let overrun = overruns.next_if(|(at, _)| *at <= k).map(|(_, ns)| *ns);
+            if let Err(e) = self.tick(&r, overrun, &mut st) {
+                error = Some(e);
                 break;
             }
-            st.ticks_skipped += skipped;
-            k = kn;
-            em.event(EventKind::TicksSkipped, k, wake - t0, skipped as f64);
+            k += 1;
         }
-        let release = t0 + k * period_ns;
-        if !tripped {
-            if let Some(limit) = ex.stall_limit_ns {
-                if wake - release0 > limit {
-                    tripped = true;
-                    stall_tick = Some(k);
-                    em.event(
-                        EventKind::Stall,
-                        k,
-                        wake - t0,
-                        (wake - release0) as f64 * 1e-9,
-                    );
-                }
-            }
+        if let Some(h) = self.ex.thread_hooks {
+            (h.end)("loop");
         }
+        if error.is_some() {
+            let safe = self.hw.safe_steering();
+            let _ = self.hw.write_steering(&safe, monotonic_ns());
+        }
+        ThreadResult {
+            stats: st,
+            dropped: self.em.dropped,
+            events: self.em.events,
+            priority: Applied::NotRequested,
+            affinity: Applied::NotRequested,
+            error,
+            interrupted,
+        }
+    }
 
-        // 1. feedback of this tick
-        let fb = match hw.read_feedback(wake) {
-            Ok(f) => f,
-            Err(source) => {
-                error = Some(RuntimeError::Hardware { tick: k, source });
+    /// One atomic load: the signal number of a stop request, if any.
+    #[inline]
+    fn stop_requested(&self) -> Option<usize> {
+        let sig = self.ex.interrupt.as_deref()?.load(Ordering::Relaxed);
+        (sig != 0).then_some(sig)
+    }
+
+    /// One loop tick (see docs/realtime.md): stall check, feedback, the down messages due,
+    /// the loop layer's tick, steering, the up message, events, the record.
+    #[inline]
+    fn tick(&mut self, r: &Release, overrun_ns: Option<u64>, st: &mut LayerStats) -> Result<()> {
+        let (k, t0) = (r.tick, self.sched.t0);
+        let t = r.wake - t0;
+        if matches!(self.ex.stall_limit_ns, Some(limit) if r.late_ns > limit) && !self.lc.is_safe()
+        {
+            // the law is discrete-time with period T: after a long gap it is wrong
+            self.lc.trip(k, TripCause::Stall);
+            self.em
+                .event(EventKind::Stall, k, t, r.late_ns as f64 * 1e-9);
+        }
+        let hw_fault = |source| RuntimeError::Hardware { tick: k, source };
+        let ctl_fault = |source| RuntimeError::Control { tick: k, source };
+        let fb = self.hw.read_feedback(r.wake).map_err(hw_fault)?;
+        // every down message for a tick <= k is offered now (its budget is booked once)
+        while let Ok(d) = self.down_rx.peek() {
+            if d.tick > k {
                 break;
             }
-        };
-        // 2. setpoints due: every item for a tick <= k is taken now; its budget is credited once
-        let mut budget = 0.0;
-        let mut fresh = false;
-        let mut delivered = false;
-        while let Ok(item) = sp_rx.peek() {
-            if item.tick > k {
-                break;
-            }
-            let item = *item;
-            let _ = sp_rx.pop();
-            delivered = true;
-            if tripped {
-                discarded += item.out.dh_budget;
-                continue;
-            }
-            budget += item.out.dh_budget;
-            current = item.out;
-            have_setpoint = true;
-            fresh |= item.tick == k;
+            let d = *d;
+            let _ = self.down_rx.pop();
+            self.lc.offer(&d, k).map_err(ctl_fault)?;
         }
-        if delivered && !tripped {
-            last_delivery = wake;
+        let was_safe = self.lc.is_safe();
+        let steering = self
+            .lc
+            .tick(k, &fb.value, &mut self.up)
+            .map_err(ctl_fault)?;
+        if let Some(ns) = overrun_ns {
+            sleep_until(monotonic_ns() + ns);
         }
-        if !fresh && !tripped {
-            starved += 1;
-            if !starving {
-                // one event per streak of starved ticks
-                em.event(EventKind::SetpointStarved, k, wake - t0, 0.0);
-            }
-        }
-        starving = !fresh;
-        if stall_tick == Some(k) {
-            hold = fb.value;
-        }
-        // 3. watchdog
-        if !tripped && !fresh && wake.saturating_sub(last_delivery) > ex.watchdog_timeout_ns {
-            tripped = true;
-            watchdog_tick = Some(k);
-            hold = fb.value;
-            em.event(
-                EventKind::Watchdog,
-                k,
-                wake - t0,
-                (wake - last_delivery) as f64 * 1e-9,
-            );
-        }
-        if !have_setpoint {
-            current.setpoint = prev_fb;
-        }
-        // 4. control law + energy observer
-        let r = if tripped {
-            match ex.safe_behaviour {
-                SafeBehaviour::HoldPosition => lc.tick_into(&hold, 0.0, &fb.value, &mut out),
-                SafeBehaviour::Brake => {
-                    let r = lc.tick_into(&fb.value, 0.0, &fb.value, &mut out);
-                    if r.is_ok() {
-                        // velocity over the interval that really elapsed between the samples
-                        let dt = match prev_stamp {
-                            Some(p) if fb.stamp_ns > p => (fb.stamp_ns - p) as f64 * 1e-9,
-                            _ => period,
-                        };
-                        let mut f = [0.0; N];
-                        for i in 0..N {
-                            f[i] = -kd[i] * (fb.value.0[i] - prev_fb.0[i]) / dt;
-                        }
-                        out.force = Force(f);
-                        lc.set_held_force(out.force);
-                    }
-                    r
-                }
-            }
-        } else {
-            lc.tick_into(&current.setpoint, budget, &fb.value, &mut out)
-        };
-        if let Err(source) = r {
-            error = Some(RuntimeError::Control { tick: k, source });
-            break;
-        }
-        if !tripped {
-            credited += budget;
-        }
-        exchanged += out.dh_ex;
-        if fault_idx < overruns.len() && overruns[fault_idx].0 <= k {
-            // at this tick, or at the first tick run after it if it was skipped
-            sleep_until(monotonic_ns() + overruns[fault_idx].1);
-            fault_idx += 1;
-        }
-        // 5. steering
-        let steer_at = match hw.write_steering(&out.force, monotonic_ns()) {
-            Ok(t) => t,
-            Err(source) => {
-                error = Some(RuntimeError::Hardware { tick: k, source });
-                break;
-            }
-        };
-        // 6. feedback and energy state up to the EaSC (dropped if the EaSC is not reading)
-        let _ = fb_tx.push(SequenceFeedback {
-            position: fb.value,
-            force: out.force,
-            e_kin: out.e_kin,
-            e_pot: out.e_pot,
-            e_tank: out.e_tank,
-        });
-        prev_fb = fb.value;
-        prev_stamp = Some(fb.stamp_ns);
-        // 7. energy events
-        if !below && out.e_tank < -ex.tank_event_epsilon {
-            below = true;
-            em.event(EventKind::TankBelowZero, k, wake - t0, out.e_tank);
-        } else if below && out.e_tank >= 0.0 {
-            below = false;
-            em.event(EventKind::TankRecovered, k, wake - t0, out.e_tank);
-        }
+        let steer_at = self
+            .hw
+            .write_steering(&steering, monotonic_ns())
+            .map_err(hw_fault)?;
+        // up to the sequence layer (dropped if it is not reading)
+        let _ = self.up_tx.push(self.up);
+        self.events(k, t, was_safe);
         let end = monotonic_ns();
-        let missed = end > release + period_ns;
-        st.ticks_run += 1;
-        st.wake_latency.record(latency.max(0) as u64);
-        st.compute.record(end - wake);
-        if missed {
-            st.deadline_misses += 1;
-            em.event(
-                EventKind::DeadlineMiss,
-                k,
-                wake - t0,
-                (end - release - period_ns) as f64 * 1e-9,
-            );
-        }
-        if em.q.is_some() {
-            em.push(Record::Loop(LoopRecord {
+        let missed = r.finish(end, t0, st, &mut self.em);
+        if self.em.q.is_some() {
+            let (up, down) = (&self.up, self.lc.setpoint());
+            self.em.push(Record::Loop(LoopRecord {
                 tick: k,
-                t: k as f64 * period,
+                t: k as f64 * self.ex.period_s(),
                 feedback_stamp_ns: fb.stamp_ns.saturating_sub(t0),
                 steering_stamp_ns: steer_at.saturating_sub(t0),
-                feedback: fb.value.0,
-                steering: out.force.0,
-                // the setpoint the control law really used (hold / measured position in safe mode)
-                setpoint: if !tripped {
-                    current.setpoint.0
-                } else if ex.safe_behaviour == SafeBehaviour::HoldPosition {
-                    hold.0
-                } else {
-                    fb.value.0
-                },
-                setpoint_velocity: current.setpoint_velocity.0,
-                x_model: current.x_model.0,
-                rate: current.rate,
-                tau: current.tau,
-                in_window: current.in_window,
-                fresh,
-                dh_budget: if tripped { 0.0 } else { budget },
-                dh_ex: out.dh_ex,
-                e_tank: out.e_tank,
-                e_kin: out.e_kin,
-                e_pot: out.e_pot,
-                wake_latency_ns: latency,
-                compute_ns: (end - wake) as i64,
-                skipped_before: skipped,
+                feedback: up.feedback,
+                steering: up.steering,
+                setpoint: up.setpoint,
+                setpoint_velocity: down.setpoint_velocity,
+                x_model: down.x_model,
+                rate: down.rate,
+                tau: down.tau,
+                in_window: down.in_window,
+                fresh: up.fresh,
+                dh_budget: up.dh_budget,
+                dh_ex: up.dh_ex,
+                e_tank: up.e_tank,
+                e_kin: up.e_kin,
+                e_pot: up.e_pot,
+                wake_latency_ns: r.latency,
+                compute_ns: (end - r.wake) as i64,
+                skipped_before: r.skipped,
                 deadline_missed: missed,
-                safe_mode: tripped,
+                safe_mode: up.safe,
             }));
         }
-        k += 1;
+        Ok(())
     }
-    if let Some(h) = ex.thread_hooks {
-        (h.end)("loop");
+
+    /// The events of tick `k` read off its up message: a watchdog trip, a streak of starved
+    /// ticks, the tank below zero / recovered.
+    #[inline]
+    fn events(&mut self, k: u64, t: u64, was_safe: bool) {
+        let up = self.up;
+        if up.safe && !was_safe {
+            if let Some((_, TripCause::Watchdog)) = self.lc.counters().tripped {
+                let silent = k.saturating_sub(self.lc.last_delivery().unwrap_or(0));
+                let silent_s = silent as f64 * self.ex.period_s();
+                self.em.event(EventKind::Watchdog, k, t, silent_s);
+            }
+        }
+        if !up.fresh && !up.safe && !self.starving {
+            self.em.event(EventKind::SetpointStarved, k, t, 0.0);
+        }
+        self.starving = !up.fresh;
+        if !self.below && up.e_tank < -self.ex.tank_event_epsilon {
+            self.below = true;
+            self.em.event(EventKind::TankBelowZero, k, t, up.e_tank);
+        } else if self.below && up.e_tank >= 0.0 {
+            self.below = false;
+            self.em.event(EventKind::TankRecovered, k, t, up.e_tank);
+        }
     }
-    if error.is_some() {
-        let safe = hw.safe_steering();
-        let _ = hw.write_steering(&safe, monotonic_ns());
+}
+
+/// The report of a finished run, from the layers' own counters and the threads' schedules.
+fn make_report<const N: usize, L: ControlLaw<N>>(
+    lc: &LoopLayer<L, N>,
+    sequence: &SequenceLayer<N>,
+    lr: ThreadResult,
+    sr: ThreadResult,
+    mut rt: RtOutcome,
+    sched: Schedule,
+    ex: &ExecutorConfig,
+) -> RunReport {
+    (rt.loop_priority, rt.loop_affinity) = (lr.priority, lr.affinity);
+    (rt.sequence_priority, rt.sequence_affinity) = (sr.priority, sr.affinity);
+    let c = lc.counters();
+    let trip = |cause| c.tripped.filter(|t| t.1 == cause).map(|t| t.0);
+    let mut events = lr.events;
+    for (e, s) in events.iter_mut().zip(sr.events) {
+        *e += s;
     }
-    LoopResult {
-        stats: st,
-        dropped: 0,
-        events: [0; 8],
-        credited,
-        discarded,
-        starved,
-        watchdog_tick,
-        stall_tick,
-        exchanged,
+    RunReport {
+        ticks_total: sched.total,
+        loop_stats: lr.stats,
+        sequence_stats: sr.stats,
+        counters: RunCounters {
+            records_dropped: lr.dropped + sr.dropped,
+            budget_sent: to_joules(sequence.sent_aj()),
+            budget_credited: to_joules(c.credited_aj),
+            budget_discarded: to_joules(c.discarded_aj),
+            starved_ticks: c.starved,
+            watchdog_tick: trip(TripCause::Watchdog),
+            stall_tick: trip(TripCause::Stall),
+        },
+        rt,
+        events,
+        e_tank_final: lc.tank().level(),
+        energy_exchanged: c.exchanged,
         tank: lc.tank().snapshot(),
-        e_tank: lc.tank().level(),
-        error,
-        interrupted,
+        records_written: 0,
+        recording: ex.record.clone(),
+        loop_period_ns: sched.period_ns,
+        divider: ex.divider,
+        interrupted: lr.interrupted.map(|(k, signal)| Interruption {
+            signal,
+            at_tick: k,
+            t_s: k as f64 * ex.period_s(),
+            unix_ns: sched.unix_at_t0.saturating_add(k * sched.period_ns),
+        }),
+        recording_error: None,
+    }
+}
+
+/// Close the recording with the run's statistics and how it ended; a recorder that failed
+/// (a full disk…) leaves the file with what was written before, and the error in the report.
+fn finish_recording<const N: usize>(
+    sink: McapSink<N>,
+    recorder: Option<Result<()>>,
+    report: &mut RunReport,
+    sched: Schedule,
+) {
+    report.records_written = sink.messages_written();
+    if let Some(e) = recorder.and_then(|r| r.err()) {
+        report.recording_error = Some(e.to_string());
+        return;
+    }
+    let stats = stats_json(
+        &report.loop_stats,
+        &report.sequence_stats,
+        &report.counters,
+        serde_json::json!({
+            "rt": report.rt.to_json(),
+            "e_tank_final_J": report.e_tank_final,
+            "interrupted": report.interrupted.as_ref().map(Interruption::to_json),
+        }),
+    );
+    let (end_ns, run_end) = match &report.interrupted {
+        Some(i) => (i.at_tick * sched.period_ns, i.run_end()),
+        None => (
+            sched.t_end() - sched.t0,
+            vec![("ended", "completed".to_string())],
+        ),
+    };
+    match sink.finish(&stats, end_ns, &run_end) {
+        Ok(n) => report.records_written = n,
+        Err(e) => report.recording_error = Some(e.to_string()),
     }
 }

@@ -166,6 +166,13 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         })
     }
 
+    /// Apply a host's runtime policy before the first tick: the watchdog, in loop ticks
+    /// (`u64::MAX`: never), and the safe behaviour.
+    pub fn set_policy(&mut self, watchdog_ticks: u64, safe_behaviour: SafeBehaviour) {
+        self.params.watchdog_ticks = watchdog_ticks;
+        self.params.safe_behaviour = safe_behaviour;
+    }
+
     /// Take a down message that arrived at loop tick `now` (the host's clock, in loop ticks).
     /// Its setpoint is range-checked (refused: nothing changes); its budget is booked with the
     /// next tick's exchange, exactly. While the safe behaviour is active the message is
@@ -351,6 +358,10 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
     /// Its settings.
     pub fn params(&self) -> &LoopParams<N> {
         &self.params
+    }
+    /// The loop tick of the last down message offered (`None` before the first one).
+    pub fn last_delivery(&self) -> Option<u64> {
+        self.last_delivery
     }
     /// Budget offered and not booked yet [aJ].
     pub fn pending_aj(&self) -> i128 {

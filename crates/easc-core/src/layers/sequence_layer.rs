@@ -88,6 +88,15 @@ impl<const N: usize> SequenceLayer<N> {
         self.next_tick += 1;
     }
 
+    /// The host's clock has passed loop ticks this layer produced no setpoint for (it woke a
+    /// whole sequence period late or more): number the next down message for loop tick `tick`.
+    /// The plan does not advance over the gap; it resumes where it stopped. A `tick` at or
+    /// before [`next_tick`](Self::next_tick) changes nothing.
+    #[inline]
+    pub fn resume_at(&mut self, tick: u64) {
+        self.next_tick = self.next_tick.max(tick);
+    }
+
     /// Loop ticks per sequence tick.
     pub fn divider(&self) -> u32 {
         self.divider
