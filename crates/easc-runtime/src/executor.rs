@@ -1195,6 +1195,7 @@ where
                 in_window: down.in_window,
                 fresh: up.fresh,
                 dh_budget: up.dh_budget,
+                dh_budget_aj: Some(up.budget_aj),
                 dh_ex: up.dh_ex,
                 e_tank: up.e_tank,
                 e_kin: up.e_kin,

@@ -51,7 +51,8 @@ pub mod stats;
 
 pub use error::{HardwareError, Result, RuntimeError};
 pub use executor::{
-    run_realtime, run_scenario, ExecutorConfig, FaultPlan, RunReport, SafeBehaviour, ThreadHooks,
+    run_layers, run_realtime, run_scenario, ExecutorConfig, FaultPlan, RunReport, SafeBehaviour,
+    ThreadHooks,
 };
 pub use hardware::{HardwareInterface, SimulatedPlant, Stamped, VelocitySourcePlant};
 pub use replay::{replay, ReplayReport};

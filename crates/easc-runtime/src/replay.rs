@@ -2,8 +2,8 @@
 //! [`EnergyObserver`] and compare its E_tank (and ΔH_ex) with the recorded values bit for bit.
 
 use crate::error::{Result, RuntimeError};
-use crate::record::{read_recording_with, ReadLimits, Recording};
-use easc_core::energy::{to_attojoules, to_joules, EnergyObserver, EnergyTank, ObserverOutput};
+use crate::record::{read_recording_with, ReadLimits, Recording, TickRow};
+use easc_core::energy::{EnergyObserver, EnergyTank, ObserverOutput};
 use easc_core::ports::{Force, ForcePosition, Position};
 use std::path::Path;
 
@@ -203,14 +203,12 @@ fn replay_n<const N: usize>(rec: &Recording, path: &Path) -> Result<ReplayReport
     for row in &rec.rows {
         let mut fb = [0.0; N];
         fb.copy_from_slice(&row.feedback);
-        let o = replay_tick(&mut obs, &held, &Position(fb), row.dh_budget, row.e_tank).map_err(
-            |e| {
-                RuntimeError::malformed(
-                    path,
-                    format!("tick {}: recorded signals rejected: {e}", row.tick),
-                )
-            },
-        )?;
+        let o = replay_tick(&mut obs, &held, &Position(fb), row).map_err(|e| {
+            RuntimeError::malformed(
+                path,
+                format!("tick {}: recorded signals rejected: {e}", row.tick),
+            )
+        })?;
         r.ticks += 1;
         if o.e_tank.to_bits() == row.e_tank.to_bits() {
             r.e_tank_matches += 1;
@@ -229,62 +227,26 @@ fn replay_n<const N: usize>(rec: &Recording, path: &Path) -> Result<ReplayReport
 }
 
 /// One replayed tick, as the loop layer books it: `ΔH_ex` from the held steering and the
-/// feedback, then the budget in exact attojoules with it in one ledger operation.
-///
-/// The loop layer books the exact sum of the budgets due at a tick; the recording keeps it in
-/// joules (`f64`). Below 2^51 aJ (2.25 mJ) that value names one attojoule count, the one
-/// [`to_attojoules`] gives back. Above, neighbouring counts share the same `f64` (up to 64 aJ
-/// either side are tried, enough for sums below 2^57 aJ, 0.14 J): the replay takes the one
-/// whose booked level is the recorded `E_tank`, or else the nearest (and the tick then shows
-/// as a mismatch). `ΔH_ex` and everything else are checked bit for bit.
+/// feedback, then the recorded budget, exactly in attojoules, with it in one ledger operation.
 fn replay_tick<const N: usize>(
     obs: &mut EnergyObserver<ForcePosition, N>,
     held: &Force<N>,
     fb: &Position<N>,
-    dh_budget: f64,
-    e_tank_recorded: f64,
+    row: &TickRow,
 ) -> easc_core::Result<ObserverOutput> {
     let saved = obs.sampler;
     let dh_ex = obs.sampler.sample(held, fb)?;
-    if !dh_budget.is_finite() {
-        obs.sampler = saved;
-        return Err(easc_core::Error::NonFiniteEnergy {
-            component: "energy tank",
-            what: "dH_budget",
-            value: dh_budget,
-        });
-    }
-    let booked = |aj: i128| {
-        let mut tank = obs.tank;
-        tank.update_exact(aj, dh_ex).map(|e| (tank, e))
-    };
-    let nearest = to_attojoules(dh_budget);
-    let (mut tank, mut e_tank) = match booked(nearest) {
-        Ok(b) => b,
+    match obs.tank.update_exact(row.dh_budget_aj, dh_ex) {
+        Ok(e_tank) => Ok(ObserverOutput {
+            dh_ex,
+            dh_budget: row.dh_budget,
+            e_tank,
+        }),
         Err(e) => {
             obs.sampler = saved;
-            return Err(e);
-        }
-    };
-    if e_tank.to_bits() != e_tank_recorded.to_bits() {
-        let same_joules = (-64..=64)
-            .map(|d| nearest.saturating_add(d))
-            .filter(|aj| *aj != nearest && to_joules(*aj).to_bits() == dh_budget.to_bits());
-        for aj in same_joules {
-            if let Ok((t, e)) = booked(aj) {
-                if e.to_bits() == e_tank_recorded.to_bits() {
-                    (tank, e_tank) = (t, e);
-                    break;
-                }
-            }
+            Err(e)
         }
     }
-    obs.tank = tank;
-    Ok(ObserverOutput {
-        dh_ex,
-        dh_budget,
-        e_tank,
-    })
 }
 
 /// Replay an already-read recording.

@@ -127,6 +127,7 @@ fn stream_simulation<const N: usize>(
             in_window: rec.in_window,
             fresh: true,
             dh_budget: rec.dh_budget,
+            dh_budget_aj: Some(sys.last_up().budget_aj),
             dh_ex: rec.dh_ex,
             e_tank: rec.e_tank,
             e_kin: rec.e_kin,

@@ -2,10 +2,16 @@
 //! assert only structural facts (counts add up, no tick is skipped silently, energy ledgers
 //! agree) and physics that hold whatever the timing — never timing figures.
 
+use easc_core::control::ControlLaw;
+use easc_core::energy::EnergyTank;
+use easc_core::layers::{LoopLayer, LoopParams};
 use easc_core::plant::MassDamperParams;
-use easc_core::{PaperScenario, ScenarioConfig};
+use easc_core::system::Components;
+use easc_core::{Momentum, PaperScenario, Position, ScenarioConfig, Velocity, VelocityMomentum};
 use easc_runtime::record::read_recording;
-use easc_runtime::{replay, run_scenario, ExecutorConfig, FaultPlan, SafeBehaviour};
+use easc_runtime::{
+    replay, run_layers, run_scenario, ExecutorConfig, FaultPlan, SafeBehaviour, VelocitySourcePlant,
+};
 use std::path::PathBuf;
 
 fn tmp(name: &str) -> PathBuf {
@@ -364,5 +370,114 @@ fn bad_settings_are_rejected_before_anything_runs() {
         assert_eq!(err.kind(), "invalid_setting");
         assert!(err.to_string().contains(name), "{err}");
         assert!(!path.exists(), "nothing written");
+    }
+}
+
+/// A velocity law for a velocity-source robot (paper eq. 2: steering velocity, feedback
+/// momentum): `v = kp·(sp − x̂)`, with `x̂` the position it integrates from its own steering.
+#[derive(Debug, Clone)]
+struct VelocityP {
+    kp: f64,
+    period: f64,
+    x: f64,
+    v: f64,
+}
+
+impl ControlLaw<1> for VelocityP {
+    type Port = VelocityMomentum;
+    fn steer(&mut self, sp: &Position<1>, _p: &Momentum<1>) -> Velocity<1> {
+        self.x += self.v * self.period;
+        self.v = self.kp * (sp.0[0] - self.x);
+        Velocity([self.v])
+    }
+    fn potential_energy(&self) -> f64 {
+        0.0
+    }
+    fn position(&self, _p: &Momentum<1>) -> Position<1> {
+        Position([self.x])
+    }
+    fn brake(&self, _p: &Momentum<1>, _prev: &Momentum<1>, _dt: f64) -> Velocity<1> {
+        Velocity([0.0])
+    }
+    fn kinetic_energy(
+        &self,
+        mass: &[f64; 1],
+        p: &Momentum<1>,
+        _prev: &Momentum<1>,
+        _held: &Velocity<1>,
+        _inv_period: f64,
+    ) -> f64 {
+        p.0[0] * p.0[0] / (2.0 * mass[0])
+    }
+    fn damping_gain(&self) -> [f64; 1] {
+        [0.0]
+    }
+}
+
+#[test]
+fn a_velocity_momentum_robot_runs_through_the_same_executor() {
+    // the paper's plan (1 m in 1 s) on an ideal velocity source of 2 kg, steered in velocity
+    // with momentum feedback: the executor is generic over the law's port
+    let m = 2.0;
+    let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
+    let path = tmp("velocity.mcap");
+    let e = ex(0.6, Some(path.clone()));
+    let mut robot = VelocitySourcePlant::new([m]).unwrap();
+    let r = run_layers(&mut robot, &e, "velocity source", |p0: &Momentum<1>| {
+        let c = Components::new(&cfg)?;
+        let sequence = c.sequence_layer(&cfg, e.divider)?;
+        let law = VelocityP {
+            kp: 20.0,
+            period: cfg.period,
+            x: 0.0,
+            v: 0.0,
+        };
+        let mut lc = LoopLayer::new(
+            law,
+            LoopParams::new(cfg.period, [m]),
+            *p0,
+            EnergyTank::new(cfg.tank_initial)?,
+        )?;
+        lc.set_policy(e.watchdog_ticks(), SafeBehaviour::Brake);
+        Ok((sequence, lc))
+    })
+    .unwrap();
+    assert_eq!(
+        r.loop_stats.ticks_run + r.loop_stats.ticks_skipped,
+        r.ticks_total
+    );
+    let rec = read_recording(&path).unwrap();
+    if r.counters.records_dropped > 0 {
+        return;
+    }
+    // eq. 2 against the closed form of an ideal velocity source: the momentum read at a tick
+    // is m times the velocity written last, so Σ ΔH_ex = Σ_j m·s_j·(s_j − s_(j−1)) over the
+    // steering written, the last write (never sampled) excluded
+    let s: Vec<f64> = rec.rows.iter().map(|x| x.steering[0]).collect();
+    let mut expect = 0.0;
+    for j in 0..s.len() - 1 {
+        let before = if j == 0 { 0.0 } else { s[j - 1] };
+        expect += m * s[j] * (s[j] - before);
+    }
+    assert!(expect > 0.1, "the robot moved: {expect} J");
+    assert!(
+        (r.energy_exchanged - expect).abs() < 1e-12,
+        "{} vs {expect}",
+        r.energy_exchanged
+    );
+    for w in rec.rows.windows(2) {
+        assert_eq!(w[1].feedback[0], m * w[0].steering[0]);
+    }
+    // the tank's exact ledger, and the recording replays bit for bit
+    assert!((r.e_tank_final - (r.counters.budget_credited - r.energy_exchanged)).abs() < 1e-12);
+    assert!(r.counters.budget_credited <= r.counters.budget_sent + 1e-12);
+    assert!(replay(&path).unwrap().exact());
+    // the law follows the plan's 1 m/s ramp: the robot's momentum at the end is m·1 m/s (the
+    // loop's closed-loop pole is at kp = 20 /s: settled well before 0.6 s, unless this loaded
+    // machine stalled the loop near the end)
+    let last = rec.rows.last().unwrap();
+    if calm_after(&rec, last.tick.saturating_sub(200)) {
+        let v_end = last.feedback[0] / m;
+        assert!((v_end - 1.0).abs() < 0.05, "{v_end}");
     }
 }

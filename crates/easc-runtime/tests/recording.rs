@@ -1,7 +1,7 @@
 //! Recording, reading back, export, replay and the CLI functions (no wall-clock dependence:
 //! these use the simulation path).
 
-use easc_core::{simulate, AnyScenario, PaperScenario, ScenarioConfig};
+use easc_core::{simulate, AnyScenario, PaperScenario, ScenarioConfig, System, TickRecord};
 use easc_runtime::cli;
 use easc_runtime::record::export::{csv_header, write_csv};
 use easc_runtime::record::{read_recording, topics, LoopRecord, McapSink, RunInfo};
@@ -53,10 +53,24 @@ fn simulation_recording_matches_the_core_trace_and_replays_exactly() {
     }
 }
 
+/// The core's run of `cfg`, each record with the budget its tick booked, exactly [aJ] (what a
+/// recording must carry: above 2^51 aJ the joules of `dh_budget` name several counts).
+fn trace_with_budgets(cfg: &ScenarioConfig<1>) -> (Vec<TickRecord<1>>, Vec<i128>) {
+    let mut sys = System::new(cfg).unwrap();
+    let mut rec = TickRecord::default();
+    (0..sys.total_ticks())
+        .map(|_| {
+            sys.step(&mut rec).unwrap();
+            (rec, sys.last_up().budget_aj)
+        })
+        .unzip()
+}
+
 #[test]
 fn replay_finds_a_tampered_tank_value() {
     let cfg = ScenarioConfig::paper(PaperScenario::Friction);
-    let (trace, _) = simulate(&cfg).unwrap();
+    let (trace, budgets) = trace_with_budgets(&cfg);
+    assert_eq!(trace, simulate(&cfg).unwrap().0);
     let path = tmp("tampered.mcap");
     let info = RunInfo {
         scenario: "tampered".into(),
@@ -83,6 +97,7 @@ fn replay_finds_a_tampered_tank_value() {
             steering: t.f,
             setpoint: t.sp,
             dh_budget: t.dh_budget,
+            dh_budget_aj: Some(budgets[k]),
             dh_ex: t.dh_ex,
             e_tank,
             ..LoopRecord::default()
@@ -867,7 +882,7 @@ fn replay_verdict_and_exit_code_always_agree() {
     assert!(why.contains("cut at byte offset"), "{why}");
     assert_eq!(r.to_json()["verdict"], "INCOMPLETE");
     // ΔH_ex tampered while E_tank is right: once printed "EXACT" with exit 1
-    let (trace, _) = simulate(&cfg).unwrap();
+    let (trace, budgets) = trace_with_budgets(&cfg);
     let info = RunInfo {
         scenario: "dh".into(),
         dof: 1,
@@ -889,6 +904,7 @@ fn replay_verdict_and_exit_code_always_agree() {
             feedback: t.x,
             steering: t.f,
             dh_budget: t.dh_budget,
+            dh_budget_aj: Some(budgets[k]),
             dh_ex: if k == 77 { t.dh_ex + 1.0 } else { t.dh_ex },
             e_tank: t.e_tank,
             ..LoopRecord::default()

@@ -301,6 +301,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             steering: *<L::Port as Causality<N>>::steering(&steering),
             dh_ex,
             dh_budget: crate::energy::to_joules(budget),
+            budget_aj: budget,
             e_kin: self.law.kinetic_energy(
                 &self.params.kinetic_mass,
                 feedback,

@@ -90,6 +90,9 @@ pub struct Up<const N: usize> {
     pub dh_ex: f64,
     /// `ΔH_budget` booked this tick [J].
     pub dh_budget: f64,
+    /// `ΔH_budget` booked this tick, exactly [aJ] (what a recording or a link must carry for
+    /// the ledger to be reproduced: above 2^51 aJ the joules no longer name one count).
+    pub budget_aj: i128,
     /// `E_kin` [J].
     pub e_kin: f64,
     /// `E_pot` [J].
@@ -113,6 +116,7 @@ impl<const N: usize> Default for Up<N> {
             steering: [0.0; N],
             dh_ex: 0.0,
             dh_budget: 0.0,
+            budget_aj: 0,
             e_kin: 0.0,
             e_pot: 0.0,
             e_tank: 0.0,

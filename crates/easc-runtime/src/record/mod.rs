@@ -162,6 +162,10 @@ pub struct LoopRecord<const N: usize> {
     pub fresh: bool,
     /// ΔH_budget credited this tick \[J\].
     pub dh_budget: f64,
+    /// ΔH_budget credited this tick, exactly \[aJ\] (`None`: the one count `dh_budget` rounds
+    /// to). The loop layer books an exact sum of budgets; above 2^51 aJ the joules no longer
+    /// name one count, so the recording carries the count for replay to book the same.
+    pub dh_budget_aj: Option<i128>,
     /// ΔH_ex \[J\].
     pub dh_ex: f64,
     /// E_tank \[J\].
@@ -199,6 +203,7 @@ impl<const N: usize> Default for LoopRecord<N> {
             in_window: true,
             fresh: true,
             dh_budget: 0.0,
+            dh_budget_aj: None,
             dh_ex: 0.0,
             e_tank: 0.0,
             e_kin: 0.0,

@@ -36,6 +36,9 @@ pub struct TickRow {
     pub fresh: bool,
     /// ΔH_budget credited \[J\].
     pub dh_budget: f64,
+    /// ΔH_budget credited, exactly \[aJ\] (recordings before the `Budget` message: the count
+    /// `dh_budget` rounds to, which is what their loop controller booked).
+    pub dh_budget_aj: i128,
     /// ΔH_ex \[J\].
     pub dh_ex: f64,
     /// E_tank \[J\].
@@ -96,6 +99,10 @@ struct Partial {
 }
 
 const PER_TICK_ALL: u16 = (1 << 9) - 1;
+
+fn is_schema(ch: &ChannelInfo, name: &str) -> bool {
+    ch.schema.as_ref().is_some_and(|s| s.name == name)
+}
 
 fn expect_schema(path: &Path, ch: &ChannelInfo, name: &str, encoding: &str) -> Result<()> {
     let s = ch.schema.as_ref().ok_or_else(|| {
@@ -282,10 +289,13 @@ pub fn read_recording_bytes(path: &Path, bytes: &[u8], limits: &ReadLimits) -> R
                 let sname = match which {
                     0 => "easc_msgs/msg/Setpoint",
                     1 | 2 => "easc_msgs/msg/PortSignal",
+                    3 if is_schema(m.channel, "easc_msgs/msg/Scalar") => "easc_msgs/msg/Scalar",
+                    3 => "easc_msgs/msg/Budget",
                     8 => "easc_msgs/msg/Timing",
                     _ => "easc_msgs/msg/Scalar",
                 };
                 expect_schema(path, m.channel, sname, "ros2msg")?;
+                let exact_budget = sname == "easc_msgs/msg/Budget";
                 let mut r = CdrReader::new(m.data).map_err(|e| cdr(topic, e))?;
                 let row = &mut p.row;
                 let (tick, t) = (|| -> Result<_, CdrError> {
@@ -309,7 +319,25 @@ pub fn read_recording_bytes(path: &Path, bytes: &[u8], limits: &ReadLimits) -> R
                             row.feedback_stamp = r.f64("stamp")?;
                             row.feedback = r.f64s(n, "value")?;
                         }
-                        3 => row.dh_budget = r.f64("value")?,
+                        3 => {
+                            row.dh_budget = r.f64("value")?;
+                            row.dh_budget_aj = if exact_budget {
+                                let high = r.i64("value_aj_high")?;
+                                let low = r.u64("value_aj_low")?;
+                                let aj = ((high as i128) << 64) | low as i128;
+                                if easc_core::energy::to_joules(aj).to_bits()
+                                    != row.dh_budget.to_bits()
+                                {
+                                    return Err(CdrError(format!(
+                                        "value {} J and value_aj {aj} aJ disagree",
+                                        row.dh_budget
+                                    )));
+                                }
+                                aj
+                            } else {
+                                easc_core::energy::to_attojoules(row.dh_budget)
+                            };
+                        }
                         4 => row.dh_ex = r.f64("value")?,
                         5 => row.e_tank = r.f64("value")?,
                         6 => row.e_kin = r.f64("value")?,

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// ros2msg schema texts for `N` degrees of freedom.
-pub(crate) fn ros2_schemas(n: usize) -> [(&'static str, String); 4] {
+pub(crate) fn ros2_schemas(n: usize) -> [(&'static str, String); 5] {
     [
         (
             "easc_msgs/msg/Setpoint",
@@ -25,6 +25,10 @@ pub(crate) fn ros2_schemas(n: usize) -> [(&'static str, String); 4] {
         (
             "easc_msgs/msg/Scalar",
             "# One energy quantity at one loop tick [J]\nuint64 tick\nfloat64 t\nfloat64 value\n".into(),
+        ),
+        (
+            "easc_msgs/msg/Budget",
+            "# The energy budget booked at one loop tick: value [J], and exactly in attojoules\n# (1e-18 J) as the signed 128-bit value_aj_high * 2^64 + value_aj_low\nuint64 tick\nfloat64 t\nfloat64 value\nint64 value_aj_high\nuint64 value_aj_low\n".into(),
         ),
         (
             "easc_msgs/msg/Timing",
@@ -110,11 +114,11 @@ impl<const N: usize> McapSink<N> {
             .create(BufWriter::with_capacity(1 << 16, file))
             .map_err(mk)?;
         let schemas = ros2_schemas(N);
-        let mut ids = [0u16; 4];
+        let mut ids = [0u16; 5];
         for (i, (name, text)) in schemas.iter().enumerate() {
             ids[i] = w.add_schema(name, "ros2msg", text.as_bytes()).map_err(mk)?;
         }
-        let [sp, port, scalar, timing] = ids;
+        let [sp, port, scalar, budget, timing] = ids;
         let ev = w
             .add_schema("easc.Event", "jsonschema", EVENT_SCHEMA.as_bytes())
             .map_err(mk)?;
@@ -144,7 +148,7 @@ impl<const N: usize> McapSink<N> {
                 &[("quantity", "position"), ("unit", "m")],
             )?,
             scalars: [
-                add(scalar, topics::DH_BUDGET, cdr, &[("unit", "J")])?,
+                add(budget, topics::DH_BUDGET, cdr, &[("unit", "J")])?,
                 add(scalar, topics::DH_EX, cdr, &[("unit", "J")])?,
                 add(scalar, topics::E_TANK, cdr, &[("unit", "J")])?,
                 add(scalar, topics::E_KIN, cdr, &[("unit", "J")])?,
@@ -285,10 +289,20 @@ impl<const N: usize> McapSink<N> {
             .f64(r.feedback_stamp_ns as f64 * 1e-9)
             .f64s(&r.feedback);
         self.put_buf(self.ch.feedback, seq, at)?;
-        let values = [r.dh_budget, r.dh_ex, r.e_tank, r.e_kin, r.e_pot];
+        let aj = r
+            .dh_budget_aj
+            .unwrap_or_else(|| easc_core::energy::to_attojoules(r.dh_budget));
+        CdrWriter::new(&mut self.buf)
+            .u64(r.tick)
+            .f64(r.t)
+            .f64(r.dh_budget)
+            .i64((aj >> 64) as i64)
+            .u64(aj as u64);
+        self.put_buf(self.ch.scalars[0], seq, at)?;
+        let values = [r.dh_ex, r.e_tank, r.e_kin, r.e_pot];
         for (i, v) in values.iter().enumerate() {
             CdrWriter::new(&mut self.buf).u64(r.tick).f64(r.t).f64(*v);
-            self.put_buf(self.ch.scalars[i], seq, at)?;
+            self.put_buf(self.ch.scalars[i + 1], seq, at)?;
         }
         CdrWriter::new(&mut self.buf)
             .u64(r.tick)
