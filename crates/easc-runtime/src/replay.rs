@@ -292,3 +292,71 @@ pub fn replay_with(path: &Path, limits: &ReadLimits) -> Result<ReplayReport> {
     let rec = read_recording_with(path, limits)?;
     replay_recording(&rec, path)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::{LoopRecord, McapSink, RunInfo};
+    use easc_core::energy::{to_attojoules, to_joules};
+
+    fn write(path: &Path, budgets: &[(f64, Option<i128>)], e_tank: &[f64]) {
+        let info = RunInfo {
+            scenario: "budget".into(),
+            dof: 1,
+            mode: "simulation",
+            loop_period: 1e-3,
+            divider: 1,
+            tank_initial: 0.0,
+            initial_feedback: vec![0.0],
+            hardware: "test".into(),
+            start_unix_ns: 0,
+            settings: serde_json::Value::Null,
+        };
+        let mut sink = McapSink::<1>::create(path, &info).unwrap();
+        for (k, ((j, aj), e)) in budgets.iter().zip(e_tank).enumerate() {
+            sink.write_loop(&LoopRecord {
+                tick: k as u64,
+                dh_budget: *j,
+                dh_budget_aj: *aj,
+                e_tank: *e,
+                ..LoopRecord::default()
+            })
+            .unwrap();
+        }
+        let n = budgets.len();
+        sink.finish(&serde_json::json!({"loop": {"ticks_run": n}}), 0, &[])
+            .unwrap();
+    }
+
+    #[test]
+    fn a_budget_above_2_51_attojoules_replays_to_the_attojoule() {
+        let dir = std::env::temp_dir().join(format!("easc-replay-aj-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // a sum of budgets (8.25 mJ: the loop layer books several at a tick after a late
+        // wake-up) whose joules round to another count
+        let sum: i128 = 8_252_212_815_878_517;
+        assert_eq!(to_attojoules(to_joules(sum)), sum + 1);
+        // nothing exchanged (no motion): the tank holds the sum, then 1 aJ once a budget of
+        // 1 aJ − sum is booked (where 1 aJ and 2 aJ are distinct joules: booking the counts
+        // the joules round to would end at 2 aJ)
+        let back = 1 - sum;
+        let rounded = to_attojoules(to_joules(sum)) + to_attojoules(to_joules(back));
+        assert_eq!(rounded, 2);
+        let budgets = [(to_joules(sum), Some(sum)), (to_joules(back), Some(back))];
+        let levels = [to_joules(sum), to_joules(1)];
+        let path = dir.join("aj.mcap");
+        write(&path, &budgets, &levels);
+        let r = replay(&path).unwrap();
+        assert!(r.exact() && r.complete(), "{r:?}");
+        assert_eq!(r.e_tank_replayed, 1e-18);
+        // joules and attojoules that do not name each other: refused, naming the topic
+        let bad = dir.join("bad.mcap");
+        write(&bad, &[(0.5, Some(1))], &[0.5]);
+        let e = replay(&bad).unwrap_err().to_string();
+        assert!(
+            e.contains("/easc/dH_budget") && e.contains("disagree"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -325,8 +325,11 @@ pub fn read_recording_bytes(path: &Path, bytes: &[u8], limits: &ReadLimits) -> R
                                 let high = r.i64("value_aj_high")?;
                                 let low = r.u64("value_aj_low")?;
                                 let aj = ((high as i128) << 64) | low as i128;
-                                if easc_core::energy::to_joules(aj).to_bits()
-                                    != row.dh_budget.to_bits()
+                                // the two must name each other: the joules of the count,
+                                // or the count the joules round to
+                                let j = row.dh_budget;
+                                if easc_core::energy::to_joules(aj).to_bits() != j.to_bits()
+                                    && easc_core::energy::to_attojoules(j) != aj
                                 {
                                     return Err(CdrError(format!(
                                         "value {} J and value_aj {aj} aJ disagree",
