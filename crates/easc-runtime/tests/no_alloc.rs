@@ -2,8 +2,12 @@
 //! recording queue; sequence: bursts of setpoints) allocate nothing: a counting allocator counts
 //! the allocations made on each layer's thread between its first and its last tick.
 
+mod common;
+
 use easc_core::{PaperScenario, ScenarioConfig};
-use easc_runtime::{run_scenario, ExecutorConfig, FaultPlan, ThreadHooks};
+use easc_runtime::{
+    run_layers, run_scenario, ExecutorConfig, FaultPlan, ThreadHooks, VelocitySourcePlant,
+};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -14,6 +18,7 @@ thread_local! {
 }
 static ALLOCS: AtomicU64 = AtomicU64::new(0);
 static IN_TICKS: AtomicU64 = AtomicU64::new(0);
+static IN_TICKS_VELOCITY: AtomicU64 = AtomicU64::new(0);
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
@@ -42,6 +47,10 @@ fn start(_: &'static str) {
 }
 fn end(_: &'static str) {
     COUNTING.with(|c| c.set(false));
+}
+fn start_velocity(_: &'static str) {
+    IN_TICKS_VELOCITY.fetch_add(1, Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
 }
 
 #[test]
@@ -81,6 +90,53 @@ fn no_allocation_per_tick_in_either_layer() {
     assert!(r.loop_stats.ticks_skipped > 0); // the injected 3 ms overrun skipped releases
     if r.counters.watchdog_tick.is_none() {
         // only if this loaded machine stalled the loop past the end of the run
+        eprintln!("note: the watchdog did not trip in this run; its path was not exercised");
+    }
+    assert_eq!(
+        ALLOCS.load(Ordering::Relaxed),
+        0,
+        "allocations during ticks"
+    );
+}
+
+#[test]
+fn no_allocation_per_tick_on_a_velocity_momentum_port() {
+    // the generic host (run_layers) with a velocity law on a velocity source, through the
+    // same fault paths: skipped releases, starvation, the watchdog and the brake
+    let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
+    let ex = ExecutorConfig {
+        loop_period_ns: 1_000_000,
+        divider: 10,
+        duration_s: 0.3,
+        watchdog_timeout_ns: 20_000_000,
+        stall_limit_ns: None,
+        faults: FaultPlan {
+            loop_overruns: vec![(60, 3_000_000)],
+            sequence_stall: Some((15, u64::MAX)),
+            recorder_stall_ns: None,
+        },
+        thread_hooks: Some(ThreadHooks {
+            start: start_velocity,
+            end,
+        }),
+        ..ExecutorConfig::default()
+    };
+    let mut robot = VelocitySourcePlant::new([2.0]).unwrap();
+    let r = run_layers(&mut robot, &ex, "velocity source", |p0| {
+        common::velocity_layers(&cfg, &ex, 2.0, p0)
+    })
+    .unwrap();
+    assert_eq!(
+        IN_TICKS_VELOCITY.load(Ordering::Relaxed),
+        2,
+        "both hooks ran"
+    );
+    assert_eq!(
+        r.loop_stats.ticks_run + r.loop_stats.ticks_skipped,
+        r.ticks_total
+    );
+    assert!(r.loop_stats.ticks_skipped > 0);
+    if r.counters.watchdog_tick.is_none() {
         eprintln!("note: the watchdog did not trip in this run; its path was not exercised");
     }
     assert_eq!(

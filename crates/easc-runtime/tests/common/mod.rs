@@ -1,0 +1,71 @@
+//! What the executor tests share: a velocity/momentum control law and its layers.
+
+use easc_core::control::ControlLaw;
+use easc_core::energy::EnergyTank;
+use easc_core::layers::{LoopLayer, LoopParams, SequenceLayer};
+use easc_core::system::Components;
+use easc_core::{Momentum, Position, ScenarioConfig, Velocity, VelocityMomentum};
+use easc_runtime::{ExecutorConfig, SafeBehaviour};
+
+/// A velocity law for a velocity-source robot (paper eq. 2: steering velocity, feedback
+/// momentum): `v = kp·(sp − x̂)`, with `x̂` the position it integrates from its own steering.
+#[derive(Debug, Clone)]
+pub struct VelocityP {
+    kp: f64,
+    period: f64,
+    x: f64,
+    v: f64,
+}
+
+impl ControlLaw<1> for VelocityP {
+    type Port = VelocityMomentum;
+    fn steer(&mut self, sp: &Position<1>, _p: &Momentum<1>) -> Velocity<1> {
+        self.x += self.v * self.period;
+        self.v = self.kp * (sp.0[0] - self.x);
+        Velocity([self.v])
+    }
+    fn potential_energy(&self) -> f64 {
+        0.0
+    }
+    fn position(&self, _p: &Momentum<1>) -> Position<1> {
+        Position([self.x])
+    }
+    fn brake(&self, _p: &Momentum<1>, _prev: &Momentum<1>, _dt: f64) -> Velocity<1> {
+        Velocity([0.0])
+    }
+    fn kinetic_energy(
+        &self,
+        mass: &[f64; 1],
+        p: &Momentum<1>,
+        _prev: &Momentum<1>,
+        _held: &Velocity<1>,
+        _inv_period: f64,
+    ) -> f64 {
+        p.0[0] * p.0[0] / (2.0 * mass[0])
+    }
+    fn damping_gain(&self) -> [f64; 1] {
+        [0.0]
+    }
+}
+
+/// The paper's plan of `cfg` (its sequence layer) over a [`VelocityP`] loop layer (kp = 20 /s)
+/// for a robot of mass `m` whose momentum at start-up is `p0`, at the executor's rates.
+pub fn velocity_layers(
+    cfg: &ScenarioConfig<1>,
+    ex: &ExecutorConfig,
+    m: f64,
+    p0: &Momentum<1>,
+) -> easc_runtime::Result<(SequenceLayer<1>, LoopLayer<VelocityP, 1>)> {
+    let c = Components::new(cfg)?;
+    let sequence = c.sequence_layer(cfg, ex.divider)?;
+    let law = VelocityP {
+        kp: 20.0,
+        period: cfg.period,
+        x: 0.0,
+        v: 0.0,
+    };
+    let tank = EnergyTank::new(cfg.tank_initial)?;
+    let mut lc = LoopLayer::new(law, LoopParams::new(cfg.period, [m]), *p0, tank)?;
+    lc.set_policy(ex.watchdog_ticks(), SafeBehaviour::Brake);
+    Ok((sequence, lc))
+}
