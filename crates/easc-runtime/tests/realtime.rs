@@ -423,3 +423,29 @@ fn a_velocity_momentum_robot_runs_through_the_same_executor() {
         assert!(v_end > 0.5 && v_end < 2.0, "{v_end}");
     }
 }
+
+#[test]
+fn layers_at_other_rates_than_the_schedule_are_refused_before_anything_runs() {
+    let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
+    let path = tmp("never-rates.mcap");
+    let e = ex(0.2, Some(path.clone()));
+    // a sequence layer built for every 5 loop ticks, hosted on a schedule of every 10
+    let mut other = e.clone();
+    other.divider = 5;
+    let mut robot = VelocitySourcePlant::new([1.0]).unwrap();
+    let err = run_layers(&mut robot, &e, "velocity source", |p0| {
+        common::velocity_layers(&cfg, &other, 1.0, p0)
+    })
+    .unwrap_err();
+    assert_eq!(err.kind(), "invalid_setting");
+    assert!(err.to_string().contains("divider"), "{err}");
+    // a loop layer at 1 ms hosted at 0.5 ms
+    let mut fast = e.clone();
+    fast.loop_period_ns = 500_000;
+    let err = run_layers(&mut robot, &fast, "velocity source", |p0| {
+        common::velocity_layers(&cfg, &fast, 1.0, p0)
+    })
+    .unwrap_err();
+    assert!(err.to_string().contains("loop_period"), "{err}");
+    assert!(!path.exists(), "nothing written");
+}
