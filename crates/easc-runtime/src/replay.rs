@@ -2,8 +2,8 @@
 //! [`EnergyObserver`] and compare its E_tank (and ΔH_ex) with the recorded values bit for bit.
 
 use crate::error::{Result, RuntimeError};
-use crate::record::{read_recording_with, ReadLimits, Recording};
-use easc_core::energy::{EnergyObserver, EnergyTank};
+use crate::record::{read_recording_with, ReadLimits, Recording, TickRow};
+use easc_core::energy::{EnergyObserver, EnergyTank, ObserverOutput};
 use easc_core::ports::{Force, ForcePosition, Position};
 use std::path::Path;
 
@@ -203,14 +203,12 @@ fn replay_n<const N: usize>(rec: &Recording, path: &Path) -> Result<ReplayReport
     for row in &rec.rows {
         let mut fb = [0.0; N];
         fb.copy_from_slice(&row.feedback);
-        let o = obs
-            .observe(&held, &Position(fb), row.dh_budget)
-            .map_err(|e| {
-                RuntimeError::malformed(
-                    path,
-                    format!("tick {}: recorded signals rejected: {e}", row.tick),
-                )
-            })?;
+        let o = replay_tick(&mut obs, &held, &Position(fb), row).map_err(|e| {
+            RuntimeError::malformed(
+                path,
+                format!("tick {}: recorded signals rejected: {e}", row.tick),
+            )
+        })?;
         r.ticks += 1;
         if o.e_tank.to_bits() == row.e_tank.to_bits() {
             r.e_tank_matches += 1;
@@ -226,6 +224,29 @@ fn replay_n<const N: usize>(rec: &Recording, path: &Path) -> Result<ReplayReport
         held.0.copy_from_slice(&row.steering);
     }
     Ok(r)
+}
+
+/// One replayed tick, as the loop layer books it: `ΔH_ex` from the held steering and the
+/// feedback, then the recorded budget, exactly in attojoules, with it in one ledger operation.
+fn replay_tick<const N: usize>(
+    obs: &mut EnergyObserver<ForcePosition, N>,
+    held: &Force<N>,
+    fb: &Position<N>,
+    row: &TickRow,
+) -> easc_core::Result<ObserverOutput> {
+    let saved = obs.sampler;
+    let dh_ex = obs.sampler.sample(held, fb)?;
+    match obs.tank.update_exact(row.dh_budget_aj, dh_ex) {
+        Ok(e_tank) => Ok(ObserverOutput {
+            dh_ex,
+            dh_budget: row.dh_budget,
+            e_tank,
+        }),
+        Err(e) => {
+            obs.sampler = saved;
+            Err(e)
+        }
+    }
 }
 
 /// Replay an already-read recording.
@@ -270,4 +291,72 @@ pub fn replay(path: &Path) -> Result<ReplayReport> {
 pub fn replay_with(path: &Path, limits: &ReadLimits) -> Result<ReplayReport> {
     let rec = read_recording_with(path, limits)?;
     replay_recording(&rec, path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::{LoopRecord, McapSink, RunInfo};
+    use easc_core::energy::{to_attojoules, to_joules};
+
+    fn write(path: &Path, budgets: &[(f64, Option<i128>)], e_tank: &[f64]) {
+        let info = RunInfo {
+            scenario: "budget".into(),
+            dof: 1,
+            mode: "simulation",
+            loop_period: 1e-3,
+            divider: 1,
+            tank_initial: 0.0,
+            initial_feedback: vec![0.0],
+            hardware: "test".into(),
+            start_unix_ns: 0,
+            settings: serde_json::Value::Null,
+        };
+        let mut sink = McapSink::<1>::create(path, &info).unwrap();
+        for (k, ((j, aj), e)) in budgets.iter().zip(e_tank).enumerate() {
+            sink.write_loop(&LoopRecord {
+                tick: k as u64,
+                dh_budget: *j,
+                dh_budget_aj: *aj,
+                e_tank: *e,
+                ..LoopRecord::default()
+            })
+            .unwrap();
+        }
+        let n = budgets.len();
+        sink.finish(&serde_json::json!({"loop": {"ticks_run": n}}), 0, &[])
+            .unwrap();
+    }
+
+    #[test]
+    fn a_budget_above_2_51_attojoules_replays_to_the_attojoule() {
+        let dir = std::env::temp_dir().join(format!("easc-replay-aj-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // a sum of budgets (8.25 mJ: the loop layer books several at a tick after a late
+        // wake-up) whose joules round to another count
+        let sum: i128 = 8_252_212_815_878_517;
+        assert_eq!(to_attojoules(to_joules(sum)), sum + 1);
+        // nothing exchanged (no motion): the tank holds the sum, then 1 aJ once a budget of
+        // 1 aJ − sum is booked (where 1 aJ and 2 aJ are distinct joules: booking the counts
+        // the joules round to would end at 2 aJ)
+        let back = 1 - sum;
+        let rounded = to_attojoules(to_joules(sum)) + to_attojoules(to_joules(back));
+        assert_eq!(rounded, 2);
+        let budgets = [(to_joules(sum), Some(sum)), (to_joules(back), Some(back))];
+        let levels = [to_joules(sum), to_joules(1)];
+        let path = dir.join("aj.mcap");
+        write(&path, &budgets, &levels);
+        let r = replay(&path).unwrap();
+        assert!(r.exact() && r.complete(), "{r:?}");
+        assert_eq!(r.e_tank_replayed, 1e-18);
+        // joules and attojoules that do not name each other: refused, naming the topic
+        let bad = dir.join("bad.mcap");
+        write(&bad, &[(0.5, Some(1))], &[0.5]);
+        let e = replay(&bad).unwrap_err().to_string();
+        assert!(
+            e.contains("/easc/dH_budget") && e.contains("disagree"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -2,10 +2,14 @@
 //! assert only structural facts (counts add up, no tick is skipped silently, energy ledgers
 //! agree) and physics that hold whatever the timing — never timing figures.
 
+mod common;
+
 use easc_core::plant::MassDamperParams;
 use easc_core::{PaperScenario, ScenarioConfig};
 use easc_runtime::record::read_recording;
-use easc_runtime::{replay, run_scenario, ExecutorConfig, FaultPlan, SafeBehaviour};
+use easc_runtime::{
+    replay, run_layers, run_scenario, ExecutorConfig, FaultPlan, SafeBehaviour, VelocitySourcePlant,
+};
 use std::path::PathBuf;
 
 fn tmp(name: &str) -> PathBuf {
@@ -365,4 +369,83 @@ fn bad_settings_are_rejected_before_anything_runs() {
         assert!(err.to_string().contains(name), "{err}");
         assert!(!path.exists(), "nothing written");
     }
+}
+
+#[test]
+fn a_velocity_momentum_robot_runs_through_the_same_executor() {
+    // the paper's plan (1 m in 1 s) on an ideal velocity source of 2 kg, steered in velocity
+    // with momentum feedback: the executor is generic over the law's port
+    let m = 2.0;
+    let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
+    let path = tmp("velocity.mcap");
+    let e = ex(0.6, Some(path.clone()));
+    let mut robot = VelocitySourcePlant::new([m]).unwrap();
+    let r = run_layers(&mut robot, &e, "velocity source", |p0| {
+        common::velocity_layers(&cfg, &e, m, p0)
+    })
+    .unwrap();
+    assert_eq!(
+        r.loop_stats.ticks_run + r.loop_stats.ticks_skipped,
+        r.ticks_total
+    );
+    let rec = read_recording(&path).unwrap();
+    if r.counters.records_dropped > 0 {
+        return;
+    }
+    // eq. 2 against the closed form of an ideal velocity source: the momentum read at a tick
+    // is m times the velocity written last, so Σ ΔH_ex = Σ_j m·s_j·(s_j − s_(j−1)) over the
+    // steering written, the last write (never sampled) excluded
+    let s: Vec<f64> = rec.rows.iter().map(|x| x.steering[0]).collect();
+    let mut expect = 0.0;
+    for j in 0..s.len() - 1 {
+        let before = if j == 0 { 0.0 } else { s[j - 1] };
+        expect += m * s[j] * (s[j] - before);
+    }
+    assert!(expect > 0.1, "the robot moved: {expect} J");
+    assert!(
+        (r.energy_exchanged - expect).abs() < 1e-12,
+        "{} vs {expect}",
+        r.energy_exchanged
+    );
+    for w in rec.rows.windows(2) {
+        assert_eq!(w[1].feedback[0], m * w[0].steering[0]);
+    }
+    // the tank's exact ledger, and the recording replays bit for bit
+    assert!((r.e_tank_final - (r.counters.budget_credited - r.energy_exchanged)).abs() < 1e-12);
+    assert!(r.counters.budget_credited <= r.counters.budget_sent + 1e-12);
+    assert!(replay(&path).unwrap().exact());
+    // the law follows the plan's 1 m/s ramp: the robot ends moving forward at about 1 m/s
+    // (the law's pole is at kp = 20 /s; releases skipped on this loaded machine make the
+    // setpoint jump, which the law then catches up with, so the bound is loose)
+    let last = rec.rows.last().unwrap();
+    if calm_after(&rec, last.tick.saturating_sub(200)) {
+        let v_end = last.feedback[0] / m;
+        assert!(v_end > 0.5 && v_end < 2.0, "{v_end}");
+    }
+}
+
+#[test]
+fn layers_at_other_rates_than_the_schedule_are_refused_before_anything_runs() {
+    let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
+    let path = tmp("never-rates.mcap");
+    let e = ex(0.2, Some(path.clone()));
+    // a sequence layer built for every 5 loop ticks, hosted on a schedule of every 10
+    let mut other = e.clone();
+    other.divider = 5;
+    let mut robot = VelocitySourcePlant::new([1.0]).unwrap();
+    let err = run_layers(&mut robot, &e, "velocity source", |p0| {
+        common::velocity_layers(&cfg, &other, 1.0, p0)
+    })
+    .unwrap_err();
+    assert_eq!(err.kind(), "invalid_setting");
+    assert!(err.to_string().contains("divider"), "{err}");
+    // a loop layer at 1 ms hosted at 0.5 ms
+    let mut fast = e.clone();
+    fast.loop_period_ns = 500_000;
+    let err = run_layers(&mut robot, &fast, "velocity source", |p0| {
+        common::velocity_layers(&cfg, &fast, 1.0, p0)
+    })
+    .unwrap_err();
+    assert!(err.to_string().contains("loop_period"), "{err}");
+    assert!(!path.exists(), "nothing written");
 }

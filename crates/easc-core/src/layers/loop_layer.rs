@@ -178,6 +178,13 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         self
     }
 
+    /// Apply a host's runtime policy before the first tick: the watchdog, in loop ticks
+    /// (`u64::MAX`: never), and the safe behaviour.
+    pub fn set_policy(&mut self, watchdog_ticks: u64, safe_behaviour: SafeBehaviour) {
+        self.params.watchdog_ticks = watchdog_ticks;
+        self.params.safe_behaviour = safe_behaviour;
+    }
+
     /// Leave the safe behaviour at tick `now`, for a host whose setpoint source has been
     /// re-established (over a network: a sequence session opened anew after the watchdog time
     /// of silence). Until the next setpoint the law holds the robot where it is; what was
@@ -335,6 +342,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             steering: *<L::Port as Causality<N>>::steering(&steering),
             dh_ex,
             dh_budget: budget_j,
+            budget_aj: budget,
             e_kin: self.law.kinetic_energy(
                 &self.params.kinetic_mass,
                 feedback,
