@@ -692,6 +692,7 @@ impl ExecutorConfig {
             "watchdog_ticks": self.watchdog_ticks(),
             "stall_limit_s": self.stall_limit_ns.map(|l| l as f64 * 1e-9),
             "safe_behaviour": self.safe_behaviour.name(),
+            "deadline_miss": self.deadline_miss.name(),
             "queue_bursts": self.queue_bursts,
             "record_queue": self.record_queue,
             "rt": {

@@ -94,10 +94,12 @@ fn tripped_at(r: &RunReport, rec: &Recording, timeout_s: f64) -> usize {
         .find(|e| e["kind"] == "watchdog")
         .expect("watchdog event");
     let silence = ev["value"].as_f64().unwrap();
-    let gap = (wake(rec, trip) - wake(rec, trip - 1)) as f64 * 1e-9;
+    // the loop layer's watchdog counts loop ticks: it trips at the first tick more than
+    // ceil(timeout / T) ticks after the last delivery, and reports that silence in ticks × T
+    let period = 1e-3;
     assert!(
-        silence > timeout_s && silence <= timeout_s + gap + 1e-9,
-        "silence {silence} s for a {timeout_s} s watchdog (last wake-up gap {gap} s)"
+        silence > timeout_s && silence <= timeout_s + period + 1e-9,
+        "silence {silence} s for a {timeout_s} s watchdog (period {period} s)"
     );
     assert!(rec.rows[..trip].iter().all(|x| !x.safe_mode));
     assert!(rec.rows[trip..]
@@ -339,10 +341,11 @@ fn deadline_miss_safe_stop_latches_the_safe_behaviour_and_runs_to_the_end() {
         // the tick that missed steered as usual; every tick after it is in safe mode, credits
         // nothing and holds the position measured at the miss
         // (latched after the tick that finished late, or at the wake-up for the tick that
-        // found releases skipped); the hold position is that tick's measurement
+        // found releases skipped); the hold position is the one the loop layer measures at
+        // its first safe tick (LoopLayer::trip)
         let i = rec.rows.iter().position(|x| x.tick == d.tick).unwrap();
         let first_safe = i + usize::from(d.skipped == 0);
-        let hold = rec.rows[i].feedback[0];
+        let hold = rec.rows[first_safe].feedback[0];
         assert_eq!(rec.rows[i].deadline_missed, d.skipped == 0);
         assert!(rec.rows[..first_safe].iter().all(|x| !x.safe_mode));
         assert!(rec.rows[first_safe..]

@@ -325,12 +325,13 @@ pub fn read_recording_bytes(path: &Path, bytes: &[u8], limits: &ReadLimits) -> R
                                 let high = r.i64("value_aj_high")?;
                                 let low = r.u64("value_aj_low")?;
                                 let aj = ((high as i128) << 64) | low as i128;
-                                // the two must name each other: the joules of the count,
-                                // or the count the joules round to
+                                // the two must agree to rounding: the joules are the sum of
+                                // the tick's messages' joule values, the count the exact sum
+                                // of their attojoules (each rounded once), so they differ by
+                                // at most a few aJ per message and the float sum's rounding
                                 let j = row.dh_budget;
-                                if easc_core::energy::to_joules(aj).to_bits() != j.to_bits()
-                                    && easc_core::energy::to_attojoules(j) != aj
-                                {
+                                let diff = easc_core::energy::to_attojoules(j).abs_diff(aj);
+                                if diff > (aj.unsigned_abs() >> 40).max(1 << 10) {
                                     return Err(CdrError(format!(
                                         "value {} J and value_aj {aj} aJ disagree",
                                         row.dh_budget
