@@ -21,12 +21,12 @@
 //! tank fault) or its error ([`Batch::failure`]) is therefore the system's, to the bit, and
 //! every other lane provably never came near a bound.
 
+use crate::config::ScenarioConfig;
 use crate::control::PidGains;
 use crate::error::{Error, Result};
 use crate::limits::{FEEDBACK_POSITION, LEDGER_MAX_J};
 use crate::plant::{Integrator, MassDamper, MassDamperParams};
 use crate::sequence::{Adaptation, BudgetSource, Profile};
-use crate::system::ScenarioConfig;
 
 /// Scenarios advanced together by the kernel.
 pub const LANES: usize = 8;
@@ -125,28 +125,29 @@ impl Params {
             kd: [kd],
             force_limit: [lim],
         };
-        ScenarioConfig {
-            name: "batch lane".into(),
-            period: self.period,
-            duration: r.duration,
-            plant: md(r.plant_mass, r.plant_damping, self.x0, self.v0),
-            plant_environment: None,
-            model: md(r.model_mass, r.model_damping, self.mx0, self.mv0),
-            model_environment: None,
-            controller: gains(self.kp, self.ki, self.kd, self.lim),
-            lc_model: gains(self.mkp, self.mki, self.mkd, self.mlim),
-            controller_mass: [r.controller_mass],
-            start: [self.start],
-            waypoints: vec![crate::sequence::Segment {
-                goal: [r.goal],
-                duration: r.segment,
-            }],
-            profile,
-            tank_initial: self.tank0,
-            budget: BudgetSource::Lockstep,
-            adaptation: Adaptation::None,
-            goal_tolerance: r.goal_tolerance,
-        }
+        let mut c = ScenarioConfig::defaults(
+            "batch lane",
+            r.duration,
+            crate::config::Rates::single(self.period),
+        );
+        c.plant = md(r.plant_mass, r.plant_damping, self.x0, self.v0);
+        c.loop_controller.control_law = gains(self.kp, self.ki, self.kd, self.lim);
+        c.loop_controller.kinetic_mass = [r.controller_mass];
+        c.loop_controller.energy_tank.initial = self.tank0;
+        let est = &mut c.easc.energy_estimator;
+        est.robot_model = md(r.model_mass, r.model_damping, self.mx0, self.mv0);
+        est.lc_model = gains(self.mkp, self.mki, self.mkd, self.mlim);
+        est.budget = BudgetSource::Lockstep;
+        let sc = &mut c.easc.setpoint_computing;
+        sc.start = [self.start];
+        sc.waypoints = vec![crate::sequence::Segment {
+            goal: [r.goal],
+            duration: r.segment,
+        }];
+        sc.profile = profile;
+        sc.adaptation = Adaptation::None;
+        sc.goal_tolerance = r.goal_tolerance;
+        c
     }
 
     /// Run this lane with [`System`](crate::System), exactly (integer ledger, all checks).
@@ -213,76 +214,108 @@ impl Batch {
             name: "batch".into(),
             value: "[]".into(),
             expected: "at least one scenario",
+            param: None,
         })?;
-        let ticks = (first.duration / first.period).round() as u64 + 1;
+        let ticks = first.ticks();
         let mut params = Vec::with_capacity(configs.len());
         for (i, c) in configs.iter().enumerate() {
-            let bad = |name: &str, value: String, expected: &'static str| Error::InvalidParameter {
-                name: format!("batch[{i}].{name}"),
-                value,
-                expected,
+            let bad = |p: &'static crate::config::Param, value: String, expected: &'static str| {
+                let key = crate::config::ParamKey::of(p);
+                Error::InvalidParameter {
+                    name: format!("batch[{i}].{key}"),
+                    value,
+                    expected,
+                    param: Some(key),
+                }
             };
+            let sc = &c.easc.setpoint_computing;
+            let est = &c.easc.energy_estimator;
+            let period = c.period();
             // Validate everything the scalar path validates.
             crate::System::validate(c).map_err(|e| match e {
                 Error::InvalidParameter {
                     name,
                     value,
                     expected,
-                } => bad(&name, value, expected),
-                Error::OutOfRange { name, value, limit } => Error::OutOfRange {
+                    param,
+                } => Error::InvalidParameter {
+                    name: format!("batch[{i}].{name}"),
+                    value,
+                    expected,
+                    param,
+                },
+                Error::OutOfRange {
+                    name,
+                    value,
+                    limit,
+                    param,
+                } => Error::OutOfRange {
                     name: format!("batch[{i}].{name}"),
                     value,
                     limit,
+                    param,
                 },
                 other => other,
             })?;
-            if c.budget != BudgetSource::Lockstep || c.adaptation != Adaptation::None {
+            if c.rates.sequence_period != c.rates.loop_period {
                 return Err(bad(
-                    "budget",
-                    format!("{:?}/{:?}", c.budget, c.adaptation),
+                    &crate::config::RATES_SEQUENCE,
+                    format!("{} s", c.rates.sequence_period),
+                    "the sequence layer at the loop rate in a batch",
+                ));
+            }
+            if est.budget != BudgetSource::Lockstep || sc.adaptation != Adaptation::None {
+                return Err(bad(
+                    &crate::config::BUDGET,
+                    format!("{}/{}", est.budget, sc.adaptation),
                     "lockstep budget without adaptation in a batch",
                 ));
             }
-            if c.waypoints.len() != 1 {
+            if sc.waypoints.len() != 1 {
                 return Err(bad(
-                    "waypoints",
-                    format!("{}", c.waypoints.len()),
+                    &crate::config::WAYPOINTS,
+                    format!("{}", sc.waypoints.len()),
                     "exactly one segment in a batch",
                 ));
             }
-            if c.profile != first.profile {
+            if sc.profile != first.easc.setpoint_computing.profile {
                 return Err(bad(
-                    "profile",
-                    format!("{:?}", c.profile),
+                    &crate::config::PROFILE,
+                    sc.profile.to_string(),
                     "the same profile in every lane",
                 ));
             }
-            if c.plant_environment.is_some() || c.model_environment.is_some() {
+            if c.environment.is_some() || est.environment_model.is_some() {
                 return Err(bad(
-                    "environment",
+                    &crate::config::ENVIRONMENT,
                     "set".into(),
                     "no environment model in a batch",
                 ));
             }
             if c.plant.integrator != Integrator::ExactZoh
-                || c.model.integrator != Integrator::ExactZoh
+                || est.robot_model.integrator != Integrator::ExactZoh
             {
-                return Err(bad("integrator", "euler".into(), "exact ZOH in a batch"));
+                return Err(bad(
+                    &crate::config::PLANT[4],
+                    Integrator::SemiImplicitEuler.to_string(),
+                    "exact ZOH in a batch",
+                ));
             }
-            let t = (c.duration / c.period).round() as u64 + 1;
+            let t = c.ticks();
             if t != ticks {
                 return Err(bad(
-                    "duration",
+                    &crate::config::DURATION,
                     format!("{t} ticks"),
                     "the same number of ticks in every lane",
                 ));
             }
-            let [p_decay, p_phi1, p_phi2, p_invm] = coefficients("plant", &c.plant, c.period)?;
-            let [m_decay, m_phi1, m_phi2, m_invm] = coefficients("model", &c.model, c.period)?;
-            let g: &PidGains<1> = &c.controller;
-            let mg: &PidGains<1> = &c.lc_model;
-            let seg = c.waypoints[0];
-            let end_phase = (seg.duration / c.period - 1e-9).ceil().max(0.0);
+            let [p_decay, p_phi1, p_phi2, p_invm] = coefficients("plant", &c.plant, period)?;
+            let [m_decay, m_phi1, m_phi2, m_invm] =
+                coefficients("model", &est.robot_model, period)?;
+            let g: &PidGains<1> = &c.loop_controller.control_law;
+            let mg: &PidGains<1> = &est.lc_model;
+            let seg = sc.waypoints[0];
+            let end_phase = (seg.duration / period - 1e-9).ceil().max(0.0);
             params.push(Params {
                 p_decay,
                 p_phi1,
@@ -300,34 +333,34 @@ impl Batch {
                 mki: mg.ki[0],
                 mkd: mg.kd[0],
                 mlim: mg.force_limit[0],
-                period: c.period,
-                inv_period: 1.0 / c.period,
-                start: c.start[0],
-                delta: seg.goal[0] - c.start[0],
-                u_per_tick: c.period / seg.duration,
+                period,
+                inv_period: 1.0 / period,
+                start: sc.start[0],
+                delta: seg.goal[0] - sc.start[0],
+                u_per_tick: period / seg.duration,
                 end_phase,
                 x0: c.plant.position[0],
                 v0: c.plant.velocity[0],
-                tank0: c.tank_initial,
-                mx0: c.model.position[0],
-                mv0: c.model.velocity[0],
+                tank0: c.loop_controller.energy_tank.initial,
+                mx0: est.robot_model.position[0],
+                mv0: est.robot_model.velocity[0],
                 raw: Raw {
                     duration: c.duration,
                     plant_mass: c.plant.mass[0],
                     plant_damping: c.plant.damping[0],
-                    model_mass: c.model.mass[0],
-                    model_damping: c.model.damping[0],
-                    controller_mass: c.controller_mass[0],
+                    model_mass: est.robot_model.mass[0],
+                    model_damping: est.robot_model.damping[0],
+                    controller_mass: c.loop_controller.kinetic_mass[0],
                     goal: seg.goal[0],
                     segment: seg.duration,
-                    goal_tolerance: c.goal_tolerance,
+                    goal_tolerance: sc.goal_tolerance,
                 },
             });
         }
         let n = params.len();
         Ok(Self {
             params,
-            profile: first.profile,
+            profile: first.easc.setpoint_computing.profile,
             ticks,
             results: vec![LaneResult::default(); n],
             failure: None,
@@ -657,11 +690,11 @@ mod tests {
         for i in 0..19 {
             let mut c = ScenarioConfig::paper(PaperScenario::Ideal);
             c.plant.damping = [0.5 + 0.25 * i as f64];
-            c.controller.kp = [300.0 + 10.0 * i as f64];
+            c.loop_controller.control_law.kp = [300.0 + 10.0 * i as f64];
             if i % 3 == 0 {
-                c.controller.force_limit = [20.0];
+                c.loop_controller.control_law.force_limit = [20.0];
             }
-            c.tank_initial = 0.01 * i as f64;
+            c.loop_controller.energy_tank.initial = 0.01 * i as f64;
             cfgs.push(c);
         }
         let mut batch = Batch::new(&cfgs).unwrap();

@@ -18,6 +18,9 @@ pub enum Error {
         value: String,
         /// What would be valid, e.g. `a finite number > 0 [kg]`.
         expected: &'static str,
+        /// The parameter of a [`ScenarioConfig`](crate::ScenarioConfig), as data (`None` for
+        /// a component built on its own).
+        param: Option<crate::config::ParamKey>,
     },
     /// A configuration value is outside its range in [`limits`](crate::limits) (construction
     /// time).
@@ -29,6 +32,9 @@ pub enum Error {
         value: f64,
         /// The range it violates (its `key` is the model language's spelling).
         limit: &'static crate::limits::Limit,
+        /// The parameter of a [`ScenarioConfig`](crate::ScenarioConfig), as data (`None` for
+        /// a component built on its own).
+        param: Option<crate::config::ParamKey>,
     },
     /// A finite signal entering a component at tick time is outside its range in
     /// [`limits`](crate::limits); the component's state is unchanged.
@@ -81,6 +87,17 @@ pub enum Error {
 }
 
 impl Error {
+    /// The configuration parameter this error is about, as data: its block, key, waypoint and
+    /// degree of freedom (front ends map it to a keyword or a place in a file with it).
+    pub const fn param(&self) -> Option<&crate::config::ParamKey> {
+        match self {
+            Error::InvalidParameter { param, .. } | Error::OutOfRange { param, .. } => {
+                param.as_ref()
+            }
+            _ => None,
+        }
+    }
+
     /// A stable, machine-readable kind for this error.
     pub const fn kind(&self) -> &'static str {
         match self {
@@ -106,6 +123,7 @@ pub(crate) fn positive(name: impl FnOnce() -> String, v: f64, unit: &'static str
             name: name(),
             value: format!("{v}"),
             expected: unit,
+            param: None,
         })
     }
 }
@@ -123,6 +141,7 @@ pub(crate) fn non_negative(
             name: name(),
             value: format!("{v}"),
             expected: unit,
+            param: None,
         })
     }
 }
@@ -136,6 +155,7 @@ pub(crate) fn finite(name: impl FnOnce() -> String, v: f64, unit: &'static str) 
             name: name(),
             value: format!("{v}"),
             expected: unit,
+            param: None,
         })
     }
 }

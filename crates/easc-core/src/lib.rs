@@ -16,6 +16,7 @@
 //! | setpoint computing, adaptation (6.2)    | [`sequence::Trajectory`], [`sequence::Adaptation`] |
 //! | EaSC (Fig. 3/4)                         | [`sequence::SequenceController`]            |
 //! | use case (Fig. 7–10)                    | [`system::System`], [`ScenarioConfig::paper`] |
+//! | configuration, by block (Fig. 3/4/7)    | [`config`]: [`ScenarioConfig`], [`config::PARAMS`] |
 //!
 //! ```
 //! use easc_core::{simulate, PaperScenario, ScenarioConfig};
@@ -32,22 +33,24 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod batch;
+pub mod config;
 pub mod control;
 pub mod energy;
 mod error;
 pub mod limits;
 pub mod memory;
+pub mod names;
 pub mod plant;
 pub mod policy;
 pub mod ports;
 pub mod sequence;
 pub mod system;
 
+pub use config::{PaperScenario, ScenarioConfig};
 pub use error::{Error, Result};
 pub use ports::{
     Causality, Force, ForcePosition, Momentum, Position, Quantity, Velocity, VelocityMomentum,
 };
 pub use system::{
-    simulate, simulate_summary, AnyScenario, PaperScenario, ScenarioConfig, Summary,
-    SummaryBuilder, System, TickRecord,
+    simulate, simulate_summary, AnyScenario, Summary, SummaryBuilder, System, TickRecord,
 };

@@ -114,6 +114,7 @@ impl Limit {
                 name: name(),
                 value: v,
                 limit: self,
+                param: None,
             })
         }
     }
@@ -184,9 +185,12 @@ const SERVO: &[&str] = &["setpoint_computing.adaptation"];
 
 /// `rates.loop`: the sample period.
 pub const PERIOD: Limit = Limit::new("loop", &["rates"], "s", 1e-6, 10.0);
-/// `rates.sequence` in loop periods (the sequence layer's divider; the burst buffer holds one
-/// output per loop period).
-pub const SEQUENCE_RATIO: Limit = Limit::new("sequence", &["rates"], "loop periods", 1.0, 1e5);
+/// `rates.sequence`: the period of the sequence layer (also a whole multiple of `rates.loop`,
+/// see [`SEQUENCE_RATIO`]).
+pub const SEQUENCE_PERIOD: Limit = Limit::new("sequence", &["rates"], "s", 1e-6, 1e6);
+/// `rates.sequence / rates.loop`: the sequence layer's divider in loop periods (the burst
+/// buffer holds one output per loop period).
+pub const SEQUENCE_RATIO: Limit = Limit::new("sequence/loop", &["rates"], "loop periods", 1.0, 1e5);
 /// `duration`: simulated time.
 pub const DURATION: Limit = Limit::new("duration", &["model"], "s", 0.0, 1e9).open();
 /// `mass` of a plant or robot model.
@@ -265,6 +269,7 @@ pub const LEDGER: Limit = Limit::new("E_tank", &["energy_tank"], "J", -LEDGER_MA
 /// The whole table (for documentation and the model checker).
 pub const TABLE: &[&Limit] = &[
     &PERIOD,
+    &SEQUENCE_PERIOD,
     &SEQUENCE_RATIO,
     &DURATION,
     &MASS,
@@ -291,41 +296,13 @@ pub const TABLE: &[&Limit] = &[
     &SERVO_KINETIC_CREDIT,
 ];
 
-/// Check every parameter of a scenario against the table; the first value out of range is
-/// named by its core path (`plant.mass[0]`, `tank.initial`, `trajectory.waypoints[1].goal[0]`).
+/// Check every parameter of a scenario against the table (see
+/// [`ScenarioConfig::check_ranges`](crate::ScenarioConfig::check_ranges), which walks
+/// [`config::PARAMS`](crate::config::PARAMS)); the first value out of range is named by its
+/// path (`plant.mass[0]`, `loop_controller.energy_tank.initial`) and carries its
+/// [`ParamKey`](crate::config::ParamKey).
 pub fn check_scenario<const N: usize>(cfg: &crate::ScenarioConfig<N>) -> crate::Result<()> {
-    PERIOD.check(|| "period".into(), cfg.period)?;
-    DURATION.check(|| "duration".into(), cfg.duration)?;
-    check_mass_damper("plant", &cfg.plant)?;
-    check_mass_damper("model", &cfg.model)?;
-    for (name, env) in [
-        ("environment", &cfg.plant_environment),
-        ("model_environment", &cfg.model_environment),
-    ] {
-        if let Some(w) = env {
-            WALL_POSITION.check_all(&format!("{name}.position"), &w.position)?;
-            WALL_STIFFNESS.check_all(&format!("{name}.stiffness"), &w.stiffness)?;
-            WALL_DAMPING.check_all(&format!("{name}.damping"), &w.damping)?;
-        }
-    }
-    check_gains("controller", &cfg.controller)?;
-    check_gains("lc_model", &cfg.lc_model)?;
-    KINETIC_MASS.check_all("controller.mass", &cfg.controller_mass)?;
-    START.check_all("trajectory.start", &cfg.start)?;
-    for (k, s) in cfg.waypoints.iter().enumerate() {
-        GOAL.check_all(&format!("trajectory.waypoints[{k}].goal"), &s.goal)?;
-        SEGMENT_DURATION.check(|| format!("trajectory.waypoints[{k}].duration"), s.duration)?;
-    }
-    TANK_INITIAL.check(|| "tank.initial".into(), cfg.tank_initial)?;
-    if let crate::sequence::Adaptation::TankServo(s) = &cfg.adaptation {
-        SERVO_BAND.check(|| "adaptation.band".into(), s.band)?;
-        SERVO_FLOOR.check(|| "adaptation.floor".into(), s.floor)?;
-        SERVO_MIN_RATE.check(|| "adaptation.min_rate".into(), s.min_rate)?;
-        SERVO_SLEW.check(|| "adaptation.slew".into(), s.slew)?;
-        SERVO_KINETIC_CREDIT.check(|| "adaptation.kinetic_credit".into(), s.kinetic_credit)?;
-    }
-    GOAL_TOLERANCE.check(|| "goal_tolerance".into(), cfg.goal_tolerance)?;
-    Ok(())
+    cfg.check_ranges()
 }
 
 /// Check a mass–damper's parameters (`prefix.mass[i]`, …).

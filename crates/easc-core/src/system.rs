@@ -2,112 +2,15 @@
 //! EaSC (setpoint computing + energy estimator) → loop controller (PID + energy observer) →
 //! plant, with feedback and energy state flowing back.
 
-use crate::control::{LoopController, LoopOutput, PidGains};
+pub use crate::config::{PaperScenario, ScenarioConfig};
+use crate::control::{LoopController, LoopOutput};
 use crate::energy::{EnergyTank, TankFault};
-use crate::error::{positive, Error, Result};
-use crate::plant::{Environment, MassDamper, MassDamperParams, WallContact};
+use crate::error::{positive, Result};
+use crate::plant::{Environment, MassDamper, WallContact};
 use crate::ports::{Force, Position};
 use crate::sequence::{
-    Adaptation, BudgetSource, EnergyEstimator, Profile, Segment, SequenceController,
-    SequenceFeedback, SequenceOutput, TankServo, Trajectory,
+    EnergyEstimator, SequenceController, SequenceFeedback, SequenceOutput, Trajectory,
 };
-
-/// Everything needed to build a [`System`]: plain data, validated by [`System::new`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct ScenarioConfig<const N: usize> {
-    /// Name used in outputs.
-    pub name: String,
-    /// Sample period of loop and sequence control [s].
-    pub period: f64,
-    /// Simulated time [s].
-    pub duration: f64,
-    /// The physical system (reality).
-    pub plant: MassDamperParams<N>,
-    /// The real environment, if any.
-    pub plant_environment: Option<WallContact<N>>,
-    /// The estimator's robot model.
-    pub model: MassDamperParams<N>,
-    /// The estimator's environment model, if any.
-    pub model_environment: Option<WallContact<N>>,
-    /// Gains of the real loop controller.
-    pub controller: PidGains<N>,
-    /// Gains of the estimator's loop-controller model.
-    pub lc_model: PidGains<N>,
-    /// Mass the loop controller uses to estimate `E_kin` [kg].
-    pub controller_mass: [f64; N],
-    /// Start of the plan [m].
-    pub start: [f64; N],
-    /// Waypoints of the plan.
-    pub waypoints: Vec<Segment<N>>,
-    /// Segment profile.
-    pub profile: Profile,
-    /// Initial tank level [J].
-    pub tank_initial: f64,
-    /// Budget source.
-    pub budget: BudgetSource,
-    /// Adaptation policy.
-    pub adaptation: Adaptation,
-    /// Distance to the final waypoint that counts as "goal reached" [m].
-    pub goal_tolerance: f64,
-}
-
-/// The paper's three scenarios (section 6).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PaperScenario {
-    /// Model matches reality (1 Ns/m), Fig. 8.
-    Ideal,
-    /// Real friction 3 Ns/m, no adaptation, Fig. 9.
-    Friction,
-    /// Real friction 3 Ns/m, energy-aware time scaling, Fig. 10.
-    Adapted,
-}
-
-impl ScenarioConfig<1> {
-    /// The paper's use case: 1 kg cart, viscous friction 1 Ns/m in the model, PID on force with
-    /// position feedback, 1 m in 1 s on a straight line, T = 1 ms, 3 s simulated, tank empty at
-    /// the start. Gains Kp = 400 N/m, Ki = 1000 N/(m·s), Kd = 40 N·s/m (closed-loop poles near
-    /// 20 rad/s, well damped, no overshoot to speak of on the ramp).
-    pub fn paper(which: PaperScenario) -> Self {
-        let model = MassDamperParams::new([1.0], [1.0]);
-        let real_b = match which {
-            PaperScenario::Ideal => 1.0,
-            _ => 3.0,
-        };
-        let gains = PidGains::uniform(400.0, 1000.0, 40.0);
-        let (budget, adaptation, name, duration) = match which {
-            PaperScenario::Ideal => (BudgetSource::Lockstep, Adaptation::None, "ideal", 3.0),
-            PaperScenario::Friction => (BudgetSource::Lockstep, Adaptation::None, "friction", 3.0),
-            PaperScenario::Adapted => (
-                BudgetSource::Preview,
-                Adaptation::TankServo(TankServo::default()),
-                "adapted",
-                5.0,
-            ),
-        };
-        Self {
-            name: name.into(),
-            period: 1e-3,
-            duration,
-            plant: MassDamperParams::new([1.0], [real_b]),
-            plant_environment: None,
-            model,
-            model_environment: None,
-            controller: gains,
-            lc_model: gains,
-            controller_mass: [1.0],
-            start: [0.0],
-            waypoints: vec![Segment {
-                goal: [1.0],
-                duration: 1.0,
-            }],
-            profile: Profile::Linear,
-            tank_initial: 0.0,
-            budget,
-            adaptation,
-            goal_tolerance: 0.01,
-        }
-    }
-}
 
 /// One row of a run's time series (SI units).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -187,9 +90,10 @@ pub struct System<const N: usize> {
 }
 
 impl<const N: usize> System<N> {
-    /// Build and validate every component; errors name the parameter.
+    /// Build and validate every component; errors name the parameter. The sequence layer runs
+    /// at the configuration's `rates.sequence` (every `rates.sequence / rates.loop` loop ticks).
     pub fn new(cfg: &ScenarioConfig<N>) -> Result<Self> {
-        Self::multi_rate(cfg, 1)
+        Self::multi_rate(cfg, cfg.rates.divider()?)
     }
 
     /// Validate a configuration as [`System::new`] does, without building the EaSC's preview
@@ -204,11 +108,12 @@ impl<const N: usize> System<N> {
     /// per tick. `divider = 1` is [`System::new`]. The burst buffer is allocated here, once.
     pub fn multi_rate(cfg: &ScenarioConfig<N>, divider: u32) -> Result<Self> {
         if !crate::limits::SEQUENCE_RATIO.contains(divider as f64) {
-            return Err(Error::InvalidParameter {
-                name: "rates.sequence".into(),
-                value: format!("{divider} loop periods"),
-                expected: "a whole multiple of the loop period, 1 to 100000",
-            });
+            return Err(
+                crate::config::ParamKey::of(&crate::config::RATES_SEQUENCE).invalid(
+                    format!("{divider} loop periods"),
+                    "a whole multiple of the loop period, 1 to 100000",
+                ),
+            );
         }
         let Components {
             period,
@@ -219,15 +124,20 @@ impl<const N: usize> System<N> {
             tank,
             lc,
         } = Components::new(cfg)?;
-        let easc =
-            SequenceController::new(trajectory, estimator, cfg.budget, cfg.adaptation, period)?;
+        let easc = SequenceController::new(
+            trajectory,
+            estimator,
+            cfg.easc.energy_estimator.budget,
+            cfg.easc.setpoint_computing.adaptation,
+            period,
+        )?;
         let goal = *easc.trajectory().goal();
         Ok(Self {
             feedback: SequenceFeedback::initial(plant.position(), tank.level()),
             easc,
             lc,
             plant,
-            environment: cfg.plant_environment,
+            environment: cfg.environment,
             seq: SequenceOutput::default(),
             burst: vec![SequenceOutput::default(); divider as usize],
             divider,
@@ -237,7 +147,7 @@ impl<const N: usize> System<N> {
             ticks: 0,
             total_ticks: ticks as u64 + 1,
             goal,
-            goal_tolerance: cfg.goal_tolerance,
+            goal_tolerance: cfg.easc.setpoint_computing.goal_tolerance,
         })
     }
 
@@ -430,35 +340,39 @@ impl<const N: usize> Components<N> {
     fn new(cfg: &ScenarioConfig<N>) -> Result<Self> {
         // Every parameter against the one table of ranges (crate::limits) first.
         crate::limits::check_scenario(cfg)?;
-        let period = positive(|| "period".into(), cfg.period, "a finite period > 0 [s]")?;
+        let period = positive(
+            || "rates.loop".into(),
+            cfg.rates.loop_period,
+            "a finite period > 0 [s]",
+        )?;
         positive(
             || "duration".into(),
             cfg.duration,
             "a finite duration > 0 [s]",
         )?;
+        let planner = &cfg.easc.setpoint_computing;
+        let est = &cfg.easc.energy_estimator;
         positive(
-            || "goal_tolerance".into(),
-            cfg.goal_tolerance,
+            || "easc.setpoint_computing.goal_tolerance".into(),
+            planner.goal_tolerance,
             "a finite distance > 0 [m]",
         )?;
         let ticks = (cfg.duration / period).round();
         if ticks > 1e10 {
-            return Err(Error::InvalidParameter {
-                name: "duration".into(),
-                value: format!("{}", cfg.duration),
-                expected: "at most 1e10 sample periods",
-            });
+            return Err(crate::config::ParamKey::of(&crate::config::DURATION)
+                .invalid(format!("{}", cfg.duration), "at most 1e10 sample periods"));
         }
         let plant = MassDamper::new("plant", cfg.plant, period)?;
-        let trajectory = Trajectory::new(cfg.start, &cfg.waypoints, cfg.profile)?;
+        let trajectory = Trajectory::new(planner.start, &planner.waypoints, planner.profile)?;
         let estimator =
-            EnergyEstimator::new(cfg.lc_model, cfg.model, cfg.model_environment, period)?;
-        cfg.adaptation.validate()?;
-        let tank = EnergyTank::new(cfg.tank_initial)?;
+            EnergyEstimator::new(est.lc_model, est.robot_model, est.environment_model, period)?;
+        planner.adaptation.validate()?;
+        let lcc = &cfg.loop_controller;
+        let tank = EnergyTank::new(lcc.energy_tank.initial)?;
         let lc = LoopController::new(
-            cfg.controller,
+            lcc.control_law,
             period,
-            cfg.controller_mass,
+            lcc.kinetic_mass,
             plant.position(),
             tank,
         )?;

@@ -70,7 +70,7 @@ fn agree(c: &ScenarioConfig<1>) -> Result<(), String> {
                 .iter()
                 .filter(|p| p.0 != "final_position")
                 .map(|p| p.1.abs().max(p.2.abs()))
-                .fold(c.tank_initial.abs(), f64::max);
+                .fold(c.loop_controller.energy_tank.initial.abs(), f64::max);
             for (name, x, y) in pairs {
                 let tol = if name == "final_position" {
                     1e-4 * (1.0 + x.abs().max(y.abs()))
@@ -99,18 +99,18 @@ fn base() -> ScenarioConfig<1> {
 fn the_issues_cases_agree() {
     // 1e21 J initial tank: refused by both, naming tank.initial and the range
     let mut c = base();
-    c.tank_initial = 1e21;
+    c.loop_controller.energy_tank.initial = 1e21;
     agree(&c).unwrap();
     let e = simulate(&c).unwrap_err();
     assert_eq!(
         e.to_string(),
-        "parameter `tank.initial` = 1e21 J is out of range: expected [-1e12, 1e12] J"
+        "parameter `loop_controller.energy_tank.initial` = 1e21 J is out of range: expected [-1e12, 1e12] J"
     );
     // gains of 1e300: refused by both
     for set in [
-        |c: &mut ScenarioConfig<1>| c.controller.kp = [1e300],
-        |c: &mut ScenarioConfig<1>| c.controller.ki = [1e300],
-        |c: &mut ScenarioConfig<1>| c.lc_model.kd = [1e300],
+        |c: &mut ScenarioConfig<1>| c.loop_controller.control_law.kp = [1e300],
+        |c: &mut ScenarioConfig<1>| c.loop_controller.control_law.ki = [1e300],
+        |c: &mut ScenarioConfig<1>| c.easc.energy_estimator.lc_model.kd = [1e300],
     ] {
         let mut c = base();
         set(&mut c);
@@ -119,14 +119,14 @@ fn the_issues_cases_agree() {
     }
     // gains of 1e-300: both run, to the same result
     let mut c = base();
-    c.controller.kp = [1e-300];
-    c.lc_model.kp = [1e-300];
+    c.loop_controller.control_law.kp = [1e-300];
+    c.easc.energy_estimator.lc_model.kp = [1e-300];
     agree(&c).unwrap();
     // masses at the ends of the range run; just beyond them both refuse
     for m in [limits::MASS.min, limits::MASS.max] {
         let mut c = base();
         c.plant.mass = [m];
-        c.model.mass = [m];
+        c.easc.energy_estimator.robot_model.mass = [m];
         agree(&c).unwrap();
     }
     for m in [
@@ -150,13 +150,13 @@ fn a_runaway_lane_fails_in_both_with_the_systems_error() {
     // a light cart and a stiff, undamped loop at a long period: the discrete loop is unstable
     // and the cart leaves the run-time position range (±1e6 m) within the run
     let mut c = base();
-    c.period = 1e-2;
+    c.rates.set_loop_period(1e-2);
     c.duration = 30.0;
-    c.waypoints[0].duration = 1.0;
+    c.easc.setpoint_computing.waypoints[0].duration = 1.0;
     c.plant.mass = [1e-3];
-    c.model.mass = [1e-3];
-    c.controller.kp = [1e6];
-    c.lc_model.kp = [1e6];
+    c.easc.energy_estimator.robot_model.mass = [1e-3];
+    c.loop_controller.control_law.kp = [1e6];
+    c.easc.energy_estimator.lc_model.kp = [1e6];
     let e = simulate(&c).unwrap_err();
     assert_eq!(e.kind(), "signal_out_of_range", "{e}");
     agree(&c).unwrap();
@@ -164,9 +164,9 @@ fn a_runaway_lane_fails_in_both_with_the_systems_error() {
     let good = {
         let mut g = c.clone();
         g.plant.mass = [1.0];
-        g.model.mass = [1.0];
-        g.controller.kp = [400.0];
-        g.lc_model.kp = [400.0];
+        g.easc.energy_estimator.robot_model.mass = [1.0];
+        g.loop_controller.control_law.kp = [400.0];
+        g.easc.energy_estimator.lc_model.kp = [400.0];
         g
     };
     let mut b = Batch::new(&[good.clone(), c.clone(), good.clone()]).unwrap();
@@ -184,19 +184,19 @@ fn a_runaway_lane_fails_in_both_with_the_systems_error() {
 /// The plant's damping dissipates ~1e20 W: Σ ΔH_ex passes the bound 5e19 J within the run.
 fn saturating() -> ScenarioConfig<1> {
     let mut c = base();
-    c.period = 1e-6;
-    c.duration = 3000.0 * c.period;
-    c.waypoints[0].duration = 1000.0 * c.period;
-    c.controller.kp = [1e9];
-    c.lc_model.kp = [1e9];
-    c.controller.kd = [1e9];
-    c.lc_model.kd = [1e9];
+    c.rates.set_loop_period(1e-6);
+    c.duration = 3000.0 * c.rates.loop_period;
+    c.easc.setpoint_computing.waypoints[0].duration = 1000.0 * c.rates.loop_period;
+    c.loop_controller.control_law.kp = [1e9];
+    c.easc.energy_estimator.lc_model.kp = [1e9];
+    c.loop_controller.control_law.kd = [1e9];
+    c.easc.energy_estimator.lc_model.kd = [1e9];
     c.plant.mass = [1e-6];
-    c.model.mass = [1e-6];
-    c.controller_mass = [1e-6];
+    c.easc.energy_estimator.robot_model.mass = [1e-6];
+    c.loop_controller.kinetic_mass = [1e-6];
     c.plant.damping = [1e9];
-    c.model.damping = [1e9];
-    c.start = [1e4];
+    c.easc.energy_estimator.robot_model.damping = [1e9];
+    c.easc.setpoint_computing.start = [1e4];
     c
 }
 
@@ -212,7 +212,7 @@ fn a_saturating_run_reports_the_fault_in_both_and_never_wraps() {
     for r in &trace {
         assert!(r.e_tank.abs() <= limits::LEDGER_MAX_J, "{}", r.e_tank);
     }
-    let k = (at / c.period).round() as usize;
+    let k = (at / c.rates.loop_period).round() as usize;
     assert!(k > 0 && k < trace.len());
     // the fields of summary.json
     let f: Vec<_> = s.fields().iter().map(|(n, v)| (*n, *v)).collect();
@@ -256,15 +256,15 @@ proptest! {
         saturate in any::<bool>(),
     ) {
         let mut c = if saturate { saturating() } else { base() };
-        c.duration = 500.0 * c.period; // 501 ticks: enough to diverge, short enough for many cases
-        c.controller.kp = [kp];
-        c.lc_model.kd = [kd];
-        c.controller.ki = [ki];
+        c.duration = 500.0 * c.rates.loop_period; // 501 ticks: enough to diverge, short enough for many cases
+        c.loop_controller.control_law.kp = [kp];
+        c.easc.energy_estimator.lc_model.kd = [kd];
+        c.loop_controller.control_law.ki = [ki];
         c.plant.mass = [mass];
-        c.model.damping = [damping];
-        c.tank_initial = tank;
+        c.easc.energy_estimator.robot_model.damping = [damping];
+        c.loop_controller.energy_tank.initial = tank;
         c.plant.velocity = [v0];
-        c.controller.force_limit = [limit];
+        c.loop_controller.control_law.force_limit = [limit];
         if let Err(why) = agree(&c) {
             prop_assert!(false, "{}", why);
         }

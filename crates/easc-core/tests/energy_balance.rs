@@ -35,7 +35,7 @@ fn closed_loop_runs_balance() {
         let (m, b) = (cfg.plant.mass[0], cfg.plant.damping[0]);
         let mut dissipated = 0.0;
         for r in &trace[..trace.len() - 1] {
-            dissipated += dissipation(m, b, r.f[0], r.v[0], cfg.period, 16);
+            dissipated += dissipation(m, b, r.f[0], r.v[0], cfg.rates.loop_period, 16);
         }
         // Σ ΔH_ex over ticks 1..n covers the intervals 0..n−1.
         let last = trace.last().unwrap();

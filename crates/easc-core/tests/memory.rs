@@ -60,7 +60,7 @@ fn streamed_summary_equals_in_memory_and_reference_bit_for_bit() {
         let streamed = simulate_summary(&cfg).unwrap();
         assert_eq!(bits(&streamed), bits(&in_memory), "{which:?}");
         assert_eq!(streamed.ticks, trace.len() as u64);
-        let r = reference(&trace, 1.0, cfg.goal_tolerance);
+        let r = reference(&trace, 1.0, cfg.easc.setpoint_computing.goal_tolerance);
         let s = &streamed;
         let got = [
             s.budget_sent,
@@ -88,7 +88,7 @@ fn lockstep_preview_total_is_lazy_and_equal_to_the_built_preview() {
         let lazy = sys.sequence_controller().preview();
         assert!(lazy.is_lazy() && lazy.quanta.is_empty());
         let mut pre = cfg.clone();
-        pre.budget = BudgetSource::Preview;
+        pre.easc.energy_estimator.budget = BudgetSource::Preview;
         let built = System::new(&pre).unwrap();
         let built = built.sequence_controller().preview();
         assert_eq!(built.quanta.len(), 1001);
@@ -100,7 +100,7 @@ fn lockstep_preview_total_is_lazy_and_equal_to_the_built_preview() {
 #[test]
 fn a_plan_of_a_trillion_ticks_builds_instantly_with_lockstep_and_is_refused_with_preview() {
     let mut cfg = ScenarioConfig::paper(PaperScenario::Ideal);
-    cfg.waypoints = vec![Segment {
+    cfg.easc.setpoint_computing.waypoints = vec![Segment {
         goal: [1.0],
         duration: 1e9,
     }]; // 1e12 ticks at 1 ms
@@ -110,7 +110,7 @@ fn a_plan_of_a_trillion_ticks_builds_instantly_with_lockstep_and_is_refused_with
     // longer than the lazy limit: not computed (NaN → null in summary.json), never a hang
     assert!(1e12 > LAZY_TOTAL_MAX_TICKS as f64);
     assert!(sys.sequence_controller().preview().total().is_nan());
-    cfg.budget = BudgetSource::Preview;
+    cfg.easc.energy_estimator.budget = BudgetSource::Preview;
     let e = System::new(&cfg).unwrap_err();
     let Error::TooLarge {
         what,

@@ -68,7 +68,7 @@ fn unexpected_contact_drains_tank_modelled_contact_does_not() {
     // A wall at 0.8 m that the plan runs into (goal 1 m).
     let wall = WallContact::new([0.8], [2000.0], [5.0]).unwrap();
     let mut surprise = ScenarioConfig::paper(PaperScenario::Ideal);
-    surprise.plant_environment = Some(wall);
+    surprise.environment = Some(wall);
     let (_, s) = simulate(&surprise).unwrap();
     assert!(
         s.e_tank_min_window < -0.05,
@@ -76,7 +76,7 @@ fn unexpected_contact_drains_tank_modelled_contact_does_not() {
     );
     // The same wall in the estimator's environment model: the budget accounts for it.
     let mut modelled = surprise.clone();
-    modelled.model_environment = Some(wall);
+    modelled.easc.energy_estimator.environment_model = Some(wall);
     let (_, m) = simulate(&modelled).unwrap();
     assert!(
         m.e_tank_min_window.abs() < 1e-9 && m.e_tank_max_window.abs() < 1e-9,
@@ -92,28 +92,18 @@ fn three_dof_decoupled_axes_add_up() {
     // A 3-DOF system whose axes are three copies of the 1-DOF friction scenario scaled in
     // distance: the energies add up axis by axis (E ∝ distance² for a linear system).
     let one = ScenarioConfig::paper(PaperScenario::Friction);
-    let cfg3 = ScenarioConfig::<3> {
-        name: "3dof".into(),
-        period: one.period,
-        duration: one.duration,
-        plant: MassDamperParams::new([1.0; 3], [3.0; 3]),
-        plant_environment: None,
-        model: MassDamperParams::new([1.0; 3], [1.0; 3]),
-        model_environment: None,
-        controller: PidGains::uniform(400.0, 1000.0, 40.0),
-        lc_model: PidGains::uniform(400.0, 1000.0, 40.0),
-        controller_mass: [1.0; 3],
-        start: [0.0; 3],
-        waypoints: vec![Segment {
-            goal: [1.0, 2.0, -0.5],
-            duration: 1.0,
-        }],
-        profile: Profile::Linear,
-        tank_initial: 0.0,
-        budget: one.budget,
-        adaptation: one.adaptation,
-        goal_tolerance: 0.01,
-    };
+    let mut cfg3 = ScenarioConfig::<3>::broadcast(&one);
+    cfg3.name = "3dof".into();
+    cfg3.easc.setpoint_computing.waypoints = vec![Segment {
+        goal: [1.0, 2.0, -0.5],
+        duration: 1.0,
+    }];
+    assert_eq!(cfg3.plant, MassDamperParams::new([1.0; 3], [3.0; 3]));
+    assert_eq!(
+        cfg3.loop_controller.control_law,
+        PidGains::uniform(400.0, 1000.0, 40.0)
+    );
+    assert_eq!(cfg3.easc.setpoint_computing.profile, Profile::Linear);
     let (_, s1) = simulate(&one).unwrap();
     let (_, s3) = simulate(&cfg3).unwrap();
     let scale = 1.0 + 4.0 + 0.25;
@@ -146,7 +136,9 @@ fn multi_rate_sequence_layer() {
     let fast = run(&ad);
     assert!(fast.e_tank_min_window < 0.0, "{fast:?}");
     let mut retuned = ad.clone();
-    if let easc_core::sequence::Adaptation::TankServo(s) = &mut retuned.adaptation {
+    if let easc_core::sequence::Adaptation::TankServo(s) =
+        &mut retuned.easc.setpoint_computing.adaptation
+    {
         s.slew = 2.0;
         s.band = 0.1;
         s.floor = 0.02;

@@ -85,6 +85,7 @@ impl<const N: usize> LoopController<N> {
                 name: "controller.initial_position".into(),
                 value: format!("{:?}", initial_position.0),
                 expected: "finite positions [m]",
+                param: None,
             }
         })?;
         Ok(Self {

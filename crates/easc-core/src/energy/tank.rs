@@ -140,6 +140,7 @@ impl EnergyTank {
                 name: "tank.initial".into(),
                 value: format!("{initial}"),
                 expected: "a finite energy [J]",
+                param: None,
             });
         }
         TANK_INITIAL.check(|| "tank.initial".into(), initial)?;
@@ -373,6 +374,7 @@ impl EnergyTank {
             name: name.into(),
             value: aj as f64 / ATTOJOULES_PER_JOULE,
             limit: &LEDGER,
+            param: None,
         };
         if !in_range(s.initial_aj) {
             return Err(bad("tank.initial", s.initial_aj));

@@ -13,6 +13,11 @@ pub enum Integrator {
     SemiImplicitEuler,
 }
 
+crate::named_enum!(Integrator, "integrator", {
+    ExactZoh => "exact_zoh",
+    SemiImplicitEuler => "semi_implicit_euler",
+});
+
 /// Parameters of an N-DOF decoupled mass–damper.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MassDamperParams<const N: usize> {

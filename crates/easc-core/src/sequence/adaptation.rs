@@ -11,6 +11,46 @@ pub enum Adaptation {
     TankServo(TankServo),
 }
 
+/// The policy of an [`Adaptation`], without its parameters (`adaptation: none` or
+/// `adaptation: tank_servo` in a model file).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AdaptationKind {
+    /// [`Adaptation::None`].
+    #[default]
+    None,
+    /// [`Adaptation::TankServo`].
+    TankServo,
+}
+
+crate::named_enum!(AdaptationKind, "adaptation policy", {
+    None => "none",
+    TankServo => "tank_servo",
+});
+
+impl Adaptation {
+    /// The policy.
+    pub const fn kind(&self) -> AdaptationKind {
+        match self {
+            Adaptation::None => AdaptationKind::None,
+            Adaptation::TankServo(_) => AdaptationKind::TankServo,
+        }
+    }
+    /// The policy `kind` with its default parameters.
+    pub fn of_kind(kind: AdaptationKind) -> Self {
+        match kind {
+            AdaptationKind::None => Adaptation::None,
+            AdaptationKind::TankServo => Adaptation::TankServo(TankServo::default()),
+        }
+    }
+}
+
+impl core::fmt::Display for Adaptation {
+    /// The policy's name (`none`, `tank_servo`).
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.kind().name())
+    }
+}
+
 /// Time scaling driven by the energy state fed back from the loop controller.
 ///
 /// The planner advances its nominal time at a rate `r ∈ [min_rate, 1]` (1 = as planned):
@@ -75,6 +115,7 @@ impl TankServo {
                 name: "adaptation.min_rate".into(),
                 value: format!("{}", self.min_rate),
                 expected: "a rate in (0, 1]",
+                param: None,
             });
         }
         positive(
@@ -92,6 +133,7 @@ impl TankServo {
                 name: "adaptation.kinetic_credit".into(),
                 value: format!("{}", self.kinetic_credit),
                 expected: "a share in [0, 1]",
+                param: None,
             });
         }
         Ok(())

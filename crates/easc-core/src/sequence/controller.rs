@@ -13,6 +13,11 @@ pub enum BudgetSource {
     Preview,
 }
 
+crate::named_enum!(BudgetSource, "budget source", {
+    Lockstep => "lockstep",
+    Preview => "preview",
+});
+
 /// Feedback and energy state the EaSC receives from the loop controller (paper Fig. 4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SequenceFeedback<const N: usize> {

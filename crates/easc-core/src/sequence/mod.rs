@@ -6,7 +6,7 @@ mod controller;
 mod estimator;
 mod trajectory;
 
-pub use adaptation::{Adaptation, TankServo};
+pub use adaptation::{Adaptation, AdaptationKind, TankServo};
 pub use controller::{BudgetSource, SequenceController, SequenceFeedback, SequenceOutput};
 pub use estimator::{
     BudgetProfile, EnergyEstimator, EstimatorOutput, LAZY_TOTAL_MAX_TICKS, PREVIEW_MAX_BYTES,

@@ -11,6 +11,11 @@ pub enum Profile {
     MinimumJerk,
 }
 
+crate::named_enum!(Profile, "profile", {
+    Linear => "linear",
+    MinimumJerk => "minimum_jerk",
+});
+
 /// One segment: go to `goal` [m] in `duration` [s].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Segment<const N: usize> {
@@ -42,6 +47,7 @@ impl<const N: usize> Trajectory<N> {
                 name: "trajectory.waypoints".into(),
                 value: "[]".into(),
                 expected: "at least one waypoint",
+                param: None,
             });
         }
         for (i, s) in start.iter().enumerate() {
