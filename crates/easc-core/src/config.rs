@@ -49,10 +49,16 @@ impl Rates {
         }
     }
 
+    /// Loop ticks per sequence tick of a checked configuration ([`divider`](Self::divider);
+    /// 1 where it is not whole).
+    pub fn ratio(&self) -> u32 {
+        self.divider().unwrap_or(1)
+    }
+
     /// Set the loop period [s] and keep the sequence layer's divider (a single-rate
     /// configuration stays single-rate; a divider that is not whole becomes 1).
     pub fn set_loop_period(&mut self, period: f64) {
-        let k = self.divider().unwrap_or(1);
+        let k = self.ratio();
         self.loop_period = period;
         self.sequence_period = f64::from(k) * period;
     }

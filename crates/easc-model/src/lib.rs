@@ -37,21 +37,8 @@ pub use ast::ModelAst;
 pub use diag::{Code, Diagnostic, Diagnostics, Span};
 use easc_core::AnyScenario;
 
-/// Sample periods of the two layers [s].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rates {
-    /// Loop-controller period [s], > 0. `scenario.period` equals this value.
-    pub loop_period: f64,
-    /// Sequence-controller period [s]: an integer multiple of `loop_period`.
-    pub sequence_period: f64,
-}
-
-impl Rates {
-    /// Loop ticks per sequence tick (≥ 1).
-    pub fn ratio(&self) -> u32 {
-        (self.sequence_period / self.loop_period).round() as u32
-    }
-}
+/// Sample periods of the two layers [s] (the core's type: `scenario`'s `rates` is this value).
+pub use easc_core::config::Rates;
 
 /// What a real-time executor does when a tick misses its deadline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

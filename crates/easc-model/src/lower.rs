@@ -3,9 +3,11 @@
 use crate::ast::{Component, ModelAst, PValue, Params};
 use crate::diag::{Code, Diagnostics, Span};
 use crate::meta::{Causality, Quantity};
-use easc_core::control::PidGains;
-use easc_core::plant::{Integrator, MassDamperParams, WallContact};
-use easc_core::sequence::{Adaptation, BudgetSource, Profile, Segment, TankServo};
+use easc_core::config::{
+    servo_field_mut, wall_field_mut, Block, FieldMut, ParamKey, ParamType, Rates, PARAMS,
+};
+use easc_core::plant::WallContact;
+use easc_core::sequence::{Adaptation, Segment};
 use easc_core::{AnyScenario, ScenarioConfig, System};
 
 struct Parts<'a> {
@@ -51,33 +53,20 @@ fn parts<'a>(m: &'a ModelAst, d: &mut Diagnostics) -> Option<Parts<'a>> {
     })
 }
 
-fn gains<const N: usize>(p: &Params) -> PidGains<N> {
-    PidGains {
-        kp: p.vec("kp", 0.0),
-        ki: p.vec("ki", 0.0),
-        kd: p.vec("kd", 0.0),
-        force_limit: p.vec("force_limit", f64::INFINITY),
-    }
-}
-
-fn mass_damper<const N: usize>(p: &Params) -> MassDamperParams<N> {
-    MassDamperParams {
-        mass: p.vec("mass", 1.0),
-        damping: p.vec("damping", 0.0),
-        position: p.vec("position", 0.0),
-        velocity: p.vec("velocity", 0.0),
-        integrator: match p.choice("integrator", "exact_zoh") {
-            "semi_implicit_euler" => Integrator::SemiImplicitEuler,
-            _ => Integrator::ExactZoh,
-        },
-    }
-}
-
-fn wall<const N: usize>(p: &Params) -> WallContact<N> {
-    WallContact {
-        position: p.vec("position", 0.0),
-        stiffness: p.vec("stiffness", 0.0),
-        damping: p.vec("damping", 0.0),
+/// The component of the model that carries a block of the configuration.
+fn component<'a>(b: Block, p: &Parts<'a>) -> Option<&'a Component> {
+    match b {
+        Block::SetpointComputing | Block::Waypoint | Block::Adaptation => Some(p.planner),
+        Block::EnergyEstimator => Some(p.estimator),
+        Block::LcModel => Some(p.lc_model),
+        Block::RobotModel => Some(p.robot_model),
+        Block::EnvironmentModel => p.env_model,
+        Block::LoopController => Some(p.loop_controller),
+        Block::ControlLaw => Some(p.control_law),
+        Block::EnergyTank => Some(p.tank),
+        Block::Plant => Some(p.plant),
+        Block::Environment => p.environment,
+        Block::Scenario | Block::Rates => None,
     }
 }
 
@@ -89,122 +78,111 @@ fn arr<const N: usize>(v: &[f64]) -> [f64; N] {
     out
 }
 
-fn build<const N: usize>(m: &ModelAst, p: &Parts<'_>) -> ScenarioConfig<N> {
-    let sp = &p.planner.params;
-    let waypoints = match sp.get("waypoints") {
-        Some(PValue::Waypoints(w)) => w
-            .iter()
-            .map(|(g, t)| Segment {
-                goal: arr(g),
-                duration: *t,
-            })
-            .collect(),
-        _ => Vec::new(),
+/// A wall from the parameters of `c` (the keys of `block` in the table; omitted: 0).
+fn wall<const N: usize>(c: &Component, block: Block) -> WallContact<N> {
+    let mut w = WallContact {
+        position: [0.0; N],
+        stiffness: [0.0; N],
+        damping: [0.0; N],
     };
-    let adaptation = match sp.get("adaptation") {
-        Some(PValue::Adaptation(policy, f)) if policy == "tank_servo" => {
-            let d = TankServo::default();
-            Adaptation::TankServo(TankServo {
-                band: f.num("band", d.band),
-                floor: f.num("floor", d.floor),
-                min_rate: f.num("min_rate", d.min_rate),
-                slew: f.num("slew", d.slew),
-                kinetic_credit: f.num("kinetic_credit", d.kinetic_credit),
-            })
+    for sub in block.params() {
+        if let (Some(f), Some(PValue::Vec(v))) =
+            (wall_field_mut(&mut w, sub), c.params.get(sub.key))
+        {
+            *f = arr(v);
         }
-        _ => Adaptation::None,
-    };
-    ScenarioConfig {
-        name: m.name.clone(),
-        period: m.loop_period,
-        duration: m.duration,
-        plant: mass_damper(&p.plant.params),
-        plant_environment: p.environment.map(|c| wall(&c.params)),
-        model: mass_damper(&p.robot_model.params),
-        model_environment: p.env_model.map(|c| wall(&c.params)),
-        controller: gains(&p.control_law.params),
-        lc_model: gains(&p.lc_model.params),
-        controller_mass: p.loop_controller.params.vec("kinetic_mass", 1.0),
-        start: sp.vec("start", 0.0),
-        waypoints,
-        profile: match sp.choice("profile", "linear") {
-            "minimum_jerk" => Profile::MinimumJerk,
-            _ => Profile::Linear,
-        },
-        tank_initial: p.tank.params.num("initial", 0.0),
-        budget: match p.estimator.params.choice("budget", "lockstep") {
-            "preview" => BudgetSource::Preview,
-            _ => BudgetSource::Lockstep,
-        },
-        adaptation,
-        goal_tolerance: sp.num("goal_tolerance", 0.01),
+    }
+    w
+}
+
+/// Set one field from the value the checker parsed for its key.
+fn set<const N: usize>(f: FieldMut<'_, N>, v: &PValue) {
+    match (f, v) {
+        (FieldMut::Number(x), PValue::Num(n)) => *x = *n,
+        (FieldMut::Vector(x), PValue::Vec(vs)) => *x = arr(vs),
+        (FieldMut::Profile(x), PValue::Choice(s)) => *x = s.parse().unwrap_or(*x),
+        (FieldMut::Budget(x), PValue::Choice(s)) => *x = s.parse().unwrap_or(*x),
+        (FieldMut::Integrator(x), PValue::Choice(s)) => *x = s.parse().unwrap_or(*x),
+        (FieldMut::Waypoints(x), PValue::Waypoints(w)) => {
+            *x = w
+                .iter()
+                .map(|(g, t)| Segment {
+                    goal: arr(g),
+                    duration: *t,
+                })
+                .collect()
+        }
+        (FieldMut::Adaptation(x), PValue::Adaptation(policy, fields)) => {
+            *x = Adaptation::of_kind(policy.parse().unwrap_or_default());
+            if let Adaptation::TankServo(ts) = x {
+                for sub in Block::Adaptation.params() {
+                    if let (Some(t), Some(PValue::Num(n))) =
+                        (servo_field_mut(ts, sub), fields.get(sub.key))
+                    {
+                        *t = *n;
+                    }
+                }
+            }
+        }
+        _ => {}
     }
 }
 
-/// Where a core parameter name (`plant.mass[0]`, `adaptation.band`) was written.
-fn span_for(name: &str, p: &Parts<'_>, m: &ModelAst) -> Span {
-    let head = name.split(['.', '[']).next().unwrap_or("");
-    let c = match head {
-        "plant" => Some(p.plant),
-        "model" | "robot_model" => Some(p.robot_model),
-        "controller" | "pid" => Some(p.control_law),
-        "lc_model" => Some(p.lc_model),
-        "adaptation" | "trajectory" | "start" | "waypoints" | "goal_tolerance" => Some(p.planner),
-        "tank" | "tank_initial" => Some(p.tank),
-        "environment" => p.environment.or(p.env_model),
-        "duration" => return m.duration_span,
-        _ => None,
+/// The configuration, parameter by parameter from the one table (`easc_core::config::PARAMS`):
+/// each key is read from the component of its block; an omitted key keeps the model
+/// language's default.
+fn build<const N: usize>(m: &ModelAst, p: &Parts<'_>) -> ScenarioConfig<N> {
+    let rates = Rates {
+        loop_period: m.loop_period,
+        sequence_period: m.sequence_period,
     };
-    c.map_or(m.components_span, |c| c.span)
+    let mut c = ScenarioConfig::defaults(m.name.clone(), m.duration, rates);
+    for param in PARAMS.iter().copied().filter(|q| q.is_top_level()) {
+        match (param.ty, c.field_mut(param)) {
+            (ParamType::Wall(b), Some(FieldMut::Wall(w))) => {
+                *w = component(b, p).map(|comp| wall(comp, b));
+            }
+            (_, Some(f)) => {
+                if let Some(v) =
+                    component(param.block, p).and_then(|comp| comp.params.get(param.key))
+                {
+                    set(f, v);
+                }
+            }
+            _ => {}
+        }
+    }
+    c
 }
 
 /// The component, the path of a parameter as the model spells it, and where its value is
-/// written, for a core parameter name such as `plant.mass[0]`, `tank.initial`,
-/// `controller.mass[0]` or `trajectory.waypoints[1].goal[0]`.
-fn locate(name: &str, key: &str, p: &Parts<'_>, m: &ModelAst) -> (String, Span) {
-    let head = name.split(['.', '[']).next().unwrap_or("");
-    let index = name
-        .rfind('[')
-        .filter(|_| name.ends_with(']'))
-        .map_or("", |i| &name[i..]);
-    let comp = match head {
-        "plant" => Some(p.plant),
-        "model" => Some(p.robot_model),
-        "controller" if name.starts_with("controller.mass") => Some(p.loop_controller),
-        "controller" => Some(p.control_law),
-        "lc_model" => Some(p.lc_model),
-        "trajectory" | "adaptation" | "goal_tolerance" => Some(p.planner),
-        "tank" => Some(p.tank),
-        "environment" => p.environment,
-        "model_environment" => p.env_model,
-        "duration" => return ("duration".into(), m.duration_span),
-        _ => None,
-    };
-    let Some(c) = comp else {
-        return (name.to_string(), m.components_span);
+/// written, for the parameter an error of the core names (its [`ParamKey`], as data).
+fn locate(key: &ParamKey, p: &Parts<'_>, m: &ModelAst) -> (String, Span) {
+    let param = key.param;
+    if param.block == Block::Scenario && param.key == "duration" {
+        return ("duration".into(), m.duration_span);
+    }
+    let Some(c) = component(param.block, p) else {
+        return (param.path(), m.components_span);
     };
     let find = |params: &Params, k: &str| params.0.iter().find(|(n, _, _)| n == k).map(|e| e.1);
-    let (path, span) = match head {
-        "trajectory" => {
-            let rest = name.strip_prefix("trajectory.").unwrap_or(name);
-            let top = if rest.starts_with("waypoints") {
-                "waypoints"
-            } else {
-                "start"
-            };
-            (rest.to_string(), find(&c.params, top))
-        }
-        "adaptation" => {
+    let dof = key.dof.map_or(String::new(), |d| format!("[{d}]"));
+    let (path, span) = match param.block {
+        Block::Waypoint => (
+            format!("waypoints[{}].{}{dof}", key.item.unwrap_or(0), param.key),
+            find(&c.params, "waypoints"),
+        ),
+        Block::Adaptation => {
             let inner = match c.params.get("adaptation") {
-                Some(PValue::Adaptation(_, f)) => find(f, key),
+                Some(PValue::Adaptation(_, f)) => find(f, param.key),
                 _ => None,
             };
             (
-                format!("adaptation.{key}"),
+                format!("adaptation.{}", param.key),
                 inner.or_else(|| find(&c.params, "adaptation")),
             )
         }
-        _ => (format!("{key}{index}"), find(&c.params, key)),
+        _ => (format!("{}{dof}", param.key), find(&c.params, param.key)),
     };
     (format!("{}.params.{path}", c.name), span.unwrap_or(c.span))
 }
@@ -260,9 +238,9 @@ pub fn lower(m: &ModelAst, d: &mut Diagnostics) -> Option<AnyScenario> {
     // Let the core validate everything it would refuse at run time, now.
     let res = easc_core::with_scenario!(&any, cfg => System::new(cfg).map(|_| ()));
     if let Err(e) = res {
-        if let easc_core::Error::OutOfRange { name, value, limit } = &e {
+        if let (easc_core::Error::OutOfRange { value, limit, .. }, Some(key)) = (&e, e.param()) {
             // the one table of ranges (easc_core::limits): name the key where it is written
-            let (path, span) = locate(name, limit.key, &p, m);
+            let (path, span) = locate(key, &p, m);
             let unit = if limit.unit.is_empty() {
                 String::new()
             } else {
@@ -280,10 +258,9 @@ pub fn lower(m: &ModelAst, d: &mut Diagnostics) -> Option<AnyScenario> {
             );
             return None;
         }
-        let span = match &e {
-            easc_core::Error::InvalidParameter { name, .. } => span_for(name, &p, m),
-            _ => m.components_span,
-        };
+        let span = e
+            .param()
+            .map_or(m.components_span, |key| locate(key, &p, m).1);
         d.error(
             Code::Core,
             span,

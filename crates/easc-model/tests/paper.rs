@@ -47,5 +47,8 @@ fn the_files_differ_where_the_scenarios_differ() {
     };
     assert_eq!(a.plant.damping, [1.0]);
     assert_eq!(b.plant.damping, [3.0]);
-    assert_eq!(a.model.damping, b.model.damping);
+    assert_eq!(
+        a.easc.energy_estimator.robot_model.damping,
+        b.easc.energy_estimator.robot_model.damping
+    );
 }

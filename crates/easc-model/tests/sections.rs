@@ -23,18 +23,21 @@ fn planar_example_lowers_every_field() {
     assert_eq!(c.duration, 6.0);
     assert_eq!(c.plant.mass, [2.0, 2.0]);
     assert_eq!(c.plant.damping, [2.0, 2.0]);
-    assert_eq!(c.model.mass, [2.0, 2.0]);
-    assert_eq!(c.controller.kp, [400.0, 300.0]);
-    assert_eq!(c.controller.force_limit, [80.0, 80.0]);
-    assert_eq!(c.lc_model.force_limit, [f64::INFINITY; 2]);
-    assert_eq!(c.waypoints.len(), 2);
-    assert_eq!(c.waypoints[0].goal, [0.5, 0.2]);
-    assert_eq!(c.waypoints[1].duration, 1.5);
-    assert_eq!(c.profile, Profile::MinimumJerk);
-    assert_eq!(c.goal_tolerance, 0.005);
-    assert_eq!(c.tank_initial, 0.01);
-    assert_eq!(c.budget, BudgetSource::Preview);
-    let Adaptation::TankServo(ts) = c.adaptation else {
+    assert_eq!(c.easc.energy_estimator.robot_model.mass, [2.0, 2.0]);
+    assert_eq!(c.loop_controller.control_law.kp, [400.0, 300.0]);
+    assert_eq!(c.loop_controller.control_law.force_limit, [80.0, 80.0]);
+    assert_eq!(
+        c.easc.energy_estimator.lc_model.force_limit,
+        [f64::INFINITY; 2]
+    );
+    assert_eq!(c.easc.setpoint_computing.waypoints.len(), 2);
+    assert_eq!(c.easc.setpoint_computing.waypoints[0].goal, [0.5, 0.2]);
+    assert_eq!(c.easc.setpoint_computing.waypoints[1].duration, 1.5);
+    assert_eq!(c.easc.setpoint_computing.profile, Profile::MinimumJerk);
+    assert_eq!(c.easc.setpoint_computing.goal_tolerance, 0.005);
+    assert_eq!(c.loop_controller.energy_tank.initial, 0.01);
+    assert_eq!(c.easc.energy_estimator.budget, BudgetSource::Preview);
+    let Adaptation::TankServo(ts) = c.easc.setpoint_computing.adaptation else {
         panic!("tank servo expected")
     };
     assert_eq!(ts.band, 0.02);
@@ -44,8 +47,8 @@ fn planar_example_lowers_every_field() {
         stiffness: [5000.0; 2],
         damping: [10.0; 2],
     };
-    assert_eq!(c.plant_environment, Some(wall));
-    assert_eq!(c.model_environment, Some(wall));
+    assert_eq!(c.environment, Some(wall));
+    assert_eq!(c.easc.energy_estimator.environment_model, Some(wall));
 
     let rt = m.runtime.expect("runtime section");
     assert_eq!(rt.watchdog_timeout, Some(0.005));
@@ -72,7 +75,10 @@ fn planar_example_runs_and_reaches_its_goal() {
     };
     let (trace, s) = easc_core::simulate(c).unwrap();
     assert_eq!(trace.len(), 6001);
-    assert!(s.final_position_error < c.goal_tolerance, "{s:?}");
+    assert!(
+        s.final_position_error < c.easc.setpoint_computing.goal_tolerance,
+        "{s:?}"
+    );
 }
 
 #[test]

@@ -177,7 +177,7 @@ pub fn run_realtime_any_rates(
 ) -> Result<RunReport> {
     ignore_file_size_signal();
     easc_core::with_scenario!(scenario, cfg => {
-        let mut ex = args.executor_config(cfg.period, cfg.duration, divider)?;
+        let mut ex = args.executor_config(cfg.rates.loop_period, cfg.duration, divider)?;
         ex.interrupt = Some(stop_on_signals());
         run_scenario(cfg, &ex).map(|(r, _)| r)
     })

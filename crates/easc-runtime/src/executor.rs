@@ -448,11 +448,32 @@ fn build<const N: usize>(
     period: f64,
     initial: Position<N>,
 ) -> Result<(SequenceController<N>, LoopController<N>)> {
-    let trajectory = Trajectory::new(cfg.start, &cfg.waypoints, cfg.profile)?;
-    let estimator = EnergyEstimator::new(cfg.lc_model, cfg.model, cfg.model_environment, period)?;
-    let easc = SequenceController::new(trajectory, estimator, cfg.budget, cfg.adaptation, period)?;
-    let tank = EnergyTank::new(cfg.tank_initial)?;
-    let lc = LoopController::new(cfg.controller, period, cfg.controller_mass, initial, tank)?;
+    let trajectory = Trajectory::new(
+        cfg.easc.setpoint_computing.start,
+        &cfg.easc.setpoint_computing.waypoints,
+        cfg.easc.setpoint_computing.profile,
+    )?;
+    let estimator = EnergyEstimator::new(
+        cfg.easc.energy_estimator.lc_model,
+        cfg.easc.energy_estimator.robot_model,
+        cfg.easc.energy_estimator.environment_model,
+        period,
+    )?;
+    let easc = SequenceController::new(
+        trajectory,
+        estimator,
+        cfg.easc.energy_estimator.budget,
+        cfg.easc.setpoint_computing.adaptation,
+        period,
+    )?;
+    let tank = EnergyTank::new(cfg.loop_controller.energy_tank.initial)?;
+    let lc = LoopController::new(
+        cfg.loop_controller.control_law,
+        period,
+        cfg.loop_controller.kinetic_mass,
+        initial,
+        tank,
+    )?;
     Ok((easc, lc))
 }
 
@@ -464,7 +485,7 @@ pub fn simulated_plant<const N: usize>(
 ) -> Result<SimulatedPlant<N>> {
     Ok(SimulatedPlant::new(
         cfg.plant,
-        cfg.plant_environment,
+        cfg.environment,
         (loop_period_ns / substeps.max(1) as u64).max(1),
     )?)
 }
@@ -598,7 +619,7 @@ where
                 mode: "realtime",
                 loop_period: period,
                 divider: ex.divider,
-                tank_initial: cfg.tank_initial,
+                tank_initial: cfg.loop_controller.energy_tank.initial,
                 initial_feedback: x0.0.to_vec(),
                 hardware: hw.name().into(),
                 start_unix_ns: 0, // set below, once t0 is known
@@ -640,7 +661,7 @@ where
         None => None,
     };
 
-    let kd = cfg.controller.kd;
+    let kd = cfg.loop_controller.control_law.kd;
     let loop_prio = ex.rt.fifo_priority;
     let seq_prio = ex.rt.fifo_priority.map(|p| p - 1);
 

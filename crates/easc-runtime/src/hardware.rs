@@ -113,6 +113,7 @@ impl<const N: usize> SimulatedPlant<N> {
                 name: "plant.substep_ns".into(),
                 value: "0".into(),
                 expected: "a sub-step > 0 [ns]",
+                param: None,
             });
         }
         let plant = MassDamper::new("plant", params, substep_ns as f64 * 1e-9)?;
@@ -205,6 +206,8 @@ impl<const N: usize> VelocitySourcePlant<N> {
                     name: format!("plant.mass[{i}]"),
                     value: format!("{m}"),
                     expected: "a finite mass > 0 [kg]",
+                    param: easc_core::config::param(easc_core::config::Block::Plant, "mass")
+                        .map(|p| easc_core::config::ParamKey::of(p).at(i)),
                 });
             }
         }

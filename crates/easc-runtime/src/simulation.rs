@@ -83,7 +83,7 @@ fn stream_simulation<const N: usize>(
         mode: "simulation",
         loop_period: period,
         divider,
-        tank_initial: cfg.tank_initial,
+        tank_initial: cfg.loop_controller.energy_tank.initial,
         initial_feedback: sys.position().0.to_vec(),
         hardware: "easc_core::System (simulated plant)".into(),
         start_unix_ns: 0,

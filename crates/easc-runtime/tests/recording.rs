@@ -62,9 +62,9 @@ fn replay_finds_a_tampered_tank_value() {
         scenario: "tampered".into(),
         dof: 1,
         mode: "simulation",
-        loop_period: cfg.period,
+        loop_period: cfg.rates.loop_period,
         divider: 1,
-        tank_initial: cfg.tank_initial,
+        tank_initial: cfg.loop_controller.energy_tank.initial,
         initial_feedback: vec![0.0],
         hardware: "test".into(),
         start_unix_ns: 0,
@@ -430,38 +430,35 @@ impl FromHex for f64 {
 /// real-time run.
 #[test]
 fn two_dof_records_exports_and_replays() {
+    use easc_core::config::Rates;
     use easc_core::control::PidGains;
     use easc_core::plant::{MassDamperParams, WallContact};
     use easc_core::sequence::{Adaptation, BudgetSource, Profile, Segment};
     let gains = PidGains::uniform(400.0, 1000.0, 40.0);
-    let cfg = ScenarioConfig::<2> {
-        name: "planar".into(),
-        period: 1e-3,
-        duration: 2.0,
-        plant: MassDamperParams::new([1.0, 2.0], [1.0, 3.0]),
-        plant_environment: Some(WallContact::new([0.8, 10.0], [500.0, 0.0], [5.0, 0.0]).unwrap()),
-        model: MassDamperParams::new([1.0, 2.0], [1.0, 1.0]),
-        model_environment: None,
-        controller: gains,
-        lc_model: gains,
-        controller_mass: [1.0, 2.0],
-        start: [0.0, 0.0],
-        waypoints: vec![
-            Segment {
-                goal: [0.5, 0.2],
-                duration: 0.6,
-            },
-            Segment {
-                goal: [1.0, -0.3],
-                duration: 0.6,
-            },
-        ],
-        profile: Profile::MinimumJerk,
-        tank_initial: 0.25,
-        budget: BudgetSource::Lockstep,
-        adaptation: Adaptation::None,
-        goal_tolerance: 0.01,
-    };
+    let mut cfg = ScenarioConfig::<2>::defaults("planar", 2.0, Rates::single(1e-3));
+    cfg.plant = MassDamperParams::new([1.0, 2.0], [1.0, 3.0]);
+    cfg.environment = Some(WallContact::new([0.8, 10.0], [500.0, 0.0], [5.0, 0.0]).unwrap());
+    let est = &mut cfg.easc.energy_estimator;
+    est.robot_model = MassDamperParams::new([1.0, 2.0], [1.0, 1.0]);
+    est.lc_model = gains;
+    est.budget = BudgetSource::Lockstep;
+    cfg.loop_controller.control_law = gains;
+    cfg.loop_controller.kinetic_mass = [1.0, 2.0];
+    cfg.loop_controller.energy_tank.initial = 0.25;
+    let sc = &mut cfg.easc.setpoint_computing;
+    sc.waypoints = vec![
+        Segment {
+            goal: [0.5, 0.2],
+            duration: 0.6,
+        },
+        Segment {
+            goal: [1.0, -0.3],
+            duration: 0.6,
+        },
+    ];
+    sc.profile = Profile::MinimumJerk;
+    sc.adaptation = Adaptation::None;
+    sc.goal_tolerance = 0.01;
     let path = tmp("planar.mcap");
     let (trace, summary, _) = record_simulation(&cfg, &path).unwrap();
     let rec = read_recording(&path).unwrap();
@@ -872,9 +869,9 @@ fn replay_verdict_and_exit_code_always_agree() {
         scenario: "dh".into(),
         dof: 1,
         mode: "simulation",
-        loop_period: cfg.period,
+        loop_period: cfg.rates.loop_period,
         divider: 1,
-        tank_initial: cfg.tank_initial,
+        tank_initial: cfg.loop_controller.energy_tank.initial,
         initial_feedback: vec![0.0],
         hardware: "test".into(),
         start_unix_ns: 0,

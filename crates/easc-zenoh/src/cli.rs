@@ -332,7 +332,7 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded> {
         },
     };
     easc_core::with_scenario!(&mut loaded.scenario, cfg => {
-        if let Some(p) = args.period { cfg.period = p; }
+        if let Some(p) = args.period { cfg.rates.set_loop_period(p); }
         if let Some(d) = args.duration { cfg.duration = d; }
     });
     Ok(loaded)
@@ -605,7 +605,7 @@ fn serve_loop_impl(args: &LoopArgs) -> Result<()> {
         });
     }
     opt.watchdog = Duration::from_secs_f64(args.watchdog_ms / 1e3);
-    let period = easc_core::with_scenario!(&l.scenario, cfg => cfg.period);
+    let period = easc_core::with_scenario!(&l.scenario, cfg => cfg.rates.loop_period);
     let grace = args.grace_ms.map_or(period / 2.0, |g| g / 1e3);
     if !(grace.is_finite() && grace >= 0.0) {
         return Err(NetError::InvalidOption {

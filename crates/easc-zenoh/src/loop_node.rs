@@ -222,13 +222,13 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
         value: e.to_string(),
         expected: "finite limits > 0",
     })?;
-    let period = cfg.period;
+    let period = cfg.rates.loop_period;
     let plant = MassDamper::new("plant", cfg.plant, period)?;
-    let tank = EnergyTank::new(cfg.tank_initial)?;
+    let tank = EnergyTank::new(cfg.loop_controller.energy_tank.initial)?;
     let lc = LoopController::new(
-        cfg.controller,
+        cfg.loop_controller.control_law,
         period,
-        cfg.controller_mass,
+        cfg.loop_controller.kinetic_mass,
         plant.position(),
         tank,
     )?;
@@ -269,7 +269,7 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
     let node = Node {
         opt: opt.clone(),
         period,
-        environment: cfg.plant_environment,
+        environment: cfg.environment,
         // another sequence session may take over only after the watchdog time of silence,
         // counted in this node's own ticks
         // (numbering may run ahead of this node's ticks by 100 ms of messages queued in the

@@ -241,15 +241,23 @@ impl<const N: usize> Link<'_, N> {
 pub fn sequence_controller<const N: usize>(
     cfg: &ScenarioConfig<N>,
 ) -> Result<SequenceController<N>> {
-    let trajectory = Trajectory::new(cfg.start, &cfg.waypoints, cfg.profile)?;
-    let estimator =
-        EnergyEstimator::new(cfg.lc_model, cfg.model, cfg.model_environment, cfg.period)?;
+    let trajectory = Trajectory::new(
+        cfg.easc.setpoint_computing.start,
+        &cfg.easc.setpoint_computing.waypoints,
+        cfg.easc.setpoint_computing.profile,
+    )?;
+    let estimator = EnergyEstimator::new(
+        cfg.easc.energy_estimator.lc_model,
+        cfg.easc.energy_estimator.robot_model,
+        cfg.easc.energy_estimator.environment_model,
+        cfg.rates.loop_period,
+    )?;
     Ok(SequenceController::new(
         trajectory,
         estimator,
-        cfg.budget,
-        cfg.adaptation,
-        cfg.period,
+        cfg.easc.energy_estimator.budget,
+        cfg.easc.setpoint_computing.adaptation,
+        cfg.rates.loop_period,
     )?)
 }
 
@@ -261,9 +269,9 @@ pub fn run_sequence<const N: usize>(
     // validates the whole scenario the way a one-process run does
     easc_core::System::new(cfg)?;
     let mut easc = sequence_controller(cfg)?;
-    let plant = MassDamper::new("plant", cfg.plant, cfg.period)?;
-    let total =
-        ((cfg.duration / cfg.period).round() as u64 + 1).min(opt.max_ticks.unwrap_or(u64::MAX));
+    let plant = MassDamper::new("plant", cfg.plant, cfg.rates.loop_period)?;
+    let total = ((cfg.duration / cfg.rates.loop_period).round() as u64 + 1)
+        .min(opt.max_ticks.unwrap_or(u64::MAX));
     let epoch = opt.epoch.unwrap_or_else(net::unix_nanos);
     let mut sender = BudgetSender::new(epoch);
     let session = net::open(Role::Sequence, &opt.keys, &opt.net)?;
@@ -285,9 +293,11 @@ pub fn run_sequence<const N: usize>(
         // link: up to 100 ms of queued reports
         guard: ReportGuard::new(
             opt.limits,
-            (opt.takeover.as_secs_f64() / cfg.period).ceil().max(1.0) as u64,
+            (opt.takeover.as_secs_f64() / cfg.rates.loop_period)
+                .ceil()
+                .max(1.0) as u64,
         )
-        .with_seq_slack((0.1 / cfg.period).ceil() as u64 + easc_wire::SEQ_SLACK),
+        .with_seq_slack((0.1 / cfg.rates.loop_period).ceil() as u64 + easc_wire::SEQ_SLACK),
         up: Up::default(),
         last_loop: None,
         reports: 0,
@@ -296,7 +306,7 @@ pub fn run_sequence<const N: usize>(
         spin: opt.spin,
         counting: false,
         start: Instant::now(),
-        period: cfg.period,
+        period: cfg.rates.loop_period,
         stop: opt.stop.clone(),
     };
     if !opt.quiet {
@@ -372,7 +382,7 @@ pub fn run_sequence<const N: usize>(
         if !end {
             easc.tick_into(&fb, &mut so);
             let r = &mut trace[j as usize];
-            r.t = j as f64 * cfg.period;
+            r.t = j as f64 * cfg.rates.loop_period;
             r.sp = so.setpoint.0;
             r.x_model = so.x_model.0;
             r.dh_budget = so.dh_budget;
@@ -472,7 +482,7 @@ pub fn run_sequence<const N: usize>(
     let summary = Summary::from_trace(
         &trace,
         easc.trajectory().goal(),
-        cfg.goal_tolerance,
+        cfg.easc.setpoint_computing.goal_tolerance,
         easc.preview().total(),
         ke,
     );

@@ -120,7 +120,7 @@ fn paper_scenarios_split_across_two_processes_match_one_process() {
         // A delayed tick shifts the plan by one tick against the robot: an energy figure moves
         // by about the power of one tick (|F·v|·T), a position by |v|·T, a time by T. The
         // bound allows twice that per delayed tick; with no delay the runs must be identical.
-        let t = cfg.period;
+        let t = cfg.rates.loop_period;
         let p_max = trace
             .iter()
             .map(|r| (r.f[0] * r.v[0]).abs())

@@ -69,11 +69,11 @@ fn ns_per_tick<const N: usize>(
     ticks: u64,
 ) -> Result<Vec<f64>, String> {
     let mut long = cfg.clone();
-    long.duration = cfg.period * (ticks as f64 * repeats as f64 + 10.0);
+    long.duration = cfg.rates.loop_period * (ticks as f64 * repeats as f64 + 10.0);
     let mut sys = System::new(&long).map_err(|e| {
         format!(
             "--repeats {repeats} x --ticks {ticks} ({} s of the scenario at its period {} s): {e}",
-            long.duration, cfg.period
+            long.duration, cfg.rates.loop_period
         )
     })?;
     let mut rec = TickRecord::default();
@@ -96,11 +96,11 @@ fn batch_configs(cfg: &ScenarioConfig<1>, n: usize) -> Result<Vec<ScenarioConfig
             .map_err(|e| e.to_string())?;
     v.extend((0..n).map(|i| {
         let mut c = cfg.clone();
-        c.budget = BudgetSource::Lockstep;
-        c.adaptation = Adaptation::None;
-        c.plant_environment = None;
-        c.model_environment = None;
-        c.waypoints.truncate(1);
+        c.easc.energy_estimator.budget = BudgetSource::Lockstep;
+        c.easc.setpoint_computing.adaptation = Adaptation::None;
+        c.environment = None;
+        c.easc.energy_estimator.environment_model = None;
+        c.easc.setpoint_computing.waypoints.truncate(1);
         c.plant.damping = [0.5 + 4.5 * i as f64 / (n.max(2) - 1) as f64];
         c
     }));
