@@ -69,7 +69,7 @@ def check_figures(out: Path) -> dict:
     assert f["tank_fault"] in (0.0, 1.0)
     if f["tank_fault"] == 0.0:
         assert f["tank_fault_at_s"] is None and f["tank_fault_count"] == 0.0
-        init = p["tank_initial_J"]
+        init = p["loop_controller"]["energy_tank"]["initial"]
         expect = init + f["budget_sent_J"] - f["energy_exchanged_J"]
         scale = 1.0 + max(abs(init), abs(f["budget_sent_J"]), abs(f["energy_exchanged_J"]))
         assert abs(f["e_tank_final_J"] - expect) <= 1e-9 * scale, (f, init)

@@ -436,7 +436,7 @@ def test_simulation_honours_or_refuses_loop_hz(easc_bin, tmp_path):
         assert "--loop-hz" in proc.stderr
         return
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
-    assert s["parameters"]["period_s"] == 0.002
+    assert s["parameters"]["rates"]["loop"] == 0.002
 
 
 def test_realtime_report_is_written(easc_bin, tmp_path):
@@ -527,10 +527,10 @@ def test_example_simulates_records_and_replays(name, easc_bin, checked, tmp_path
     assert_clean(proc, allowed=(0,))
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     f, p = s["figures"], s["parameters"]
-    assert f["ticks"] == round(p["duration_s"] / p["period_s"]) + 1
+    assert f["ticks"] == round(p["duration"] / p["rates"]["loop"]) + 1
     rows = (tmp_path / "o" / "timeseries.csv").read_text().count("\n") - 1
     assert rows == f["ticks"]
-    assert math.isclose(f["e_tank_final_J"], p["tank_initial_J"] + f["budget_sent_J"] - f["energy_exchanged_J"],
+    assert math.isclose(f["e_tank_final_J"], p["loop_controller"]["energy_tank"]["initial"] + f["budget_sent_J"] - f["energy_exchanged_J"],
                         rel_tol=1e-9, abs_tol=1e-9)
     proc = run(["replay", rec, "--json"], timeout=60)
     assert_clean(proc, allowed=(0,))
@@ -549,7 +549,7 @@ def test_example_runs_in_real_time(name, easc_bin, checked, tmp_path):
     assert r["ticks_total"] == round(0.2e9 / r["loop_period_ns"]) + 1
     assert r["loop"]["ticks_run"] + r["loop"]["ticks_skipped"] == r["ticks_total"]
     sim = run(["run", EXAMPLES / name, "--out", tmp_path / "sim"], timeout=120)
-    initial = json.loads((tmp_path / "sim" / "summary.json").read_text())["parameters"]["tank_initial_J"]
+    initial = json.loads((tmp_path / "sim" / "summary.json").read_text())["parameters"]["loop_controller"]["energy_tank"]["initial"]
     assert math.isclose(r["e_tank_final_J"], initial + r["budget_credited_J"] - r["energy_exchanged_J"],
                         rel_tol=1e-9, abs_tol=1e-9)
 

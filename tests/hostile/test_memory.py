@@ -198,7 +198,7 @@ def test_run_flags_are_honoured_or_refused(easc_bin, tmp_path):
     p = run(["run", EXAMPLES / "paper-ideal.yaml", "-o", out, "--duration", "1"])
     assert_clean(p, allowed=(0,))
     assert figures(out)["figures"]["ticks"] == 1001  # 1 s at 1 kHz, tick 0 included
-    assert figures(out)["parameters"]["duration_s"] == 1.0
+    assert figures(out)["parameters"]["duration"] == 1.0
     p = run(["run", EXAMPLES / "paper-ideal.yaml", "-o", tmp_path / "x", "--duration=-1"])
     assert_clean(p, allowed=(2,))  # refused when the command line is read
     assert "duration" in p.stderr

@@ -16,6 +16,10 @@ pub mod stream;
 pub use dir::OutputDir;
 pub use stream::{stream_run, RunStatus, StreamError};
 
+use easc_core::config::{
+    segment_field, servo_field, wall_field, Block, Field, Param, ParamType, SubField, PARAMS,
+};
+use easc_core::sequence::Adaptation;
 use easc_core::{ScenarioConfig, Summary, TickRecord};
 use serde_json::{json, Map, Value};
 use std::fs;
@@ -153,6 +157,90 @@ fn arr<const N: usize>(a: &[f64; N]) -> Value {
     Value::Array(a.iter().map(|v| num(*v)).collect())
 }
 
+/// The value of one parameter as JSON (SI units; names as the model language spells them).
+fn field_json<const N: usize>(p: &Param, f: Field<'_, N>) -> Value {
+    match f {
+        Field::Text(s) => json!(s),
+        Field::Number(x) => num(*x),
+        Field::Vector(a) => arr(a),
+        Field::Profile(x) => json!(x.name()),
+        Field::Budget(x) => json!(x.name()),
+        Field::Integrator(x) => json!(x.name()),
+        Field::Waypoints(w) => Value::Array(
+            w.iter()
+                .map(|s| {
+                    let mut o = Map::new();
+                    for sub in Block::Waypoint.params() {
+                        let v = match segment_field(s, sub) {
+                            Some(SubField::Number(x)) => num(x),
+                            Some(SubField::Vector(a)) => arr(&a),
+                            None => Value::Null,
+                        };
+                        o.insert(sub.key.into(), v);
+                    }
+                    Value::Object(o)
+                })
+                .collect(),
+        ),
+        Field::Adaptation(a) => {
+            let mut o = Map::new();
+            o.insert("policy".into(), json!(a.kind().name()));
+            if let Adaptation::TankServo(ts) = a {
+                for sub in Block::Adaptation.params() {
+                    o.insert(
+                        sub.key.into(),
+                        servo_field(ts, sub).map_or(Value::Null, num),
+                    );
+                }
+            }
+            Value::Object(o)
+        }
+        Field::Wall(w) => match (w, p.ty) {
+            (Some(w), ParamType::Wall(b)) => Value::Object(
+                b.params()
+                    .map(|sub| {
+                        (
+                            sub.key.to_string(),
+                            wall_field(w, sub).map_or(Value::Null, arr),
+                        )
+                    })
+                    .collect(),
+            ),
+            _ => Value::Null,
+        },
+    }
+}
+
+/// Every parameter of `cfg`, nested by block as the configuration is (`rates.loop`,
+/// `easc.energy_estimator.robot_model.mass`, `loop_controller.energy_tank.initial`), from the
+/// one table `easc_core::config::PARAMS`.
+pub fn parameters_json<const N: usize>(cfg: &ScenarioConfig<N>) -> Value {
+    let mut root = Map::new();
+    'params: for p in PARAMS.iter().copied().filter(|p| p.is_top_level()) {
+        let Some(f) = cfg.field(p) else { continue };
+        let mut at = &mut root;
+        for part in p.block.path().split('.').filter(|s| !s.is_empty()) {
+            // a block is an object (never a value: block paths and keys do not collide)
+            let Value::Object(m) = at.entry(part).or_insert_with(|| Value::Object(Map::new()))
+            else {
+                continue 'params;
+            };
+            at = m;
+        }
+        at.insert(p.key.into(), field_json(p, f));
+    }
+    Value::Object(root)
+}
+
+/// The unit of every numeric parameter, by its path (`plant.mass`: `kg`).
+pub fn parameter_units() -> Value {
+    PARAMS
+        .iter()
+        .filter_map(|p| p.limit().map(|l| (p.path(), json!(l.unit))))
+        .collect::<Map<_, _>>()
+        .into()
+}
+
 /// The summary as JSON: the figures of merit plus the parameters that produced them, for a
 /// complete run.
 pub fn summary_json<const N: usize>(cfg: &ScenarioConfig<N>, s: &Summary) -> Value {
@@ -189,20 +277,11 @@ pub fn summary_json_status<const N: usize>(
         "dimension": N,
         "run": run,
         "figures": figures,
-        "parameters": {
-            "period_s": cfg.rates.loop_period,
-            "duration_s": cfg.duration,
-            "tank_initial_J": cfg.loop_controller.energy_tank.initial,
-            "plant": {"mass_kg": arr(&cfg.plant.mass), "damping_Ns_per_m": arr(&cfg.plant.damping)},
-            "model": {"mass_kg": arr(&cfg.easc.energy_estimator.robot_model.mass), "damping_Ns_per_m": arr(&cfg.easc.energy_estimator.robot_model.damping)},
-            "controller": {"kp": arr(&cfg.loop_controller.control_law.kp), "ki": arr(&cfg.loop_controller.control_law.ki), "kd": arr(&cfg.loop_controller.control_law.kd)},
-            "budget_source": format!("{:?}", cfg.easc.energy_estimator.budget).to_lowercase(),
-            "adaptation": format!("{:?}", cfg.easc.setpoint_computing.adaptation),
-            "goal_tolerance_m": cfg.easc.setpoint_computing.goal_tolerance,
-        },
+        "parameters": parameters_json(cfg),
         "units": {
             "columns": COLUMNS.iter().map(|(c, u)| json!([c, u])).collect::<Vec<_>>(),
-            "figures": "suffix _J joules, _s seconds, _m metres"
+            "figures": "suffix _J joules, _s seconds, _m metres",
+            "parameters": parameter_units(),
         }
     })
 }
@@ -224,6 +303,45 @@ pub fn write_run<const N: usize>(
 mod tests {
     use super::*;
     use easc_core::{simulate, PaperScenario};
+
+    #[test]
+    fn parameters_use_the_configs_paths_and_names() {
+        let cfg = ScenarioConfig::paper(PaperScenario::Adapted);
+        let p = parameters_json(&cfg);
+        assert_eq!(p["rates"]["loop"].as_f64(), Some(1e-3));
+        assert_eq!(p["rates"]["sequence"].as_f64(), Some(1e-3));
+        assert_eq!(p["plant"]["damping"][0].as_f64(), Some(3.0));
+        assert_eq!(
+            p["easc"]["energy_estimator"]["robot_model"]["damping"][0].as_f64(),
+            Some(1.0)
+        );
+        assert_eq!(p["easc"]["energy_estimator"]["budget"], "preview");
+        assert_eq!(
+            p["easc"]["setpoint_computing"]["adaptation"]["policy"],
+            "tank_servo"
+        );
+        assert_eq!(
+            p["easc"]["setpoint_computing"]["waypoints"][0]["goal"][0].as_f64(),
+            Some(1.0)
+        );
+        assert_eq!(
+            p["loop_controller"]["energy_tank"]["initial"].as_f64(),
+            Some(0.0)
+        );
+        assert_eq!(p["environment"], Value::Null);
+        // every unit names a path that holds a value (or a part of a list / an absent wall)
+        let units = parameter_units();
+        for (path, _) in units.as_object().unwrap() {
+            let mut at = &p;
+            for part in path.split('.') {
+                at = &at[part];
+            }
+            let holder = path.contains("waypoints")
+                || path.contains("adaptation")
+                || path.contains("environment");
+            assert!(!at.is_null() || holder, "{path}");
+        }
+    }
 
     #[test]
     fn header_per_dof() {
