@@ -713,6 +713,20 @@ pub fn keywords() -> Vec<String> {
         .collect()
 }
 
+/// The numeric parameters [`ScenarioConfig::set_scalar`] sets (with a keyword each): every
+/// top-level number or vector and the fields of the tank servo (`adaptation_band`, ...).
+pub fn scalar_params() -> impl Iterator<Item = &'static Param> {
+    PARAMS
+        .iter()
+        .copied()
+        .filter(|p| p.limit().is_some() && (p.is_top_level() || p.block == Block::Adaptation))
+}
+
+/// The parameter of [`scalar_params`] with a keyword.
+pub fn scalar_by_keyword(keyword: &str) -> Option<&'static Param> {
+    scalar_params().find(|p| p.keyword() == keyword)
+}
+
 /// One parameter of one configuration: which [`Param`], which waypoint (`item`) and which
 /// degree of freedom. Errors about a configuration carry it as data
 /// ([`Error::param`](crate::Error::param)); it prints as the parameter's path in the
@@ -932,6 +946,37 @@ impl<const N: usize> ScenarioConfig<N> {
     /// [`field`](Self::field), to change.
     pub fn field_mut(&mut self, p: &Param) -> Option<FieldMut<'_, N>> {
         select!(self, p, FieldMut, mut)
+    }
+
+    /// Set a numeric parameter to `x` on every degree of freedom (for sweeps): a number, a
+    /// vector (broadcast), or a field of the tank servo (which turns the servo on, its other
+    /// fields at their defaults). `rates.loop` keeps the sequence divider
+    /// ([`Rates::set_loop_period`]). `false` (and nothing changed) for a parameter that is not
+    /// one of [`scalar_params`].
+    pub fn set_scalar(&mut self, p: &Param, x: f64) -> bool {
+        if *p == RATES_LOOP {
+            self.rates.set_loop_period(x);
+            return true;
+        }
+        if p.block == Block::Adaptation {
+            let sc = &mut self.easc.setpoint_computing;
+            let mut ts = match sc.adaptation {
+                Adaptation::TankServo(ts) => ts,
+                Adaptation::None => TankServo::default(),
+            };
+            let Some(f) = servo_field_mut(&mut ts, p) else {
+                return false;
+            };
+            *f = x;
+            sc.adaptation = Adaptation::TankServo(ts);
+            return true;
+        }
+        match self.field_mut(p) {
+            Some(FieldMut::Number(v)) => *v = x,
+            Some(FieldMut::Vector(a)) => *a = [x; N],
+            _ => return false,
+        }
+        true
     }
 
     /// Check every numeric parameter against its range in the table and the structure the

@@ -93,7 +93,8 @@ impl<const N: usize> System<N> {
     /// Build and validate every component; errors name the parameter. The sequence layer runs
     /// at the configuration's `rates.sequence` (every `rates.sequence / rates.loop` loop ticks).
     pub fn new(cfg: &ScenarioConfig<N>) -> Result<Self> {
-        Self::multi_rate(cfg, cfg.rates.divider()?)
+        // a divider that is not whole is refused by the range check, naming `rates.sequence`
+        Self::multi_rate(cfg, cfg.rates.ratio())
     }
 
     /// Validate a configuration as [`System::new`] does, without building the EaSC's preview

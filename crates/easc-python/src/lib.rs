@@ -66,40 +66,62 @@ fn _easc(m: &Bound<'_, PyModule>) -> PyResult<()> {
 
 #[cfg(test)]
 mod tests {
-    use crate::errors::keyword_of;
-    use crate::scenario::{lift, set_scalar, KEYS, SWEEP_KEYS};
+    use crate::scenario::{keys, lift, set_scalar, sweep_keys};
     use crate::sweep::batchable;
-    use easc_core::{AnyScenario, PaperScenario, ScenarioConfig};
+    use easc_core::sequence::Segment;
+    use easc_core::{AnyScenario, PaperScenario, ScenarioConfig, System};
 
     #[test]
-    fn core_parameter_paths_map_to_keywords() {
-        assert_eq!(keyword_of("plant.mass[0]").as_deref(), Some("plant_mass"));
-        assert_eq!(
-            keyword_of("controller.kp[2]").as_deref(),
-            Some("controller_kp")
-        );
-        assert_eq!(keyword_of("lc_model.kd[0]").as_deref(), Some("lc_model_kd"));
-        assert_eq!(keyword_of("tank.initial").as_deref(), Some("tank_initial"));
-        assert_eq!(keyword_of("period").as_deref(), Some("period"));
-        assert_eq!(
-            keyword_of("controller.mass[0]").as_deref(),
-            Some("controller_mass")
-        );
-        assert_eq!(keyword_of("trajectory.start[0]").as_deref(), Some("start"));
-        assert_eq!(
-            keyword_of("trajectory.waypoints[1].duration").as_deref(),
-            Some("waypoints")
-        );
-        assert_eq!(
-            keyword_of("adaptation.min_rate").as_deref(),
-            Some("adaptation")
-        );
-        assert_eq!(keyword_of("something.else"), None);
+    fn core_errors_name_their_keyword_from_the_key_they_carry() {
+        type Case = (fn(&mut ScenarioConfig<1>), &'static str, &'static str);
+        let cases: [Case; 7] = [
+            (|c| c.plant.mass = [0.0], "plant.mass[0]", "plant_mass"),
+            (
+                |c| c.loop_controller.control_law.kp = [-1.0],
+                "loop_controller.control_law.kp[0]",
+                "control_law_kp",
+            ),
+            (
+                |c| c.easc.energy_estimator.lc_model.kd = [1e300],
+                "easc.energy_estimator.lc_model.kd[0]",
+                "lc_model_kd",
+            ),
+            (
+                |c| c.loop_controller.energy_tank.initial = 1e13,
+                "loop_controller.energy_tank.initial",
+                "energy_tank_initial",
+            ),
+            (|c| c.rates.loop_period = 0.0, "rates.loop", "rates_loop"),
+            (
+                |c| c.loop_controller.kinetic_mass = [0.0],
+                "loop_controller.kinetic_mass[0]",
+                "kinetic_mass",
+            ),
+            (
+                |c| {
+                    c.easc.setpoint_computing.waypoints.push(Segment {
+                        goal: [0.0],
+                        duration: -1.0,
+                    })
+                },
+                "easc.setpoint_computing.waypoints[1].duration",
+                "waypoints",
+            ),
+        ];
+        for (set, path, kw) in cases {
+            let mut c = ScenarioConfig::paper(PaperScenario::Friction);
+            set(&mut c);
+            let e = System::new(&c).unwrap_err();
+            let k = e.param().unwrap_or_else(|| panic!("{e} carries no key"));
+            assert_eq!(k.to_string(), path);
+            assert_eq!(k.keyword(), kw);
+            assert!(keys().contains(&kw.to_string()), "{kw}");
+        }
     }
 
     #[test]
     fn every_sweep_key_sets_a_value_and_unknown_keys_are_refused() {
-        for key in SWEEP_KEYS {
+        for key in sweep_keys() {
             let mut c = ScenarioConfig::paper(PaperScenario::Friction);
             let before = c.clone();
             assert!(set_scalar(&mut c, key, 0.123), "{key}");
@@ -107,15 +129,20 @@ mod tests {
         }
         let mut c = ScenarioConfig::paper(PaperScenario::Friction);
         assert!(!set_scalar(&mut c, "plant_friction", 1.0));
-        assert!(!set_scalar(&mut c, "tank_servo_speed", 1.0));
+        assert!(!set_scalar(&mut c, "adaptation_speed", 1.0));
+        assert!(!set_scalar(&mut c, "profile", 1.0));
         assert_eq!(c, ScenarioConfig::paper(PaperScenario::Friction));
         // sweep keys are a subset of the constructor's keywords, or tank-servo fields
-        for key in SWEEP_KEYS {
+        for key in sweep_keys() {
             assert!(
-                KEYS.contains(key) || key.starts_with("tank_servo_"),
+                keys().contains(key) || key.starts_with("adaptation_"),
                 "{key}"
             );
         }
+        // sweeping the loop period keeps a single-rate scenario single-rate
+        let mut c = ScenarioConfig::paper(PaperScenario::Friction);
+        assert!(set_scalar(&mut c, "rates_loop", 2e-3));
+        assert_eq!(c.rates.sequence_period, 2e-3);
     }
 
     #[test]
@@ -123,19 +150,28 @@ mod tests {
         let one = ScenarioConfig::paper(PaperScenario::Adapted);
         let three: ScenarioConfig<3> = lift(&one);
         assert_eq!(three.plant.damping, [3.0; 3]);
-        assert_eq!(three.controller.kp, [one.controller.kp[0]; 3]);
-        assert_eq!(three.waypoints[0].goal, [1.0; 3]);
-        assert_eq!(three.adaptation, one.adaptation);
-        assert_eq!(three.budget, one.budget);
+        assert_eq!(
+            three.loop_controller.control_law.kp,
+            [one.loop_controller.control_law.kp[0]; 3]
+        );
+        assert_eq!(three.easc.setpoint_computing.waypoints[0].goal, [1.0; 3]);
+        assert_eq!(
+            three.easc.setpoint_computing.adaptation,
+            one.easc.setpoint_computing.adaptation
+        );
+        assert_eq!(
+            three.easc.energy_estimator.budget,
+            one.easc.energy_estimator.budget
+        );
     }
 
     #[test]
     fn batch_eligibility() {
         let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
         let friction = AnyScenario::D1(ScenarioConfig::paper(PaperScenario::Friction));
-        assert!(batchable(&friction, &names(&["plant_damping", "controller_kp"])).is_ok());
-        assert!(batchable(&friction, &names(&["period"])).is_err());
-        assert!(batchable(&friction, &names(&["tank_servo_band"])).is_err());
+        assert!(batchable(&friction, &names(&["plant_damping", "control_law_kp"])).is_ok());
+        assert!(batchable(&friction, &names(&["rates_loop"])).is_err());
+        assert!(batchable(&friction, &names(&["adaptation_band"])).is_err());
         let adapted = AnyScenario::D1(ScenarioConfig::paper(PaperScenario::Adapted));
         assert!(batchable(&adapted, &names(&["plant_damping"])).is_err());
         let two = AnyScenario::D2(lift(&ScenarioConfig::paper(PaperScenario::Friction)));

@@ -496,18 +496,23 @@ impl<const N: usize> Stack<N> {
         // Validate the whole scenario exactly as the simulated system does (the EaSC built
         // below computes the preview once, bounded, for the preview budget source).
         System::validate(cfg)?;
-        let period = cfg.period;
+        let period = cfg.period();
+        let (sc, est, lcc) = (
+            &cfg.easc.setpoint_computing,
+            &cfg.easc.energy_estimator,
+            &cfg.loop_controller,
+        );
         let plant = MassDamper::new("plant", cfg.plant, period)?;
-        let trajectory = Trajectory::new(cfg.start, &cfg.waypoints, cfg.profile)?;
+        let trajectory = Trajectory::new(sc.start, &sc.waypoints, sc.profile)?;
         let estimator =
-            EnergyEstimator::new(cfg.lc_model, cfg.model, cfg.model_environment, period)?;
+            EnergyEstimator::new(est.lc_model, est.robot_model, est.environment_model, period)?;
         let easc =
-            SequenceController::new(trajectory, estimator, cfg.budget, cfg.adaptation, period)?;
-        let tank = EnergyTank::new(cfg.tank_initial)?;
+            SequenceController::new(trajectory, estimator, est.budget, sc.adaptation, period)?;
+        let tank = EnergyTank::new(lcc.energy_tank.initial)?;
         let lc = LoopController::new(
-            cfg.controller,
+            lcc.control_law,
             period,
-            cfg.controller_mass,
+            lcc.kinetic_mass,
             plant.position(),
             tank,
         )?;

@@ -1,9 +1,18 @@
-//! `ScenarioConfig` for Python: an [`AnyScenario`] built from keyword arguments whose names are
-//! the Rust field paths with `.` written as `_` (`plant.damping` → `plant_damping`).
+//! `ScenarioConfig` for Python: an [`AnyScenario`] built from keyword arguments. The keywords
+//! are not a list of this crate: they are the flat keywords of the core's one table of
+//! parameters ([`easc_core::config::PARAMS`], [`Param::keyword`]): the model language's block
+//! and key, `plant_mass`, `robot_model_damping`, `control_law_kp`, `kinetic_mass`,
+//! `energy_tank_initial`, `rates_loop`, `start`, ... plus `dof`.
 
-use easc_core::control::PidGains;
-use easc_core::plant::{Integrator, MassDamperParams, WallContact};
-use easc_core::sequence::{Adaptation, BudgetSource, Profile, Segment, TankServo};
+use std::sync::OnceLock;
+
+use easc_core::config::{
+    self, by_keyword, scalar_by_keyword, scalar_params, servo_field, servo_field_mut, wall_field,
+    wall_field_mut, Block, Field, FieldMut, Param, ParamType, RATES_LOOP,
+};
+use easc_core::names::UnknownName;
+use easc_core::plant::WallContact;
+use easc_core::sequence::{Adaptation, AdaptationKind, Segment, TankServo};
 use easc_core::{AnyScenario, PaperScenario, ScenarioConfig, System};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -11,127 +20,27 @@ use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
 use crate::errors::core_err;
 
-/// Keyword arguments `ScenarioConfig(...)` and `ScenarioConfig.replace(...)` accept.
-pub const KEYS: &[&str] = &[
-    "name",
-    "dof",
-    "period",
-    "duration",
-    "plant_mass",
-    "plant_damping",
-    "plant_position",
-    "plant_velocity",
-    "plant_integrator",
-    "plant_environment",
-    "model_mass",
-    "model_damping",
-    "model_position",
-    "model_velocity",
-    "model_integrator",
-    "model_environment",
-    "controller_kp",
-    "controller_ki",
-    "controller_kd",
-    "controller_force_limit",
-    "lc_model_kp",
-    "lc_model_ki",
-    "lc_model_kd",
-    "lc_model_force_limit",
-    "controller_mass",
-    "start",
-    "waypoints",
-    "profile",
-    "tank_initial",
-    "budget",
-    "adaptation",
-    "goal_tolerance",
-];
-
-/// Numeric keys a sweep may vary (a scalar, broadcast to every degree of freedom).
-pub const SWEEP_KEYS: &[&str] = &[
-    "period",
-    "duration",
-    "plant_mass",
-    "plant_damping",
-    "model_mass",
-    "model_damping",
-    "controller_kp",
-    "controller_ki",
-    "controller_kd",
-    "controller_force_limit",
-    "lc_model_kp",
-    "lc_model_ki",
-    "lc_model_kd",
-    "lc_model_force_limit",
-    "controller_mass",
-    "tank_initial",
-    "goal_tolerance",
-    "tank_servo_band",
-    "tank_servo_floor",
-    "tank_servo_min_rate",
-    "tank_servo_slew",
-    "tank_servo_kinetic_credit",
-];
-
-fn lift_arr<const N: usize>(a: [f64; 1]) -> [f64; N] {
-    [a[0]; N]
+/// Keyword arguments `ScenarioConfig(...)` and `ScenarioConfig.replace(...)` accept: `dof` and
+/// the keyword of every top-level parameter of the core's table, in table order.
+pub fn keys() -> &'static [String] {
+    static KEYS: OnceLock<Vec<String>> = OnceLock::new();
+    KEYS.get_or_init(|| {
+        std::iter::once("dof".to_string())
+            .chain(config::keywords())
+            .collect()
+    })
 }
 
-fn lift_md<const N: usize>(p: &MassDamperParams<1>) -> MassDamperParams<N> {
-    MassDamperParams {
-        mass: lift_arr(p.mass),
-        damping: lift_arr(p.damping),
-        position: lift_arr(p.position),
-        velocity: lift_arr(p.velocity),
-        integrator: p.integrator,
-    }
-}
-
-fn lift_gains<const N: usize>(g: &PidGains<1>) -> PidGains<N> {
-    PidGains {
-        kp: lift_arr(g.kp),
-        ki: lift_arr(g.ki),
-        kd: lift_arr(g.kd),
-        force_limit: lift_arr(g.force_limit),
-    }
-}
-
-fn lift_env<const N: usize>(e: &WallContact<1>) -> WallContact<N> {
-    WallContact {
-        position: lift_arr(e.position),
-        stiffness: lift_arr(e.stiffness),
-        damping: lift_arr(e.damping),
-    }
+/// Numeric keywords a sweep may vary (a scalar, broadcast to every degree of freedom): the
+/// core's [`scalar_params`].
+pub fn sweep_keys() -> &'static [String] {
+    static KEYS: OnceLock<Vec<String>> = OnceLock::new();
+    KEYS.get_or_init(|| scalar_params().map(|p| p.keyword()).collect())
 }
 
 /// A 1-DOF scenario broadcast to `N` identical, decoupled degrees of freedom.
 pub fn lift<const N: usize>(c: &ScenarioConfig<1>) -> ScenarioConfig<N> {
-    ScenarioConfig {
-        name: c.name.clone(),
-        period: c.period,
-        duration: c.duration,
-        plant: lift_md(&c.plant),
-        plant_environment: c.plant_environment.as_ref().map(lift_env),
-        model: lift_md(&c.model),
-        model_environment: c.model_environment.as_ref().map(lift_env),
-        controller: lift_gains(&c.controller),
-        lc_model: lift_gains(&c.lc_model),
-        controller_mass: lift_arr(c.controller_mass),
-        start: lift_arr(c.start),
-        waypoints: c
-            .waypoints
-            .iter()
-            .map(|s| Segment {
-                goal: lift_arr(s.goal),
-                duration: s.duration,
-            })
-            .collect(),
-        profile: c.profile,
-        tank_initial: c.tank_initial,
-        budget: c.budget,
-        adaptation: c.adaptation,
-        goal_tolerance: c.goal_tolerance,
-    }
+    ScenarioConfig::broadcast(c)
 }
 
 /// The 1-DOF base scenario lifted to `dof` degrees of freedom.
@@ -151,14 +60,12 @@ pub fn base_of_dim(base: &ScenarioConfig<1>, dof: usize) -> PyResult<AnyScenario
 
 /// Parse a paper scenario name.
 pub fn paper_scenario(which: &str) -> PyResult<PaperScenario> {
-    match which {
-        "ideal" => Ok(PaperScenario::Ideal),
-        "friction" => Ok(PaperScenario::Friction),
-        "adapted" => Ok(PaperScenario::Adapted),
-        other => Err(PyValueError::new_err(format!(
-            "invalid parameter `which` = {other:?}: expected \"ideal\", \"friction\" or \"adapted\""
-        ))),
-    }
+    which.parse().map_err(|e: UnknownName| {
+        PyValueError::new_err(format!(
+            "invalid parameter `which` = {which:?}: expected {}",
+            e.choices()
+        ))
+    })
 }
 
 fn finite_f64(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
@@ -246,61 +153,60 @@ fn string(key: &str, v: &Bound<'_, PyAny>) -> PyResult<String> {
         .map_err(|_| PyTypeError::new_err(format!("`{key}` must be a str")))
 }
 
-fn integrator(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Integrator> {
-    match string(key, v)?.as_str() {
-        "exact_zoh" => Ok(Integrator::ExactZoh),
-        "semi_implicit_euler" => Ok(Integrator::SemiImplicitEuler),
-        o => Err(PyValueError::new_err(format!(
-            "invalid parameter `{key}` = {o:?}: expected \"exact_zoh\" or \"semi_implicit_euler\""
-        ))),
-    }
+/// One of an enumeration's names (its own `FromStr`: `Profile`, `BudgetSource`, ...).
+fn choice<T: std::str::FromStr<Err = UnknownName>>(key: &str, v: &Bound<'_, PyAny>) -> PyResult<T> {
+    let s = string(key, v)?;
+    s.parse().map_err(|e: UnknownName| {
+        PyValueError::new_err(format!(
+            "invalid parameter `{key}` = {s:?}: expected {}",
+            e.choices()
+        ))
+    })
 }
 
-fn integrator_name(i: Integrator) -> &'static str {
-    match i {
-        Integrator::ExactZoh => "exact_zoh",
-        Integrator::SemiImplicitEuler => "semi_implicit_euler",
-    }
+fn key_names(block: Block) -> String {
+    block.params().map(|p| p.key).collect::<Vec<_>>().join(", ")
 }
 
+/// `None` or a dict with the keys of `block` (a wall: `position`, `stiffness`, `damping`;
+/// `damping` may be omitted, as in a model file).
 fn environment<const N: usize>(
     key: &str,
+    block: Block,
     v: &Bound<'_, PyAny>,
 ) -> PyResult<Option<WallContact<N>>> {
     if v.is_none() {
         return Ok(None);
     }
+    let names = key_names(block);
     let d = v.cast::<PyDict>().map_err(|_| {
-        PyTypeError::new_err(format!(
-            "`{key}` must be None or a dict with keys position, stiffness, damping"
-        ))
+        PyTypeError::new_err(format!("`{key}` must be None or a dict with keys {names}"))
     })?;
-    let mut pos = None;
-    let mut k = None;
-    let mut c = None;
+    let mut w = WallContact {
+        position: [0.0; N],
+        stiffness: [0.0; N],
+        damping: [0.0; N],
+    };
+    let mut seen = Vec::new();
     for (name, val) in d.iter() {
         let name: String = name.extract()?;
         let full = format!("{key}.{name}");
-        match name.as_str() {
-            "position" => pos = Some(vec_n::<N>(&full, &val, false)?),
-            "stiffness" => k = Some(vec_n::<N>(&full, &val, false)?),
-            "damping" => c = Some(vec_n::<N>(&full, &val, false)?),
-            _ => {
-                return Err(PyTypeError::new_err(format!(
-                    "unknown key `{name}` in `{key}`: expected position, stiffness, damping"
-                )))
-            }
+        let sub = config::param(block, &name).ok_or_else(|| {
+            PyTypeError::new_err(format!("unknown key `{name}` in `{key}`: expected {names}"))
+        })?;
+        if let Some(f) = wall_field_mut(&mut w, sub) {
+            *f = vec_n::<N>(&full, &val, false)?;
+        }
+        seen.push(sub.key);
+    }
+    for need in ["position", "stiffness"] {
+        if !seen.contains(&need) {
+            return Err(PyValueError::new_err(format!(
+                "missing key `{need}` in `{key}`"
+            )));
         }
     }
-    let need = |o: Option<[f64; N]>, n: &str| {
-        o.ok_or_else(|| PyValueError::new_err(format!("missing key `{n}` in `{key}`")))
-    };
-    let wall = WallContact::new(
-        need(pos, "position")?,
-        need(k, "stiffness")?,
-        need(c, "damping")?,
-    )
-    .map_err(core_err)?;
+    let wall = WallContact::new(w.position, w.stiffness, w.damping).map_err(core_err)?;
     Ok(Some(wall))
 }
 
@@ -308,43 +214,55 @@ fn adaptation(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Adaptation> {
     if v.is_none() {
         return Ok(Adaptation::None);
     }
-    if let Ok(s) = v.extract::<String>() {
-        return match s.as_str() {
-            "none" => Ok(Adaptation::None),
-            "tank_servo" => Ok(Adaptation::TankServo(TankServo::default())),
-            o => Err(PyValueError::new_err(format!(
-                "invalid parameter `{key}` = {o:?}: expected None, \"none\", \"tank_servo\" or a dict of TankServo fields"
-            ))),
-        };
+    let expected = || {
+        format!(
+            "None, {} or a dict of tank servo fields ({})",
+            easc_core::names::quoted_choices(AdaptationKind::NAMES),
+            key_names(Block::Adaptation)
+        )
+    };
+    if v.is_instance_of::<PyString>() {
+        let s = string(key, v)?;
+        return s
+            .parse::<AdaptationKind>()
+            .map(Adaptation::of_kind)
+            .map_err(|_| {
+                PyValueError::new_err(format!(
+                    "invalid parameter `{key}` = {s:?}: expected {}",
+                    expected()
+                ))
+            });
     }
-    let d = v.cast::<PyDict>().map_err(|_| {
-        PyTypeError::new_err(format!(
-            "`{key}` must be None, \"none\", \"tank_servo\" or a dict of TankServo fields"
-        ))
-    })?;
+    let d = v
+        .cast::<PyDict>()
+        .map_err(|_| PyTypeError::new_err(format!("`{key}` must be {}", expected())))?;
     let mut ts = TankServo::default();
     for (name, val) in d.iter() {
         let name: String = name.extract()?;
         let full = format!("{key}.{name}");
+        if name == "policy" {
+            // the model language's `{policy: tank_servo, ...}`
+            if choice::<AdaptationKind>(&full, &val)? != AdaptationKind::TankServo {
+                return Err(PyValueError::new_err(format!(
+                    "invalid parameter `{full}`: a dict of fields is the \"tank_servo\" policy"
+                )));
+            }
+            continue;
+        }
         let x = finite_f64(&full, &val)?;
-        set_tank_servo(&mut ts, &name).map(|f| *f = x).ok_or_else(|| {
-            PyTypeError::new_err(format!(
-                "unknown key `{name}` in `{key}`: expected band, floor, min_rate, slew, kinetic_credit"
-            ))
-        })?;
+        let field =
+            config::param(Block::Adaptation, &name).and_then(|p| servo_field_mut(&mut ts, p));
+        match field {
+            Some(f) => *f = x,
+            None => {
+                return Err(PyTypeError::new_err(format!(
+                    "unknown key `{name}` in `{key}`: expected policy, {}",
+                    key_names(Block::Adaptation)
+                )))
+            }
+        }
     }
     Ok(Adaptation::TankServo(ts))
-}
-
-fn set_tank_servo<'a>(ts: &'a mut TankServo, name: &str) -> Option<&'a mut f64> {
-    Some(match name {
-        "band" => &mut ts.band,
-        "floor" => &mut ts.floor,
-        "min_rate" => &mut ts.min_rate,
-        "slew" => &mut ts.slew,
-        "kinetic_credit" => &mut ts.kinetic_credit,
-        _ => return None,
-    })
 }
 
 fn waypoints<const N: usize>(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Vec<Segment<N>>> {
@@ -368,66 +286,34 @@ fn waypoints<const N: usize>(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Vec<Se
     Ok(out)
 }
 
-/// Apply one keyword argument to a config of dimension `N`.
+/// Apply one keyword argument to a config of dimension `N`: the keyword names a parameter of
+/// the core's table, whose type says how the value is read.
 pub fn apply<const N: usize>(
     c: &mut ScenarioConfig<N>,
     key: &str,
     v: &Bound<'_, PyAny>,
 ) -> PyResult<()> {
-    match key {
-        "name" => c.name = string(key, v)?,
-        "dof" => {} // handled by the caller
-        "period" => c.period = finite_f64(key, v)?,
-        "duration" => c.duration = finite_f64(key, v)?,
-        "plant_mass" => c.plant.mass = vec_n(key, v, false)?,
-        "plant_damping" => c.plant.damping = vec_n(key, v, false)?,
-        "plant_position" => c.plant.position = vec_n(key, v, false)?,
-        "plant_velocity" => c.plant.velocity = vec_n(key, v, false)?,
-        "plant_integrator" => c.plant.integrator = integrator(key, v)?,
-        "plant_environment" => c.plant_environment = environment(key, v)?,
-        "model_mass" => c.model.mass = vec_n(key, v, false)?,
-        "model_damping" => c.model.damping = vec_n(key, v, false)?,
-        "model_position" => c.model.position = vec_n(key, v, false)?,
-        "model_velocity" => c.model.velocity = vec_n(key, v, false)?,
-        "model_integrator" => c.model.integrator = integrator(key, v)?,
-        "model_environment" => c.model_environment = environment(key, v)?,
-        "controller_kp" => c.controller.kp = vec_n(key, v, false)?,
-        "controller_ki" => c.controller.ki = vec_n(key, v, false)?,
-        "controller_kd" => c.controller.kd = vec_n(key, v, false)?,
-        "controller_force_limit" => c.controller.force_limit = vec_n(key, v, true)?,
-        "lc_model_kp" => c.lc_model.kp = vec_n(key, v, false)?,
-        "lc_model_ki" => c.lc_model.ki = vec_n(key, v, false)?,
-        "lc_model_kd" => c.lc_model.kd = vec_n(key, v, false)?,
-        "lc_model_force_limit" => c.lc_model.force_limit = vec_n(key, v, true)?,
-        "controller_mass" => c.controller_mass = vec_n(key, v, false)?,
-        "start" => c.start = vec_n(key, v, false)?,
-        "waypoints" => c.waypoints = waypoints(key, v)?,
-        "profile" => {
-            c.profile = match string(key, v)?.as_str() {
-                "linear" => Profile::Linear,
-                "minimum_jerk" => Profile::MinimumJerk,
-                o => {
-                    return Err(PyValueError::new_err(format!(
-                    "invalid parameter `profile` = {o:?}: expected \"linear\" or \"minimum_jerk\""
-                )))
-                }
-            }
-        }
-        "tank_initial" => c.tank_initial = finite_f64(key, v)?,
-        "budget" => {
-            c.budget = match string(key, v)?.as_str() {
-                "lockstep" => BudgetSource::Lockstep,
-                "preview" => BudgetSource::Preview,
-                o => {
-                    return Err(PyValueError::new_err(format!(
-                        "invalid parameter `budget` = {o:?}: expected \"lockstep\" or \"preview\""
-                    )))
-                }
-            }
-        }
-        "adaptation" => c.adaptation = adaptation(key, v)?,
-        "goal_tolerance" => c.goal_tolerance = finite_f64(key, v)?,
-        other => return Err(unknown_key(other)),
+    if key == "dof" {
+        return Ok(()); // handled by the caller
+    }
+    let p: &'static Param = by_keyword(key).ok_or_else(|| unknown_key(key))?;
+    if *p == RATES_LOOP {
+        // keeps the sequence divider unless `rates_sequence` is given too (applied after)
+        c.rates.set_loop_period(finite_f64(key, v)?);
+        return Ok(());
+    }
+    let allow_inf = p.limit().is_some_and(|l| l.infinite_ok);
+    match (p.ty, c.field_mut(p)) {
+        (_, Some(FieldMut::Text(s))) => *s = string(key, v)?,
+        (_, Some(FieldMut::Number(x))) => *x = finite_f64(key, v)?,
+        (_, Some(FieldMut::Vector(a))) => *a = vec_n(key, v, allow_inf)?,
+        (_, Some(FieldMut::Profile(x))) => *x = choice(key, v)?,
+        (_, Some(FieldMut::Budget(x))) => *x = choice(key, v)?,
+        (_, Some(FieldMut::Integrator(x))) => *x = choice(key, v)?,
+        (_, Some(FieldMut::Waypoints(w))) => *w = waypoints(key, v)?,
+        (_, Some(FieldMut::Adaptation(a))) => *a = adaptation(key, v)?,
+        (ParamType::Wall(b), Some(FieldMut::Wall(w))) => *w = environment(key, b, v)?,
+        _ => return Err(unknown_key(key)),
     }
     Ok(())
 }
@@ -436,44 +322,13 @@ pub fn apply<const N: usize>(
 pub fn unknown_key(key: &str) -> PyErr {
     PyTypeError::new_err(format!(
         "unexpected keyword argument `{key}`; valid: {}",
-        KEYS.join(", ")
+        keys().join(", ")
     ))
 }
 
 /// Set a numeric sweep parameter (broadcast to every DOF). Returns false for an unknown key.
 pub fn set_scalar<const N: usize>(c: &mut ScenarioConfig<N>, key: &str, x: f64) -> bool {
-    match key {
-        "period" => c.period = x,
-        "duration" => c.duration = x,
-        "plant_mass" => c.plant.mass = [x; N],
-        "plant_damping" => c.plant.damping = [x; N],
-        "model_mass" => c.model.mass = [x; N],
-        "model_damping" => c.model.damping = [x; N],
-        "controller_kp" => c.controller.kp = [x; N],
-        "controller_ki" => c.controller.ki = [x; N],
-        "controller_kd" => c.controller.kd = [x; N],
-        "controller_force_limit" => c.controller.force_limit = [x; N],
-        "lc_model_kp" => c.lc_model.kp = [x; N],
-        "lc_model_ki" => c.lc_model.ki = [x; N],
-        "lc_model_kd" => c.lc_model.kd = [x; N],
-        "lc_model_force_limit" => c.lc_model.force_limit = [x; N],
-        "controller_mass" => c.controller_mass = [x; N],
-        "tank_initial" => c.tank_initial = x,
-        "goal_tolerance" => c.goal_tolerance = x,
-        k if k.starts_with("tank_servo_") => {
-            let mut ts = match c.adaptation {
-                Adaptation::TankServo(ts) => ts,
-                Adaptation::None => TankServo::default(),
-            };
-            match set_tank_servo(&mut ts, &k["tank_servo_".len()..]) {
-                Some(f) => *f = x,
-                None => return false,
-            }
-            c.adaptation = Adaptation::TankServo(ts);
-        }
-        _ => return false,
-    }
-    true
+    scalar_by_keyword(key).is_some_and(|p| c.set_scalar(p, x))
 }
 
 fn arr<'py, const N: usize>(py: Python<'py>, a: &[f64; N]) -> PyResult<Bound<'py, PyAny>> {
@@ -484,83 +339,67 @@ fn arr<'py, const N: usize>(py: Python<'py>, a: &[f64; N]) -> PyResult<Bound<'py
     }
 }
 
+fn field_py<'py, const N: usize>(
+    py: Python<'py>,
+    p: &Param,
+    f: Field<'_, N>,
+) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match f {
+        Field::Text(s) => s.into_pyobject(py)?.into_any(),
+        Field::Number(x) => x.into_pyobject(py)?.into_any(),
+        Field::Vector(a) => arr(py, a)?,
+        Field::Profile(x) => x.name().into_pyobject(py)?.into_any(),
+        Field::Budget(x) => x.name().into_pyobject(py)?.into_any(),
+        Field::Integrator(x) => x.name().into_pyobject(py)?.into_any(),
+        Field::Waypoints(w) => {
+            let wps = PyList::empty(py);
+            for s in w {
+                wps.append(PyTuple::new(
+                    py,
+                    [arr(py, &s.goal)?, s.duration.into_pyobject(py)?.into_any()],
+                )?)?;
+            }
+            wps.into_any()
+        }
+        Field::Adaptation(Adaptation::None) => {
+            AdaptationKind::None.name().into_pyobject(py)?.into_any()
+        }
+        Field::Adaptation(Adaptation::TankServo(ts)) => {
+            let a = PyDict::new(py);
+            for sub in Block::Adaptation.params() {
+                if let Some(x) = servo_field(ts, sub) {
+                    a.set_item(sub.key, x)?;
+                }
+            }
+            a.into_any()
+        }
+        Field::Wall(None) => py.None().into_bound(py),
+        Field::Wall(Some(w)) => {
+            let e = PyDict::new(py);
+            if let ParamType::Wall(b) = p.ty {
+                for sub in b.params() {
+                    if let Some(a) = wall_field(w, sub) {
+                        e.set_item(sub.key, arr(py, a)?)?;
+                    }
+                }
+            }
+            e.into_any()
+        }
+    })
+}
+
 /// All parameters as a dict with the keyword names (round-trips through `ScenarioConfig(**d)`).
 pub fn to_dict<'py, const N: usize>(
     py: Python<'py>,
     c: &ScenarioConfig<N>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("name", &c.name)?;
     d.set_item("dof", N)?;
-    d.set_item("period", c.period)?;
-    d.set_item("duration", c.duration)?;
-    for (prefix, p, env) in [
-        ("plant", &c.plant, &c.plant_environment),
-        ("model", &c.model, &c.model_environment),
-    ] {
-        d.set_item(format!("{prefix}_mass"), arr(py, &p.mass)?)?;
-        d.set_item(format!("{prefix}_damping"), arr(py, &p.damping)?)?;
-        d.set_item(format!("{prefix}_position"), arr(py, &p.position)?)?;
-        d.set_item(format!("{prefix}_velocity"), arr(py, &p.velocity)?)?;
-        d.set_item(
-            format!("{prefix}_integrator"),
-            integrator_name(p.integrator),
-        )?;
-        match env {
-            None => d.set_item(format!("{prefix}_environment"), py.None())?,
-            Some(w) => {
-                let e = PyDict::new(py);
-                e.set_item("position", arr(py, &w.position)?)?;
-                e.set_item("stiffness", arr(py, &w.stiffness)?)?;
-                e.set_item("damping", arr(py, &w.damping)?)?;
-                d.set_item(format!("{prefix}_environment"), e)?;
-            }
+    for p in config::PARAMS.iter().copied().filter(|p| p.is_top_level()) {
+        if let Some(f) = c.field(p) {
+            d.set_item(p.keyword(), field_py(py, p, f)?)?;
         }
     }
-    for (prefix, g) in [("controller", &c.controller), ("lc_model", &c.lc_model)] {
-        d.set_item(format!("{prefix}_kp"), arr(py, &g.kp)?)?;
-        d.set_item(format!("{prefix}_ki"), arr(py, &g.ki)?)?;
-        d.set_item(format!("{prefix}_kd"), arr(py, &g.kd)?)?;
-        d.set_item(format!("{prefix}_force_limit"), arr(py, &g.force_limit)?)?;
-    }
-    d.set_item("controller_mass", arr(py, &c.controller_mass)?)?;
-    d.set_item("start", arr(py, &c.start)?)?;
-    let wps = PyList::empty(py);
-    for s in &c.waypoints {
-        wps.append(PyTuple::new(
-            py,
-            [arr(py, &s.goal)?, s.duration.into_pyobject(py)?.into_any()],
-        )?)?;
-    }
-    d.set_item("waypoints", wps)?;
-    d.set_item(
-        "profile",
-        match c.profile {
-            Profile::Linear => "linear",
-            Profile::MinimumJerk => "minimum_jerk",
-        },
-    )?;
-    d.set_item("tank_initial", c.tank_initial)?;
-    d.set_item(
-        "budget",
-        match c.budget {
-            BudgetSource::Lockstep => "lockstep",
-            BudgetSource::Preview => "preview",
-        },
-    )?;
-    match c.adaptation {
-        Adaptation::None => d.set_item("adaptation", "none")?,
-        Adaptation::TankServo(ts) => {
-            let a = PyDict::new(py);
-            a.set_item("band", ts.band)?;
-            a.set_item("floor", ts.floor)?;
-            a.set_item("min_rate", ts.min_rate)?;
-            a.set_item("slew", ts.slew)?;
-            a.set_item("kinetic_credit", ts.kinetic_credit)?;
-            d.set_item("adaptation", a)?;
-        }
-    }
-    d.set_item("goal_tolerance", c.goal_tolerance)?;
     Ok(d)
 }
 
@@ -586,8 +425,15 @@ impl PyScenarioConfig {
     pub fn with_kwargs(base: AnyScenario, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let mut any = base;
         if let Some(kw) = kwargs {
+            // in table order (`rates_loop` before `rates_sequence`), whatever the call's order
+            let mut items = Vec::with_capacity(kw.len());
             for (k, v) in kw.iter() {
                 let key: String = k.extract()?;
+                let rank = keys().iter().position(|n| *n == key).unwrap_or(usize::MAX);
+                items.push((rank, key, v));
+            }
+            items.sort_by_key(|(rank, _, _)| *rank);
+            for (_, key, v) in items {
                 easc_core::with_scenario!(&mut any, c => apply(c, &key, &v))?;
             }
         }
@@ -605,7 +451,7 @@ impl PyScenarioConfig {
         if let Some(kw) = kwargs {
             for (k, v) in kw.iter() {
                 let key: String = k.extract()?;
-                if !KEYS.contains(&key.as_str()) {
+                if !keys().contains(&key) {
                     return Err(unknown_key(&key));
                 }
                 if key == "dof" {
@@ -616,14 +462,15 @@ impl PyScenarioConfig {
                 }
             }
             if dof.is_none() {
-                for key in KEYS {
-                    if matches!(
-                        *key,
-                        "waypoints" | "plant_environment" | "model_environment"
-                    ) {
+                // per-DOF values tell the dimension
+                for p in config::PARAMS
+                    .iter()
+                    .filter(|p| matches!(p.ty, ParamType::Vector(_)))
+                {
+                    if !p.is_top_level() {
                         continue;
                     }
-                    if let Some(v) = kw.get_item(key)? {
+                    if let Some(v) = kw.get_item(p.keyword())? {
                         if let Some(n) = seq_len(&v) {
                             dof = Some(dof.map_or(n, |d: usize| d.max(n)));
                         }
@@ -663,7 +510,7 @@ impl PyScenarioConfig {
         if let Some(kw) = kwargs {
             for (k, v) in kw.iter() {
                 let key: String = k.extract()?;
-                if !KEYS.contains(&key.as_str()) {
+                if !keys().contains(&key) {
                     return Err(unknown_key(&key));
                 }
                 if key == "dof" && v.extract::<usize>().ok() != Some(self.inner.dimension()) {
@@ -693,10 +540,16 @@ impl PyScenarioConfig {
         self.inner.name().to_string()
     }
 
-    /// Sample period [s].
+    /// Loop period [s] (``rates_loop``).
     #[getter]
     fn period(&self) -> f64 {
-        easc_core::with_scenario!(&self.inner, c => c.period)
+        easc_core::with_scenario!(&self.inner, c => c.period())
+    }
+
+    /// Sequence period [s] (``rates_sequence``).
+    #[getter]
+    fn sequence_period(&self) -> f64 {
+        easc_core::with_scenario!(&self.inner, c => c.rates.sequence_period)
     }
 
     /// Simulated time [s].
@@ -708,7 +561,7 @@ impl PyScenarioConfig {
     /// Number of ticks a run takes (``round(duration/period) + 1``).
     #[getter]
     fn ticks(&self) -> u64 {
-        easc_core::with_scenario!(&self.inner, c => (c.duration / c.period).round() as u64 + 1)
+        easc_core::with_scenario!(&self.inner, c => c.ticks())
     }
 
     fn __eq__(&self, other: &Self) -> bool {

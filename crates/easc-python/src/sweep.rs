@@ -17,7 +17,7 @@ use std::sync::Mutex;
 use std::time::Duration;
 
 use crate::errors::guard;
-use crate::scenario::{set_scalar, PyScenarioConfig, SWEEP_KEYS};
+use crate::scenario::{set_scalar, sweep_keys, PyScenarioConfig};
 
 /// Run one scenario; returns its summary (streamed: no trace is kept).
 fn run_one<const N: usize>(cfg: &ScenarioConfig<N>) -> Result<Summary, easc_core::Error> {
@@ -78,23 +78,29 @@ pub fn batchable(base: &AnyScenario, names: &[String]) -> Result<(), &'static st
     let AnyScenario::D1(c) = base else {
         return Err("the batch kernel is 1-DOF only");
     };
-    if c.budget != BudgetSource::Lockstep || c.adaptation != Adaptation::None {
+    let (sc, est) = (&c.easc.setpoint_computing, &c.easc.energy_estimator);
+    if est.budget != BudgetSource::Lockstep || sc.adaptation != Adaptation::None {
         return Err("the batch kernel needs a lockstep budget without adaptation");
     }
-    if c.waypoints.len() != 1 {
+    if c.rates.sequence_period != c.rates.loop_period {
+        return Err("the batch kernel runs the sequence layer at the loop rate");
+    }
+    if sc.waypoints.len() != 1 {
         return Err("the batch kernel needs exactly one segment");
     }
-    if c.plant_environment.is_some() || c.model_environment.is_some() {
+    if c.environment.is_some() || est.environment_model.is_some() {
         return Err("the batch kernel has no environment model");
     }
-    if c.plant.integrator != Integrator::ExactZoh || c.model.integrator != Integrator::ExactZoh {
+    if c.plant.integrator != Integrator::ExactZoh
+        || est.robot_model.integrator != Integrator::ExactZoh
+    {
         return Err("the batch kernel needs the exact-ZOH integrator");
     }
     if names
         .iter()
-        .any(|n| n == "period" || n == "duration" || n.starts_with("tank_servo_"))
+        .any(|n| n.starts_with("rates_") || n == "duration" || n.starts_with("adaptation_"))
     {
-        return Err("the batch kernel needs the same tick count in every lane and no adaptation (do not sweep period, duration or tank_servo_*)");
+        return Err("the batch kernel needs the same tick count in every lane and no adaptation (do not sweep rates_*, duration or adaptation_*)");
     }
     Ok(())
 }
@@ -331,16 +337,19 @@ pub fn sweep_raw<'py>(
         )));
     }
     for n in &names {
-        if !SWEEP_KEYS.contains(&n.as_str()) {
+        if !sweep_keys().contains(n) {
             return Err(PyValueError::new_err(format!(
                 "invalid sweep parameter `{n}`: expected one of {}",
-                SWEEP_KEYS.join(", ")
+                sweep_keys().join(", ")
             )));
         }
     }
     let flat: Vec<f64> = arr.iter().copied().collect();
     for (k, x) in flat.iter().enumerate() {
-        if !x.is_finite() && !names[k % width].ends_with("force_limit") {
+        let infinite_ok = easc_core::config::scalar_by_keyword(&names[k % width])
+            .and_then(|p| p.limit())
+            .is_some_and(|l| l.infinite_ok);
+        if !(x.is_finite() || (infinite_ok && *x == f64::INFINITY)) {
             return Err(PyValueError::new_err(format!(
                 "invalid parameter `{}` = {x} in scenario {}: expected a finite number",
                 names[k % width],
@@ -510,6 +519,7 @@ pub fn sweep_raw<'py>(
 /// Register this module's functions.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep_raw, m)?)?;
-    m.add("SWEEP_KEYS", SWEEP_KEYS.to_vec())?;
+    m.add("SWEEP_KEYS", sweep_keys().to_vec())?;
+    m.add("KEYS", crate::scenario::keys().to_vec())?;
     Ok(())
 }
