@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from ._easc import (
     COLUMNS,
+    KEYS,
     SWEEP_KEYS,
     Controller,
     EnergyEstimator,
@@ -51,6 +52,7 @@ from .sweep import grid, sweep
 
 __all__ = [
     "COLUMNS",
+    "KEYS",
     "SWEEP_KEYS",
     "Controller",
     "EnergyEstimator",

@@ -18,6 +18,7 @@ __all__ = [
     "Model",
     "ModelError",
     "Pid",
+    "KEYS",
     "SWEEP_KEYS",
     "ScenarioConfig",
     "System",
@@ -33,6 +34,7 @@ __all__ = [
 
 __version__: str
 COLUMNS: list[str]
+KEYS: list[str]
 SWEEP_KEYS: list[str]
 
 # A per-DOF value: a float for one degree of freedom, a list of N floats otherwise.
@@ -83,6 +85,8 @@ class ScenarioConfig:
     def name(self) -> str: ...
     @property
     def period(self) -> float: ...
+    @property
+    def sequence_period(self) -> float: ...
     @property
     def duration(self) -> float: ...
     @property

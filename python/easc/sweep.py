@@ -72,10 +72,10 @@ def grid(params: Mapping[str, Sequence[float]]) -> Dict[str, np.ndarray]:
 
     Examples
     --------
-    >>> g = grid({"plant_damping": [1.0, 2.0, 3.0], "controller_kp": [100.0, 400.0]})
+    >>> g = grid({"plant_damping": [1.0, 2.0, 3.0], "control_law_kp": [100.0, 400.0]})
     >>> g["plant_damping"].tolist()
     [1.0, 1.0, 2.0, 2.0, 3.0, 3.0]
-    >>> g["controller_kp"].tolist()
+    >>> g["control_law_kp"].tolist()
     [100.0, 400.0, 100.0, 400.0, 100.0, 400.0]
     """
     names = list(params)
@@ -101,7 +101,7 @@ def sweep(
         The scenario every variant starts from.
     params : dict of str to array-like
         Parameter name (see ``easc.SWEEP_KEYS``, e.g. ``"plant_damping"``,
-        ``"controller_kp"``, ``"period"``) to values. Without ``grid`` all arrays have the same
+        ``"control_law_kp"``, ``"rates_loop"``) to values. Without ``grid`` all arrays have the same
         length and row ``i`` is one scenario (a random sample, say); with ``grid`` every
         combination is run.
     grid : bool, default False

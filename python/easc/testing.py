@@ -33,7 +33,7 @@ def plant_of(config: ScenarioConfig) -> MassDamper:
     return MassDamper(
         d["plant_mass"],
         d["plant_damping"],
-        d["period"],
+        d["rates_loop"],
         position=d["plant_position"],
         velocity=d["plant_velocity"],
         integrator=d["plant_integrator"],
@@ -209,9 +209,9 @@ def write_run(
 
 
 _REFERENCE_KEYS = (
-    "plant_mass", "plant_damping", "model_mass", "model_damping", "controller_kp",
-    "controller_ki", "controller_kd", "controller_force_limit", "lc_model_kp", "lc_model_ki",
-    "lc_model_kd", "lc_model_force_limit", "controller_mass", "tank_initial",
+    "plant_mass", "plant_damping", "robot_model_mass", "robot_model_damping", "control_law_kp",
+    "control_law_ki", "control_law_kd", "control_law_force_limit", "lc_model_kp", "lc_model_ki",
+    "lc_model_kd", "lc_model_force_limit", "kinetic_mass", "energy_tank_initial",
 )
 
 
@@ -267,11 +267,12 @@ def lockstep_reference(
     """
     d = base.to_dict()
     if d["dof"] != 1 or d["budget"] != "lockstep" or d["adaptation"] != "none" \
-            or len(d["waypoints"]) != 1 or d["plant_environment"] is not None \
-            or d["model_environment"] is not None or d["plant_integrator"] != "exact_zoh" \
-            or d["model_integrator"] != "exact_zoh":
+            or d["rates_sequence"] != d["rates_loop"] \
+            or len(d["waypoints"]) != 1 or d["environment"] is not None \
+            or d["environment_model"] is not None or d["plant_integrator"] != "exact_zoh" \
+            or d["robot_model_integrator"] != "exact_zoh":
         raise ValueError("lockstep_reference supports 1 DOF, one segment, lockstep budget, "
-                         "no adaptation, no environment, exact ZOH")
+                         "no adaptation, no environment, exact ZOH, one rate")
     for k in arrays:
         if k not in _REFERENCE_KEYS:
             raise TypeError(f"unexpected parameter `{k}`; valid: {', '.join(_REFERENCE_KEYS)}")
@@ -281,7 +282,7 @@ def lockstep_reference(
     n = lens.pop()
     p = {k: np.broadcast_to(np.asarray(arrays.get(k, d[k]), dtype=float), (n,)).copy()
          for k in _REFERENCE_KEYS}
-    T = float(d["period"])
+    T = float(d["rates_loop"])
     ticks = int(round(d["duration"] / T)) + 1
     start = float(d["start"])
     goal, dur = float(d["waypoints"][0][0]), float(d["waypoints"][0][1])
@@ -289,17 +290,17 @@ def lockstep_reference(
     end_phase = max(np.ceil(dur / T - 1e-9), 0.0)
 
     pd, pp1, pp2 = _zoh(p["plant_mass"], p["plant_damping"], T)
-    md, mp1, mp2 = _zoh(p["model_mass"], p["model_damping"], T)
+    md, mp1, mp2 = _zoh(p["robot_model_mass"], p["robot_model_damping"], T)
     x = np.full(n, float(d["plant_position"]))
     v = np.full(n, float(d["plant_velocity"]))
-    xm = np.full(n, float(d["model_position"]))
-    vm = np.full(n, float(d["model_velocity"]))
+    xm = np.full(n, float(d["robot_model_position"]))
+    vm = np.full(n, float(d["robot_model_velocity"]))
     held = np.zeros(n)
     held_m = np.zeros(n)
     prev_x, prev_xm = x.copy(), xm.copy()
     integ, integ_m = np.zeros(n), np.zeros(n)
     perr, perr_m = np.zeros(n), np.zeros(n)
-    tank = p["tank_initial"].copy()
+    tank = p["energy_tank_initial"].copy()
     sent, spent = np.zeros(n), np.zeros(n)
     emin, emax = np.full(n, np.inf), np.full(n, -np.inf)
     eend = np.zeros(n)
@@ -329,7 +330,7 @@ def lockstep_reference(
         fm = pid(sp, xm, integ_m, perr_m, tick == 0, p["lc_model_kp"], p["lc_model_ki"],
                  p["lc_model_kd"], p["lc_model_force_limit"])
         xm_rec = xm.copy()
-        am = fm / p["model_mass"]
+        am = fm / p["robot_model_mass"]
         xm, vm = xm + mp1 * vm + mp2 * am, md * vm + mp1 * am
         held_m = fm
         # loop controller
@@ -338,8 +339,8 @@ def lockstep_reference(
         tank = tank + dh_b - dh_ex
         sent += dh_b
         spent += dh_ex
-        f = pid(sp, x, integ, perr, tick == 0, p["controller_kp"], p["controller_ki"],
-                p["controller_kd"], p["controller_force_limit"])
+        f = pid(sp, x, integ, perr, tick == 0, p["control_law_kp"], p["control_law_ki"],
+                p["control_law_kd"], p["control_law_force_limit"])
         if in_window:
             emin = np.minimum(emin, tank)
             emax = np.maximum(emax, tank)

@@ -18,14 +18,14 @@ NAN, INF = float("nan"), float("inf")
         (dict(plant_mass=-1.0), "plant.mass[0]"),
         (dict(plant_mass=0.0), "plant.mass[0]"),
         (dict(plant_damping=NAN), "plant_damping"),
-        (dict(period=0.0), "period"),
-        (dict(period=-1e-3), "period"),
-        (dict(period=INF), "period"),
+        (dict(rates_loop=0.0), "rates.loop"),
+        (dict(rates_loop=-1e-3), "rates_loop"),
+        (dict(rates_loop=INF), "rates_loop"),
         (dict(duration=NAN), "duration"),
-        (dict(tank_initial=INF), "tank_initial"),
-        (dict(controller_kp=-1.0), "controller.kp[0]"),
-        (dict(controller_kp=[1.0, NAN]), "controller_kp[1]"),
-        (dict(model_mass=-2.0), "model.mass[0]"),
+        (dict(energy_tank_initial=INF), "energy_tank_initial"),
+        (dict(control_law_kp=-1.0), "loop_controller.control_law.kp[0]"),
+        (dict(control_law_kp=[1.0, NAN]), "control_law_kp[1]"),
+        (dict(robot_model_mass=-2.0), "easc.energy_estimator.robot_model.mass[0]"),
         (dict(waypoints=[(1.0, 0.0)]), "waypoints[0].duration"),
         (dict(goal_tolerance=0.0), "goal_tolerance"),
         (dict(adaptation={"min_rate": 2.0}), "min_rate"),
@@ -52,7 +52,7 @@ def test_unknown_keyword_is_type_error(kw):
         easc.ScenarioConfig.paper("ideal").replace(**kw)
 
 
-@pytest.mark.parametrize("kw", [dict(plant_mass="heavy"), dict(name=3), dict(period=None),
+@pytest.mark.parametrize("kw", [dict(plant_mass="heavy"), dict(name=3), dict(rates_loop=None),
                                 dict(waypoints=5), dict(adaptation=3.0)])
 def test_wrong_type_is_type_error(kw):
     with pytest.raises(TypeError):
@@ -121,6 +121,6 @@ def test_sweep_errors():
     with pytest.raises(TypeError, match="unexpected sweep parameter"):
         easc.sweep(base, {"plant_friction": [1.0]}, progress=False)
     with pytest.raises(ValueError, match="different lengths"):
-        easc.sweep(base, {"plant_damping": [1.0, 2.0], "controller_kp": [1.0]}, progress=False)
+        easc.sweep(base, {"plant_damping": [1.0, 2.0], "control_law_kp": [1.0]}, progress=False)
     with pytest.raises(ValueError, match="threads"):
         easc.sweep(base, {"plant_damping": [1.0]}, threads=0, progress=False)

@@ -89,5 +89,5 @@ def test_sweep_figure(tmp_path):
     with open(tmp_path / "s.png", "rb") as f:
         assert f.read(8) == PNG
     np.testing.assert_array_equal(fig.axes[0].get_lines()[0].get_ydata(), r["e_tank_min_window_J"])
-    with pytest.raises(ValueError, match="no `controller_kp`"):
-        sweep_figure(r, "controller_kp")
+    with pytest.raises(ValueError, match="no `control_law_kp`"):
+        sweep_figure(r, "control_law_kp")

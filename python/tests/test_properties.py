@@ -42,7 +42,7 @@ def test_sampling_never_alters_signals(ticks, causality):
 def test_observing_a_loop_does_not_change_it(b, kp):
     """An extra sampler watching (F, x) of a closed loop changes none of its signals, and its
     Σ dH equals the loop controller's Σ dH_ex."""
-    cfg = easc.ScenarioConfig.paper("friction").replace(plant_damping=b, controller_kp=kp,
+    cfg = easc.ScenarioConfig.paper("friction").replace(plant_damping=b, control_law_kp=kp,
                                                         duration=0.5)
     ref = closed_loop(cfg)
 
@@ -87,7 +87,7 @@ def test_tank_level_is_initial_plus_budget_minus_exchanged(initial, flows):
 @given(st.floats(min_value=0.2, max_value=5.0), st.floats(min_value=0.0, max_value=1.0),
        st.sampled_from(["ideal", "friction", "adapted"]))
 def test_tank_balance_holds_in_any_scenario(b, e0, which):
-    cfg = easc.ScenarioConfig.paper(which).replace(plant_damping=b, tank_initial=e0, duration=2.0)
+    cfg = easc.ScenarioConfig.paper(which).replace(plant_damping=b, energy_tank_initial=e0, duration=2.0)
     cols, s = easc.simulate(cfg)
     assert tank_balance_error(cols, e0) < 1e-12
     assert abs(s["e_tank_final_J"] - (e0 + s["budget_sent_J"] - s["energy_exchanged_J"])) < 1e-9

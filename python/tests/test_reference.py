@@ -13,13 +13,13 @@ SUMMARY = ("budget_sent_J", "energy_exchanged_J", "e_tank_min_window_J", "e_tank
 @pytest.mark.parametrize("cfg", [
     easc.ScenarioConfig.paper("ideal"),
     easc.ScenarioConfig.paper("friction"),
-    easc.ScenarioConfig.paper("friction").replace(profile="minimum_jerk", controller_kp=150.0,
-                                                  controller_kd=10.0, tank_initial=0.3),
-    easc.ScenarioConfig.paper("ideal").replace(plant_mass=2.5, model_mass=2.0, period=2e-3,
-                                               controller_force_limit=3.0,
+    easc.ScenarioConfig.paper("friction").replace(profile="minimum_jerk", control_law_kp=150.0,
+                                                  control_law_kd=10.0, energy_tank_initial=0.3),
+    easc.ScenarioConfig.paper("ideal").replace(plant_mass=2.5, robot_model_mass=2.0, rates_loop=2e-3,
+                                               control_law_force_limit=3.0,
                                                lc_model_force_limit=3.0, start=0.2,
                                                waypoints=[(-0.4, 0.7)]),
-    easc.ScenarioConfig.paper("ideal").replace(plant_damping=0.0, model_damping=0.0),
+    easc.ScenarioConfig.paper("ideal").replace(plant_damping=0.0, robot_model_damping=0.0),
 ], ids=["ideal", "friction", "minjerk-gains-tank", "mass-limits-period", "frictionless"])
 def test_simulate_matches_numpy_reference(cfg):
     d = cfg.to_dict()
@@ -39,8 +39,8 @@ def test_batch_sweep_matches_numpy_reference():
     rng = np.random.default_rng(11)
     n = 300
     p = {"plant_damping": rng.uniform(0.5, 5.0, n), "plant_mass": rng.uniform(0.5, 2.0, n),
-         "controller_kp": rng.uniform(100.0, 800.0, n), "controller_kd": rng.uniform(5.0, 60.0, n),
-         "tank_initial": rng.uniform(0.0, 1.0, n)}
+         "control_law_kp": rng.uniform(100.0, 800.0, n), "control_law_kd": rng.uniform(5.0, 60.0, n),
+         "energy_tank_initial": rng.uniform(0.0, 1.0, n)}
     base = easc.ScenarioConfig.paper("friction")
     r = easc.sweep(base, p, method="batch", progress=False)
     ref = lockstep_reference(base, **p)
@@ -52,4 +52,4 @@ def test_reference_refuses_what_it_does_not_model():
     with pytest.raises(ValueError, match="lockstep"):
         lockstep_reference(easc.ScenarioConfig.paper("adapted"))
     with pytest.raises(TypeError, match="unexpected parameter"):
-        lockstep_reference(easc.ScenarioConfig.paper("ideal"), period=[1e-3])
+        lockstep_reference(easc.ScenarioConfig.paper("ideal"), rates_loop=[1e-3])

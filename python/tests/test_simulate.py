@@ -132,7 +132,7 @@ def test_config_round_trip_and_replace():
 
 
 def test_environment_wall_stops_robot():
-    cfg = easc.ScenarioConfig(plant_environment={"position": 0.5, "stiffness": 1e5, "damping": 50.0},
+    cfg = easc.ScenarioConfig(environment={"position": 0.5, "stiffness": 1e5, "damping": 50.0},
                               duration=2.0)
     cols, _ = easc.simulate(cfg)
     assert cols["x"].max() < 0.52

@@ -23,14 +23,14 @@ def test_sweep_equals_individual_runs():
 
 def test_grid_and_threads_agree():
     base = easc.ScenarioConfig.paper("adapted").replace(duration=2.0)
-    p = {"plant_damping": [1.0, 2.0, 3.0], "controller_kp": [200.0, 400.0], "period": [1e-3, 2e-3]}
+    p = {"plant_damping": [1.0, 2.0, 3.0], "control_law_kp": [200.0, 400.0], "rates_loop": [1e-3, 2e-3]}
     r1 = easc.sweep(base, p, grid=True, threads=1, progress=False)
     r2 = easc.sweep(base, p, grid=True, threads=2, progress=False)
     assert r1["plant_damping"].shape == (12,)
     for k in ("e_tank_min_window_J", "energy_exchanged_J", "ticks"):
         np.testing.assert_array_equal(r1[k], r2[k])
     # the period changes the tick count: duration/period + 1
-    np.testing.assert_array_equal(r1["ticks"], np.round(2.0 / r1["period"]).astype(int) + 1)
+    np.testing.assert_array_equal(r1["ticks"], np.round(2.0 / r1["rates_loop"]).astype(int) + 1)
 
 
 def test_friction_sweep_monotone():
@@ -72,7 +72,7 @@ def test_grid_helper():
 def test_batch_kernel_agrees_with_full_system():
     base = easc.ScenarioConfig.paper("friction")
     p = {"plant_damping": np.random.default_rng(3).uniform(0.5, 5.0, 37),
-         "controller_kp": np.random.default_rng(4).uniform(100.0, 800.0, 37)}
+         "control_law_kp": np.random.default_rng(4).uniform(100.0, 800.0, 37)}
     rb = easc.sweep(base, p, method="batch", progress=False)
     rs = easc.sweep(base, p, method="system", progress=False)
     assert rb["method"] == "batch" and rs["method"] == "system"
@@ -89,7 +89,7 @@ def test_auto_method_choice_and_batch_refusals():
     b = {"plant_damping": [1.0, 2.0]}
     assert easc.sweep(easc.ScenarioConfig.paper("friction"), b, progress=False)["method"] == "batch"
     assert easc.sweep(easc.ScenarioConfig.paper("adapted"), b, progress=False)["method"] == "system"
-    assert easc.sweep(easc.ScenarioConfig.paper("friction"), {"period": [1e-3, 2e-3]},
+    assert easc.sweep(easc.ScenarioConfig.paper("friction"), {"rates_loop": [1e-3, 2e-3]},
                       progress=False)["method"] == "system"
     with pytest.raises(ValueError, match="lockstep budget without adaptation"):
         easc.sweep(easc.ScenarioConfig.paper("adapted"), b, method="batch", progress=False)

@@ -215,7 +215,7 @@ def test_energy_tank_refuses_huge_initial_and_saturates_huge_quanta():
 
 @pytest.mark.parametrize(
     "key,value",
-    [("tank_initial", 1e21), ("controller_kp", 1e300), ("plant_mass", 1e-300), ("lc_model_kd", 1e300)],
+    [("energy_tank_initial", 1e21), ("control_law_kp", 1e300), ("plant_mass", 1e-300), ("lc_model_kd", 1e300)],
 )
 def test_scenario_config_names_the_keyword_and_range(key, value):
     with pytest.raises(ValueError, match=rf"out of range: expected .*keyword argument `{key}`"):
@@ -225,12 +225,12 @@ def test_scenario_config_names_the_keyword_and_range(key, value):
 @pytest.mark.parametrize(
     "params",
     [
-        {"tank_initial": [0.0, 1e21]},
-        {"controller_kp": [400.0, 1e300]},
+        {"energy_tank_initial": [0.0, 1e21]},
+        {"control_law_kp": [400.0, 1e300]},
         {"plant_mass": [1.0, 1e-300]},
-        {"tank_initial": [0.0, 1e12, -1e12], "controller_kp": [1e-300, 400.0, 1e9]},
-        {"plant_mass": [1e-6, 1e6, 1.0], "model_mass": [1e-6, 1e6, 1.0]},
-        {"controller_kp": [1e-300, 1e9], "lc_model_kp": [1e-300, 1e9]},
+        {"energy_tank_initial": [0.0, 1e12, -1e12], "control_law_kp": [1e-300, 400.0, 1e9]},
+        {"plant_mass": [1e-6, 1e6, 1.0], "robot_model_mass": [1e-6, 1e6, 1.0]},
+        {"control_law_kp": [1e-300, 1e9], "lc_model_kp": [1e-300, 1e9]},
     ],
 )
 def test_sweep_batch_and_system_agree_at_the_extremes(params):
@@ -257,14 +257,14 @@ def test_sweep_batch_and_system_agree_at_the_extremes(params):
 def test_sweep_batch_and_system_report_the_same_saturation():
     # the saturating scenario above, as a ScenarioConfig, swept over the initial level
     base = easc.ScenarioConfig.paper("ideal").replace(
-        period=1e-6, duration=3e-3, waypoints=[(1.0, 1e-3)], start=1e4,
-        controller_kp=1e9, lc_model_kp=1e9, controller_kd=1e9, lc_model_kd=1e9,
-        plant_mass=1e-6, model_mass=1e-6, controller_mass=1e-6,
-        plant_damping=1e9, model_damping=1e9,
+        rates_loop=1e-6, duration=3e-3, waypoints=[(1.0, 1e-3)], start=1e4,
+        control_law_kp=1e9, lc_model_kp=1e9, control_law_kd=1e9, lc_model_kd=1e9,
+        plant_mass=1e-6, robot_model_mass=1e-6, kinetic_mass=1e-6,
+        plant_damping=1e9, robot_model_damping=1e9,
     )
     _, s = easc.simulate(base)
     assert s["tank_fault"] == 1.0 and s["tank_fault_at_s"] == pytest.approx(1e-3)
-    params = {"tank_initial": [0.0, 1e12, -1e12]}
+    params = {"energy_tank_initial": [0.0, 1e12, -1e12]}
     b = easc.sweep(base, params, method="batch", threads=1, progress=False)
     y = easc.sweep(base, params, method="system", threads=1, progress=False)
     for name in ("tank_fault", "tank_fault_at_s", "tank_fault_count", "e_tank_final_J"):

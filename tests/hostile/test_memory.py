@@ -254,7 +254,7 @@ def test_python_sweep_streams_long_runs_in_bounded_memory(easc_bin, tmp_path):
     code = (
         "import easc, json\n"
         "base = easc.ScenarioConfig.paper('friction').replace(duration=1000.0)\n"
-        "r = easc.sweep(base, {'tank_initial': [0.0, 1.0]}, method='system', progress=False)\n"
+        "r = easc.sweep(base, {'energy_tank_initial': [0.0, 1.0]}, method='system', progress=False)\n"
         "print(json.dumps([float(v) for v in r['e_tank_final_J']]))\n"
     )
     p = _py(code, 256 << 20)

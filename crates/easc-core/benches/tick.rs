@@ -17,28 +17,19 @@ use std::hint::black_box;
 
 fn three_dof() -> ScenarioConfig<3> {
     let p = ScenarioConfig::paper(PaperScenario::Friction);
-    ScenarioConfig {
-        name: "3dof".into(),
-        period: p.period,
-        duration: 1e6,
-        plant: MassDamperParams::new([1.0, 2.0, 0.5], [3.0, 1.0, 2.0]),
-        plant_environment: None,
-        model: MassDamperParams::new([1.0, 2.0, 0.5], [1.0, 1.0, 1.0]),
-        model_environment: None,
-        controller: PidGains::uniform(400.0, 1000.0, 40.0),
-        lc_model: PidGains::uniform(400.0, 1000.0, 40.0),
-        controller_mass: [1.0, 2.0, 0.5],
-        start: [0.0; 3],
-        waypoints: vec![Segment {
-            goal: [1.0, -0.5, 0.25],
-            duration: 1.0,
-        }],
-        profile: p.profile,
-        tank_initial: 0.0,
-        budget: p.budget,
-        adaptation: p.adaptation,
-        goal_tolerance: 0.01,
-    }
+    let mut c = ScenarioConfig::<3>::broadcast(&p);
+    c.name = "3dof".into();
+    c.duration = 1e6;
+    c.plant = MassDamperParams::new([1.0, 2.0, 0.5], [3.0, 1.0, 2.0]);
+    c.easc.energy_estimator.robot_model = MassDamperParams::new([1.0, 2.0, 0.5], [1.0, 1.0, 1.0]);
+    c.easc.energy_estimator.lc_model = PidGains::uniform(400.0, 1000.0, 40.0);
+    c.loop_controller.control_law = PidGains::uniform(400.0, 1000.0, 40.0);
+    c.loop_controller.kinetic_mass = [1.0, 2.0, 0.5];
+    c.easc.setpoint_computing.waypoints = vec![Segment {
+        goal: [1.0, -0.5, 0.25],
+        duration: 1.0,
+    }];
+    c
 }
 
 fn tick(c: &mut Criterion) {

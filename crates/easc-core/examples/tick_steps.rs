@@ -6,11 +6,10 @@ use easc_core::{PaperScenario, ScenarioConfig, System, TickRecord};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let which = match args.get(1).map(String::as_str) {
-        Some("adapted") => PaperScenario::Adapted,
-        Some("ideal") => PaperScenario::Ideal,
-        _ => PaperScenario::Friction,
-    };
+    let which = args
+        .get(1)
+        .and_then(|s| PaperScenario::parse(s))
+        .unwrap_or(PaperScenario::Friction);
     let n: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(100_000);
     let mut cfg = ScenarioConfig::paper(which);
     cfg.duration = 1e6; // as benches/tick.rs: never run out of ticks

@@ -531,7 +531,7 @@ fn waypoints(
 }
 
 fn adaptation(node: &Node, path: &str, d: &mut Diagnostics) -> Option<PValue> {
-    const POLICIES: &[&str] = &["none", "tank_servo"];
+    const POLICIES: &[&str] = easc_core::sequence::AdaptationKind::NAMES;
     if let Value::Str(_) = node.value {
         return choice(node, path, POLICIES, d).map(|p| PValue::Adaptation(p, Params::default()));
     }

@@ -3,6 +3,8 @@
 
 use crate::units::Dim;
 use easc_core::limits::{self, Limit};
+use easc_core::plant::Integrator;
+use easc_core::sequence::{BudgetSource, Profile};
 
 /// Physical quantity carried by a port: the core's own type, so the model and the
 /// components can never disagree on names, units or conjugate pairs.
@@ -326,8 +328,8 @@ const MASS_DAMPER: &[ParamSpec] = &[
     ),
     opt(
         "integrator",
-        PType::Choice(&["exact_zoh", "semi_implicit_euler"]),
-        "exact_zoh",
+        PType::Choice(Integrator::NAMES),
+        Integrator::ExactZoh.name(),
     ),
 ];
 
@@ -420,8 +422,8 @@ pub const KINDS: &[KindSpec] = &[
             req("waypoints", PType::Waypoints),
             opt(
                 "profile",
-                PType::Choice(&["linear", "minimum_jerk"]),
-                "linear",
+                PType::Choice(Profile::NAMES),
+                Profile::Linear.name(),
             ),
             opt(
                 "goal_tolerance",
@@ -455,8 +457,8 @@ pub const KINDS: &[KindSpec] = &[
         ],
         params: &[opt(
             "budget",
-            PType::Choice(&["lockstep", "preview"]),
-            "lockstep",
+            PType::Choice(BudgetSource::NAMES),
+            BudgetSource::Lockstep.name(),
         )],
         ports: &[],
         pairs: &[],

@@ -73,7 +73,8 @@ fn param(ty: PType) -> Value {
         }),
         PType::Adaptation => {
             let mut props = Map::new();
-            props.insert("policy".into(), json!({ "enum": ["none", "tank_servo"] }));
+            let policies = easc_core::sequence::AdaptationKind::NAMES;
+            props.insert("policy".into(), json!({ "enum": policies }));
             for p in TANK_SERVO {
                 let mut v = param(p.ty);
                 v["default"] = json!(p.default);
@@ -81,7 +82,7 @@ fn param(ty: PType) -> Value {
             }
             json!({
                 "oneOf": [
-                    { "enum": ["none", "tank_servo"] },
+                    { "enum": policies },
                     { "type": "object", "additionalProperties": false, "required": ["policy"], "properties": props },
                 ],
             })

@@ -749,15 +749,7 @@ impl PyMassDamper {
         let zero = 0.0f64.into_pyobject(py)?.into_any();
         let x0 = position.unwrap_or(&zero);
         let v0 = velocity.unwrap_or(&zero);
-        let integ = match integrator {
-            "exact_zoh" => Integrator::ExactZoh,
-            "semi_implicit_euler" => Integrator::SemiImplicitEuler,
-            o => {
-                return Err(PyValueError::new_err(format!(
-                    "invalid parameter `integrator` = {o:?}: expected \"exact_zoh\" or \"semi_implicit_euler\""
-                )))
-            }
-        };
+        let integ: Integrator = crate::scenario::parse_name("integrator", integrator)?;
         let n = infer_dof(dof, &[mass, damping, x0, v0])?;
         let mk = || -> PyResult<AnyMd> {
             fn one<const N: usize>(
@@ -910,15 +902,7 @@ impl PyTrajectory {
         profile: &str,
         dof: Option<usize>,
     ) -> PyResult<Self> {
-        let profile = match profile {
-            "linear" => Profile::Linear,
-            "minimum_jerk" => Profile::MinimumJerk,
-            o => {
-                return Err(PyValueError::new_err(format!(
-                    "invalid parameter `profile` = {o:?}: expected \"linear\" or \"minimum_jerk\""
-                )))
-            }
-        };
+        let profile: Profile = crate::scenario::parse_name("profile", profile)?;
         let mut probes: Vec<Bound<'_, PyAny>> = vec![start.clone()];
         if let Ok(items) = waypoints.extract::<Vec<(Bound<'_, PyAny>, Bound<'_, PyAny>)>>() {
             probes.extend(items.into_iter().map(|(g, _)| g));

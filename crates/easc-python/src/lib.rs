@@ -57,6 +57,7 @@ fn _easc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cli_main, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     m.add_class::<scenario::PyScenarioConfig>()?;
+    m.add("KEYS", scenario::keys().to_vec())?;
     run::register(m)?;
     components::register(m)?;
     sweep::register(m)?;

@@ -60,12 +60,7 @@ pub fn base_of_dim(base: &ScenarioConfig<1>, dof: usize) -> PyResult<AnyScenario
 
 /// Parse a paper scenario name.
 pub fn paper_scenario(which: &str) -> PyResult<PaperScenario> {
-    which.parse().map_err(|e: UnknownName| {
-        PyValueError::new_err(format!(
-            "invalid parameter `which` = {which:?}: expected {}",
-            e.choices()
-        ))
-    })
+    parse_name("which", which)
 }
 
 fn finite_f64(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
@@ -153,15 +148,19 @@ fn string(key: &str, v: &Bound<'_, PyAny>) -> PyResult<String> {
         .map_err(|_| PyTypeError::new_err(format!("`{key}` must be a str")))
 }
 
-/// One of an enumeration's names (its own `FromStr`: `Profile`, `BudgetSource`, ...).
-fn choice<T: std::str::FromStr<Err = UnknownName>>(key: &str, v: &Bound<'_, PyAny>) -> PyResult<T> {
-    let s = string(key, v)?;
+/// One of an enumeration's names (its own `FromStr`: `Profile`, `BudgetSource`, ...); the
+/// error names `key` and the valid names.
+pub fn parse_name<T: std::str::FromStr<Err = UnknownName>>(key: &str, s: &str) -> PyResult<T> {
     s.parse().map_err(|e: UnknownName| {
         PyValueError::new_err(format!(
             "invalid parameter `{key}` = {s:?}: expected {}",
             e.choices()
         ))
     })
+}
+
+fn choice<T: std::str::FromStr<Err = UnknownName>>(key: &str, v: &Bound<'_, PyAny>) -> PyResult<T> {
+    parse_name(key, &string(key, v)?)
 }
 
 fn key_names(block: Block) -> String {

@@ -520,6 +520,5 @@ pub fn sweep_raw<'py>(
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep_raw, m)?)?;
     m.add("SWEEP_KEYS", sweep_keys().to_vec())?;
-    m.add("KEYS", crate::scenario::keys().to_vec())?;
     Ok(())
 }

@@ -43,7 +43,7 @@ pub struct ScenarioArgs {
     /// configuration file and limits.
     pub model: Option<PathBuf>,
     /// A paper scenario instead of a model file.
-    #[arg(long, value_parser = ["ideal", "friction", "adapted"])]
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(PaperScenario::NAMES))]
     pub paper: Option<String>,
     /// Override the loop period (s).
     #[arg(long, allow_negative_numbers = true, value_parser = PERIOD_S.parser())]
@@ -340,16 +340,11 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded> {
 
 /// A paper scenario by name.
 pub fn paper_by_name(name: &str) -> Result<PaperScenario> {
-    match name {
-        "ideal" => Ok(PaperScenario::Ideal),
-        "friction" => Ok(PaperScenario::Friction),
-        "adapted" => Ok(PaperScenario::Adapted),
-        _ => Err(NetError::InvalidOption {
-            name: "paper",
-            value: name.to_string(),
-            expected: "ideal, friction or adapted",
-        }),
-    }
+    PaperScenario::parse(name).ok_or_else(|| NetError::InvalidOption {
+        name: "paper",
+        value: name.to_string(),
+        expected: "ideal, friction or adapted",
+    })
 }
 
 fn keys(net: &NetArgs, l: &Loaded) -> Result<Keys> {
