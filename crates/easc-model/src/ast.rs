@@ -650,6 +650,12 @@ pub fn parse_model(root: &Node, d: &mut Diagnostics) -> ModelAst {
                 m.sequence_period = s;
                 let ratio = s / l;
                 let limit = &easc_core::limits::SEQUENCE_RATIO;
+                // the core's rule (a whole multiple, within 1e-9), the one every host uses
+                let rates = easc_core::config::Rates {
+                    loop_period: l,
+                    sequence_period: s,
+                };
+                let whole = rates.divider().is_ok();
                 if ratio.round() > limit.max {
                     d.error_help(
                         Code::BadRate,
@@ -661,9 +667,7 @@ pub fn parse_model(root: &Node, d: &mut Diagnostics) -> ModelAst {
                         ),
                         format!("expected {} loop periods", limit.interval()),
                     );
-                } else if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0)
-                    || ratio.round() < 1.0
-                {
+                } else if !whole {
                     d.error_help(
                         Code::BadRate,
                         r.get("sequence").map_or(v.span, |n| n.span),
