@@ -122,6 +122,33 @@ pub struct Easc<const N: usize> {
     pub energy_estimator: EnergyEstimator<N>,
 }
 
+impl<const N: usize> Easc<N> {
+    /// The EaSC this block describes, at the loop period `period` [s] (as
+    /// [`System::new`](crate::System::new) builds it): trajectory, energy estimator, budget
+    /// source and adaptation.
+    pub fn sequence_controller(
+        &self,
+        period: f64,
+    ) -> Result<crate::sequence::SequenceController<N>> {
+        let sc = &self.setpoint_computing;
+        let est = &self.energy_estimator;
+        let trajectory = crate::sequence::Trajectory::new(sc.start, &sc.waypoints, sc.profile)?;
+        let estimator = crate::sequence::EnergyEstimator::new(
+            est.lc_model,
+            est.robot_model,
+            est.environment_model,
+            period,
+        )?;
+        crate::sequence::SequenceController::new(
+            trajectory,
+            estimator,
+            est.budget,
+            sc.adaptation,
+            period,
+        )
+    }
+}
+
 /// `energy_tank` of the loop controller's energy observer (eq. 5).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EnergyTank {
@@ -138,6 +165,25 @@ pub struct LoopController<const N: usize> {
     pub control_law: PidGains<N>,
     /// `energy_tank` of the energy observer.
     pub energy_tank: EnergyTank,
+}
+
+impl<const N: usize> LoopController<N> {
+    /// The loop controller this block describes, at the loop period `period` [s], its energy
+    /// observer starting from the position `initial` and a tank at `energy_tank.initial`.
+    pub fn loop_controller(
+        &self,
+        period: f64,
+        initial: crate::Position<N>,
+    ) -> Result<crate::control::LoopController<N>> {
+        let tank = crate::energy::EnergyTank::new(self.energy_tank.initial)?;
+        crate::control::LoopController::new(
+            self.control_law,
+            period,
+            self.kinetic_mass,
+            initial,
+            tank,
+        )
+    }
 }
 
 /// Everything needed to build a [`System`](crate::System): plain data, nested by the paper's
@@ -1018,7 +1064,7 @@ impl<const N: usize> ScenarioConfig<N> {
                 (ParamType::Wall(b), Some(Field::Wall(Some(w)))) => {
                     for sub in b.params() {
                         if let (Some(l), Some(v)) = (sub.limit(), wall_field(w, sub)) {
-                            ParamKey::of(sub).check_all(l, v)?;
+                            ParamKey::of(sub).check_all(l, &v)?;
                         }
                     }
                 }
@@ -1086,16 +1132,9 @@ pub fn wall_field_mut<'a, const N: usize>(
 }
 
 /// A field of a wall (`position`, `stiffness`, `damping`).
-pub fn wall_field<'a, const N: usize>(w: &'a WallContact<N>, p: &Param) -> Option<&'a [f64; N]> {
-    if !matches!(p.block, Block::Environment | Block::EnvironmentModel) {
-        return None;
-    }
-    Some(match p.key {
-        "position" => &w.position,
-        "stiffness" => &w.stiffness,
-        "damping" => &w.damping,
-        _ => return None,
-    })
+pub fn wall_field<const N: usize>(w: &WallContact<N>, p: &Param) -> Option<[f64; N]> {
+    let mut w = *w;
+    wall_field_mut(&mut w, p).map(|v| *v)
 }
 
 #[cfg(test)]

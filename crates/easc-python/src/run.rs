@@ -2,12 +2,9 @@
 //! plant, for a plant or driver written in Python (`Controller`).
 
 use easc_core::control::{LoopController, LoopOutput};
-use easc_core::energy::EnergyTank;
 use easc_core::plant::MassDamper;
 use easc_core::ports::Position;
-use easc_core::sequence::{
-    EnergyEstimator, SequenceController, SequenceFeedback, SequenceOutput, Trajectory,
-};
+use easc_core::sequence::{SequenceController, SequenceFeedback, SequenceOutput};
 use easc_core::{AnyScenario, ScenarioConfig, Summary, System, TickRecord};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
@@ -497,27 +494,13 @@ impl<const N: usize> Stack<N> {
         // below computes the preview once, bounded, for the preview budget source).
         System::validate(cfg)?;
         let period = cfg.period();
-        let (sc, est, lcc) = (
-            &cfg.easc.setpoint_computing,
-            &cfg.easc.energy_estimator,
-            &cfg.loop_controller,
-        );
         let plant = MassDamper::new("plant", cfg.plant, period)?;
-        let trajectory = Trajectory::new(sc.start, &sc.waypoints, sc.profile)?;
-        let estimator =
-            EnergyEstimator::new(est.lc_model, est.robot_model, est.environment_model, period)?;
-        let easc =
-            SequenceController::new(trajectory, estimator, est.budget, sc.adaptation, period)?;
-        let tank = EnergyTank::new(lcc.energy_tank.initial)?;
-        let lc = LoopController::new(
-            lcc.control_law,
-            period,
-            lcc.kinetic_mass,
-            plant.position(),
-            tank,
-        )?;
+        let easc = cfg.easc.sequence_controller(period)?;
+        let lc = cfg
+            .loop_controller
+            .loop_controller(period, plant.position())?;
         Ok(Self {
-            feedback: SequenceFeedback::initial(plant.position(), tank.level()),
+            feedback: SequenceFeedback::initial(plant.position(), lc.tank().level()),
             easc,
             lc,
             seq: SequenceOutput::default(),

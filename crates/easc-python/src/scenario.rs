@@ -378,7 +378,7 @@ fn field_py<'py, const N: usize>(
             if let ParamType::Wall(b) = p.ty {
                 for sub in b.params() {
                     if let Some(a) = wall_field(w, sub) {
-                        e.set_item(sub.key, arr(py, a)?)?;
+                        e.set_item(sub.key, arr(py, &a)?)?;
                     }
                 }
             }

@@ -201,7 +201,7 @@ fn field_json<const N: usize>(p: &Param, f: Field<'_, N>) -> Value {
                     .map(|sub| {
                         (
                             sub.key.to_string(),
-                            wall_field(w, sub).map_or(Value::Null, arr),
+                            wall_field(w, sub).map_or(Value::Null, |a| arr(&a)),
                         )
                     })
                     .collect(),

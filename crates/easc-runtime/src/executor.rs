@@ -13,11 +13,9 @@ use crate::record::{
 use crate::rt::{self, Applied, RtOutcome, RtSettings};
 use crate::stats::LayerStats;
 use easc_core::control::{LoopController, LoopOutput};
-use easc_core::energy::{EnergyTank, TankSnapshot};
+use easc_core::energy::TankSnapshot;
 use easc_core::ports::{Force, ForcePosition, Position};
-use easc_core::sequence::{
-    EnergyEstimator, SequenceController, SequenceFeedback, SequenceOutput, Trajectory,
-};
+use easc_core::sequence::{SequenceController, SequenceFeedback, SequenceOutput};
 use easc_core::ScenarioConfig;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -448,32 +446,8 @@ fn build<const N: usize>(
     period: f64,
     initial: Position<N>,
 ) -> Result<(SequenceController<N>, LoopController<N>)> {
-    let trajectory = Trajectory::new(
-        cfg.easc.setpoint_computing.start,
-        &cfg.easc.setpoint_computing.waypoints,
-        cfg.easc.setpoint_computing.profile,
-    )?;
-    let estimator = EnergyEstimator::new(
-        cfg.easc.energy_estimator.lc_model,
-        cfg.easc.energy_estimator.robot_model,
-        cfg.easc.energy_estimator.environment_model,
-        period,
-    )?;
-    let easc = SequenceController::new(
-        trajectory,
-        estimator,
-        cfg.easc.energy_estimator.budget,
-        cfg.easc.setpoint_computing.adaptation,
-        period,
-    )?;
-    let tank = EnergyTank::new(cfg.loop_controller.energy_tank.initial)?;
-    let lc = LoopController::new(
-        cfg.loop_controller.control_law,
-        period,
-        cfg.loop_controller.kinetic_mass,
-        initial,
-        tank,
-    )?;
+    let easc = cfg.easc.sequence_controller(period)?;
+    let lc = cfg.loop_controller.loop_controller(period, initial)?;
     Ok((easc, lc))
 }
 

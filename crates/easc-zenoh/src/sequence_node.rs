@@ -18,9 +18,7 @@
 use crate::error::{NetError, Result};
 use crate::net::{self, Keys, NetOptions, Role};
 use easc_core::plant::MassDamper;
-use easc_core::sequence::{
-    EnergyEstimator, SequenceController, SequenceFeedback, SequenceOutput, Trajectory,
-};
+use easc_core::sequence::{SequenceController, SequenceFeedback, SequenceOutput};
 use easc_core::{Force, Position, ScenarioConfig, Summary, TickRecord};
 use easc_wire::{BudgetSender, Down, Limits, ReportGuard, ReportStats, Up, MAX_MESSAGE_LEN};
 use serde_json::{json, Value};
@@ -241,24 +239,7 @@ impl<const N: usize> Link<'_, N> {
 pub fn sequence_controller<const N: usize>(
     cfg: &ScenarioConfig<N>,
 ) -> Result<SequenceController<N>> {
-    let trajectory = Trajectory::new(
-        cfg.easc.setpoint_computing.start,
-        &cfg.easc.setpoint_computing.waypoints,
-        cfg.easc.setpoint_computing.profile,
-    )?;
-    let estimator = EnergyEstimator::new(
-        cfg.easc.energy_estimator.lc_model,
-        cfg.easc.energy_estimator.robot_model,
-        cfg.easc.energy_estimator.environment_model,
-        cfg.rates.loop_period,
-    )?;
-    Ok(SequenceController::new(
-        trajectory,
-        estimator,
-        cfg.easc.energy_estimator.budget,
-        cfg.easc.setpoint_computing.adaptation,
-        cfg.rates.loop_period,
-    )?)
+    Ok(cfg.easc.sequence_controller(cfg.rates.loop_period)?)
 }
 
 /// Run the sequence node to the end of the scenario.
