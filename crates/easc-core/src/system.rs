@@ -2,113 +2,14 @@
 //! EaSC (setpoint computing + energy estimator) → loop controller (PID + energy observer) →
 //! plant, with feedback and energy state flowing back.
 
-use crate::control::{ControlLaw, Pid, PidGains};
+pub use crate::config::{PaperScenario, ScenarioConfig};
+use crate::control::{ControlLaw, Pid};
 use crate::energy::{EnergyTank, TankFault};
-use crate::error::{positive, Error, Result};
+use crate::error::{positive, Result};
 use crate::layers::{Down, LoopLayer, LoopParams, SequenceLayer, Up};
-use crate::plant::{Environment, MassDamper, MassDamperParams, PhysicalSystem, WallContact};
+use crate::plant::{Environment, MassDamper, PhysicalSystem, WallContact};
 use crate::ports::{Force, Position};
-use crate::sequence::{
-    Adaptation, BudgetSource, EnergyEstimator, Estimator, Profile, Segment, SequenceController,
-    TankServo, Trajectory,
-};
-
-/// Everything needed to build a [`System`]: plain data, validated by [`System::new`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct ScenarioConfig<const N: usize> {
-    /// Name used in outputs.
-    pub name: String,
-    /// Sample period of loop and sequence control [s].
-    pub period: f64,
-    /// Simulated time [s].
-    pub duration: f64,
-    /// The physical system (reality).
-    pub plant: MassDamperParams<N>,
-    /// The real environment, if any.
-    pub plant_environment: Option<WallContact<N>>,
-    /// The estimator's robot model.
-    pub model: MassDamperParams<N>,
-    /// The estimator's environment model, if any.
-    pub model_environment: Option<WallContact<N>>,
-    /// Gains of the real loop controller.
-    pub controller: PidGains<N>,
-    /// Gains of the estimator's loop-controller model.
-    pub lc_model: PidGains<N>,
-    /// Mass the loop controller uses to estimate `E_kin` [kg].
-    pub controller_mass: [f64; N],
-    /// Start of the plan [m].
-    pub start: [f64; N],
-    /// Waypoints of the plan.
-    pub waypoints: Vec<Segment<N>>,
-    /// Segment profile.
-    pub profile: Profile,
-    /// Initial tank level [J].
-    pub tank_initial: f64,
-    /// Budget source.
-    pub budget: BudgetSource,
-    /// Adaptation policy.
-    pub adaptation: Adaptation,
-    /// Distance to the final waypoint that counts as "goal reached" [m].
-    pub goal_tolerance: f64,
-}
-
-/// The paper's three scenarios (section 6).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PaperScenario {
-    /// Model matches reality (1 Ns/m), Fig. 8.
-    Ideal,
-    /// Real friction 3 Ns/m, no adaptation, Fig. 9.
-    Friction,
-    /// Real friction 3 Ns/m, energy-aware time scaling, Fig. 10.
-    Adapted,
-}
-
-impl ScenarioConfig<1> {
-    /// The paper's use case: 1 kg cart, viscous friction 1 Ns/m in the model, PID on force with
-    /// position feedback, 1 m in 1 s on a straight line, T = 1 ms, 3 s simulated, tank empty at
-    /// the start. Gains Kp = 400 N/m, Ki = 1000 N/(m·s), Kd = 40 N·s/m (closed-loop poles near
-    /// 20 rad/s, well damped, no overshoot to speak of on the ramp).
-    pub fn paper(which: PaperScenario) -> Self {
-        let model = MassDamperParams::new([1.0], [1.0]);
-        let real_b = match which {
-            PaperScenario::Ideal => 1.0,
-            _ => 3.0,
-        };
-        let gains = PidGains::uniform(400.0, 1000.0, 40.0);
-        let (budget, adaptation, name, duration) = match which {
-            PaperScenario::Ideal => (BudgetSource::Lockstep, Adaptation::None, "ideal", 3.0),
-            PaperScenario::Friction => (BudgetSource::Lockstep, Adaptation::None, "friction", 3.0),
-            PaperScenario::Adapted => (
-                BudgetSource::Preview,
-                Adaptation::TankServo(TankServo::default()),
-                "adapted",
-                5.0,
-            ),
-        };
-        Self {
-            name: name.into(),
-            period: 1e-3,
-            duration,
-            plant: MassDamperParams::new([1.0], [real_b]),
-            plant_environment: None,
-            model,
-            model_environment: None,
-            controller: gains,
-            lc_model: gains,
-            controller_mass: [1.0],
-            start: [0.0],
-            waypoints: vec![Segment {
-                goal: [1.0],
-                duration: 1.0,
-            }],
-            profile: Profile::Linear,
-            tank_initial: 0.0,
-            budget,
-            adaptation,
-            goal_tolerance: 0.01,
-        }
-    }
-}
+use crate::sequence::{EnergyEstimator, Estimator, SequenceController, Trajectory};
 
 /// One row of a run's time series (SI units).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -198,9 +99,11 @@ pub struct System<
 }
 
 impl<const N: usize> System<N> {
-    /// Build and validate every component; errors name the parameter.
+    /// Build and validate every component; errors name the parameter. The sequence layer runs
+    /// at the configuration's `rates.sequence` (every `rates.sequence / rates.loop` loop ticks).
     pub fn new(cfg: &ScenarioConfig<N>) -> Result<Self> {
-        Self::multi_rate(cfg, 1)
+        // a divider that is not whole is refused by the range check, naming `rates.sequence`
+        Self::multi_rate(cfg, cfg.rates.ratio())
     }
 
     /// Validate a configuration as [`System::new`] does, without building the EaSC's preview
@@ -220,9 +123,9 @@ impl<const N: usize> System<N> {
             sequence,
             c.lc,
             c.plant,
-            cfg.plant_environment,
+            cfg.environment,
             c.ticks as u64 + 1,
-            cfg.goal_tolerance,
+            cfg.easc.setpoint_computing.goal_tolerance,
         )
     }
 
@@ -473,35 +376,39 @@ impl<const N: usize> Components<N> {
     pub fn with_initial(cfg: &ScenarioConfig<N>, initial: Option<Position<N>>) -> Result<Self> {
         // Every parameter against the one table of ranges (crate::limits) first.
         crate::limits::check_scenario(cfg)?;
-        let period = positive(|| "period".into(), cfg.period, "a finite period > 0 [s]")?;
+        let period = positive(
+            || "rates.loop".into(),
+            cfg.rates.loop_period,
+            "a finite period > 0 [s]",
+        )?;
         positive(
             || "duration".into(),
             cfg.duration,
             "a finite duration > 0 [s]",
         )?;
+        let planner = &cfg.easc.setpoint_computing;
+        let est = &cfg.easc.energy_estimator;
         positive(
-            || "goal_tolerance".into(),
-            cfg.goal_tolerance,
+            || "easc.setpoint_computing.goal_tolerance".into(),
+            planner.goal_tolerance,
             "a finite distance > 0 [m]",
         )?;
         let ticks = (cfg.duration / period).round();
         if ticks > 1e10 {
-            return Err(Error::InvalidParameter {
-                name: "duration".into(),
-                value: format!("{}", cfg.duration),
-                expected: "at most 1e10 sample periods",
-            });
+            return Err(crate::config::ParamKey::of(&crate::config::DURATION)
+                .invalid(format!("{}", cfg.duration), "at most 1e10 sample periods"));
         }
         let plant = MassDamper::new("plant", cfg.plant, period)?;
-        let trajectory = Trajectory::new(cfg.start, &cfg.waypoints, cfg.profile)?;
+        let trajectory = Trajectory::new(planner.start, &planner.waypoints, planner.profile)?;
         let estimator =
-            EnergyEstimator::new(cfg.lc_model, cfg.model, cfg.model_environment, period)?;
-        cfg.adaptation.validate()?;
-        let tank = EnergyTank::new(cfg.tank_initial)?;
-        let law = Pid::new("controller", cfg.controller, period)?;
+            EnergyEstimator::new(est.lc_model, est.robot_model, est.environment_model, period)?;
+        planner.adaptation.validate()?;
+        let lcc = &cfg.loop_controller;
+        let tank = EnergyTank::new(lcc.energy_tank.initial)?;
+        let law = Pid::new("controller", lcc.control_law, period)?;
         let lc = LoopLayer::new(
             law,
-            LoopParams::new(period, cfg.controller_mass),
+            LoopParams::new(period, lcc.kinetic_mass),
             initial.unwrap_or_else(|| plant.position()),
             tank,
         )?;
@@ -525,8 +432,8 @@ impl<const N: usize> Components<N> {
         let easc = SequenceController::new(
             self.trajectory.clone(),
             self.estimator,
-            cfg.budget,
-            cfg.adaptation,
+            cfg.easc.energy_estimator.budget,
+            cfg.easc.setpoint_computing.adaptation,
             self.period,
         )?;
         let x0 = *self.lc.observer().sampler.previous_feedback();

@@ -2,12 +2,9 @@
 //! plant, for a plant or driver written in Python (`Controller`).
 
 use easc_core::control::{LoopController, LoopOutput};
-use easc_core::energy::EnergyTank;
 use easc_core::plant::MassDamper;
 use easc_core::ports::Position;
-use easc_core::sequence::{
-    EnergyEstimator, SequenceController, SequenceFeedback, SequenceOutput, Trajectory,
-};
+use easc_core::sequence::{SequenceController, SequenceFeedback, SequenceOutput};
 use easc_core::{AnyScenario, ScenarioConfig, Summary, System, TickRecord};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
@@ -496,23 +493,14 @@ impl<const N: usize> Stack<N> {
         // Validate the whole scenario exactly as the simulated system does (the EaSC built
         // below computes the preview once, bounded, for the preview budget source).
         System::validate(cfg)?;
-        let period = cfg.period;
+        let period = cfg.period();
         let plant = MassDamper::new("plant", cfg.plant, period)?;
-        let trajectory = Trajectory::new(cfg.start, &cfg.waypoints, cfg.profile)?;
-        let estimator =
-            EnergyEstimator::new(cfg.lc_model, cfg.model, cfg.model_environment, period)?;
-        let easc =
-            SequenceController::new(trajectory, estimator, cfg.budget, cfg.adaptation, period)?;
-        let tank = EnergyTank::new(cfg.tank_initial)?;
-        let lc = LoopController::new(
-            cfg.controller,
-            period,
-            cfg.controller_mass,
-            plant.position(),
-            tank,
-        )?;
+        let easc = cfg.easc.sequence_controller(period)?;
+        let lc = cfg
+            .loop_controller
+            .loop_controller(period, plant.position())?;
         Ok(Self {
-            feedback: SequenceFeedback::initial(plant.position(), tank.level()),
+            feedback: SequenceFeedback::initial(plant.position(), lc.tank().level()),
             easc,
             lc,
             seq: SequenceOutput::default(),

@@ -268,7 +268,7 @@ pub fn run_realtime_policy(
 ) -> Result<RunReport> {
     ignore_file_size_signal();
     easc_core::with_scenario!(scenario, cfg => {
-        let mut ex = args.executor_config_with(cfg.period, cfg.duration, divider, policy)?;
+        let mut ex = args.executor_config_with(cfg.rates.loop_period, cfg.duration, divider, policy)?;
         ex.interrupt = Some(stop_on_signals());
         run_scenario(cfg, &ex).map(|(r, _)| r)
     })

@@ -516,7 +516,7 @@ pub fn build<const N: usize>(
     initial: Position<N>,
 ) -> Result<(SequenceLayer<N>, LoopLayer<Pid<N>, N>)> {
     let mut at_rate = cfg.clone();
-    at_rate.period = ex.period_s();
+    at_rate.rates.set_loop_period(ex.period_s());
     let c = Components::with_initial(&at_rate, Some(initial))?;
     let sequence = c.sequence_layer(&at_rate, ex.divider)?;
     let mut lc = c.lc;
@@ -532,7 +532,7 @@ pub fn simulated_plant<const N: usize>(
 ) -> Result<SimulatedPlant<N>> {
     Ok(SimulatedPlant::new(
         cfg.plant,
-        cfg.plant_environment,
+        cfg.environment,
         (loop_period_ns / substeps.max(1) as u64).max(1),
     )?)
 }

@@ -66,7 +66,7 @@ fn args(duration: f64, record: PathBuf) -> RealtimeArgs {
 fn executor(m: &easc_model::Model, a: &RealtimeArgs) -> ExecutorConfig {
     let c = cfg(m);
     a.executor_config_with(
-        c.period,
+        c.rates.loop_period,
         c.duration,
         Some(m.rates.ratio()),
         &easc_model::runtime_policy(m),
@@ -192,7 +192,12 @@ fn flags_override_the_models_watchdog_and_safe_behaviour() {
     a.divider = Some(15);
     let c = cfg(&m);
     let e = a
-        .executor_config_with(c.period, c.duration, None, &easc_model::runtime_policy(&m))
+        .executor_config_with(
+            c.rates.loop_period,
+            c.duration,
+            None,
+            &easc_model::runtime_policy(&m),
+        )
         .unwrap_err();
     assert_eq!(e.kind(), "invalid_setting");
     let msg = e.to_string();

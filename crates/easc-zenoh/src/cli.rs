@@ -70,7 +70,7 @@ pub struct ScenarioArgs {
     /// configuration file and limits.
     pub model: Option<PathBuf>,
     /// A paper scenario instead of a model file.
-    #[arg(long, value_parser = ["ideal", "friction", "adapted"])]
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(PaperScenario::NAMES))]
     pub paper: Option<String>,
     /// Override the loop period (s).
     #[arg(long, allow_negative_numbers = true, value_parser = PERIOD_S.parser())]
@@ -383,7 +383,7 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded> {
         },
     };
     easc_core::with_scenario!(&mut loaded.scenario, cfg => {
-        if let Some(p) = args.period { cfg.period = p; }
+        if let Some(p) = args.period { cfg.rates.set_loop_period(p); }
         if let Some(d) = args.duration { cfg.duration = d; }
     });
     Ok(loaded)
@@ -391,16 +391,11 @@ pub fn load(args: &ScenarioArgs) -> Result<Loaded> {
 
 /// A paper scenario by name.
 pub fn paper_by_name(name: &str) -> Result<PaperScenario> {
-    match name {
-        "ideal" => Ok(PaperScenario::Ideal),
-        "friction" => Ok(PaperScenario::Friction),
-        "adapted" => Ok(PaperScenario::Adapted),
-        _ => Err(NetError::InvalidOption {
-            name: "paper",
-            value: name.to_string(),
-            expected: "ideal, friction or adapted",
-        }),
-    }
+    PaperScenario::parse(name).ok_or_else(|| NetError::InvalidOption {
+        name: "paper",
+        value: name.to_string(),
+        expected: "ideal, friction or adapted",
+    })
 }
 
 fn keys(net: &NetArgs, l: &Loaded) -> Result<Keys> {
@@ -651,7 +646,7 @@ fn serve_loop_impl(args: &LoopArgs) -> Result<()> {
     opt.limits = limits(&args.net, &l);
     // the model's runtime section unless a flag overrides it
     let watchdog_s = args.watchdog_ms.map_or(l.policy.watchdog_s, |ms| ms / 1e3);
-    let period = easc_core::with_scenario!(&l.scenario, cfg => cfg.period);
+    let period = easc_core::with_scenario!(&l.scenario, cfg => cfg.rates.loop_period);
     // a setpoint arrives once per loop period: at least two of them (as the executor asks of
     // its sequence periods), named by where the value came from
     if !easc_core::limits::WATCHDOG.contains(watchdog_s) || watchdog_s < 2.0 * period {

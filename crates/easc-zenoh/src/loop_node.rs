@@ -376,7 +376,7 @@ impl<const N: usize> LoopHost<N> {
         Ok(Self {
             lc,
             plant,
-            environment: cfg.plant_environment,
+            environment: cfg.environment,
             // another sequence session may take over only after the watchdog time of
             // silence, counted in this node's own ticks
             ledger: BudgetLedger::new(
@@ -663,7 +663,7 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
         .map_err(|e| NetError::zenoh("declare publisher", e))?;
     let node = Node {
         opt: opt.clone(),
-        period: cfg.period,
+        period: cfg.rates.loop_period,
         host,
         publisher,
         buf: [0u8; MAX_MESSAGE_LEN],

@@ -307,7 +307,7 @@ impl<const N: usize> SequenceHost<N> {
             burst,
             filled: 0,
             trace,
-            summary: SummaryBuilder::new(&goal, cfg.goal_tolerance),
+            summary: SummaryBuilder::new(&goal, cfg.easc.setpoint_computing.goal_tolerance),
             down: CoreDown::default(),
             last: None,
         })
@@ -501,9 +501,13 @@ pub fn run_sequence<const N: usize>(
         // link: up to 100 ms of queued reports (and a burst's reports)
         guard: ReportGuard::new(
             opt.limits,
-            (opt.takeover.as_secs_f64() / cfg.period).ceil().max(1.0) as u64,
+            (opt.takeover.as_secs_f64() / cfg.rates.loop_period)
+                .ceil()
+                .max(1.0) as u64,
         )
-        .with_seq_slack((0.1 / cfg.period).ceil() as u64 + easc_wire::SEQ_SLACK + divider),
+        .with_seq_slack(
+            (0.1 / cfg.rates.loop_period).ceil() as u64 + easc_wire::SEQ_SLACK + divider,
+        ),
         up: Up::default(),
         last_loop: None,
         reports: 0,
@@ -512,7 +516,7 @@ pub fn run_sequence<const N: usize>(
         spin: opt.spin,
         counting: false,
         start: Instant::now(),
-        period: cfg.period,
+        period: cfg.rates.loop_period,
         stop: opt.stop.clone(),
     };
     if !opt.quiet {

@@ -158,7 +158,7 @@ fn split_planar_run_with_a_wall_is_the_one_process_run() {
         panic!("planar-2dof-wall is 2-DOF")
     };
     cfg.duration = 1.5;
-    assert!(cfg.plant_environment.is_some(), "the example has its wall");
+    assert!(cfg.environment.is_some(), "the example has its wall");
     for divider in [1, 4] {
         check_against_system(&cfg, divider, 3);
     }
@@ -172,7 +172,7 @@ fn split_planar_run_with_a_wall_is_the_one_process_run() {
 fn watchdog_latches_the_safe_behaviour_and_a_new_session_resumes() {
     let mut cfg = ScenarioConfig::paper(PaperScenario::Ideal);
     cfg.duration = 2.0;
-    cfg.waypoints = vec![Segment {
+    cfg.easc.setpoint_computing.waypoints = vec![Segment {
         goal: [1.0],
         duration: 2.0,
     }];

@@ -131,24 +131,26 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         tank: EnergyTank,
     ) -> Result<Self> {
         positive(
-            || "lc.period".into(),
+            || "rates.loop".into(),
             params.period,
             "a finite period > 0 [s]",
         )?;
         for (i, m) in params.kinetic_mass.iter().enumerate() {
             positive(
-                || format!("lc.kinetic_mass[{i}]"),
+                || format!("loop_controller.kinetic_mass[{i}]"),
                 *m,
                 "a finite mass > 0 [kg]",
             )?;
         }
-        crate::limits::KINETIC_MASS.check_all("lc.kinetic_mass", &params.kinetic_mass)?;
+        crate::limits::KINETIC_MASS
+            .check_all("loop_controller.kinetic_mass", &params.kinetic_mass)?;
         let fb = <L::Port as Causality<N>>::feedback(&initial_feedback);
         check_signal("loop layer", "initial feedback", fb).map_err(|_| {
             Error::InvalidParameter {
-                name: "lc.initial_feedback".into(),
+                name: "loop_controller.initial_feedback".into(),
                 value: format!("{fb:?}"),
                 expected: "finite feedback",
+                param: None,
             }
         })?;
         Ok(Self {

@@ -1,6 +1,6 @@
 use super::{Down, Up};
 use crate::energy::to_attojoules;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::ports::{Force, Position};
 use crate::sequence::{
     EnergyEstimator, Estimator, SequenceController, SequenceFeedback, SequenceOutput,
@@ -32,11 +32,12 @@ impl<const N: usize, M: Estimator<N>> SequenceLayer<N, M> {
         initial_tank: f64,
     ) -> Result<Self> {
         if !crate::limits::SEQUENCE_RATIO.contains(divider as f64) {
-            return Err(Error::InvalidParameter {
-                name: "rates.sequence".into(),
-                value: format!("{divider} loop periods"),
-                expected: "a whole multiple of the loop period, 1 to 100000",
-            });
+            return Err(
+                crate::config::ParamKey::of(&crate::config::RATES_SEQUENCE).invalid(
+                    format!("{divider} loop periods"),
+                    "a whole multiple of the loop period, 1 to 100000",
+                ),
+            );
         }
         Ok(Self {
             easc,

@@ -60,12 +60,12 @@ pub fn velocity_layers(
     let sequence = c.sequence_layer(cfg, ex.divider)?;
     let law = VelocityP {
         kp: 20.0,
-        period: cfg.period,
+        period: cfg.rates.loop_period,
         x: 0.0,
         v: 0.0,
     };
-    let tank = EnergyTank::new(cfg.tank_initial)?;
-    let mut lc = LoopLayer::new(law, LoopParams::new(cfg.period, [m]), *p0, tank)?;
+    let tank = EnergyTank::new(cfg.loop_controller.energy_tank.initial)?;
+    let mut lc = LoopLayer::new(law, LoopParams::new(cfg.rates.loop_period, [m]), *p0, tank)?;
     lc.set_policy(ex.watchdog_ticks(), SafeBehaviour::Brake);
     Ok((sequence, lc))
 }
