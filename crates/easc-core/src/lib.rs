@@ -33,6 +33,7 @@
 
 pub mod batch;
 pub mod control;
+pub mod dimensions;
 pub mod energy;
 mod error;
 pub mod limits;
@@ -43,11 +44,12 @@ pub mod ports;
 pub mod sequence;
 pub mod system;
 
+pub use dimensions::{AnyScenario, MAX_DIMENSION, MIN_DIMENSION, SUPPORTED_DIMENSIONS};
 pub use error::{Error, Result};
 pub use ports::{
     Causality, Force, ForcePosition, Momentum, Position, Quantity, Velocity, VelocityMomentum,
 };
 pub use system::{
-    simulate, simulate_summary, AnyScenario, PaperScenario, ScenarioConfig, Summary,
-    SummaryBuilder, System, TickRecord,
+    simulate, simulate_summary, PaperScenario, ScenarioConfig, Summary, SummaryBuilder, System,
+    TickRecord,
 };

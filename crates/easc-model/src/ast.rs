@@ -392,6 +392,23 @@ pub(crate) fn quantity(
     Some(v)
 }
 
+/// `E108` at `span`: the model's `dimension` is not in easc-core's list of supported dimensions.
+pub(crate) fn unsupported_dimension(span: Span, n: usize, d: &mut Diagnostics) {
+    d.error_help(
+        Code::UnsupportedDimension,
+        span,
+        format!(
+            "`dimension` = {n} is not supported: the supported dimensions are {}",
+            easc_core::dimensions::supported_text()
+        ),
+        format!(
+            "`dimension: {}` to `dimension: {}`",
+            easc_core::MIN_DIMENSION,
+            easc_core::MAX_DIMENSION
+        ),
+    );
+}
+
 fn vector(
     node: &Node,
     path: &str,
@@ -400,6 +417,10 @@ fn vector(
     n: usize,
     d: &mut Diagnostics,
 ) -> Option<Vec<f64>> {
+    if !easc_core::dimensions::is_supported(n) {
+        // reported once, at `dimension` (E108); never sized by it (it may be any number)
+        return None;
+    }
     match node.as_seq() {
         Some(items) => {
             if items.len() != n {
@@ -613,7 +634,12 @@ pub fn parse_model(root: &Node, d: &mut Diagnostics) -> ModelAst {
     if let Some(v) = f.get("dimension") {
         m.dimension_span = v.span;
         match v.value {
-            Value::Int(n) if n >= 1 => m.dimension = n as usize,
+            Value::Int(n) if n >= 1 => {
+                m.dimension = usize::try_from(n).unwrap_or(usize::MAX);
+                if !easc_core::dimensions::is_supported(m.dimension) {
+                    unsupported_dimension(v.span, m.dimension, d);
+                }
+            }
             _ => d.error_help(
                 Code::WrongType,
                 v.span,

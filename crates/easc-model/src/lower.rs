@@ -242,21 +242,11 @@ pub fn lower(m: &ModelAst, d: &mut Diagnostics) -> Option<AnyScenario> {
             }
         }
     }
-    let any = match m.dimension {
-        1 => AnyScenario::D1(build::<1>(m, &p)),
-        2 => AnyScenario::D2(build::<2>(m, &p)),
-        3 => AnyScenario::D3(build::<3>(m, &p)),
-        6 => AnyScenario::D6(build::<6>(m, &p)),
-        n => {
-            d.error_help(
-                Code::UnsupportedDimension,
-                m.dimension_span,
-                format!("`dimension` = {n} is not supported by the simulator"),
-                format!("one of {:?}", easc_core::system::SUPPORTED_DIMENSIONS),
-            );
-            return None;
-        }
-    };
+    let n = m.dimension;
+    let any = easc_core::with_dimension!(n, N => AnyScenario::from(build::<N>(m, &p)), _ => {
+        crate::ast::unsupported_dimension(m.dimension_span, n, d);
+        return None;
+    });
     // Let the core validate everything it would refuse at run time, now.
     let res = easc_core::with_scenario!(&any, cfg => System::new(cfg).map(|_| ()));
     if let Err(e) = res {

@@ -164,7 +164,7 @@ pub fn json_schema() -> Value {
             "properties": {
                 "direction": { "enum": ["in", "out"] },
                 "quantity": { "enum": quantities },
-                "dimension": { "type": "integer", "minimum": 1 },
+                "dimension": { "type": "integer", "enum": easc_core::SUPPORTED_DIMENSIONS },
                 "frame": { "type": "string" },
             },
         }),
@@ -206,7 +206,15 @@ pub fn json_schema() -> Value {
             "easc": { "const": 1, "description": "format version" },
             "name": { "type": "string" },
             "description": { "type": "string" },
-            "dimension": { "type": "integer", "minimum": 1, "default": 1 },
+            "dimension": {
+                "type": "integer",
+                "enum": easc_core::SUPPORTED_DIMENSIONS,
+                "default": 1,
+                "description": format!(
+                    "degrees of freedom N, one of easc_core::SUPPORTED_DIMENSIONS ({})",
+                    easc_core::dimensions::supported_text()
+                ),
+            },
             "causality": { "enum": ["force_position", "velocity_momentum"], "default": "force_position" },
             "frame": { "type": "string", "default": "world" },
             "rates": {

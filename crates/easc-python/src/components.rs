@@ -2,10 +2,11 @@
 //! `LoopController`, `MassDamper` (same names and semantics as in `easc-core`).
 //!
 //! Vector signals are floats for one degree of freedom and sequences of N floats otherwise
-//! (N in 1, 2, 3, 6). Every method validates its input before touching any state, so a rejected
+//! (N in `easc_core::SUPPORTED_DIMENSIONS`). Every method validates its input before touching any state, so a rejected
 //! call leaves the component exactly as it was.
 
 use easc_core::control::{LoopController, LoopOutput, Pid, PidGains};
+use easc_core::dimensions::Variant;
 use easc_core::energy::{EnergySampler, EnergyTank};
 use easc_core::plant::{Integrator, MassDamper, MassDamperParams};
 use easc_core::ports::{
@@ -92,36 +93,30 @@ fn infer_dof(dof: Option<usize>, args: &[&Bound<'_, PyAny>]) -> PyResult<usize> 
             .max()
             .unwrap_or(1),
     };
-    if matches!(n, 1 | 2 | 3 | 6) {
-        Ok(n)
-    } else {
-        Err(PyValueError::new_err(format!(
-            "invalid parameter `dof` = {n}: expected one of 1, 2, 3, 6"
-        )))
-    }
+    check_dof(n)
 }
 
+/// `n` if it is a supported dimension, else `ValueError` naming `dof`, the value and the range.
+pub fn check_dof(n: usize) -> PyResult<usize> {
+    easc_core::dimensions::check_dimension("dof", n).map_err(core_err)
+}
+
+/// The `ValueError` of an unsupported `dof` = `n`.
+pub fn dof_err(n: usize) -> PyErr {
+    core_err(easc_core::dimensions::unsupported_dimension("dof", n))
+}
+
+/// An enum `$name` with a `Box<$t<N>>` per supported dimension (`$alias<N>`).
 macro_rules! dyn_enum {
-    ($name:ident, $t:ident) => {
-        enum $name {
-            D1(Box<$t<1>>),
-            D2(Box<$t<2>>),
-            D3(Box<$t<3>>),
-            D6(Box<$t<6>>),
+    ($name:ident, $alias:ident = $t:ident) => {
+        type $alias<const N: usize> = Box<$t<N>>;
+        easc_core::dimension_enum! {
+            enum $name = $alias;
         }
     };
 }
 
-macro_rules! with_n {
-    ($enum:ident, $e:expr, $v:ident => $body:expr) => {
-        match $e {
-            $enum::D1($v) => $body,
-            $enum::D2($v) => $body,
-            $enum::D3($v) => $body,
-            $enum::D6($v) => $body,
-        }
-    };
-}
+use easc_core::with_variant as with_n;
 
 // ---------------------------------------------------------------------------------------------
 // EnergyTank
@@ -252,28 +247,24 @@ impl<const N: usize> Signals<N> for VelocityMomentum {
     }
 }
 
+type FpSampler<const N: usize> = EnergySampler<ForcePosition, N>;
+type VmSampler<const N: usize> = EnergySampler<VelocityMomentum, N>;
+easc_core::dimension_enum! {
+    enum AnyFpSampler = FpSampler;
+}
+easc_core::dimension_enum! {
+    enum AnyVmSampler = VmSampler;
+}
 enum AnySampler {
-    Fp1(EnergySampler<ForcePosition, 1>),
-    Fp2(EnergySampler<ForcePosition, 2>),
-    Fp3(EnergySampler<ForcePosition, 3>),
-    Fp6(EnergySampler<ForcePosition, 6>),
-    Vm1(EnergySampler<VelocityMomentum, 1>),
-    Vm2(EnergySampler<VelocityMomentum, 2>),
-    Vm3(EnergySampler<VelocityMomentum, 3>),
-    Vm6(EnergySampler<VelocityMomentum, 6>),
+    Fp(AnyFpSampler),
+    Vm(AnyVmSampler),
 }
 
 macro_rules! with_sampler {
     ($e:expr, $v:ident => $body:expr) => {
         match $e {
-            AnySampler::Fp1($v) => $body,
-            AnySampler::Fp2($v) => $body,
-            AnySampler::Fp3($v) => $body,
-            AnySampler::Fp6($v) => $body,
-            AnySampler::Vm1($v) => $body,
-            AnySampler::Vm2($v) => $body,
-            AnySampler::Vm3($v) => $body,
-            AnySampler::Vm6($v) => $body,
+            AnySampler::Fp(s) => with_n!(AnyFpSampler, s, $v => $body),
+            AnySampler::Vm(s) => with_n!(AnyVmSampler, s, $v => $body),
         }
     };
 }
@@ -347,23 +338,17 @@ impl PyEnergySampler {
                 )))
             }
         };
-        macro_rules! mk {
-            ($c:ident, $n:literal, $v:ident) => {{
-                let a = vin::<$n>("initial_feedback", initial_feedback, false)?;
-                finite_signal("initial_feedback", &a)?;
-                AnySampler::$v(EnergySampler::new(<$c as Signals<$n>>::feedback_of(a)))
-            }};
+        fn mk<C: Signals<N>, const N: usize>(
+            fb: &Bound<'_, PyAny>,
+        ) -> PyResult<EnergySampler<C, N>> {
+            let a = vin::<N>("initial_feedback", fb, false)?;
+            finite_signal("initial_feedback", &a)?;
+            Ok(EnergySampler::new(C::feedback_of(a)))
         }
-        let s = match (fp, n) {
-            (true, 1) => mk!(ForcePosition, 1, Fp1),
-            (true, 2) => mk!(ForcePosition, 2, Fp2),
-            (true, 3) => mk!(ForcePosition, 3, Fp3),
-            (true, _) => mk!(ForcePosition, 6, Fp6),
-            (false, 1) => mk!(VelocityMomentum, 1, Vm1),
-            (false, 2) => mk!(VelocityMomentum, 2, Vm2),
-            (false, 3) => mk!(VelocityMomentum, 3, Vm3),
-            (false, _) => mk!(VelocityMomentum, 6, Vm6),
-        };
+        let s = easc_core::with_dimension!(n, N => match fp {
+            true => AnySampler::Fp(AnyFpSampler::from(mk::<ForcePosition, N>(initial_feedback)?)),
+            false => AnySampler::Vm(AnyVmSampler::from(mk::<VelocityMomentum, N>(initial_feedback)?)),
+        }, _ => return Err(dof_err(n)));
         Ok(Self {
             s,
             causality: if fp {
@@ -402,7 +387,7 @@ impl PyEnergySampler {
 // ---------------------------------------------------------------------------------------------
 // Pid
 
-dyn_enum!(AnyPid, Pid);
+dyn_enum!(AnyPid, PidBox = Pid);
 
 fn gains<const N: usize>(
     kp: &Bound<'_, PyAny>,
@@ -486,12 +471,8 @@ impl PyPid {
         ) -> PyResult<Pid<N>> {
             Pid::new("pid", gains::<N>(kp, ki, kd, fl)?, period).map_err(core_err)
         }
-        let p = match n {
-            1 => AnyPid::D1(Box::new(mk::<1>(kp, ki, kd, fl, period)?)),
-            2 => AnyPid::D2(Box::new(mk::<2>(kp, ki, kd, fl, period)?)),
-            3 => AnyPid::D3(Box::new(mk::<3>(kp, ki, kd, fl, period)?)),
-            _ => AnyPid::D6(Box::new(mk::<6>(kp, ki, kd, fl, period)?)),
-        };
+        let p = easc_core::with_dimension!(n, N => AnyPid::from(Box::new(mk::<N>(kp, ki, kd, fl, period)?)),
+            _ => return Err(dof_err(n)));
         Ok(Self { p })
     }
     /// One tick: force [N] from ``setpoint`` and ``feedback`` positions [m].
@@ -530,7 +511,7 @@ struct Lc<const N: usize> {
     lc: LoopController<N>,
     out: LoopOutput<N>,
 }
-dyn_enum!(AnyLc, Lc);
+dyn_enum!(AnyLc, LcBox = Lc);
 
 fn lc_tick<'py, const N: usize>(
     py: Python<'py>,
@@ -625,12 +606,10 @@ impl PyLoopController {
                     out: LoopOutput::default(),
                 }))
             }
-            Ok(match n {
-                1 => AnyLc::D1(one(kp, ki, kd, fl, period, mass, x0, tank_initial)?),
-                2 => AnyLc::D2(one(kp, ki, kd, fl, period, mass, x0, tank_initial)?),
-                3 => AnyLc::D3(one(kp, ki, kd, fl, period, mass, x0, tank_initial)?),
-                _ => AnyLc::D6(one(kp, ki, kd, fl, period, mass, x0, tank_initial)?),
-            })
+            Ok(
+                easc_core::with_dimension!(n, N => AnyLc::from(one::<N>(kp, ki, kd, fl, period, mass, x0, tank_initial)?),
+                _ => return Err(dof_err(n))),
+            )
         };
         Ok(Self { l: mk(n)? })
     }
@@ -692,7 +671,7 @@ impl PyLoopController {
 // ---------------------------------------------------------------------------------------------
 // MassDamper
 
-dyn_enum!(AnyMd, MassDamper);
+dyn_enum!(AnyMd, MdBox = MassDamper);
 
 fn md_step<'py, const N: usize>(
     py: Python<'py>,
@@ -783,12 +762,10 @@ impl PyMassDamper {
                     MassDamper::new("mass_damper", p, period).map_err(core_err)?,
                 ))
             }
-            Ok(match n {
-                1 => AnyMd::D1(one(mass, damping, x0, v0, integ, period)?),
-                2 => AnyMd::D2(one(mass, damping, x0, v0, integ, period)?),
-                3 => AnyMd::D3(one(mass, damping, x0, v0, integ, period)?),
-                _ => AnyMd::D6(one(mass, damping, x0, v0, integ, period)?),
-            })
+            Ok(
+                easc_core::with_dimension!(n, N => AnyMd::from(one::<N>(mass, damping, x0, v0, integ, period)?),
+                _ => return Err(dof_err(n))),
+            )
         };
         Ok(Self { m: mk()? })
     }
@@ -825,7 +802,7 @@ impl PyMassDamper {
 // ---------------------------------------------------------------------------------------------
 // Trajectory
 
-dyn_enum!(AnyTraj, Trajectory);
+dyn_enum!(AnyTraj, TrajBox = Trajectory);
 
 fn traj_new<const N: usize>(
     start: &Bound<'_, PyAny>,
@@ -891,12 +868,7 @@ pub struct PyTrajectory {
 
 impl PyTrajectory {
     fn dof(&self) -> usize {
-        match &self.t {
-            AnyTraj::D1(_) => 1,
-            AnyTraj::D2(_) => 2,
-            AnyTraj::D3(_) => 3,
-            AnyTraj::D6(_) => 6,
-        }
+        self.t.dimension()
     }
 }
 
@@ -925,12 +897,8 @@ impl PyTrajectory {
         }
         let refs: Vec<&Bound<'_, PyAny>> = probes.iter().collect();
         let n = infer_dof(dof, &refs)?;
-        let t = match n {
-            1 => AnyTraj::D1(Box::new(traj_new::<1>(start, waypoints, profile)?)),
-            2 => AnyTraj::D2(Box::new(traj_new::<2>(start, waypoints, profile)?)),
-            3 => AnyTraj::D3(Box::new(traj_new::<3>(start, waypoints, profile)?)),
-            _ => AnyTraj::D6(Box::new(traj_new::<6>(start, waypoints, profile)?)),
-        };
+        let t = easc_core::with_dimension!(n, N => AnyTraj::from(Box::new(traj_new::<N>(start, waypoints, profile)?)),
+            _ => return Err(dof_err(n)));
         Ok(Self { t })
     }
     /// Setpoint position [m] and velocity d sp/d tau [m/s] at nominal time ``tau`` [s].
@@ -967,7 +935,7 @@ struct Est<const N: usize> {
     out: Option<EstimatorOutput<N>>,
     period: f64,
 }
-dyn_enum!(AnyEst, Est);
+dyn_enum!(AnyEst, EstBox = Est);
 
 fn est_step<const N: usize>(e: &mut Est<N>, sp: &Bound<'_, PyAny>) -> PyResult<f64> {
     let sp = vin::<N>("setpoint", sp, false)?;
@@ -990,26 +958,6 @@ fn est_out<'py, const N: usize>(
     }
 }
 
-trait TrajOf<const N: usize> {
-    fn traj(t: &AnyTraj) -> Option<&Trajectory<N>>;
-}
-macro_rules! traj_of {
-    ($n:literal, $v:ident) => {
-        impl TrajOf<$n> for () {
-            fn traj(t: &AnyTraj) -> Option<&Trajectory<$n>> {
-                match t {
-                    AnyTraj::$v(t) => Some(t),
-                    _ => None,
-                }
-            }
-        }
-    };
-}
-traj_of!(1, D1);
-traj_of!(2, D2);
-traj_of!(3, D3);
-traj_of!(6, D6);
-
 fn est_preview<'py, const N: usize>(
     py: Python<'py>,
     e: &Est<N>,
@@ -1017,9 +965,9 @@ fn est_preview<'py, const N: usize>(
     ticks: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>>
 where
-    (): TrajOf<N>,
+    AnyTraj: Variant<N, Inner = TrajBox<N>>,
 {
-    let tr = <() as TrajOf<N>>::traj(&t.t).ok_or_else(|| {
+    let tr = Variant::<N>::get(&t.t).ok_or_else(|| {
         PyValueError::new_err(format!(
             "invalid parameter `trajectory`: it has {} degrees of freedom, the estimator {N}",
             t.dof()
@@ -1131,12 +1079,8 @@ impl PyEnergyEstimator {
                 period,
             }))
         }
-        let e = match n {
-            1 => AnyEst::D1(one(kp, ki, kd, fl, period, mass, damping, x0)?),
-            2 => AnyEst::D2(one(kp, ki, kd, fl, period, mass, damping, x0)?),
-            3 => AnyEst::D3(one(kp, ki, kd, fl, period, mass, damping, x0)?),
-            _ => AnyEst::D6(one(kp, ki, kd, fl, period, mass, damping, x0)?),
-        };
+        let e = easc_core::with_dimension!(n, N => AnyEst::from(one::<N>(kp, ki, kd, fl, period, mass, damping, x0)?),
+            _ => return Err(dof_err(n)));
         Ok(Self { e })
     }
     /// One lockstep tick with the setpoint sent this tick; returns ``dH_budget`` [J].

@@ -8,7 +8,9 @@ use easc_core::ports::Position;
 use easc_core::sequence::{
     EnergyEstimator, SequenceController, SequenceFeedback, SequenceOutput, Trajectory,
 };
-use easc_core::{AnyScenario, ScenarioConfig, Summary, System, TickRecord};
+use easc_core::{
+    with_scenario, with_variant, AnyScenario, ScenarioConfig, Summary, System, TickRecord,
+};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::{PyMemoryError, PyTypeError, PyValueError};
@@ -105,11 +107,9 @@ pub fn columns<'py, const N: usize>(
     Ok(d)
 }
 
-enum Trace {
-    D1(Vec<TickRecord<1>>),
-    D2(Vec<TickRecord<2>>),
-    D3(Vec<TickRecord<3>>),
-    D6(Vec<TickRecord<6>>),
+type Records<const N: usize> = Vec<TickRecord<N>>;
+easc_core::dimension_enum! {
+    enum Trace = Records;
 }
 
 /// A core error as a Python exception: `MemoryError` for a run refused because it would not fit
@@ -144,24 +144,7 @@ fn simulate_n<const N: usize>(
 }
 
 fn simulate_any(any: &AnyScenario) -> Result<(Trace, Summary), easc_core::Error> {
-    Ok(match any {
-        AnyScenario::D1(c) => {
-            let (t, s) = simulate_n(c)?;
-            (Trace::D1(t), s)
-        }
-        AnyScenario::D2(c) => {
-            let (t, s) = simulate_n(c)?;
-            (Trace::D2(t), s)
-        }
-        AnyScenario::D3(c) => {
-            let (t, s) = simulate_n(c)?;
-            (Trace::D3(t), s)
-        }
-        AnyScenario::D6(c) => {
-            let (t, s) = simulate_n(c)?;
-            (Trace::D6(t), s)
-        }
-    })
+    with_scenario!(any, c => simulate_n(c).map(|(t, s)| (Trace::from(t), s)))
 }
 
 /// Run a scenario to its end in Rust (GIL released) and return its time series and summary.
@@ -192,12 +175,7 @@ pub fn simulate<'py>(
     let any = config.inner.clone();
     let (trace, summary) =
         py.detach(|| guard("simulate", || simulate_any(&any).map_err(run_err)))?;
-    let cols = match &trace {
-        Trace::D1(t) => columns(py, t)?,
-        Trace::D2(t) => columns(py, t)?,
-        Trace::D3(t) => columns(py, t)?,
-        Trace::D6(t) => columns(py, t)?,
-    };
+    let cols = with_variant!(Trace, &trace, t => columns(py, t)?);
     Ok((cols, summary_dict(py, &summary)?))
 }
 
@@ -223,34 +201,16 @@ pub struct PyTickRecord {
     dof: Dof,
 }
 
-enum Dof {
-    D1([[f64; 1]; 5]),
-    D2([[f64; 2]; 5]),
-    D3([[f64; 3]; 5]),
-    D6([[f64; 6]; 5]),
+/// sp, x, x_model, v, F of one tick.
+type Vectors<const N: usize> = [[f64; N]; 5];
+easc_core::dimension_enum! {
+    enum Dof = Vectors;
 }
-
-trait IntoDof<const N: usize> {
-    fn dof(v: [[f64; N]; 5]) -> Dof;
-}
-macro_rules! into_dof {
-    ($n:literal, $v:ident) => {
-        impl IntoDof<$n> for () {
-            fn dof(v: [[f64; $n]; 5]) -> Dof {
-                Dof::$v(v)
-            }
-        }
-    };
-}
-into_dof!(1, D1);
-into_dof!(2, D2);
-into_dof!(3, D3);
-into_dof!(6, D6);
 
 impl PyTickRecord {
     fn from<const N: usize>(r: &TickRecord<N>) -> Self
     where
-        (): IntoDof<N>,
+        Dof: From<Vectors<N>>,
     {
         Self {
             t: r.t,
@@ -261,17 +221,12 @@ impl PyTickRecord {
             e_pot: r.e_pot,
             rate: r.rate,
             in_window: r.in_window,
-            dof: <() as IntoDof<N>>::dof([r.sp, r.x, r.x_model, r.v, r.f]),
+            dof: Dof::from([r.sp, r.x, r.x_model, r.v, r.f]),
         }
     }
 
     fn field<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyAny>> {
-        match &self.dof {
-            Dof::D1(v) => vec_out(py, &v[i]),
-            Dof::D2(v) => vec_out(py, &v[i]),
-            Dof::D3(v) => vec_out(py, &v[i]),
-            Dof::D6(v) => vec_out(py, &v[i]),
-        }
+        with_variant!(Dof, &self.dof, v => vec_out(py, &v[i]))
     }
 }
 
@@ -361,21 +316,14 @@ impl PyTickRecord {
     }
 }
 
-enum AnySystem {
-    D1(Box<System<1>>),
-    D2(Box<System<2>>),
-    D3(Box<System<3>>),
-    D6(Box<System<6>>),
+type SystemBox<const N: usize> = Box<System<N>>;
+easc_core::dimension_enum! {
+    enum AnySystem = SystemBox;
 }
 
 macro_rules! with_system {
     ($s:expr, $v:ident => $body:expr) => {
-        match $s {
-            AnySystem::D1($v) => $body,
-            AnySystem::D2($v) => $body,
-            AnySystem::D3($v) => $body,
-            AnySystem::D6($v) => $body,
-        }
+        with_variant!(AnySystem, $s, $v => $body)
     };
 }
 
@@ -398,7 +346,7 @@ pub struct PySystem {
 
 fn step_sys<const N: usize>(s: &mut System<N>) -> PyResult<PyTickRecord>
 where
-    (): IntoDof<N>,
+    Dof: From<Vectors<N>>,
 {
     let mut rec = TickRecord::default();
     s.step(&mut rec).map_err(core_err)?;
@@ -421,12 +369,9 @@ impl PySystem {
     #[new]
     fn new(config: PyRef<'_, PyScenarioConfig>) -> PyResult<Self> {
         guard("System()", || {
-            let sys = match &config.inner {
-                AnyScenario::D1(c) => AnySystem::D1(Box::new(System::new(c).map_err(run_err)?)),
-                AnyScenario::D2(c) => AnySystem::D2(Box::new(System::new(c).map_err(run_err)?)),
-                AnyScenario::D3(c) => AnySystem::D3(Box::new(System::new(c).map_err(run_err)?)),
-                AnyScenario::D6(c) => AnySystem::D6(Box::new(System::new(c).map_err(run_err)?)),
-            };
+            let sys = with_scenario!(&config.inner, c => {
+                AnySystem::from(Box::new(System::new(c).map_err(run_err)?))
+            });
             Ok(Self { sys })
         })
     }
@@ -545,21 +490,14 @@ impl<const N: usize> Stack<N> {
     }
 }
 
-enum AnyStack {
-    D1(Box<Stack<1>>),
-    D2(Box<Stack<2>>),
-    D3(Box<Stack<3>>),
-    D6(Box<Stack<6>>),
+type StackBox<const N: usize> = Box<Stack<N>>;
+easc_core::dimension_enum! {
+    enum AnyStack = StackBox;
 }
 
 macro_rules! with_stack {
     ($s:expr, $v:ident => $body:expr) => {
-        match $s {
-            AnyStack::D1($v) => $body,
-            AnyStack::D2($v) => $body,
-            AnyStack::D3($v) => $body,
-            AnyStack::D6($v) => $body,
-        }
+        with_variant!(AnyStack, $s, $v => $body)
     };
 }
 
@@ -611,12 +549,9 @@ impl PyController {
     #[new]
     fn new(config: PyRef<'_, PyScenarioConfig>) -> PyResult<Self> {
         guard("Controller()", || {
-            let stack = match &config.inner {
-                AnyScenario::D1(c) => AnyStack::D1(Box::new(Stack::new(c).map_err(run_err)?)),
-                AnyScenario::D2(c) => AnyStack::D2(Box::new(Stack::new(c).map_err(run_err)?)),
-                AnyScenario::D3(c) => AnyStack::D3(Box::new(Stack::new(c).map_err(run_err)?)),
-                AnyScenario::D6(c) => AnyStack::D6(Box::new(Stack::new(c).map_err(run_err)?)),
-            };
+            let stack = with_scenario!(&config.inner, c => {
+                AnyStack::from(Box::new(Stack::new(c).map_err(run_err)?))
+            });
             Ok(Self { stack })
         })
     }

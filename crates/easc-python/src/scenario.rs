@@ -136,17 +136,8 @@ pub fn lift<const N: usize>(c: &ScenarioConfig<1>) -> ScenarioConfig<N> {
 
 /// The 1-DOF base scenario lifted to `dof` degrees of freedom.
 pub fn base_of_dim(base: &ScenarioConfig<1>, dof: usize) -> PyResult<AnyScenario> {
-    Ok(match dof {
-        1 => AnyScenario::D1(base.clone()),
-        2 => AnyScenario::D2(lift(base)),
-        3 => AnyScenario::D3(lift(base)),
-        6 => AnyScenario::D6(lift(base)),
-        _ => {
-            return Err(PyValueError::new_err(format!(
-                "invalid parameter `dof` = {dof}: expected one of 1, 2, 3, 6"
-            )))
-        }
-    })
+    easc_core::with_dimension!(dof, N => Ok(AnyScenario::from(lift::<N>(base))),
+        _ => Err(crate::components::dof_err(dof)))
 }
 
 /// Parse a paper scenario name.

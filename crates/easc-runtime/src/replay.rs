@@ -249,16 +249,14 @@ pub fn replay_recording(rec: &Recording, path: &Path) -> Result<ReplayReport> {
             ),
         ));
     }
-    match rec.dof {
-        1 => replay_n::<1>(rec, path),
-        2 => replay_n::<2>(rec, path),
-        3 => replay_n::<3>(rec, path),
-        6 => replay_n::<6>(rec, path),
-        n => Err(RuntimeError::malformed(
-            path,
-            format!("dof = {n}: replay supports 1, 2, 3 or 6 degrees of freedom"),
-        )),
-    }
+    let n = rec.dof;
+    easc_core::with_dimension!(n, N => replay_n::<N>(rec, path), _ => Err(RuntimeError::malformed(
+        path,
+        format!(
+            "dof = {n}: replay supports {} degrees of freedom",
+            easc_core::dimensions::supported_text()
+        ),
+    )))
 }
 
 /// Read `path` and replay it.

@@ -38,8 +38,9 @@ use crate::error::WireError;
 
 /// The version this crate encodes and decodes.
 pub const WIRE_VERSION: u8 = 1;
-/// Largest number of degrees of freedom a message can carry.
-pub const MAX_DOF: usize = 8;
+/// Largest number of degrees of freedom a message can carry: the largest dimension a host
+/// can run ([`easc_core::MAX_DIMENSION`], from the one list of supported dimensions).
+pub const MAX_DOF: usize = easc_core::MAX_DIMENSION;
 /// Header size (bytes).
 pub const HEADER_LEN: usize = 32;
 /// Kind byte of a [`Down`] message.
