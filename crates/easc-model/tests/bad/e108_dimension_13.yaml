@@ -1,8 +1,8 @@
-# the simulator has no 4-DOF scenarios
+# one more than the largest supported dimension (easc_core::MAX_DIMENSION = 12)
 # expect: E108
 easc: 1
 name: ideal
-dimension: 4
+dimension: 13
 causality: force_position
 rates: { loop: 1 ms, sequence: 1 ms }
 duration: 3 s
