@@ -23,6 +23,9 @@
 //! assert_eq!(with_dimension!(SUPPORTED_DIMENSIONS.len() + 1, N => zeros::<N>(), _ => 0), 0);
 //! ```
 
+use crate::control::PidGains;
+use crate::plant::{MassDamperParams, WallContact};
+use crate::sequence::Segment;
 use crate::system::ScenarioConfig;
 
 /// THE list of supported dimensions: `N Variant` pairs, in increasing order. It calls
@@ -224,6 +227,68 @@ macro_rules! __easc_dimension_arms {
     };
 }
 
+fn lift_arr<const N: usize>(a: [f64; 1]) -> [f64; N] {
+    [a[0]; N]
+}
+
+fn lift_md<const N: usize>(p: &MassDamperParams<1>) -> MassDamperParams<N> {
+    MassDamperParams {
+        mass: lift_arr(p.mass),
+        damping: lift_arr(p.damping),
+        position: lift_arr(p.position),
+        velocity: lift_arr(p.velocity),
+        integrator: p.integrator,
+    }
+}
+
+fn lift_gains<const N: usize>(g: &PidGains<1>) -> PidGains<N> {
+    PidGains {
+        kp: lift_arr(g.kp),
+        ki: lift_arr(g.ki),
+        kd: lift_arr(g.kd),
+        force_limit: lift_arr(g.force_limit),
+    }
+}
+
+fn lift_env<const N: usize>(e: &WallContact<1>) -> WallContact<N> {
+    WallContact {
+        position: lift_arr(e.position),
+        stiffness: lift_arr(e.stiffness),
+        damping: lift_arr(e.damping),
+    }
+}
+
+/// A 1-DOF scenario broadcast to `N` identical, decoupled degrees of freedom (every per-DOF
+/// value copied to each axis).
+pub fn lift<const N: usize>(c: &ScenarioConfig<1>) -> ScenarioConfig<N> {
+    ScenarioConfig {
+        name: c.name.clone(),
+        period: c.period,
+        duration: c.duration,
+        plant: lift_md(&c.plant),
+        plant_environment: c.plant_environment.as_ref().map(lift_env),
+        model: lift_md(&c.model),
+        model_environment: c.model_environment.as_ref().map(lift_env),
+        controller: lift_gains(&c.controller),
+        lc_model: lift_gains(&c.lc_model),
+        controller_mass: lift_arr(c.controller_mass),
+        start: lift_arr(c.start),
+        waypoints: c
+            .waypoints
+            .iter()
+            .map(|s| Segment {
+                goal: lift_arr(s.goal),
+                duration: s.duration,
+            })
+            .collect(),
+        profile: c.profile,
+        tank_initial: c.tank_initial,
+        budget: c.budget,
+        adaptation: c.adaptation,
+        goal_tolerance: c.goal_tolerance,
+    }
+}
+
 type Scenario<const N: usize> = ScenarioConfig<N>;
 dimension_enum! {
     /// A scenario of any supported dimension ([`SUPPORTED_DIMENSIONS`]), for front ends that
@@ -308,50 +373,6 @@ mod tests {
              of degrees of freedom, one of [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]"
         );
         assert_eq!(check_dimension("dof", 12).unwrap(), 12);
-    }
-
-    /// The paper's 1-DOF cart copied to every axis of an N-DOF scenario.
-    fn lift<const N: usize>(c: &ScenarioConfig<1>) -> ScenarioConfig<N> {
-        let a = |x: [f64; 1]| [x[0]; N];
-        let md = |m: &crate::plant::MassDamperParams<1>| crate::plant::MassDamperParams {
-            mass: a(m.mass),
-            damping: a(m.damping),
-            position: a(m.position),
-            velocity: a(m.velocity),
-            integrator: m.integrator,
-        };
-        let g = |p: &crate::control::PidGains<1>| crate::control::PidGains {
-            kp: a(p.kp),
-            ki: a(p.ki),
-            kd: a(p.kd),
-            force_limit: a(p.force_limit),
-        };
-        ScenarioConfig {
-            name: c.name.clone(),
-            period: c.period,
-            duration: c.duration,
-            plant: md(&c.plant),
-            plant_environment: None,
-            model: md(&c.model),
-            model_environment: None,
-            controller: g(&c.controller),
-            lc_model: g(&c.lc_model),
-            controller_mass: a(c.controller_mass),
-            start: a(c.start),
-            waypoints: c
-                .waypoints
-                .iter()
-                .map(|s| crate::sequence::Segment {
-                    goal: a(s.goal),
-                    duration: s.duration,
-                })
-                .collect(),
-            profile: c.profile,
-            tank_initial: c.tank_initial,
-            budget: c.budget,
-            adaptation: c.adaptation,
-            goal_tolerance: c.goal_tolerance,
-        }
     }
 
     #[test]

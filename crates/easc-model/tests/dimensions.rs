@@ -58,10 +58,14 @@ fn run_1dof(text: &str) -> Vec<TickRecord<1>> {
 fn assert_axes_decoupled<const N: usize>(rec: &[TickRecord<N>], ones: &[Vec<TickRecord<1>>]) {
     assert_eq!(ones.len(), N);
     let close = |a: f64, b: f64, what: &str, k: usize| {
-        assert!((a - b).abs() <= 1e-12, "{what} at tick {k}: {a} vs {b} (N = {N})");
+        assert!(
+            (a - b).abs() <= 1e-12,
+            "{what} at tick {k}: {a} vs {b} (N = {N})"
+        );
     };
     for (k, r) in rec.iter().enumerate() {
-        let (mut dh_ex, mut dh_budget, mut e_kin, mut e_pot, mut e_tank) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let (mut dh_ex, mut dh_budget, mut e_kin, mut e_pot, mut e_tank) =
+            (0.0, 0.0, 0.0, 0.0, 0.0);
         for (j, one) in ones.iter().enumerate() {
             let o = &one[k];
             close(r.t, o.t, "t", k);
@@ -157,10 +161,16 @@ fn thirteen_is_refused_at_dimension_naming_it_and_the_range() {
         "`dimension` = 13 is not supported: the supported dimensions are 1 to 12"
     );
     let shown = d.to_string();
-    assert!(shown.starts_with(&format!("d13.yaml:{}:12: error[E108]", e.span.line)), "{shown}");
+    assert!(
+        shown.starts_with(&format!("d13.yaml:{}:12: error[E108]", e.span.line)),
+        "{shown}"
+    );
     // the checker alone (`easc check`) says the same
     let (_, d) = easc_model::check_str(&text, "d13.yaml");
-    assert_eq!(d.errors(), load_str(&text, "d13.yaml").unwrap_err().errors());
+    assert_eq!(
+        d.errors(),
+        load_str(&text, "d13.yaml").unwrap_err().errors()
+    );
 }
 
 #[test]
@@ -171,9 +181,16 @@ fn any_size_of_dimension_is_refused_without_sizing_anything_by_it() {
         let text = rewrite(&text, 7, |items| items[0].to_string());
         let d = load_str(&text, "big.yaml").unwrap_err();
         assert_eq!(d.len(), 1, "{d}");
-        let want = if n == 0 { Code::WrongType } else { Code::UnsupportedDimension };
+        let want = if n == 0 {
+            Code::WrongType
+        } else {
+            Code::UnsupportedDimension
+        };
         assert_eq!(d.errors()[0].code, want, "{d}");
-        assert!(d.errors()[0].message.contains(&format!("= {n}")) || n == 0, "{d}");
+        assert!(
+            d.errors()[0].message.contains(&format!("= {n}")) || n == 0,
+            "{d}"
+        );
     }
 }
 
@@ -181,7 +198,10 @@ fn any_size_of_dimension_is_refused_without_sizing_anything_by_it() {
 fn the_published_schema_and_the_docs_state_the_list() {
     let schema = easc_model::schema::json_schema();
     let list: Vec<serde_json::Value> = SUPPORTED_DIMENSIONS.iter().map(|&n| n.into()).collect();
-    assert_eq!(schema["properties"]["dimension"]["enum"], serde_json::Value::Array(list));
+    assert_eq!(
+        schema["properties"]["dimension"]["enum"],
+        serde_json::Value::Array(list)
+    );
     let docs = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/");
     let range = easc_core::dimensions::supported_text();
     for (file, needle) in [
@@ -189,9 +209,15 @@ fn the_published_schema_and_the_docs_state_the_list() {
         ("model-language.md", format!("the simulator runs {range})")),
         ("python.md", format!("N from {range}")),
         ("../README.md", format!("any dimension from {range}")),
-        ("distributed.md", format!("`N` ({MIN_DIMENSION}..={MAX_DIMENSION}:")),
+        (
+            "distributed.md",
+            format!("`N` ({MIN_DIMENSION}..={MAX_DIMENSION}:"),
+        ),
     ] {
         let text = std::fs::read_to_string(format!("{docs}{file}")).unwrap();
-        assert!(text.contains(&needle), "docs/{file} does not say {needle:?}");
+        assert!(
+            text.contains(&needle),
+            "docs/{file} does not say {needle:?}"
+        );
     }
 }

@@ -1,8 +1,7 @@
 //! `ScenarioConfig` for Python: an [`AnyScenario`] built from keyword arguments whose names are
 //! the Rust field paths with `.` written as `_` (`plant.damping` → `plant_damping`).
 
-use easc_core::control::PidGains;
-use easc_core::plant::{Integrator, MassDamperParams, WallContact};
+use easc_core::plant::{Integrator, WallContact};
 use easc_core::sequence::{Adaptation, BudgetSource, Profile, Segment, TankServo};
 use easc_core::{AnyScenario, PaperScenario, ScenarioConfig, System};
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -73,66 +72,7 @@ pub const SWEEP_KEYS: &[&str] = &[
     "tank_servo_kinetic_credit",
 ];
 
-fn lift_arr<const N: usize>(a: [f64; 1]) -> [f64; N] {
-    [a[0]; N]
-}
-
-fn lift_md<const N: usize>(p: &MassDamperParams<1>) -> MassDamperParams<N> {
-    MassDamperParams {
-        mass: lift_arr(p.mass),
-        damping: lift_arr(p.damping),
-        position: lift_arr(p.position),
-        velocity: lift_arr(p.velocity),
-        integrator: p.integrator,
-    }
-}
-
-fn lift_gains<const N: usize>(g: &PidGains<1>) -> PidGains<N> {
-    PidGains {
-        kp: lift_arr(g.kp),
-        ki: lift_arr(g.ki),
-        kd: lift_arr(g.kd),
-        force_limit: lift_arr(g.force_limit),
-    }
-}
-
-fn lift_env<const N: usize>(e: &WallContact<1>) -> WallContact<N> {
-    WallContact {
-        position: lift_arr(e.position),
-        stiffness: lift_arr(e.stiffness),
-        damping: lift_arr(e.damping),
-    }
-}
-
-/// A 1-DOF scenario broadcast to `N` identical, decoupled degrees of freedom.
-pub fn lift<const N: usize>(c: &ScenarioConfig<1>) -> ScenarioConfig<N> {
-    ScenarioConfig {
-        name: c.name.clone(),
-        period: c.period,
-        duration: c.duration,
-        plant: lift_md(&c.plant),
-        plant_environment: c.plant_environment.as_ref().map(lift_env),
-        model: lift_md(&c.model),
-        model_environment: c.model_environment.as_ref().map(lift_env),
-        controller: lift_gains(&c.controller),
-        lc_model: lift_gains(&c.lc_model),
-        controller_mass: lift_arr(c.controller_mass),
-        start: lift_arr(c.start),
-        waypoints: c
-            .waypoints
-            .iter()
-            .map(|s| Segment {
-                goal: lift_arr(s.goal),
-                duration: s.duration,
-            })
-            .collect(),
-        profile: c.profile,
-        tank_initial: c.tank_initial,
-        budget: c.budget,
-        adaptation: c.adaptation,
-        goal_tolerance: c.goal_tolerance,
-    }
-}
+pub use easc_core::dimensions::lift;
 
 /// The 1-DOF base scenario lifted to `dof` degrees of freedom.
 pub fn base_of_dim(base: &ScenarioConfig<1>, dof: usize) -> PyResult<AnyScenario> {
