@@ -15,20 +15,21 @@ export CARGO_TARGET_DIR="$target"
 load="$(cut -d' ' -f1 /proc/loadavg)"
 
 # bring third-party crates up to date first, so only the workspace crates are timed
-cargo build --release -q -p easc-cli
-cargo build --release -q -p easc-python --features extension-module
+# (DOF_BENCH_WARM=0 skips this when they are known to be built)
+if [ "${DOF_BENCH_WARM:-1}" != 0 ]; then
+  cargo build --release -q -p easc-cli
+  cargo build --release -q -p easc-python --features extension-module
+fi
 
+# wall-clock and CPU (user + system, of cargo and every rustc it ran) seconds
 rebuild() {
   touch crates/easc-core/src/lib.rs
-  local t0 t1
-  t0=$(date +%s.%N)
-  cargo build --release -q "$@"
-  t1=$(date +%s.%N)
-  echo "$t1 - $t0" | bc
+  local TIMEFORMAT='%R %U %S'
+  { time cargo build --release -q "$@" >/dev/null 2>&1; } 2>&1 | awk '{printf "%.1f %.1f", $1, $2 + $3}'
 }
-cli_s=$(rebuild -p easc-cli)
-py_s=$(rebuild -p easc-python --features extension-module)
+read -r cli_s cli_cpu <<<"$(rebuild -p easc-cli)"
+read -r py_s py_cpu <<<"$(rebuild -p easc-python --features extension-module)"
 cli_bytes=$(stat -c %s "$target/release/easc")
 so_bytes=$(stat -c %s "$target/release/lib_easc.so")
-printf '{"label":"%s","load_at_start":%s,"rebuild_easc_cli_s":%.1f,"rebuild_easc_python_s":%.1f,"easc_bytes":%d,"lib_easc_so_bytes":%d}\n' \
-  "$label" "$load" "$cli_s" "$py_s" "$cli_bytes" "$so_bytes"
+printf '{"label":"%s","load_at_start":%s,"rebuild_easc_cli_s":%s,"rebuild_easc_cli_cpu_s":%s,"rebuild_easc_python_s":%s,"rebuild_easc_python_cpu_s":%s,"easc_bytes":%d,"lib_easc_so_bytes":%d}\n' \
+  "$label" "$load" "$cli_s" "$cli_cpu" "$py_s" "$py_cpu" "$cli_bytes" "$so_bytes"

@@ -172,7 +172,12 @@ fn wrong_version_magic_kind_dof_flags() {
     assert_eq!(case(3, 2).kind(), "length_mismatch"); // an up header with a down's length
     assert_eq!(case(3, 7).kind(), "wrong_kind");
     assert_eq!(case(4, 0).kind(), "dof_mismatch");
-    assert_eq!(case(4, 9).kind(), "dof_mismatch");
+    // beyond the largest dimension easc runs: refused as such; within it, the length is wrong
+    assert_eq!(
+        case(4, (easc_wire::MAX_DOF + 1) as u8).kind(),
+        "dof_mismatch"
+    );
+    assert_eq!(case(4, easc_wire::MAX_DOF as u8).kind(), "length_mismatch");
     assert_eq!(case(5, 0x80).kind(), "unknown_flags");
     // epoch 0 behind a valid CRC
     let mut b = buf;
