@@ -35,6 +35,7 @@
 pub mod batch;
 pub mod config;
 pub mod control;
+pub mod dimensions;
 pub mod energy;
 mod error;
 pub mod layers;
@@ -48,10 +49,9 @@ pub mod sequence;
 pub mod system;
 
 pub use config::{PaperScenario, ScenarioConfig};
+pub use dimensions::{AnyScenario, MAX_DIMENSION, MIN_DIMENSION, SUPPORTED_DIMENSIONS};
 pub use error::{Error, Result};
 pub use ports::{
     Causality, Force, ForcePosition, Momentum, Position, Quantity, Velocity, VelocityMomentum,
 };
-pub use system::{
-    simulate, simulate_summary, AnyScenario, Summary, SummaryBuilder, System, TickRecord,
-};
+pub use system::{simulate, simulate_summary, Summary, SummaryBuilder, System, TickRecord};

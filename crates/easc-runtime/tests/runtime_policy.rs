@@ -74,13 +74,6 @@ fn executor(m: &easc_model::Model, a: &RealtimeArgs) -> ExecutorConfig {
     .unwrap()
 }
 
-/// Loop wake-up time of a recorded row [ns since t0] (latency is measured from the release the
-/// loop slept for, before any skipped releases).
-fn wake(rec: &Recording, i: usize) -> i64 {
-    let r = &rec.rows[i];
-    (r.tick - r.skipped_before) as i64 * 1_000_000 + r.wake_latency_ns
-}
-
 /// Check that the watchdog tripped at the timeout `timeout_s` and not at another one: the
 /// silence it saw exceeds the timeout, and at the loop's previous wake-up (not tripped) it did
 /// not, so the silence is at most the timeout plus the interval between the two wake-ups.
