@@ -8,8 +8,9 @@ The components of Cobos Mendez et al., *On Structuring Energy-aware Sequence-con
   ``load_model("examples/paper-ideal.yaml").scenario`` from a model file);
 * :func:`simulate` -- run it in Rust, get the time series as NumPy arrays and the summary;
 * :class:`System` -- the closed loop stepped tick by tick from Python;
-* :class:`Controller` -- the control software without a plant: a plant or driver written in
-  Python supplies the position and gets the force;
+* :class:`Controller` -- the control software without a plant (the core's sequence layer and
+  loop layer): a plant or driver written in Python supplies the position and gets the force;
+  the two messages between the layers are :class:`Down` and :class:`Up`;
 * :func:`sweep` -- parameter grids or samples run in Rust in parallel;
 * components: :class:`EnergyTank`, :class:`EnergySampler`, :class:`Pid`,
   :class:`LoopController`, :class:`MassDamper`, :class:`Trajectory`, :class:`EnergyEstimator`;
@@ -30,6 +31,7 @@ from ._easc import (
     COLUMNS,
     SWEEP_KEYS,
     Controller,
+    Down,
     EnergyEstimator,
     EnergySampler,
     EnergyTank,
@@ -42,6 +44,7 @@ from ._easc import (
     System,
     TickRecord,
     Trajectory,
+    Up,
     __version__,
     load_model,
     load_model_str,
@@ -53,6 +56,7 @@ __all__ = [
     "COLUMNS",
     "SWEEP_KEYS",
     "Controller",
+    "Down",
     "EnergyEstimator",
     "EnergySampler",
     "EnergyTank",
@@ -65,6 +69,7 @@ __all__ = [
     "System",
     "TickRecord",
     "Trajectory",
+    "Up",
     "__version__",
     "grid",
     "load_model",

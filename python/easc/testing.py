@@ -1,7 +1,8 @@
 """Helpers to run easc components without a real-time loop or a network, for tests.
 
 * :func:`closed_loop` -- drive a :class:`easc.Controller` with a plant written in Python (or a
-  :class:`easc.MassDamper`) tick by tick and record the same columns as :func:`easc.simulate`;
+  :class:`easc.MassDamper`) tick by tick and record the same columns (and summary) as
+  :func:`easc.simulate`;
 * :func:`drive_sampler`, :func:`run_tank` -- feed arrays through one component;
 * :func:`tank_balance_error` -- how far a run's tank is from ``initial + Σ budget − Σ exchanged``;
 * :func:`write_run` -- write a run folder (``timeseries.csv``, ``summary.json``) in the format
@@ -12,7 +13,7 @@ from __future__ import annotations
 
 import json
 import os
-from typing import Any, Dict, List, Literal, Mapping, Optional, Protocol, Union
+from typing import Any, Dict, List, Literal, Mapping, Optional, Protocol, Tuple, Union, overload
 
 import numpy as np
 
@@ -20,7 +21,12 @@ from ._easc import Controller, EnergySampler, EnergyTank, MassDamper, ScenarioCo
 
 
 class Plant(Protocol):
-    """A plant for :func:`closed_loop`: holds a force for one period, reports its position."""
+    """A plant for :func:`closed_loop`: holds a force for one period, reports its position.
+
+    A plant that also has a ``velocity`` attribute [m/s] reports it to the controller each tick
+    (recorded as ``v``, and the summary's final kinetic energy); otherwise the controller uses
+    the backward difference of the positions.
+    """
 
     def step(self, force: Any) -> Any:  # pragma: no cover - protocol
         """Advance one period with ``force`` held; return the new position."""
@@ -41,17 +47,32 @@ def plant_of(config: ScenarioConfig) -> MassDamper:
     )
 
 
+_COLUMNS = ("t", "sp", "x", "x_model", "v", "F", "dH_budget", "dH_ex", "E_tank", "E_kin",
+            "E_pot", "rate", "in_window")
+
+
+@overload
+def closed_loop(config: ScenarioConfig, plant: Optional[Plant] = ..., ticks: Optional[int] = ...,
+                divider: int = ..., *, summary: Literal[False] = ...) -> Dict[str, np.ndarray]: ...
+@overload
+def closed_loop(config: ScenarioConfig, plant: Optional[Plant] = ..., ticks: Optional[int] = ...,
+                divider: int = ..., *, summary: Literal[True]
+                ) -> Tuple[Dict[str, np.ndarray], Dict[str, Any]]: ...
 def closed_loop(
     config: ScenarioConfig,
     plant: Optional[Plant] = None,
     ticks: Optional[int] = None,
-) -> Dict[str, np.ndarray]:
-    """Close the loop in Python: ``Controller(config)`` against ``plant``, tick by tick.
+    divider: int = 1,
+    *,
+    summary: bool = False,
+) -> Union[Dict[str, np.ndarray], Tuple[Dict[str, np.ndarray], Dict[str, Any]]]:
+    """Close the loop in Python: ``Controller(config, divider)`` against ``plant``, tick by tick.
 
-    Per tick ``k``: measure ``x(k)`` (the plant's position), ``F(k) = controller.step(x(k))``,
-    then the plant holds ``F(k)`` for one period -- the order :class:`easc.System` uses, so with
-    the default plant (``config``'s own mass-damper) the result equals :func:`easc.simulate`
-    (for a scenario without a plant environment).
+    Per tick ``k``: measure ``x(k)`` (and ``v(k)`` if the plant has a ``velocity``),
+    ``F(k) = controller.step(x(k), v(k))``, then the plant holds ``F(k)`` for one period -- the
+    order :class:`easc.System` uses, so with the default plant (``config``'s own mass-damper)
+    the columns and the summary equal :func:`easc.simulate` ``(config, divider)`` (for a
+    scenario without a plant environment).
 
     Parameters
     ----------
@@ -61,35 +82,38 @@ def closed_loop(
         ``config.to_dict()["plant_position"]``.
     ticks : int, optional
         Default: ``config.ticks``.
+    divider : int, default 1
+        Loop ticks per sequence tick (``Model.divider``).
+    summary : bool, default False
+        Also return the controller's summary (computed by the core, as ``simulate``'s).
 
     Returns
     -------
-    dict of str to numpy.ndarray
-        ``t, sp, x, x_model, F, dH_budget, dH_ex, E_tank, E_kin, E_pot, rate, in_window``.
+    dict of str to numpy.ndarray, or (dict, dict) with ``summary=True``
+        The columns of :func:`easc.simulate`.
 
     Examples
     --------
     >>> import numpy as np, easc
     >>> from easc.testing import closed_loop
     >>> cfg = easc.ScenarioConfig.paper("friction")
-    >>> py = closed_loop(cfg)
-    >>> rust, _ = easc.simulate(cfg)
-    >>> bool(np.array_equal(py["E_tank"], rust["E_tank"]))
-    True
+    >>> py, s = closed_loop(cfg, summary=True)
+    >>> rust, rs = easc.simulate(cfg)
+    >>> bool(np.array_equal(py["E_tank"], rust["E_tank"])), s == rs
+    (True, True)
     """
-    ctl = Controller(config)
+    ctl = Controller(config, divider)
     p = plant if plant is not None else plant_of(config)
     n = config.ticks if ticks is None else int(ticks)
     x: Any = config.to_dict()["plant_position"]
-    names = ("t", "sp", "x", "x_model", "F", "dH_budget", "dH_ex", "E_tank", "E_kin", "E_pot",
-             "rate", "in_window")
-    rec: Dict[str, List[Any]] = {k: [] for k in names}
+    rec: Dict[str, List[Any]] = {k: [] for k in _COLUMNS}
     for _ in range(n):
-        f = ctl.step(x)
+        f = ctl.step(x, getattr(p, "velocity", None))
         rec["t"].append(ctl.t)
         rec["sp"].append(ctl.sp)
-        rec["x"].append(x)
+        rec["x"].append(ctl.x)
         rec["x_model"].append(ctl.x_model)
+        rec["v"].append(ctl.v)
         rec["F"].append(f)
         rec["dH_budget"].append(ctl.dH_budget)
         rec["dH_ex"].append(ctl.dH_ex)
@@ -101,6 +125,8 @@ def closed_loop(
         x = p.step(f)
     out = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
     out["in_window"] = out["in_window"].astype(bool)
+    if summary:
+        return out, ctl.summary(getattr(p, "velocity", None))
     return out
 
 

@@ -5,7 +5,7 @@
 use crate::control::{ControlLaw, Pid, PidGains};
 use crate::energy::{EnergyTank, TankFault};
 use crate::error::{positive, Error, Result};
-use crate::layers::{Down, LoopLayer, LoopParams, SequenceLayer, Up};
+use crate::layers::{Down, LoopLayer, LoopParams, SequenceLayer, TripCause, Up};
 use crate::plant::{Environment, MassDamper, MassDamperParams, PhysicalSystem, WallContact};
 use crate::ports::{Force, Position};
 use crate::sequence::{
@@ -214,15 +214,8 @@ impl<const N: usize> System<N> {
     /// per tick. `divider = 1` is [`System::new`]. The burst buffer is allocated here, once.
     pub fn multi_rate(cfg: &ScenarioConfig<N>, divider: u32) -> Result<Self> {
         let c = Components::new(cfg)?;
-        let sequence = c.sequence_layer(cfg, divider)?;
-        System::from_layers(
-            sequence,
-            c.lc,
-            c.plant,
-            cfg.plant_environment,
-            c.ticks as u64 + 1,
-            cfg.goal_tolerance,
-        )
+        let plant = c.plant;
+        c.into_system(cfg, divider, plant, cfg.plant_environment)
     }
 
     /// The plant.
@@ -426,6 +419,21 @@ where
     pub fn last_up(&self) -> &Up<N> {
         &self.up
     }
+    /// The last down message (setpoint and budget the loop layer took in the last tick).
+    pub fn last_down(&self) -> &Down<N> {
+        &self.down
+    }
+    /// The physical system, to write: a host whose robot lives outside this process (a
+    /// driver, a plant in another language) sets its measured state here before each
+    /// [`step`](Self::step) and reads the steering back from [`last_up`](Self::last_up).
+    pub fn physical_system_mut(&mut self) -> &mut P {
+        &mut self.plant
+    }
+    /// Latch the loop layer's safe behaviour from the next tick on, for a cause the host
+    /// detected (a stall, a deadline policy); see [`LoopLayer::trip`].
+    pub fn trip(&mut self, cause: TripCause) {
+        self.lc.trip(self.ticks, cause);
+    }
     /// Final waypoint [m].
     pub fn goal(&self) -> &[f64; N] {
         &self.goal
@@ -511,6 +519,32 @@ impl<const N: usize> Components<N> {
             estimator,
             lc,
         })
+    }
+
+    /// The in-process host of these layers around `plant` and `environment`, with the sequence
+    /// layer every `divider` loop ticks: [`System::multi_rate`] with the configured
+    /// mass-damper, or any physical system on the loop layer's port (a host's own plant, for
+    /// example one stepped in Python).
+    pub fn into_system<P, E>(
+        self,
+        cfg: &ScenarioConfig<N>,
+        divider: u32,
+        plant: P,
+        environment: E,
+    ) -> Result<System<N, Pid<N>, P, E>>
+    where
+        P: PhysicalSystem<N, Port = <Pid<N> as ControlLaw<N>>::Port>,
+        E: Environment<N> + Clone + std::fmt::Debug,
+    {
+        let sequence = self.sequence_layer(cfg, divider)?;
+        System::from_layers(
+            sequence,
+            self.lc,
+            plant,
+            environment,
+            self.ticks as u64 + 1,
+            cfg.goal_tolerance,
+        )
     }
 
     /// The sequence layer of `cfg` at `divider` loop ticks per sequence tick (computes the

@@ -39,6 +39,7 @@ pub struct PyModel {
     scenario: Py<PyScenarioConfig>,
     loop_period: f64,
     sequence_period: f64,
+    divider: u32,
     dir: Option<PathBuf>,
 }
 
@@ -58,6 +59,12 @@ impl PyModel {
     #[getter]
     fn sequence_period(&self) -> f64 {
         self.sequence_period
+    }
+    /// Loop ticks per sequence tick (``sequence_period / loop_period``): pass it as the
+    /// ``divider`` of ``simulate``, ``System`` or ``Controller`` to run at the model's rates.
+    #[getter]
+    fn divider(&self) -> u32 {
+        self.divider
     }
     /// Folder of the model file, if loaded from a path.
     #[getter]
@@ -83,6 +90,7 @@ fn wrap(
         scenario: Py::new(py, PyScenarioConfig { inner: m.scenario })?,
         loop_period: m.rates.loop_period,
         sequence_period: m.rates.sequence_period,
+        divider: m.rates.ratio(),
         dir: m.dir,
     })
 }

@@ -1,14 +1,12 @@
 //! Whole runs (`simulate`), tick-by-tick stepping (`System`) and the control structure without a
 //! plant, for a plant or driver written in Python (`Controller`).
 
-use easc_core::control::{LoopController, LoopOutput};
-use easc_core::energy::EnergyTank;
-use easc_core::plant::MassDamper;
-use easc_core::ports::Position;
-use easc_core::sequence::{
-    EnergyEstimator, SequenceController, SequenceFeedback, SequenceOutput, Trajectory,
-};
-use easc_core::{AnyScenario, ScenarioConfig, Summary, System, TickRecord};
+use easc_core::control::Pid;
+use easc_core::layers::{Down, LoopCounters, TripCause, Up};
+use easc_core::plant::{FreeSpace, PhysicalSystem};
+use easc_core::ports::{Force, ForcePosition, Position, Velocity};
+use easc_core::system::Components;
+use easc_core::{AnyScenario, ScenarioConfig, Summary, SummaryBuilder, System, TickRecord};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::{PyMemoryError, PyTypeError, PyValueError};
@@ -135,30 +133,31 @@ fn check_columns_fit<const N: usize>(what: &str, ticks: u64) -> Result<(), easc_
 
 fn simulate_n<const N: usize>(
     cfg: &ScenarioConfig<N>,
+    divider: u32,
 ) -> Result<(Vec<TickRecord<N>>, Summary), easc_core::Error> {
-    let mut sys = System::new(cfg)?;
+    let mut sys = System::multi_rate(cfg, divider)?;
     check_columns_fit::<N>("simulate", sys.remaining_ticks())?;
     let trace = sys.run()?;
     let summary = sys.summarize(&trace);
     Ok((trace, summary))
 }
 
-fn simulate_any(any: &AnyScenario) -> Result<(Trace, Summary), easc_core::Error> {
+fn simulate_any(any: &AnyScenario, divider: u32) -> Result<(Trace, Summary), easc_core::Error> {
     Ok(match any {
         AnyScenario::D1(c) => {
-            let (t, s) = simulate_n(c)?;
+            let (t, s) = simulate_n(c, divider)?;
             (Trace::D1(t), s)
         }
         AnyScenario::D2(c) => {
-            let (t, s) = simulate_n(c)?;
+            let (t, s) = simulate_n(c, divider)?;
             (Trace::D2(t), s)
         }
         AnyScenario::D3(c) => {
-            let (t, s) = simulate_n(c)?;
+            let (t, s) = simulate_n(c, divider)?;
             (Trace::D3(t), s)
         }
         AnyScenario::D6(c) => {
-            let (t, s) = simulate_n(c)?;
+            let (t, s) = simulate_n(c, divider)?;
             (Trace::D6(t), s)
         }
     })
@@ -169,6 +168,8 @@ fn simulate_any(any: &AnyScenario) -> Result<(Trace, Summary), easc_core::Error>
 /// Parameters
 /// ----------
 /// config : ScenarioConfig
+/// divider : int, default 1
+///     Loop ticks per sequence tick (``Model.divider``; as ``System(config, divider)``).
 ///
 /// Returns
 /// -------
@@ -185,13 +186,16 @@ fn simulate_any(any: &AnyScenario) -> Result<(Trace, Summary), easc_core::Error>
 /// >>> abs(summary["e_tank_max_window_J"]) < 1e-9
 /// True
 #[pyfunction]
+#[pyo3(signature = (config, divider = 1))]
 pub fn simulate<'py>(
     py: Python<'py>,
     config: PyRef<'py, PyScenarioConfig>,
+    divider: i64,
 ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
     let any = config.inner.clone();
+    let d = divider_arg(divider)?;
     let (trace, summary) =
-        py.detach(|| guard("simulate", || simulate_any(&any).map_err(run_err)))?;
+        py.detach(|| guard("simulate", || simulate_any(&any, d).map_err(run_err)))?;
     let cols = match &trace {
         Trace::D1(t) => columns(py, t)?,
         Trace::D2(t) => columns(py, t)?,
@@ -380,7 +384,8 @@ macro_rules! with_system {
 }
 
 /// The closed loop of paper Fig. 7 (EaSC → loop controller → simulated plant), stepped from
-/// Python one tick at a time.
+/// Python one tick at a time; ``divider`` is the loop ticks per sequence tick (default 1, see
+/// ``simulate``).
 ///
 /// Examples
 /// --------
@@ -416,16 +421,22 @@ fn run_sys<const N: usize>(py: Python<'_>, s: &mut System<N>) -> PyResult<Py<PyD
     Ok(columns(py, &trace)?.unbind())
 }
 
+fn multi_rate<const N: usize>(cfg: &ScenarioConfig<N>, divider: u32) -> PyResult<System<N>> {
+    System::multi_rate(cfg, divider).map_err(run_err)
+}
+
 #[pymethods]
 impl PySystem {
     #[new]
-    fn new(config: PyRef<'_, PyScenarioConfig>) -> PyResult<Self> {
+    #[pyo3(signature = (config, divider = 1))]
+    fn new(config: PyRef<'_, PyScenarioConfig>, divider: i64) -> PyResult<Self> {
+        let d = divider_arg(divider)?;
         guard("System()", || {
             let sys = match &config.inner {
-                AnyScenario::D1(c) => AnySystem::D1(Box::new(System::new(c).map_err(run_err)?)),
-                AnyScenario::D2(c) => AnySystem::D2(Box::new(System::new(c).map_err(run_err)?)),
-                AnyScenario::D3(c) => AnySystem::D3(Box::new(System::new(c).map_err(run_err)?)),
-                AnyScenario::D6(c) => AnySystem::D6(Box::new(System::new(c).map_err(run_err)?)),
+                AnyScenario::D1(c) => AnySystem::D1(Box::new(multi_rate(c, d)?)),
+                AnyScenario::D2(c) => AnySystem::D2(Box::new(multi_rate(c, d)?)),
+                AnyScenario::D3(c) => AnySystem::D3(Box::new(multi_rate(c, d)?)),
+                AnyScenario::D6(c) => AnySystem::D6(Box::new(multi_rate(c, d)?)),
             };
             Ok(Self { sys })
         })
@@ -478,70 +489,157 @@ impl PySystem {
     }
 }
 
-/// The control software of paper Fig. 7 without the plant: EaSC (setpoint computing + energy
-/// estimator) and loop controller (PID + energy observer). Python supplies the robot's position
-/// each tick and gets the force to apply — a custom plant or a real driver in Python.
-struct Stack<const N: usize> {
-    easc: SequenceController<N>,
-    lc: LoopController<N>,
-    feedback: SequenceFeedback<N>,
-    seq: SequenceOutput<N>,
-    out: LoopOutput<N>,
-    ticks: u64,
-    period: f64,
+/// The robot on the Python side of the loop layer's port: the host writes the measured
+/// position and velocity before each tick and reads the steering back after it. Its kinetic
+/// energy (for the summary) is `½ Σ m v²` with the configured plant mass.
+#[derive(Debug, Clone)]
+pub struct Measured<const N: usize> {
+    x: [f64; N],
+    v: [f64; N],
+    mass: [f64; N],
+    steering: Force<N>,
+}
+
+impl<const N: usize> PhysicalSystem<N> for Measured<N> {
+    type Port = ForcePosition;
+
+    #[inline]
+    fn feedback(&self) -> Position<N> {
+        Position(self.x)
+    }
+    /// Takes the steering to hold; the robot itself advances on the Python side.
+    #[inline]
+    fn advance(&mut self, steering: &Force<N>, _free_space: &[f64; N]) {
+        self.steering = *steering;
+    }
+    #[inline]
+    fn position(&self) -> Position<N> {
+        Position(self.x)
+    }
+    #[inline]
+    fn velocity(&self) -> Velocity<N> {
+        Velocity(self.v)
+    }
+    #[inline]
+    fn kinetic_energy(&self) -> f64 {
+        let mut e = 0.0;
+        for i in 0..N {
+            e += 0.5 * self.mass[i] * self.v[i] * self.v[i];
+        }
+        e
+    }
+}
+
+/// A measured velocity must be finite (it enters the record and the summary).
+#[inline]
+fn check_velocity<const N: usize>(
+    component: &'static str,
+    v: &[f64; N],
+) -> Result<(), easc_core::Error> {
+    match v.iter().position(|v| !v.is_finite()) {
+        Some(dof) => Err(easc_core::Error::NonFiniteSignal {
+            component,
+            signal: "velocity `v`",
+            dof,
+        }),
+        None => Ok(()),
+    }
+}
+
+/// The control stack of paper Fig. 3/4 for a robot outside Rust: the core's sequence layer and
+/// loop layer, hosted by [`System`] around a [`Measured`] robot, with the run's summary built
+/// as it goes (the core's [`SummaryBuilder`]). Each [`step`](Self::step) is one tick of
+/// `System::step` — sequence layer (a burst every `divider` ticks), loop layer (energy
+/// observer, tank, watchdog, safe behaviour) — on the position (and velocity) measured by the
+/// host. Allocates nothing per tick.
+pub struct Stack<const N: usize> {
+    sys: System<N, Pid<N>, Measured<N>, FreeSpace>,
+    summary: SummaryBuilder<N>,
+    rec: TickRecord<N>,
 }
 
 impl<const N: usize> Stack<N> {
-    fn new(cfg: &ScenarioConfig<N>) -> Result<Self, easc_core::Error> {
-        // Validate the whole scenario exactly as the simulated system does (the EaSC built
-        // below computes the preview once, bounded, for the preview budget source).
-        System::validate(cfg)?;
-        let period = cfg.period;
-        let plant = MassDamper::new("plant", cfg.plant, period)?;
-        let trajectory = Trajectory::new(cfg.start, &cfg.waypoints, cfg.profile)?;
-        let estimator =
-            EnergyEstimator::new(cfg.lc_model, cfg.model, cfg.model_environment, period)?;
-        let easc =
-            SequenceController::new(trajectory, estimator, cfg.budget, cfg.adaptation, period)?;
-        let tank = EnergyTank::new(cfg.tank_initial)?;
-        let lc = LoopController::new(
-            cfg.controller,
-            period,
-            cfg.controller_mass,
-            plant.position(),
-            tank,
-        )?;
+    /// The layers of `cfg` (validated once, by the core's `Components`), the sequence layer
+    /// every `divider` loop ticks. The robot starts at the configured plant's state.
+    pub fn new(cfg: &ScenarioConfig<N>, divider: u32) -> Result<Self, easc_core::Error> {
+        let c = Components::new(cfg)?;
+        let robot = Measured {
+            x: c.plant.position().0,
+            v: c.plant.velocity().0,
+            mass: c.plant.params().mass,
+            steering: Force([0.0; N]),
+        };
+        let sys = c.into_system(cfg, divider, robot, FreeSpace)?;
         Ok(Self {
-            feedback: SequenceFeedback::initial(plant.position(), tank.level()),
-            easc,
-            lc,
-            seq: SequenceOutput::default(),
-            out: LoopOutput::default(),
-            ticks: 0,
-            period,
+            summary: sys.summary_builder(),
+            sys,
+            rec: TickRecord::default(),
         })
     }
 
-    /// One tick with the measured position `x`; returns the force to hold. State is unchanged
-    /// if `x` is rejected.
+    /// One tick with the measured position `x` [m] and velocity `v` [m/s] (`None`: the
+    /// backward difference of the positions, the configured initial velocity at tick 0);
+    /// returns the force to hold until the next tick. A refused `x` (non-finite, or outside
+    /// the loop layer's run-time range) or `v` (non-finite) changes no state.
     #[inline]
-    fn step(&mut self, x: &[f64; N]) -> Result<[f64; N], easc_core::Error> {
-        // Reject a bad measurement (non-finite, or outside the loop controller's run-time range
-        // easc_core::limits::FEEDBACK_POSITION) before any component ticks, so no state changes.
-        easc_core::limits::check_feedback("controller", x)?;
-        let x = Position(*x);
-        self.easc.tick_into(&self.feedback, &mut self.seq);
-        self.lc
-            .tick_into(&self.seq.setpoint, self.seq.dh_budget, &x, &mut self.out)?;
-        self.feedback = SequenceFeedback {
-            position: x,
-            force: self.out.force,
-            e_kin: self.out.e_kin,
-            e_pot: self.out.e_pot,
-            e_tank: self.out.e_tank,
+    pub fn step(
+        &mut self,
+        x: &[f64; N],
+        v: Option<&[f64; N]>,
+    ) -> Result<[f64; N], easc_core::Error> {
+        self.sys.loop_layer().check_feedback(&Position(*x))?;
+        let period = self.sys.period();
+        let ticks = self.sys.ticks();
+        let robot = self.sys.physical_system_mut();
+        let v = match v {
+            Some(v) => {
+                check_velocity("Controller.step", v)?;
+                *v
+            }
+            None if ticks == 0 => robot.v,
+            None => {
+                let mut d = [0.0; N];
+                for i in 0..N {
+                    d[i] = (x[i] - robot.x[i]) / period;
+                }
+                d
+            }
         };
-        self.ticks += 1;
-        Ok(self.out.force.0)
+        robot.x = *x;
+        robot.v = v;
+        self.sys.step(&mut self.rec)?;
+        self.summary.push(&self.rec);
+        Ok(self.sys.physical_system().steering.0)
+    }
+
+    /// The summary of the ticks run so far (the core's, as for a simulated run). Its final
+    /// kinetic energy is the robot's at `v_end` [m/s] if given (the velocity the robot reached
+    /// after the last held interval, as a simulated plant's), else at the velocity of the last
+    /// tick. A non-finite `v_end` is refused.
+    pub fn summary(&self, v_end: Option<&[f64; N]>) -> Result<Summary, easc_core::Error> {
+        let mut s = self.sys.finish_summary(self.summary.clone());
+        if let Some(v) = v_end {
+            check_velocity("Controller.summary", v)?;
+            let mut robot = self.sys.physical_system().clone();
+            robot.v = *v;
+            s.final_kinetic_energy = robot.kinetic_energy();
+        }
+        Ok(s)
+    }
+
+    /// The host underneath.
+    pub fn system(&self) -> &System<N, Pid<N>, Measured<N>, FreeSpace> {
+        &self.sys
+    }
+
+    /// The record of the last tick (what `simulate` records for it).
+    pub fn record(&self) -> &TickRecord<N> {
+        &self.rec
+    }
+
+    /// Latch the safe behaviour from the next tick on (see `LoopLayer::trip`).
+    pub fn trip(&mut self, cause: TripCause) {
+        self.sys.trip(cause);
     }
 }
 
@@ -563,35 +661,337 @@ macro_rules! with_stack {
     };
 }
 
+/// A per-DOF argument: a float for one DOF, a sequence of `N` floats otherwise.
+fn dof_arg<const N: usize>(name: &str, x: &Bound<'_, PyAny>) -> PyResult<[f64; N]> {
+    if N == 1 {
+        let v: f64 = x.extract().map_err(|_| {
+            PyTypeError::new_err(format!("`{name}` must be a float (one degree of freedom)"))
+        })?;
+        Ok([v; N])
+    } else {
+        let v: Vec<f64> = x.extract().map_err(|_| {
+            PyTypeError::new_err(format!("`{name}` must be a sequence of {N} floats"))
+        })?;
+        v.try_into().map_err(|v: Vec<f64>| {
+            PyValueError::new_err(format!(
+                "invalid parameter `{name}`: expected {N} values, got {}",
+                v.len()
+            ))
+        })
+    }
+}
+
 fn step_stack<'py, const N: usize>(
     py: Python<'py>,
     s: &mut Stack<N>,
     x: &Bound<'py, PyAny>,
+    v: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let xs: [f64; N] = if N == 1 {
-        let v: f64 = x
-            .extract()
-            .map_err(|_| PyTypeError::new_err("`x` must be a float (one degree of freedom)"))?;
-        [v; N]
-    } else {
-        let v: Vec<f64> = x
-            .extract()
-            .map_err(|_| PyTypeError::new_err(format!("`x` must be a sequence of {N} floats")))?;
-        v.try_into().map_err(|v: Vec<f64>| {
-            PyValueError::new_err(format!(
-                "invalid parameter `x`: expected {N} positions, got {}",
-                v.len()
-            ))
-        })?
-    };
-    let f = s.step(&xs).map_err(core_err)?;
+    let xs = dof_arg::<N>("x", x)?;
+    let vs = v.map(|v| dof_arg::<N>("v", v)).transpose()?;
+    let f = s.step(&xs, vs.as_ref()).map_err(core_err)?;
     vec_out(py, &f)
 }
 
-/// The control software of paper Fig. 7 without the plant: EaSC (setpoint computing + energy
-/// estimator) and loop controller (PID + energy observer). Python supplies the measured robot
-/// position each tick and gets the force to hold until the next tick (a custom plant or a real
-/// driver written in Python). The ``plant_*`` parameters of the config are not used.
+/// Loop ticks per sequence tick from Python: a whole number in the core's range
+/// (`easc_core::limits::SEQUENCE_RATIO`), named `divider` in the error.
+fn divider_arg(divider: i64) -> PyResult<u32> {
+    match u32::try_from(divider) {
+        Ok(d) if easc_core::limits::SEQUENCE_RATIO.contains(d as f64) => Ok(d),
+        _ => Err(PyValueError::new_err(format!(
+            "invalid parameter `divider` = {divider}: expected loop ticks per sequence tick, a \
+             whole number from {} to {} (invalid_parameter)",
+            easc_core::limits::SEQUENCE_RATIO.min,
+            easc_core::limits::SEQUENCE_RATIO.max
+        ))),
+    }
+}
+
+/// Per-DOF values out: a float for one DOF, a list otherwise.
+fn dof_out<'py>(py: Python<'py>, a: &[f64]) -> PyResult<Bound<'py, PyAny>> {
+    if a.len() == 1 {
+        Ok(a[0].into_pyobject(py)?.into_any())
+    } else {
+        Ok(PyList::new(py, a.iter())?.into_any())
+    }
+}
+
+/// The down message of one loop tick (paper Fig. 4, sequence layer → loop layer): the setpoint
+/// and the energy budget that pays for it, exactly in attojoules. Field names are the core's
+/// (`easc_core::layers::Down`); per-DOF fields are floats for one DOF, lists otherwise.
+#[pyclass(name = "Down", module = "easc._easc", frozen)]
+pub struct PyDown {
+    tick: u64,
+    setpoint: Vec<f64>,
+    setpoint_velocity: Vec<f64>,
+    budget_aj: i128,
+    x_model: Vec<f64>,
+    rate: f64,
+    tau: f64,
+    in_window: bool,
+}
+
+impl<const N: usize> From<&Down<N>> for PyDown {
+    fn from(d: &Down<N>) -> Self {
+        Self {
+            tick: d.tick,
+            setpoint: d.setpoint.to_vec(),
+            setpoint_velocity: d.setpoint_velocity.to_vec(),
+            budget_aj: d.budget_aj,
+            x_model: d.x_model.to_vec(),
+            rate: d.rate,
+            tau: d.tau,
+            in_window: d.in_window,
+        }
+    }
+}
+
+#[pymethods]
+impl PyDown {
+    /// Loop tick the setpoint is for.
+    #[getter]
+    fn tick(&self) -> u64 {
+        self.tick
+    }
+    /// ``sp(k)``: position setpoint [m].
+    #[getter]
+    fn setpoint<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        dof_out(py, &self.setpoint)
+    }
+    /// Setpoint velocity [m/s] (time scaling included).
+    #[getter]
+    fn setpoint_velocity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        dof_out(py, &self.setpoint_velocity)
+    }
+    /// ``ΔH_budget(k)`` exactly, in attojoules (an int).
+    #[getter]
+    fn budget_aj(&self) -> i128 {
+        self.budget_aj
+    }
+    /// ``ΔH_budget(k)`` [J] (``budget_aj`` · 1e-18, as the tank books it).
+    #[getter]
+    fn dh_budget(&self) -> f64 {
+        easc_core::energy::to_joules(self.budget_aj)
+    }
+    /// Position of the estimator's robot model [m].
+    #[getter]
+    fn x_model<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        dof_out(py, &self.x_model)
+    }
+    /// Time-scaling rate (1 = nominal).
+    #[getter]
+    fn rate(&self) -> f64 {
+        self.rate
+    }
+    /// Nominal time reached on the plan [s].
+    #[getter]
+    fn tau(&self) -> f64 {
+        self.tau
+    }
+    /// The budget window is open.
+    #[getter]
+    fn in_window(&self) -> bool {
+        self.in_window
+    }
+    /// The message as a dict with the same keys as the attributes.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("tick", self.tick)?;
+        d.set_item("setpoint", dof_out(py, &self.setpoint)?)?;
+        d.set_item("setpoint_velocity", dof_out(py, &self.setpoint_velocity)?)?;
+        d.set_item("budget_aj", self.budget_aj)?;
+        d.set_item("dh_budget", self.dh_budget())?;
+        d.set_item("x_model", dof_out(py, &self.x_model)?)?;
+        d.set_item("rate", self.rate)?;
+        d.set_item("tau", self.tau)?;
+        d.set_item("in_window", self.in_window)?;
+        Ok(d)
+    }
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(format!(
+            "Down(tick={}, setpoint={}, budget_aj={}, rate={}, in_window={})",
+            self.tick,
+            dof_out(py, &self.setpoint)?.repr()?,
+            self.budget_aj,
+            self.rate,
+            if self.in_window { "True" } else { "False" }
+        ))
+    }
+}
+
+/// The up message of one loop tick (paper Fig. 4, loop layer → sequence layer): the feedback
+/// and the energy state after the tick. Field names are the core's (`easc_core::layers::Up`);
+/// per-DOF fields are floats for one DOF, lists otherwise.
+#[pyclass(name = "Up", module = "easc._easc", frozen)]
+pub struct PyUp {
+    tick: u64,
+    feedback: Vec<f64>,
+    position: Vec<f64>,
+    steering: Vec<f64>,
+    setpoint: Vec<f64>,
+    dh_ex: f64,
+    dh_budget: f64,
+    e_kin: f64,
+    e_pot: f64,
+    e_tank: f64,
+    fresh: bool,
+    safe: bool,
+}
+
+impl<const N: usize> From<&Up<N>> for PyUp {
+    fn from(u: &Up<N>) -> Self {
+        Self {
+            tick: u.tick,
+            feedback: u.feedback.to_vec(),
+            position: u.position.to_vec(),
+            steering: u.steering.to_vec(),
+            setpoint: u.setpoint.to_vec(),
+            dh_ex: u.dh_ex,
+            dh_budget: u.dh_budget,
+            e_kin: u.e_kin,
+            e_pot: u.e_pot,
+            e_tank: u.e_tank,
+            fresh: u.fresh,
+            safe: u.safe,
+        }
+    }
+}
+
+#[pymethods]
+impl PyUp {
+    /// Loop tick.
+    #[getter]
+    fn tick(&self) -> u64 {
+        self.tick
+    }
+    /// ``Fb(k)``: the port's feedback (position [m] on a force/position port).
+    #[getter]
+    fn feedback<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        dof_out(py, &self.feedback)
+    }
+    /// The robot position the control law believes in [m].
+    #[getter]
+    fn position<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        dof_out(py, &self.position)
+    }
+    /// ``St(k)``: the steering computed this tick, held over the next interval (force [N]).
+    #[getter]
+    fn steering<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        dof_out(py, &self.steering)
+    }
+    /// The setpoint the control law used this tick [m] (the held one in safe behaviour).
+    #[getter]
+    fn setpoint<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        dof_out(py, &self.setpoint)
+    }
+    /// ``ΔH_ex(k)`` [J] (eq. 4).
+    #[getter]
+    fn dh_ex(&self) -> f64 {
+        self.dh_ex
+    }
+    /// ``ΔH_budget`` booked this tick [J].
+    #[getter]
+    fn dh_budget(&self) -> f64 {
+        self.dh_budget
+    }
+    /// ``E_kin`` [J].
+    #[getter]
+    fn e_kin(&self) -> f64 {
+        self.e_kin
+    }
+    /// ``E_pot`` [J].
+    #[getter]
+    fn e_pot(&self) -> f64 {
+        self.e_pot
+    }
+    /// ``E_tank(k)`` [J] (eq. 5).
+    #[getter]
+    fn e_tank(&self) -> f64 {
+        self.e_tank
+    }
+    /// A setpoint for this very tick had arrived.
+    #[getter]
+    fn fresh(&self) -> bool {
+        self.fresh
+    }
+    /// The safe behaviour is active.
+    #[getter]
+    fn safe(&self) -> bool {
+        self.safe
+    }
+    /// The message as a dict with the same keys as the attributes.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("tick", self.tick)?;
+        d.set_item("feedback", dof_out(py, &self.feedback)?)?;
+        d.set_item("position", dof_out(py, &self.position)?)?;
+        d.set_item("steering", dof_out(py, &self.steering)?)?;
+        d.set_item("dh_ex", self.dh_ex)?;
+        d.set_item("dh_budget", self.dh_budget)?;
+        d.set_item("e_kin", self.e_kin)?;
+        d.set_item("e_pot", self.e_pot)?;
+        d.set_item("e_tank", self.e_tank)?;
+        d.set_item("setpoint", dof_out(py, &self.setpoint)?)?;
+        d.set_item("fresh", self.fresh)?;
+        d.set_item("safe", self.safe)?;
+        Ok(d)
+    }
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(format!(
+            "Up(tick={}, feedback={}, steering={}, dh_ex={}, e_tank={}, safe={})",
+            self.tick,
+            dof_out(py, &self.feedback)?.repr()?,
+            dof_out(py, &self.steering)?.repr()?,
+            self.dh_ex,
+            self.e_tank,
+            if self.safe { "True" } else { "False" }
+        ))
+    }
+}
+
+/// Causes a host may trip the safe behaviour for, by name.
+const TRIP_CAUSES: [TripCause; 3] = [
+    TripCause::Watchdog,
+    TripCause::Stall,
+    TripCause::DeadlineMiss,
+];
+
+fn counters_dict<'py>(py: Python<'py>, c: &LoopCounters) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("credited_aj", c.credited_aj)?;
+    d.set_item("discarded_aj", c.discarded_aj)?;
+    d.set_item("exchanged", c.exchanged)?;
+    d.set_item("ticks", c.ticks)?;
+    d.set_item("starved", c.starved)?;
+    d.set_item("safe_ticks", c.safe_ticks)?;
+    match c.tripped {
+        Some((tick, cause)) => {
+            let t = PyDict::new(py);
+            t.set_item("tick", tick)?;
+            t.set_item("cause", cause.name())?;
+            d.set_item("tripped", t)?;
+        }
+        None => d.set_item("tripped", py.None())?,
+    }
+    Ok(d)
+}
+
+/// The control software of paper Fig. 3/4 without the plant: the core's sequence layer (EaSC:
+/// setpoint computing + energy estimator + adaptation) and loop layer (PID + energy observer
+/// and tank + watchdog and safe behaviour), hosted exactly as ``System`` hosts them. Python
+/// supplies the measured robot position each tick and gets the force to hold until the next
+/// tick (a custom plant or a real driver written in Python). The two messages between the
+/// layers are ``down`` and ``up``; ``summary()`` is the core's summary of the ticks run. The
+/// ``plant_*`` parameters of the config give only the robot's initial state and the mass of
+/// the summary's final kinetic energy.
+///
+/// Parameters
+/// ----------
+/// config : ScenarioConfig
+/// divider : int, default 1
+///     Loop ticks per sequence tick (the model's ``rates.sequence / rates.loop``,
+///     ``Model.divider``): the sequence layer computes ``divider`` setpoints at once, as
+///     ``System(config, divider)``.
 ///
 /// Examples
 /// --------
@@ -601,6 +1001,10 @@ fn step_stack<'py, const N: usize>(
 /// 0.0
 /// >>> round(ctl.step(0.0), 6)  # setpoint 1 mm ahead: Kp e + Ki T e + Kd e/T = 0.4 + 0.001 + 40
 /// 40.401
+/// >>> ctl.down.tick, ctl.down.budget_aj == round(ctl.down.dh_budget * 1e18)
+/// (1, True)
+/// >>> ctl.up.steering == ctl.up.to_dict()["steering"]
+/// True
 #[pyclass(name = "Controller", module = "easc._easc")]
 pub struct PyController {
     stack: AnyStack,
@@ -609,98 +1013,185 @@ pub struct PyController {
 #[pymethods]
 impl PyController {
     #[new]
-    fn new(config: PyRef<'_, PyScenarioConfig>) -> PyResult<Self> {
+    #[pyo3(signature = (config, divider = 1))]
+    fn new(config: PyRef<'_, PyScenarioConfig>, divider: i64) -> PyResult<Self> {
+        let d = divider_arg(divider)?;
         guard("Controller()", || {
             let stack = match &config.inner {
-                AnyScenario::D1(c) => AnyStack::D1(Box::new(Stack::new(c).map_err(run_err)?)),
-                AnyScenario::D2(c) => AnyStack::D2(Box::new(Stack::new(c).map_err(run_err)?)),
-                AnyScenario::D3(c) => AnyStack::D3(Box::new(Stack::new(c).map_err(run_err)?)),
-                AnyScenario::D6(c) => AnyStack::D6(Box::new(Stack::new(c).map_err(run_err)?)),
+                AnyScenario::D1(c) => AnyStack::D1(Box::new(Stack::new(c, d).map_err(run_err)?)),
+                AnyScenario::D2(c) => AnyStack::D2(Box::new(Stack::new(c, d).map_err(run_err)?)),
+                AnyScenario::D3(c) => AnyStack::D3(Box::new(Stack::new(c, d).map_err(run_err)?)),
+                AnyScenario::D6(c) => AnyStack::D6(Box::new(Stack::new(c, d).map_err(run_err)?)),
             };
             Ok(Self { stack })
         })
     }
 
     /// One tick: measured position ``x`` [m] in (float, or a sequence for N DOF), force [N] out.
-    /// A non-finite ``x``, or one outside the loop controller's run-time range [-1e6, 1e6] m
-    /// (``easc_core::limits::FEEDBACK_POSITION``), raises ``ValueError`` and leaves the
-    /// controller unchanged.
-    fn step<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    /// ``v`` [m/s], optional, is the measured velocity (recorded, and used for the summary's
+    /// final kinetic energy); without it the backward difference of the positions is used.
+    /// A non-finite ``x``, or one outside the loop layer's run-time range [-1e6, 1e6] m
+    /// (``easc_core::limits::FEEDBACK_POSITION``), or a non-finite ``v`` raises ``ValueError``
+    /// and leaves the controller unchanged.
+    #[pyo3(signature = (x, v = None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        v: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         guard(
             "Controller.step",
-            || with_stack!(&mut self.stack, s => step_stack(py, s, x)),
+            || with_stack!(&mut self.stack, s => step_stack(py, s, x, v)),
         )
     }
 
+    /// The figures of merit of the ticks run so far, computed by the core as for ``simulate``
+    /// (same keys as ``summary.json``). ``v_end`` [m/s], optional, is the robot's velocity
+    /// after the last held interval, for ``final_kinetic_energy_J`` (``½ Σ m v²`` with the
+    /// config's plant mass; default: the velocity of the last tick).
+    #[pyo3(signature = (v_end = None))]
+    fn summary<'py>(
+        &self,
+        py: Python<'py>,
+        v_end: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let s = guard("Controller.summary", || {
+            with_stack!(&self.stack, s => {
+                let v = v_end.map(|v| dof_arg("v_end", v)).transpose()?;
+                s.summary(v.as_ref()).map_err(core_err)
+            })
+        })?;
+        summary_dict(py, &s)
+    }
+
+    /// Latch the loop layer's safe behaviour from the next tick on (it brakes the robot to
+    /// rest; budget that arrives afterwards is discarded, see ``counters``), for a cause the
+    /// Python host detected: ``"stall"`` (it woke too late), ``"deadline_miss"`` or
+    /// ``"watchdog"``.
+    #[pyo3(signature = (cause = "stall"))]
+    fn trip(&mut self, cause: &str) -> PyResult<()> {
+        let Some(c) = TRIP_CAUSES.iter().find(|c| c.name() == cause) else {
+            return Err(PyValueError::new_err(format!(
+                "invalid parameter `cause` = {cause:?}: expected one of {}",
+                TRIP_CAUSES.map(|c| format!("{:?}", c.name())).join(", ")
+            )));
+        };
+        with_stack!(&mut self.stack, s => s.trip(*c));
+        Ok(())
+    }
+
+    /// The last down message (sequence layer → loop layer), the one the last tick used.
+    #[getter]
+    fn down(&self) -> PyDown {
+        with_stack!(&self.stack, s => PyDown::from(s.system().last_down()))
+    }
+    /// The last up message (loop layer → sequence layer), from the last tick.
+    #[getter]
+    fn up(&self) -> PyUp {
+        with_stack!(&self.stack, s => PyUp::from(s.system().last_up()))
+    }
+    /// What the loop layer counted: ``credited_aj``, ``discarded_aj`` (budget that arrived in
+    /// the safe behaviour), ``exchanged`` [J], ``ticks``, ``starved``, ``safe_ticks``,
+    /// ``tripped`` (``None`` or ``{"tick", "cause"}``).
+    #[getter]
+    fn counters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        with_stack!(&self.stack, s => counters_dict(py, s.system().loop_layer().counters()))
+    }
+    /// The safe behaviour is active.
+    #[getter]
+    fn safe(&self) -> bool {
+        with_stack!(&self.stack, s => s.system().loop_layer().is_safe())
+    }
+    /// Loop ticks per sequence tick.
+    #[getter]
+    fn divider(&self) -> u32 {
+        with_stack!(&self.stack, s => s.system().sequence_layer().divider())
+    }
     /// Ticks done so far.
     #[getter]
     fn ticks(&self) -> u64 {
-        with_stack!(&self.stack, s => s.ticks)
+        with_stack!(&self.stack, s => s.system().ticks())
+    }
+    /// Ticks of a full run of the config (``duration / period + 1``).
+    #[getter]
+    fn total_ticks(&self) -> u64 {
+        with_stack!(&self.stack, s => s.system().total_ticks())
     }
     /// Time of the last tick [s].
     #[getter]
     fn t(&self) -> f64 {
-        with_stack!(&self.stack, s => s.ticks.saturating_sub(1) as f64 * s.period)
+        with_stack!(&self.stack, s => s.record().t)
     }
     /// Sample period [s].
     #[getter]
     fn period(&self) -> f64 {
-        with_stack!(&self.stack, s => s.period)
+        with_stack!(&self.stack, s => s.system().period())
     }
     /// Setpoint of the last tick [m].
     #[getter]
     fn sp<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        with_stack!(&self.stack, s => vec_out(py, &s.seq.setpoint.0))
+        with_stack!(&self.stack, s => vec_out(py, &s.record().sp))
+    }
+    /// Robot position measured at the last tick [m] (its ``x``).
+    #[getter]
+    fn x<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_stack!(&self.stack, s => vec_out(py, &s.record().x))
+    }
+    /// Robot velocity of the last tick [m/s] (its ``v``, or the backward difference).
+    #[getter]
+    fn v<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        with_stack!(&self.stack, s => vec_out(py, &s.record().v))
     }
     /// Estimator's robot-model position of the last tick [m].
     #[getter]
     fn x_model<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        with_stack!(&self.stack, s => vec_out(py, &s.seq.x_model.0))
+        with_stack!(&self.stack, s => vec_out(py, &s.record().x_model))
     }
     /// Budget of the last tick [J].
     #[getter]
     #[allow(non_snake_case)]
     fn dH_budget(&self) -> f64 {
-        with_stack!(&self.stack, s => s.out.dh_budget)
+        with_stack!(&self.stack, s => s.record().dh_budget)
     }
     /// Energy exchanged in the last tick [J].
     #[getter]
     #[allow(non_snake_case)]
     fn dH_ex(&self) -> f64 {
-        with_stack!(&self.stack, s => s.out.dh_ex)
+        with_stack!(&self.stack, s => s.record().dh_ex)
     }
     /// Tank level [J].
     #[getter]
     #[allow(non_snake_case)]
     fn E_tank(&self) -> f64 {
-        with_stack!(&self.stack, s => s.lc.tank().level())
+        with_stack!(&self.stack, s => s.system().loop_layer().tank().level())
     }
-    /// Kinetic energy estimated by the loop controller [J].
+    /// Kinetic energy estimated by the loop layer [J].
     #[getter]
     #[allow(non_snake_case)]
     fn E_kin(&self) -> f64 {
-        with_stack!(&self.stack, s => s.out.e_kin)
+        with_stack!(&self.stack, s => s.record().e_kin)
     }
     /// Potential energy in the control law [J].
     #[getter]
     #[allow(non_snake_case)]
     fn E_pot(&self) -> f64 {
-        with_stack!(&self.stack, s => s.out.e_pot)
+        with_stack!(&self.stack, s => s.record().e_pot)
     }
     /// Time-scaling rate of the last tick.
     #[getter]
     fn rate(&self) -> f64 {
-        with_stack!(&self.stack, s => s.seq.rate)
+        with_stack!(&self.stack, s => s.record().rate)
     }
     /// The tank's latched ledger fault (``{"first_op", "count"}``), or ``None``.
     #[getter]
     fn tank_fault<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        crate::components::fault_dict(py, with_stack!(&self.stack, s => s.lc.tank_fault()))
+        crate::components::fault_dict(py, with_stack!(&self.stack, s => s.system().tank_fault()))
     }
     /// Budget window open at the last tick.
     #[getter]
     fn in_window(&self) -> bool {
-        with_stack!(&self.stack, s => s.seq.in_window)
+        with_stack!(&self.stack, s => s.record().in_window)
     }
 }
 
@@ -710,6 +1201,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyTickRecord>()?;
     m.add_class::<PySystem>()?;
     m.add_class::<PyController>()?;
+    m.add_class::<PyDown>()?;
+    m.add_class::<PyUp>()?;
     m.add("COLUMNS", COLUMNS.to_vec())?;
     Ok(())
 }

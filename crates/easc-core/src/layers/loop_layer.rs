@@ -218,6 +218,20 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         }
     }
 
+    /// Check a feedback as [`tick`](Self::tick) does first (finite, inside the run-time range
+    /// of its quantity): a host that runs other parts of the stack before the loop layer calls
+    /// this before any of them, so that a refused measurement changes no state anywhere.
+    #[inline]
+    pub fn check_feedback(&self, feedback: &Feedback<L, N>) -> Result<()> {
+        let limit = feedback_limit(<L::Port as Causality<N>>::FEEDBACK);
+        check_signal_range(
+            "loop layer",
+            limit.key,
+            <L::Port as Causality<N>>::feedback(feedback),
+            limit,
+        )
+    }
+
     /// One loop tick at tick `now` with the feedback `Fb(now)`; returns the steering to hold
     /// and fills `up`. A refused feedback (non-finite, out of range) or energy quantum leaves
     /// the layer exactly as it was.
@@ -228,13 +242,8 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         feedback: &Feedback<L, N>,
         up: &mut Up<N>,
     ) -> Result<Steering<L, N>> {
+        self.check_feedback(feedback)?;
         let fb = <L::Port as Causality<N>>::feedback(feedback);
-        check_signal_range(
-            "loop layer",
-            feedback_limit(<L::Port as Causality<N>>::FEEDBACK).key,
-            fb,
-            feedback_limit(<L::Port as Causality<N>>::FEEDBACK),
-        )?;
         if !self.safe && self.silent(now) {
             self.trip(now, TripCause::Watchdog);
         }
