@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
 """A plant written in Python driven by the easc control software, tick by tick.
 
-``easc.Controller`` is the EaSC (setpoint computing + energy estimator) and the loop
-controller (PID + energy observer) without a plant: each tick Python passes the measured
-position and gets the force to hold. Here the "robot" is a cart with viscous friction *and*
-Coulomb friction (which the estimator's model does not know), simulated in Python with small
-sub-steps. The tank shows the unmodelled dissipation.
+``easc.Controller`` is the core's sequence layer (EaSC: setpoint computing + energy estimator)
+and loop layer (PID + energy observer and tank + watchdog and safe behaviour) without a plant:
+each tick Python passes the measured position and velocity and gets the force to hold. Here
+the "robot" is a cart with viscous friction *and* Coulomb friction (which the estimator's model
+does not know), simulated in Python with small sub-steps. The tank shows the unmodelled
+dissipation; the summary is the core's, as for ``easc.simulate``.
 
     python examples/custom_plant.py --out out/python-custom
 """
@@ -35,6 +36,11 @@ class CoulombCart:
         self.m, self.b, self.fc, self.h, self.sub = m, b, fc, period / sub, sub
         self.x = self.v = 0.0
 
+    @property
+    def velocity(self) -> float:
+        """Measured velocity [m/s], reported to the controller each tick."""
+        return self.v
+
     def step(self, f: float) -> float:
         for _ in range(self.sub):
             friction = self.b * self.v + self.fc * math.tanh(self.v / 1e-3)
@@ -50,10 +56,11 @@ def main(argv: "list[str] | None" = None) -> int:
     a = ap.parse_args(argv)
     os.makedirs(a.out, exist_ok=True)
     cfg = easc.ScenarioConfig.paper("ideal").replace(name="coulomb")
-    cols = closed_loop(cfg, CoulombCart(1.0, 1.0, a.coulomb, cfg.period))
-    w = cols["in_window"]
-    print(f"Coulomb friction {a.coulomb} N: min E_tank in window {cols['E_tank'][w].min():+.4f} J "
-          f"(about -Fc * 1 m = {-a.coulomb:+.4f} J expected), final x {cols['x'][-1]:.4f} m")
+    cols, summary = closed_loop(cfg, CoulombCart(1.0, 1.0, a.coulomb, cfg.period), summary=True)
+    print(f"Coulomb friction {a.coulomb} N: min E_tank in window "
+          f"{summary['e_tank_min_window_J']:+.4f} J (about -Fc * 1 m = {-a.coulomb:+.4f} J "
+          f"expected), final x {cols['x'][-1]:.4f} m, "
+          f"energy exchanged {summary['energy_exchanged_J']:.4f} J")
     path = os.path.join(a.out, "custom_plant.png")
     paper_figure(cols, path, title=f"Python plant with Coulomb friction {a.coulomb} N")
     print(f"wrote {path}")

@@ -11,6 +11,8 @@ __all__ = [
     "__version__",
     "_panic_for_tests",
     "Controller",
+    "Down",
+    "Up",
     "EnergySampler",
     "EnergyTank",
     "LoopController",

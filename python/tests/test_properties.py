@@ -55,6 +55,10 @@ def test_observing_a_loop_does_not_change_it(b, kp):
             self.dh.append(self.s.sample(f, x))
             return x
 
+        @property
+        def velocity(self):  # the plant's velocity, reported to the controller as before
+            return self.inner.velocity
+
     w = Watched(plant_of(cfg))
     got = closed_loop(cfg, w)
     for k in ref:

@@ -177,20 +177,27 @@ def test_multi_rate_is_system_multi_rate_and_the_command_line(tmp_path):
     assert figures["e_tank_min_window_J"] == s["e_tank_min_window_J"]
 
 
-def test_multi_rate_bursts_setpoints_at_sequence_ticks():
-    """divider 10: the setpoints of ticks 10j..10j+9 are computed together at tick 10j from the
-    feedback then, so changing the measurement in the middle of a burst changes nothing until
-    the next sequence tick."""
+def _first_reaction(divider, ticks=200):
+    """First tick whose down message changes when the measurement of tick 12 is off by -1 cm
+    (the tank servo of the adapted scenario reacts to the energy that costs)."""
     cfg = _model_at(10).scenario
-    a, b = easc.Controller(cfg, 10), easc.Controller(cfg, 10)
-    for k in range(25):
+    a, b = easc.Controller(cfg, divider), easc.Controller(cfg, divider)
+    for k in range(ticks):
         a.step(0.0)
-        b.step(0.0 if k != 12 else 1e-3)  # a different measurement at tick 12
-        if k < 12:
-            assert a.down.to_dict() == b.down.to_dict()
-        elif k < 20:  # same burst: the sequence layer has not seen tick 12's feedback yet
-            assert a.sp == b.sp and a.down.budget_aj == b.down.budget_aj, k
-    assert a.divider == 10
+        b.step(-1e-2 if k == 12 else 0.0)
+        if a.down.to_dict() != b.down.to_dict():
+            return k
+    return None
+
+
+def test_multi_rate_bursts_setpoints_at_sequence_ticks():
+    """divider 10: the down messages of ticks 10j..10j+9 are computed together at tick 10j from
+    the feedback then, so the sequence layer reacts to a measurement only at a sequence tick;
+    at divider 1 it reacts at the very next tick."""
+    assert _first_reaction(1) == 13
+    k = _first_reaction(10)
+    assert k is not None and k > 13 and k % 10 == 0
+    assert easc.Controller(_model_at(10).scenario, 10).divider == 10
 
 
 @pytest.mark.parametrize("bad", [0, -1, 100001, 2**40])
@@ -275,3 +282,15 @@ def test_velocity_defaults_to_backward_difference():
     s = ctl.summary()
     assert s["final_kinetic_energy_J"] == pytest.approx(0.5 * 1.0 * (2e-6 / cfg.period) ** 2,
                                                        rel=1e-15)
+
+
+def test_docs_stack_example_runs():
+    """The example of docs/python.md's stack section, run as written (its asserts included)."""
+    with open(os.path.join(ROOT, "docs", "python.md")) as fh:
+        text = fh.read()
+    section = text[text.index("## Stepping from Python"):text.index("## Sweeps")]
+    code = section.split("```python\n", 1)[1].split("```", 1)[0]
+    assert "easc.Controller(cfg)" in code and "ctl.summary(" in code
+    scope: dict = {}
+    exec(compile(code, "docs/python.md", "exec"), scope)
+    assert scope["down"].tick == scope["up"].tick == scope["cfg"].ticks - 1
