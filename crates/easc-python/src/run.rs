@@ -206,11 +206,7 @@ pub fn simulate<'py>(
 }
 
 fn vec_out<'py, const N: usize>(py: Python<'py>, a: &[f64; N]) -> PyResult<Bound<'py, PyAny>> {
-    if N == 1 {
-        Ok(a[0].into_pyobject(py)?.into_any())
-    } else {
-        Ok(PyList::new(py, a.iter())?.into_any())
-    }
+    dof_out(py, a)
 }
 
 /// One tick of a run (SI units). Per-DOF fields are floats for one DOF, lists otherwise.
