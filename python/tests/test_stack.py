@@ -294,3 +294,27 @@ def test_docs_stack_example_runs():
     scope: dict = {}
     exec(compile(code, "docs/python.md", "exec"), scope)
     assert scope["down"].tick == scope["up"].tick == scope["cfg"].ticks - 1
+
+
+def test_hold_position_holds_where_the_robot_was_at_the_first_safe_tick():
+    """safe_behaviour="hold_position": after the trip the setpoint is the position measured at
+    the first safe tick, the PID settles the Python robot there, and no budget is booked."""
+    cfg = easc.ScenarioConfig.paper("ideal")
+    ctl = easc.Controller(cfg, safe_behaviour="hold_position")
+    plant = python_plant(cfg)
+    x = 0.0
+    for _ in range(400):
+        x = plant.step(ctl.step(x, plant.velocity))
+    ctl.trip()
+    held = x
+    for _ in range(5000):
+        x = plant.step(ctl.step(x, plant.velocity))
+        assert ctl.up.setpoint == held and ctl.up.safe and ctl.up.dh_budget == 0.0
+    assert abs(x - held) < 1e-6 and abs(plant.velocity) < 1e-6
+    assert ctl.counters["tripped"] == {"tick": 400, "cause": "stall"}
+
+
+def test_unknown_safe_behaviour_is_refused():
+    with pytest.raises(ValueError, match=r'`safe_behaviour` = "coast": expected one of "brake", '
+                                         r'"hold_position"'):
+        easc.Controller(easc.ScenarioConfig.paper("ideal"), safe_behaviour="coast")

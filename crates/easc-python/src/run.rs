@@ -4,6 +4,7 @@
 use easc_core::control::Pid;
 use easc_core::layers::{Down, LoopCounters, TripCause, Up};
 use easc_core::plant::{FreeSpace, PhysicalSystem};
+use easc_core::policy::SafeBehaviour;
 use easc_core::ports::{Force, ForcePosition, Position, Velocity};
 use easc_core::system::Components;
 use easc_core::{AnyScenario, ScenarioConfig, Summary, SummaryBuilder, System, TickRecord};
@@ -556,9 +557,15 @@ pub struct Stack<const N: usize> {
 
 impl<const N: usize> Stack<N> {
     /// The layers of `cfg` (validated once, by the core's `Components`), the sequence layer
-    /// every `divider` loop ticks. The robot starts at the configured plant's state.
-    pub fn new(cfg: &ScenarioConfig<N>, divider: u32) -> Result<Self, easc_core::Error> {
-        let c = Components::new(cfg)?;
+    /// every `divider` loop ticks, the loop layer's safe behaviour `safe_behaviour`. The robot
+    /// starts at the configured plant's state.
+    pub fn new(
+        cfg: &ScenarioConfig<N>,
+        divider: u32,
+        safe_behaviour: SafeBehaviour,
+    ) -> Result<Self, easc_core::Error> {
+        let mut c = Components::new(cfg)?;
+        c.lc.set_safe_behaviour(safe_behaviour);
         let robot = Measured {
             x: c.plant.position().0,
             v: c.plant.velocity().0,
@@ -687,6 +694,14 @@ fn step_stack<'py, const N: usize>(
     let vs = v.map(|v| dof_arg::<N>("v", v)).transpose()?;
     let f = s.step(&xs, vs.as_ref()).map_err(core_err)?;
     vec_out(py, &f)
+}
+
+fn stack<const N: usize>(
+    cfg: &ScenarioConfig<N>,
+    divider: u32,
+    safe_behaviour: SafeBehaviour,
+) -> PyResult<Stack<N>> {
+    Stack::new(cfg, divider, safe_behaviour).map_err(run_err)
 }
 
 /// Loop ticks per sequence tick from Python: a whole number in the core's range
@@ -988,6 +1003,9 @@ fn counters_dict<'py>(py: Python<'py>, c: &LoopCounters) -> PyResult<Bound<'py, 
 ///     Loop ticks per sequence tick (the model's ``rates.sequence / rates.loop``,
 ///     ``Model.divider``): the sequence layer computes ``divider`` setpoints at once, as
 ///     ``System(config, divider)``.
+/// safe_behaviour : {"brake", "hold_position"}, default "brake"
+///     What the loop layer does once tripped (see ``trip``): damp the robot to rest, or hold
+///     the position measured at the first safe tick with the control law.
 ///
 /// Examples
 /// --------
@@ -1009,15 +1027,29 @@ pub struct PyController {
 #[pymethods]
 impl PyController {
     #[new]
-    #[pyo3(signature = (config, divider = 1))]
-    fn new(config: PyRef<'_, PyScenarioConfig>, divider: i64) -> PyResult<Self> {
+    #[pyo3(signature = (config, divider = 1, safe_behaviour = "brake"))]
+    fn new(
+        config: PyRef<'_, PyScenarioConfig>,
+        divider: i64,
+        safe_behaviour: &str,
+    ) -> PyResult<Self> {
         let d = divider_arg(divider)?;
+        let sb = SafeBehaviour::parse(safe_behaviour).ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "invalid parameter `safe_behaviour` = {safe_behaviour:?}: expected one of {}",
+                SafeBehaviour::NAMES
+                    .iter()
+                    .map(|n| format!("{n:?}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+        })?;
         guard("Controller()", || {
             let stack = match &config.inner {
-                AnyScenario::D1(c) => AnyStack::D1(Box::new(Stack::new(c, d).map_err(run_err)?)),
-                AnyScenario::D2(c) => AnyStack::D2(Box::new(Stack::new(c, d).map_err(run_err)?)),
-                AnyScenario::D3(c) => AnyStack::D3(Box::new(Stack::new(c, d).map_err(run_err)?)),
-                AnyScenario::D6(c) => AnyStack::D6(Box::new(Stack::new(c, d).map_err(run_err)?)),
+                AnyScenario::D1(c) => AnyStack::D1(Box::new(stack(c, d, sb)?)),
+                AnyScenario::D2(c) => AnyStack::D2(Box::new(stack(c, d, sb)?)),
+                AnyScenario::D3(c) => AnyStack::D3(Box::new(stack(c, d, sb)?)),
+                AnyScenario::D6(c) => AnyStack::D6(Box::new(stack(c, d, sb)?)),
             };
             Ok(Self { stack })
         })
@@ -1061,10 +1093,10 @@ impl PyController {
         summary_dict(py, &s)
     }
 
-    /// Latch the loop layer's safe behaviour from the next tick on (it brakes the robot to
-    /// rest; budget that arrives afterwards is discarded, see ``counters``), for a cause the
-    /// Python host detected: ``"stall"`` (it woke too late), ``"deadline_miss"`` or
-    /// ``"watchdog"``.
+    /// Latch the loop layer's safe behaviour from the next tick on (``safe_behaviour``: brake
+    /// the robot to rest or hold its position; budget that arrives afterwards is discarded,
+    /// see ``counters``), for a cause the Python host detected: ``"stall"`` (it woke too
+    /// late), ``"deadline_miss"`` or ``"watchdog"``.
     #[pyo3(signature = (cause = "stall"))]
     fn trip(&mut self, cause: &str) -> PyResult<()> {
         let Some(c) = TRIP_CAUSES.iter().find(|c| c.name() == cause) else {

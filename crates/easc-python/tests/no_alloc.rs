@@ -5,6 +5,7 @@
 use _easc::run::Stack;
 use easc_core::layers::TripCause;
 use easc_core::plant::MassDamper;
+use easc_core::policy::SafeBehaviour;
 use easc_core::{Force, PaperScenario, ScenarioConfig, System};
 use std::alloc::{GlobalAlloc, Layout, System as SysAlloc};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -51,7 +52,7 @@ fn python_stack_step_allocates_nothing_and_is_the_in_process_run() {
     ] {
         for divider in [1, 10] {
             let cfg = ScenarioConfig::paper(which);
-            let mut stack = Stack::<1>::new(&cfg, divider).unwrap();
+            let mut stack = Stack::<1>::new(&cfg, divider, SafeBehaviour::Brake).unwrap();
             let mut plant = MassDamper::new("plant", cfg.plant, cfg.period).unwrap();
             let ticks = stack.system().total_ticks();
             let n = allocations_during(|| {
@@ -79,9 +80,10 @@ fn python_stack_step_allocates_nothing_and_is_the_in_process_run() {
         }
     }
 
-    // the safe behaviour, tripped by the host, allocates nothing either
+    // the safe behaviour (hold position), tripped by the host, allocates nothing either; the
+    // PID settles the robot on the held position (its integral mode decays as e^(-t Ki/Kp))
     let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
-    let mut stack = Stack::<1>::new(&cfg, 1).unwrap();
+    let mut stack = Stack::<1>::new(&cfg, 1, SafeBehaviour::HoldPosition).unwrap();
     let mut plant = MassDamper::new("plant", cfg.plant, cfg.period).unwrap();
     for _ in 0..400 {
         let f = stack.step(&plant.position().0, None).unwrap();
@@ -89,7 +91,7 @@ fn python_stack_step_allocates_nothing_and_is_the_in_process_run() {
     }
     let n = allocations_during(|| {
         stack.trip(TripCause::Stall);
-        for _ in 0..1000 {
+        for _ in 0..5000 {
             let f = stack.step(&plant.position().0, None).unwrap();
             plant.step_unchecked(&Force(f));
         }
@@ -97,4 +99,7 @@ fn python_stack_step_allocates_nothing_and_is_the_in_process_run() {
     assert_eq!(n, 0);
     assert!(stack.system().loop_layer().is_safe());
     assert!(plant.velocity().0[0].abs() < 1e-6);
+    // held where the robot was measured at the first safe tick
+    let held = stack.system().last_up().setpoint[0];
+    assert!((plant.position().0[0] - held).abs() < 1e-6);
 }

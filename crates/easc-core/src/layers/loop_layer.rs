@@ -208,6 +208,14 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         }
     }
 
+    /// Choose what the layer does once tripped (a host applying its policy before the run;
+    /// takes effect at the next trip, a latched one keeps its behaviour).
+    pub fn set_safe_behaviour(&mut self, safe_behaviour: SafeBehaviour) {
+        if !self.safe {
+            self.params.safe_behaviour = safe_behaviour;
+        }
+    }
+
     /// Whether the watchdog would trip at tick `now` (no setpoint for longer than the
     /// watchdog time since the last delivery; never before the first one).
     #[inline]
