@@ -256,6 +256,14 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         }
     }
 
+    /// Choose what the layer does once tripped (a host applying its policy before the run;
+    /// takes effect at the next trip, a latched one keeps its behaviour).
+    pub fn set_safe_behaviour(&mut self, safe_behaviour: SafeBehaviour) {
+        if !self.safe {
+            self.params.safe_behaviour = safe_behaviour;
+        }
+    }
+
     /// Whether the watchdog would trip at tick `now` (no setpoint for longer than the
     /// watchdog time since the last delivery; never before the first one).
     #[inline]
@@ -263,6 +271,20 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         self.last_delivery != NEVER
             && !self.fresh
             && now.saturating_sub(self.last_delivery) > self.params.watchdog_ticks
+    }
+
+    /// Check a feedback as [`tick`](Self::tick) does first (finite, inside the run-time range
+    /// of its quantity): a host that runs other parts of the stack before the loop layer calls
+    /// this before any of them, so that a refused measurement changes no state anywhere.
+    #[inline]
+    pub fn check_feedback(&self, feedback: &Feedback<L, N>) -> Result<()> {
+        let limit = feedback_limit(<L::Port as Causality<N>>::FEEDBACK);
+        check_signal_range(
+            "loop layer",
+            limit.key,
+            <L::Port as Causality<N>>::feedback(feedback),
+            limit,
+        )
     }
 
     /// One loop tick at tick `now` with the feedback `Fb(now)`; returns the steering to hold
@@ -275,13 +297,8 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         feedback: &Feedback<L, N>,
         up: &mut Up<N>,
     ) -> Result<Steering<L, N>> {
+        self.check_feedback(feedback)?;
         let fb = <L::Port as Causality<N>>::feedback(feedback);
-        check_signal_range(
-            "loop layer",
-            feedback_limit(<L::Port as Causality<N>>::FEEDBACK).key,
-            fb,
-            feedback_limit(<L::Port as Causality<N>>::FEEDBACK),
-        )?;
         if !self.safe && self.silent(now) {
             self.trip(now, TripCause::Watchdog);
         }
