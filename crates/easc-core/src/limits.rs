@@ -197,6 +197,21 @@ pub const DAMPING: Limit = Limit::new("damping", MASS_DAMPER, "N*s/m", 0.0, 1e9)
 pub const POSITION: Limit = Limit::new("position", MASS_DAMPER, "m", -POSITION_MAX, POSITION_MAX);
 /// Initial `velocity` of a plant or robot model.
 pub const VELOCITY: Limit = Limit::new("velocity", MASS_DAMPER, "m/s", -1e4, 1e4);
+/// Spring `stiffness` of a mass-spring-damper plant or robot model (`type:
+/// mass_spring_damper`). With the mass and the period it also obeys [`SPRING_OMEGA_T_MAX`].
+pub const SPRING_STIFFNESS: Limit = Limit::new("stiffness", MASS_DAMPER, "N/m", 0.0, 1e9);
+/// Largest `√(k/m)·T` of a mass-spring-damper [rad]: the spring's natural frequency times the
+/// period (its discretisation is computed to ~1e-12 up to there; a stiffer spring for its mass
+/// needs a shorter period).
+pub const SPRING_OMEGA_T_MAX: f64 = 1e3;
+/// `rest_position` of a mass-spring-damper plant or robot model: where the spring is relaxed.
+pub const REST_POSITION: Limit = Limit::new(
+    "rest_position",
+    MASS_DAMPER,
+    "m",
+    -POSITION_MAX,
+    POSITION_MAX,
+);
 /// `kp` of a control law or LC model.
 pub const KP: Limit = Limit::new("kp", GAIN_KINDS, "N/m", 0.0, 1e9);
 /// `ki` of a control law or LC model.
@@ -281,6 +296,8 @@ pub const TABLE: &[&Limit] = &[
     &DAMPING,
     &POSITION,
     &VELOCITY,
+    &SPRING_STIFFNESS,
+    &REST_POSITION,
     &KP,
     &KI,
     &KD,

@@ -3,7 +3,9 @@
 mod law;
 mod loop_controller;
 mod pid;
+mod velocity_law;
 
 pub use law::ControlLaw;
 pub use loop_controller::{LoopController, LoopOutput};
 pub use pid::{Pid, PidGains};
+pub use velocity_law::VelocityLaw;

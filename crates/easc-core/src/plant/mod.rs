@@ -4,11 +4,22 @@
 //! energy estimator, and as the *physical system* (plant) in simulation — so that a mismatch
 //! between model and reality (friction 3 Ns/m vs 1 Ns/m) is real.
 //! [`Environment`] is the optional environment-model slot (paper Fig. 5).
+//!
+//! Further physical systems plug into the same [`PhysicalSystem`] slot, one file each:
+//! [`MassSpringDamper`] (force/position, with spring energy) and [`VelocitySource`]
+//! (velocity/momentum, eq. 2). [`PlantKind`] names them as the model language does (its table
+//! [`PLANT_TYPES`]) and builds an [`AnyPlant`] chosen at run time.
 
 mod environment;
+mod kind;
 mod mass_damper;
+mod mass_spring_damper;
 mod physical;
+mod velocity_source;
 
 pub use environment::{Environment, WallContact};
+pub use kind::{AnyPlant, PlantKind, PlantType, PLANT_TYPES};
 pub use mass_damper::{Integrator, MassDamper, MassDamperParams};
+pub use mass_spring_damper::{MassSpringDamper, MassSpringDamperParams};
 pub use physical::{FreeSpace, PhysicalSystem};
+pub use velocity_source::{VelocitySource, VelocitySourceParams};

@@ -1,0 +1,255 @@
+//! The physical systems a model can name (`type:` of a `plant` or `robot_model`), as data, and
+//! the enum a host steps when the kind is chosen at run time.
+
+use super::{
+    MassDamper, MassDamperParams, MassSpringDamper, MassSpringDamperParams, PhysicalSystem,
+    VelocitySource, VelocitySourceParams,
+};
+use crate::error::{Error, Result};
+use crate::ports::{Force, ForcePosition, Position, Quantity, Velocity};
+
+/// One physical-system type as the model language names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlantType {
+    /// Name in model files (`type: mass_spring_damper`).
+    pub name: &'static str,
+    /// The steering quantity of its port (force: eq. 1, velocity: eq. 2); the feedback is the
+    /// conjugate ([`Quantity::feedback_of`]).
+    pub steering: Quantity,
+    /// Parameter keys it takes.
+    pub params: &'static [&'static str],
+    /// Of those, the ones without a default.
+    pub required: &'static [&'static str],
+    /// What it is, for documentation.
+    pub role: &'static str,
+}
+
+/// Every physical-system type, the default of each causality first.
+pub const PLANT_TYPES: &[PlantType] = &[
+    PlantType {
+        name: "mass_damper",
+        steering: Quantity::Force,
+        params: &["mass", "damping", "position", "velocity", "integrator"],
+        required: &["mass", "damping"],
+        role: "a mass with viscous friction per DOF, m v' = F - b v",
+    },
+    PlantType {
+        name: "velocity_source",
+        steering: Quantity::Velocity,
+        params: &["mass", "damping", "position", "velocity"],
+        required: &["mass", "damping"],
+        role: "an ideal velocity drive on a mass with viscous friction; feedback: the impulse delivered",
+    },
+    PlantType {
+        name: "mass_spring_damper",
+        steering: Quantity::Force,
+        params: &[
+            "mass",
+            "damping",
+            "stiffness",
+            "rest_position",
+            "position",
+            "velocity",
+        ],
+        required: &["mass", "damping", "stiffness"],
+        role: "a mass on a spring with viscous friction per DOF, m x'' = F - b x' - k (x - x_rest)",
+    },
+];
+
+impl PlantType {
+    /// The type named `name`.
+    pub fn named(name: &str) -> Option<&'static PlantType> {
+        PLANT_TYPES.iter().find(|t| t.name == name)
+    }
+    /// The type a `plant`/`robot_model` without `type:` has on a port steered by `steering`.
+    pub fn default_for(steering: Quantity) -> Option<&'static PlantType> {
+        PLANT_TYPES.iter().find(|t| t.steering == steering)
+    }
+    /// Names of the types whose port is steered by `steering`, for messages.
+    pub fn names_for(steering: Quantity) -> String {
+        let v: Vec<&str> = PLANT_TYPES
+            .iter()
+            .filter(|t| t.steering == steering)
+            .map(|t| t.name)
+            .collect();
+        v.join(", ")
+    }
+}
+
+/// A physical system chosen at run time, with its parameters: one variant per entry of
+/// [`PLANT_TYPES`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PlantKind<const N: usize> {
+    /// `mass_damper` ([`MassDamper`]).
+    MassDamper(MassDamperParams<N>),
+    /// `velocity_source` ([`VelocitySource`]).
+    VelocitySource(VelocitySourceParams<N>),
+    /// `mass_spring_damper` ([`MassSpringDamper`]).
+    MassSpringDamper(MassSpringDamperParams<N>),
+}
+
+impl<const N: usize> PlantKind<N> {
+    /// Its entry in [`PLANT_TYPES`].
+    pub fn plant_type(&self) -> &'static PlantType {
+        let i = match self {
+            PlantKind::MassDamper(_) => 0,
+            PlantKind::VelocitySource(_) => 1,
+            PlantKind::MassSpringDamper(_) => 2,
+        };
+        &PLANT_TYPES[i]
+    }
+
+    /// Name in model files.
+    pub fn name(&self) -> &'static str {
+        self.plant_type().name
+    }
+
+    /// Build a force/position physical system (`prefix` names it in errors, e.g. `plant`); a
+    /// velocity-source kind is refused naming `prefix.type`.
+    pub fn build(&self, prefix: &str, period: f64) -> Result<AnyPlant<N>> {
+        match self {
+            PlantKind::MassDamper(p) => {
+                MassDamper::new(prefix, *p, period).map(AnyPlant::MassDamper)
+            }
+            PlantKind::MassSpringDamper(p) => {
+                MassSpringDamper::new(prefix, *p, period).map(AnyPlant::MassSpringDamper)
+            }
+            PlantKind::VelocitySource(_) => Err(self.wrong_port(prefix, Quantity::Force)),
+        }
+    }
+
+    /// Build a velocity/momentum physical system; a force/position kind is refused naming
+    /// `prefix.type`.
+    pub fn build_velocity(&self, prefix: &str, period: f64) -> Result<VelocitySource<N>> {
+        match self {
+            PlantKind::VelocitySource(p) => VelocitySource::new(prefix, *p, period),
+            _ => Err(self.wrong_port(prefix, Quantity::Velocity)),
+        }
+    }
+
+    fn wrong_port(&self, prefix: &str, steering: Quantity) -> Error {
+        Error::InvalidParameter {
+            name: format!("{prefix}.type"),
+            value: format!(
+                "{} (steered by {})",
+                self.name(),
+                self.plant_type().steering.name()
+            ),
+            expected: match steering {
+                Quantity::Velocity => {
+                    "a physical system steered by velocity (velocity_momentum causality): velocity_source"
+                }
+                _ => {
+                    "a physical system steered by force (force_position causality): mass_damper or mass_spring_damper"
+                }
+            },
+        }
+    }
+}
+
+/// A force/position physical system chosen at run time (what [`PlantKind::build`] returns);
+/// implements [`PhysicalSystem`] by a `match` per call. See `benches/tick.rs`
+/// (`tick/full_1dof_any_plant`) for its cost next to the concrete [`MassDamper`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AnyPlant<const N: usize> {
+    /// A mass-damper.
+    MassDamper(MassDamper<N>),
+    /// A mass-spring-damper.
+    MassSpringDamper(MassSpringDamper<N>),
+}
+
+macro_rules! each {
+    ($s:expr, $p:ident => $e:expr) => {
+        match $s {
+            AnyPlant::MassDamper($p) => $e,
+            AnyPlant::MassSpringDamper($p) => $e,
+        }
+    };
+}
+
+impl<const N: usize> PhysicalSystem<N> for AnyPlant<N> {
+    type Port = ForcePosition;
+
+    #[inline(always)]
+    fn feedback(&self) -> Position<N> {
+        each!(self, p => p.feedback())
+    }
+    #[inline(always)]
+    fn advance(&mut self, force: &Force<N>, environment: &[f64; N]) {
+        each!(self, p => p.advance(force, environment))
+    }
+    #[inline(always)]
+    fn position(&self) -> Position<N> {
+        each!(self, p => PhysicalSystem::position(p))
+    }
+    #[inline(always)]
+    fn velocity(&self) -> Velocity<N> {
+        each!(self, p => PhysicalSystem::velocity(p))
+    }
+    #[inline]
+    fn kinetic_energy(&self) -> f64 {
+        each!(self, p => PhysicalSystem::kinetic_energy(p))
+    }
+    #[inline]
+    fn potential_energy(&self) -> f64 {
+        each!(self, p => p.potential_energy())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_table_and_the_enum_agree() {
+        let kinds = [
+            PlantKind::MassDamper(MassDamperParams::new([1.0], [1.0])),
+            PlantKind::VelocitySource(VelocitySourceParams::new([1.0], [1.0])),
+            PlantKind::MassSpringDamper(MassSpringDamperParams::new([1.0], [1.0], [4.0])),
+        ];
+        for (k, t) in kinds.iter().zip(PLANT_TYPES) {
+            assert_eq!(k.name(), t.name);
+            assert_eq!(PlantType::named(t.name), Some(t));
+            for r in t.required {
+                assert!(t.params.contains(r), "{}: {r}", t.name);
+            }
+            let fp = k.build("plant", 1e-3);
+            let vm = k.build_velocity("plant", 1e-3);
+            assert_eq!(fp.is_ok(), t.steering == Quantity::Force, "{}", t.name);
+            assert_eq!(vm.is_ok(), t.steering == Quantity::Velocity, "{}", t.name);
+            let e = if t.steering == Quantity::Force {
+                vm.unwrap_err()
+            } else {
+                fp.unwrap_err()
+            };
+            assert!(e.to_string().contains("plant.type"), "{e}");
+        }
+        assert_eq!(
+            PlantType::default_for(Quantity::Force).unwrap().name,
+            "mass_damper"
+        );
+        assert_eq!(
+            PlantType::default_for(Quantity::Velocity).unwrap().name,
+            "velocity_source"
+        );
+        assert_eq!(
+            PlantType::names_for(Quantity::Force),
+            "mass_damper, mass_spring_damper"
+        );
+    }
+
+    #[test]
+    fn any_plant_steps_like_the_concrete_one() {
+        let p = MassSpringDamperParams::new([2.0], [0.5], [30.0]);
+        let mut a = PlantKind::MassSpringDamper(p).build("plant", 1e-3).unwrap();
+        let mut c = MassSpringDamper::new("plant", p, 1e-3).unwrap();
+        for k in 0..100 {
+            let f = Force([(k as f64 * 0.1).sin()]);
+            a.advance(&f, &[0.1]);
+            c.advance(&f, &[0.1]);
+        }
+        assert_eq!(a.position(), PhysicalSystem::position(&c));
+        assert_eq!(a.potential_energy(), c.potential_energy());
+        assert_eq!(a.kinetic_energy(), PhysicalSystem::kinetic_energy(&c));
+    }
+}
