@@ -23,6 +23,12 @@ use crate::ports::{Momentum, Position, Velocity, VelocityMomentum};
 /// **E_kin** is `½ m v_held²`, the velocity it held over the last interval (exact for a velocity
 /// source). **brake** is zero velocity.
 ///
+/// A setpoint equal to the law's own `x̂` — what the loop layer sends to hold the robot where it
+/// is: before the first setpoint, and in its safe behaviours — commands zero velocity: the robot
+/// stands still, `x̂` stays with it and the integral and feed-forward memories are left alone
+/// (so `brake`, whose zero velocity the layer holds instead of the law's output, and
+/// `hold_position` both keep `x̂` exact).
+///
 /// The momentum feedback is not read by the law (a velocity source needs no position
 /// measurement); the loop layer samples it for the energy observer. Allocates nothing.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -100,6 +106,11 @@ impl<const N: usize> ControlLaw<N> for VelocityLaw<N> {
     #[inline]
     fn steer(&mut self, setpoint: &Position<N>, _feedback: &Momentum<N>) -> Velocity<N> {
         self.x_hat = self.x_now();
+        if setpoint.0 == self.x_hat {
+            self.v_out = [0.0; N];
+            self.error = [0.0; N];
+            return Velocity::ZERO;
+        }
         let g = &self.gains;
         let mut v = [0.0; N];
         for i in 0..N {
