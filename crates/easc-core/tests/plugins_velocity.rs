@@ -206,7 +206,8 @@ fn hold_position_keeps_the_velocity_source_still() {
     let mut lc =
         LoopLayer::new(law, params, plant.feedback(), EnergyTank::new(0.0).unwrap()).unwrap();
     let mut up = Up::default();
-    for k in 0..300u64 {
+    let mut x_trip = f64::NAN;
+    for k in 0..1500u64 {
         if k < 100 {
             let down = Down {
                 tick: k,
@@ -217,20 +218,19 @@ fn hold_position_keeps_the_velocity_source_still() {
         }
         if k == 100 {
             lc.trip(k, TripCause::DeadlineMiss);
+            x_trip = PhysicalSystem::position(&plant).0[0];
         }
         let v = lc.tick(k, &plant.feedback(), &mut up).unwrap();
         plant.advance(&v, &[0.0]);
     }
-    // held where it was at the trip: the velocity law's x̂ and the source agree to the last bit
-    // of the integration, and the source does not move
+    // held where it was at the trip (x̂ is exact for a velocity source): the feed-forward's
+    // kick at the switch is corrected by the spring, e(k+1) = (1 − T·Kp/Kd)·e(k)
+    assert!(x_trip > 0.2 && x_trip < 0.3, "{x_trip}");
+    assert_eq!(up.setpoint[0], x_trip);
     let x = PhysicalSystem::position(&plant).0[0];
-    assert!(x > 0.2 && x < 0.3, "{x}");
-    assert_eq!(plant.velocity().0, [0.0]);
-    assert!(
-        (up.setpoint[0] - x).abs() < 1e-12,
-        "{} vs {x}",
-        up.setpoint[0]
-    );
+    assert!((x - x_trip).abs() < 1e-9, "{x} vs {x_trip}");
+    assert!(plant.velocity().0[0].abs() < 1e-8);
+    assert!((up.position[0] - x).abs() < 1e-12);
     assert_eq!(lc.counters().tripped, Some((100, TripCause::DeadlineMiss)));
 }
 

@@ -3,6 +3,7 @@
 use super::{ControlLaw, PidGains};
 use crate::error::{positive, Result};
 use crate::ports::{Momentum, Position, Velocity, VelocityMomentum};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Position control of a velocity-source robot: the admittance form of a PID.
 ///
@@ -23,15 +24,15 @@ use crate::ports::{Momentum, Position, Velocity, VelocityMomentum};
 /// **E_kin** is `½ m v_held²`, the velocity it held over the last interval (exact for a velocity
 /// source). **brake** is zero velocity.
 ///
-/// A setpoint equal to the law's own `x̂` — what the loop layer sends to hold the robot where it
-/// is: before the first setpoint, and in its safe behaviours — commands zero velocity: the robot
-/// stands still, `x̂` stays with it and the integral and feed-forward memories are left alone
-/// (so `brake`, whose zero velocity the layer holds instead of the law's output, and
-/// `hold_position` both keep `x̂` exact).
+/// **Safe behaviours.** `brake` commands zero velocity and records that the loop layer holds it
+/// instead of the law's own output, so `x̂` stays with the stopped robot. `hold_position` holds
+/// the robot at `x̂` through the law itself; the switch from the plan's setpoint to the held one
+/// is a setpoint step for the feed-forward (one tick at `(x_hold − sp(k−1))/T`, as a PID's
+/// derivative kicks), after which the law settles at the held position.
 ///
 /// The momentum feedback is not read by the law (a velocity source needs no position
 /// measurement); the loop layer samples it for the energy observer. Allocates nothing.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug)]
 pub struct VelocityLaw<const N: usize> {
     gains: PidGains<N>,
     period: f64,
@@ -42,6 +43,45 @@ pub struct VelocityLaw<const N: usize> {
     integral: [f64; N],
     error: [f64; N],
     started: bool,
+    /// The layer holds [`brake`](ControlLaw::brake)'s zero velocity, not `v_out`: set by
+    /// `brake` (which takes `&self`), read once by the next `steer`. An atomic flag, so the law
+    /// stays `Sync` (the estimator shares it) and lock-free.
+    braked: AtomicBool,
+}
+
+impl<const N: usize> Clone for VelocityLaw<N> {
+    fn clone(&self) -> Self {
+        Self {
+            braked: AtomicBool::new(self.braked()),
+            ..*self
+        }
+    }
+}
+
+impl<const N: usize> PartialEq for VelocityLaw<N> {
+    fn eq(&self, o: &Self) -> bool {
+        (
+            self.gains,
+            self.period,
+            self.x_hat,
+            self.v_out,
+            self.sp_prev,
+            self.integral,
+            self.error,
+            self.started,
+            self.braked(),
+        ) == (
+            o.gains,
+            o.period,
+            o.x_hat,
+            o.v_out,
+            o.sp_prev,
+            o.integral,
+            o.error,
+            o.started,
+            o.braked(),
+        )
+    }
 }
 
 impl<const N: usize> VelocityLaw<N> {
@@ -73,15 +113,23 @@ impl<const N: usize> VelocityLaw<N> {
             integral: [0.0; N],
             error: [0.0; N],
             started: false,
+            braked: AtomicBool::new(false),
         })
     }
 
-    /// `x̂` now: the last estimate moved on by one period at the velocity commanded then.
+    #[inline(always)]
+    fn braked(&self) -> bool {
+        self.braked.load(Ordering::Relaxed)
+    }
+
+    /// `x̂` now: the last estimate moved on by one period at the velocity held then.
     #[inline]
     fn x_now(&self) -> [f64; N] {
         let mut x = self.x_hat;
-        for i in 0..N {
-            x[i] += self.period * self.v_out[i];
+        if !self.braked() {
+            for i in 0..N {
+                x[i] += self.period * self.v_out[i];
+            }
         }
         x
     }
@@ -106,11 +154,7 @@ impl<const N: usize> ControlLaw<N> for VelocityLaw<N> {
     #[inline]
     fn steer(&mut self, setpoint: &Position<N>, _feedback: &Momentum<N>) -> Velocity<N> {
         self.x_hat = self.x_now();
-        if setpoint.0 == self.x_hat {
-            self.v_out = [0.0; N];
-            self.error = [0.0; N];
-            return Velocity::ZERO;
-        }
+        self.braked.store(false, Ordering::Relaxed);
         let g = &self.gains;
         let mut v = [0.0; N];
         for i in 0..N {
@@ -154,9 +198,10 @@ impl<const N: usize> ControlLaw<N> for VelocityLaw<N> {
         Position(self.x_now())
     }
 
-    /// Zero velocity: a velocity source stops at once.
+    /// Zero velocity: a velocity source stops at once. Records that zero is what is held.
     #[inline]
     fn brake(&self, _feedback: &Momentum<N>, _previous: &Momentum<N>, _dt: f64) -> Velocity<N> {
+        self.braked.store(true, Ordering::Relaxed);
         Velocity::ZERO
     }
 
@@ -203,7 +248,13 @@ mod tests {
         let e1 = 1.5 - x1;
         let v1_ref = 50.0 + (400.0 * e1 + 100.0 * (0.01 + t * e1)) / 40.0;
         assert!((v1 - v1_ref).abs() < 1e-12, "{v1} vs {v1_ref}");
+        // brake: zero velocity, and x̂ stays where it is
+        let x = law.position(&p);
         assert_eq!(law.brake(&p, &p, t), Velocity([0.0]));
+        assert_eq!(law.position(&p), Position([x1]));
+        assert_ne!(x, Position([x1]));
+        let _ = law.steer(&Position([x1]), &p);
+        assert_eq!(law.clone(), law);
         let ek = law.kinetic_energy(&[2.0], &p, &p, &Velocity([3.0]), 1.0 / t);
         assert_eq!(ek, 9.0);
     }

@@ -43,8 +43,8 @@ impl<const N: usize> MassSpringDamperParams<N> {
 /// held over the interval and `A = [[0, 1], [−k/m, −b/m]]`, `B = (0, 1/m)`:
 /// `z⁺ = Φ z + Γ F`, `Φ = e^{AT}`, `Γ = ∫₀ᵀ e^{As} ds · B`. Both come out of one matrix
 /// exponential of the augmented 3×3 matrix `[[A, B], [0, 0]]·T` (no inverse of `A`, so `k = 0`
-/// and critical damping need no special case), computed once at construction by scaling and
-/// squaring with a Taylor series to machine precision. A step is four multiply-adds per DOF.
+/// and critical damping need no special case; in balanced coordinates `(√(k/m)·y, v)`), computed
+/// once at construction by scaling and squaring with a Taylor series to machine precision. A step is four multiply-adds per DOF.
 ///
 /// **Energy**: `E_kin = ½ Σ m v²`, and the spring's [`potential_energy`](PhysicalSystem::potential_energy)
 /// `½ Σ k (x − x_rest)²`. The work the held force does over an interval, `F·Δx`, equals the
@@ -147,14 +147,17 @@ impl<const N: usize> MassSpringDamper<N> {
                     expected: "sqrt(k/m)*T <= 1000 rad: a softer spring, a heavier mass or a shorter period",
                 });
             }
+            // balanced coordinates u = (c·y, v), c = √(k/m) (1 without a spring), and the
+            // acceleration F/m as the input, so that the matrix's norm is about ωT and bT/m
+            let c = if k > 0.0 { (k / m).sqrt() } else { 1.0 };
             let aug = [
-                [0.0, t, 0.0],
-                [-k / m * t, -b / m * t, t / m],
+                [0.0, c * t, 0.0],
+                [-k / m / c * t, -b / m * t, t],
                 [0.0, 0.0, 0.0],
             ];
             let e = expm3(&aug);
-            s.phi[i] = [e[0][0], e[0][1], e[1][0], e[1][1]];
-            s.gamma[i] = [e[0][2], e[1][2]];
+            s.phi[i] = [e[0][0], e[0][1] / c, e[1][0] * c, e[1][1]];
+            s.gamma[i] = [e[0][2] / (c * m), e[1][2] / m];
             s.y[i] = params.position[i] - params.rest_position[i];
         }
         Ok(s)
