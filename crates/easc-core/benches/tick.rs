@@ -4,14 +4,18 @@
 //!
 //! - `tick/full_1dof`: one `System::step` = EaSC (planner + lockstep estimator) + loop
 //!   controller (PID + energy observer + tank) + exact-ZOH plant.
+//! - `tick/full_1dof_any_plant`: `full_1dof` with the plant behind the run-time plant enum
+//!   (`AnyPlant::MassDamper`, what a plant kind chosen by the model language steps), to
+//!   compare with `full_1dof` (`cargo bench -p easc-core --bench tick -- 'tick/full_1dof($|_any)'`).
 //! - `tick/full_3dof`: the same structure with 3 DOF.
 //! - `batch/10000_scenarios`: 10,000 friction variants of the ideal scenario × 3,001 ticks,
 //!   single thread (throughput in scenario-ticks per second = elements/s).
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use easc_core::batch::Batch;
 use easc_core::control::PidGains;
-use easc_core::plant::MassDamperParams;
+use easc_core::plant::{AnyPlant, MassDamperParams};
 use easc_core::sequence::Segment;
+use easc_core::system::Components;
 use easc_core::{PaperScenario, ScenarioConfig, System, TickRecord};
 use std::hint::black_box;
 
@@ -51,6 +55,23 @@ fn tick(c: &mut Criterion) {
     g.bench_function("full_1dof", |b| {
         b.iter(|| {
             sys.step(black_box(&mut rec)).unwrap();
+        })
+    });
+    // the same system with its plant behind the run-time enum (built as System::new builds it)
+    let c = Components::new(&cfg).unwrap();
+    let sequence = c.sequence_layer(&cfg, 1).unwrap();
+    let mut any = System::from_layers(
+        sequence,
+        c.lc,
+        AnyPlant::MassDamper(c.plant),
+        cfg.plant_environment,
+        c.ticks as u64 + 1,
+        cfg.goal_tolerance,
+    )
+    .unwrap();
+    g.bench_function("full_1dof_any_plant", |b| {
+        b.iter(|| {
+            any.step(black_box(&mut rec)).unwrap();
         })
     });
     let mut cfg = ScenarioConfig::paper(PaperScenario::Adapted);

@@ -55,7 +55,14 @@ fn free(m: f64, b: f64, k: f64, y0: f64, v0: f64, t: f64) -> (f64, f64) {
 }
 
 /// Motion over one interval with a held force: the free motion about the shifted equilibrium.
-fn forced(m: f64, b: f64, k: f64, rest: f64, f: f64, x0: f64, v0: f64, t: f64) -> (f64, f64) {
+/// `(m, b, k)` the body, `(x0, v0)` its state at the start.
+fn forced(
+    (m, b, k): (f64, f64, f64),
+    rest: f64,
+    f: f64,
+    (x0, v0): (f64, f64),
+    t: f64,
+) -> (f64, f64) {
     let eq = rest + f / k;
     let (y, v) = free(m, b, k, x0 - eq, v0, t);
     (eq + y, v)
@@ -102,7 +109,7 @@ fn free_response_matches_the_closed_form() {
     for _ in 0..1000 {
         msd.advance(&Force([3.0]), &[-1.0]);
     }
-    let (x, v) = forced(1.0, 2.0, 100.0, 0.0, 2.0, 0.0, 0.0, 1.0);
+    let (x, v) = forced((1.0, 2.0, 100.0), 0.0, 2.0, (0.0, 0.0), 1.0);
     assert!((msd.position().0[0] - x).abs() < 1e-12);
     assert!((msd.velocity().0[0] - v).abs() < 1e-11);
     // without a spring it is the mass-damper, to rounding
@@ -187,7 +194,7 @@ fn spring(k: f64) -> MassSpringDamper<1> {
 fn dissipation(r: &TickRecord<1>, m: f64, b: f64, k: f64) -> f64 {
     let n = 64;
     let h = T / n as f64;
-    let v = |s: f64| forced(m, b, k, 0.0, r.f[0], r.x[0], r.v[0], s).1;
+    let v = |s: f64| forced((m, b, k), 0.0, r.f[0], (r.x[0], r.v[0]), s).1;
     let mut acc = v(0.0).powi(2) + v(T).powi(2);
     for i in 1..n {
         acc += if i % 2 == 1 { 4.0 } else { 2.0 } * v(i as f64 * h).powi(2);
