@@ -986,10 +986,84 @@ fn algebraic_loops(m: &ModelAst, r: &Resolved, d: &mut Diagnostics) {
     }
 }
 
+/// The physical-system type of every `plant` and `robot_model` (`type:`, see
+/// [`meta::plant_type`]): its port must be the model's causality (`E005`), it takes only its own
+/// parameters (`E004`) and needs its required ones (`E003`).
+fn plant_type_rules(m: &ModelAst, d: &mut Diagnostics) {
+    use easc_core::plant::{PlantType, PLANT_TYPES};
+    for c in &m.components {
+        if !matches!(c.kind.as_str(), "plant" | "robot_model") {
+            continue;
+        }
+        let Some(t) = meta::plant_type(&c.params, m.causality) else {
+            continue;
+        };
+        let steering = m.causality.steering();
+        let type_span = c.params.0.iter().find(|(n, _, _)| n == "type").map(|e| e.1);
+        if t.steering != steering {
+            d.error_help(
+                Code::BadChoice,
+                type_span.unwrap_or(c.span),
+                format!(
+                    "`{}.params.type` = `{}` is steered by {}; this model's causality steers by {}",
+                    c.name,
+                    t.name,
+                    t.steering.name(),
+                    steering.name()
+                ),
+                format!("one of: {}", PlantType::names_for(steering)),
+            );
+            continue;
+        }
+        for (key, span, _) in &c.params.0 {
+            if key == "type" || t.params.contains(&key.as_str()) {
+                continue;
+            }
+            let takers: Vec<&str> = PLANT_TYPES
+                .iter()
+                .filter(|o| o.steering == steering && o.params.contains(&key.as_str()))
+                .map(|o| o.name)
+                .collect();
+            d.error_help(
+                Code::UnknownKey,
+                *span,
+                format!(
+                    "`{}.params.{key}` has no meaning with `type: {}`",
+                    c.name, t.name
+                ),
+                if takers.is_empty() {
+                    format!("remove it (valid keys here: {})", t.params.join(", "))
+                } else {
+                    format!("remove it, or set `type: {}`", takers.join(" | "))
+                },
+            );
+        }
+        // keys every type needs are the kind's own required ones (reported by the parser)
+        let kind_requires = |k: &str| {
+            c.spec
+                .is_some_and(|s| s.params.iter().any(|p| p.name == k && p.required))
+        };
+        for key in t.required {
+            if !kind_requires(key) && c.params.get(key).is_none() {
+                d.error_help(
+                    Code::MissingKey,
+                    type_span.unwrap_or(c.span),
+                    format!(
+                        "missing key `{}.params.{key}` (type `{}` needs it)",
+                        c.name, t.name
+                    ),
+                    format!("add `{key}: ...`"),
+                );
+            }
+        }
+    }
+}
+
 /// Check `m` against every rule; record problems in `d`. Returns the resolved ports and wires
 /// (used by the diagram renderer).
 pub fn check(m: &ModelAst, d: &mut Diagnostics) -> Resolved {
     containment(m, d);
+    plant_type_rules(m, d);
     let mut r = resolve_ports(m, d);
     pair_checks(m, &r, d);
     connections(m, &mut r, d);

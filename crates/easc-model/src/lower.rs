@@ -213,6 +213,7 @@ fn locate(name: &str, key: &str, p: &Parts<'_>, m: &ModelAst) -> (String, Span) 
 /// rejection by `easc-core`) are reported as `E601`/`E602`.
 pub fn lower(m: &ModelAst, d: &mut Diagnostics) -> Option<AnyScenario> {
     let p = parts(m, d)?;
+    refuse_unwired_plant_types(m, &p, d)?;
     if m.causality != Causality::ForcePosition {
         d.error_help(
             Code::Unsupported,
@@ -292,4 +293,34 @@ pub fn lower(m: &ModelAst, d: &mut Diagnostics) -> Option<AnyScenario> {
         return None;
     }
     Some(any)
+}
+
+/// The simulator's configuration holds mass-dampers only: a `plant` or `robot_model` of another
+/// `type:` is refused (E601) rather than run as a mass-damper. (The core has the types:
+/// `easc_core::plant::PlantKind`.)
+fn refuse_unwired_plant_types(m: &ModelAst, p: &Parts<'_>, d: &mut Diagnostics) -> Option<()> {
+    for c in [p.plant, p.robot_model] {
+        let Some(t) = crate::meta::plant_type(&c.params, m.causality) else {
+            continue;
+        };
+        if t.name != "mass_damper" {
+            let span = c
+                .params
+                .0
+                .iter()
+                .find(|(n, _, _)| n == "type")
+                .map_or(c.span, |e| e.1);
+            d.error_help(
+                Code::Unsupported,
+                span,
+                format!(
+                    "`{}` is a {}: `easc run` simulates mass_damper plants and robot models only",
+                    c.name, t.name
+                ),
+                "`type: mass_damper`, or build the system from easc-core's plug-ins (System::from_layers)",
+            );
+            return None;
+        }
+    }
+    Some(())
 }

@@ -305,7 +305,15 @@ const GAINS: &[ParamSpec] = &[
     ),
 ];
 
-const MASS_DAMPER: &[ParamSpec] = &[
+/// The parameters of a physical system (`plant`, `robot_model`): `type` picks one of the core's
+/// [`PLANT_TYPES`](easc_core::plant::PLANT_TYPES), which says which of the others it takes
+/// (checked by the checker's plant-type rules); the ranges are the core's table.
+const PHYSICAL_SYSTEM: &[ParamSpec] = &[
+    opt(
+        "type",
+        PType::Choice(easc_core::plant::PLANT_TYPE_NAMES),
+        "mass_damper (velocity_source with causality: velocity_momentum)",
+    ),
     req(
         "mass",
         PType::Vector(Dim::MASS, Range::Table(&limits::MASS)),
@@ -313,6 +321,16 @@ const MASS_DAMPER: &[ParamSpec] = &[
     req(
         "damping",
         PType::Vector(Dim::DAMPING, Range::Table(&limits::DAMPING)),
+    ),
+    opt(
+        "stiffness",
+        PType::Vector(Dim::STIFFNESS, Range::Table(&limits::SPRING_STIFFNESS)),
+        "required with type: mass_spring_damper (and only there)",
+    ),
+    opt(
+        "rest_position",
+        PType::Vector(Dim::LENGTH, Range::Table(&limits::REST_POSITION)),
+        "0 m (type: mass_spring_damper only)",
     ),
     opt(
         "position",
@@ -327,9 +345,24 @@ const MASS_DAMPER: &[ParamSpec] = &[
     opt(
         "integrator",
         PType::Choice(&["exact_zoh", "semi_implicit_euler"]),
-        "exact_zoh",
+        "exact_zoh (type: mass_damper only)",
     ),
 ];
+
+/// The physical-system type of a `plant` or `robot_model` component in a model of causality
+/// `causality`: its `type:`, or the causality's default (`mass_damper` for force/position,
+/// `velocity_source` for velocity/momentum). `None` for an unknown name (the choice check
+/// reports it).
+pub fn plant_type(
+    params: &crate::ast::Params,
+    causality: Causality,
+) -> Option<&'static easc_core::plant::PlantType> {
+    use easc_core::plant::PlantType;
+    match params.get("type") {
+        Some(crate::ast::PValue::Choice(t)) => PlantType::named(t),
+        _ => PlantType::default_for(causality.steering()),
+    }
+}
 
 const WALL: &[ParamSpec] = &[
     req(
@@ -485,10 +518,10 @@ pub const KINDS: &[KindSpec] = &[
     },
     KindSpec {
         name: "robot_model",
-        role: "robot model in the estimator (Fig. 6)",
+        role: "robot model in the estimator (Fig. 6; `type:` as for a plant)",
         composite: false,
         children: &[],
-        params: MASS_DAMPER,
+        params: PHYSICAL_SYSTEM,
         ports: MASS_DAMPER_PORTS,
         pairs: MASS_DAMPER_PAIRS,
         feedthrough: &[],
@@ -619,10 +652,10 @@ pub const KINDS: &[KindSpec] = &[
     },
     KindSpec {
         name: "plant",
-        role: "the physical system / hardware (simulated as a mass-damper)",
+        role: "the physical system / hardware (simulated: `type:` mass_damper, mass_spring_damper or velocity_source)",
         composite: false,
         children: &[],
-        params: MASS_DAMPER,
+        params: PHYSICAL_SYSTEM,
         ports: MASS_DAMPER_PORTS,
         pairs: MASS_DAMPER_PAIRS,
         feedthrough: &[],

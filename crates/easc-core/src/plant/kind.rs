@@ -24,6 +24,9 @@ pub struct PlantType {
     pub role: &'static str,
 }
 
+/// The names of [`PLANT_TYPES`], in its order (for the model language's choice lists).
+pub const PLANT_TYPE_NAMES: &[&str] = &["mass_damper", "velocity_source", "mass_spring_damper"];
+
 /// Every physical-system type, the default of each causality first.
 pub const PLANT_TYPES: &[PlantType] = &[
     PlantType {
@@ -207,7 +210,9 @@ mod tests {
             PlantKind::VelocitySource(VelocitySourceParams::new([1.0], [1.0])),
             PlantKind::MassSpringDamper(MassSpringDamperParams::new([1.0], [1.0], [4.0])),
         ];
-        for (k, t) in kinds.iter().zip(PLANT_TYPES) {
+        assert_eq!(PLANT_TYPES.len(), PLANT_TYPE_NAMES.len());
+        for (k, (t, n)) in kinds.iter().zip(PLANT_TYPES.iter().zip(PLANT_TYPE_NAMES)) {
+            assert_eq!(t.name, *n);
             assert_eq!(k.name(), t.name);
             assert_eq!(PlantType::named(t.name), Some(t));
             for r in t.required {

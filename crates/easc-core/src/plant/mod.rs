@@ -18,7 +18,7 @@ mod physical;
 mod velocity_source;
 
 pub use environment::{Environment, WallContact};
-pub use kind::{AnyPlant, PlantKind, PlantType, PLANT_TYPES};
+pub use kind::{AnyPlant, PlantKind, PlantType, PLANT_TYPES, PLANT_TYPE_NAMES};
 pub use mass_damper::{Integrator, MassDamper, MassDamperParams};
 pub use mass_spring_damper::{MassSpringDamper, MassSpringDamperParams};
 pub use physical::{FreeSpace, PhysicalSystem};
