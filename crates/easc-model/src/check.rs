@@ -1044,7 +1044,11 @@ fn plant_type_rules(m: &ModelAst, d: &mut Diagnostics) {
                 .is_some_and(|s| s.params.iter().any(|p| p.name == k && p.required))
         };
         for key in t.required {
-            if !kind_requires(key) && c.params.get(key).is_none() {
+            // a value written but refused (out of range, wrong unit) is already reported under
+            // its path by the parser, which keeps only valid values
+            let path = format!("`{}.params.{key}`", c.name);
+            let refused = d.errors().iter().any(|e| e.message.contains(&path));
+            if !kind_requires(key) && !refused && c.params.get(key).is_none() {
                 d.error_help(
                     Code::MissingKey,
                     type_span.unwrap_or(c.span),

@@ -1,0 +1,151 @@
+//! `type:` of a `plant` / `robot_model` (the core's physical-system table): each mistake is one
+//! error with its code and the place it is written; a type the simulator's configuration cannot
+//! carry is refused by the lowering (E601), never run as a mass-damper.
+use easc_model::{check_str, load_str, Code};
+
+const SPRING: &str = include_str!("good/spring-axis.yaml");
+const VM: &str = include_str!("good/velocity-source.yaml");
+
+/// `src` with `from` (which must occur once) replaced, and the 1-based line and column where the
+/// replacement starts.
+fn edit(src: &str, from: &str, to: &str) -> (String, u32, u32) {
+    assert_eq!(src.matches(from).count(), 1, "`{from}` must occur once");
+    let at = src.find(from).unwrap();
+    let line = src[..at].matches('\n').count() as u32 + 1;
+    let col = (at - src[..at].rfind('\n').map_or(0, |i| i + 1)) as u32 + 1;
+    (src.replacen(from, to, 1), line, col)
+}
+
+/// The single checker error of `src`: code, line, column, message.
+fn one(src: &str) -> (Code, u32, u32, String) {
+    let (_, d) = check_str(src, "m.yaml");
+    assert_eq!(d.len(), 1, "exactly one error expected, got:\n{d}");
+    let e = &d.errors()[0];
+    (e.code, e.span.line, e.span.col, e.message.clone())
+}
+
+const PLANT: &str = "      type: mass_spring_damper\n      mass: 1 kg";
+
+/// The velocity-source model with its plant's params `{ <params> }`, and that model's single
+/// checker error (code and message).
+fn vm_plant(params: &str) -> (Code, String) {
+    let from = "    params: { type: velocity_source, mass: 1 kg, damping: 1 N*s/m }\n\nconnections";
+    let (src, _, _) = edit(
+        VM,
+        from,
+        &format!("    params: {{ {params} }}\n\nconnections"),
+    );
+    let (code, _, _, msg) = one(&src);
+    (code, msg)
+}
+
+#[test]
+fn the_good_models_check_and_are_refused_by_the_lowering_by_name() {
+    for (src, name) in [(SPRING, "spring-axis"), (VM, "velocity-source")] {
+        let (ast, d) = check_str(src, "m.yaml");
+        assert!(d.is_empty(), "{name}: {d}");
+        assert!(ast.is_some());
+        let err = load_str(src, "m.yaml").unwrap_err();
+        assert_eq!(err.codes(), vec![Code::Unsupported], "{name}: {err}");
+    }
+    // the spring model is refused at its plant's `type:` (not run as a mass-damper)
+    let err = load_str(SPRING, "m.yaml").unwrap_err();
+    let e = &err.errors()[0];
+    assert!(
+        e.message.contains("`cart` is a mass_spring_damper"),
+        "{}",
+        e.message
+    );
+    let line = SPRING[..SPRING.find(PLANT).unwrap()].matches('\n').count() as u32 + 1;
+    assert_eq!((e.span.line, e.span.col), (line, 13));
+    // the same model with mass-dampers runs (the rule refuses the type, nothing else)
+    let md = SPRING
+        .replace("type: mass_spring_damper, ", "")
+        .replace(", stiffness: 30 N/m", "")
+        .replace("      type: mass_spring_damper\n", "")
+        .replace("      stiffness: 30 N/m\n      rest_position: 0 m\n", "");
+    assert!(load_str(&md, "m.yaml").is_ok());
+}
+
+#[test]
+fn a_key_of_another_type_is_named_where_written() {
+    // stiffness on a mass-damper
+    let (src, l, c) = edit(
+        SPRING,
+        "      type: mass_spring_damper\n      mass",
+        "      type: mass_damper\n      mass",
+    );
+    let (src, _, _) = edit(&src, "      rest_position: 0 m\n", "");
+    let (code, line, col, msg) = one(&src);
+    assert_eq!(code, Code::UnknownKey);
+    assert_eq!(line, l + 3, "{msg}");
+    assert_eq!(col, c + "      stiffness: ".len() as u32);
+    assert!(
+        msg.contains("`cart.params.stiffness`") && msg.contains("type: mass_damper"),
+        "{msg}"
+    );
+    // integrator on a velocity source: no other type of its causality takes it
+    let (code, msg) =
+        vm_plant("type: velocity_source, mass: 1 kg, damping: 1 N*s/m, integrator: exact_zoh");
+    assert_eq!(code, Code::UnknownKey);
+    assert!(msg.contains("`cart.params.integrator`"), "{msg}");
+}
+
+#[test]
+fn a_missing_stiffness_is_named() {
+    let (src, _, _) = edit(SPRING, ", stiffness: 30 N/m }", " }");
+    let (code, _, _, msg) = one(&src);
+    assert_eq!(code, Code::MissingKey);
+    assert!(msg.contains("`robot_model.params.stiffness`"), "{msg}");
+}
+
+#[test]
+fn a_type_of_the_other_causality_is_refused() {
+    let (src, l, c) = edit(
+        SPRING,
+        PLANT,
+        "      type: velocity_source\n      mass: 1 kg",
+    );
+    let (src, _, _) = edit(
+        &src,
+        "      stiffness: 30 N/m\n      rest_position: 0 m\n",
+        "",
+    );
+    let (code, line, col, msg) = one(&src);
+    assert_eq!(code, Code::BadChoice);
+    assert_eq!((line, col), (l, c + "      type: ".len() as u32));
+    assert!(
+        msg.contains("velocity_source") && msg.contains("force"),
+        "{msg}"
+    );
+    let (code, msg) =
+        vm_plant("type: mass_spring_damper, mass: 1 kg, damping: 1 N*s/m, stiffness: 1 N/m");
+    assert_eq!(code, Code::BadChoice, "{msg}");
+    assert!(
+        msg.contains("steered by force") && msg.contains("steers by velocity"),
+        "{msg}"
+    );
+    // an unknown type is a bad choice listing the table
+    let (src, _, _) = edit(SPRING, PLANT, "      type: pendulum\n      mass: 1 kg");
+    let (_, d) = check_str(&src, "m.yaml");
+    assert!(d.codes().contains(&Code::BadChoice), "{d}");
+    assert!(d.to_string().contains("mass_spring_damper"), "{d}");
+}
+
+#[test]
+fn spring_ranges_are_the_core_table() {
+    let (src, _, c) = edit(
+        SPRING,
+        "      stiffness: 30 N/m",
+        "      stiffness: -30 N/m",
+    );
+    let (code, _, col, msg) = one(&src);
+    assert_eq!(code, Code::OutOfRange);
+    assert_eq!(col, c + "      stiffness: ".len() as u32);
+    let lim = easc_core::limits::SPRING_STIFFNESS;
+    assert!(msg.contains("`cart.params.stiffness`"), "{msg}");
+    let text = check_str(&src, "m.yaml").1.to_string();
+    assert!(text.contains(&lim.interval()), "{text}");
+    let (src, _, _) = edit(SPRING, "rest_position: 0 m", "rest_position: 1e5 m");
+    assert_eq!(one(&src).0, Code::OutOfRange);
+}
