@@ -1063,11 +1063,43 @@ fn plant_type_rules(m: &ModelAst, d: &mut Diagnostics) {
     }
 }
 
+/// On a velocity/momentum port the control law and its model are easc-core's `VelocityLaw`,
+/// which commands the velocity at which the PID's force would move a virtual damper `kd`:
+/// `kd` must be > 0 (`E105`).
+fn velocity_law_rules(m: &ModelAst, d: &mut Diagnostics) {
+    if m.causality != meta::Causality::VelocityMomentum {
+        return;
+    }
+    for c in &m.components {
+        if !matches!(c.kind.as_str(), "control_law" | "lc_model") {
+            continue;
+        }
+        let Some((_, span, crate::ast::PValue::Vec(kd))) =
+            c.params.0.iter().find(|(n, _, _)| n == "kd")
+        else {
+            continue;
+        };
+        if let Some(i) = kd.iter().position(|v| *v <= 0.0) {
+            d.error_help(
+                Code::OutOfRange,
+                *span,
+                format!(
+                    "`{}.params.kd[{i}]` = {} N*s/m is out of range for causality velocity_momentum",
+                    c.name,
+                    easc_core::limits::Num(kd[i])
+                ),
+                "expected a value > 0 [N*s/m]: the velocity law moves a virtual damper kd",
+            );
+        }
+    }
+}
+
 /// Check `m` against every rule; record problems in `d`. Returns the resolved ports and wires
 /// (used by the diagram renderer).
 pub fn check(m: &ModelAst, d: &mut Diagnostics) -> Resolved {
     containment(m, d);
     plant_type_rules(m, d);
+    velocity_law_rules(m, d);
     let mut r = resolve_ports(m, d);
     pair_checks(m, &r, d);
     connections(m, &mut r, d);

@@ -589,7 +589,7 @@ pub const KINDS: &[KindSpec] = &[
     },
     KindSpec {
         name: "control_law",
-        role: "control law (PID, force out / position in)",
+        role: "control law (PID; on velocity/momentum its admittance form, velocity = (PID force)/kd)",
         composite: false,
         children: &[],
         params: GAINS,

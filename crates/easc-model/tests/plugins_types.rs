@@ -149,3 +149,31 @@ fn spring_ranges_are_the_core_table() {
     let (src, _, _) = edit(SPRING, "rest_position: 0 m", "rest_position: 1e5 m");
     assert_eq!(one(&src).0, Code::OutOfRange);
 }
+
+#[test]
+fn a_velocity_law_needs_a_virtual_damper() {
+    for (from, name) in [
+        (
+            "kp: 400 N/m, ki: 0 N/(m*s), kd: 20 N*s/m }\n      observer",
+            "pid",
+        ),
+        (
+            "kp: 400 N/m, ki: 0 N/(m*s), kd: 20 N*s/m }\n          robot_model",
+            "lc_model",
+        ),
+    ] {
+        let to = from.replace("kd: 20", "kd: 0");
+        let (src, _, c) = edit(VM, from, &to);
+        let (code, _, col, msg) = one(&src);
+        assert_eq!(code, Code::OutOfRange, "{msg}");
+        assert_eq!(col, c + "kp: 400 N/m, ki: 0 N/(m*s), kd: ".len() as u32);
+        assert!(msg.contains(&format!("`{name}.params.kd[0]`")), "{msg}");
+    }
+    // the same gains are fine on force/position (a PD with kd = 0 is a P controller)
+    let (src, _, _) = edit(
+        SPRING,
+        "kd: 40 N*s/m }\n      observer",
+        "kd: 0 N*s/m }\n      observer",
+    );
+    assert!(check_str(&src, "m.yaml").1.is_empty());
+}
