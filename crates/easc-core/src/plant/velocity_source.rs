@@ -60,6 +60,12 @@ impl<const N: usize> VelocitySourceParams<N> {
 /// stiff, damped coupling). A steady velocity costs no jump loss; a ramp of `n` steps of `Δv`
 /// costs `n·½ m Δv²`, which vanishes as the steps get finer.
 ///
+/// With friction or an environment, `p` keeps growing while the robot moves (it counts every
+/// impulse the drive ever gave): `Δp` is then a difference of growing numbers, good to
+/// `ε·|p|` (1 kg at 1 m/s against 3 N·s/m for 10⁶ s: `|p|` = 3·10⁶ N·s, so a tick's `Δp` of
+/// 3·10⁻³ N·s at T = 1 ms carries a relative error of ~2·10⁻⁷). The loop layer refuses `|p|` beyond
+/// [`FEEDBACK_MOMENTUM`](crate::limits::FEEDBACK_MOMENTUM) (10¹² N·s).
+///
 /// Allocates nothing.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VelocitySource<const N: usize> {
