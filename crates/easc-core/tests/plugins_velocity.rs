@@ -14,28 +14,29 @@ use easc_core::{Momentum, Position, System, TickRecord, Velocity};
 const T: f64 = 1e-3;
 const M: f64 = 1.0;
 
-fn gains() -> PidGains<1> {
+fn gains<const N: usize>() -> PidGains<N> {
     // a virtual spring of 400 N/m driving a virtual damper of 20 N*s/m: 20 rad/s of bandwidth
     PidGains::uniform(400.0, 0.0, 20.0)
 }
 
-type VmSystem = System<
-    1,
-    VelocityLaw<1>,
-    VelocitySource<1>,
+type VmSystem<const N: usize> = System<
+    N,
+    VelocityLaw<N>,
+    VelocitySource<N>,
     FreeSpace,
-    EnergyEstimator<1, VelocityLaw<1>, VelocitySource<1>, FreeSpace>,
+    EnergyEstimator<N, VelocityLaw<N>, VelocitySource<N>, FreeSpace>,
 >;
 
-/// The paper's plan (1 m in 1 s, 3 s, T = 1 ms) on a velocity source of 1 kg: model friction
-/// 1 N*s/m, real friction `real_b`.
-fn system(real_b: f64) -> VmSystem {
-    let x0 = Position([0.0]);
+/// A plan from the origin to `goal` in 1 s (3 s run, T = 1 ms) on velocity sources of `mass`:
+/// model friction 1 N*s/m, real friction `real_b`.
+fn system_n<const N: usize>(mass: [f64; N], real_b: f64, goal: [f64; N]) -> VmSystem<N> {
+    let x0 = Position([0.0; N]);
     let law = |name| VelocityLaw::new(name, gains(), T, x0).unwrap();
-    let model = VelocitySource::new("model", VelocitySourceParams::new([M], [1.0]), T).unwrap();
-    let plant = VelocitySource::new("plant", VelocitySourceParams::new([M], [real_b]), T).unwrap();
-    let estimator = EnergyEstimator::from_models(law("lc_model"), model, FreeSpace);
-    let trajectory = Trajectory::line([0.0], [1.0], 1.0).unwrap();
+    let source = |name, b| VelocitySource::new(name, VelocitySourceParams::new(mass, [b; N]), T);
+    let plant = source("plant", real_b).unwrap();
+    let estimator =
+        EnergyEstimator::from_models(law("lc_model"), source("model", 1.0).unwrap(), FreeSpace);
+    let trajectory = Trajectory::line([0.0; N], goal, 1.0).unwrap();
     let easc = SequenceController::new(
         trajectory,
         estimator,
@@ -47,13 +48,18 @@ fn system(real_b: f64) -> VmSystem {
     let tank = EnergyTank::new(0.0).unwrap();
     let lc = LoopLayer::new(
         law("controller"),
-        LoopParams::new(T, [M]),
+        LoopParams::new(T, mass),
         plant.feedback(),
         tank,
     )
     .unwrap();
     let sequence = SequenceLayer::new(easc, 1, x0, 0.0).unwrap();
     System::from_layers(sequence, lc, plant, FreeSpace, 3001, 0.01).unwrap()
+}
+
+/// The paper's plan (1 m in 1 s) on a velocity source of 1 kg.
+fn system(real_b: f64) -> VmSystem<1> {
+    system_n([M], real_b, [1.0])
 }
 
 /// Σ over the run of the work an ideal velocity source does, in closed form from the velocities
@@ -125,7 +131,7 @@ fn ideal_model_keeps_the_tank_at_zero_and_friction_drains_it() {
 #[test]
 fn watchdog_brakes_a_velocity_source_to_zero_velocity() {
     let x0 = Position([0.0]);
-    let law = VelocityLaw::new("controller", gains(), T, x0).unwrap();
+    let law = VelocityLaw::new("controller", gains::<1>(), T, x0).unwrap();
     let mut plant = VelocitySource::new("plant", VelocitySourceParams::new([M], [2.0]), T).unwrap();
     let mut params = LoopParams::new(T, [M]);
     params.watchdog_ticks = 5;
@@ -260,4 +266,30 @@ fn momentum_out_of_range_is_refused_without_a_change() {
         ),
         9.0
     );
+}
+
+#[test]
+fn seven_dof_velocity_sources_keep_the_ideal_tank_at_zero() {
+    let mass = [1.0, 2.0, 0.5, 4.0, 1.5, 0.25, 3.0];
+    let goal = [1.0, -0.5, 0.25, 0.0, 2.0, -1.0, 0.1];
+    let mut ideal = system_n(mass, 1.0, goal);
+    let trace = ideal.run().unwrap();
+    let s = ideal.summarize(&trace);
+    assert!(
+        s.e_tank_min_window.abs() < 1e-9 && s.e_tank_max_window.abs() < 1e-9,
+        "{s:?}"
+    );
+    // Σ budget over the window = the model's friction ≈ Σ b |Δx_i|²/(1 s) + two velocity
+    // steps per DOF (½ m v² each)
+    let nominal: f64 = (0..7)
+        .map(|i| goal[i] * goal[i] + mass[i] * goal[i] * goal[i])
+        .sum();
+    assert!(
+        (s.budget_sent - nominal).abs() < 0.1 * nominal,
+        "{} vs {nominal}",
+        s.budget_sent
+    );
+    let mut rough = system_n(mass, 3.0, goal);
+    let trace = rough.run().unwrap();
+    assert!(rough.summarize(&trace).e_tank_end_window < -1.0);
 }
