@@ -246,6 +246,35 @@ mod tests {
     }
 
     #[test]
+    fn corners_of_the_table_give_finite_exact_steps() {
+        // extreme mass, damping, stiffness and period (within ωT <= 1000): finite coefficients,
+        // and without a spring the closed form of the mass-damper (φ₁ = (1 − e^{−aT})/a)
+        for &(m, b, k, t) in &[
+            (1e-6, 1e9, 0.0, 10.0),
+            (1e-6, 1e9, 1e-3, 10.0),
+            (1e6, 0.0, 1e9, 1e-6),
+            (1e6, 1e9, 1e9, 10.0),
+            (1.0, 1e-9, 0.0, 1e-6),
+        ] {
+            let p = MassSpringDamperParams::new([m], [b], [k]);
+            let s = MassSpringDamper::new("plant", p, t).unwrap();
+            for c in s.phi[0].iter().chain(&s.gamma[0]) {
+                assert!(c.is_finite(), "{m} {b} {k} {t}: {:?} {:?}", s.phi, s.gamma);
+            }
+            if k == 0.0 {
+                let a = b / m;
+                let phi1 = -(-a * t).exp_m1() / a;
+                assert!(
+                    (s.phi[0][1] - phi1).abs() <= 1e-12 * phi1,
+                    "{m} {b} {t}: {:?}",
+                    s.phi
+                );
+                assert!((s.phi[0][3] - (-a * t).exp()).abs() <= 1e-12, "{:?}", s.phi);
+            }
+        }
+    }
+
+    #[test]
     fn bad_parameters_are_named() {
         let mut p = MassSpringDamperParams::new([1.0, 1.0], [1.0; 2], [1.0; 2]);
         p.stiffness[1] = -3.0;
