@@ -306,6 +306,8 @@ pub struct LoopHost<const N: usize> {
     latest_tick: Option<u64>,
     /// Next tick.
     k: u64,
+    /// The first watchdog trip: tick, silence (s), position, velocity.
+    first_trip: Option<(u64, f64, [f64; N], [f64; N])>,
 }
 
 impl<const N: usize> LoopHost<N> {
@@ -374,6 +376,7 @@ impl<const N: usize> LoopHost<N> {
             tank_fault: None,
         };
         Ok(Self {
+            first_trip: None,
             lc,
             plant,
             environment: cfg.environment,
@@ -540,14 +543,11 @@ impl<const N: usize> LoopHost<N> {
             let up = &self.up;
             if up.safe && !was_safe {
                 self.rep.watchdog_trips += 1;
-                if self.rep.first_trip.is_none() {
+                if self.first_trip.is_none() {
+                    // kept in fixed arrays here (no allocation at tick time), a Trip at the end
                     let silent = k.saturating_sub(self.lc.last_delivery());
-                    self.rep.first_trip = Some(Trip {
-                        tick: k,
-                        silence_s: silent as f64 * self.lc.params().period,
-                        position: x.0.to_vec(),
-                        velocity: v.0.to_vec(),
-                    });
+                    let silence_s = silent as f64 * self.lc.params().period;
+                    self.first_trip = Some((k, silence_s, x.0, v.0));
                 }
                 if !self.quiet {
                     eprintln!(
@@ -644,6 +644,12 @@ impl<const N: usize> LoopHost<N> {
         rep.tank_fault = self.lc.tank_fault();
         rep.position = self.plant.position().0.to_vec();
         rep.velocity = self.plant.velocity().0.to_vec();
+        rep.first_trip = self.first_trip.map(|(tick, silence_s, x, v)| Trip {
+            tick,
+            silence_s,
+            position: x.to_vec(),
+            velocity: v.to_vec(),
+        });
         rep
     }
 }
