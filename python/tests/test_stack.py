@@ -42,7 +42,7 @@ class PyMassDamper:
 
 def python_plant(cfg):
     d = cfg.to_dict()
-    return PyMassDamper(d["plant_mass"], d["plant_damping"], d["period"],
+    return PyMassDamper(d["plant_mass"], d["plant_damping"], d["rates_loop"],
                         d["plant_position"], d["plant_velocity"])
 
 

@@ -171,14 +171,14 @@ fn simulate_any(any: &AnyScenario, divider: u32) -> Result<(Trace, Summary), eas
 /// >>> abs(summary["e_tank_max_window_J"]) < 1e-9
 /// True
 #[pyfunction]
-#[pyo3(signature = (config, divider = 1))]
+#[pyo3(signature = (config, divider = None))]
 pub fn simulate<'py>(
     py: Python<'py>,
     config: PyRef<'py, PyScenarioConfig>,
-    divider: i64,
+    divider: Option<i64>,
 ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
     let any = config.inner.clone();
-    let d = divider_arg(divider)?;
+    let d = divider_or_config(divider, &config.inner)?;
     let (trace, summary) =
         py.detach(|| guard("simulate", || simulate_any(&any, d).map_err(run_err)))?;
     let cols = with_variant!(Trace, &trace, t => columns(py, t)?);
@@ -374,9 +374,9 @@ fn multi_rate<const N: usize>(cfg: &ScenarioConfig<N>, divider: u32) -> PyResult
 #[pymethods]
 impl PySystem {
     #[new]
-    #[pyo3(signature = (config, divider = 1))]
-    fn new(config: PyRef<'_, PyScenarioConfig>, divider: i64) -> PyResult<Self> {
-        let d = divider_arg(divider)?;
+    #[pyo3(signature = (config, divider = None))]
+    fn new(config: PyRef<'_, PyScenarioConfig>, divider: Option<i64>) -> PyResult<Self> {
+        let d = divider_or_config(divider, &config.inner)?;
         guard("System()", || {
             let sys = with_scenario!(&config.inner, c => {
                 AnySystem::from(Box::new(multi_rate(c, d)?))
@@ -645,6 +645,14 @@ fn stack<const N: usize>(
 
 /// Loop ticks per sequence tick from Python: a whole number in the core's range
 /// (`easc_core::limits::SEQUENCE_RATIO`), named `divider` in the error.
+/// The divider given, else the configuration's own (`rates.sequence / rates.loop`).
+fn divider_or_config(divider: Option<i64>, cfg: &AnyScenario) -> PyResult<u32> {
+    match divider {
+        Some(d) => divider_arg(d),
+        None => Ok(with_scenario!(cfg, c => c.rates.ratio())),
+    }
+}
+
 fn divider_arg(divider: i64) -> PyResult<u32> {
     match u32::try_from(divider) {
         Ok(d) if easc_core::limits::SEQUENCE_RATIO.contains(d as f64) => Ok(d),
@@ -971,13 +979,13 @@ pub struct PyController {
 #[pymethods]
 impl PyController {
     #[new]
-    #[pyo3(signature = (config, divider = 1, safe_behaviour = "brake"))]
+    #[pyo3(signature = (config, divider = None, safe_behaviour = "brake"))]
     fn new(
         config: PyRef<'_, PyScenarioConfig>,
-        divider: i64,
+        divider: Option<i64>,
         safe_behaviour: &str,
     ) -> PyResult<Self> {
-        let d = divider_arg(divider)?;
+        let d = divider_or_config(divider, &config.inner)?;
         let sb = SafeBehaviour::parse(safe_behaviour).ok_or_else(|| {
             PyValueError::new_err(format!(
                 "invalid parameter `safe_behaviour` = {safe_behaviour:?}: expected one of {}",
