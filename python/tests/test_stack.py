@@ -101,7 +101,8 @@ def test_messages_carry_the_tick():
         assert d.tick == u.tick == k == ctl.ticks - 1
         assert isinstance(d.budget_aj, int)
         assert d.dh_budget == u.dh_budget == ctl.dH_budget
-        assert d.dh_budget == pytest.approx(d.budget_aj * 1e-18, rel=1e-15, abs=0)
+        # the exact count is the joule value rounded once to the attojoule
+        assert abs(Fraction(d.dh_budget) * 10**18 - d.budget_aj) <= 1
         assert (d.setpoint, d.x_model, d.rate, d.in_window) == (ctl.sp, ctl.x_model, ctl.rate,
                                                                  ctl.in_window)
         assert u.steering == f and u.feedback == x == u.position == ctl.x
@@ -163,7 +164,7 @@ def test_multi_rate_is_system_multi_rate_and_the_command_line(tmp_path):
     assert s == rs
     sys_cols = easc.System(cfg, m.divider).run()
     assert np.array_equal(sys_cols["E_tank"], py["E_tank"])
-    single, _ = easc.simulate(cfg)
+    single, _ = easc.simulate(cfg, 1)
     assert not np.array_equal(single["rate"], py["rate"])
 
     path = tmp_path / "adapted-multi-rate.yaml"

@@ -21,10 +21,18 @@ def _paper(which="ideal", **kw):
     return easc.ScenarioConfig.paper(which).replace(**kw) if kw else easc.ScenarioConfig.paper(which)
 
 
-@pytest.mark.parametrize("divider", [2.5, "10", None, [1]])
+@pytest.mark.parametrize("divider", [2.5, "10", [1]])
 def test_divider_of_the_wrong_type_is_a_type_error(divider):
     with pytest.raises(TypeError):
         easc.Controller(_paper(), divider)
+
+
+def test_no_divider_is_the_configurations_own_sequence_rate():
+    # None (the default) takes rates.sequence / rates.loop of the configuration
+    cfg = _paper("adapted", rates_sequence=10e-3)
+    assert easc.Controller(cfg, None).divider == 10
+    assert easc.Controller(cfg).divider == 10
+    assert easc.Controller(_paper()).divider == 1
 
 
 @pytest.mark.parametrize("divider", [0, -3, 100_001, 2**63 - 1])

@@ -153,8 +153,9 @@ fn simulate_any(any: &AnyScenario, divider: u32) -> Result<(Trace, Summary), eas
 /// Parameters
 /// ----------
 /// config : ScenarioConfig
-/// divider : int, default 1
-///     Loop ticks per sequence tick (``Model.divider``; as ``System(config, divider)``).
+/// divider : int, optional
+///     Loop ticks per sequence tick (default: the configuration's own, ``rates.sequence /
+///     rates.loop``; as ``System(config, divider)``).
 ///
 /// Returns
 /// -------
@@ -683,6 +684,7 @@ pub struct PyDown {
     setpoint: Vec<f64>,
     setpoint_velocity: Vec<f64>,
     budget_aj: i128,
+    dh_budget: f64,
     x_model: Vec<f64>,
     rate: f64,
     tau: f64,
@@ -696,6 +698,7 @@ impl<const N: usize> From<&Down<N>> for PyDown {
             setpoint: d.setpoint.to_vec(),
             setpoint_velocity: d.setpoint_velocity.to_vec(),
             budget_aj: d.budget_aj,
+            dh_budget: d.dh_budget,
             x_model: d.x_model.to_vec(),
             rate: d.rate,
             tau: d.tau,
@@ -726,10 +729,11 @@ impl PyDown {
     fn budget_aj(&self) -> i128 {
         self.budget_aj
     }
-    /// ``ΔH_budget(k)`` [J] (``budget_aj`` · 1e-18, as the tank books it).
+    /// ``ΔH_budget(k)`` [J] as the estimator computed it (the tank books ``budget_aj``, this
+    /// value rounded once to the attojoule).
     #[getter]
     fn dh_budget(&self) -> f64 {
-        easc_core::energy::to_joules(self.budget_aj)
+        self.dh_budget
     }
     /// Position of the estimator's robot model [m].
     #[getter]
@@ -951,7 +955,7 @@ fn counters_dict<'py>(
 /// Parameters
 /// ----------
 /// config : ScenarioConfig
-/// divider : int, default 1
+/// divider : int, optional
 ///     Loop ticks per sequence tick (the model's ``rates.sequence / rates.loop``,
 ///     ``Model.divider``): the sequence layer computes ``divider`` setpoints at once, as
 ///     ``System(config, divider)``.
