@@ -102,11 +102,11 @@ def bench_sweep(scenarios: int, repeats: int) -> dict:
         best_e2e, best_kernel, threads = 0.0, 0.0, 0
         for _ in range(repeats):
             r = easc.sweep(base, {"plant_damping": b[:n]}, method=method, progress=False)
-            best_e2e = max(best_e2e, r["scenario_ticks_per_s"])
+            best_e2e = max(best_e2e, r.meta["scenario_ticks_per_s"])
             if method == "batch":
                 # kernel_s is summed over worker threads: per-core kernel throughput
-                best_kernel = max(best_kernel, r["ticks_total"] / r["kernel_s"])
-            threads = r["threads"]
+                best_kernel = max(best_kernel, r.meta["ticks_total"] / r.meta["kernel_s"])
+            threads = r.meta["threads"]
         out[f"sweep_{method}_scenarios"] = n
         out[f"sweep_{method}_scenario_ticks_per_s"] = best_e2e
         if method == "batch":

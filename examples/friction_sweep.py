@@ -36,9 +36,9 @@ def main(argv: "list[str] | None" = None) -> int:
     os.makedirs(a.out, exist_ok=True)
     friction = np.random.default_rng(a.seed).uniform(0.5, 5.0, a.n)
     r = easc.sweep(easc.ScenarioConfig.paper("friction"), {"plant_damping": friction})
-    print(f"{a.n} scenarios x {r['ticks'][0]} ticks on {r['threads']} threads "
-          f"({r['method']} kernel): {r['elapsed_s']:.3f} s, "
-          f"{r['scenario_ticks_per_s']:.3g} scenario-ticks/s")
+    print(f"{a.n} scenarios x {r['ticks'][0]} ticks on {r.meta['threads']} threads "
+          f"({r.meta['method']} kernel): {r.meta['elapsed_s']:.3f} s, "
+          f"{r.meta['scenario_ticks_per_s']:.3g} scenario-ticks/s")
     order = np.argsort(friction)
     b, emin = friction[order], r["e_tank_min_window_J"][order]
     below = b[emin < a.threshold]

@@ -27,6 +27,10 @@ True
 
 from __future__ import annotations
 
+import os
+from typing import Optional, Union
+
+from . import _easc
 from ._easc import (
     COLUMNS,
     KEYS,
@@ -47,11 +51,35 @@ from ._easc import (
     Trajectory,
     Up,
     __version__,
-    load_model,
     load_model_str,
-    simulate,
 )
+from .results import Run, SweepResult
 from .sweep import grid, sweep
+
+
+def simulate(config: ScenarioConfig, divider: Optional[int] = None) -> Run:
+    """Run a scenario to the end in Rust: its time series and summary as a :class:`Run`
+    (a ``(columns, summary)`` tuple with ``.to_pandas()`` / ``.to_polars()``).
+
+    ``divider`` is the number of loop ticks per sequence tick (default: the configuration's
+    own ``rates_sequence / rates_loop``). Errors as :class:`System`.
+    """
+    columns, summary = _easc.simulate(config, divider)
+    return Run(columns, summary)
+
+
+def load_model(path: Union[str, "os.PathLike[str]"]) -> Model:
+    """Load and check a model file (``.yaml``): a :class:`Model` whose ``scenario`` runs.
+
+    A file that cannot be opened raises the ``OSError`` subclass Python would
+    (``FileNotFoundError``, ``PermissionError``, ``IsADirectoryError``), naming the path; a
+    model that does not conform raises :class:`ModelError` with every diagnostic.
+    """
+    p = os.fspath(path)
+    with open(p, "rb"):
+        pass
+    return _easc.load_model(p)
+
 
 __all__ = [
     "COLUMNS",
@@ -67,7 +95,9 @@ __all__ = [
     "Model",
     "ModelError",
     "Pid",
+    "Run",
     "ScenarioConfig",
+    "SweepResult",
     "System",
     "TickRecord",
     "Trajectory",

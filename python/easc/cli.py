@@ -49,6 +49,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print(f"easc: {e}", file=sys.stderr)
         return 101
     if runs:
+        # the command draws files only: the file backend, whatever the session has (a
+        # command, not a library call: the caller's matplotlib state is not ours to keep)
+        import matplotlib
+
+        matplotlib.use("Agg")
         from .plot import paper_figure
 
         for run in runs:

@@ -1,4 +1,7 @@
-"""Figures with matplotlib (headless, Agg backend).
+"""Figures with matplotlib, drawn on new figures or on axes you pass (``ax=``).
+
+The module never changes matplotlib's backend: figures go wherever your configuration sends
+them (a window, a notebook, or Agg on a headless machine, which matplotlib picks by itself).
 
 * :func:`paper_figure` -- one run laid out like the paper's Fig. 8-10: positions of setpoint,
   robot model and robot on the left; energy budget per tick and tank level on the right.
@@ -24,13 +27,34 @@ _VECTOR = ("sp", "x", "x_model", "v", "F")
 
 
 def _pyplot() -> Any:
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
-        matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def _two_axes(ax: Any, what: str, size: Tuple[float, float]) -> Tuple[Any, Any, Any, bool]:
+    """``(figure, left, right, owned)``: a new 1x2 figure, or the pair of axes given."""
+    if ax is None:
+        fig, (a, b) = _pyplot().subplots(1, 2, figsize=size, constrained_layout=True)
+        return fig, a, b, True
+    try:
+        a, b = ax
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"{what}: `ax` must be a pair of matplotlib Axes (left, right), "
+            f"e.g. `fig.subplots(1, 2)`; got {type(ax).__name__}"
+        ) from None
+    for x in (a, b):
+        if not hasattr(x, "plot") or not hasattr(x, "figure"):
+            raise TypeError(f"{what}: `ax` must hold matplotlib Axes, got {type(x).__name__}")
+    return a.figure, a, b, False
+
+
+def _finish(fig: Any, path: Optional[Union[str, "os.PathLike[str]"]], owned: bool) -> None:
+    if path is not None:
+        fig.savefig(os.fspath(path), dpi=110)
+        if owned:
+            _pyplot().close(fig)
 
 
 def read_csv(path: Union[str, "os.PathLike[str]"]) -> Columns:
@@ -142,6 +166,7 @@ def paper_figure(
     path: Optional[Union[str, "os.PathLike[str]"]] = None,
     *,
     title: Optional[str] = None,
+    ax: Any = None,
 ) -> Any:
     """Draw one run like the paper's Fig. 8-10 and optionally save it.
 
@@ -158,10 +183,14 @@ def paper_figure(
         Where to write the PNG. Nothing is written if omitted.
     title : str, optional
         Figure title (default: the scenario name, if known).
+    ax : pair of matplotlib.axes.Axes, optional
+        Draw into these (positions, energy) instead of a new figure: for a panel of a larger
+        figure of your own. A figure passed this way is saved (with ``path``) but not closed.
 
     Returns
     -------
     matplotlib.figure.Figure
+        The new figure, or the one holding ``ax``.
 
     Examples
     --------
@@ -171,14 +200,20 @@ def paper_figure(
     >>> fig = paper_figure(easc.simulate(easc.ScenarioConfig.paper("ideal")), out)
     >>> os.path.getsize(out) > 10_000
     True
+    >>> import matplotlib.pyplot as plt
+    >>> mine = plt.figure()
+    >>> left, right = mine.subplots(1, 2)
+    >>> paper_figure(easc.simulate(easc.ScenarioConfig.paper("ideal")), ax=(left, right)) is mine
+    True
+    >>> len(left.get_lines()), plt.close(mine)
+    (3, None)
     """
-    plt = _pyplot()
     cols, summary = _as_run(run)
     for need in ("t", "sp", "x", "x_model", "dH_budget", "E_tank"):
         if need not in cols:
             raise ValueError(f"run has no `{need}` column (has: {', '.join(sorted(cols))})")
     t = np.asarray(cols["t"], dtype=float)
-    fig, (ax_x, ax_e) = plt.subplots(1, 2, figsize=(11.0, 4.2), constrained_layout=True)
+    fig, ax_x, ax_e, owned = _two_axes(ax, "paper_figure", (11.0, 4.2))
 
     def lines(name: str) -> np.ndarray:
         a = np.asarray(cols[name], dtype=float)
@@ -220,10 +255,11 @@ def paper_figure(
     ax_e.set_title("energy budget and tank")
     name = title if title is not None else summary.get("scenario")
     if name:
-        fig.suptitle(str(name))
-    if path is not None:
-        fig.savefig(os.fspath(path), dpi=110)
-        plt.close(fig)
+        if owned:
+            fig.suptitle(str(name))
+        else:
+            ax_x.set_title(f"{name}: positions")
+    _finish(fig, path, owned)
     return fig
 
 
@@ -234,6 +270,7 @@ def sweep_figure(
     *,
     xlabel: Optional[str] = None,
     threshold: Optional[float] = None,
+    ax: Any = None,
 ) -> Any:
     """Plot a sweep: min ``E_tank`` in the budget window and energy spent against ``x``.
 
@@ -250,6 +287,9 @@ def sweep_figure(
         Axis label (default: ``x``).
     threshold : float, optional
         A tank level to mark as a horizontal line (e.g. a fault-detection threshold) [J].
+    ax : pair of matplotlib.axes.Axes, optional
+        Draw into these (tank minimum, energy) instead of a new figure (saved with ``path``,
+        not closed).
 
     Returns
     -------
@@ -265,14 +305,13 @@ def sweep_figure(
     >>> len(fig.axes)
     2
     """
-    plt = _pyplot()
     for need in (x, "e_tank_min_window_J", "energy_exchanged_J", "budget_sent_J"):
         if need not in result:
             raise ValueError(f"sweep result has no `{need}` (has: {', '.join(sorted(result))})")
     xs = np.asarray(result[x], dtype=float)
     order = np.argsort(xs, kind="stable")
     xs = xs[order]
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11.0, 4.0), constrained_layout=True)
+    fig, a1, a2, owned = _two_axes(ax, "sweep_figure", (11.0, 4.0))
     a1.plot(xs, np.asarray(result["e_tank_min_window_J"])[order], ".", ms=3, color="tab:red")
     a1.axhline(0.0, color="0.5", lw=0.8)
     if threshold is not None:
@@ -291,7 +330,5 @@ def sweep_figure(
     a2.set_title("energy spent")
     a2.grid(True, alpha=0.3)
     a2.legend(fontsize=8)
-    if path is not None:
-        fig.savefig(os.fspath(path), dpi=110)
-        plt.close(fig)
+    _finish(fig, path, owned)
     return fig

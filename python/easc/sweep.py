@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Any, Callable, Dict, Literal, Mapping, Optional, Sequence, Union
+from typing import Any, Callable, Dict, List, Literal, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
 from . import _easc
 from ._easc import SWEEP_KEYS, ScenarioConfig
+from .results import SweepResult
 
 ProgressArg = Union[None, bool, Callable[[int, int], Any]]
 
@@ -92,8 +93,10 @@ def sweep(
     threads: Optional[int] = None,
     progress: ProgressArg = None,
     method: Literal["auto", "batch", "system"] = "auto",
-) -> Dict[str, Any]:
-    """Run many variants of ``base`` in Rust, in parallel across cores.
+    executor: Any = None,
+    chunks: Optional[int] = None,
+) -> SweepResult:
+    """Run many variants of ``base`` in Rust, in parallel across cores (or across a cluster).
 
     Parameters
     ----------
@@ -119,15 +122,26 @@ def sweep(
         compensated float sum, within about 1e-12 J of the integer ledger. ``"system"`` runs
         every scenario through the full :class:`System` and returns every summary figure.
         ``"auto"`` (default) uses the batch kernel when the sweep allows it.
+    executor : concurrent.futures.Executor, optional
+        Spread the sweep over this executor's workers: the scenarios are cut into ``chunks``
+        contiguous slices, each run by ``executor.submit`` in one worker (in Rust, with
+        ``threads`` threads, default 1 per worker). Anything with the ``submit`` /
+        ``Future.result`` protocol works: a ``ProcessPoolExecutor``, a Dask distributed
+        ``Client.get_executor()``, a Ray pool adapter. The base configuration is pickled to
+        the workers. Results are the same as without an executor, row for row.
+    chunks : int, optional
+        Slices for ``executor`` (default: 4 per worker when the executor says how many it has,
+        else 16; never more than the scenarios). Ignored without ``executor``.
 
     Returns
     -------
-    dict of str to numpy.ndarray
-        The parameter columns, one column per summary figure (keys as in ``summary.json``;
-        ``goal_reached_s`` is NaN where the goal was never reached), and the scalars
-        ``method`` (``"batch"`` or ``"system"``), ``ticks_total``, ``elapsed_s``,
-        ``kernel_s`` (batch: time spent in the kernel), ``threads`` and
-        ``scenario_ticks_per_s`` (``ticks_total / elapsed_s``, set-up included).
+    SweepResult
+        A mapping of per-scenario arrays: the parameter columns and one column per summary
+        figure (keys as in ``summary.json``; ``goal_reached_s`` is NaN where the goal was never
+        reached). Its ``meta`` dict holds the sweep's own figures, apart: ``method``
+        (``"batch"`` or ``"system"``), ``ticks_total``, ``elapsed_s``, ``kernel_s`` (batch:
+        time spent in the kernel), ``threads``, ``chunks`` and ``scenario_ticks_per_s``
+        (``ticks_total / elapsed_s``, set-up included).
 
     Raises
     ------
@@ -147,6 +161,14 @@ def sweep(
     (20,)
     >>> bool(np.all(np.diff(r["e_tank_min_window_J"][np.argsort(b)]) < 0))  # more friction, lower tank
     True
+    >>> r.meta["method"], "method" in r
+    ('batch', False)
+    >>> from concurrent.futures import ThreadPoolExecutor
+    >>> with ThreadPoolExecutor(2) as ex:
+    ...     s = easc.sweep(easc.ScenarioConfig.paper("friction"), {"plant_damping": b},
+    ...                    progress=False, executor=ex, chunks=3)
+    >>> bool(np.array_equal(s["e_tank_min_window_J"], r["e_tank_min_window_J"])), s.meta["chunks"]
+    (True, 3)
     """
     if not isinstance(params, Mapping):
         raise TypeError(f"`params` must be a dict of name -> values, got {type(params).__name__}")
@@ -181,12 +203,95 @@ def sweep(
     if bar is not None:
         callback = bar
     try:
-        raw = _easc.sweep_raw(base, names, values, threads=threads, progress=callback,
-                              method=method)
+        if executor is None:
+            raw = _easc.sweep_raw(base, names, values, threads=threads, progress=callback,
+                                  method=method)
+            raw["chunks"] = 1
+        else:
+            raw = _run_on(executor, base, names, values, threads, method, chunks, callback)
     finally:
         if bar is not None:
             bar.close()
-    out: Dict[str, Any] = dict(cols)
-    out.update(raw)
-    out["scenario_ticks_per_s"] = raw["ticks_total"] / max(raw["elapsed_s"], 1e-12)
+    per_scenario: Dict[str, np.ndarray] = {n: np.asarray(cols[n]) for n in names}
+    meta: Dict[str, Any] = {}
+    for k, v in raw.items():
+        if isinstance(v, np.ndarray) and v.ndim >= 1 and len(v) == rows:
+            per_scenario[k] = v
+        else:
+            meta[k] = v
+    meta["scenario_ticks_per_s"] = meta["ticks_total"] / max(meta["elapsed_s"], 1e-12)
+    return SweepResult(per_scenario, meta, names)
+
+
+def _sweep_chunk(
+    base: ScenarioConfig,
+    names: List[str],
+    values: np.ndarray,
+    threads: Optional[int],
+    method: Literal["auto", "batch", "system"],
+) -> Dict[str, Any]:
+    """One slice of a sweep, in a worker (module level, so that it pickles)."""
+    return _easc.sweep_raw(base, names, values, threads=threads, progress=None, method=method)
+
+
+def _workers(executor: Any) -> Optional[int]:
+    n = getattr(executor, "_max_workers", None)
+    return n if isinstance(n, int) and n > 0 else None
+
+
+def _run_on(
+    executor: Any,
+    base: ScenarioConfig,
+    names: List[str],
+    values: np.ndarray,
+    threads: Optional[int],
+    method: Literal["auto", "batch", "system"],
+    chunks: Optional[int],
+    callback: Optional[Callable[[int, int], Any]],
+) -> Dict[str, Any]:
+    """Cut ``values`` into slices, run each with ``executor.submit`` and join the results in
+    order (the same rows as one call)."""
+    if not callable(getattr(executor, "submit", None)):
+        raise TypeError(
+            f"`executor` must have a submit() method (a concurrent.futures.Executor), "
+            f"got {type(executor).__name__}"
+        )
+    rows = values.shape[0]
+    if chunks is None:
+        w = _workers(executor)
+        chunks = 4 * w if w else 16
+    if isinstance(chunks, bool) or not isinstance(chunks, int) or chunks < 1:
+        raise ValueError(f"`chunks` must be a whole number >= 1, got {chunks!r}")
+    chunks = max(1, min(chunks, rows))
+    per_worker = 1 if threads is None else threads
+    bounds = np.linspace(0, rows, chunks + 1).round().astype(int)
+    t0 = time.perf_counter()
+    futures = [
+        executor.submit(_sweep_chunk, base, names, values[a:b], per_worker, method)
+        for a, b in zip(bounds[:-1], bounds[1:])
+    ]
+    parts: List[Dict[str, Any]] = []
+    done = 0
+    try:
+        for f, (a, b) in zip(futures, zip(bounds[:-1], bounds[1:])):
+            parts.append(f.result())
+            done += int(b - a)
+            if callback is not None:
+                callback(done, rows)
+    except BaseException:
+        for f in futures:
+            f.cancel()
+        raise
+    out: Dict[str, Any] = {}
+    for k, v in parts[0].items():
+        if isinstance(v, np.ndarray) and v.ndim >= 1:
+            out[k] = np.concatenate([p[k] for p in parts])
+        else:
+            out[k] = v
+    out["ticks_total"] = sum(int(p["ticks_total"]) for p in parts)
+    if "kernel_s" in out:
+        out["kernel_s"] = sum(float(p.get("kernel_s") or 0.0) for p in parts)
+    out["elapsed_s"] = time.perf_counter() - t0
+    out["threads"] = per_worker
+    out["chunks"] = chunks
     return out

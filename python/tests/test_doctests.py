@@ -8,7 +8,7 @@ import pytest
 
 import easc
 
-MODULES = ["easc", "easc._easc", "easc.plot", "easc.sweep", "easc.testing", "easc.cli"]
+MODULES = ["easc", "easc._easc", "easc.plot", "easc.results", "easc.sweep", "easc.testing", "easc.cli"]
 
 
 def _docstrings(mod):

@@ -45,7 +45,8 @@ def test_bad_model_raises_model_error_with_diagnostics(tmp_path):
 
 
 def test_missing_file():
-    with pytest.raises(easc.ModelError, match="cannot read"):
+    # the OSError Python raises for the path, not a model diagnostic
+    with pytest.raises(FileNotFoundError, match="/nonexistent/model.yaml"):
         easc.load_model("/nonexistent/model.yaml")
 
 

@@ -18,7 +18,7 @@ def test_sweep_equals_individual_runs():
                 assert np.isnan(r[k][i])
             else:
                 assert r[k][i] == v, (k, i)
-    assert r["ticks_total"] == 12 * base.ticks
+    assert r.meta["ticks_total"] == 12 * base.ticks
 
 
 def test_grid_and_threads_agree():
@@ -75,22 +75,22 @@ def test_batch_kernel_agrees_with_full_system():
          "control_law_kp": np.random.default_rng(4).uniform(100.0, 800.0, 37)}
     rb = easc.sweep(base, p, method="batch", progress=False)
     rs = easc.sweep(base, p, method="system", progress=False)
-    assert rb["method"] == "batch" and rs["method"] == "system"
+    assert rb.meta["method"] == "batch" and rs.meta["method"] == "system"
     for k in ("budget_sent_J", "energy_exchanged_J", "e_tank_min_window_J", "e_tank_max_window_J",
               "e_tank_end_window_J", "e_tank_final_J", "energy_returned_after_window_J",
               "final_position_error_m"):
         np.testing.assert_allclose(rb[k], rs[k], rtol=0, atol=1e-9, err_msg=k)
     np.testing.assert_array_equal(rb["ticks"], rs["ticks"])
-    assert rb["ticks_total"] == rs["ticks_total"] == 37 * base.ticks
-    assert rb["kernel_s"] > 0
+    assert rb.meta["ticks_total"] == rs.meta["ticks_total"] == 37 * base.ticks
+    assert rb.meta["kernel_s"] > 0
 
 
 def test_auto_method_choice_and_batch_refusals():
     b = {"plant_damping": [1.0, 2.0]}
-    assert easc.sweep(easc.ScenarioConfig.paper("friction"), b, progress=False)["method"] == "batch"
-    assert easc.sweep(easc.ScenarioConfig.paper("adapted"), b, progress=False)["method"] == "system"
+    assert easc.sweep(easc.ScenarioConfig.paper("friction"), b, progress=False).meta["method"] == "batch"
+    assert easc.sweep(easc.ScenarioConfig.paper("adapted"), b, progress=False).meta["method"] == "system"
     assert easc.sweep(easc.ScenarioConfig.paper("friction"), {"rates_loop": [1e-3, 2e-3]},
-                      progress=False)["method"] == "system"
+                      progress=False).meta["method"] == "system"
     with pytest.raises(ValueError, match="lockstep budget without adaptation"):
         easc.sweep(easc.ScenarioConfig.paper("adapted"), b, method="batch", progress=False)
     with pytest.raises(ValueError, match="1-DOF"):
