@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/easc-model.schema.json
 # A 2-DOF planar base (x, y) through two waypoints with minimum-jerk segments, near a wall
 # at x = 0.8 m that both the plant and the estimator's environment model know about.
 # Shows: vectors per DOF, an environment model (Fig. 5, optional), explicit port

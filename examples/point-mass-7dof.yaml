@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/easc-model.schema.json
 # Seven decoupled point masses (for example the joints of a 7-DOF arm, each seen as one
 # mass with viscous friction), each driven by the paper's PID (Kp 400 N/m, Ki 1000 N/(m*s),
 # Kd 40 N*s/m) to its own goal in 1 s. Every axis has its own mass and damping; the estimator's

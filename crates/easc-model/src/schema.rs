@@ -11,11 +11,28 @@ use serde_json::{json, Map, Value};
 use crate::meta::{self, PType, Quantity, Range, TANK_SERVO};
 use crate::units::Dim;
 
-/// A number followed by a unit, e.g. `1 kg`, `40 N*s/m`, `1.5e-3 s`.
-const QUANTITY_PATTERN: &str =
-    r"^\s*[-+]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][-+]?[0-9]+)?(\s+\S.*|[^\s0-9.eE+-].*)$";
+/// The pattern of a quantity of dimension `dim`: a number, then either one unit atom of that
+/// dimension (`1 kg`, `2 ms`) or a compound unit (`1 N*s/m`, `2 kg m^2`), whose dimension
+/// the checker works out (a regular expression cannot). So a single atom of the wrong
+/// dimension (`mass: 1 m`) is refused by the schema itself.
+fn quantity_pattern(dim: Dim) -> String {
+    let atoms = crate::units::atoms_of(dim);
+    // one atom: letters only; a compound has an operator, a power or two atoms
+    let compound = r"\(.*|1\s*[*/·]\s*\S.*|[^\s0-9.eE+-][^*/^(·²³ ]*(\s*[*/·]\s*|\s+|\^|[²³(])\S.*";
+    let number = r"[-+]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][-+]?[0-9]+)?";
+    if atoms.is_empty() {
+        format!(r"^\s*{number}\s*({compound})\s*$")
+    } else {
+        format!(r"^\s*{number}\s*({}|{compound})\s*$", atoms.join("|"))
+    }
+}
 const CONNECTION_PATTERN: &str = r"^\s*[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*\s*->\s*[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*\s*$";
 const NAME_PATTERN: &str = r"^[A-Za-z_][A-Za-z0-9_]*$";
+
+/// The schema's `$id`: a URN (an absolute URI that names the schema and its format version
+/// without promising a web address). Model files point at the file itself, relative to them:
+/// `# yaml-language-server: $schema=../schema/easc-model.schema.json`.
+pub const SCHEMA_ID: &str = "urn:easc:schema:model:1";
 
 fn range_text(r: Range) -> String {
     r.text()
@@ -44,7 +61,7 @@ fn scalar(dim: Dim, r: Range) -> Value {
     } else {
         json!({
             "type": "string",
-            "pattern": QUANTITY_PATTERN,
+            "pattern": quantity_pattern(dim),
             "description": format!("{dim}, {} (a number and a unit, e.g. `1 {}`)", range_text(r), dim.si_unit()),
         })
     }
@@ -116,7 +133,7 @@ fn params_of(kind: &meta::KindSpec) -> Value {
 fn period() -> Value {
     json!({
         "type": "string",
-        "pattern": QUANTITY_PATTERN,
+        "pattern": quantity_pattern(Dim::TIME),
         "description": "a sample period > 0, e.g. `1 ms`",
     })
 }
@@ -197,7 +214,7 @@ pub fn json_schema() -> Value {
     );
     json!({
         "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "$id": "https://example.invalid/easc/easc-model.schema.json",
+        "$id": SCHEMA_ID,
         "title": "easc model file",
         "description": "An energy-aware sequence-control structure (Cobos Mendez et al., RoSE'22): components by role, parameters with units, ports, composites and connections. Generated from easc-model's metamodel; see docs/model-language.md for the rules a schema cannot express.",
         "type": "object",

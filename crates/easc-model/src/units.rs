@@ -182,6 +182,24 @@ pub enum UnitError {
     Malformed(String, &'static str),
 }
 
+/// The unit names of one atom (a base unit with or without a prefix: `kg`, `ms`, `µs`, `kN`)
+/// whose dimension is `dim`, in a fixed order. For schemas: a quantity of that dimension
+/// written as one atom must use one of these.
+pub fn atoms_of(dim: Dim) -> Vec<String> {
+    const BASES: [&str; 9] = ["m", "s", "g", "N", "J", "W", "Hz", "min", "h"];
+    const PREFIXES: [&str; 8] = ["", "n", "u", "µ", "m", "c", "k", "M"];
+    let mut out = Vec::new();
+    for b in BASES {
+        for p in PREFIXES {
+            let name = format!("{p}{b}");
+            if atom(&name).is_some_and(|u| u.dim == dim) && !out.contains(&name) {
+                out.push(name);
+            }
+        }
+    }
+    out
+}
+
 fn atom(name: &str) -> Option<Unit> {
     let base = |n: &str| -> Option<Unit> {
         Some(match n {

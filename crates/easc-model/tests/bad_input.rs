@@ -87,7 +87,9 @@ fn missing_key_is_named() {
     let (src, _, _) = edit("duration: 3 s\n", "");
     let (code, line, col, msg) = one(&src);
     assert_eq!(code, Code::MissingKey);
-    assert_eq!((line, col), (4, 1)); // the top-level mapping starts at `easc: 1`
+    // the top-level mapping starts at `easc: 1`
+    let top = src.lines().position(|l| l.starts_with("easc:")).unwrap() as u32 + 1;
+    assert_eq!((line, col), (top, 1));
     assert!(msg.contains("`duration`"), "{msg}");
     let (src, _, _) = edit(
         "{ mass: 1 kg, damping: 1 N*s/m }\n\nconnections",
