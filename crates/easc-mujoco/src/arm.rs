@@ -40,6 +40,14 @@ impl<const N: usize> MjArm<N> {
         Ok(arm)
     }
 
+    /// Put the arm at joint angles `q` [rad] and velocities `qdot` [rad/s] (for tests and
+    /// resets; the quantities of the new state are computed).
+    pub fn set_state(&mut self, q: &[f64; N], qdot: &[f64; N]) {
+        self.data.qpos_mut().copy_from_slice(q);
+        self.data.qvel_mut().copy_from_slice(qdot);
+        self.forward();
+    }
+
     fn forward(&mut self) {
         // SAFETY: model and data belong together (MjData holds its model)
         unsafe { mj_step1(self.data.model().ffi(), self.data.ffi_mut()) }
@@ -78,6 +86,12 @@ impl<const N: usize> MjArm<N> {
     #[inline]
     pub fn end_effector(&self) -> [f64; 3] {
         self.data.xpos()[self.last_body]
+    }
+
+    /// Centre of mass of the last link in the world [m] (where a payload sits).
+    #[inline]
+    pub fn last_link_com(&self) -> [f64; 3] {
+        self.data.xipos()[self.last_body]
     }
 
     /// Simulated time [s].

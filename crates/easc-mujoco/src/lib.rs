@@ -37,8 +37,11 @@ pub use arm::MjArm;
 pub use error::{ArmError, Result};
 #[cfg(feature = "mujoco")]
 pub use law::{GravityPd, PdGains};
+/// MuJoCo's compiled model (from mujoco-rs).
 #[cfg(feature = "mujoco")]
-pub use robot::{Obstacle, Reality, Robot};
+pub use mujoco_rs::prelude::MjModel;
+#[cfg(feature = "mujoco")]
+pub use robot::{Obstacle, Planar2Params, Reality, Robot};
 
 /// True when this build has MuJoCo (the cargo feature `mujoco`).
 pub const WITH_MUJOCO: bool = cfg!(feature = "mujoco");

@@ -73,10 +73,25 @@ impl Robot {
         check(|| "period".into(), period, 1e-6, 0.1, "1e-6 to 0.1 s")?;
         let path = self.path();
         let shown = path.display().to_string();
-        let mut m = MjModel::from_xml(&path).map_err(|e| ArmError::Load {
+        let load = |message: String| ArmError::Load {
             path: shown.clone(),
-            message: e.to_string(),
-        })?;
+            message,
+        };
+        let mut m = match &reality.obstacle {
+            None => MjModel::from_xml(&path).map_err(|e| load(e.to_string()))?,
+            // MuJoCo's midphase bounds static geometry when it compiles: the obstacle is
+            // placed in the text, not moved in the compiled model
+            Some(o) => {
+                let text = std::fs::read_to_string(&path).map_err(|e| load(e.to_string()))?;
+                let text = place_obstacle(&text, o).ok_or_else(|| {
+                    load(
+                        "no obstacle (joint \"obstacle_joint\", link \"obstacle\" with a box)"
+                            .into(),
+                    )
+                })?;
+                MjModel::from_xml_string(&text).map_err(|e| load(e.to_string()))?
+            }
+        };
         let (nq, nv) = (m.ffi().nq as usize, m.ffi().nv as usize);
         if nq != N || nv != N {
             return Err(ArmError::Dof {
@@ -107,11 +122,7 @@ impl Robot {
             let obstacle = world && m.geom_type()[g] as i32 == mjtGeom::mjGEOM_BOX as i32;
             let (ct, ca) = match (world, obstacle, &reality.obstacle) {
                 (false, _, _) => (1, 0),
-                (true, true, Some(o)) => {
-                    m.geom_pos_mut()[g] = o.centre;
-                    m.geom_size_mut()[g] = o.half_size;
-                    (0, 1)
-                }
+                (true, true, Some(_)) => (0, 1),
                 _ => (0, 0),
             };
             m.geom_contype_mut()[g] = ct;
@@ -119,6 +130,42 @@ impl Robot {
         }
         Ok(Arc::new(m))
     }
+}
+
+/// The model text with the obstacle box at `o`: the `xyz` of the first `<origin` after the
+/// joint `obstacle_joint`, and the `size` of the first `<box` after the link `obstacle` (the
+/// form `scripts/convert_robots.py` writes). `None` if the text has no such obstacle.
+fn place_obstacle(text: &str, o: &Obstacle) -> Option<String> {
+    let centre = format!("{:?} {:?} {:?}", o.centre[0], o.centre[1], o.centre[2]);
+    let size = o.half_size.map(|h| 2.0 * h);
+    let size = format!("{:?} {:?} {:?}", size[0], size[1], size[2]);
+    let text = set_attribute(
+        text,
+        "<joint name=\"obstacle_joint\"",
+        "<origin",
+        "xyz",
+        &centre,
+    )?;
+    set_attribute(&text, "<link name=\"obstacle\"", "<box", "size", &size)
+}
+
+/// Replace the value of `attribute` in the first `element` after `anchor`.
+fn set_attribute(
+    text: &str,
+    anchor: &str,
+    element: &str,
+    attribute: &str,
+    value: &str,
+) -> Option<String> {
+    let a = text.find(anchor)?;
+    let e = a + text[a..].find(element)?;
+    let key = format!("{attribute}=\"");
+    let v0 = e + text[e..].find(&key)? + key.len();
+    let v1 = v0 + text[v0..].find('"')?;
+    if text[e..v0].contains('>') {
+        return None; // the attribute is not on this element
+    }
+    Some(format!("{}{}{}", &text[..v0], value, &text[v1..]))
 }
 
 /// A box in the workspace (world frame).

@@ -1,0 +1,91 @@
+//! The published robots load with their joint counts, and the law's gravity compensation (from
+//! its own copy of the nominal model) holds each one still where the plan holds it.
+#![cfg(feature = "mujoco")]
+use easc_core::control::ControlLaw;
+use easc_core::plant::PhysicalSystem;
+use easc_core::Position;
+use easc_mujoco::{GravityPd, MjArm, Obstacle, PdGains, Reality, Robot};
+
+fn hold<const N: usize>(robot: Robot, q: [f64; N], reality: Reality) -> f64 {
+    let t = 1e-3;
+    let gains = PdGains {
+        kp: [0.0; N],
+        kd: [0.0; N],
+    };
+    let mut law =
+        GravityPd::new(robot.model::<N>(&Reality::nominal(), t).unwrap(), gains, t).unwrap();
+    let mut arm = MjArm::new(robot.model::<N>(&reality, t).unwrap(), q).unwrap();
+    for _ in 0..1000 {
+        let tau = law.steer(&Position(q), &arm.feedback());
+        arm.advance(&tau, &[0.0; N]);
+    }
+    let qe = arm.q();
+    (0..N).map(|i| (qe[i] - q[i]).abs()).fold(0.0, f64::max)
+}
+
+#[test]
+fn gravity_compensation_holds_the_panda_and_the_ur5_and_a_payload_pulls_them_down() {
+    let ur5 = [0.3, -1.2, 1.1, -0.8, 0.5, 0.2];
+    let panda = Robot::PANDA_DEFAULT;
+    // pure gravity compensation, no PD: the nominal arm stays where it is
+    assert!(hold(Robot::Ur5, ur5, Reality::nominal()) < 1e-9);
+    assert!(hold(Robot::Panda, panda, Reality::nominal()) < 1e-9);
+    // with 1 kg the law does not know, it falls within a second
+    let heavy = Reality {
+        payload: 1.0,
+        ..Reality::nominal()
+    };
+    assert!(hold(Robot::Ur5, ur5, heavy) > 1e-2);
+    assert!(hold(Robot::Panda, panda, heavy) > 1e-2);
+}
+
+#[test]
+fn the_robots_have_their_published_joint_counts_and_masses() {
+    let panda = Robot::Panda.model::<7>(&Reality::nominal(), 1e-3).unwrap();
+    let ur5 = Robot::Ur5.model::<6>(&Reality::nominal(), 1e-3).unwrap();
+    // example-robot-data: Panda links 0–7 + hand + fingers, UR5 links without the base
+    let mass = |m: &easc_mujoco::MjModel| m.body_mass().iter().sum::<f64>();
+    assert!((mass(&panda) - 16.822132).abs() < 1e-9, "{}", mass(&panda));
+    assert!((mass(&ur5) - (3.7 + 8.393 + 2.275 + 1.219 + 1.219 + 0.1879)).abs() < 1e-9);
+    assert_eq!(Robot::Panda.dof(), 7);
+    assert_eq!(Robot::Ur5.dof(), 6);
+}
+
+#[test]
+fn an_obstacle_is_placed_where_asked_and_touched_only_by_the_arm() {
+    let at = [0.4, 0.1, 0.8];
+    let reality = Reality {
+        obstacle: Some(Obstacle {
+            centre: at,
+            half_size: [0.05, 0.06, 0.07],
+        }),
+        ..Reality::nominal()
+    };
+    let m = Robot::Panda.model::<7>(&reality, 1e-3).unwrap();
+    let boxes: Vec<usize> = (0..m.ffi().ngeom as usize)
+        .filter(|&g| m.geom_conaffinity()[g] == 1)
+        .collect();
+    assert_eq!(boxes.len(), 1);
+    let g = boxes[0];
+    assert_eq!(m.geom_bodyid()[g], 0);
+    for i in 0..3 {
+        assert!((m.geom_pos()[g][i] - at[i]).abs() < 1e-12);
+    }
+    assert!((m.geom_size()[g][2] - 0.07).abs() < 1e-12);
+    // the arm's own geoms never touch each other
+    for h in 0..m.ffi().ngeom as usize {
+        if h != g {
+            assert_eq!(m.geom_conaffinity()[h], 0);
+        }
+    }
+    // an obstacle out of range is refused by name
+    let bad = Reality {
+        obstacle: Some(Obstacle {
+            centre: [0.0, f64::NAN, 0.0],
+            half_size: [0.05; 3],
+        }),
+        ..Reality::nominal()
+    };
+    let msg = Robot::Panda.model::<7>(&bad, 1e-3).unwrap_err().to_string();
+    assert!(msg.contains("reality.obstacle.centre[1]"), "{msg}");
+}
