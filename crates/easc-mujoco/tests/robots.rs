@@ -68,8 +68,8 @@ fn an_obstacle_is_placed_where_asked_and_touched_only_by_the_arm() {
     assert_eq!(boxes.len(), 1);
     let g = boxes[0];
     assert_eq!(m.geom_bodyid()[g], 0);
-    for i in 0..3 {
-        assert!((m.geom_pos()[g][i] - at[i]).abs() < 1e-12);
+    for (p, a) in m.geom_pos()[g].iter().zip(at) {
+        assert!((p - a).abs() < 1e-12);
     }
     assert!((m.geom_size()[g][2] - 0.07).abs() < 1e-12);
     // the arm's own geoms never touch each other
