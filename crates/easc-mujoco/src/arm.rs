@@ -94,6 +94,32 @@ impl<const N: usize> MjArm<N> {
         self.data.xipos()[self.last_body]
     }
 
+    /// MuJoCo's gravity torques at the current angles, `C(q, 0)` [N·m] (the reference the
+    /// law's own terms are tested against). Leaves the arm at rest at the same angles.
+    pub fn gravity_torques(&mut self) -> [f64; N] {
+        let q = self.q();
+        self.set_state(&q, &[0.0; N]);
+        let mut g = [0.0; N];
+        g.copy_from_slice(self.data.qfrc_bias());
+        g
+    }
+
+    /// MuJoCo's `M(q) v` at the current angles [kg·m²/s · …].
+    pub fn inertia_times(&self, v: &[f64; N]) -> [f64; N] {
+        let mut r = [0.0; N];
+        // SAFETY: model and data belong together; M is made by mj_step1 (new, set_state,
+        // advance); r and v have nv elements
+        unsafe {
+            mujoco_rs::mujoco_c::mj_mulM(
+                self.data.model().ffi(),
+                self.data.ffi(),
+                r.as_mut_ptr(),
+                v.as_ptr(),
+            )
+        };
+        r
+    }
+
     /// Simulated time [s].
     pub fn time(&self) -> f64 {
         self.data.ffi().time

@@ -21,6 +21,12 @@ pub enum ArmError {
         /// DOF of the model.
         found: usize,
     },
+    /// The model is not what the law's rigid-body terms support.
+    #[error("robot model: {what}")]
+    Structure {
+        /// What is wrong.
+        what: String,
+    },
     /// A parameter out of its range.
     #[error("{name} = {value}: expected {range}")]
     Param {

@@ -1,11 +1,10 @@
 //! A joint-space PD law with gravity compensation from the (nominal) model.
 
+use crate::chain::{Chain, Frames};
 use crate::error::{check, Result};
 use easc_core::control::ControlLaw;
 use easc_core::ports::{Force, ForcePosition, Position};
-use mujoco_rs::mujoco_c::{mj_comPos, mj_comVel, mj_kinematics, mj_makeM, mj_mulM, mj_rne};
-use mujoco_rs::prelude::{MjData, MjModel};
-use std::sync::Arc;
+use mujoco_rs::prelude::MjModel;
 
 /// PD gains per joint.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -17,28 +16,29 @@ pub struct PdGains<const N: usize> {
 }
 
 /// `τ(k) = Kp (sp(k) − q(k)) − Kd (q(k) − q(k−1))/T + g(q(k))`: a joint-space PD law with the
-/// gravity torques `g(q)` of its own copy of the model (what the planner believes; MuJoCo's
-/// `C(q, 0)`).
+/// gravity torques `g(q)` of the model it was built from (what the planner believes).
 ///
-/// `E_pot = ½ Σ Kp e²` (the law's virtual springs). `E_kin = ½ q̇ᵀ M(q) q̇` with `q̇` the
-/// feedback's finite difference and `M(q)` the model's inertia at the feedback of the law's last
-/// [`steer`](ControlLaw::steer) (every tick, also in the safe behaviour). The `brake` of the safe
-/// behaviour damps and keeps compensating gravity (`g` of the last steer), so that the arm does
-/// not fall while it comes to rest.
+/// `E_pot = ½ Σ Kp e²` (the law's virtual springs). `E_kin = ½ q̇ᵀ M(q) q̇` of the model, with
+/// `q̇` the feedback's finite difference. The `brake` of the safe behaviour damps and keeps
+/// compensating gravity (`g` of the last steer), so that the arm does not fall while it comes
+/// to rest. The rigid-body terms come from the model's tree of hinge joints, read once at
+/// construction and evaluated without MuJoCo per tick (tests compare them with MuJoCo's).
 #[derive(Debug, Clone)]
 pub struct GravityPd<const N: usize> {
     gains: PdGains<N>,
-    data: MjData<Arc<MjModel>>,
+    chain: Chain<N>,
     inv_period: f64,
     previous: Option<[f64; N]>,
     error: [f64; N],
     gravity: [f64; N],
+    /// The body frames at the feedback of the last steer (for `E_kin` in the same tick).
+    frames: Option<([f64; N], Frames<N>)>,
 }
 
 impl<const N: usize> GravityPd<N> {
-    /// The law at sample period `period` [s] with gravity compensation from `model`
-    /// (`N` DOF). Gains must be finite and ≥ 0.
-    pub fn new(model: Arc<MjModel>, gains: PdGains<N>, period: f64) -> Result<Self> {
+    /// The law at sample period `period` [s] with the rigid-body terms of `model` (a tree of
+    /// `N` hinge joints). Gains must be finite and ≥ 0.
+    pub fn new(model: &MjModel, gains: PdGains<N>, period: f64) -> Result<Self> {
         for i in 0..N {
             check(
                 || format!("law.kp[{i}]"),
@@ -56,23 +56,14 @@ impl<const N: usize> GravityPd<N> {
             )?;
         }
         check(|| "law.period".into(), period, 1e-6, 0.1, "1e-6 to 0.1 s")?;
-        let nv = model.ffi().nv as usize;
-        if nv != N {
-            return Err(crate::ArmError::Dof {
-                path: "(law model)".into(),
-                expected: N,
-                found: nv,
-            });
-        }
-        let mut data = MjData::new(model);
-        data.qvel_mut().fill(0.0);
         Ok(Self {
             gains,
-            data,
+            chain: Chain::from_model(model)?,
             inv_period: 1.0 / period,
             previous: None,
             error: [0.0; N],
             gravity: [0.0; N],
+            frames: None,
         })
     }
 
@@ -81,38 +72,17 @@ impl<const N: usize> GravityPd<N> {
         &self.gains
     }
 
-    /// Gravity torques `g(q)` of the model at `q` [N·m]; also leaves `M(q)` computed for
-    /// [`inertia_times`](Self::inertia_times).
-    pub fn gravity_at(&mut self, q: &[f64; N]) -> [f64; N] {
-        self.data.qpos_mut().copy_from_slice(q);
-        let mut g = [0.0; N];
-        // SAFETY: model and data belong together; qvel is zero, so mj_rne without the
-        // acceleration term is C(q, 0) = g(q); g has nv elements
-        unsafe {
-            let m = self.data.model().ffi() as *const _;
-            let d = self.data.ffi_mut();
-            mj_kinematics(m, d);
-            mj_comPos(m, d);
-            mj_makeM(m, d);
-            mj_comVel(m, d);
-            mj_rne(m, d, 0, g.as_mut_ptr());
-        }
-        g
+    /// Gravity torques `g(q)` of the model at `q` [N·m] (the torques that hold it still).
+    pub fn gravity_at(&self, q: &[f64; N]) -> [f64; N] {
+        self.chain.gravity(&self.chain.frames(q))
     }
 
-    /// `M(q) v` at the `q` of the last [`gravity_at`](Self::gravity_at) / steer.
-    pub fn inertia_times(&self, v: &[f64; N]) -> [f64; N] {
-        let mut r = [0.0; N];
-        // SAFETY: model and data belong together; M was made by gravity_at; r, v have nv entries
-        unsafe {
-            mj_mulM(
-                self.data.model().ffi(),
-                self.data.ffi(),
-                r.as_mut_ptr(),
-                v.as_ptr(),
-            )
-        };
-        r
+    /// Kinetic energy `½ q̇ᵀ M(q) q̇` of the model [J].
+    pub fn kinetic_energy_at(&self, q: &[f64; N], qdot: &[f64; N]) -> f64 {
+        match &self.frames {
+            Some((at, f)) if at == q => self.chain.kinetic_energy(f, qdot),
+            _ => self.chain.kinetic_energy(&self.chain.frames(q), qdot),
+        }
     }
 }
 
@@ -123,7 +93,9 @@ impl<const N: usize> ControlLaw<N> for GravityPd<N> {
     fn steer(&mut self, setpoint: &Position<N>, feedback: &Position<N>) -> Force<N> {
         let q = feedback.0;
         let previous = self.previous.unwrap_or(q);
-        self.gravity = self.gravity_at(&q);
+        let frames = self.chain.frames(&q);
+        self.gravity = self.chain.gravity(&frames);
+        self.frames = Some((q, frames));
         let mut tau = [0.0; N];
         for i in 0..N {
             let e = setpoint.0[i] - q[i];
@@ -163,12 +135,7 @@ impl<const N: usize> ControlLaw<N> for GravityPd<N> {
         inv_period: f64,
     ) -> f64 {
         let v: [f64; N] = std::array::from_fn(|i| (feedback.0[i] - previous.0[i]) * inv_period);
-        let mv = self.inertia_times(&v);
-        let mut e = 0.0;
-        for i in 0..N {
-            e += 0.5 * v[i] * mv[i];
-        }
-        e
+        self.kinetic_energy_at(&feedback.0, &v)
     }
 
     fn damping_gain(&self) -> [f64; N] {

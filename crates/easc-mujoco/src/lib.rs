@@ -23,6 +23,8 @@
 #[cfg(feature = "mujoco")]
 mod arm;
 #[cfg(feature = "mujoco")]
+mod chain;
+#[cfg(feature = "mujoco")]
 mod error;
 #[cfg(feature = "mujoco")]
 mod law;

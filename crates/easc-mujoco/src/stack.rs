@@ -94,7 +94,7 @@ impl<const N: usize> JointMove<N> {
     /// The loop controller's law (gravity compensation from the nominal model).
     pub fn law(&self) -> Result<GravityPd<N>> {
         GravityPd::new(
-            self.robot.model::<N>(&Reality::nominal(), self.period)?,
+            &*self.robot.model::<N>(&Reality::nominal(), self.period)?,
             self.gains,
             self.period,
         )

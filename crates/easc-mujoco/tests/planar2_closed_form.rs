@@ -37,30 +37,47 @@ fn configs(n: usize, a: f64) -> Vec<[f64; 2]> {
     (0..n).map(|_| [next(), next()]).collect()
 }
 
+/// M(q) from the law's kinetic energy by polarization: M_ij = E(e_i + e_j) − E(e_i) − E(e_j).
+fn inertia(pd: &GravityPd<2>, q: &[f64; 2]) -> [[f64; 2]; 2] {
+    let e = |v: [f64; 2]| pd.kinetic_energy_at(q, &v);
+    let (e0, e1) = (e([1.0, 0.0]), e([0.0, 1.0]));
+    let m01 = e([1.0, 1.0]) - e0 - e1;
+    [[2.0 * e0, m01], [m01, 2.0 * e1]]
+}
+
 fn law(reality: &Reality) -> GravityPd<2> {
     let model = Robot::Planar2.model::<2>(reality, 1e-3).unwrap();
     let gains = PdGains {
         kp: [0.0; 2],
         kd: [0.0; 2],
     };
-    GravityPd::new(model, gains, 1e-3).unwrap()
+    GravityPd::new(&model, gains, 1e-3).unwrap()
 }
 
 #[test]
 fn inertia_and_gravity_match_the_closed_form() {
-    let mut pd = law(&Reality::nominal());
+    let pd = law(&Reality::nominal());
+    let model = Robot::Planar2
+        .model::<2>(&Reality::nominal(), 1e-3)
+        .unwrap();
+    let mut arm = MjArm::<2>::new(model, [0.0; 2]).unwrap();
     let mut worst = (0.0f64, 0.0f64);
     for q in configs(200, 3.0) {
         let (m, g, _) = closed_form(q, 0.0);
-        let gm = pd.gravity_at(&q);
-        let c0 = pd.inertia_times(&[1.0, 0.0]);
-        let c1 = pd.inertia_times(&[0.0, 1.0]);
+        // the law's own terms, and MuJoCo's
+        arm.set_state(&q, &[0.0; 2]);
+        let (gm, gj) = (pd.gravity_at(&q), arm.gravity_torques());
+        let ml = inertia(&pd, &q);
+        let cols = [
+            arm.inertia_times(&[1.0, 0.0]),
+            arm.inertia_times(&[0.0, 1.0]),
+        ];
         for i in 0..2 {
-            worst.0 = worst
-                .0
-                .max((c0[i] - m[i][0]).abs())
-                .max((c1[i] - m[i][1]).abs());
-            worst.1 = worst.1.max((gm[i] - g[i]).abs());
+            for j in 0..2 {
+                worst.0 = worst.0.max((ml[i][j] - m[i][j]).abs());
+                worst.0 = worst.0.max((cols[j][i] - m[i][j]).abs());
+            }
+            worst.1 = worst.1.max((gm[i] - g[i]).abs()).max((gj[i] - g[i]).abs());
         }
         // the terms are of the arm's size, so 1e-12 is a real bound
         assert!(m[0][0] > 0.2 && g[0].abs() + g[1].abs() > 1e-3);
@@ -93,14 +110,14 @@ fn a_payload_is_a_point_mass_at_the_last_links_centre_of_mass() {
         payload: 2.0,
         ..Reality::nominal()
     };
-    let mut pd = law(&reality);
+    let pd = law(&reality);
     for q in configs(50, 3.0) {
         let (m, g, _) = closed_form(q, 2.0);
         let gm = pd.gravity_at(&q);
-        let c1 = pd.inertia_times(&[0.0, 1.0]);
+        let ml = inertia(&pd, &q);
         for i in 0..2 {
             assert!((gm[i] - g[i]).abs() < 1e-12);
-            assert!((c1[i] - m[i][1]).abs() < 1e-12);
+            assert!((ml[i][1] - m[i][1]).abs() < 1e-12);
         }
     }
     // and the nominal model does not have it: g₂ differs by m_p g lc₂ cos(q₁ + q₂)
@@ -144,9 +161,7 @@ fn a_wrong_joint_count_or_parameter_is_refused_by_name() {
         kp: [1.0, f64::NAN],
         kd: [0.0; 2],
     };
-    let msg = GravityPd::new(model.clone(), gains, 1e-3)
-        .unwrap_err()
-        .to_string();
+    let msg = GravityPd::new(&model, gains, 1e-3).unwrap_err().to_string();
     assert!(msg.contains("law.kp[1]"), "{msg}");
     let msg = MjArm::<2>::new(model, [0.0, f64::INFINITY])
         .unwrap_err()

@@ -13,7 +13,7 @@ fn hold<const N: usize>(robot: Robot, q: [f64; N], reality: Reality) -> f64 {
         kd: [0.0; N],
     };
     let mut law =
-        GravityPd::new(robot.model::<N>(&Reality::nominal(), t).unwrap(), gains, t).unwrap();
+        GravityPd::new(&robot.model::<N>(&Reality::nominal(), t).unwrap(), gains, t).unwrap();
     let mut arm = MjArm::new(robot.model::<N>(&reality, t).unwrap(), q).unwrap();
     for _ in 0..1000 {
         let tau = law.steer(&Position(q), &arm.feedback());
@@ -88,4 +88,51 @@ fn an_obstacle_is_placed_where_asked_and_touched_only_by_the_arm() {
     };
     let msg = Robot::Panda.model::<7>(&bad, 1e-3).unwrap_err().to_string();
     assert!(msg.contains("reality.obstacle.centre[1]"), "{msg}");
+}
+
+/// Deterministic pseudo-random numbers in [-a, a].
+fn numbers(seed: u64) -> impl FnMut(f64) -> f64 {
+    let mut s = seed;
+    move |a| {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 * a - a
+    }
+}
+
+fn law_terms_match_mujoco<const N: usize>(robot: Robot) -> (f64, f64) {
+    let model = robot.model::<N>(&Reality::nominal(), 1e-3).unwrap();
+    let gains = PdGains {
+        kp: [0.0; N],
+        kd: [0.0; N],
+    };
+    let law = GravityPd::new(&*model, gains, 1e-3).unwrap();
+    let mut arm = MjArm::<N>::new(model, [0.0; N]).unwrap();
+    let mut r = numbers(7 + N as u64);
+    let (mut wg, mut we) = (0.0f64, 0.0f64);
+    for _ in 0..200 {
+        let q: [f64; N] = std::array::from_fn(|_| r(2.5));
+        let v: [f64; N] = std::array::from_fn(|_| r(2.0));
+        arm.set_state(&q, &[0.0; N]);
+        let g = arm.gravity_torques();
+        let gl = law.gravity_at(&q);
+        arm.set_state(&q, &v);
+        let mv = arm.inertia_times(&v);
+        let ek = 0.5 * (0..N).map(|i| v[i] * mv[i]).sum::<f64>();
+        assert!((ek - arm.kinetic_energy()).abs() < 1e-12);
+        for i in 0..N {
+            wg = wg.max((g[i] - gl[i]).abs());
+        }
+        we = we.max((law.kinetic_energy_at(&q, &v) - ek).abs());
+    }
+    (wg, we)
+}
+
+#[test]
+fn the_laws_rigid_body_terms_are_mujocos() {
+    let (g, e) = law_terms_match_mujoco::<7>(Robot::Panda);
+    assert!(g < 1e-11 && e < 1e-12, "Panda: g {g}, E_kin {e}");
+    let (g, e) = law_terms_match_mujoco::<6>(Robot::Ur5);
+    assert!(g < 1e-11 && e < 1e-12, "UR5: g {g}, E_kin {e}");
 }
