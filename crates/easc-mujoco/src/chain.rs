@@ -24,25 +24,42 @@ pub(crate) struct Chain<const N: usize> {
     rot: [M3; N],
     rot_k: [M3; N],
     rot_kk: [M3; N],
-    /// Joint anchor and axis in the body frame, and the joint's reference angle.
+    /// Joint anchor and axis in the body frame, the anchor in the parent frame at qpos0
+    /// (`pos + rot·anchor`), and the joint's reference angle.
     anchor: [V3; N],
     axis: [V3; N],
+    pivot: [V3; N],
+    /// The anchor is the body's origin (`anchor == 0`).
+    anchored: [bool; N],
     qpos0: [f64; N],
-    /// Mass, centre of mass (body frame), principal axes (body frame, columns) and moments.
+    /// Mass, centre of mass and inertia tensor about it (body frame).
     mass: [f64; N],
     com: [V3; N],
-    principal: [M3; N],
-    moments: [V3; N],
+    inertia: [M3; N],
     /// Rotor inertia added to each joint (MuJoCo's armature).
     armature: [f64; N],
     gravity: V3,
 }
 
-/// Body frames at a configuration (world).
+/// The world frames of the bodies at one configuration, and the points and axes the dynamics
+/// use.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Frames<const N: usize> {
-    x: [V3; N],
     r: [M3; N],
+    com: [V3; N],
+    anchor: [V3; N],
+    axis: [V3; N],
+}
+
+impl<const N: usize> Default for Frames<N> {
+    fn default() -> Self {
+        Self {
+            r: [IDENTITY; N],
+            com: [[0.0; 3]; N],
+            anchor: [[0.0; 3]; N],
+            axis: [[0.0; 3]; N],
+        }
+    }
 }
 
 impl<const N: usize> Chain<N> {
@@ -63,24 +80,24 @@ impl<const N: usize> Chain<N> {
         let mut c = Self {
             parent: [None; N],
             pos: [[0.0; 3]; N],
-            rot: [[[0.0; 3]; 3]; N],
-            rot_k: [[[0.0; 3]; 3]; N],
-            rot_kk: [[[0.0; 3]; 3]; N],
+            rot: [IDENTITY; N],
+            rot_k: [IDENTITY; N],
+            rot_kk: [IDENTITY; N],
             anchor: [[0.0; 3]; N],
             axis: [[0.0; 3]; N],
+            pivot: [[0.0; 3]; N],
+            anchored: [true; N],
             qpos0: [0.0; N],
             mass: [0.0; N],
             com: [[0.0; 3]; N],
-            principal: [[[0.0; 3]; 3]; N],
-            moments: [[0.0; 3]; N],
+            inertia: [IDENTITY; N],
             armature: [0.0; N],
             gravity: f.opt.gravity,
         };
         for i in 0..N {
             let b = i + 1;
-            let j = m.body_jntadr()[b];
             if m.body_jntnum()[b] != 1
-                || j as usize != i
+                || m.body_jntadr()[b] as usize != i
                 || m.jnt_type()[i] as i32 != mjtJoint::mjJNT_HINGE as i32
             {
                 return Err(bad(format!(
@@ -88,34 +105,41 @@ impl<const N: usize> Chain<N> {
                 )));
             }
             let p = m.body_parentid()[b] as usize;
-            c.parent[i] = if p == 0 { None } else { Some(p - 1) };
+            c.parent[i] = p.checked_sub(1);
             c.pos[i] = m.body_pos()[b];
             c.rot[i] = quat_to_matrix(&m.body_quat()[b]);
-            c.anchor[i] = m.jnt_pos()[i];
             c.axis[i] = m.jnt_axis()[i];
             let k = skew(&c.axis[i]);
             c.rot_k[i] = mul(&c.rot[i], &k);
             c.rot_kk[i] = mul(&c.rot_k[i], &k);
+            c.anchor[i] = m.jnt_pos()[i];
+            c.pivot[i] = add(&c.pos[i], &apply(&c.rot[i], &c.anchor[i]));
+            c.anchored[i] = c.anchor[i] == [0.0; 3];
             c.qpos0[i] = m.qpos0()[i];
             c.mass[i] = m.body_mass()[b];
             c.com[i] = m.body_ipos()[b];
-            c.principal[i] = quat_to_matrix(&m.body_iquat()[b]);
-            c.moments[i] = m.body_inertia()[b];
+            // I = P diag(d) Pᵀ in the body frame
+            let pr = quat_to_matrix(&m.body_iquat()[b]);
+            let d = m.body_inertia()[b];
+            for a in 0..3 {
+                for e in 0..3 {
+                    c.inertia[i][a][e] = (0..3).map(|k| pr[a][k] * d[k] * pr[e][k]).sum();
+                }
+            }
             c.armature[i] = m.dof_armature()[i];
         }
         Ok(c)
     }
 
-    /// Body frames in the world at `q`.
-    pub(crate) fn frames(&self, q: &[f64; N]) -> Frames<N> {
+    /// The frames at `q`, written into `f`.
+    pub(crate) fn frames_into(&self, q: &[f64; N], f: &mut Frames<N>) {
         let mut x = [[0.0; 3]; N];
-        let mut r = [[[0.0; 3]; 3]; N];
         for i in 0..N {
             let (xp, rp) = match self.parent[i] {
-                Some(p) => (x[p], r[p]),
+                Some(p) => (x[p], f.r[p]),
                 None => ([0.0; 3], IDENTITY),
             };
-            let (s, c) = (q[i] - self.qpos0[i]).sin_cos();
+            let (s, c) = sin_cos(q[i] - self.qpos0[i]);
             let t = 1.0 - c;
             let mut local = self.rot[i];
             for (a, row) in local.iter_mut().enumerate() {
@@ -123,30 +147,39 @@ impl<const N: usize> Chain<N> {
                     *v += s * self.rot_k[i][a][b] + t * self.rot_kk[i][a][b];
                 }
             }
-            // the hinge turns the body about its anchor a: x + R a stays where it was
-            let pivot = add(&self.pos[i], &apply(&self.rot[i], &self.anchor[i]));
-            let offset = sub(&pivot, &apply(&local, &self.anchor[i]));
-            x[i] = add(&xp, &apply(&rp, &offset));
-            r[i] = mul(&rp, &local);
+            let r = mul(&rp, &local);
+            // the hinge turns the body about its anchor, which stays where it was
+            let anchor = add(&xp, &apply(&rp, &self.pivot[i]));
+            x[i] = if self.anchored[i] {
+                anchor // the body's origin is its anchor (URDF joints)
+            } else {
+                sub(&anchor, &apply(&r, &self.anchor[i]))
+            };
+            f.com[i] = add(&x[i], &apply(&r, &self.com[i]));
+            f.anchor[i] = anchor;
+            f.axis[i] = apply(&r, &self.axis[i]);
+            f.r[i] = r;
         }
-        Frames { x, r }
     }
 
-    /// Gravity torques `g(q)` [N·m]: the torques that hold the arm still (MuJoCo's `C(q, 0)`).
+    /// The frames at `q`.
+    pub(crate) fn frames(&self, q: &[f64; N]) -> Frames<N> {
+        let mut f = Frames::default();
+        self.frames_into(q, &mut f);
+        f
+    }
+
+    /// Gravity torques `g(q)` [N·m] at the frames `f`: the torques that hold the arm still
+    /// (MuJoCo's `C(q, 0)`).
     pub(crate) fn gravity(&self, f: &Frames<N>) -> [f64; N] {
         // subtree mass and first moment, leaves first (parents come before children)
         let mut m_sub = self.mass;
-        let mut c_sub = [[0.0; 3]; N];
-        for i in 0..N {
-            c_sub[i] = scale(&add(&f.x[i], &apply(&f.r[i], &self.com[i])), self.mass[i]);
-        }
+        let mut c_sub: [V3; N] = std::array::from_fn(|i| scale(&f.com[i], self.mass[i]));
         let mut g = [0.0; N];
         for i in (0..N).rev() {
-            let a = add(&f.x[i], &apply(&f.r[i], &self.anchor[i]));
-            let axis = apply(&f.r[i], &self.axis[i]);
             // generalized gravity force: axis · ((c − M a) × g); compensating it is its negative
-            let lever = sub(&c_sub[i], &scale(&a, m_sub[i]));
-            g[i] = -dot(&axis, &cross(&lever, &self.gravity));
+            let lever = sub(&c_sub[i], &scale(&f.anchor[i], m_sub[i]));
+            g[i] = -dot(&f.axis[i], &cross(&lever, &self.gravity));
             if let Some(p) = self.parent[i] {
                 m_sub[p] += m_sub[i];
                 c_sub[p] = add(&c_sub[p], &c_sub[i]);
@@ -155,34 +188,83 @@ impl<const N: usize> Chain<N> {
         g
     }
 
-    /// Kinetic energy `½ q̇ᵀ M(q) q̇` [J], body by body (translation of the centre of mass,
-    /// rotation about it) plus the joints' armature.
+    /// Kinetic energy `½ q̇ᵀ M(q) q̇` [J] at the frames `f`, body by body (translation of the
+    /// centre of mass, rotation about it) plus the joints' armature.
     pub(crate) fn kinetic_energy(&self, f: &Frames<N>, qdot: &[f64; N]) -> f64 {
         let mut w = [[0.0; 3]; N];
         let mut v = [[0.0; 3]; N]; // velocity of each body's centre of mass
-        let mut com = [[0.0; 3]; N];
         let mut e = 0.0;
         for i in 0..N {
-            com[i] = add(&f.x[i], &apply(&f.r[i], &self.com[i]));
-            let a = add(&f.x[i], &apply(&f.r[i], &self.anchor[i]));
-            let wj = scale(&apply(&f.r[i], &self.axis[i]), qdot[i]);
+            let wj = scale(&f.axis[i], qdot[i]);
             let (wp, vp) = match self.parent[i] {
                 // the parent's rigid motion at this body's centre of mass
-                Some(p) => (w[p], add(&v[p], &cross(&w[p], &sub(&com[i], &com[p])))),
+                Some(p) => (w[p], add(&v[p], &cross(&w[p], &sub(&f.com[i], &f.com[p])))),
                 None => ([0.0; 3], [0.0; 3]),
             };
             w[i] = add(&wp, &wj);
-            v[i] = add(&vp, &cross(&wj, &sub(&com[i], &a)));
-            let axes = mul(&f.r[i], &self.principal[i]);
-            let mut rot = 0.0;
-            for k in 0..3 {
-                let wk = w[i][0] * axes[0][k] + w[i][1] * axes[1][k] + w[i][2] * axes[2][k];
-                rot += self.moments[i][k] * wk * wk;
-            }
-            e += 0.5 * (self.mass[i] * dot(&v[i], &v[i]) + rot)
-                + 0.5 * self.armature[i] * qdot[i] * qdot[i];
+            v[i] = add(&vp, &cross(&wj, &sub(&f.com[i], &f.anchor[i])));
+            // ω in the body frame, then ωᵀ I ω
+            let r = &f.r[i];
+            let wb: V3 =
+                std::array::from_fn(|k| r[0][k] * w[i][0] + r[1][k] * w[i][1] + r[2][k] * w[i][2]);
+            let rot = dot(&wb, &apply(&self.inertia[i], &wb));
+            e += 0.5
+                * (self.mass[i] * dot(&v[i], &v[i]) + rot + self.armature[i] * qdot[i] * qdot[i]);
         }
         e
+    }
+}
+
+/// `(sin x, cos x)`, for |x| ≤ 64 by reduction to |r| ≤ π/4 (x = k·π/2 + r) and the Taylor
+/// series of sin and cos to r¹⁷ and r¹⁶ (the first terms left out are below 1e-17 there);
+/// beyond, the standard library's. π/2 is split as `HI + LO`, `HI` with 33 significant bits, so
+/// that `k·HI` is exact; `LO` carries the rest of the f64 π/2 (whose own error, 6e-17, times
+/// |k| ≤ 41 bounds the reduction's). Cheaper than `f64::sin_cos` (one call per joint per steer
+/// is the law's largest cost); within 4e-15 of it (tested).
+#[inline]
+fn sin_cos(x: f64) -> (f64, f64) {
+    if x.is_nan() || x.abs() > 64.0 {
+        return x.sin_cos();
+    }
+    const HI: f64 = f64::from_bits(std::f64::consts::FRAC_PI_2.to_bits() & !((1u64 << 20) - 1));
+    const LO: f64 = std::f64::consts::FRAC_PI_2 - HI;
+    // (−1)ⁿ/(2n+1)! and (−1)ⁿ/(2n)!, n = 0..8
+    const S: [f64; 9] = [
+        1.0,
+        -1.0 / 6.0,
+        1.0 / 120.0,
+        -1.0 / 5040.0,
+        1.0 / 362_880.0,
+        -1.0 / 39_916_800.0,
+        1.0 / 6_227_020_800.0,
+        -1.0 / 1_307_674_368_000.0,
+        1.0 / 355_687_428_096_000.0,
+    ];
+    const C: [f64; 9] = [
+        1.0,
+        -1.0 / 2.0,
+        1.0 / 24.0,
+        -1.0 / 720.0,
+        1.0 / 40_320.0,
+        -1.0 / 3_628_800.0,
+        1.0 / 479_001_600.0,
+        -1.0 / 87_178_291_200.0,
+        1.0 / 20_922_789_888_000.0,
+    ];
+    let k = (x * std::f64::consts::FRAC_2_PI).round();
+    let r = (x - k * HI) - k * LO;
+    let r2 = r * r;
+    let (mut sp, mut cp) = (S[8], C[8]);
+    for j in (0..8).rev() {
+        sp = sp * r2 + S[j];
+        cp = cp * r2 + C[j];
+    }
+    let (sr, cr) = (r * sp, cp);
+    match (k as i64).rem_euclid(4) {
+        0 => (sr, cr),
+        1 => (cr, -sr),
+        2 => (-sr, -cr),
+        _ => (-cr, sr),
     }
 }
 
@@ -258,4 +340,40 @@ fn cross(a: &V3, b: &V3) -> V3 {
         a[2] * b[0] - a[0] * b[2],
         a[0] * b[1] - a[1] * b[0],
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sin_cos;
+
+    #[test]
+    fn sin_cos_is_the_standard_librarys_to_4e_15() {
+        let mut worst = 0.0f64;
+        let n = 200_000;
+        for i in 0..=n {
+            // −70 … 70 rad: both sides of the fast path's bound, every quadrant
+            let x = -70.0 + 140.0 * i as f64 / n as f64;
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            worst = worst.max((s - s0).abs()).max((c - c0).abs());
+        }
+        assert!(worst < 4e-15, "{worst}");
+        for x in [
+            0.0,
+            -0.0,
+            1e-300,
+            std::f64::consts::FRAC_PI_4,
+            64.0,
+            -64.0,
+            1e6,
+        ] {
+            let (s, c) = sin_cos(x);
+            assert!(
+                (s - x.sin()).abs() < 4e-15 && (c - x.cos()).abs() < 4e-15,
+                "{x}"
+            );
+        }
+        let (s, c) = sin_cos(f64::NAN);
+        assert!(s.is_nan() && c.is_nan());
+    }
 }

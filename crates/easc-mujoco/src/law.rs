@@ -31,8 +31,10 @@ pub struct GravityPd<const N: usize> {
     previous: Option<[f64; N]>,
     error: [f64; N],
     gravity: [f64; N],
-    /// The body frames at the feedback of the last steer (for `E_kin` in the same tick).
-    frames: Option<([f64; N], Frames<N>)>,
+    /// The body frames at the feedback of the last steer (`frames_at`), for `E_kin` in the
+    /// same tick.
+    frames: Frames<N>,
+    frames_at: Option<[f64; N]>,
 }
 
 impl<const N: usize> GravityPd<N> {
@@ -63,7 +65,8 @@ impl<const N: usize> GravityPd<N> {
             previous: None,
             error: [0.0; N],
             gravity: [0.0; N],
-            frames: None,
+            frames: Frames::default(),
+            frames_at: None,
         })
     }
 
@@ -79,9 +82,10 @@ impl<const N: usize> GravityPd<N> {
 
     /// Kinetic energy `½ q̇ᵀ M(q) q̇` of the model [J].
     pub fn kinetic_energy_at(&self, q: &[f64; N], qdot: &[f64; N]) -> f64 {
-        match &self.frames {
-            Some((at, f)) if at == q => self.chain.kinetic_energy(f, qdot),
-            _ => self.chain.kinetic_energy(&self.chain.frames(q), qdot),
+        if self.frames_at.as_ref() == Some(q) {
+            self.chain.kinetic_energy(&self.frames, qdot)
+        } else {
+            self.chain.kinetic_energy(&self.chain.frames(q), qdot)
         }
     }
 }
@@ -93,9 +97,9 @@ impl<const N: usize> ControlLaw<N> for GravityPd<N> {
     fn steer(&mut self, setpoint: &Position<N>, feedback: &Position<N>) -> Force<N> {
         let q = feedback.0;
         let previous = self.previous.unwrap_or(q);
-        let frames = self.chain.frames(&q);
-        self.gravity = self.chain.gravity(&frames);
-        self.frames = Some((q, frames));
+        self.chain.frames_into(&q, &mut self.frames);
+        self.frames_at = Some(q);
+        self.gravity = self.chain.gravity(&self.frames);
         let mut tau = [0.0; N];
         for i in 0..N {
             let e = setpoint.0[i] - q[i];

@@ -107,7 +107,7 @@ fn law_terms_match_mujoco<const N: usize>(robot: Robot) -> (f64, f64) {
         kp: [0.0; N],
         kd: [0.0; N],
     };
-    let law = GravityPd::new(&*model, gains, 1e-3).unwrap();
+    let law = GravityPd::new(&model, gains, 1e-3).unwrap();
     let mut arm = MjArm::<N>::new(model, [0.0; N]).unwrap();
     let mut r = numbers(7 + N as u64);
     let (mut wg, mut we) = (0.0f64, 0.0f64);
@@ -135,4 +135,55 @@ fn the_laws_rigid_body_terms_are_mujocos() {
     assert!(g < 1e-11 && e < 1e-12, "Panda: g {g}, E_kin {e}");
     let (g, e) = law_terms_match_mujoco::<6>(Robot::Ur5);
     assert!(g < 1e-11 && e < 1e-12, "UR5: g {g}, E_kin {e}");
+}
+
+#[test]
+fn the_laws_terms_hold_for_joints_off_the_body_origin_and_with_a_reference_angle() {
+    // MJCF: hinge anchors away from the body origins, tilted axes, a reference angle, armature
+    let xml = r#"<mujoco><worldbody>
+      <body pos="0.1 0 0.2" quat="0.9 0.1 0.3 0.2">
+        <joint type="hinge" pos="0.05 -0.02 0.1" axis="0.3 0.4 0.86" ref="0.4" armature="0.02"/>
+        <inertial pos="0.1 0.05 -0.03" mass="1.7" fullinertia="0.05 0.04 0.03 0.004 -0.002 0.001"/>
+        <body pos="0.3 0.1 0" quat="0.7 0 0.7 0.1">
+          <joint type="hinge" pos="-0.1 0 0.05" axis="1 0 0"/>
+          <inertial pos="0.0 0.2 0.01" mass="0.9" diaginertia="0.02 0.015 0.01"/>
+          <body pos="0 0.25 0.05">
+            <joint type="hinge" axis="0 1 0"/>
+            <inertial pos="0.02 0.08 0" mass="0.4" diaginertia="0.004 0.003 0.002"/>
+          </body>
+        </body>
+      </body></worldbody></mujoco>"#;
+    let model = std::sync::Arc::new(easc_mujoco::MjModel::from_xml_string(xml).unwrap());
+    let gains = PdGains {
+        kp: [0.0; 3],
+        kd: [0.0; 3],
+    };
+    let law = GravityPd::new(&model, gains, 1e-3).unwrap();
+    let mut arm = MjArm::<3>::new(model, [0.0; 3]).unwrap();
+    let mut r = numbers(3);
+    for _ in 0..100 {
+        let q: [f64; 3] = std::array::from_fn(|_| r(3.0));
+        let v: [f64; 3] = std::array::from_fn(|_| r(2.0));
+        arm.set_state(&q, &[0.0; 3]);
+        let (g, gl) = (arm.gravity_torques(), law.gravity_at(&q));
+        arm.set_state(&q, &v);
+        let mv = arm.inertia_times(&v);
+        let ek = 0.5 * (0..3).map(|i| v[i] * mv[i]).sum::<f64>();
+        for i in 0..3 {
+            assert!((g[i] - gl[i]).abs() < 1e-12, "{q:?}: {g:?} vs {gl:?}");
+        }
+        assert!((law.kinetic_energy_at(&q, &v) - ek).abs() < 1e-12, "{q:?}");
+        assert!(g.iter().any(|x| x.abs() > 0.1) && ek > 1e-3);
+    }
+    // a joint that is not a hinge is refused, naming the body
+    let slide = xml.replacen(
+        r#"<joint type="hinge" axis="0 1 0"/>"#,
+        r#"<joint type="slide" axis="0 1 0"/>"#,
+        1,
+    );
+    let model = easc_mujoco::MjModel::from_xml_string(&slide).unwrap();
+    let msg = GravityPd::<3>::new(&model, gains, 1e-3)
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("body 3") && msg.contains("hinge"), "{msg}");
 }
