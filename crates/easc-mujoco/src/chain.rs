@@ -29,6 +29,8 @@ pub(crate) struct Chain<const N: usize> {
     anchor: [V3; N],
     axis: [V3; N],
     pivot: [V3; N],
+    /// The axis is the body's z axis (URDF joints: `axis="0 0 1"`).
+    z_axis: [bool; N],
     /// The anchor is the body's origin (`anchor == 0`).
     anchored: [bool; N],
     qpos0: [f64; N],
@@ -87,6 +89,7 @@ impl<const N: usize> Chain<N> {
             axis: [[0.0; 3]; N],
             pivot: [[0.0; 3]; N],
             anchored: [true; N],
+            z_axis: [false; N],
             qpos0: [0.0; N],
             mass: [0.0; N],
             com: [[0.0; 3]; N],
@@ -115,6 +118,7 @@ impl<const N: usize> Chain<N> {
             c.anchor[i] = m.jnt_pos()[i];
             c.pivot[i] = add(&c.pos[i], &apply(&c.rot[i], &c.anchor[i]));
             c.anchored[i] = c.anchor[i] == [0.0; 3];
+            c.z_axis[i] = c.axis[i] == [0.0, 0.0, 1.0];
             c.qpos0[i] = m.qpos0()[i];
             c.mass[i] = m.body_mass()[b];
             c.com[i] = m.body_ipos()[b];
@@ -140,11 +144,20 @@ impl<const N: usize> Chain<N> {
                 None => ([0.0; 3], IDENTITY),
             };
             let (s, c) = sin_cos(q[i] - self.qpos0[i]);
-            let t = 1.0 - c;
             let mut local = self.rot[i];
-            for (a, row) in local.iter_mut().enumerate() {
-                for (b, v) in row.iter_mut().enumerate() {
-                    *v += s * self.rot_k[i][a][b] + t * self.rot_kk[i][a][b];
+            if self.z_axis[i] {
+                // about the body's z axis (URDF joints): a plane rotation of columns 0 and 1
+                for row in &mut local {
+                    let (r0, r1) = (row[0], row[1]);
+                    row[0] = c * r0 + s * r1;
+                    row[1] = c * r1 - s * r0;
+                }
+            } else {
+                let t = 1.0 - c;
+                for (a, row) in local.iter_mut().enumerate() {
+                    for (b, v) in row.iter_mut().enumerate() {
+                        *v += s * self.rot_k[i][a][b] + t * self.rot_kk[i][a][b];
+                    }
                 }
             }
             let r = mul(&rp, &local);
@@ -157,7 +170,11 @@ impl<const N: usize> Chain<N> {
             };
             f.com[i] = add(&x[i], &apply(&r, &self.com[i]));
             f.anchor[i] = anchor;
-            f.axis[i] = apply(&r, &self.axis[i]);
+            f.axis[i] = if self.z_axis[i] {
+                [r[0][2], r[1][2], r[2][2]]
+            } else {
+                apply(&r, &self.axis[i])
+            };
             f.r[i] = r;
         }
     }
