@@ -12,23 +12,29 @@ cargo build -q --release -p easc-mujoco --features mujoco --example arm_ticks
 exe="${CARGO_TARGET_DIR:-target}/release/examples/arm_ticks"
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
-count() { # ticks -> "total mujoco"
+count() { # ticks -> "total mujoco law"
     valgrind --tool=callgrind --callgrind-out-file="$tmp/cg.$1" "$exe" "$1" >/dev/null 2>&1
     total=$(callgrind_annotate "$tmp/cg.$1" 2>/dev/null | sed -n 's/^ *\([0-9,]*\) .*PROGRAM TOTALS.*/\1/p' | tr -d ,)
     mj=$(callgrind_annotate --inclusive=yes --threshold=100 "$tmp/cg.$1" 2>/dev/null |
         awk '/ mj_step1 | mj_step2 |:mj_step1 |:mj_step2 / {gsub(",", "", $1); s += $1} END {print s + 0}')
-    echo "$total $mj"
+    # the PD law's steer and E_kin (its rigid-body terms; the steer of the loop controller and
+    # of its model in the estimator), inclusive
+    law=$(callgrind_annotate --inclusive=yes --threshold=100 "$tmp/cg.$1" 2>/dev/null |
+        awk '/GravityPd<_> as easc_core::control::law::ControlLaw<_>>::(steer|kinetic_energy) / {gsub(",", "", $1); s += $1} END {print s + 0}')
+    echo "$total $mj $law"
 }
-read -r ta ma < <(count 2000)
-read -r tb mb < <(count 12000)
-python3 - "$ta" "$ma" "$tb" "$mb" <<'PY'
+read -r ta ma la < <(count 2000)
+read -r tb mb lb < <(count 12000)
+python3 - "$ta" "$ma" "$la" "$tb" "$mb" "$lb" <<'PY'
 import json, sys
-ta, ma, tb, mb = map(int, sys.argv[1:])
-total, mujoco = (tb - ta) / 10000, (mb - ma) / 10000
+ta, ma, la, tb, mb, lb = map(int, sys.argv[1:])
+total, mujoco, law = (tb - ta) / 10000, (mb - ma) / 10000, (lb - la) / 10000
 print(json.dumps({
     "instructions_per_tick": round(total),
     "in_two_mujoco_steps": round(mujoco),
     "controller_own_work": round(total - mujoco),
     "own_work_share_of_steps": round((total - mujoco) / mujoco, 4),
+    "of_which_pd_law_steer_and_e_kin": round(law),
+    "rest_core_layers_share_of_steps": round((total - mujoco - law) / mujoco, 4),
 }, indent=1))
 PY
