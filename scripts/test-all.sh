@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Run every test of easc on a fresh machine: installs what it needs (Python packages from PyPI,
 # Graphviz from Debian), builds the Rust workspace once in release mode, runs the Rust tests,
-# installs the Python package from that same build and runs the Python tests.
+# installs the Python package from that same build and runs the Python tests, then the MuJoCo
+# arm (its own crate feature, with MuJoCo installed into a venv by scripts/setup-mujoco.sh).
 # Usage: bash scripts/test-all.sh        (exit code non-zero on any failure)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -34,5 +35,11 @@ python3 -m pytest -q python/tests crates/easc-zenoh/tests
 
 step "Hostile suite (CLI, Python and network driven with bad inputs)"
 python3 -m pytest -q tests/hostile
+
+step "MuJoCo arm (crates/easc-mujoco with its feature; MuJoCo, Pinocchio, example-robot-data in a venv)"
+eval "$(bash scripts/setup-mujoco.sh)"
+cargo clippy --release -p easc-mujoco --features mujoco --all-targets -q -- -D warnings
+cargo test --release -p easc-mujoco --features mujoco
+"$EASC_ARM_PYTHON" -m pytest -q tests/arm
 
 step "done"
