@@ -16,8 +16,8 @@
 //! A user's driver implements only this trait; nothing else in the executor changes.
 
 use crate::error::HardwareError;
-use easc_core::plant::{Environment, MassDamper, MassDamperParams, WallContact};
-use easc_core::ports::{Causality, Force, ForcePosition, Momentum, Position, Velocity};
+use easc_core::plant::{Environment, MassDamper, MassDamperParams, PhysicalSystem, WallContact};
+use easc_core::ports::{Causality, Momentum, Velocity};
 use easc_core::VelocityMomentum;
 
 /// A value with the time it was sampled or applied, in nanoseconds on the executor's clock
@@ -75,37 +75,72 @@ fn check<const N: usize>(
     Ok(())
 }
 
-/// The simulated physical system (an easc-core [`MassDamper`], optionally with a
-/// [`WallContact`] environment) running against the wall clock; force/position causality.
+/// A simulated physical system — any easc-core [`PhysicalSystem`] `P` (the paper's
+/// [`MassDamper`] by default) in an [`Environment`] `E` (an optional [`WallContact`] by
+/// default) — running against the wall clock, on `P`'s port (either causality).
 ///
 /// **Time.** The plant's own time starts at the first `initial_feedback`/`read_feedback` call
 /// and advances in fixed sub-steps of `substep_ns`: a read at `now` integrates all sub-steps
-/// whose end is ≤ `now` with the force held (so a late tick sees a robot that moved on for the
-/// whole late interval, exactly like a real one). The feedback stamp is the end of the last
-/// sub-step integrated.
+/// whose end is ≤ `now` with the steering held (so a late tick sees a robot that moved on for
+/// the whole late interval, exactly like a real one). The environment's force is evaluated at
+/// the start of each sub-step and held over it, as [`System`](easc_core::System) does per
+/// period. The feedback stamp is the end of the last sub-step integrated.
 ///
-/// **Steering.** The plant is advanced lazily at reads, so a force written at a tick acts from
-/// that tick's feedback instant on (zero transport delay: the sampled-data idealisation the
-/// energy observer's `ΔH_ex = F(k−1)·(x(k) − x(k−1))` assumes). Under this model `ΔH_ex` is the
-/// exact actuator work over every interval; [`actuator_work`](Self::actuator_work) is the
-/// plant's own ledger of it (`Σ F·Δx` over sub-steps), for tests.
+/// **Steering.** The plant is advanced lazily at reads, so a steering value written at a tick
+/// acts from that tick's feedback instant on (zero transport delay: the sampled-data
+/// idealisation the energy observer's `ΔH_ex = St(k−1)·(Fb(k) − Fb(k−1))` assumes). Under this
+/// model `ΔH_ex` is the exact actuator work over every interval;
+/// [`actuator_work`](Self::actuator_work) is the plant's own ledger of it (`Σ St·ΔFb` over
+/// sub-steps: `F·Δx` on a force/position port, `v·Δp` on a velocity/momentum one), for tests.
 #[derive(Debug, Clone)]
-pub struct SimulatedPlant<const N: usize> {
-    plant: MassDamper<N>,
-    environment: Option<WallContact<N>>,
+pub struct SimulatedPlant<
+    const N: usize,
+    P: PhysicalSystem<N> = MassDamper<N>,
+    E: Environment<N> = Option<WallContact<N>>,
+> {
+    name: &'static str,
+    plant: P,
+    environment: E,
     substep_ns: u64,
     origin_ns: Option<u64>,
     steps: u64,
-    force: Force<N>,
+    steering: Steering<P, N>,
     work: f64,
 }
 
+type Steering<P, const N: usize> = <<P as PhysicalSystem<N>>::Port as Causality<N>>::Steering;
+type Feedback<P, const N: usize> = <<P as PhysicalSystem<N>>::Port as Causality<N>>::Feedback;
+
 impl<const N: usize> SimulatedPlant<N> {
-    /// A plant integrated in sub-steps of `substep_ns` nanoseconds (e.g. a tenth of the loop
-    /// period).
+    /// The paper's plant: a mass–damper with an optional wall, integrated in sub-steps of
+    /// `substep_ns` nanoseconds (e.g. a tenth of the loop period).
     pub fn new(
         params: MassDamperParams<N>,
         environment: Option<WallContact<N>>,
+        substep_ns: u64,
+    ) -> Result<Self, easc_core::Error> {
+        Self::with(
+            "simulated mass-damper",
+            |dt| MassDamper::new("plant", params, dt),
+            environment,
+            substep_ns,
+        )
+    }
+
+    /// The underlying mass–damper (position, velocity, kinetic energy).
+    pub fn mass_damper(&self) -> &MassDamper<N> {
+        &self.plant
+    }
+}
+
+impl<const N: usize, P: PhysicalSystem<N>, E: Environment<N>> SimulatedPlant<N, P, E> {
+    /// Any physical system in any environment, integrated in sub-steps of `substep_ns`
+    /// nanoseconds: `build` makes the physical system for a sample interval of that many
+    /// seconds (its errors name the parameter). `name` names it in messages and recordings.
+    pub fn with(
+        name: &'static str,
+        build: impl FnOnce(f64) -> Result<P, easc_core::Error>,
+        environment: E,
         substep_ns: u64,
     ) -> Result<Self, easc_core::Error> {
         if substep_ns == 0 {
@@ -116,14 +151,15 @@ impl<const N: usize> SimulatedPlant<N> {
                 param: None,
             });
         }
-        let plant = MassDamper::new("plant", params, substep_ns as f64 * 1e-9)?;
+        let plant = build(substep_ns as f64 * 1e-9)?;
         Ok(Self {
+            name,
             plant,
             environment,
             substep_ns,
             origin_ns: None,
             steps: 0,
-            force: Force::ZERO,
+            steering: Default::default(),
             work: 0.0,
         })
     }
@@ -132,30 +168,36 @@ impl<const N: usize> SimulatedPlant<N> {
         let origin = *self.origin_ns.get_or_insert(now_ns);
         let target = now_ns.saturating_sub(origin) / self.substep_ns;
         while self.steps < target {
-            let x0 = self.plant.position();
-            let mut f = self.force;
-            if let Some(env) = &self.environment {
-                let fe = env.force(&x0.0, &self.plant.velocity().0);
-                for (f, fe) in f.0.iter_mut().zip(fe) {
-                    *f += fe;
-                }
-            }
-            let x1 = self.plant.step_unchecked(&f);
+            let fb0 = self.plant.feedback();
+            let fe = self
+                .environment
+                .force(&self.plant.position().0, &self.plant.velocity().0);
+            self.plant.advance(&self.steering, &fe);
+            let fb1 = self.plant.feedback();
+            let (st, fb0, fb1) = (
+                P::Port::steering(&self.steering),
+                P::Port::feedback(&fb0),
+                P::Port::feedback(&fb1),
+            );
             for i in 0..N {
-                self.work += self.force.0[i] * (x1.0[i] - x0.0[i]);
+                self.work += st[i] * (fb1[i] - fb0[i]);
             }
             self.steps += 1;
         }
         origin + self.steps * self.substep_ns
     }
 
-    /// Σ F·Δx done by the actuator force so far \[J\] (the plant's own ledger).
+    /// Σ St·ΔFb done by the actuator so far \[J\] (the plant's own ledger).
     pub fn actuator_work(&self) -> f64 {
         self.work
     }
-    /// The underlying mass–damper (position, velocity, kinetic energy).
-    pub fn mass_damper(&self) -> &MassDamper<N> {
+    /// The simulated physical system (position, velocity, stored energy).
+    pub fn physical_system(&self) -> &P {
         &self.plant
+    }
+    /// Its environment.
+    pub fn environment(&self) -> &E {
+        &self.environment
     }
     /// Sub-steps integrated so far.
     pub fn substeps(&self) -> u64 {
@@ -163,26 +205,34 @@ impl<const N: usize> SimulatedPlant<N> {
     }
 }
 
-impl<const N: usize> HardwareInterface<ForcePosition, N> for SimulatedPlant<N> {
+impl<const N: usize, P, E> HardwareInterface<P::Port, N> for SimulatedPlant<N, P, E>
+where
+    P: PhysicalSystem<N>,
+    E: Environment<N>,
+{
     fn name(&self) -> &'static str {
-        "simulated mass-damper"
+        self.name
     }
-    fn initial_feedback(&mut self, now_ns: u64) -> Result<Position<N>, HardwareError> {
+    fn initial_feedback(&mut self, now_ns: u64) -> Result<Feedback<P, N>, HardwareError> {
         self.advance_to(now_ns);
-        Ok(self.plant.position())
+        Ok(self.plant.feedback())
     }
     #[inline]
-    fn read_feedback(&mut self, now_ns: u64) -> Result<Stamped<Position<N>>, HardwareError> {
+    fn read_feedback(&mut self, now_ns: u64) -> Result<Stamped<Feedback<P, N>>, HardwareError> {
         let stamp_ns = self.advance_to(now_ns);
         Ok(Stamped {
-            value: self.plant.position(),
+            value: self.plant.feedback(),
             stamp_ns,
         })
     }
     #[inline]
-    fn write_steering(&mut self, steering: &Force<N>, now_ns: u64) -> Result<u64, HardwareError> {
-        check("simulated mass-damper", "steering", &steering.0)?;
-        self.force = *steering;
+    fn write_steering(
+        &mut self,
+        steering: &Steering<P, N>,
+        now_ns: u64,
+    ) -> Result<u64, HardwareError> {
+        check(self.name, "steering", P::Port::steering(steering))?;
+        self.steering = *steering;
         Ok(now_ns)
     }
 }
@@ -261,6 +311,10 @@ impl<const N: usize> HardwareInterface<VelocityMomentum, N> for VelocitySourcePl
 mod tests {
     use super::*;
     use easc_core::energy::{EnergyObserver, EnergyTank};
+    use easc_core::plant::{
+        FreeSpace, MassSpringDamper, MassSpringDamperParams, VelocitySource, VelocitySourceParams,
+    };
+    use easc_core::ports::{Force, ForcePosition, Position};
 
     #[test]
     fn late_read_integrates_the_whole_interval() {
@@ -289,7 +343,7 @@ mod tests {
         let e = p.write_steering(&Force([1.0, f64::NAN]), 0).unwrap_err();
         assert_eq!(e.kind(), "hardware_non_finite");
         assert!(matches!(e, HardwareError::NonFinite { dof: 1, .. }));
-        assert_eq!(p.force, Force([1.0, 2.0]));
+        assert_eq!(p.steering, Force([1.0, 2.0]));
         assert!(SimulatedPlant::<1>::new(MassDamperParams::new([1.0], [1.0]), None, 0).is_err());
     }
 
@@ -330,5 +384,66 @@ mod tests {
         let mut fp = SimulatedPlant::new(MassDamperParams::new([1.0], [0.0]), None, 100).unwrap();
         let spent = run_observer::<ForcePosition, _, 1>(&mut fp, |_| Force([1.0]), 11);
         assert!((spent - fp.mass_damper().kinetic_energy()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_velocity_source_plant_does_the_closed_form_work() {
+        // 2 kg, 0.5 N*s/m, stepped from rest to 1 m/s and held for 10 ms in 100 µs sub-steps:
+        // the drive pays the jump ½ m v² + ½ m v² (ΔE_kin and the jump loss, see
+        // VelocitySource) and the friction b v² t
+        let (m, b, v, t) = (2.0, 0.5, 1.0, 0.01);
+        let params = VelocitySourceParams::new([m], [b]);
+        let mut p = SimulatedPlant::with(
+            "velocity source",
+            |dt| VelocitySource::new("plant", params, dt),
+            FreeSpace,
+            100_000,
+        )
+        .unwrap();
+        let t0 = 5_000;
+        let p0 = p.initial_feedback(t0).unwrap();
+        assert_eq!(p0, Momentum([0.0]));
+        p.write_steering(&Velocity([v]), t0).unwrap();
+        let fb = p.read_feedback(t0 + 10_000_000).unwrap();
+        assert_eq!(p.substeps(), 100);
+        let expect = m * v * v + b * v * v * t;
+        assert!(
+            (p.actuator_work() - expect).abs() < 1e-12,
+            "{}",
+            p.actuator_work()
+        );
+        // the feedback is the impulse delivered: m v + b v t
+        assert!((fb.value.0[0] - (m * v + b * v * t)).abs() < 1e-12);
+        assert!((PhysicalSystem::position(p.physical_system()).0[0] - v * t).abs() < 1e-12);
+        assert_eq!(p.name(), "velocity source");
+        let e = p
+            .write_steering(&Velocity([f64::INFINITY]), t0)
+            .unwrap_err();
+        assert!(e.to_string().contains("velocity source"), "{e}");
+    }
+
+    #[test]
+    fn a_spring_plant_stores_the_work_it_is_given() {
+        // undamped 1 kg on 100 N/m, pushed by 1 N: actuator work = E_kin + ½ k x² (to the
+        // integrator's accuracy at 10 µs sub-steps over 0.2 s)
+        let params = MassSpringDamperParams::new([1.0], [0.0], [100.0]);
+        let mut p = SimulatedPlant::with(
+            "spring",
+            |dt| MassSpringDamper::new("plant", params, dt),
+            None::<WallContact<1>>,
+            10_000,
+        )
+        .unwrap();
+        p.initial_feedback(0).unwrap();
+        p.write_steering(&Force([1.0]), 0).unwrap();
+        p.read_feedback(200_000_000).unwrap();
+        let s = p.physical_system();
+        let stored = s.kinetic_energy() + s.potential_energy();
+        assert!(stored > 1e-3, "{stored}");
+        assert!(
+            (p.actuator_work() - stored).abs() < 1e-6 * stored.max(1e-3),
+            "{} vs {stored}",
+            p.actuator_work()
+        );
     }
 }
