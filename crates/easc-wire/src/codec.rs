@@ -1,4 +1,4 @@
-//! The binary messages, version 1.
+//! The binary messages, version 2.
 //!
 //! All integers and floats are little-endian; floats are IEEE-754 binary64 bit patterns. Every
 //! message is a 32-byte header, a body whose length is fixed by the kind and the number of
@@ -8,10 +8,10 @@
 //! | offset | size | field | notes |
 //! |---|---|---|---|
 //! | 0 | 2 | magic | `"ES"` (0x45 0x53) |
-//! | 2 | 1 | version | [`WIRE_VERSION`] = 1 |
+//! | 2 | 1 | version | [`WIRE_VERSION`] = 2 |
 //! | 3 | 1 | kind | 1 = [`Down`], 2 = [`Up`] |
 //! | 4 | 1 | dof | `N`, 1..=[`MAX_DOF`] |
-//! | 5 | 1 | flags | per kind; undefined bits must be 0 |
+//! | 5 | 1 | flags | bit 7 [`FLAG_VELOCITY_MOMENTUM`] (both kinds), the rest per kind; undefined bits must be 0 |
 //! | 6 | 2 | length | total bytes, trailer included |
 //! | 8 | 8 | epoch | session id of the sender, never 0 |
 //! | 16 | 8 | seq | sequence number within the epoch, from 0 |
@@ -23,11 +23,22 @@
 //! `dh_budget: f64`, `credit_total_aj: i128`, `debit_total_aj: i128`. Flags: bit 0 `END` (the
 //! plan is over), bit 1 `IN_WINDOW` (budget window open).
 //!
-//! **Up** body (`124 + 24N` bytes, 148 for one DOF): `down_epoch: u64`, `applied_seq: u64`,
-//! `position: [f64; N]`, `velocity: [f64; N]`, `force: [f64; N]`, `e_kin`, `e_pot`, `e_tank`,
-//! `dh_ex: f64`, `credited_aj: i128`, `debited_aj: i128`, `rejected: u32`, `ignored: u32`.
-//! Flags: bit 0 `WATCHDOG` (tripped), bit 1 `IDLE` (no session followed yet), bit 2
-//! `APPLIED` (`applied_seq` is valid).
+//! **Up** body (`132 + 24N` bytes, 156 for one DOF): `down_epoch: u64`, `applied_seq: u64`,
+//! `position: [f64; N]`, `velocity: [f64; N]`, `steering: [f64; N]`, `e_kin`, `e_pot`,
+//! `e_tank`, `dh_ex`, `robot_e_kin: f64`, `credited_aj: i128`, `debited_aj: i128`,
+//! `rejected: u32`, `ignored: u32`. Flags: bit 0 `WATCHDOG` (tripped), bit 1 `IDLE` (no
+//! session followed yet), bit 2 `APPLIED` (`applied_seq` is valid).
+//!
+//! **Causality.** Bit 7 of the flags of either kind says which power port the sender's
+//! layers run ([`PortKind`]): clear for force/position (paper eq. 1: steering force, feedback
+//! position), set for velocity/momentum (eq. 2: steering velocity, feedback momentum). The
+//! setpoint is a position either way; `steering` is a force [N] or a velocity [m/s]. A host
+//! decodes with [`Down::decode_on`] / [`Up::decode_on`], which refuse a message of the other
+//! causality ([`WireError::PortMismatch`]) without changing anything, so a force/position
+//! sequence node and a velocity/momentum loop node never misread each other.
+//!
+//! Version 1 (no causality bit, no `robot_e_kin`) is refused as
+//! [`WireError::UnsupportedVersion`]: a peer of another build is named, not misread.
 //!
 //! Decoding checks, in this order: length ≥ header, ≤ [`MAX_MESSAGE_LEN`]; magic; version;
 //! kind; dof; flags; length field = byte count = length implied by kind and dof; CRC; epoch ≠ 0;
@@ -37,7 +48,7 @@ use crate::crc::crc32;
 use crate::error::WireError;
 
 /// The version this crate encodes and decodes.
-pub const WIRE_VERSION: u8 = 1;
+pub const WIRE_VERSION: u8 = 2;
 /// Largest number of degrees of freedom a message can carry: the largest dimension a host
 /// can run ([`easc_core::MAX_DIMENSION`], from the one list of supported dimensions).
 pub const MAX_DOF: usize = easc_core::MAX_DIMENSION;
@@ -56,7 +67,7 @@ pub const fn down_len(n: usize) -> usize {
 }
 /// Length of an [`Up`] message for `n` degrees of freedom (bytes).
 pub const fn up_len(n: usize) -> usize {
-    HEADER_LEN + 16 + 24 * n + 32 + 32 + 8 + CRC_LEN
+    HEADER_LEN + 16 + 24 * n + 40 + 32 + 8 + CRC_LEN
 }
 /// The largest valid message (bytes).
 pub const MAX_MESSAGE_LEN: usize = up_len(MAX_DOF);
@@ -65,14 +76,62 @@ pub const MAX_MESSAGE_LEN: usize = up_len(MAX_DOF);
 pub const DOWN_END: u8 = 0b01;
 /// Down flag: the budget window is open.
 pub const DOWN_IN_WINDOW: u8 = 0b10;
-const DOWN_FLAGS: u8 = DOWN_END | DOWN_IN_WINDOW;
+const DOWN_FLAGS: u8 = DOWN_END | DOWN_IN_WINDOW | FLAG_VELOCITY_MOMENTUM;
 /// Up flag: the watchdog has tripped (holding position, no budget).
 pub const UP_WATCHDOG: u8 = 0b001;
 /// Up flag: no session followed yet.
 pub const UP_IDLE: u8 = 0b010;
 /// Up flag: `applied_seq` is valid.
 pub const UP_APPLIED: u8 = 0b100;
-const UP_FLAGS: u8 = UP_WATCHDOG | UP_IDLE | UP_APPLIED;
+const UP_FLAGS: u8 = UP_WATCHDOG | UP_IDLE | UP_APPLIED | FLAG_VELOCITY_MOMENTUM;
+/// Flag of either kind: the sender runs a velocity/momentum port (clear: force/position).
+pub const FLAG_VELOCITY_MOMENTUM: u8 = 0b1000_0000;
+
+/// The power port (computation causality, paper section 4) a message's sender runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+pub enum PortKind {
+    /// Steering force [N], feedback position [m] (eq. 1).
+    #[default]
+    ForcePosition,
+    /// Steering velocity [m/s], feedback momentum [N·s] (eq. 2).
+    VelocityMomentum,
+}
+
+impl PortKind {
+    /// The port of the core's causality `C`.
+    pub fn of<C: easc_core::ports::Causality<N>, const N: usize>() -> Self {
+        match C::STEERING {
+            easc_core::ports::Quantity::Velocity => PortKind::VelocityMomentum,
+            _ => PortKind::ForcePosition,
+        }
+    }
+    /// The name the model language gives it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            PortKind::ForcePosition => "force_position",
+            PortKind::VelocityMomentum => "velocity_momentum",
+        }
+    }
+    const fn flag(self) -> u8 {
+        match self {
+            PortKind::ForcePosition => 0,
+            PortKind::VelocityMomentum => FLAG_VELOCITY_MOMENTUM,
+        }
+    }
+    const fn from_flags(flags: u8) -> Self {
+        if flags & FLAG_VELOCITY_MOMENTUM != 0 {
+            PortKind::VelocityMomentum
+        } else {
+            PortKind::ForcePosition
+        }
+    }
+}
+
+impl std::fmt::Display for PortKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
 
 /// The common header of every message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -110,6 +169,8 @@ pub struct Down<const N: usize> {
     pub end: bool,
     /// Budget window open.
     pub in_window: bool,
+    /// The sender's power port.
+    pub port: PortKind,
     /// Position setpoint (m).
     pub setpoint: [f64; N],
     /// Budget quantum of this tick (J).
@@ -128,6 +189,7 @@ impl<const N: usize> Default for Down<N> {
             tick: 0,
             end: false,
             in_window: false,
+            port: PortKind::ForcePosition,
             setpoint: [0.0; N],
             dh_budget: 0.0,
             credit_total_aj: 0,
@@ -154,12 +216,15 @@ pub struct Up<const N: usize> {
     pub down_epoch: u64,
     /// Highest down sequence number accepted in `down_epoch`.
     pub applied_seq: Option<u64>,
-    /// `Fb_rbt`: robot position (m).
+    /// The sender's power port (what `steering` is).
+    pub port: PortKind,
+    /// Robot position (m): the feedback on a force/position port, the position the control
+    /// law believes in on a velocity/momentum one.
     pub position: [f64; N],
     /// Robot velocity (m/s).
     pub velocity: [f64; N],
-    /// `Fb_LC`: steering force (N).
-    pub force: [f64; N],
+    /// `Fb_LC`: the steering held over the next interval, force (N) or velocity (m/s).
+    pub steering: [f64; N],
     /// `E_kin` (J).
     pub e_kin: f64,
     /// `E_pot` (J).
@@ -168,6 +233,9 @@ pub struct Up<const N: usize> {
     pub e_tank: f64,
     /// `ΔH_ex` of this tick (J).
     pub dh_ex: f64,
+    /// Kinetic energy of the physical system itself (J), where the sender knows it (a
+    /// simulated robot); 0 otherwise.
+    pub robot_e_kin: f64,
     /// Positive budget credited from `down_epoch` (aJ).
     pub credited_aj: i128,
     /// Negative budget (magnitude) debited from `down_epoch` (aJ).
@@ -188,13 +256,15 @@ impl<const N: usize> Default for Up<N> {
             idle: true,
             down_epoch: 0,
             applied_seq: None,
+            port: PortKind::ForcePosition,
             position: [0.0; N],
             velocity: [0.0; N],
-            force: [0.0; N],
+            steering: [0.0; N],
             e_kin: 0.0,
             e_pot: 0.0,
             e_tank: 0.0,
             dh_ex: 0.0,
+            robot_e_kin: 0.0,
             credited_aj: 0,
             debited_aj: 0,
             rejected: 0,
@@ -448,8 +518,9 @@ impl<const N: usize> Down<N> {
                 return Err(WireError::NegativeTotal { field, value: v });
             }
         }
-        let flags =
-            if self.end { DOWN_END } else { 0 } | if self.in_window { DOWN_IN_WINDOW } else { 0 };
+        let flags = if self.end { DOWN_END } else { 0 }
+            | if self.in_window { DOWN_IN_WINDOW } else { 0 }
+            | self.port.flag();
         let mut w = Writer { buf, at: 0 };
         write_header(
             &mut w,
@@ -498,12 +569,28 @@ impl<const N: usize> Down<N> {
             tick: h.tick,
             end: h.flags & DOWN_END != 0,
             in_window: h.flags & DOWN_IN_WINDOW != 0,
+            port: PortKind::from_flags(h.flags),
             setpoint,
             dh_budget,
             credit_total_aj,
             debit_total_aj,
         };
         Ok(())
+    }
+
+    /// Decode and check as [`decode_into`](Self::decode_into), and refuse a message whose
+    /// sender runs another power port than `port` ([`WireError::PortMismatch`]); on error
+    /// `self` is unchanged.
+    pub fn decode_on(&mut self, bytes: &[u8], port: PortKind) -> Result<(), WireError> {
+        let got = PortKind::from_flags(header_for::<N>(bytes, KIND_DOWN)?.flags);
+        if got != port {
+            return Err(WireError::PortMismatch {
+                what: "down",
+                expected: port,
+                got,
+            });
+        }
+        self.decode_into(bytes)
     }
 
     /// Decode into a new value.
@@ -536,11 +623,12 @@ impl<const N: usize> Up<N> {
             ("e_pot", self.e_pot),
             ("e_tank", self.e_tank),
             ("dh_ex", self.dh_ex),
+            ("robot_e_kin", self.robot_e_kin),
         ];
         for (field, v) in [
             ("position", &self.position),
             ("velocity", &self.velocity),
-            ("force", &self.force),
+            ("steering", &self.steering),
         ] {
             for (i, x) in v.iter().enumerate() {
                 if !x.is_finite() {
@@ -575,7 +663,8 @@ impl<const N: usize> Up<N> {
                 UP_APPLIED
             } else {
                 0
-            };
+            }
+            | self.port.flag();
         let mut w = Writer { buf, at: 0 };
         write_header(
             &mut w,
@@ -593,8 +682,14 @@ impl<const N: usize> Up<N> {
         w.put(&self.applied_seq.unwrap_or(0).to_le_bytes());
         w.f64s(&self.position);
         w.f64s(&self.velocity);
-        w.f64s(&self.force);
-        w.f64s(&[self.e_kin, self.e_pot, self.e_tank, self.dh_ex]);
+        w.f64s(&self.steering);
+        w.f64s(&[
+            self.e_kin,
+            self.e_pot,
+            self.e_tank,
+            self.dh_ex,
+            self.robot_e_kin,
+        ]);
         w.put(&self.credited_aj.to_le_bytes());
         w.put(&self.debited_aj.to_le_bytes());
         w.put(&self.rejected.to_le_bytes());
@@ -616,11 +711,12 @@ impl<const N: usize> Up<N> {
         let applied = r.u64();
         let position = r.f64s::<N>("position")?;
         let velocity = r.f64s::<N>("velocity")?;
-        let force = r.f64s::<N>("force")?;
+        let steering = r.f64s::<N>("steering")?;
         let e_kin = r.f64("e_kin", 0)?;
         let e_pot = r.f64("e_pot", 0)?;
         let e_tank = r.f64("e_tank", 0)?;
         let dh_ex = r.f64("dh_ex", 0)?;
+        let robot_e_kin = r.f64("robot_e_kin", 0)?;
         let credited_aj = r.i128();
         let debited_aj = r.i128();
         for (field, v) in [("credited_aj", credited_aj), ("debited_aj", debited_aj)] {
@@ -638,19 +734,36 @@ impl<const N: usize> Up<N> {
             idle: h.flags & UP_IDLE != 0,
             down_epoch,
             applied_seq: (h.flags & UP_APPLIED != 0).then_some(applied),
+            port: PortKind::from_flags(h.flags),
             position,
             velocity,
-            force,
+            steering,
             e_kin,
             e_pot,
             e_tank,
             dh_ex,
+            robot_e_kin,
             credited_aj,
             debited_aj,
             rejected,
             ignored,
         };
         Ok(())
+    }
+
+    /// Decode and check as [`decode_into`](Self::decode_into), and refuse a message whose
+    /// sender runs another power port than `port` ([`WireError::PortMismatch`]); on error
+    /// `self` is unchanged.
+    pub fn decode_on(&mut self, bytes: &[u8], port: PortKind) -> Result<(), WireError> {
+        let got = PortKind::from_flags(header_for::<N>(bytes, KIND_UP)?.flags);
+        if got != port {
+            return Err(WireError::PortMismatch {
+                what: "up",
+                expected: port,
+                got,
+            });
+        }
+        self.decode_into(bytes)
     }
 
     /// Decode into a new value.

@@ -73,6 +73,16 @@ pub enum WireError {
         /// Bits defined for this kind.
         defined: u8,
     },
+    /// A message from a peer whose layers run the other power port (causality).
+    #[error("{what} message of a {got} peer, but this node runs {expected}: the two nodes must load models of the same causality")]
+    PortMismatch {
+        /// `down` or `up`.
+        what: &'static str,
+        /// The port this node runs.
+        expected: crate::PortKind,
+        /// The port of the message's sender.
+        got: crate::PortKind,
+    },
     /// The CRC-32 trailer does not match the content.
     #[error("checksum mismatch: computed {computed:#010x}, message says {got:#010x}")]
     Checksum {
@@ -139,6 +149,7 @@ impl WireError {
             WireError::WrongKind { .. } => "wrong_kind",
             WireError::DofMismatch { .. } => "dof_mismatch",
             WireError::UnknownFlags { .. } => "unknown_flags",
+            WireError::PortMismatch { .. } => "port_mismatch",
             WireError::Checksum { .. } => "checksum",
             WireError::ZeroEpoch { .. } => "zero_epoch",
             WireError::NonFinite { .. } => "non_finite",

@@ -45,7 +45,10 @@ pub mod ledger;
 mod limits;
 pub mod session;
 
-pub use codec::{peek_header, Down, Header, Up, MAX_DOF, MAX_MESSAGE_LEN, WIRE_VERSION};
+pub use codec::{
+    peek_header, Down, Header, PortKind, Up, FLAG_VELOCITY_MOMENTUM, MAX_DOF, MAX_MESSAGE_LEN,
+    WIRE_VERSION,
+};
 pub use error::{LedgerReject, LedgerViolation, WireError};
 pub use guard::{ReportGuard, ReportReject, ReportStats};
 pub use ledger::{

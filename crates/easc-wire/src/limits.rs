@@ -1,6 +1,6 @@
 //! Range checks on what crosses the link.
 
-use crate::codec::{Down, Up};
+use crate::codec::{Down, PortKind, Up};
 use crate::error::WireError;
 
 /// Limits a message must respect to be acted on. Decoding already rejects NaN and infinity;
@@ -11,18 +11,21 @@ pub struct Limits {
     pub max_position: f64,
     /// Largest |ΔH_budget| of one quantum (J).
     pub max_budget: f64,
-    /// Largest |force| reported (N).
+    /// Largest |force| reported (N), on a force/position port.
     pub max_force: f64,
+    /// Largest |velocity| reported as steering (m/s), on a velocity/momentum port.
+    pub max_velocity: f64,
 }
 
 impl Default for Limits {
-    /// 1 km, 1 J per tick, 10 kN: far beyond the paper's cart (≈0.05 J per tick at most), still
+    /// 1 km, 1 J per tick, 10 kN, 1 km/s: far beyond the paper's cart (≈0.05 J per tick at most), still
     /// small enough that a forged message cannot fill the tank.
     fn default() -> Self {
         Self {
             max_position: 1e3,
             max_budget: 1.0,
             max_force: 1e4,
+            max_velocity: 1e3,
         }
     }
 }
@@ -47,6 +50,7 @@ impl Limits {
             ("max_position", self.max_position),
             ("max_budget", self.max_budget),
             ("max_force", self.max_force),
+            ("max_velocity", self.max_velocity),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(WireError::OutOfRange {
@@ -73,13 +77,18 @@ impl Limits {
         bound("dh_budget", 0, d.dh_budget, self.max_budget)
     }
 
-    /// Positions within ±`max_position`, forces within ±`max_force`.
+    /// Positions within ±`max_position`; the steering within ±`max_force` (a force) or
+    /// ±`max_velocity` (a velocity), as the message's port says.
     pub fn check_up<const N: usize>(&self, u: &Up<N>) -> Result<(), WireError> {
         for (i, x) in u.position.iter().enumerate() {
             bound("position", i, *x, self.max_position)?;
         }
-        for (i, f) in u.force.iter().enumerate() {
-            bound("force", i, *f, self.max_force)?;
+        let (field, max) = match u.port {
+            PortKind::ForcePosition => ("force", self.max_force),
+            PortKind::VelocityMomentum => ("velocity", self.max_velocity),
+        };
+        for (i, f) in u.steering.iter().enumerate() {
+            bound(field, i, *f, max)?;
         }
         Ok(())
     }

@@ -1,7 +1,7 @@
 //! Randomised tests of the decoder: round trips, arbitrary bytes, mutations, truncation,
 //! extension, wrong versions. A rejected message must leave the decoder's output untouched.
 
-use easc_wire::{crc::crc32, peek_header, Down, Limits, Up, WireError, MAX_MESSAGE_LEN};
+use easc_wire::{crc::crc32, peek_header, Down, Limits, PortKind, Up, WireError, MAX_MESSAGE_LEN};
 use proptest::prelude::*;
 
 fn finite() -> impl Strategy<Value = f64> {
@@ -17,8 +17,8 @@ fn finite() -> impl Strategy<Value = f64> {
 prop_compose! {
     fn down3()(epoch in 1u64.., seq in any::<u64>(), tick in any::<u64>(), end in any::<bool>(),
                in_window in any::<bool>(), sp in prop::array::uniform3(finite()), b in finite(),
-               ct in 0i128.., dt in 0i128..) -> Down<3> {
-        Down { epoch, seq, tick, end, in_window, setpoint: sp, dh_budget: b,
+               ct in 0i128.., dt in 0i128.., vm in any::<bool>()) -> Down<3> {
+        Down { epoch, seq, tick, end, in_window, port: port(vm), setpoint: sp, dh_budget: b,
                credit_total_aj: ct, debit_total_aj: dt }
     }
 }
@@ -27,11 +27,20 @@ prop_compose! {
     fn up2()(epoch in 1u64.., seq in any::<u64>(), tick in any::<u64>(), watchdog in any::<bool>(),
              idle in any::<bool>(), down_epoch in any::<u64>(), applied in any::<Option<u64>>(),
              x in prop::array::uniform2(finite()), v in prop::array::uniform2(finite()),
-             f in prop::array::uniform2(finite()), e in prop::array::uniform4(finite()),
-             c in 0i128.., d in 0i128.., rejected in any::<u32>(), ignored in any::<u32>()) -> Up<2> {
-        Up { epoch, seq, tick, watchdog, idle, down_epoch, applied_seq: applied, position: x,
-             velocity: v, force: f, e_kin: e[0], e_pot: e[1], e_tank: e[2], dh_ex: e[3],
-             credited_aj: c, debited_aj: d, rejected, ignored }
+             f in prop::array::uniform2(finite()), e in prop::array::uniform5(finite()),
+             c in 0i128.., d in 0i128.., rejected in any::<u32>(), ignored in any::<u32>(),
+             vm in any::<bool>()) -> Up<2> {
+        Up { epoch, seq, tick, watchdog, idle, down_epoch, applied_seq: applied, port: port(vm),
+             position: x, velocity: v, steering: f, e_kin: e[0], e_pot: e[1], e_tank: e[2],
+             dh_ex: e[3], robot_e_kin: e[4], credited_aj: c, debited_aj: d, rejected, ignored }
+    }
+}
+
+fn port(velocity_momentum: bool) -> PortKind {
+    if velocity_momentum {
+        PortKind::VelocityMomentum
+    } else {
+        PortKind::ForcePosition
     }
 }
 
@@ -137,7 +146,7 @@ proptest! {
     /// Setpoints and budgets beyond the limits are rejected by the range check.
     #[test]
     fn range_checks(sp in -2e3..2e3f64, b in -3.0..3.0f64) {
-        let lim = Limits { max_position: 1e3, max_budget: 1.0, max_force: 10.0 };
+        let lim = Limits { max_position: 1e3, max_budget: 1.0, max_force: 10.0, max_velocity: 5.0 };
         let d = Down::<1> { setpoint: [sp], dh_budget: b, ..Default::default() };
         let ok = sp.abs() <= 1e3 && b.abs() <= 1.0;
         prop_assert_eq!(lim.check_down(&d).is_ok(), ok);
@@ -160,12 +169,13 @@ fn wrong_version_magic_kind_dof_flags() {
         reseal(&mut b);
         Down::<1>::decode(&b).unwrap_err()
     };
-    assert_eq!(case(2, 2).kind(), "unsupported_version");
+    assert_eq!(case(2, 3).kind(), "unsupported_version");
+    // a peer of the previous version (no causality bit, another up layout) is named
     assert!(matches!(
-        case(2, 0),
+        case(2, 1),
         WireError::UnsupportedVersion {
-            expected: 1,
-            got: 0
+            expected: 2,
+            got: 1
         }
     ));
     assert_eq!(case(0, b'X').kind(), "bad_magic");
@@ -178,7 +188,8 @@ fn wrong_version_magic_kind_dof_flags() {
         "dof_mismatch"
     );
     assert_eq!(case(4, easc_wire::MAX_DOF as u8).kind(), "length_mismatch");
-    assert_eq!(case(5, 0x80).kind(), "unknown_flags");
+    assert_eq!(case(5, 0x40).kind(), "unknown_flags");
+    assert_eq!(case(5, 0x04).kind(), "unknown_flags");
     // epoch 0 behind a valid CRC
     let mut b = buf;
     b[8..16].copy_from_slice(&0u64.to_le_bytes());
@@ -230,6 +241,7 @@ fn golden_layout() {
         tick: 6,
         end: true,
         in_window: true,
+        port: PortKind::VelocityMomentum,
         setpoint: [1.5],
         dh_budget: -0.25,
         credit_total_aj: 1000,
@@ -237,7 +249,7 @@ fn golden_layout() {
     };
     let mut b = [0u8; 84];
     assert_eq!(d.encode(&mut b).unwrap(), 84);
-    assert_eq!(&b[0..8], &[0x45, 0x53, 1, 1, 1, 0b11, 84, 0]);
+    assert_eq!(&b[0..8], &[0x45, 0x53, 2, 1, 1, 0b1000_0011, 84, 0]);
     assert_eq!(&b[8..16], &[8, 7, 6, 5, 4, 3, 2, 1]);
     assert_eq!(u64::from_le_bytes(b[16..24].try_into().unwrap()), 5);
     assert_eq!(u64::from_le_bytes(b[24..32].try_into().unwrap()), 6);
@@ -249,6 +261,101 @@ fn golden_layout() {
         u32::from_le_bytes(b[80..84].try_into().unwrap()),
         crc32(&b[..80])
     );
-    assert_eq!(Up::<1>::LEN, 148);
-    assert_eq!(Up::<6>::LEN, 268);
+    assert_eq!(Up::<1>::LEN, 156);
+    assert_eq!(Up::<6>::LEN, 276);
+    // the up body, field by field
+    let u = Up::<1> {
+        epoch: 3,
+        seq: 4,
+        tick: 5,
+        watchdog: true,
+        idle: false,
+        down_epoch: 9,
+        applied_seq: Some(7),
+        port: PortKind::VelocityMomentum,
+        position: [0.5],
+        velocity: [0.25],
+        steering: [-2.0],
+        e_kin: 1.0,
+        e_pot: 2.0,
+        e_tank: -3.0,
+        dh_ex: 4.0,
+        robot_e_kin: 5.0,
+        credited_aj: 11,
+        debited_aj: 12,
+        rejected: 13,
+        ignored: 14,
+    };
+    let mut b = [0u8; 156];
+    assert_eq!(u.encode(&mut b).unwrap(), 156);
+    assert_eq!(&b[0..8], &[0x45, 0x53, 2, 2, 1, 0b1000_0101, 156, 0]);
+    let f = |at: usize| f64::from_le_bytes(b[at..at + 8].try_into().unwrap());
+    assert_eq!(u64::from_le_bytes(b[32..40].try_into().unwrap()), 9);
+    assert_eq!(u64::from_le_bytes(b[40..48].try_into().unwrap()), 7);
+    let floats: Vec<f64> = (48..112).step_by(8).map(f).collect();
+    assert_eq!(floats, [0.5, 0.25, -2.0, 1.0, 2.0, -3.0, 4.0, 5.0]);
+    assert_eq!(i128::from_le_bytes(b[112..128].try_into().unwrap()), 11);
+    assert_eq!(i128::from_le_bytes(b[128..144].try_into().unwrap()), 12);
+    assert_eq!(u32::from_le_bytes(b[144..148].try_into().unwrap()), 13);
+    assert_eq!(u32::from_le_bytes(b[148..152].try_into().unwrap()), 14);
+    assert_eq!(Up::<1>::decode(&b).unwrap(), u);
+}
+
+#[test]
+fn a_peer_of_the_other_causality_is_refused_not_misread() {
+    let d = Down::<2> {
+        setpoint: [0.1, 0.2],
+        dh_budget: 0.01,
+        port: PortKind::VelocityMomentum,
+        ..Default::default()
+    };
+    let mut buf = [0u8; Down::<2>::LEN];
+    d.encode(&mut buf).unwrap();
+    let mut out = Down::<2>::default();
+    let e = out.decode_on(&buf, PortKind::ForcePosition).unwrap_err();
+    assert_eq!(e.kind(), "port_mismatch");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("velocity_momentum") && msg.contains("force_position"),
+        "{msg}"
+    );
+    assert_eq!(out, Down::default());
+    out.decode_on(&buf, PortKind::VelocityMomentum).unwrap();
+    assert_eq!(out, d);
+    let u = Up::<2>::default();
+    let mut buf = [0u8; Up::<2>::LEN];
+    u.encode(&mut buf).unwrap();
+    let mut up = Up::<2> {
+        seq: 77,
+        ..Up::default()
+    };
+    let e = up.decode_on(&buf, PortKind::VelocityMomentum).unwrap_err();
+    assert!(matches!(
+        e,
+        WireError::PortMismatch {
+            what: "up",
+            expected: PortKind::VelocityMomentum,
+            got: PortKind::ForcePosition
+        }
+    ));
+    assert_eq!(up.seq, 77);
+    // the steering's range follows the port: 20 m/s is beyond 5 m/s, 20 N within 30 N
+    let lim = Limits {
+        max_force: 30.0,
+        max_velocity: 5.0,
+        ..Limits::default()
+    };
+    let fast = Up::<2> {
+        steering: [20.0, 0.0],
+        port: PortKind::VelocityMomentum,
+        ..Up::default()
+    };
+    let e = lim.check_up(&fast).unwrap_err();
+    assert!(e.to_string().contains("velocity"), "{e}");
+    assert!(lim
+        .check_up(&Up::<2> {
+            port: PortKind::ForcePosition,
+            ..fast
+        })
+        .is_ok());
 }
