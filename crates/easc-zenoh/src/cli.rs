@@ -24,6 +24,8 @@ pub const DURATION_S: Range = Range::above(0.0, 86_400.0, "s");
 pub const MAX_BUDGET_J: Range = Range::above(0.0, 1e3, "J");
 /// `--max-force`.
 pub const MAX_FORCE_N: Range = Range::above(0.0, 1e6, "N");
+/// `--max-velocity`: the largest steering velocity accepted on a velocity/momentum port.
+pub const MAX_VELOCITY_M_S: Range = Range::above(0.0, 1e6, "m/s");
 /// `--max-position`.
 pub const MAX_POSITION_M: Range = Range::above(0.0, 1e4, "m");
 /// `--watchdog-ms`.
@@ -129,6 +131,9 @@ pub struct TuningArgs {
     /// Largest force accepted (N) (default: the model's limit, or 10 kN).
     #[arg(long, allow_negative_numbers = true, value_parser = MAX_FORCE_N.parser())]
     pub max_force: Option<f64>,
+    /// Largest steering velocity accepted on a velocity/momentum port (m/s) (default 1 km/s).
+    #[arg(long, allow_negative_numbers = true, value_parser = MAX_VELOCITY_M_S.parser())]
+    pub max_velocity: Option<f64>,
     /// Largest |setpoint| / |position| accepted (m) (default 1 km).
     #[arg(long, allow_negative_numbers = true, value_parser = MAX_POSITION_M.parser())]
     pub max_position: Option<f64>,
@@ -168,6 +173,7 @@ impl TuningArgs {
         // `--flag=value`: a value is never read as a flag
         opt("max-budget", self.max_budget.map(|x| x.to_string()));
         opt("max-force", self.max_force.map(|x| x.to_string()));
+        opt("max-velocity", self.max_velocity.map(|x| x.to_string()));
         opt("max-position", self.max_position.map(|x| x.to_string()));
         opt("cpu-latency-us", self.cpu_latency_us.map(|x| x.to_string()));
         opt("realtime", self.realtime.map(|x| x.to_string()));
@@ -421,6 +427,7 @@ fn limits(net: &NetArgs, l: &Loaded) -> Limits {
             .max_force
             .or(model.as_ref().and_then(|m| m.max_force))
             .unwrap_or(d.max_force),
+        max_velocity: net.tuning.max_velocity.unwrap_or(d.max_velocity),
     }
 }
 

@@ -33,14 +33,15 @@
 
 use crate::error::{NetError, Result};
 use crate::net::{self, Keys, NetOptions, Role};
-use easc_core::control::Pid;
+use easc_core::control::{ControlLaw, Pid};
 use easc_core::energy::TankSnapshot;
 use easc_core::layers::{Down as CoreDown, LoopLayer, TripCause, Up as CoreUp};
 use easc_core::plant::{Environment, MassDamper, PhysicalSystem, WallContact};
 use easc_core::policy::{RuntimePolicy, SafeBehaviour};
+use easc_core::ports::Causality;
 use easc_core::system::Components;
 use easc_core::ScenarioConfig;
-use easc_wire::{BudgetLedger, Down, LedgerStats, Limits, Up, MAX_MESSAGE_LEN};
+use easc_wire::{BudgetLedger, Down, LedgerStats, Limits, PortKind, Up, MAX_MESSAGE_LEN};
 use serde_json::{json, Value};
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -287,10 +288,21 @@ struct Due<const N: usize> {
 /// withheld and released later goes to [`LoopLayer::credit`]. When the ledger opens a new
 /// session after the watchdog tripped (a restarted sequence), the layer
 /// [resumes](LoopLayer::resume).
-pub struct LoopHost<const N: usize> {
-    lc: LoopLayer<Pid<N>, N>,
-    plant: MassDamper<N>,
-    environment: Option<WallContact<N>>,
+///
+/// Generic over the control law `L` (so over the causality of its port), the simulated
+/// physical system `P` on that port and its environment `E`; the paper's are the defaults
+/// ([`LoopHost::new`]), any others come through [`LoopHost::from_parts`]. Messages of a
+/// sequence node of the other causality are refused (counted as rejected, named in the log).
+pub struct LoopHost<
+    const N: usize,
+    L: ControlLaw<N> = Pid<N>,
+    P: PhysicalSystem<N, Port = L::Port> = MassDamper<N>,
+    E: Environment<N> = Option<WallContact<N>>,
+> {
+    lc: LoopLayer<L, N>,
+    plant: P,
+    environment: E,
+    port: PortKind,
     ledger: BudgetLedger,
     limits: Limits,
     quiet: bool,
@@ -314,6 +326,28 @@ impl<const N: usize> LoopHost<N> {
     /// The control path of `cfg` under `opt` (limits, watchdog, safe behaviour, sequence
     /// divider), its components built and validated by [`Components`], session `session_id`.
     pub fn new(cfg: &ScenarioConfig<N>, opt: &LoopOptions, session_id: u64) -> Result<Self> {
+        let c = Components::new(cfg)?;
+        Self::from_parts(c.lc, c.plant, cfg.environment, opt, session_id)
+    }
+}
+
+impl<const N: usize, L, P, E> LoopHost<N, L, P, E>
+where
+    L: ControlLaw<N>,
+    P: PhysicalSystem<N, Port = L::Port>,
+    E: Environment<N>,
+{
+    /// The control path of a loop layer (any law, built and validated by the caller at the
+    /// node's loop period) around the simulated physical system `plant` on its port, in
+    /// `environment`, under `opt` (limits, watchdog, safe behaviour, sequence divider),
+    /// session `session_id`.
+    pub fn from_parts(
+        lc: LoopLayer<L, N>,
+        plant: P,
+        environment: E,
+        opt: &LoopOptions,
+        session_id: u64,
+    ) -> Result<Self> {
         opt.limits.validate().map_err(|e| NetError::InvalidOption {
             name: "limits",
             value: e.to_string(),
@@ -326,11 +360,10 @@ impl<const N: usize> LoopHost<N> {
                 expected: "a whole multiple of the loop period, 1 to 100000",
             });
         }
-        let c = Components::new(cfg)?;
-        let period: f64 = c.period;
+        let period: f64 = lc.params().period;
         let period_ns = (period * 1e9).round().max(1.0) as u128;
         let watchdog_ticks = (opt.watchdog.as_nanos() / period_ns).min(u64::MAX as u128) as u64;
-        let lc = c.lc.with_watchdog(watchdog_ticks, opt.safe_behaviour);
+        let lc = lc.with_watchdog(watchdog_ticks, opt.safe_behaviour);
         // numbering may run ahead of this node's ticks by 100 ms of messages queued in the
         // link (e.g. a streaming sequence answering a backlog of state reports) and by one
         // burst of a sequence layer at a lower rate
@@ -345,7 +378,6 @@ impl<const N: usize> LoopHost<N> {
                 value: format!("a queue of {capacity} setpoints"),
                 expected: "a queue that fits in memory",
             })?;
-        let plant = c.plant;
         let rep = LoopReport {
             session_id,
             ticks: 0,
@@ -379,7 +411,8 @@ impl<const N: usize> LoopHost<N> {
             first_trip: None,
             lc,
             plant,
-            environment: cfg.environment,
+            environment,
+            port: PortKind::of::<L::Port, N>(),
             // another sequence session may take over only after the watchdog time of
             // silence, counted in this node's own ticks
             ledger: BudgetLedger::new(
@@ -409,7 +442,7 @@ impl<const N: usize> LoopHost<N> {
         let quiet = self.quiet;
         let down = &mut self.wire;
         let rep = &mut self.rep;
-        if let Err(e) = down.decode_into(bytes) {
+        if let Err(e) = down.decode_on(bytes, self.port) {
             rep.decode_rejected += 1;
             self.ledger.count_invalid();
             log_reject(quiet, rep.decode_rejected, e.kind(), &e);
@@ -529,14 +562,16 @@ impl<const N: usize> LoopHost<N> {
             seq: k,
             tick: k,
             idle: !self.following,
+            port: self.port,
             position: x.0,
             velocity: v.0,
             e_tank: self.lc.tank().level(),
+            robot_e_kin: self.plant.kinetic_energy(),
             ..Up::default()
         };
         let mut steering = None;
         if finishing {
-            wire.force = self.lc.held().0;
+            wire.steering = *L::Port::steering(self.lc.held());
         } else if self.following {
             let was_safe = self.up.safe;
             let st = self.lc.tick(k, &self.plant.feedback(), &mut self.up)?;
@@ -559,7 +594,7 @@ impl<const N: usize> LoopHost<N> {
                 }
             }
             wire.position = up.position;
-            wire.force = up.steering;
+            wire.steering = up.steering;
             wire.e_kin = up.e_kin;
             wire.e_pot = up.e_pot;
             wire.e_tank = up.e_tank;
@@ -615,11 +650,11 @@ impl<const N: usize> LoopHost<N> {
         self.following
     }
     /// The loop layer.
-    pub fn loop_layer(&self) -> &LoopLayer<Pid<N>, N> {
+    pub fn loop_layer(&self) -> &LoopLayer<L, N> {
         &self.lc
     }
     /// The simulated physical system.
-    pub fn physical_system(&self) -> &MassDamper<N> {
+    pub fn physical_system(&self) -> &P {
         &self.plant
     }
     /// The link's ledger.
@@ -658,7 +693,20 @@ impl<const N: usize> LoopHost<N> {
 /// set.
 pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> Result<LoopReport> {
     let session_id = opt.session_id.unwrap_or_else(net::unix_nanos);
-    let host = LoopHost::new(cfg, opt, session_id)?;
+    run_host(LoopHost::new(cfg, opt, session_id)?, opt)
+}
+
+/// Run a loop host (any law, physical system and environment; its session id is its own)
+/// until the plan ends (`exit_on_end`), `max_duration` passes or `stop` is set.
+pub fn run_host<const N: usize, L, P, E>(
+    host: LoopHost<N, L, P, E>,
+    opt: &LoopOptions,
+) -> Result<LoopReport>
+where
+    L: ControlLaw<N>,
+    P: PhysicalSystem<N, Port = L::Port>,
+    E: Environment<N> + Send + 'static,
+{
     let session = net::open(Role::Loop, &opt.keys, &opt.net)?;
     let publisher = session
         .declare_publisher(opt.keys.up.clone())
@@ -669,7 +717,7 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
         .map_err(|e| NetError::zenoh("declare publisher", e))?;
     let node = Node {
         opt: opt.clone(),
-        period: cfg.rates.loop_period,
+        period: host.loop_layer().params().period,
         host,
         publisher,
         buf: [0u8; MAX_MESSAGE_LEN],
@@ -701,10 +749,15 @@ pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> R
 }
 
 /// A running loop node: the control path and its transport.
-struct Node<const N: usize> {
+struct Node<const N: usize, L, P, E>
+where
+    L: ControlLaw<N>,
+    P: PhysicalSystem<N, Port = L::Port>,
+    E: Environment<N>,
+{
     opt: LoopOptions,
     period: f64,
-    host: LoopHost<N>,
+    host: LoopHost<N, L, P, E>,
     publisher: zenoh::pubsub::Publisher<'static>,
     buf: [u8; MAX_MESSAGE_LEN],
     /// When the last down message arrived (message trigger: the watchdog's clock).
@@ -717,7 +770,12 @@ struct Node<const N: usize> {
     error: Option<NetError>,
 }
 
-impl<const N: usize> Node<N> {
+impl<const N: usize, L, P, E> Node<N, L, P, E>
+where
+    L: ControlLaw<N>,
+    P: PhysicalSystem<N, Port = L::Port>,
+    E: Environment<N>,
+{
     /// Step 1 for one message (see [`LoopHost::accept`]).
     fn accept(&mut self, bytes: &[u8]) -> bool {
         let ok = self.host.accept(bytes);
@@ -780,7 +838,15 @@ impl<const N: usize> Node<N> {
 }
 
 /// Clock trigger: ticks on an absolute schedule at the period, setpoints from a FIFO channel.
-fn run_clock<const N: usize>(session: &zenoh::Session, mut node: Node<N>) -> Result<LoopReport> {
+fn run_clock<const N: usize, L, P, E>(
+    session: &zenoh::Session,
+    mut node: Node<N, L, P, E>,
+) -> Result<LoopReport>
+where
+    L: ControlLaw<N>,
+    P: PhysicalSystem<N, Port = L::Port>,
+    E: Environment<N>,
+{
     let opt = node.opt.clone();
     let subscriber = session
         .declare_subscriber(opt.keys.down.as_str())
@@ -861,7 +927,15 @@ fn run_clock<const N: usize>(session: &zenoh::Session, mut node: Node<N>) -> Res
 /// latched with [`LoopHost::trip_watchdog`], and an idle tick) and
 /// waits for the end. The node is behind a mutex that only this thread contends for, once per
 /// watchdog interval.
-fn run_on_message<const N: usize>(session: &zenoh::Session, node: Node<N>) -> Result<LoopReport> {
+fn run_on_message<const N: usize, L, P, E>(
+    session: &zenoh::Session,
+    node: Node<N, L, P, E>,
+) -> Result<LoopReport>
+where
+    L: ControlLaw<N>,
+    P: PhysicalSystem<N, Port = L::Port>,
+    E: Environment<N> + Send + 'static,
+{
     let opt = node.opt.clone();
     let node = Arc::new(Mutex::new(node));
     let (wake, woken) = std::sync::mpsc::sync_channel::<()>(1);

@@ -22,10 +22,12 @@
 use crate::error::{NetError, Result};
 use crate::net::{self, Keys, NetOptions, Role};
 use easc_core::layers::{Down as CoreDown, SequenceLayer, Up as CoreUp};
-use easc_core::plant::MassDamper;
+use easc_core::sequence::{EnergyEstimator, Estimator};
 use easc_core::system::Components;
 use easc_core::{ScenarioConfig, Summary, SummaryBuilder, TickRecord};
-use easc_wire::{BudgetSender, Down, Limits, ReportGuard, ReportStats, Up, MAX_MESSAGE_LEN};
+use easc_wire::{
+    BudgetSender, Down, Limits, PortKind, ReportGuard, ReportStats, Up, MAX_MESSAGE_LEN,
+};
 use serde_json::{json, Value};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -162,6 +164,7 @@ impl<const N: usize> SequenceReport<N> {
 
 struct Link<'a, const N: usize> {
     sub: &'a zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    port: PortKind,
     guard: ReportGuard,
     up: Up<N>,
     last_loop: Option<(u64, u64)>,
@@ -204,7 +207,7 @@ impl<const N: usize> Link<'_, N> {
                 Err(e) => return Err(NetError::zenoh("receive", e)),
             };
             let bytes = s.payload().to_bytes();
-            let verdict = match self.up.decode_into(&bytes) {
+            let verdict = match self.up.decode_on(&bytes, self.port) {
                 Err(e) => {
                     self.guard.count_invalid();
                     Err(e.to_string())
@@ -256,10 +259,15 @@ impl<const N: usize> Link<'_, N> {
 /// the next burst — the order of [`easc_core::System::multi_rate`], so a run whose every
 /// setpoint reached its tick is identical to the one-process run. Allocates nothing per
 /// message or report (the records are reserved once, fallibly).
-pub struct SequenceHost<const N: usize> {
-    layer: SequenceLayer<N>,
+///
+/// Generic over the energy estimator `M` (its robot model of either causality); the port it
+/// runs is stamped on every message and required of every report, so a loop node of the
+/// other causality is refused. The summary's final kinetic energy is the loop's report of its
+/// robot's own (`robot_e_kin`), as [`easc_core::System`] takes it from its physical system.
+pub struct SequenceHost<const N: usize, M: Estimator<N> = EnergyEstimator<N>> {
+    layer: SequenceLayer<N, M>,
     sender: BudgetSender,
-    plant: MassDamper<N>,
+    port: PortKind,
     period: f64,
     total: u64,
     burst: Vec<(Down<N>, TickRecord<N>)>,
@@ -280,6 +288,33 @@ impl<const N: usize> SequenceHost<N> {
         epoch: u64,
         max_ticks: Option<u64>,
     ) -> Result<Self> {
+        let c = Components::new(cfg)?;
+        let layer = c.sequence_layer(cfg, divider)?;
+        let total = (c.ticks as u64 + 1).min(max_ticks.unwrap_or(u64::MAX));
+        Self::from_layer(
+            layer,
+            PortKind::ForcePosition,
+            c.period,
+            total,
+            cfg.easc.setpoint_computing.goal_tolerance,
+            epoch,
+        )
+    }
+}
+
+impl<const N: usize, M: Estimator<N>> SequenceHost<N, M> {
+    /// The control path of a sequence layer (built and validated by the caller at the loop
+    /// period `period` [s]) whose estimator models a loop on `port`, over `total` loop ticks
+    /// (tick 0 included) towards its plan's goal within `goal_tolerance` [m], for session
+    /// `epoch`.
+    pub fn from_layer(
+        layer: SequenceLayer<N, M>,
+        port: PortKind,
+        period: f64,
+        total: u64,
+        goal_tolerance: f64,
+        epoch: u64,
+    ) -> Result<Self> {
         if epoch == 0 {
             return Err(NetError::InvalidOption {
                 name: "epoch",
@@ -287,9 +322,7 @@ impl<const N: usize> SequenceHost<N> {
                 expected: "a session id > 0",
             });
         }
-        let c = Components::new(cfg)?;
-        let layer = c.sequence_layer(cfg, divider)?;
-        let total = (c.ticks as u64 + 1).min(max_ticks.unwrap_or(u64::MAX));
+        let divider = layer.divider();
         let trace = easc_core::memory::try_vec(total, || {
             format!("the sequence node's records of {total} ticks ({N} DOF)")
         })?;
@@ -301,13 +334,13 @@ impl<const N: usize> SequenceHost<N> {
         Ok(Self {
             layer,
             sender: BudgetSender::new(epoch),
-            plant: c.plant,
-            period: c.period,
+            port,
+            period,
             total,
             burst,
             filled: 0,
             trace,
-            summary: SummaryBuilder::new(&goal, cfg.easc.setpoint_computing.goal_tolerance),
+            summary: SummaryBuilder::new(&goal, goal_tolerance),
             down: CoreDown::default(),
             last: None,
         })
@@ -323,7 +356,7 @@ impl<const N: usize> SequenceHost<N> {
             tick: up.tick,
             feedback: up.position,
             position: up.position,
-            steering: up.force,
+            steering: up.steering,
             dh_ex: up.dh_ex,
             e_kin: up.e_kin,
             e_pot: up.e_pot,
@@ -366,6 +399,7 @@ impl<const N: usize> SequenceHost<N> {
                 tick: loop_tick + 1 + m,
                 end: false,
                 in_window: cd.in_window,
+                port: self.port,
                 setpoint: cd.setpoint,
                 // the EaSC's joules, which the sender rounds to `budget_aj` exactly
                 dh_budget: cd.dh_budget,
@@ -395,6 +429,7 @@ impl<const N: usize> SequenceHost<N> {
             tick: loop_tick + 1,
             end: true,
             in_window: false,
+            port: self.port,
             setpoint: self.down.setpoint,
             dh_budget: 0.0,
             ..Down::default()
@@ -425,7 +460,7 @@ impl<const N: usize> SequenceHost<N> {
             if !end {
                 r.x = up.position;
                 r.v = up.velocity;
-                r.f = up.force;
+                r.f = up.steering;
                 r.dh_ex = up.dh_ex;
                 r.e_tank = up.e_tank;
                 r.e_kin = up.e_kin;
@@ -448,7 +483,7 @@ impl<const N: usize> SequenceHost<N> {
         &self.sender
     }
     /// The sequence layer.
-    pub fn sequence_layer(&self) -> &SequenceLayer<N> {
+    pub fn sequence_layer(&self) -> &SequenceLayer<N, M> {
         &self.layer
     }
     /// The records so far.
@@ -456,14 +491,21 @@ impl<const N: usize> SequenceHost<N> {
         &self.trace
     }
 
+    /// The power port this node runs.
+    pub fn port(&self) -> PortKind {
+        self.port
+    }
+    /// The loop period [s].
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+
     /// The records and their summary (the core's [`SummaryBuilder::finish`], with the plan's
-    /// preview and the plant's kinetic energy at the robot's last reported state).
-    pub fn finish(mut self) -> (Vec<TickRecord<N>>, Summary) {
-        if let Some(u) = self.last {
-            self.plant.set_state(u.position, u.velocity);
-        }
+    /// preview and the robot's kinetic energy at its last reported state).
+    pub fn finish(self) -> (Vec<TickRecord<N>>, Summary) {
         let preview = self.layer.controller().preview().total();
-        let summary = self.summary.finish(preview, self.plant.kinetic_energy());
+        let e_kin = self.last.map_or(0.0, |u| u.robot_e_kin);
+        let summary = self.summary.finish(preview, e_kin);
         (self.trace, summary)
     }
 }
@@ -480,7 +522,18 @@ pub fn run_sequence<const N: usize>(
     opt: &SequenceOptions,
 ) -> Result<SequenceReport<N>> {
     let epoch = opt.epoch.unwrap_or_else(net::unix_nanos);
-    let mut host = SequenceHost::new(cfg, opt.sequence_divider, epoch, opt.max_ticks)?;
+    let host = SequenceHost::new(cfg, opt.sequence_divider, epoch, opt.max_ticks)?;
+    run_sequence_host(host, opt)
+}
+
+/// Run a sequence host (any estimator; its session id, divider and plan length are its own)
+/// to the end of its plan.
+pub fn run_sequence_host<const N: usize, M: Estimator<N>>(
+    mut host: SequenceHost<N, M>,
+    opt: &SequenceOptions,
+) -> Result<SequenceReport<N>> {
+    let epoch = host.sender.epoch();
+    let period = host.period;
     let session = net::open(Role::Sequence, &opt.keys, &opt.net)?;
     let sub = session
         .declare_subscriber(opt.keys.up.as_str())
@@ -494,20 +547,17 @@ pub fn run_sequence<const N: usize>(
         .express(true)
         .wait()
         .map_err(|e| NetError::zenoh("declare publisher", e))?;
-    let divider = opt.sequence_divider.max(1) as u64;
+    let divider = host.layer.divider() as u64;
     let mut link = Link::<N> {
         sub: &sub,
+        port: host.port,
         // report numbers may run ahead of this node's clock by the delivery jitter of the
         // link: up to 100 ms of queued reports (and a burst's reports)
         guard: ReportGuard::new(
             opt.limits,
-            (opt.takeover.as_secs_f64() / cfg.rates.loop_period)
-                .ceil()
-                .max(1.0) as u64,
+            (opt.takeover.as_secs_f64() / period).ceil().max(1.0) as u64,
         )
-        .with_seq_slack(
-            (0.1 / cfg.rates.loop_period).ceil() as u64 + easc_wire::SEQ_SLACK + divider,
-        ),
+        .with_seq_slack((0.1 / period).ceil() as u64 + easc_wire::SEQ_SLACK + divider),
         up: Up::default(),
         last_loop: None,
         reports: 0,
@@ -516,7 +566,7 @@ pub fn run_sequence<const N: usize>(
         spin: opt.spin,
         counting: false,
         start: Instant::now(),
-        period: cfg.rates.loop_period,
+        period,
         stop: opt.stop.clone(),
     };
     if !opt.quiet {
