@@ -23,8 +23,9 @@
 //! `dh_budget: f64`, `credit_total_aj: i128`, `debit_total_aj: i128`. Flags: bit 0 `END` (the
 //! plan is over), bit 1 `IN_WINDOW` (budget window open).
 //!
-//! **Up** body (`132 + 24N` bytes, 156 for one DOF): `down_epoch: u64`, `applied_seq: u64`,
-//! `position: [f64; N]`, `velocity: [f64; N]`, `steering: [f64; N]`, `e_kin`, `e_pot`,
+//! **Up** body (`132 + 32N` bytes, 164 for one DOF): `down_epoch: u64`, `applied_seq: u64`,
+//! `position: [f64; N]`, `law_position: [f64; N]`, `velocity: [f64; N]`,
+//! `steering: [f64; N]`, `e_kin`, `e_pot`,
 //! `e_tank`, `dh_ex`, `robot_e_kin: f64`, `credited_aj: i128`, `debited_aj: i128`,
 //! `rejected: u32`, `ignored: u32`. Flags: bit 0 `WATCHDOG` (tripped), bit 1 `IDLE` (no
 //! session followed yet), bit 2 `APPLIED` (`applied_seq` is valid).
@@ -37,7 +38,7 @@
 //! causality ([`WireError::PortMismatch`]) without changing anything, so a force/position
 //! sequence node and a velocity/momentum loop node never misread each other.
 //!
-//! Version 1 (no causality bit, no `robot_e_kin`) is refused as
+//! Version 1 (no causality bit, no `law_position`, no `robot_e_kin`) is refused as
 //! [`WireError::UnsupportedVersion`]: a peer of another build is named, not misread.
 //!
 //! Decoding checks, in this order: length ≥ header, ≤ [`MAX_MESSAGE_LEN`]; magic; version;
@@ -67,7 +68,7 @@ pub const fn down_len(n: usize) -> usize {
 }
 /// Length of an [`Up`] message for `n` degrees of freedom (bytes).
 pub const fn up_len(n: usize) -> usize {
-    HEADER_LEN + 16 + 24 * n + 40 + 32 + 8 + CRC_LEN
+    HEADER_LEN + 16 + 32 * n + 40 + 32 + 8 + CRC_LEN
 }
 /// The largest valid message (bytes).
 pub const MAX_MESSAGE_LEN: usize = up_len(MAX_DOF);
@@ -218,9 +219,12 @@ pub struct Up<const N: usize> {
     pub applied_seq: Option<u64>,
     /// The sender's power port (what `steering` is).
     pub port: PortKind,
-    /// Robot position (m): the feedback on a force/position port, the position the control
-    /// law believes in on a velocity/momentum one.
+    /// Robot position (m), as the physical system has it.
     pub position: [f64; N],
+    /// The robot position the control law believes in (m): `position` itself on a
+    /// force/position port (the feedback), the law's own estimate on a velocity/momentum one.
+    /// The sequence layer's feedback.
+    pub law_position: [f64; N],
     /// Robot velocity (m/s).
     pub velocity: [f64; N],
     /// `Fb_LC`: the steering held over the next interval, force (N) or velocity (m/s).
@@ -258,6 +262,7 @@ impl<const N: usize> Default for Up<N> {
             applied_seq: None,
             port: PortKind::ForcePosition,
             position: [0.0; N],
+            law_position: [0.0; N],
             velocity: [0.0; N],
             steering: [0.0; N],
             e_kin: 0.0,
@@ -627,6 +632,7 @@ impl<const N: usize> Up<N> {
         ];
         for (field, v) in [
             ("position", &self.position),
+            ("law_position", &self.law_position),
             ("velocity", &self.velocity),
             ("steering", &self.steering),
         ] {
@@ -681,6 +687,7 @@ impl<const N: usize> Up<N> {
         w.put(&self.down_epoch.to_le_bytes());
         w.put(&self.applied_seq.unwrap_or(0).to_le_bytes());
         w.f64s(&self.position);
+        w.f64s(&self.law_position);
         w.f64s(&self.velocity);
         w.f64s(&self.steering);
         w.f64s(&[
@@ -710,6 +717,7 @@ impl<const N: usize> Up<N> {
         let down_epoch = r.u64();
         let applied = r.u64();
         let position = r.f64s::<N>("position")?;
+        let law_position = r.f64s::<N>("law_position")?;
         let velocity = r.f64s::<N>("velocity")?;
         let steering = r.f64s::<N>("steering")?;
         let e_kin = r.f64("e_kin", 0)?;
@@ -736,6 +744,7 @@ impl<const N: usize> Up<N> {
             applied_seq: (h.flags & UP_APPLIED != 0).then_some(applied),
             port: PortKind::from_flags(h.flags),
             position,
+            law_position,
             velocity,
             steering,
             e_kin,

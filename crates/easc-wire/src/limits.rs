@@ -83,6 +83,9 @@ impl Limits {
         for (i, x) in u.position.iter().enumerate() {
             bound("position", i, *x, self.max_position)?;
         }
+        for (i, x) in u.law_position.iter().enumerate() {
+            bound("law_position", i, *x, self.max_position)?;
+        }
         let (field, max) = match u.port {
             PortKind::ForcePosition => ("force", self.max_force),
             PortKind::VelocityMomentum => ("velocity", self.max_velocity),

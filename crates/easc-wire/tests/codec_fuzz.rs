@@ -26,12 +26,13 @@ prop_compose! {
 prop_compose! {
     fn up2()(epoch in 1u64.., seq in any::<u64>(), tick in any::<u64>(), watchdog in any::<bool>(),
              idle in any::<bool>(), down_epoch in any::<u64>(), applied in any::<Option<u64>>(),
-             x in prop::array::uniform2(finite()), v in prop::array::uniform2(finite()),
+             x in prop::array::uniform2(finite()), xl in prop::array::uniform2(finite()),
+             v in prop::array::uniform2(finite()),
              f in prop::array::uniform2(finite()), e in prop::array::uniform5(finite()),
              c in 0i128.., d in 0i128.., rejected in any::<u32>(), ignored in any::<u32>(),
              vm in any::<bool>()) -> Up<2> {
         Up { epoch, seq, tick, watchdog, idle, down_epoch, applied_seq: applied, port: port(vm),
-             position: x, velocity: v, steering: f, e_kin: e[0], e_pot: e[1], e_tank: e[2],
+             position: x, law_position: xl, velocity: v, steering: f, e_kin: e[0], e_pot: e[1], e_tank: e[2],
              dh_ex: e[3], robot_e_kin: e[4], credited_aj: c, debited_aj: d, rejected, ignored }
     }
 }
@@ -261,8 +262,8 @@ fn golden_layout() {
         u32::from_le_bytes(b[80..84].try_into().unwrap()),
         crc32(&b[..80])
     );
-    assert_eq!(Up::<1>::LEN, 156);
-    assert_eq!(Up::<6>::LEN, 276);
+    assert_eq!(Up::<1>::LEN, 164);
+    assert_eq!(Up::<6>::LEN, 324);
     // the up body, field by field
     let u = Up::<1> {
         epoch: 3,
@@ -274,6 +275,7 @@ fn golden_layout() {
         applied_seq: Some(7),
         port: PortKind::VelocityMomentum,
         position: [0.5],
+        law_position: [0.75],
         velocity: [0.25],
         steering: [-2.0],
         e_kin: 1.0,
@@ -286,18 +288,22 @@ fn golden_layout() {
         rejected: 13,
         ignored: 14,
     };
-    let mut b = [0u8; 156];
-    assert_eq!(u.encode(&mut b).unwrap(), 156);
-    assert_eq!(&b[0..8], &[0x45, 0x53, 2, 2, 1, 0b1000_0101, 156, 0]);
+    let mut b = [0u8; 164];
+    assert_eq!(u.encode(&mut b).unwrap(), 164);
+    assert_eq!(&b[0..8], &[0x45, 0x53, 2, 2, 1, 0b1000_0101, 164, 0]);
     let f = |at: usize| f64::from_le_bytes(b[at..at + 8].try_into().unwrap());
     assert_eq!(u64::from_le_bytes(b[32..40].try_into().unwrap()), 9);
     assert_eq!(u64::from_le_bytes(b[40..48].try_into().unwrap()), 7);
-    let floats: Vec<f64> = (48..112).step_by(8).map(f).collect();
-    assert_eq!(floats, [0.5, 0.25, -2.0, 1.0, 2.0, -3.0, 4.0, 5.0]);
-    assert_eq!(i128::from_le_bytes(b[112..128].try_into().unwrap()), 11);
-    assert_eq!(i128::from_le_bytes(b[128..144].try_into().unwrap()), 12);
-    assert_eq!(u32::from_le_bytes(b[144..148].try_into().unwrap()), 13);
-    assert_eq!(u32::from_le_bytes(b[148..152].try_into().unwrap()), 14);
+    let floats: Vec<f64> = (48..120).step_by(8).map(f).collect();
+    assert_eq!(floats, [0.5, 0.75, 0.25, -2.0, 1.0, 2.0, -3.0, 4.0, 5.0]);
+    assert_eq!(i128::from_le_bytes(b[120..136].try_into().unwrap()), 11);
+    assert_eq!(i128::from_le_bytes(b[136..152].try_into().unwrap()), 12);
+    assert_eq!(u32::from_le_bytes(b[152..156].try_into().unwrap()), 13);
+    assert_eq!(u32::from_le_bytes(b[156..160].try_into().unwrap()), 14);
+    assert_eq!(
+        u32::from_le_bytes(b[160..164].try_into().unwrap()),
+        crc32(&b[..160])
+    );
     assert_eq!(Up::<1>::decode(&b).unwrap(), u);
 }
 

@@ -564,6 +564,7 @@ where
             idle: !self.following,
             port: self.port,
             position: x.0,
+            law_position: x.0,
             velocity: v.0,
             e_tank: self.lc.tank().level(),
             robot_e_kin: self.plant.kinetic_energy(),
@@ -593,7 +594,7 @@ where
                     );
                 }
             }
-            wire.position = up.position;
+            wire.law_position = up.position;
             wire.steering = up.steering;
             wire.e_kin = up.e_kin;
             wire.e_pot = up.e_pot;

@@ -354,8 +354,8 @@ impl<const N: usize, M: Estimator<N>> SequenceHost<N, M> {
     fn feedback(&mut self, up: &Up<N>) {
         self.layer.feedback(&CoreUp {
             tick: up.tick,
-            feedback: up.position,
-            position: up.position,
+            feedback: up.law_position,
+            position: up.law_position,
             steering: up.steering,
             dh_ex: up.dh_ex,
             e_kin: up.e_kin,

@@ -5,8 +5,10 @@
 //! of every record and the tank's ledger — at every sequence rate; and the loop layer's
 //! watchdog and safe behaviour act on the Zenoh host as on any other.
 
+use easc_core::control::ControlLaw;
+use easc_core::plant::{Environment, PhysicalSystem};
 use easc_core::policy::SafeBehaviour;
-use easc_core::sequence::Segment;
+use easc_core::sequence::{Estimator, Segment};
 use easc_core::{PaperScenario, ScenarioConfig, System, TickRecord};
 use easc_wire::{Up, MAX_MESSAGE_LEN};
 use easc_zenoh::loop_node::LoopHost;
@@ -25,17 +27,29 @@ fn options(divider: u32, watchdog_ms: u64, safe: SafeBehaviour) -> LoopOptions {
 }
 
 /// One loop tick: its state report, decoded as the sequence node decodes it.
-fn tick<const N: usize>(lp: &mut LoopHost<N>, buf: &mut [u8; MAX_MESSAGE_LEN]) -> Up<N> {
+fn tick<const N: usize, L, P, E>(
+    lp: &mut LoopHost<N, L, P, E>,
+    buf: &mut [u8; MAX_MESSAGE_LEN],
+) -> Up<N>
+where
+    L: ControlLaw<N>,
+    P: PhysicalSystem<N, Port = L::Port>,
+    E: Environment<N>,
+{
     let n = lp.tick(buf).unwrap();
     Up::<N>::decode(&buf[..n]).unwrap()
 }
 
 /// Send the current burst (or end message) of `sq` to `lp`, as the network would.
-fn deliver<const N: usize>(
-    sq: &SequenceHost<N>,
-    lp: &mut LoopHost<N>,
+fn deliver<const N: usize, M: Estimator<N>, L, P, E>(
+    sq: &SequenceHost<N, M>,
+    lp: &mut LoopHost<N, L, P, E>,
     buf: &mut [u8; MAX_MESSAGE_LEN],
-) {
+) where
+    L: ControlLaw<N>,
+    P: PhysicalSystem<N, Port = L::Port>,
+    E: Environment<N>,
+{
     for d in sq.messages() {
         let n = d.encode(buf).unwrap();
         assert!(lp.accept(&buf[..n]), "message {} refused", d.seq);
@@ -50,8 +64,23 @@ fn split_run<const N: usize>(
     idle: usize,
     pipelined: bool,
 ) -> (Vec<TickRecord<N>>, easc_core::Summary, LoopHost<N>) {
-    let mut lp = LoopHost::new(cfg, &options(divider, 200, SafeBehaviour::Brake), 7).unwrap();
-    let mut sq = SequenceHost::new(cfg, divider, 9, None).unwrap();
+    let lp = LoopHost::new(cfg, &options(divider, 200, SafeBehaviour::Brake), 7).unwrap();
+    let sq = SequenceHost::new(cfg, divider, 9, None).unwrap();
+    split_hosts(lp, sq, idle, pipelined)
+}
+
+/// [`split_run`] of any two hosts (any law, physical system, environment and estimator).
+fn split_hosts<const N: usize, M: Estimator<N>, L, P, E>(
+    mut lp: LoopHost<N, L, P, E>,
+    mut sq: SequenceHost<N, M>,
+    idle: usize,
+    pipelined: bool,
+) -> (Vec<TickRecord<N>>, easc_core::Summary, LoopHost<N, L, P, E>)
+where
+    L: ControlLaw<N>,
+    P: PhysicalSystem<N, Port = L::Port>,
+    E: Environment<N>,
+{
     let mut buf = [0u8; MAX_MESSAGE_LEN];
     let mut up = tick(&mut lp, &mut buf);
     for _ in 0..idle {
@@ -300,4 +329,223 @@ fn late_setpoints_are_booked_once_in_order() {
         sq.sender().net_aj()
     );
     assert!(c.starved > 0, "the late ticks ran on the held setpoint");
+}
+
+// ---- other plant kinds and the other causality, through the same two hosts -------------
+
+mod kinds {
+    use super::*;
+    use easc_core::control::{Pid, PidGains, VelocityLaw};
+    use easc_core::energy::EnergyTank;
+    use easc_core::layers::{LoopLayer, LoopParams, SequenceLayer};
+    use easc_core::plant::{
+        FreeSpace, MassSpringDamper, MassSpringDamperParams, VelocitySource, VelocitySourceParams,
+    };
+    use easc_core::sequence::{
+        Adaptation, BudgetSource, EnergyEstimator, SequenceController, Trajectory,
+    };
+    use easc_core::Position;
+    use easc_wire::PortKind;
+
+    const T: f64 = 1e-3;
+    const MASS: f64 = 1.5;
+    /// 2.5 s of plan at 1 kHz, tick 0 included.
+    const TICKS: u64 = 2501;
+
+    /// The two layers of a plan from the origin to 0.8 m in 1 s, the law `law` (built twice:
+    /// controller and the estimator's model of it) on physical systems `robot` (the plant, and
+    /// the estimator's model with friction `model_b`), lockstep budget, tank 0.
+    #[allow(clippy::type_complexity)]
+    fn layers<L, P>(
+        law: impl Fn(&str) -> L,
+        robot: impl Fn(&str, f64) -> P,
+        real_b: f64,
+        model_b: f64,
+        divider: u32,
+    ) -> (
+        SequenceLayer<1, EnergyEstimator<1, L, P, FreeSpace>>,
+        LoopLayer<L, 1>,
+        P,
+    )
+    where
+        L: ControlLaw<1> + Sync,
+        P: PhysicalSystem<1, Port = L::Port> + Sync,
+    {
+        let plant = robot("plant", real_b);
+        let estimator =
+            EnergyEstimator::from_models(law("lc_model"), robot("model", model_b), FreeSpace);
+        let trajectory = Trajectory::line([0.0], [0.8], 1.0).unwrap();
+        let easc = SequenceController::new(
+            trajectory,
+            estimator,
+            BudgetSource::Lockstep,
+            Adaptation::None,
+            T,
+        )
+        .unwrap();
+        let lc = LoopLayer::new(
+            law("controller"),
+            LoopParams::new(T, [MASS]),
+            plant.feedback(),
+            EnergyTank::new(0.0).unwrap(),
+        )
+        .unwrap();
+        let sequence = SequenceLayer::new(easc, divider, Position([0.0]), 0.0).unwrap();
+        (sequence, lc, plant)
+    }
+
+    /// The split run of these layers equals `System::from_layers` of the same layers bit for
+    /// bit (every record, the summary, the tank to the attojoule); returns the split trace and
+    /// the loop host.
+    fn split_equals_system<L, P>(
+        make: impl Fn() -> (
+            SequenceLayer<1, EnergyEstimator<1, L, P, FreeSpace>>,
+            LoopLayer<L, 1>,
+            P,
+        ),
+        divider: u32,
+        port: PortKind,
+    ) -> (Vec<TickRecord<1>>, LoopHost<1, L, P, FreeSpace>)
+    where
+        L: ControlLaw<1> + Sync,
+        P: PhysicalSystem<1, Port = L::Port> + Sync,
+    {
+        let (sequence, lc, plant) = make();
+        let mut sys = System::from_layers(sequence, lc, plant, FreeSpace, TICKS, 0.01).unwrap();
+        let reference = sys.run().unwrap();
+        let (sequence, lc, plant) = make();
+        let opt = options(divider, 200, SafeBehaviour::Brake);
+        let lp = LoopHost::from_parts(lc, plant, FreeSpace, &opt, 7).unwrap();
+        let sq = SequenceHost::from_layer(sequence, port, T, TICKS, 0.01, 9).unwrap();
+        assert_eq!(sq.port(), port);
+        let (trace, summary, lp) = split_hosts(lp, sq, 5, false);
+        assert_eq!(trace.len(), reference.len());
+        for (i, (a, b)) in trace.iter().zip(&reference).enumerate() {
+            assert!(
+                same_bits(a, b),
+                "1/{divider}: record {i}\n split {a:?}\n  one  {b:?}"
+            );
+        }
+        assert_eq!(
+            lp.loop_layer().tank().snapshot(),
+            sys.loop_layer().tank().snapshot()
+        );
+        let want = sys.summarize(&reference);
+        let bits = |s: &easc_core::Summary| s.fields().map(|(n, v)| (n, v.map(f64::to_bits)));
+        assert_eq!(bits(&summary), bits(&want), "1/{divider}");
+        let rep = lp.report();
+        assert_eq!(rep.ledger.rejected(), 0);
+        assert_eq!(rep.watchdog_trips, 0);
+        (trace, lp)
+    }
+
+    fn velocity_law(name: &str) -> VelocityLaw<1> {
+        VelocityLaw::new(
+            name,
+            PidGains::uniform(400.0, 0.0, 20.0),
+            T,
+            Position([0.0]),
+        )
+        .unwrap()
+    }
+    fn velocity_source(name: &str, b: f64) -> VelocitySource<1> {
+        VelocitySource::new(name, VelocitySourceParams::new([MASS], [b]), T).unwrap()
+    }
+    fn pid(name: &str) -> Pid<1> {
+        Pid::new(name, PidGains::uniform(300.0, 0.0, 40.0), T).unwrap()
+    }
+    const K: f64 = 50.0;
+    fn spring(name: &str, b: f64) -> MassSpringDamper<1> {
+        MassSpringDamper::new(name, MassSpringDamperParams::new([MASS], [b], [K]), T).unwrap()
+    }
+
+    #[test]
+    fn a_velocity_source_over_the_wire_is_the_one_process_run_and_balances_its_energy() {
+        for (real_b, divider) in [(1.0, 1), (3.0, 10), (0.5, 7)] {
+            let make = || layers(velocity_law, velocity_source, real_b, 1.0, divider);
+            let (trace, lp) = split_equals_system(make, divider, PortKind::VelocityMomentum);
+            // Σ ΔH_ex = ΔE_kin + friction b v² T + the jump losses ½ m Δv² of an ideal
+            // velocity drive, in closed form from the velocities it was commanded (the
+            // steering column; record k's ΔH_ex samples interval k−1)
+            let exchanged: f64 = trace.iter().map(|r| r.dh_ex).sum();
+            let (mut friction, mut jumps, mut v_before) = (0.0, 0.0, 0.0);
+            for r in &trace[..trace.len() - 1] {
+                let v = r.f[0];
+                friction += real_b * v * v * T;
+                jumps += 0.5 * MASS * (v - v_before) * (v - v_before);
+                v_before = v;
+            }
+            let ke = 0.5 * MASS * v_before * v_before;
+            let balance = exchanged - ke - friction - jumps;
+            assert!(
+                balance.abs() < 1e-9,
+                "b {real_b}: {exchanged} = {ke} + {friction} + {jumps}?"
+            );
+            assert!(friction > 0.5 * real_b * 0.64, "{friction}");
+            // the robot got there, and the loop's robot is the one that did the work
+            let x = PhysicalSystem::position(lp.physical_system()).0[0];
+            assert!((x - 0.8).abs() < 2e-3, "{x}");
+            assert_eq!(lp.report().position, vec![x]);
+        }
+    }
+
+    #[test]
+    fn a_spring_plant_over_the_wire_is_the_one_process_run_and_stores_what_it_is_given() {
+        for (b, divider) in [(0.0, 1), (2.0, 10)] {
+            let make = || layers(pid, spring, b, b, divider);
+            let (trace, lp) = split_equals_system(make, divider, PortKind::ForcePosition);
+            // Σ ΔH_ex over intervals 0..n−1 = ΔE_kin + ΔE_spring + ∫ b v² dt (the plant's
+            // exact zero-order hold: without friction to rounding; with it, the dissipation
+            // by the trapezoid rule on the recorded velocities, good to O(T²))
+            let stored =
+                |r: &TickRecord<1>| 0.5 * MASS * r.v[0] * r.v[0] + 0.5 * K * r.x[0] * r.x[0];
+            let (first, last) = (&trace[0], trace.last().unwrap());
+            let exchanged: f64 = trace.iter().map(|r| r.dh_ex).sum();
+            let mut dissipated = 0.0;
+            for w in trace.windows(2) {
+                dissipated += b * 0.5 * (w[0].v[0].powi(2) + w[1].v[0].powi(2)) * T;
+            }
+            let de = stored(last) - stored(first);
+            assert!(de > 0.5 * 0.5 * K * 0.64, "{de}");
+            let balance = exchanged - de - dissipated;
+            let tol = if b == 0.0 { 1e-9 } else { 1e-3 * dissipated };
+            assert!(
+                balance.abs() < tol,
+                "b {b}: {exchanged} = {de} + {dissipated}? ({balance})"
+            );
+            assert!(lp.physical_system().potential_energy() > 0.0);
+        }
+    }
+
+    #[test]
+    fn nodes_of_the_two_causalities_refuse_each_other() {
+        // a velocity/momentum loop host and the paper's (force/position) sequence host
+        let (_, lc, plant) = layers(velocity_law, velocity_source, 1.0, 1.0, 1);
+        let opt = options(1, 200, SafeBehaviour::Brake);
+        let mut lp = LoopHost::from_parts(lc, plant, FreeSpace, &opt, 7).unwrap();
+        let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
+        let mut sq = SequenceHost::new(&cfg, 1, 9, None).unwrap();
+        let mut buf = [0u8; MAX_MESSAGE_LEN];
+        let n = lp.tick(&mut buf).unwrap();
+        let up = Up::<1>::decode(&buf[..n]).unwrap();
+        assert_eq!(up.port, PortKind::VelocityMomentum);
+        let mut mine = Up::<1>::default();
+        let e = mine.decode_on(&buf[..n], sq.port()).unwrap_err();
+        assert_eq!(e.kind(), "port_mismatch", "{e}");
+        sq.start(&up);
+        sq.next_burst(0).unwrap();
+        let tank = lp.loop_layer().tank().snapshot();
+        for d in sq.messages() {
+            let n = d.encode(&mut buf).unwrap();
+            assert!(
+                !lp.accept(&buf[..n]),
+                "a force/position setpoint was accepted"
+            );
+        }
+        // nothing was credited, the tank is untouched and the refusals are counted
+        let rep = lp.report();
+        assert_eq!(rep.decode_rejected, 1);
+        assert_eq!(rep.ledger.accepted, 0);
+        assert_eq!(lp.loop_layer().tank().snapshot(), tank);
+    }
 }
