@@ -16,6 +16,7 @@ use easc_core::control::{ControlLaw, Pid};
 use easc_core::energy::{to_joules, TankSnapshot};
 use easc_core::layers::{Down, LoopLayer, SequenceLayer, TripCause, Up};
 use easc_core::ports::{Causality, ForcePosition, Position};
+use easc_core::sequence::Estimator;
 use easc_core::system::Components;
 use easc_core::ScenarioConfig;
 use std::path::PathBuf;
@@ -572,14 +573,15 @@ where
 /// misses, stalls), the hardware, the queues of [`Down`] and [`Up`] messages, events,
 /// recording and the report; the layers do the rest. Returns when all ticks are done, or at
 /// the first hardware/control fault (after writing the hardware's safe steering once).
-pub fn run_layers<const N: usize, L, H>(
+pub fn run_layers<const N: usize, L, M, H>(
     hw: &mut H,
     ex: &ExecutorConfig,
     scenario: &str,
-    build: impl FnOnce(&Feedback<L, N>) -> Result<(SequenceLayer<N>, LoopLayer<L, N>)>,
+    build: impl FnOnce(&Feedback<L, N>) -> Result<(SequenceLayer<N, M>, LoopLayer<L, N>)>,
 ) -> Result<RunReport>
 where
     L: ControlLaw<N>,
+    M: Estimator<N>,
     H: HardwareInterface<L::Port, N> + Send,
 {
     let total = ex.validate()?;
@@ -645,8 +647,8 @@ type Feedback<L, const N: usize> = <<L as ControlLaw<N>>::Port as Causality<N>>:
 /// The layers must run at the schedule's rates: the loop layer's period is the executor's
 /// loop period (its energy and velocity estimates use it), the sequence layer's divider the
 /// executor's.
-fn check_layers<const N: usize, L: ControlLaw<N>>(
-    sequence: &SequenceLayer<N>,
+fn check_layers<const N: usize, L: ControlLaw<N>, M: Estimator<N>>(
+    sequence: &SequenceLayer<N, M>,
     lc: &LoopLayer<L, N>,
     ex: &ExecutorConfig,
 ) -> Result<()> {
@@ -849,8 +851,8 @@ impl Release {
 /// One sequence tick's burst: the down messages of the next `n` loop ticks, written straight
 /// into the queue. `false` (nothing computed, the plan does not advance) if the queue has no
 /// room for all of them.
-fn send_burst<const N: usize>(
-    layer: &mut SequenceLayer<N>,
+fn send_burst<const N: usize, M: Estimator<N>>(
+    layer: &mut SequenceLayer<N, M>,
     tx: &mut rtrb::Producer<Down<N>>,
     n: usize,
 ) -> bool {
@@ -932,10 +934,10 @@ fn joined<T>(
 }
 
 /// The three threads, from start to join: (loop, sequence, recorder).
-fn run_threads<const N: usize, L, H>(
+fn run_threads<const N: usize, L, M, H>(
     hw: &mut H,
     lc: &mut LoopLayer<L, N>,
-    sequence: &mut SequenceLayer<N>,
+    sequence: &mut SequenceLayer<N, M>,
     q: &mut Queues<N>,
     sink: Option<&mut McapSink<N>>,
     sched: Schedule,
@@ -947,6 +949,7 @@ fn run_threads<const N: usize, L, H>(
 )
 where
     L: ControlLaw<N>,
+    M: Estimator<N>,
     H: HardwareInterface<L::Port, N> + Send,
 {
     let stop = AtomicBool::new(false);
@@ -1052,8 +1055,8 @@ fn write_record<const N: usize>(sink: &mut McapSink<N>, r: &Record<N>) -> Result
 
 /// The sequence thread: at each sequence release (every `divider` loop ticks) read the latest
 /// up message and send the burst of down messages for the next sequence period.
-fn sequence_thread<const N: usize>(
-    layer: &mut SequenceLayer<N>,
+fn sequence_thread<const N: usize, M: Estimator<N>>(
+    layer: &mut SequenceLayer<N, M>,
     down_tx: &mut rtrb::Producer<Down<N>>,
     up_rx: &mut rtrb::Consumer<Up<N>>,
     mut em: Emitter<'_, N>,
@@ -1365,9 +1368,9 @@ where
 }
 
 /// The report of a finished run, from the layers' own counters and the threads' schedules.
-fn make_report<const N: usize, L: ControlLaw<N>>(
+fn make_report<const N: usize, L: ControlLaw<N>, M: Estimator<N>>(
     lc: &LoopLayer<L, N>,
-    sequence: &SequenceLayer<N>,
+    sequence: &SequenceLayer<N, M>,
     lr: ThreadResult,
     sr: ThreadResult,
     mut rt: RtOutcome,

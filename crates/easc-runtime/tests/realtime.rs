@@ -449,3 +449,69 @@ fn layers_at_other_rates_than_the_schedule_are_refused_before_anything_runs() {
     assert!(err.to_string().contains("loop_period"), "{err}");
     assert!(!path.exists(), "nothing written");
 }
+
+#[test]
+fn the_cores_velocity_stack_runs_through_the_executor_and_balances_its_energy() {
+    // the core's velocity law on its velocity-source robot (2 kg, 1.5 N*s/m), simulated in
+    // 100 µs sub-steps against the wall clock: 0.3 m in 0.4 s, 0.6 s run
+    use easc_core::plant::{FreeSpace, PhysicalSystem, VelocitySource, VelocitySourceParams};
+    let (m, b) = (2.0, 1.5);
+    let path = tmp("velocity-stack.mcap");
+    let e = ex(0.6, Some(path.clone()));
+    let params = VelocitySourceParams::new([m], [b]);
+    let mut robot = easc_runtime::SimulatedPlant::with(
+        "simulated velocity source",
+        |dt| VelocitySource::new("plant", params, dt),
+        FreeSpace,
+        100_000,
+    )
+    .unwrap();
+    let r = run_layers(&mut robot, &e, "velocity stack", |p0| {
+        common::velocity_stack(&e, m, b, 0.3, p0)
+    })
+    .unwrap();
+    assert_eq!(
+        r.loop_stats.ticks_run + r.loop_stats.ticks_skipped,
+        r.ticks_total
+    );
+    // the observer's Σ ΔH_ex is the actuator's own ledger Σ v·Δp over the sub-steps
+    assert!(
+        (r.energy_exchanged - robot.actuator_work()).abs() < 1e-12,
+        "{} vs {}",
+        r.energy_exchanged,
+        robot.actuator_work()
+    );
+    let rec = read_recording(&path).unwrap();
+    if r.counters.records_dropped > 0 {
+        return;
+    }
+    // … and the physics of an ideal velocity drive, whatever the timing: with v_j held from
+    // the feedback stamp of tick j to that of the next tick run, Σ ΔH_ex = E_kin(end) +
+    // Σ b v_j² Δt_j + Σ ½ m (v_j − v_(j−1))² (the jump losses), the last write excluded
+    let rows = &rec.rows;
+    let (mut friction, mut jumps, mut before) = (0.0, 0.0, 0.0);
+    for w in rows.windows(2) {
+        let v = w[0].steering[0];
+        friction += b * v * v * (w[1].feedback_stamp - w[0].feedback_stamp);
+        jumps += 0.5 * m * (v - before) * (v - before);
+        before = v;
+    }
+    let ke = 0.5 * m * before * before;
+    let balance = r.energy_exchanged - ke - friction - jumps;
+    assert!(
+        balance.abs() < 1e-9,
+        "{} = {ke} + {friction} + {jumps}? ({balance})",
+        r.energy_exchanged
+    );
+    assert!(
+        friction > 0.01,
+        "the robot moved against friction: {friction} J"
+    );
+    // the plant's own kinetic energy at the last sample is the one the drive paid for (the
+    // last write has not acted yet)
+    let ke_plant = PhysicalSystem::kinetic_energy(robot.physical_system());
+    assert!((ke_plant - ke).abs() < 1e-12, "{ke_plant} vs {ke}");
+    // the tank's exact ledger, and the recording replays bit for bit
+    assert!((r.e_tank_final - (r.counters.budget_credited - r.energy_exchanged)).abs() < 1e-12);
+    assert!(replay(&path).unwrap().exact());
+}

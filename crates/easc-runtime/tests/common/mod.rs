@@ -69,3 +69,55 @@ pub fn velocity_layers(
     lc.set_policy(ex.watchdog_ticks(), SafeBehaviour::Brake);
     Ok((sequence, lc))
 }
+
+/// The core's velocity/momentum stack (paper eq. 2): a [`VelocityLaw`] on a velocity-source
+/// robot of mass `m` and friction `b`, its sequence layer with the same law and robot as the
+/// estimator's models (lockstep budget), a plan from the origin to `goal` in 0.4 s, at the
+/// executor's rates; `p0` is the robot's momentum at start-up.
+///
+/// [`VelocityLaw`]: easc_core::control::VelocityLaw
+#[allow(clippy::type_complexity)]
+pub fn velocity_stack(
+    ex: &ExecutorConfig,
+    m: f64,
+    b: f64,
+    goal: f64,
+    p0: &Momentum<1>,
+) -> easc_runtime::Result<(
+    SequenceLayer<
+        1,
+        easc_core::sequence::EnergyEstimator<
+            1,
+            easc_core::control::VelocityLaw<1>,
+            easc_core::plant::VelocitySource<1>,
+            easc_core::plant::FreeSpace,
+        >,
+    >,
+    LoopLayer<easc_core::control::VelocityLaw<1>, 1>,
+)> {
+    use easc_core::control::{PidGains, VelocityLaw};
+    use easc_core::plant::{FreeSpace, VelocitySource, VelocitySourceParams};
+    use easc_core::sequence::{
+        Adaptation, BudgetSource, EnergyEstimator, SequenceController, Trajectory,
+    };
+    let t = ex.period_s();
+    let x0 = Position([0.0]);
+    let law = |name| VelocityLaw::new(name, PidGains::uniform(400.0, 0.0, 20.0), t, x0);
+    let model = VelocitySource::new("model", VelocitySourceParams::new([m], [b]), t)?;
+    let estimator = EnergyEstimator::from_models(law("lc_model")?, model, FreeSpace);
+    let easc = SequenceController::new(
+        Trajectory::line([0.0], [goal], 0.4)?,
+        estimator,
+        BudgetSource::Lockstep,
+        Adaptation::None,
+        t,
+    )?;
+    let mut lc = LoopLayer::new(
+        law("controller")?,
+        LoopParams::new(t, [m]),
+        *p0,
+        EnergyTank::new(0.0)?,
+    )?;
+    lc.set_policy(ex.watchdog_ticks(), SafeBehaviour::Brake);
+    Ok((SequenceLayer::new(easc, ex.divider, x0, 0.0)?, lc))
+}
