@@ -4,55 +4,14 @@ use easc_core::batch::Batch;
 use easc_core::control::{LoopController, LoopOutput, PidGains};
 use easc_core::energy::EnergyTank;
 use easc_core::{PaperScenario, Position, ScenarioConfig, System, TickRecord};
-use std::alloc::{GlobalAlloc, Layout, System as SysAlloc};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-static BYTES: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    // Only the measuring thread counts: the test harness's own threads allocate at times of
-    // their choosing (output capture, timing), which says nothing about the code under test.
-    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-fn counting() -> bool {
-    COUNTING.try_with(|c| c.get()).unwrap_or(false)
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if counting() {
-            ALLOCS.fetch_add(1, Ordering::SeqCst);
-            BYTES.fetch_add(l.size(), Ordering::SeqCst);
-        }
-        unsafe { SysAlloc.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { SysAlloc.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        if counting() {
-            ALLOCS.fetch_add(1, Ordering::SeqCst);
-            BYTES.fetch_add(n, Ordering::SeqCst);
-        }
-        unsafe { SysAlloc.realloc(p, l, n) }
-    }
-}
 
 #[global_allocator]
-static A: Counting = Counting;
+static A: easc_testing::CountingAllocator = easc_testing::CountingAllocator;
 
-fn allocations_during(f: impl FnOnce()) -> (usize, usize) {
-    let (a0, b0) = (ALLOCS.load(Ordering::SeqCst), BYTES.load(Ordering::SeqCst));
-    COUNTING.with(|c| c.set(true));
-    f();
-    COUNTING.with(|c| c.set(false));
-    (
-        ALLOCS.load(Ordering::SeqCst) - a0,
-        BYTES.load(Ordering::SeqCst) - b0,
-    )
+/// Allocations and bytes of `f` on this thread.
+fn allocations_during(f: impl FnOnce()) -> (u64, u64) {
+    let ((), c) = easc_testing::count(f);
+    (c.allocations, c.bytes)
 }
 
 // One test function so no other test thread allocates while we count.

@@ -11,31 +11,9 @@ use easc_core::sequence::{
     Adaptation, BudgetSource, EnergyEstimator, SequenceController, Trajectory,
 };
 use easc_core::{Position, System, TickRecord};
-use std::alloc::{GlobalAlloc, Layout, System as SysAlloc};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    // only the measuring thread counts (the harness's threads allocate when they like)
-    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
-            ALLOCS.fetch_add(1, Ordering::SeqCst);
-        }
-        unsafe { SysAlloc.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { SysAlloc.dealloc(p, l) }
-    }
-}
 
 #[global_allocator]
-static A: Counting = Counting;
+static A: easc_testing::CountingAllocator = easc_testing::CountingAllocator;
 
 const T: f64 = 1e-3;
 
@@ -72,19 +50,18 @@ where
 
 fn allocations_of_a_run<L, P>(
     mut sys: System<1, L, P, FreeSpace, EnergyEstimator<1, L, P, FreeSpace>>,
-) -> (usize, u64)
+) -> (u64, u64)
 where
     L: ControlLaw<1> + Sync,
     P: PhysicalSystem<1, Port = L::Port> + Sync,
 {
     let mut rec = TickRecord::default();
-    let before = ALLOCS.load(Ordering::SeqCst);
-    COUNTING.with(|c| c.set(true));
-    for _ in 0..sys.total_ticks() {
-        sys.step(&mut rec).unwrap();
-    }
-    COUNTING.with(|c| c.set(false));
-    (ALLOCS.load(Ordering::SeqCst) - before, sys.ticks())
+    let ((), n) = easc_testing::allocations(|| {
+        for _ in 0..sys.total_ticks() {
+            sys.step(&mut rec).unwrap();
+        }
+    });
+    (n, sys.ticks())
 }
 
 // One test function, so that no other test of this binary runs while it counts.
@@ -107,10 +84,5 @@ fn plug_in_ticks_allocate_nothing() {
         assert_eq!(allocations_of_a_run(host(pid, spring, divider)), (0, 3001));
     }
     // the counter counts: one boxed value is one allocation
-    COUNTING.with(|c| c.set(true));
-    let before = ALLOCS.load(Ordering::SeqCst);
-    let b = std::hint::black_box(Box::new(7u64));
-    COUNTING.with(|c| c.set(false));
-    assert_eq!(ALLOCS.load(Ordering::SeqCst) - before, 1);
-    assert_eq!(*b, 7);
+    easc_testing::assert_counts();
 }

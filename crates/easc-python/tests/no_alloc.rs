@@ -7,33 +7,13 @@ use easc_core::layers::TripCause;
 use easc_core::plant::MassDamper;
 use easc_core::policy::SafeBehaviour;
 use easc_core::{Force, PaperScenario, ScenarioConfig, System};
-use std::alloc::{GlobalAlloc, Layout, System as SysAlloc};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { SysAlloc.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { SysAlloc.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { SysAlloc.realloc(p, l, n) }
-    }
-}
 
 #[global_allocator]
-static A: Counting = Counting;
+static A: easc_testing::CountingAllocator = easc_testing::CountingAllocator;
 
-fn allocations_during(f: impl FnOnce()) -> usize {
-    let a0 = ALLOCS.load(Ordering::SeqCst);
-    f();
-    ALLOCS.load(Ordering::SeqCst) - a0
+/// Allocations of `f` on this thread.
+fn allocations_during(f: impl FnOnce()) -> u64 {
+    easc_testing::allocations(f).1
 }
 
 // One test function so no other test thread allocates while we count.

@@ -2,28 +2,9 @@
 //! allocations over many ticks of decode + ledger offer + release (accepted, duplicate,
 //! rejected and takeover paths) and of the report gate.
 use easc_wire::{BudgetLedger, BudgetSender, Down, Limits, ReportGuard, Up};
-use std::alloc::{GlobalAlloc, Layout, System as SysAlloc};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { SysAlloc.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { SysAlloc.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { SysAlloc.realloc(p, l, n) }
-    }
-}
 
 #[global_allocator]
-static A: Counting = Counting;
+static A: easc_testing::CountingAllocator = easc_testing::CountingAllocator;
 
 #[test]
 fn ledger_and_report_gate_allocate_nothing_per_tick() {
@@ -34,7 +15,10 @@ fn ledger_and_report_gate_allocate_nothing_per_tick() {
     let mut ubuf = [0u8; Up::<1>::LEN];
     let mut rx = Down::<1>::default();
     let mut urx = Up::<1>::default();
-    let before = ALLOCS.load(Ordering::SeqCst);
+    easc_testing::assert_counts();
+    // this thread counts from here (the harness's threads do not)
+    easc_testing::start();
+    let before = easc_testing::total();
     let mut accepted = 0u64;
     for k in 0..20_000u64 {
         let mut d = Down::<1> {
@@ -66,7 +50,8 @@ fn ledger_and_report_gate_allocate_nothing_per_tick() {
     }
     // a takeover after silence, and its opening line
     let _ = ledger.offer(30_000, 9, 0, 1, 0).unwrap();
-    let allocs = ALLOCS.load(Ordering::SeqCst) - before;
+    let allocs = easc_testing::total() - before;
+    easc_testing::stop();
     assert_eq!(allocs, 0);
     assert_eq!(accepted, 20_000);
     assert_eq!(ledger.stats().stale, 20_000);
