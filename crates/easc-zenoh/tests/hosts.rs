@@ -14,6 +14,9 @@ use easc_wire::{Up, MAX_MESSAGE_LEN};
 use easc_zenoh::loop_node::LoopHost;
 use easc_zenoh::sequence_node::SequenceHost;
 use easc_zenoh::{Keys, LoopOptions};
+
+mod common;
+use common::{deliver, tick};
 use std::time::Duration;
 
 fn options(divider: u32, watchdog_ms: u64, safe: SafeBehaviour) -> LoopOptions {
@@ -24,36 +27,6 @@ fn options(divider: u32, watchdog_ms: u64, safe: SafeBehaviour) -> LoopOptions {
     o.exit_on_end = true;
     o.quiet = true;
     o
-}
-
-/// One loop tick: its state report, decoded as the sequence node decodes it.
-fn tick<const N: usize, L, P, E>(
-    lp: &mut LoopHost<N, L, P, E>,
-    buf: &mut [u8; MAX_MESSAGE_LEN],
-) -> Up<N>
-where
-    L: ControlLaw<N>,
-    P: PhysicalSystem<N, Port = L::Port>,
-    E: Environment<N>,
-{
-    let n = lp.tick(buf).unwrap();
-    Up::<N>::decode(&buf[..n]).unwrap()
-}
-
-/// Send the current burst (or end message) of `sq` to `lp`, as the network would.
-fn deliver<const N: usize, M: Estimator<N>, L, P, E>(
-    sq: &SequenceHost<N, M>,
-    lp: &mut LoopHost<N, L, P, E>,
-    buf: &mut [u8; MAX_MESSAGE_LEN],
-) where
-    L: ControlLaw<N>,
-    P: PhysicalSystem<N, Port = L::Port>,
-    E: Environment<N>,
-{
-    for d in sq.messages() {
-        let n = d.encode(buf).unwrap();
-        assert!(lp.accept(&buf[..n]), "message {} refused", d.seq);
-    }
 }
 
 /// The whole protocol in lockstep: `idle` loop ticks before the plan, then bursts, reports
@@ -335,64 +308,12 @@ fn late_setpoints_are_booked_once_in_order() {
 
 mod kinds {
     use super::*;
-    use easc_core::control::{Pid, PidGains, VelocityLaw};
-    use easc_core::energy::EnergyTank;
-    use easc_core::layers::{LoopLayer, LoopParams, SequenceLayer};
-    use easc_core::plant::{
-        FreeSpace, MassSpringDamper, MassSpringDamperParams, VelocitySource, VelocitySourceParams,
-    };
-    use easc_core::sequence::{
-        Adaptation, BudgetSource, EnergyEstimator, SequenceController, Trajectory,
-    };
-    use easc_core::Position;
+    use easc_core::layers::{LoopLayer, SequenceLayer};
+    use easc_core::plant::FreeSpace;
+    use easc_core::sequence::EnergyEstimator;
     use easc_wire::PortKind;
 
-    const T: f64 = 1e-3;
-    const MASS: f64 = 1.5;
-    /// 2.5 s of plan at 1 kHz, tick 0 included.
-    const TICKS: u64 = 2501;
-
-    /// The two layers of a plan from the origin to 0.8 m in 1 s, the law `law` (built twice:
-    /// controller and the estimator's model of it) on physical systems `robot` (the plant, and
-    /// the estimator's model with friction `model_b`), lockstep budget, tank 0.
-    #[allow(clippy::type_complexity)]
-    fn layers<L, P>(
-        law: impl Fn(&str) -> L,
-        robot: impl Fn(&str, f64) -> P,
-        real_b: f64,
-        model_b: f64,
-        divider: u32,
-    ) -> (
-        SequenceLayer<1, EnergyEstimator<1, L, P, FreeSpace>>,
-        LoopLayer<L, 1>,
-        P,
-    )
-    where
-        L: ControlLaw<1> + Sync,
-        P: PhysicalSystem<1, Port = L::Port> + Sync,
-    {
-        let plant = robot("plant", real_b);
-        let estimator =
-            EnergyEstimator::from_models(law("lc_model"), robot("model", model_b), FreeSpace);
-        let trajectory = Trajectory::line([0.0], [0.8], 1.0).unwrap();
-        let easc = SequenceController::new(
-            trajectory,
-            estimator,
-            BudgetSource::Lockstep,
-            Adaptation::None,
-            T,
-        )
-        .unwrap();
-        let lc = LoopLayer::new(
-            law("controller"),
-            LoopParams::new(T, [MASS]),
-            plant.feedback(),
-            EnergyTank::new(0.0).unwrap(),
-        )
-        .unwrap();
-        let sequence = SequenceLayer::new(easc, divider, Position([0.0]), 0.0).unwrap();
-        (sequence, lc, plant)
-    }
+    use common::{layers, pid, spring, velocity_law, velocity_source, K, MASS, T, TICKS};
 
     /// The split run of these layers equals `System::from_layers` of the same layers bit for
     /// bit (every record, the summary, the tank to the attojoule); returns the split trace and
@@ -437,26 +358,6 @@ mod kinds {
         assert_eq!(rep.ledger.rejected(), 0);
         assert_eq!(rep.watchdog_trips, 0);
         (trace, lp)
-    }
-
-    fn velocity_law(name: &str) -> VelocityLaw<1> {
-        VelocityLaw::new(
-            name,
-            PidGains::uniform(400.0, 0.0, 20.0),
-            T,
-            Position([0.0]),
-        )
-        .unwrap()
-    }
-    fn velocity_source(name: &str, b: f64) -> VelocitySource<1> {
-        VelocitySource::new(name, VelocitySourceParams::new([MASS], [b]), T).unwrap()
-    }
-    fn pid(name: &str) -> Pid<1> {
-        Pid::new(name, PidGains::uniform(300.0, 0.0, 40.0), T).unwrap()
-    }
-    const K: f64 = 50.0;
-    fn spring(name: &str, b: f64) -> MassSpringDamper<1> {
-        MassSpringDamper::new(name, MassSpringDamperParams::new([MASS], [b], [K]), T).unwrap()
     }
 
     #[test]
