@@ -243,7 +243,8 @@ impl RealtimeArgs {
 }
 
 /// Run a scenario of any dimension in real time against its simulated plant (loop period: the
-/// scenario's unless `--loop-hz`; sequence every `--divider` loop ticks, default 10).
+/// scenario's unless `--loop-hz`; sequence every `--divider` loop ticks, by default the
+/// scenario's own sequence rate, `rates.sequence`).
 pub fn run_realtime_any(scenario: &AnyScenario, args: &RealtimeArgs) -> Result<RunReport> {
     run_realtime_any_rates(scenario, None, args)
 }
@@ -268,6 +269,12 @@ pub fn run_realtime_policy(
 ) -> Result<RunReport> {
     ignore_file_size_signal();
     easc_core::with_scenario!(scenario, cfg => {
+        // without a divider from the model file, the configuration's own sequence rate
+        let divider = match divider {
+            Some(d) => d,
+            None => cfg.rates.divider()?,
+        };
+        let divider = Some(divider);
         let mut ex = args.executor_config_with(cfg.rates.loop_period, cfg.duration, divider, policy)?;
         ex.interrupt = Some(stop_on_signals());
         run_scenario(cfg, &ex).map(|(r, _)| r)

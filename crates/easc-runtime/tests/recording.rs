@@ -558,6 +558,20 @@ fn multi_rate_paths_follow_the_model_rates() {
     let r = cli::run_realtime_any_rates(&any, Some(5), &args).unwrap();
     assert_eq!((r.divider, r.loop_period_ns), (20, 500_000)); // the command line wins
     assert_eq!(r.ticks_total, 101);
+    // without a model's divider (no model file): the configuration's own sequence rate, not
+    // a fixed one; and a rate that is no whole multiple is refused naming rates.sequence
+    args.divider = None;
+    args.loop_hz = None;
+    for k in [1u32, 4] {
+        let mut c = ScenarioConfig::paper(PaperScenario::Ideal);
+        c.rates.sequence_period = f64::from(k) * c.rates.loop_period;
+        let r = cli::run_realtime_any(&AnyScenario::D1(c), &args).unwrap();
+        assert_eq!((r.divider, r.loop_period_ns), (k, 1_000_000));
+    }
+    let mut c = ScenarioConfig::paper(PaperScenario::Ideal);
+    c.rates.sequence_period = 2.5 * c.rates.loop_period;
+    let e = cli::run_realtime_any(&AnyScenario::D1(c), &args).unwrap_err();
+    assert!(e.to_string().contains("rates.sequence"), "{e}");
 }
 
 // ---------------------------------------------------------------------------------------------
