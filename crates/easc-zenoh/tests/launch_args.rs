@@ -36,9 +36,10 @@ fn args_of(dir: &Path, role: &str) -> Vec<String> {
         .collect()
 }
 
-const TUNING: [&str; 10] = [
+const TUNING: [&str; 11] = [
     "--max-budget=0.5",
     "--max-force=100",
+    "--max-velocity=5",
     "--max-position=10",
     "--cpu-latency-us=5",
     "--realtime=10",
