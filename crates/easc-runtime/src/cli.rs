@@ -74,7 +74,7 @@ pub struct RealtimeArgs {
     #[arg(long, allow_negative_numbers = true, value_parser = LOOP_HZ.parser())]
     pub loop_hz: Option<f64>,
     /// Sequence-controller period in loop ticks (10 at 1 kHz = a 100 Hz EaSC; default: the
-    /// model's rates, or 10).
+    /// model's rates, `rates.sequence / rates.loop`).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
     pub divider: Option<u32>,
     /// Run length (s) (default: the scenario's duration).

@@ -446,4 +446,42 @@ mod tests {
             p.actuator_work()
         );
     }
+
+    #[test]
+    fn the_paper_plant_steps_as_the_mass_damper_it_hosts_bit_for_bit() {
+        // the default SimulatedPlant (mass-damper in a wall) read at uneven times against the
+        // core's MassDamper stepped by hand at the sub-step, with the wall's force added as
+        // System adds it: the same positions to the bit, tick after tick
+        let params = MassDamperParams::new([2.0, 1.0], [3.0, 0.5]);
+        let wall = WallContact::new([0.004, 1.0], [5e4, 1e3], [10.0, 0.0]).unwrap();
+        let sub = 100_000;
+        let mut p = SimulatedPlant::new(params, Some(wall), sub).unwrap();
+        let mut md = MassDamper::new("plant", params, sub as f64 * 1e-9).unwrap();
+        let t0 = 7_000_000;
+        p.initial_feedback(t0).unwrap();
+        let mut held = Force([0.0, 0.0]);
+        let mut touched = false;
+        let mut steps = 0u64;
+        for k in 1..400u64 {
+            // late and early reads: 1 ms ± up to 0.35 ms
+            let now = t0 + k * 1_000_000 + (k * 7919 % 700_000) - 350_000;
+            let fb = p.read_feedback(now).unwrap();
+            while t0 + (steps + 1) * sub <= now {
+                let x = md.position();
+                let fe = wall.force(&x.0, &md.velocity().0);
+                PhysicalSystem::advance(&mut md, &held, &fe);
+                steps += 1;
+            }
+            assert_eq!(fb.stamp_ns, t0 + steps * sub);
+            assert_eq!(
+                format!("{:?}", fb.value),
+                format!("{:?}", md.position()),
+                "tick {k}"
+            );
+            held = Force([10.0 + (k as f64 * 0.1).sin() * 40.0, 2.0]);
+            touched |= md.position().0[0] > 0.004;
+            p.write_steering(&held, now).unwrap();
+        }
+        assert!(touched, "the wall was touched");
+    }
 }
