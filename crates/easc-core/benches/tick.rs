@@ -24,8 +24,9 @@ fn three_dof() -> ScenarioConfig<3> {
     let mut c = ScenarioConfig::<3>::broadcast(&p);
     c.name = "3dof".into();
     c.duration = 1e6;
-    c.plant = MassDamperParams::new([1.0, 2.0, 0.5], [3.0, 1.0, 2.0]);
-    c.easc.energy_estimator.robot_model = MassDamperParams::new([1.0, 2.0, 0.5], [1.0, 1.0, 1.0]);
+    c.plant = MassDamperParams::new([1.0, 2.0, 0.5], [3.0, 1.0, 2.0]).into();
+    c.easc.energy_estimator.robot_model =
+        MassDamperParams::new([1.0, 2.0, 0.5], [1.0, 1.0, 1.0]).into();
     c.easc.energy_estimator.lc_model = PidGains::uniform(400.0, 1000.0, 40.0);
     c.loop_controller.control_law = PidGains::uniform(400.0, 1000.0, 40.0);
     c.loop_controller.kinetic_mass = [1.0, 2.0, 0.5];
@@ -85,7 +86,7 @@ fn batch(c: &mut Criterion) {
     let cfgs: Vec<_> = (0..10_000)
         .map(|i| {
             let mut c = ScenarioConfig::paper(PaperScenario::Ideal);
-            c.plant.damping = [0.5 + 4.5 * i as f64 / 9_999.0];
+            *c.plant.damping_mut() = [0.5 + 4.5 * i as f64 / 9_999.0];
             c
         })
         .collect();

@@ -25,7 +25,7 @@ use crate::config::ScenarioConfig;
 use crate::control::PidGains;
 use crate::error::{Error, Result};
 use crate::limits::{FEEDBACK_POSITION, LEDGER_MAX_J};
-use crate::plant::{Integrator, MassDamper, MassDamperParams};
+use crate::plant::{Integrator, MassDamper, MassDamperParams, PlantKind};
 use crate::sequence::{Adaptation, BudgetSource, Profile};
 
 /// Scenarios advanced together by the kernel.
@@ -130,12 +130,13 @@ impl Params {
             r.duration,
             crate::config::Rates::single(self.period),
         );
-        c.plant = md(r.plant_mass, r.plant_damping, self.x0, self.v0);
+        c.plant = PlantKind::MassDamper(md(r.plant_mass, r.plant_damping, self.x0, self.v0));
         c.loop_controller.control_law = gains(self.kp, self.ki, self.kd, self.lim);
         c.loop_controller.kinetic_mass = [r.controller_mass];
         c.loop_controller.energy_tank.initial = self.tank0;
         let est = &mut c.easc.energy_estimator;
-        est.robot_model = md(r.model_mass, r.model_damping, self.mx0, self.mv0);
+        est.robot_model =
+            PlantKind::MassDamper(md(r.model_mass, r.model_damping, self.mx0, self.mv0));
         est.lc_model = gains(self.mkp, self.mki, self.mkd, self.mlim);
         est.budget = BudgetSource::Lockstep;
         let sc = &mut c.easc.setpoint_computing;
@@ -292,11 +293,21 @@ impl Batch {
                     "no environment model in a batch",
                 ));
             }
-            if c.plant.integrator != Integrator::ExactZoh
-                || est.robot_model.integrator != Integrator::ExactZoh
+            let (PlantKind::MassDamper(plant), PlantKind::MassDamper(model)) =
+                (&c.plant, &est.robot_model)
+            else {
+                let (key, kind) = match c.plant {
+                    PlantKind::MassDamper(_) => {
+                        (&crate::config::ROBOT_MODEL_TYPE, &est.robot_model)
+                    }
+                    _ => (&crate::config::PLANT_TYPE, &c.plant),
+                };
+                return Err(bad(key, kind.name().into(), "mass_damper in a batch"));
+            };
+            if plant.integrator != Integrator::ExactZoh || model.integrator != Integrator::ExactZoh
             {
                 return Err(bad(
-                    &crate::config::PLANT[4],
+                    &crate::config::PLANT[7],
                     Integrator::SemiImplicitEuler.to_string(),
                     "exact ZOH in a batch",
                 ));
@@ -309,9 +320,8 @@ impl Batch {
                     "the same number of ticks in every lane",
                 ));
             }
-            let [p_decay, p_phi1, p_phi2, p_invm] = coefficients("plant", &c.plant, period)?;
-            let [m_decay, m_phi1, m_phi2, m_invm] =
-                coefficients("model", &est.robot_model, period)?;
+            let [p_decay, p_phi1, p_phi2, p_invm] = coefficients("plant", plant, period)?;
+            let [m_decay, m_phi1, m_phi2, m_invm] = coefficients("model", model, period)?;
             let g: &PidGains<1> = &c.loop_controller.control_law;
             let mg: &PidGains<1> = &est.lc_model;
             let seg = sc.waypoints[0];
@@ -339,17 +349,17 @@ impl Batch {
                 delta: seg.goal[0] - sc.start[0],
                 u_per_tick: period / seg.duration,
                 end_phase,
-                x0: c.plant.position[0],
-                v0: c.plant.velocity[0],
+                x0: plant.position[0],
+                v0: plant.velocity[0],
                 tank0: c.loop_controller.energy_tank.initial,
-                mx0: est.robot_model.position[0],
-                mv0: est.robot_model.velocity[0],
+                mx0: model.position[0],
+                mv0: model.velocity[0],
                 raw: Raw {
                     duration: c.duration,
-                    plant_mass: c.plant.mass[0],
-                    plant_damping: c.plant.damping[0],
-                    model_mass: est.robot_model.mass[0],
-                    model_damping: est.robot_model.damping[0],
+                    plant_mass: plant.mass[0],
+                    plant_damping: plant.damping[0],
+                    model_mass: model.mass[0],
+                    model_damping: model.damping[0],
                     controller_mass: c.loop_controller.kinetic_mass[0],
                     goal: seg.goal[0],
                     segment: seg.duration,
@@ -689,7 +699,7 @@ mod tests {
         let mut cfgs = Vec::new();
         for i in 0..19 {
             let mut c = ScenarioConfig::paper(PaperScenario::Ideal);
-            c.plant.damping = [0.5 + 0.25 * i as f64];
+            *c.plant.damping_mut() = [0.5 + 0.25 * i as f64];
             c.loop_controller.control_law.kp = [300.0 + 10.0 * i as f64];
             if i % 3 == 0 {
                 c.loop_controller.control_law.force_limit = [20.0];
@@ -721,7 +731,7 @@ mod tests {
         let a = ScenarioConfig::paper(PaperScenario::Adapted);
         assert!(Batch::new(&[a]).is_err());
         let mut c = ScenarioConfig::paper(PaperScenario::Ideal);
-        c.plant.mass = [-1.0];
+        *c.plant.mass_mut() = [-1.0];
         let e = Batch::new(&[ScenarioConfig::paper(PaperScenario::Ideal), c]).unwrap_err();
         assert!(e.to_string().contains("batch[1].plant.mass[0]"), "{e}");
         assert!(Batch::new(&[]).is_err());

@@ -9,11 +9,13 @@
 //! │   ├── setpoint_computing { start, waypoints[{goal, duration}], profile, goal_tolerance,
 //! │   │                        adaptation {band, floor, min_rate, slew, kinetic_credit} }
 //! │   └── energy_estimator { budget, lc_model {kp, ki, kd, force_limit},
-//! │                          robot_model {mass, damping, position, velocity, integrator},
+//! │                          robot_model {type, mass, damping, stiffness, rest_position,
+//! │                                       position, velocity, integrator},
 //! │                          environment_model {position, stiffness, damping}? }
 //! ├── loop_controller { kinetic_mass, control_law {kp, ki, kd, force_limit},
 //! │                     energy_tank {initial} }
-//! ├── plant {mass, damping, position, velocity, integrator}       (the physical system)
+//! ├── plant {type, mass, damping, stiffness, rest_position, position, velocity, integrator}
+//! │                                                                (the physical system)
 //! └── environment {position, stiffness, damping}?                  (the real environment)
 //! ```
 //!
@@ -28,7 +30,7 @@ use core::fmt;
 use crate::control::PidGains;
 use crate::error::{Error, Result};
 use crate::limits::{self, Limit};
-use crate::plant::{Integrator, MassDamperParams, WallContact};
+use crate::plant::{Integrator, MassDamperParams, PlantKind, WallContact, PLANT_TYPE_NAMES};
 use crate::sequence::{Adaptation, BudgetSource, Profile, Segment, TankServo};
 
 /// Sample periods of the two layers (`rates:` in a model file).
@@ -107,8 +109,9 @@ pub struct EnergyEstimator<const N: usize> {
     pub budget: BudgetSource,
     /// `lc_model`: the estimator's model of the control law.
     pub lc_model: PidGains<N>,
-    /// `robot_model`: the estimator's model of the robot.
-    pub robot_model: MassDamperParams<N>,
+    /// `robot_model`: the estimator's model of the robot (its `type:` and parameters; of the
+    /// plant's causality).
+    pub robot_model: PlantKind<N>,
     /// `environment_model`: the estimator's model of the environment, if any.
     pub environment_model: Option<WallContact<N>>,
 }
@@ -125,20 +128,24 @@ pub struct Easc<const N: usize> {
 impl<const N: usize> Easc<N> {
     /// The EaSC this block describes, at the loop period `period` [s] (as
     /// [`System::new`](crate::System::new) builds it): trajectory, energy estimator, budget
-    /// source and adaptation.
-    pub fn sequence_controller(
+    /// source and adaptation, with the models of stack `S` (the robot model's kind must be
+    /// `S`'s).
+    pub fn sequence_controller<S: crate::stack::Stack<N>>(
         &self,
         period: f64,
-    ) -> Result<crate::sequence::SequenceController<N>> {
+    ) -> Result<crate::sequence::SequenceController<N, crate::stack::StackEstimator<N, S>>> {
         let sc = &self.setpoint_computing;
         let est = &self.energy_estimator;
         let trajectory = crate::sequence::Trajectory::new(sc.start, &sc.waypoints, sc.profile)?;
-        let estimator = crate::sequence::EnergyEstimator::new(
+        let robot = S::robot_model_from(&est.robot_model, "model", period)?;
+        let lc = S::law_from(
+            "lc_model",
             est.lc_model,
-            est.robot_model,
-            est.environment_model,
             period,
+            crate::Position(*est.robot_model.initial_position()),
         )?;
+        let estimator =
+            crate::sequence::EnergyEstimator::from_models(lc, robot, est.environment_model);
         crate::sequence::SequenceController::new(
             trajectory,
             estimator,
@@ -200,8 +207,8 @@ pub struct ScenarioConfig<const N: usize> {
     pub easc: Easc<N>,
     /// `loop_controller`: the loop layer.
     pub loop_controller: LoopController<N>,
-    /// `plant`: the physical system (reality).
-    pub plant: MassDamperParams<N>,
+    /// `plant`: the physical system (reality): its `type:` and parameters.
+    pub plant: PlantKind<N>,
     /// `environment`: the real environment, if any.
     pub environment: Option<WallContact<N>>,
 }
@@ -229,7 +236,7 @@ impl ScenarioConfig<1> {
     /// the start. Gains Kp = 400 N/m, Ki = 1000 N/(m·s), Kd = 40 N·s/m (closed-loop poles near
     /// 20 rad/s, well damped, no overshoot to speak of on the ramp).
     pub fn paper(which: PaperScenario) -> Self {
-        let model = MassDamperParams::new([1.0], [1.0]);
+        let model = PlantKind::MassDamper(MassDamperParams::new([1.0], [1.0]));
         let real_b = match which {
             PaperScenario::Ideal => 1.0,
             _ => 3.0,
@@ -272,7 +279,7 @@ impl ScenarioConfig<1> {
                 control_law: gains,
                 energy_tank: EnergyTank { initial: 0.0 },
             },
-            plant: MassDamperParams::new([1.0], [real_b]),
+            plant: PlantKind::MassDamper(MassDamperParams::new([1.0], [real_b])),
             environment: None,
         }
     }
@@ -290,7 +297,7 @@ impl<const N: usize> ScenarioConfig<N> {
             kd: [0.0; N],
             force_limit: [f64::INFINITY; N],
         };
-        let md = MassDamperParams::new([1.0; N], [0.0; N]);
+        let md = PlantKind::MassDamper(MassDamperParams::new([1.0; N], [0.0; N]));
         Self {
             name: name.into(),
             duration,
@@ -334,13 +341,7 @@ impl<const N: usize> ScenarioConfig<N> {
     /// decoupled degrees of freedom.
     pub fn broadcast(c: &ScenarioConfig<1>) -> Self {
         let a = |x: [f64; 1]| [x[0]; N];
-        let md = |p: &MassDamperParams<1>| MassDamperParams {
-            mass: a(p.mass),
-            damping: a(p.damping),
-            position: a(p.position),
-            velocity: a(p.velocity),
-            integrator: p.integrator,
-        };
+        let md = PlantKind::<N>::broadcast;
         let g = |p: &PidGains<1>| PidGains {
             kp: a(p.kp),
             ki: a(p.ki),
@@ -610,11 +611,17 @@ pub const ENVIRONMENT: Param = Param::new(
     ParamType::Wall(Block::Environment),
 );
 
-macro_rules! mass_damper_params {
+/// The parameters of a physical system (`plant`, `robot_model`): `type` first (it picks the
+/// [`PlantKind`]; the lowering and Python set it before the others), then the union of the
+/// keys of [`PLANT_TYPES`](crate::plant::PLANT_TYPES) (each kind takes its own).
+macro_rules! physical_system_params {
     ($b:expr) => {
         [
+            Param::new($b, "type", ParamType::Choice(PLANT_TYPE_NAMES)),
             Param::vector($b, &limits::MASS),
             Param::vector($b, &limits::DAMPING),
+            Param::vector($b, &limits::SPRING_STIFFNESS),
+            Param::vector($b, &limits::REST_POSITION),
             Param::vector($b, &limits::POSITION),
             Param::vector($b, &limits::VELOCITY),
             Param::new($b, "integrator", ParamType::Choice(Integrator::NAMES)),
@@ -673,7 +680,9 @@ pub const BUDGET: Param = Param::new(
 /// A row of [`PARAMS`].
 pub const LC_MODEL: [Param; 4] = gain_params!(Block::LcModel);
 /// A row of [`PARAMS`].
-pub const ROBOT_MODEL: [Param; 5] = mass_damper_params!(Block::RobotModel);
+pub const ROBOT_MODEL: [Param; 8] = physical_system_params!(Block::RobotModel);
+/// `easc.energy_estimator.robot_model.type`.
+pub const ROBOT_MODEL_TYPE: Param = ROBOT_MODEL[0];
 /// A row of [`PARAMS`].
 pub const WALL_MODEL: [Param; 3] = wall_params!(Block::EnvironmentModel);
 /// A row of [`PARAMS`].
@@ -683,7 +692,9 @@ pub const CONTROL_LAW: [Param; 4] = gain_params!(Block::ControlLaw);
 /// A row of [`PARAMS`].
 pub const TANK_INITIAL: Param = Param::number(Block::EnergyTank, &limits::TANK_INITIAL);
 /// A row of [`PARAMS`].
-pub const PLANT: [Param; 5] = mass_damper_params!(Block::Plant);
+pub const PLANT: [Param; 8] = physical_system_params!(Block::Plant);
+/// `plant.type`.
+pub const PLANT_TYPE: Param = PLANT[0];
 /// A row of [`PARAMS`].
 pub const WALL: [Param; 3] = wall_params!(Block::Environment);
 
@@ -716,6 +727,9 @@ pub const PARAMS: &[&Param] = &[
     &ROBOT_MODEL[2],
     &ROBOT_MODEL[3],
     &ROBOT_MODEL[4],
+    &ROBOT_MODEL[5],
+    &ROBOT_MODEL[6],
+    &ROBOT_MODEL[7],
     &ENVIRONMENT_MODEL,
     &WALL_MODEL[0],
     &WALL_MODEL[1],
@@ -731,6 +745,9 @@ pub const PARAMS: &[&Param] = &[
     &PLANT[2],
     &PLANT[3],
     &PLANT[4],
+    &PLANT[5],
+    &PLANT[6],
+    &PLANT[7],
     &ENVIRONMENT,
     &WALL[0],
     &WALL[1],
@@ -886,6 +903,8 @@ pub enum Field<'a, const N: usize> {
     Budget(&'a BudgetSource),
     /// An integrator ([`ParamType::Choice`]).
     Integrator(&'a Integrator),
+    /// The kind of a physical system, for its `type` ([`ParamType::Choice`]).
+    Kind(&'a PlantKind<N>),
     /// [`ParamType::Waypoints`].
     Waypoints(&'a Vec<Segment<N>>),
     /// [`ParamType::Adaptation`].
@@ -910,12 +929,47 @@ pub enum FieldMut<'a, const N: usize> {
     Budget(&'a mut BudgetSource),
     /// An integrator ([`ParamType::Choice`]).
     Integrator(&'a mut Integrator),
+    /// The kind of a physical system, for its `type` ([`ParamType::Choice`]): set it with
+    /// [`PlantKind::with_type`] before its other parameters.
+    Kind(&'a mut PlantKind<N>),
     /// [`ParamType::Waypoints`].
     Waypoints(&'a mut Vec<Segment<N>>),
     /// [`ParamType::Adaptation`].
     Adaptation(&'a mut Adaptation),
     /// [`ParamType::Wall`].
     Wall(&'a mut Option<WallContact<N>>),
+}
+
+/// The per-DOF parameter `$k` of a [`PlantKind`] as a `$F::Vector` (`None`: the kind does not
+/// take it).
+macro_rules! kind_vector {
+    ($p:expr, $k:expr, $F:ident $(, $m:ident)?) => {
+        match $p {
+            PlantKind::MassDamper(q) => match $k {
+                "mass" => $F::Vector(&$($m)? q.mass),
+                "damping" => $F::Vector(&$($m)? q.damping),
+                "position" => $F::Vector(&$($m)? q.position),
+                "velocity" => $F::Vector(&$($m)? q.velocity),
+                _ => return None,
+            },
+            PlantKind::VelocitySource(q) => match $k {
+                "mass" => $F::Vector(&$($m)? q.mass),
+                "damping" => $F::Vector(&$($m)? q.damping),
+                "position" => $F::Vector(&$($m)? q.position),
+                "velocity" => $F::Vector(&$($m)? q.velocity),
+                _ => return None,
+            },
+            PlantKind::MassSpringDamper(q) => match $k {
+                "mass" => $F::Vector(&$($m)? q.mass),
+                "damping" => $F::Vector(&$($m)? q.damping),
+                "stiffness" => $F::Vector(&$($m)? q.stiffness),
+                "rest_position" => $F::Vector(&$($m)? q.rest_position),
+                "position" => $F::Vector(&$($m)? q.position),
+                "velocity" => $F::Vector(&$($m)? q.velocity),
+                _ => return None,
+            },
+        }
+    };
 }
 
 /// The one place that maps a [`Param`] to its field (`$F` is `Field` or `FieldMut`, `$m` is
@@ -969,12 +1023,12 @@ macro_rules! select {
                     &$($m)? c.plant
                 };
                 match k {
-                    "mass" => $F::Vector(&$($m)? p.mass),
-                    "damping" => $F::Vector(&$($m)? p.damping),
-                    "position" => $F::Vector(&$($m)? p.position),
-                    "velocity" => $F::Vector(&$($m)? p.velocity),
-                    "integrator" => $F::Integrator(&$($m)? p.integrator),
-                    _ => return None,
+                    "type" => $F::Kind(p),
+                    "integrator" => match p {
+                        PlantKind::MassDamper(q) => $F::Integrator(&$($m)? q.integrator),
+                        _ => return None,
+                    },
+                    k => kind_vector!(p, k, $F $(, $m)?),
                 }
             }
             _ => return None,
@@ -1150,10 +1204,20 @@ mod tests {
             goal: [1.0; 2],
             duration: 1.0,
         };
+        // a physical system's keys belong to one kind or another: some kind has each
+        let kinds: Vec<ScenarioConfig<2>> = crate::plant::PLANT_TYPE_NAMES
+            .iter()
+            .map(|t| {
+                let mut k = c.clone();
+                k.plant = k.plant.with_type(t).unwrap();
+                k.easc.energy_estimator.robot_model = k.plant;
+                k
+            })
+            .collect();
         let mut kws = std::collections::HashSet::new();
         for p in PARAMS {
             let found = if p.is_top_level() {
-                c.field(p).is_some()
+                kinds.iter().any(|k| k.field(p).is_some())
             } else {
                 segment_field(&seg, p).is_some()
                     || servo_field(&ts, p).is_some()

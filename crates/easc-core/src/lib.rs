@@ -46,6 +46,7 @@ pub mod plant;
 pub mod policy;
 pub mod ports;
 pub mod sequence;
+pub mod stack;
 pub mod system;
 
 pub use config::{PaperScenario, ScenarioConfig};

@@ -10,6 +10,7 @@ use crate::layers::{Down, LoopLayer, LoopParams, SequenceLayer, TripCause, Up};
 use crate::plant::{Environment, MassDamper, PhysicalSystem, WallContact};
 use crate::ports::{Force, Position};
 use crate::sequence::{EnergyEstimator, Estimator, SequenceController, Trajectory};
+use crate::stack::{FeedbackOf, PaperStack, Stack, StackEstimator};
 
 /// One row of a run's time series (SI units).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -106,10 +107,11 @@ impl<const N: usize> System<N> {
         Self::multi_rate(cfg, cfg.rates.ratio())
     }
 
-    /// Validate a configuration as [`System::new`] does, without building the EaSC's preview
-    /// (cheap: for batch and sweep front ends that check thousands of configurations).
+    /// Validate a configuration of any stack (as [`stack::validate`](crate::stack::validate)),
+    /// without building the EaSC's preview (cheap: for batch and sweep front ends that check
+    /// thousands of configurations).
     pub fn validate(cfg: &ScenarioConfig<N>) -> Result<()> {
-        Components::new(cfg).map(|_| ())
+        crate::stack::validate(cfg)
     }
 
     /// A system whose sequence layer runs every `divider` loop ticks (sequence period =
@@ -117,9 +119,7 @@ impl<const N: usize> System<N> {
     /// and budgets in a burst, from the feedback it has then; the loop layer consumes one
     /// per tick. `divider = 1` is [`System::new`]. The burst buffer is allocated here, once.
     pub fn multi_rate(cfg: &ScenarioConfig<N>, divider: u32) -> Result<Self> {
-        let c = Components::new(cfg)?;
-        let plant = c.plant;
-        c.into_system(cfg, divider, plant, cfg.environment)
+        crate::stack::system::<N, PaperStack>(cfg, divider)
     }
 
     /// The plant.
@@ -358,30 +358,51 @@ where
     }
 }
 
-/// The paper's components of a [`System`] except the EaSC, whose construction computes the
-/// preview. Every host builds its layers here, so each is validated once, the same way.
-pub struct Components<const N: usize> {
+/// The components of a [`System`] of stack `S` except the EaSC, whose construction computes
+/// the preview. Every host builds its layers here, so each is validated once, the same way:
+/// [`Components::build`] for any stack (`Components::<N, S>::build(cfg)`, with `S` from
+/// [`with_stack!`](crate::with_stack)), [`Components::new`] for the paper's
+/// ([`PaperStack`](crate::stack::PaperStack)).
+pub struct Components<const N: usize, S: Stack<N> = PaperStack> {
     /// Loop period [s].
     pub period: f64,
     /// `duration / period`, rounded.
     pub ticks: f64,
     /// The physical system (simulation hosts).
-    pub plant: MassDamper<N>,
+    pub plant: S::Plant,
     trajectory: Trajectory<N>,
-    estimator: EnergyEstimator<N>,
+    estimator: StackEstimator<N, S>,
     /// The loop layer.
-    pub lc: LoopLayer<Pid<N>, N>,
+    pub lc: LoopLayer<S::Law, N>,
 }
 
 impl<const N: usize> Components<N> {
-    /// Validate `cfg` against the one table of ranges and build the components.
+    /// Validate `cfg` against the one table of ranges and build the paper's components
+    /// ([`PaperStack`]: a mass-damper plant and robot model under a PID); a configuration of
+    /// other kinds is refused naming `plant.type` (use [`build`](Self::build)).
     pub fn new(cfg: &ScenarioConfig<N>) -> Result<Self> {
-        Self::with_initial(cfg, None)
+        Self::build(cfg)
     }
 
     /// As [`new`](Self::new), with the robot's position at the start measured by the host
     /// (real hardware) instead of the configured plant's.
     pub fn with_initial(cfg: &ScenarioConfig<N>, initial: Option<Position<N>>) -> Result<Self> {
+        Self::build_measured(cfg, initial)
+    }
+}
+
+impl<const N: usize, S: Stack<N>> Components<N, S> {
+    /// Validate `cfg` against the one table of ranges and build the components of stack `S`.
+    pub fn build(cfg: &ScenarioConfig<N>) -> Result<Self> {
+        Self::build_measured(cfg, None)
+    }
+
+    /// As [`build`](Self::build), with the robot's feedback at the start measured by the host
+    /// (real hardware) instead of the configured plant's.
+    pub fn build_measured(
+        cfg: &ScenarioConfig<N>,
+        initial: Option<FeedbackOf<N, S>>,
+    ) -> Result<Self> {
         // Every parameter against the one table of ranges (crate::limits) first.
         crate::limits::check_scenario(cfg)?;
         let period = positive(
@@ -395,7 +416,6 @@ impl<const N: usize> Components<N> {
             "a finite duration > 0 [s]",
         )?;
         let planner = &cfg.easc.setpoint_computing;
-        let est = &cfg.easc.energy_estimator;
         positive(
             || "easc.setpoint_computing.goal_tolerance".into(),
             planner.goal_tolerance,
@@ -406,18 +426,17 @@ impl<const N: usize> Components<N> {
             return Err(crate::config::ParamKey::of(&crate::config::DURATION)
                 .invalid(format!("{}", cfg.duration), "at most 1e10 sample periods"));
         }
-        let plant = MassDamper::new("plant", cfg.plant, period)?;
+        let plant = S::plant(cfg, period)?;
         let trajectory = Trajectory::new(planner.start, &planner.waypoints, planner.profile)?;
-        let estimator =
-            EnergyEstimator::new(est.lc_model, est.robot_model, est.environment_model, period)?;
+        let estimator = S::estimator(cfg, period)?;
         planner.adaptation.validate()?;
         let lcc = &cfg.loop_controller;
         let tank = EnergyTank::new(lcc.energy_tank.initial)?;
-        let law = Pid::new("controller", lcc.control_law, period)?;
+        let law = S::law(cfg, period, plant.position())?;
         let lc = LoopLayer::new(
             law,
             LoopParams::new(period, lcc.kinetic_mass),
-            initial.unwrap_or_else(|| plant.position()),
+            initial.unwrap_or_else(|| plant.feedback()),
             tank,
         )?;
         Ok(Self {
@@ -431,18 +450,18 @@ impl<const N: usize> Components<N> {
     }
 
     /// The in-process host of these layers around `plant` and `environment`, with the sequence
-    /// layer every `divider` loop ticks: [`System::multi_rate`] with the configured
-    /// mass-damper, or any physical system on the loop layer's port (a host's own plant, for
-    /// example one stepped in Python).
+    /// layer every `divider` loop ticks: [`stack::system`](crate::stack::system) with the
+    /// configured plant, or any physical system on the loop layer's port (a host's own plant,
+    /// for example one stepped in Python).
     pub fn into_system<P, E>(
         self,
         cfg: &ScenarioConfig<N>,
         divider: u32,
         plant: P,
         environment: E,
-    ) -> Result<System<N, Pid<N>, P, E>>
+    ) -> Result<System<N, S::Law, P, E, StackEstimator<N, S>>>
     where
-        P: PhysicalSystem<N, Port = <Pid<N> as ControlLaw<N>>::Port>,
+        P: PhysicalSystem<N, Port = <S::Law as ControlLaw<N>>::Port>,
         E: Environment<N> + Clone + std::fmt::Debug,
     {
         let sequence = self.sequence_layer(cfg, divider)?;
@@ -462,15 +481,16 @@ impl<const N: usize> Components<N> {
         &self,
         cfg: &ScenarioConfig<N>,
         divider: u32,
-    ) -> Result<SequenceLayer<N>> {
+    ) -> Result<SequenceLayer<N, StackEstimator<N, S>>> {
         let easc = SequenceController::new(
             self.trajectory.clone(),
-            self.estimator,
+            self.estimator.clone(),
             cfg.easc.energy_estimator.budget,
             cfg.easc.setpoint_computing.adaptation,
             self.period,
         )?;
-        let x0 = *self.lc.observer().sampler.previous_feedback();
+        let fb0 = self.lc.observer().sampler.previous_feedback();
+        let x0 = self.lc.law().position(fb0);
         SequenceLayer::new(easc, divider, x0, self.lc.tank().level())
     }
 }
@@ -703,20 +723,27 @@ impl Summary {
 
 /// Build, run and summarise a scenario, keeping the trace in memory (refused up front with
 /// [`Error::TooLarge`] if it would not fit; see [`System::run`]).
+/// Any stack ([`with_stack!`](crate::with_stack)), the sequence layer at the configuration's
+/// rate.
 pub fn simulate<const N: usize>(cfg: &ScenarioConfig<N>) -> Result<(Vec<TickRecord<N>>, Summary)> {
-    let mut sys = System::new(cfg)?;
-    let trace = sys.run()?;
-    let summary = sys.summarize(&trace);
-    Ok((trace, summary))
+    crate::with_stack!(cfg, S => {
+        let mut sys = crate::stack::system::<N, S>(cfg, cfg.rates.ratio())?;
+        let trace = sys.run()?;
+        let summary = sys.summarize(&trace);
+        Ok((trace, summary))
+    })
 }
 
 /// Build, run and summarise a scenario in constant memory (no trace is kept).
+/// Any stack, as [`simulate`].
 pub fn simulate_summary<const N: usize>(cfg: &ScenarioConfig<N>) -> Result<Summary> {
-    let mut sys = System::new(cfg)?;
-    let mut b = sys.summary_builder();
-    sys.run_with(|r| {
-        b.push(r);
-        std::ops::ControlFlow::Continue(())
-    })?;
-    Ok(sys.finish_summary(b))
+    crate::with_stack!(cfg, S => {
+        let mut sys = crate::stack::system::<N, S>(cfg, cfg.rates.ratio())?;
+        let mut b = sys.summary_builder();
+        sys.run_with(|r| {
+            b.push(r);
+            std::ops::ControlFlow::Continue(())
+        })?;
+        Ok(sys.finish_summary(b))
+    })
 }

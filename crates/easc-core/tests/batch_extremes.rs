@@ -125,8 +125,8 @@ fn the_issues_cases_agree() {
     // masses at the ends of the range run; just beyond them both refuse
     for m in [limits::MASS.min, limits::MASS.max] {
         let mut c = base();
-        c.plant.mass = [m];
-        c.easc.energy_estimator.robot_model.mass = [m];
+        *c.plant.mass_mut() = [m];
+        *c.easc.energy_estimator.robot_model.mass_mut() = [m];
         agree(&c).unwrap();
     }
     for m in [
@@ -136,7 +136,7 @@ fn the_issues_cases_agree() {
         1e300,
     ] {
         let mut c = base();
-        c.plant.mass = [m];
+        *c.plant.mass_mut() = [m];
         agree(&c).unwrap();
         assert!(simulate(&c)
             .unwrap_err()
@@ -153,8 +153,8 @@ fn a_runaway_lane_fails_in_both_with_the_systems_error() {
     c.rates.set_loop_period(1e-2);
     c.duration = 30.0;
     c.easc.setpoint_computing.waypoints[0].duration = 1.0;
-    c.plant.mass = [1e-3];
-    c.easc.energy_estimator.robot_model.mass = [1e-3];
+    *c.plant.mass_mut() = [1e-3];
+    *c.easc.energy_estimator.robot_model.mass_mut() = [1e-3];
     c.loop_controller.control_law.kp = [1e6];
     c.easc.energy_estimator.lc_model.kp = [1e6];
     let e = simulate(&c).unwrap_err();
@@ -163,8 +163,8 @@ fn a_runaway_lane_fails_in_both_with_the_systems_error() {
     // next to good lanes in one batch: only that lane fails, the others are untouched
     let good = {
         let mut g = c.clone();
-        g.plant.mass = [1.0];
-        g.easc.energy_estimator.robot_model.mass = [1.0];
+        *g.plant.mass_mut() = [1.0];
+        *g.easc.energy_estimator.robot_model.mass_mut() = [1.0];
         g.loop_controller.control_law.kp = [400.0];
         g.easc.energy_estimator.lc_model.kp = [400.0];
         g
@@ -191,11 +191,11 @@ fn saturating() -> ScenarioConfig<1> {
     c.easc.energy_estimator.lc_model.kp = [1e9];
     c.loop_controller.control_law.kd = [1e9];
     c.easc.energy_estimator.lc_model.kd = [1e9];
-    c.plant.mass = [1e-6];
-    c.easc.energy_estimator.robot_model.mass = [1e-6];
+    *c.plant.mass_mut() = [1e-6];
+    *c.easc.energy_estimator.robot_model.mass_mut() = [1e-6];
     c.loop_controller.kinetic_mass = [1e-6];
-    c.plant.damping = [1e9];
-    c.easc.energy_estimator.robot_model.damping = [1e9];
+    *c.plant.damping_mut() = [1e9];
+    *c.easc.energy_estimator.robot_model.damping_mut() = [1e9];
     c.easc.setpoint_computing.start = [1e4];
     c
 }
@@ -260,10 +260,10 @@ proptest! {
         c.loop_controller.control_law.kp = [kp];
         c.easc.energy_estimator.lc_model.kd = [kd];
         c.loop_controller.control_law.ki = [ki];
-        c.plant.mass = [mass];
-        c.easc.energy_estimator.robot_model.damping = [damping];
+        *c.plant.mass_mut() = [mass];
+        *c.easc.energy_estimator.robot_model.damping_mut() = [damping];
         c.loop_controller.energy_tank.initial = tank;
-        c.plant.velocity = [v0];
+        *c.plant.initial_velocity_mut() = [v0];
         c.loop_controller.control_law.force_limit = [limit];
         if let Err(why) = agree(&c) {
             prop_assert!(false, "{}", why);

@@ -32,7 +32,7 @@ fn closed_loop_runs_balance() {
     ] {
         let cfg = ScenarioConfig::paper(which);
         let (trace, summary) = simulate(&cfg).unwrap();
-        let (m, b) = (cfg.plant.mass[0], cfg.plant.damping[0]);
+        let (m, b) = (cfg.plant.mass()[0], cfg.plant.damping()[0]);
         let mut dissipated = 0.0;
         for r in &trace[..trace.len() - 1] {
             dissipated += dissipation(m, b, r.f[0], r.v[0], cfg.rates.loop_period, 16);

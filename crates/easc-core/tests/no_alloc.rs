@@ -121,7 +121,7 @@ fn per_tick_paths_allocate_nothing() {
     let cfgs: Vec<_> = (0..64)
         .map(|i| {
             let mut c = ScenarioConfig::paper(PaperScenario::Ideal);
-            c.plant.damping = [0.5 + 0.1 * i as f64];
+            *c.plant.damping_mut() = [0.5 + 0.1 * i as f64];
             c
         })
         .collect();

@@ -98,7 +98,7 @@ fn three_dof_decoupled_axes_add_up() {
         goal: [1.0, 2.0, -0.5],
         duration: 1.0,
     }];
-    assert_eq!(cfg3.plant, MassDamperParams::new([1.0; 3], [3.0; 3]));
+    assert_eq!(cfg3.plant, MassDamperParams::new([1.0; 3], [3.0; 3]).into());
     assert_eq!(
         cfg3.loop_controller.control_law,
         PidGains::uniform(400.0, 1000.0, 40.0)

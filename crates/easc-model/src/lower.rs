@@ -103,6 +103,7 @@ fn set<const N: usize>(f: FieldMut<'_, N>, v: &PValue) {
         (FieldMut::Profile(x), PValue::Choice(s)) => *x = s.parse().unwrap_or(*x),
         (FieldMut::Budget(x), PValue::Choice(s)) => *x = s.parse().unwrap_or(*x),
         (FieldMut::Integrator(x), PValue::Choice(s)) => *x = s.parse().unwrap_or(*x),
+        (FieldMut::Kind(k), PValue::Choice(s)) => *k = k.with_type(s).unwrap_or(*k),
         (FieldMut::Waypoints(x), PValue::Waypoints(w)) => {
             *x = w
                 .iter()

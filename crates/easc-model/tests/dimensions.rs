@@ -96,12 +96,12 @@ fn seven_dof_example_is_seven_independent_one_dof_runs() {
         panic!("7 DOF expected")
     };
     // each axis its own mass and damping (and goal)
-    let mut masses = c.plant.mass.to_vec();
+    let mut masses = c.plant.mass().to_vec();
     masses.sort_by(f64::total_cmp);
     masses.dedup();
-    assert_eq!(masses.len(), 7, "{:?}", c.plant.mass);
-    assert_eq!(c.plant.mass, [1.0, 1.5, 2.0, 2.5, 3.0, 0.5, 0.8]);
-    assert_eq!(c.plant.damping, [1.0, 2.0, 0.5, 3.0, 1.5, 0.2, 1.0]);
+    assert_eq!(masses.len(), 7, "{:?}", c.plant.mass());
+    assert_eq!(*c.plant.mass(), [1.0, 1.5, 2.0, 2.5, 3.0, 0.5, 0.8]);
+    assert_eq!(*c.plant.damping(), [1.0, 2.0, 0.5, 3.0, 1.5, 0.2, 1.0]);
     assert_eq!(
         c.easc.setpoint_computing.waypoints[0].goal,
         [1.0, -0.5, 0.3, 0.8, -0.2, 0.6, 0.1]
@@ -132,7 +132,7 @@ fn every_listed_dimension_loads_and_runs_a_tick() {
         let m = load_str(&widened(n), "dn.yaml").unwrap_or_else(|d| panic!("N = {n}: {d}"));
         assert_eq!(m.scenario.dimension(), n);
         with_scenario!(&m.scenario, c => {
-            assert_eq!(c.plant.mass.len(), n);
+            assert_eq!(c.plant.mass().len(), n);
             let mut sys = easc_core::System::new(c).unwrap();
             let mut r = TickRecord::default();
             sys.step(&mut r).unwrap();

@@ -45,10 +45,10 @@ fn the_files_differ_where_the_scenarios_differ() {
     let (AnyScenario::D1(a), AnyScenario::D1(b)) = (a, b) else {
         panic!("1 DOF expected")
     };
-    assert_eq!(a.plant.damping, [1.0]);
-    assert_eq!(b.plant.damping, [3.0]);
+    assert_eq!(*a.plant.damping(), [1.0]);
+    assert_eq!(*b.plant.damping(), [3.0]);
     assert_eq!(
-        a.easc.energy_estimator.robot_model.damping,
-        b.easc.energy_estimator.robot_model.damping
+        a.easc.energy_estimator.robot_model.damping(),
+        b.easc.energy_estimator.robot_model.damping()
     );
 }

@@ -21,9 +21,9 @@ fn planar_example_lowers_every_field() {
     };
     assert_eq!(c.name, "planar-wall");
     assert_eq!(c.duration, 6.0);
-    assert_eq!(c.plant.mass, [2.0, 2.0]);
-    assert_eq!(c.plant.damping, [2.0, 2.0]);
-    assert_eq!(c.easc.energy_estimator.robot_model.mass, [2.0, 2.0]);
+    assert_eq!(*c.plant.mass(), [2.0, 2.0]);
+    assert_eq!(*c.plant.damping(), [2.0, 2.0]);
+    assert_eq!(*c.easc.energy_estimator.robot_model.mass(), [2.0, 2.0]);
     assert_eq!(c.loop_controller.control_law.kp, [400.0, 300.0]);
     assert_eq!(c.loop_controller.control_law.force_limit, [80.0, 80.0]);
     assert_eq!(

@@ -76,7 +76,11 @@ mod tests {
     fn core_errors_name_their_keyword_from_the_key_they_carry() {
         type Case = (fn(&mut ScenarioConfig<1>), &'static str, &'static str);
         let cases: [Case; 7] = [
-            (|c| c.plant.mass = [0.0], "plant.mass[0]", "plant_mass"),
+            (
+                |c| *c.plant.mass_mut() = [0.0],
+                "plant.mass[0]",
+                "plant_mass",
+            ),
             (
                 |c| c.loop_controller.control_law.kp = [-1.0],
                 "loop_controller.control_law.kp[0]",
@@ -150,7 +154,7 @@ mod tests {
     fn lift_broadcasts_every_dof() {
         let one = ScenarioConfig::paper(PaperScenario::Adapted);
         let three: ScenarioConfig<3> = lift(&one);
-        assert_eq!(three.plant.damping, [3.0; 3]);
+        assert_eq!(*three.plant.damping(), [3.0; 3]);
         assert_eq!(
             three.loop_controller.control_law.kp,
             [one.loop_controller.control_law.kp[0]; 3]

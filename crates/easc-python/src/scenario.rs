@@ -13,7 +13,7 @@ use easc_core::config::{
 use easc_core::names::UnknownName;
 use easc_core::plant::WallContact;
 use easc_core::sequence::{Adaptation, AdaptationKind, Segment, TankServo};
-use easc_core::{AnyScenario, PaperScenario, ScenarioConfig, System};
+use easc_core::{AnyScenario, PaperScenario, ScenarioConfig};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
@@ -300,6 +300,15 @@ pub fn apply<const N: usize>(
         (_, Some(FieldMut::Profile(x))) => *x = choice(key, v)?,
         (_, Some(FieldMut::Budget(x))) => *x = choice(key, v)?,
         (_, Some(FieldMut::Integrator(x))) => *x = choice(key, v)?,
+        (_, Some(FieldMut::Kind(k))) => {
+            let name = string(key, v)?;
+            *k = k.with_type(&name).ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "invalid parameter `{key}` = {name:?}: expected {}",
+                    easc_core::names::quoted_choices(easc_core::plant::PLANT_TYPE_NAMES)
+                ))
+            })?;
+        }
         (_, Some(FieldMut::Waypoints(w))) => *w = waypoints(key, v)?,
         (_, Some(FieldMut::Adaptation(a))) => *a = adaptation(key, v)?,
         (ParamType::Wall(b), Some(FieldMut::Wall(w))) => *w = environment(key, b, v)?,
@@ -341,6 +350,7 @@ fn field_py<'py, const N: usize>(
         Field::Profile(x) => x.name().into_pyobject(py)?.into_any(),
         Field::Budget(x) => x.name().into_pyobject(py)?.into_any(),
         Field::Integrator(x) => x.name().into_pyobject(py)?.into_any(),
+        Field::Kind(k) => k.name().into_pyobject(py)?.into_any(),
         Field::Waypoints(w) => {
             let wps = PyList::empty(py);
             for s in w {
@@ -407,7 +417,7 @@ pub struct PyScenarioConfig {
 
 /// Validate a scenario by building its system once (errors name the parameter).
 pub fn validate(any: &AnyScenario) -> PyResult<()> {
-    easc_core::with_scenario!(any, c => System::new(c).map(|_| ()).map_err(core_err))
+    easc_core::with_scenario!(any, c => easc_core::stack::validate(c).map_err(core_err))
 }
 
 impl PyScenarioConfig {

@@ -5,7 +5,7 @@
 //! the preview budget source). The calling thread only waits and reports progress.
 
 use easc_core::batch::{Batch, LaneResult};
-use easc_core::plant::Integrator;
+use easc_core::plant::{Integrator, PlantKind};
 use easc_core::sequence::{Adaptation, BudgetSource};
 use easc_core::{AnyScenario, ScenarioConfig, Summary, System};
 use numpy::{IntoPyArray, PyReadonlyArray2};
@@ -91,9 +91,11 @@ pub fn batchable(base: &AnyScenario, names: &[String]) -> Result<(), &'static st
     if c.environment.is_some() || est.environment_model.is_some() {
         return Err("the batch kernel has no environment model");
     }
-    if c.plant.integrator != Integrator::ExactZoh
-        || est.robot_model.integrator != Integrator::ExactZoh
-    {
+    let (PlantKind::MassDamper(plant), PlantKind::MassDamper(model)) = (&c.plant, &est.robot_model)
+    else {
+        return Err("the batch kernel needs mass_damper plants and robot models");
+    };
+    if plant.integrator != Integrator::ExactZoh || model.integrator != Integrator::ExactZoh {
         return Err("the batch kernel needs the exact-ZOH integrator");
     }
     if names

@@ -166,6 +166,7 @@ fn field_json<const N: usize>(p: &Param, f: Field<'_, N>) -> Value {
         Field::Profile(x) => json!(x.name()),
         Field::Budget(x) => json!(x.name()),
         Field::Integrator(x) => json!(x.name()),
+        Field::Kind(k) => json!(k.name()),
         Field::Waypoints(w) => Value::Array(
             w.iter()
                 .map(|s| {
@@ -218,6 +219,11 @@ pub fn parameters_json<const N: usize>(cfg: &ScenarioConfig<N>) -> Value {
     let mut root = Map::new();
     'params: for p in PARAMS.iter().copied().filter(|p| p.is_top_level()) {
         let Some(f) = cfg.field(p) else { continue };
+        // the language's default physical system is not written, so that a mass-damper
+        // scenario's summary is the same as before there were other types
+        if matches!(f, Field::Kind(k) if k.name() == "mass_damper") {
+            continue;
+        }
         let mut at = &mut root;
         for part in p.block.path().split('.').filter(|s| !s.is_empty()) {
             // a block is an object (never a value: block paths and keys do not collide)
@@ -232,10 +238,12 @@ pub fn parameters_json<const N: usize>(cfg: &ScenarioConfig<N>) -> Value {
     Value::Object(root)
 }
 
-/// The unit of every numeric parameter, by its path (`plant.mass`: `kg`).
-pub fn parameter_units() -> Value {
+/// The unit of every numeric parameter `cfg` has, by its path (`plant.mass`: `kg`; a key its
+/// plant's type does not take, such as a mass-damper's `stiffness`, is left out).
+pub fn parameter_units<const N: usize>(cfg: &ScenarioConfig<N>) -> Value {
     PARAMS
         .iter()
+        .filter(|p| !p.is_top_level() || cfg.field(p).is_some())
         .filter_map(|p| p.limit().map(|l| (p.path(), json!(l.unit))))
         .collect::<Map<_, _>>()
         .into()
@@ -281,7 +289,7 @@ pub fn summary_json_status<const N: usize>(
         "units": {
             "columns": COLUMNS.iter().map(|(c, u)| json!([c, u])).collect::<Vec<_>>(),
             "figures": "suffix _J joules, _s seconds, _m metres",
-            "parameters": parameter_units(),
+            "parameters": parameter_units(cfg),
         }
     })
 }
@@ -330,7 +338,7 @@ mod tests {
         );
         assert_eq!(p["environment"], Value::Null);
         // every unit names a path that holds a value (or a part of a list / an absent wall)
-        let units = parameter_units();
+        let units = parameter_units(&cfg);
         for (path, _) in units.as_object().unwrap() {
             let mut at = &p;
             for part in path.split('.') {

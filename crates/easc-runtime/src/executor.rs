@@ -530,8 +530,16 @@ pub fn simulated_plant<const N: usize>(
     loop_period_ns: u64,
     substeps: u32,
 ) -> Result<SimulatedPlant<N>> {
+    let easc_core::plant::PlantKind::MassDamper(params) = cfg.plant else {
+        return Err(easc_core::stack::wrong_kind(
+            &cfg.plant,
+            "plant",
+            "type mass_damper (the real-time executor's simulated plant)",
+        )
+        .into());
+    };
     Ok(SimulatedPlant::new(
-        cfg.plant,
+        params,
         cfg.environment,
         (loop_period_ns / substeps.max(1) as u64).max(1),
     )?)

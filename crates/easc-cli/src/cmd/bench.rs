@@ -101,7 +101,7 @@ fn batch_configs(cfg: &ScenarioConfig<1>, n: usize) -> Result<Vec<ScenarioConfig
         c.environment = None;
         c.easc.energy_estimator.environment_model = None;
         c.easc.setpoint_computing.waypoints.truncate(1);
-        c.plant.damping = [0.5 + 4.5 * i as f64 / (n.max(2) - 1) as f64];
+        *c.plant.damping_mut() = [0.5 + 4.5 * i as f64 / (n.max(2) - 1) as f64];
         c
     }));
     Ok(v)

@@ -59,6 +59,28 @@ pub const PLANT_TYPES: &[PlantType] = &[
     },
 ];
 
+/// THE list of runnable stacks: one line per supported combination of the plant's kind and
+/// the robot model's kind (of one causality), the control law of that causality and the
+/// zero-sized [`Stack`](crate::stack::Stack) type it names. It calls
+/// `$crate::$callback! { $args Name: Law, PlantVariant, RobotModelVariant; ... }`; the stack
+/// types ([`crate::stack`]) and [`with_stack!`](crate::with_stack) are generated from it.
+/// `the_stack_list_covers_every_pair_of_one_causality` (below) checks it against
+/// [`PLANT_TYPES`]: a new plant kind adds its entry there, its variant to [`PlantKind`] and its
+/// lines here.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! easc_stacks {
+    ($callback:ident $args:tt) => {
+        $crate::$callback! { $args
+            PaperStack: Pid, MassDamper, MassDamper;
+            SpringModelStack: Pid, MassDamper, MassSpringDamper;
+            SpringPlantStack: Pid, MassSpringDamper, MassDamper;
+            SpringStack: Pid, MassSpringDamper, MassSpringDamper;
+            VelocityStack: VelocityLaw, VelocitySource, VelocitySource;
+        }
+    };
+}
+
 impl PlantType {
     /// The type named `name`.
     pub fn named(name: &str) -> Option<&'static PlantType> {
@@ -148,6 +170,130 @@ impl<const N: usize> PlantKind<N> {
             },
             param: None,
         }
+    }
+}
+
+macro_rules! each_kind {
+    ($s:expr, $p:ident => $e:expr) => {
+        match $s {
+            PlantKind::MassDamper($p) => $e,
+            PlantKind::VelocitySource($p) => $e,
+            PlantKind::MassSpringDamper($p) => $e,
+        }
+    };
+}
+
+impl<const N: usize> PlantKind<N> {
+    /// The steering quantity of its port (which causality it takes).
+    pub fn steering(&self) -> Quantity {
+        self.plant_type().steering
+    }
+
+    /// The kind of type `name` with this one's mass, damping, initial position and velocity
+    /// (its own other parameters at their defaults); `None` for a name not in [`PLANT_TYPES`].
+    pub fn with_type(&self, name: &str) -> Option<Self> {
+        let (m, b, x, v) = (
+            *self.mass(),
+            *self.damping(),
+            *self.initial_position(),
+            *self.initial_velocity(),
+        );
+        Some(match name {
+            "mass_damper" => PlantKind::MassDamper(MassDamperParams {
+                position: x,
+                velocity: v,
+                ..MassDamperParams::new(m, b)
+            }),
+            "velocity_source" => PlantKind::VelocitySource(VelocitySourceParams {
+                position: x,
+                velocity: v,
+                ..VelocitySourceParams::new(m, b)
+            }),
+            "mass_spring_damper" => PlantKind::MassSpringDamper(MassSpringDamperParams {
+                position: x,
+                velocity: v,
+                ..MassSpringDamperParams::new(m, b, [0.0; N])
+            }),
+            _ => return None,
+        })
+    }
+
+    /// Mass per DOF [kg].
+    pub fn mass(&self) -> &[f64; N] {
+        each_kind!(self, p => &p.mass)
+    }
+    /// Viscous friction per DOF [N·s/m].
+    pub fn damping(&self) -> &[f64; N] {
+        each_kind!(self, p => &p.damping)
+    }
+    /// Initial position [m].
+    pub fn initial_position(&self) -> &[f64; N] {
+        each_kind!(self, p => &p.position)
+    }
+    /// Initial velocity [m/s].
+    pub fn initial_velocity(&self) -> &[f64; N] {
+        each_kind!(self, p => &p.velocity)
+    }
+
+    /// Mass per DOF [kg], to change.
+    pub fn mass_mut(&mut self) -> &mut [f64; N] {
+        each_kind!(self, p => &mut p.mass)
+    }
+    /// Viscous friction per DOF [N·s/m], to change.
+    pub fn damping_mut(&mut self) -> &mut [f64; N] {
+        each_kind!(self, p => &mut p.damping)
+    }
+    /// Initial position [m], to change.
+    pub fn initial_position_mut(&mut self) -> &mut [f64; N] {
+        each_kind!(self, p => &mut p.position)
+    }
+    /// Initial velocity [m/s], to change.
+    pub fn initial_velocity_mut(&mut self) -> &mut [f64; N] {
+        each_kind!(self, p => &mut p.velocity)
+    }
+
+    /// The same kind with every per-DOF value of `k` (1 DOF) on `N` identical DOF.
+    pub fn broadcast(k: &PlantKind<1>) -> Self {
+        let a = |x: [f64; 1]| [x[0]; N];
+        match k {
+            PlantKind::MassDamper(p) => PlantKind::MassDamper(MassDamperParams {
+                mass: a(p.mass),
+                damping: a(p.damping),
+                position: a(p.position),
+                velocity: a(p.velocity),
+                integrator: p.integrator,
+            }),
+            PlantKind::VelocitySource(p) => PlantKind::VelocitySource(VelocitySourceParams {
+                mass: a(p.mass),
+                damping: a(p.damping),
+                position: a(p.position),
+                velocity: a(p.velocity),
+            }),
+            PlantKind::MassSpringDamper(p) => PlantKind::MassSpringDamper(MassSpringDamperParams {
+                mass: a(p.mass),
+                damping: a(p.damping),
+                stiffness: a(p.stiffness),
+                rest_position: a(p.rest_position),
+                position: a(p.position),
+                velocity: a(p.velocity),
+            }),
+        }
+    }
+}
+
+impl<const N: usize> From<MassDamperParams<N>> for PlantKind<N> {
+    fn from(p: MassDamperParams<N>) -> Self {
+        PlantKind::MassDamper(p)
+    }
+}
+impl<const N: usize> From<VelocitySourceParams<N>> for PlantKind<N> {
+    fn from(p: VelocitySourceParams<N>) -> Self {
+        PlantKind::VelocitySource(p)
+    }
+}
+impl<const N: usize> From<MassSpringDamperParams<N>> for PlantKind<N> {
+    fn from(p: MassSpringDamperParams<N>) -> Self {
+        PlantKind::MassSpringDamper(p)
     }
 }
 
