@@ -4,7 +4,6 @@
 //! the run it computes is the in-process host's (`simulate_summary`).
 use _easc::run::Stack;
 use easc_core::layers::TripCause;
-use easc_core::plant::MassDamper;
 use easc_core::policy::SafeBehaviour;
 use easc_core::{Force, PaperScenario, ScenarioConfig, System};
 use std::alloc::{GlobalAlloc, Layout, System as SysAlloc};
@@ -53,7 +52,11 @@ fn python_stack_step_allocates_nothing_and_is_the_in_process_run() {
         for divider in [1, 10] {
             let cfg = ScenarioConfig::paper(which);
             let mut stack = Stack::<1>::new(&cfg, divider, SafeBehaviour::Brake).unwrap();
-            let mut plant = MassDamper::new("plant", cfg.plant, cfg.rates.loop_period).unwrap();
+            let mut plant = <easc_core::stack::PaperStack as easc_core::stack::Stack<1>>::plant(
+                &cfg,
+                cfg.rates.loop_period,
+            )
+            .unwrap();
             let ticks = stack.system().total_ticks();
             let n = allocations_during(|| {
                 for _ in 0..ticks {
@@ -84,7 +87,11 @@ fn python_stack_step_allocates_nothing_and_is_the_in_process_run() {
     // PID settles the robot on the held position (its integral mode decays as e^(-t Ki/Kp))
     let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
     let mut stack = Stack::<1>::new(&cfg, 1, SafeBehaviour::HoldPosition).unwrap();
-    let mut plant = MassDamper::new("plant", cfg.plant, cfg.rates.loop_period).unwrap();
+    let mut plant = <easc_core::stack::PaperStack as easc_core::stack::Stack<1>>::plant(
+        &cfg,
+        cfg.rates.loop_period,
+    )
+    .unwrap();
     for _ in 0..400 {
         let f = stack.step(&plant.position().0, None).unwrap();
         plant.step_unchecked(&Force(f));

@@ -79,7 +79,7 @@ fn late_ticks_create_no_energy() {
     // A frictionless cart: the work the actuator does equals the change of kinetic energy
     // exactly, so Σ ΔH_ex must equal E_kin at the last sample however late the ticks were.
     let mut cfg = ScenarioConfig::paper(PaperScenario::Ideal);
-    cfg.plant = MassDamperParams::new([1.0], [0.0]);
+    cfg.plant = MassDamperParams::new([1.0], [0.0]).into();
     let mut e = ex(0.5, None);
     e.faults = FaultPlan {
         loop_overruns: vec![(50, 3_500_000), (120, 10_000_000), (300, 2_200_000)],

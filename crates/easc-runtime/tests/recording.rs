@@ -452,10 +452,10 @@ fn two_dof_records_exports_and_replays() {
     use easc_core::sequence::{Adaptation, BudgetSource, Profile, Segment};
     let gains = PidGains::uniform(400.0, 1000.0, 40.0);
     let mut cfg = ScenarioConfig::<2>::defaults("planar", 2.0, Rates::single(1e-3));
-    cfg.plant = MassDamperParams::new([1.0, 2.0], [1.0, 3.0]);
+    cfg.plant = MassDamperParams::new([1.0, 2.0], [1.0, 3.0]).into();
     cfg.environment = Some(WallContact::new([0.8, 10.0], [500.0, 0.0], [5.0, 0.0]).unwrap());
     let est = &mut cfg.easc.energy_estimator;
-    est.robot_model = MassDamperParams::new([1.0, 2.0], [1.0, 1.0]);
+    est.robot_model = MassDamperParams::new([1.0, 2.0], [1.0, 1.0]).into();
     est.lc_model = gains;
     est.budget = BudgetSource::Lockstep;
     cfg.loop_controller.control_law = gains;
