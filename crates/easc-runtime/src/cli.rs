@@ -14,7 +14,7 @@
 //! corrupt or unreadable file: the error names the file and the byte offset).
 
 use crate::error::{Result, RuntimeError};
-use crate::executor::{run_scenario, DeadlineMiss, ExecutorConfig, RunReport, SafeBehaviour};
+use crate::executor::{DeadlineMiss, ExecutorConfig, RunReport, SafeBehaviour};
 use crate::record::export::{render_summary, summary_json, write_csv};
 use crate::record::{read_recording_with, ReadLimits, Recording, DEFAULT_MAX_FILE_BYTES};
 use crate::rt::RtSettings;
@@ -277,7 +277,8 @@ pub fn run_realtime_policy(
         let divider = Some(divider);
         let mut ex = args.executor_config_with(cfg.rates.loop_period, cfg.duration, divider, policy)?;
         ex.interrupt = Some(stop_on_signals());
-        run_scenario(cfg, &ex).map(|(r, _)| r)
+        // the stack the configuration names (plant and robot model kinds, so causality)
+        crate::executor::run_configured(cfg, &ex)
     })
 }
 

@@ -17,8 +17,10 @@ use easc_core::energy::{to_joules, TankSnapshot};
 use easc_core::layers::{Down, LoopLayer, SequenceLayer, TripCause, Up};
 use easc_core::ports::{Causality, ForcePosition, Position};
 use easc_core::sequence::Estimator;
+use easc_core::plant::WallContact;
+use easc_core::stack::{FeedbackOf, PaperStack, Stack, StackEstimator};
 use easc_core::system::Components;
-use easc_core::ScenarioConfig;
+use easc_core::{with_stack, ScenarioConfig};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -507,55 +509,101 @@ impl RunReport {
     }
 }
 
-/// The paper's two layers of `cfg` as this host runs them, built and validated once by
-/// [`Components`] at the executor's loop period, around the robot position measured at
-/// start-up: the sequence layer every `ex.divider` loop ticks, the loop layer with the
-/// executor's watchdog ([`ExecutorConfig::watchdog_ticks`]) and safe behaviour.
+/// The paper's two layers of `cfg` as this host runs them ([`build_stack`] of the
+/// [`PaperStack`]), around the robot position measured at start-up.
 pub fn build<const N: usize>(
     cfg: &ScenarioConfig<N>,
     ex: &ExecutorConfig,
     initial: Position<N>,
 ) -> Result<(SequenceLayer<N>, LoopLayer<Pid<N>, N>)> {
+    build_stack::<N, PaperStack>(cfg, ex, &initial)
+}
+
+/// The two layers of stack `S` of `cfg` as this host runs them, built and validated once by
+/// [`Components`] at the executor's loop period, around the robot's feedback measured at
+/// start-up: the sequence layer every `ex.divider` loop ticks, the loop layer with the
+/// executor's watchdog ([`ExecutorConfig::watchdog_ticks`]) and safe behaviour.
+#[allow(clippy::type_complexity)]
+pub fn build_stack<const N: usize, S: Stack<N>>(
+    cfg: &ScenarioConfig<N>,
+    ex: &ExecutorConfig,
+    initial: &FeedbackOf<N, S>,
+) -> Result<(SequenceLayer<N, StackEstimator<N, S>>, LoopLayer<S::Law, N>)> {
     let mut at_rate = cfg.clone();
     at_rate.rates.set_loop_period(ex.period_s());
-    let c = Components::with_initial(&at_rate, Some(initial))?;
+    let c = Components::<N, S>::build_measured(&at_rate, Some(*initial))?;
     let sequence = c.sequence_layer(&at_rate, ex.divider)?;
     let mut lc = c.lc;
     lc.set_policy(ex.watchdog_ticks(), ex.safe_behaviour);
     Ok((sequence, lc))
 }
 
-/// The simulated plant of a scenario, sub-stepped `substeps` times per loop period.
+/// The simulated physical system of a stack: `S`'s plant of `cfg` in its optional wall.
+pub type StackPlant<const N: usize, S> =
+    SimulatedPlant<N, <S as Stack<N>>::Plant, Option<WallContact<N>>>;
+
+/// The paper's simulated plant of a scenario (a mass-damper; another plant kind is refused
+/// naming `plant.type`), sub-stepped `substeps` times per loop period.
 pub fn simulated_plant<const N: usize>(
     cfg: &ScenarioConfig<N>,
     loop_period_ns: u64,
     substeps: u32,
 ) -> Result<SimulatedPlant<N>> {
-    let easc_core::plant::PlantKind::MassDamper(params) = cfg.plant else {
-        return Err(easc_core::stack::wrong_kind(
-            &cfg.plant,
-            "plant",
-            "type mass_damper (the real-time executor's simulated plant)",
-        )
-        .into());
+    simulated_stack_plant::<N, PaperStack>(cfg, loop_period_ns, substeps)
+}
+
+/// The simulated plant of stack `S` of a scenario, sub-stepped `substeps` times per loop
+/// period (the plant built for the sub-step; errors name its parameter).
+pub fn simulated_stack_plant<const N: usize, S: Stack<N>>(
+    cfg: &ScenarioConfig<N>,
+    loop_period_ns: u64,
+    substeps: u32,
+) -> Result<StackPlant<N, S>> {
+    let name = match cfg.plant.name() {
+        "mass_damper" => "simulated mass-damper",
+        "mass_spring_damper" => "simulated mass-spring-damper",
+        "velocity_source" => "simulated velocity source",
+        other => other,
     };
-    Ok(SimulatedPlant::new(
-        params,
+    Ok(SimulatedPlant::with(
+        name,
+        |dt| S::plant(cfg, dt),
         cfg.environment,
         (loop_period_ns / substeps.max(1) as u64).max(1),
     )?)
 }
 
-/// Run a scenario in real time against its simulated plant. Returns the report and the plant
-/// (whose [`actuator_work`](SimulatedPlant::actuator_work) is an independent energy ledger).
+/// Run a scenario of the paper's stack in real time against its simulated plant. Returns the
+/// report and the plant (whose [`actuator_work`](SimulatedPlant::actuator_work) is an
+/// independent energy ledger). Any stack: [`run_stack`], [`run_configured`].
 pub fn run_scenario<const N: usize>(
     cfg: &ScenarioConfig<N>,
     ex: &ExecutorConfig,
 ) -> Result<(RunReport, SimulatedPlant<N>)> {
+    run_stack::<N, PaperStack>(cfg, ex)
+}
+
+/// Run a scenario of stack `S` in real time against its simulated plant; returns the report
+/// and the plant.
+pub fn run_stack<const N: usize, S: Stack<N>>(
+    cfg: &ScenarioConfig<N>,
+    ex: &ExecutorConfig,
+) -> Result<(RunReport, StackPlant<N, S>)> {
     ex.validate()?;
-    let mut plant = simulated_plant(cfg, ex.loop_period_ns, ex.plant_substeps)?;
-    let report = run_realtime(cfg, &mut plant, ex)?;
+    let mut plant = simulated_stack_plant::<N, S>(cfg, ex.loop_period_ns, ex.plant_substeps)?;
+    let report = run_layers(&mut plant, ex, &cfg.name, |fb0| {
+        build_stack::<N, S>(cfg, ex, fb0)
+    })?;
     Ok((report, plant))
+}
+
+/// Run a scenario of whatever stack its configuration names ([`with_stack!`]: plant kind,
+/// robot model kind, so causality) in real time against its simulated plant.
+pub fn run_configured<const N: usize>(
+    cfg: &ScenarioConfig<N>,
+    ex: &ExecutorConfig,
+) -> Result<RunReport> {
+    with_stack!(cfg, S => run_stack::<N, S>(cfg, ex).map(|(r, _)| r))
 }
 
 /// Run `cfg`'s two layers (the paper's: a [`Pid`] on a force/position port) in real time

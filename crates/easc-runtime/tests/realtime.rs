@@ -515,3 +515,43 @@ fn the_cores_velocity_stack_runs_through_the_executor_and_balances_its_energy() 
     assert!((r.e_tank_final - (r.counters.budget_credited - r.energy_exchanged)).abs() < 1e-12);
     assert!(replay(&path).unwrap().exact());
 }
+
+#[test]
+fn models_of_other_plant_kinds_run_through_the_configured_stack() {
+    // the model files' stacks, as `easc run --realtime` picks them (run_configured): a
+    // velocity-source robot and a mass-spring-damper, each against its simulated plant
+    use easc_core::{with_stack, AnyScenario};
+    for name in ["velocity-source", "spring-axis"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../easc-model/tests/good")
+            .join(format!("{name}.yaml"));
+        let m = easc_model::load_path(&path).unwrap_or_else(|d| panic!("{name}: {d}"));
+        let AnyScenario::D1(cfg) = m.scenario else {
+            panic!("{name}: 1 DOF")
+        };
+        let e = ex(0.5, None);
+        let r = easc_runtime::executor::run_configured(&cfg, &e).unwrap();
+        assert_eq!(
+            r.loop_stats.ticks_run + r.loop_stats.ticks_skipped,
+            r.ticks_total
+        );
+        // the same run through the stack's own host: its plant's ledger is the observer's
+        let (r2, plant) = with_stack!(&cfg, S => easc_runtime::executor::run_stack::<1, S>(&cfg, &e)
+            .map(|(r, p)| (r, p.actuator_work())))
+        .unwrap();
+        assert!(
+            (r2.energy_exchanged - plant).abs() < 1e-12 * plant.abs().max(1.0),
+            "{name}: observer {} vs plant {plant}",
+            r2.energy_exchanged
+        );
+        assert!(plant > 1e-3, "{name}: the robot was driven: {plant} J");
+        // the tank's exact ledger
+        for r in [&r, &r2] {
+            assert!(
+                (r.e_tank_final - (r.counters.budget_credited - r.energy_exchanged)).abs()
+                    < 1e-12
+            );
+            assert!(r.counters.budget_credited <= r.counters.budget_sent + 1e-12);
+        }
+    }
+}

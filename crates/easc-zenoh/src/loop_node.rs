@@ -39,8 +39,9 @@ use easc_core::layers::{Down as CoreDown, LoopLayer, TripCause, Up as CoreUp};
 use easc_core::plant::{Environment, MassDamper, PhysicalSystem, WallContact};
 use easc_core::policy::{RuntimePolicy, SafeBehaviour};
 use easc_core::ports::Causality;
+use easc_core::stack::{PaperStack, Stack};
 use easc_core::system::Components;
-use easc_core::ScenarioConfig;
+use easc_core::{with_stack, ScenarioConfig};
 use easc_wire::{BudgetLedger, Down, LedgerStats, Limits, PortKind, Up, MAX_MESSAGE_LEN};
 use serde_json::{json, Value};
 use std::collections::VecDeque;
@@ -326,9 +327,20 @@ impl<const N: usize> LoopHost<N> {
     /// The control path of `cfg` under `opt` (limits, watchdog, safe behaviour, sequence
     /// divider), its components built and validated by [`Components`], session `session_id`.
     pub fn new(cfg: &ScenarioConfig<N>, opt: &LoopOptions, session_id: u64) -> Result<Self> {
-        let c = Components::new(cfg)?;
-        Self::from_parts(c.lc, c.plant, cfg.environment, opt, session_id)
+        stack_loop_host::<N, PaperStack>(cfg, opt, session_id)
     }
+}
+
+/// The loop host of stack `S` of `cfg` (its law, its plant in the optional wall), built and
+/// validated by [`Components`]; see [`LoopHost::new`].
+#[allow(clippy::type_complexity)]
+pub fn stack_loop_host<const N: usize, S: Stack<N>>(
+    cfg: &ScenarioConfig<N>,
+    opt: &LoopOptions,
+    session_id: u64,
+) -> Result<LoopHost<N, S::Law, S::Plant, Option<WallContact<N>>>> {
+    let c = Components::<N, S>::build(cfg)?;
+    LoopHost::from_parts(c.lc, c.plant, cfg.environment, opt, session_id)
 }
 
 impl<const N: usize, L, P, E> LoopHost<N, L, P, E>
@@ -694,7 +706,8 @@ where
 /// set.
 pub fn run_loop<const N: usize>(cfg: &ScenarioConfig<N>, opt: &LoopOptions) -> Result<LoopReport> {
     let session_id = opt.session_id.unwrap_or_else(net::unix_nanos);
-    run_host(LoopHost::new(cfg, opt, session_id)?, opt)
+    // the stack the configuration names (plant and robot model kinds, so causality)
+    with_stack!(cfg, S => run_host(stack_loop_host::<N, S>(cfg, opt, session_id)?, opt))
 }
 
 /// Run a loop host (any law, physical system and environment; its session id is its own)

@@ -23,8 +23,10 @@ use crate::error::{NetError, Result};
 use crate::net::{self, Keys, NetOptions, Role};
 use easc_core::layers::{Down as CoreDown, SequenceLayer, Up as CoreUp};
 use easc_core::sequence::{EnergyEstimator, Estimator};
+use easc_core::control::ControlLaw;
+use easc_core::stack::{PaperStack, Stack, StackEstimator};
 use easc_core::system::Components;
-use easc_core::{ScenarioConfig, Summary, SummaryBuilder, TickRecord};
+use easc_core::{with_stack, ScenarioConfig, Summary, SummaryBuilder, TickRecord};
 use easc_wire::{
     BudgetSender, Down, Limits, PortKind, ReportGuard, ReportStats, Up, MAX_MESSAGE_LEN,
 };
@@ -288,18 +290,29 @@ impl<const N: usize> SequenceHost<N> {
         epoch: u64,
         max_ticks: Option<u64>,
     ) -> Result<Self> {
-        let c = Components::new(cfg)?;
-        let layer = c.sequence_layer(cfg, divider)?;
-        let total = (c.ticks as u64 + 1).min(max_ticks.unwrap_or(u64::MAX));
-        Self::from_layer(
-            layer,
-            PortKind::ForcePosition,
-            c.period,
-            total,
-            cfg.easc.setpoint_computing.goal_tolerance,
-            epoch,
-        )
+        stack_sequence_host::<N, PaperStack>(cfg, divider, epoch, max_ticks)
     }
+}
+
+/// The sequence host of stack `S` of `cfg` (its estimator, on the port of its law), built and
+/// validated by [`Components`]; see [`SequenceHost::new`].
+pub fn stack_sequence_host<const N: usize, S: Stack<N>>(
+    cfg: &ScenarioConfig<N>,
+    divider: u32,
+    epoch: u64,
+    max_ticks: Option<u64>,
+) -> Result<SequenceHost<N, StackEstimator<N, S>>> {
+    let c = Components::<N, S>::build(cfg)?;
+    let layer = c.sequence_layer(cfg, divider)?;
+    let total = (c.ticks as u64 + 1).min(max_ticks.unwrap_or(u64::MAX));
+    SequenceHost::from_layer(
+        layer,
+        PortKind::of::<<S::Law as ControlLaw<N>>::Port, N>(),
+        c.period,
+        total,
+        cfg.easc.setpoint_computing.goal_tolerance,
+        epoch,
+    )
 }
 
 impl<const N: usize, M: Estimator<N>> SequenceHost<N, M> {
@@ -522,8 +535,11 @@ pub fn run_sequence<const N: usize>(
     opt: &SequenceOptions,
 ) -> Result<SequenceReport<N>> {
     let epoch = opt.epoch.unwrap_or_else(net::unix_nanos);
-    let host = SequenceHost::new(cfg, opt.sequence_divider, epoch, opt.max_ticks)?;
-    run_sequence_host(host, opt)
+    // the stack the configuration names (plant and robot model kinds, so causality)
+    with_stack!(cfg, S => {
+        let host = stack_sequence_host::<N, S>(cfg, opt.sequence_divider, epoch, opt.max_ticks)?;
+        run_sequence_host(host, opt)
+    })
 }
 
 /// Run a sequence host (any estimator; its session id, divider and plan length are its own)
