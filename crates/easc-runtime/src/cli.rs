@@ -14,7 +14,7 @@
 //! corrupt or unreadable file: the error names the file and the byte offset).
 
 use crate::error::{Result, RuntimeError};
-use crate::executor::{run_scenario, DeadlineMiss, ExecutorConfig, RunReport, SafeBehaviour};
+use crate::executor::{DeadlineMiss, ExecutorConfig, RunReport, SafeBehaviour};
 use crate::record::export::{render_summary, summary_json, write_csv};
 use crate::record::{read_recording_with, ReadLimits, Recording, DEFAULT_MAX_FILE_BYTES};
 use crate::rt::RtSettings;
@@ -74,7 +74,7 @@ pub struct RealtimeArgs {
     #[arg(long, allow_negative_numbers = true, value_parser = LOOP_HZ.parser())]
     pub loop_hz: Option<f64>,
     /// Sequence-controller period in loop ticks (10 at 1 kHz = a 100 Hz EaSC; default: the
-    /// model's rates, or 10).
+    /// model's rates, `rates.sequence / rates.loop`).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
     pub divider: Option<u32>,
     /// Run length (s) (default: the scenario's duration).
@@ -243,7 +243,8 @@ impl RealtimeArgs {
 }
 
 /// Run a scenario of any dimension in real time against its simulated plant (loop period: the
-/// scenario's unless `--loop-hz`; sequence every `--divider` loop ticks, default 10).
+/// scenario's unless `--loop-hz`; sequence every `--divider` loop ticks, by default the
+/// scenario's own sequence rate, `rates.sequence`).
 pub fn run_realtime_any(scenario: &AnyScenario, args: &RealtimeArgs) -> Result<RunReport> {
     run_realtime_any_rates(scenario, None, args)
 }
@@ -268,9 +269,16 @@ pub fn run_realtime_policy(
 ) -> Result<RunReport> {
     ignore_file_size_signal();
     easc_core::with_scenario!(scenario, cfg => {
+        // without a divider from the model file, the configuration's own sequence rate
+        let divider = match divider {
+            Some(d) => d,
+            None => cfg.rates.divider()?,
+        };
+        let divider = Some(divider);
         let mut ex = args.executor_config_with(cfg.rates.loop_period, cfg.duration, divider, policy)?;
         ex.interrupt = Some(stop_on_signals());
-        run_scenario(cfg, &ex).map(|(r, _)| r)
+        // the stack the configuration names (plant and robot model kinds, so causality)
+        crate::executor::run_configured(cfg, &ex)
     })
 }
 

@@ -16,8 +16,11 @@ use easc_core::control::{ControlLaw, Pid};
 use easc_core::energy::{to_joules, TankSnapshot};
 use easc_core::layers::{Down, LoopLayer, SequenceLayer, TripCause, Up};
 use easc_core::ports::{Causality, ForcePosition, Position};
+use easc_core::sequence::Estimator;
+use easc_core::plant::WallContact;
+use easc_core::stack::{FeedbackOf, PaperStack, Stack, StackEstimator};
 use easc_core::system::Components;
-use easc_core::ScenarioConfig;
+use easc_core::{with_stack, ScenarioConfig};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -506,47 +509,101 @@ impl RunReport {
     }
 }
 
-/// The paper's two layers of `cfg` as this host runs them, built and validated once by
-/// [`Components`] at the executor's loop period, around the robot position measured at
-/// start-up: the sequence layer every `ex.divider` loop ticks, the loop layer with the
-/// executor's watchdog ([`ExecutorConfig::watchdog_ticks`]) and safe behaviour.
+/// The paper's two layers of `cfg` as this host runs them ([`build_stack`] of the
+/// [`PaperStack`]), around the robot position measured at start-up.
 pub fn build<const N: usize>(
     cfg: &ScenarioConfig<N>,
     ex: &ExecutorConfig,
     initial: Position<N>,
 ) -> Result<(SequenceLayer<N>, LoopLayer<Pid<N>, N>)> {
+    build_stack::<N, PaperStack>(cfg, ex, &initial)
+}
+
+/// The two layers of stack `S` of `cfg` as this host runs them, built and validated once by
+/// [`Components`] at the executor's loop period, around the robot's feedback measured at
+/// start-up: the sequence layer every `ex.divider` loop ticks, the loop layer with the
+/// executor's watchdog ([`ExecutorConfig::watchdog_ticks`]) and safe behaviour.
+#[allow(clippy::type_complexity)]
+pub fn build_stack<const N: usize, S: Stack<N>>(
+    cfg: &ScenarioConfig<N>,
+    ex: &ExecutorConfig,
+    initial: &FeedbackOf<N, S>,
+) -> Result<(SequenceLayer<N, StackEstimator<N, S>>, LoopLayer<S::Law, N>)> {
     let mut at_rate = cfg.clone();
     at_rate.rates.set_loop_period(ex.period_s());
-    let c = Components::with_initial(&at_rate, Some(initial))?;
+    let c = Components::<N, S>::build_measured(&at_rate, Some(*initial))?;
     let sequence = c.sequence_layer(&at_rate, ex.divider)?;
     let mut lc = c.lc;
     lc.set_policy(ex.watchdog_ticks(), ex.safe_behaviour);
     Ok((sequence, lc))
 }
 
-/// The simulated plant of a scenario, sub-stepped `substeps` times per loop period.
+/// The simulated physical system of a stack: `S`'s plant of `cfg` in its optional wall.
+pub type StackPlant<const N: usize, S> =
+    SimulatedPlant<N, <S as Stack<N>>::Plant, Option<WallContact<N>>>;
+
+/// The paper's simulated plant of a scenario (a mass-damper; another plant kind is refused
+/// naming `plant.type`), sub-stepped `substeps` times per loop period.
 pub fn simulated_plant<const N: usize>(
     cfg: &ScenarioConfig<N>,
     loop_period_ns: u64,
     substeps: u32,
 ) -> Result<SimulatedPlant<N>> {
-    Ok(SimulatedPlant::new(
-        cfg.plant,
+    simulated_stack_plant::<N, PaperStack>(cfg, loop_period_ns, substeps)
+}
+
+/// The simulated plant of stack `S` of a scenario, sub-stepped `substeps` times per loop
+/// period (the plant built for the sub-step; errors name its parameter).
+pub fn simulated_stack_plant<const N: usize, S: Stack<N>>(
+    cfg: &ScenarioConfig<N>,
+    loop_period_ns: u64,
+    substeps: u32,
+) -> Result<StackPlant<N, S>> {
+    let name = match cfg.plant.name() {
+        "mass_damper" => "simulated mass-damper",
+        "mass_spring_damper" => "simulated mass-spring-damper",
+        "velocity_source" => "simulated velocity source",
+        other => other,
+    };
+    Ok(SimulatedPlant::with(
+        name,
+        |dt| S::plant(cfg, dt),
         cfg.environment,
         (loop_period_ns / substeps.max(1) as u64).max(1),
     )?)
 }
 
-/// Run a scenario in real time against its simulated plant. Returns the report and the plant
-/// (whose [`actuator_work`](SimulatedPlant::actuator_work) is an independent energy ledger).
+/// Run a scenario of the paper's stack in real time against its simulated plant. Returns the
+/// report and the plant (whose [`actuator_work`](SimulatedPlant::actuator_work) is an
+/// independent energy ledger). Any stack: [`run_stack`], [`run_configured`].
 pub fn run_scenario<const N: usize>(
     cfg: &ScenarioConfig<N>,
     ex: &ExecutorConfig,
 ) -> Result<(RunReport, SimulatedPlant<N>)> {
+    run_stack::<N, PaperStack>(cfg, ex)
+}
+
+/// Run a scenario of stack `S` in real time against its simulated plant; returns the report
+/// and the plant.
+pub fn run_stack<const N: usize, S: Stack<N>>(
+    cfg: &ScenarioConfig<N>,
+    ex: &ExecutorConfig,
+) -> Result<(RunReport, StackPlant<N, S>)> {
     ex.validate()?;
-    let mut plant = simulated_plant(cfg, ex.loop_period_ns, ex.plant_substeps)?;
-    let report = run_realtime(cfg, &mut plant, ex)?;
+    let mut plant = simulated_stack_plant::<N, S>(cfg, ex.loop_period_ns, ex.plant_substeps)?;
+    let report = run_layers(&mut plant, ex, &cfg.name, |fb0| {
+        build_stack::<N, S>(cfg, ex, fb0)
+    })?;
     Ok((report, plant))
+}
+
+/// Run a scenario of whatever stack its configuration names ([`with_stack!`]: plant kind,
+/// robot model kind, so causality) in real time against its simulated plant.
+pub fn run_configured<const N: usize>(
+    cfg: &ScenarioConfig<N>,
+    ex: &ExecutorConfig,
+) -> Result<RunReport> {
+    with_stack!(cfg, S => run_stack::<N, S>(cfg, ex).map(|(r, _)| r))
 }
 
 /// Run `cfg`'s two layers (the paper's: a [`Pid`] on a force/position port) in real time
@@ -572,14 +629,15 @@ where
 /// misses, stalls), the hardware, the queues of [`Down`] and [`Up`] messages, events,
 /// recording and the report; the layers do the rest. Returns when all ticks are done, or at
 /// the first hardware/control fault (after writing the hardware's safe steering once).
-pub fn run_layers<const N: usize, L, H>(
+pub fn run_layers<const N: usize, L, M, H>(
     hw: &mut H,
     ex: &ExecutorConfig,
     scenario: &str,
-    build: impl FnOnce(&Feedback<L, N>) -> Result<(SequenceLayer<N>, LoopLayer<L, N>)>,
+    build: impl FnOnce(&Feedback<L, N>) -> Result<(SequenceLayer<N, M>, LoopLayer<L, N>)>,
 ) -> Result<RunReport>
 where
     L: ControlLaw<N>,
+    M: Estimator<N>,
     H: HardwareInterface<L::Port, N> + Send,
 {
     let total = ex.validate()?;
@@ -645,8 +703,8 @@ type Feedback<L, const N: usize> = <<L as ControlLaw<N>>::Port as Causality<N>>:
 /// The layers must run at the schedule's rates: the loop layer's period is the executor's
 /// loop period (its energy and velocity estimates use it), the sequence layer's divider the
 /// executor's.
-fn check_layers<const N: usize, L: ControlLaw<N>>(
-    sequence: &SequenceLayer<N>,
+fn check_layers<const N: usize, L: ControlLaw<N>, M: Estimator<N>>(
+    sequence: &SequenceLayer<N, M>,
     lc: &LoopLayer<L, N>,
     ex: &ExecutorConfig,
 ) -> Result<()> {
@@ -849,8 +907,8 @@ impl Release {
 /// One sequence tick's burst: the down messages of the next `n` loop ticks, written straight
 /// into the queue. `false` (nothing computed, the plan does not advance) if the queue has no
 /// room for all of them.
-fn send_burst<const N: usize>(
-    layer: &mut SequenceLayer<N>,
+fn send_burst<const N: usize, M: Estimator<N>>(
+    layer: &mut SequenceLayer<N, M>,
     tx: &mut rtrb::Producer<Down<N>>,
     n: usize,
 ) -> bool {
@@ -932,10 +990,10 @@ fn joined<T>(
 }
 
 /// The three threads, from start to join: (loop, sequence, recorder).
-fn run_threads<const N: usize, L, H>(
+fn run_threads<const N: usize, L, M, H>(
     hw: &mut H,
     lc: &mut LoopLayer<L, N>,
-    sequence: &mut SequenceLayer<N>,
+    sequence: &mut SequenceLayer<N, M>,
     q: &mut Queues<N>,
     sink: Option<&mut McapSink<N>>,
     sched: Schedule,
@@ -947,6 +1005,7 @@ fn run_threads<const N: usize, L, H>(
 )
 where
     L: ControlLaw<N>,
+    M: Estimator<N>,
     H: HardwareInterface<L::Port, N> + Send,
 {
     let stop = AtomicBool::new(false);
@@ -1052,8 +1111,8 @@ fn write_record<const N: usize>(sink: &mut McapSink<N>, r: &Record<N>) -> Result
 
 /// The sequence thread: at each sequence release (every `divider` loop ticks) read the latest
 /// up message and send the burst of down messages for the next sequence period.
-fn sequence_thread<const N: usize>(
-    layer: &mut SequenceLayer<N>,
+fn sequence_thread<const N: usize, M: Estimator<N>>(
+    layer: &mut SequenceLayer<N, M>,
     down_tx: &mut rtrb::Producer<Down<N>>,
     up_rx: &mut rtrb::Consumer<Up<N>>,
     mut em: Emitter<'_, N>,
@@ -1365,9 +1424,9 @@ where
 }
 
 /// The report of a finished run, from the layers' own counters and the threads' schedules.
-fn make_report<const N: usize, L: ControlLaw<N>>(
+fn make_report<const N: usize, L: ControlLaw<N>, M: Estimator<N>>(
     lc: &LoopLayer<L, N>,
-    sequence: &SequenceLayer<N>,
+    sequence: &SequenceLayer<N, M>,
     lr: ThreadResult,
     sr: ThreadResult,
     mut rt: RtOutcome,

@@ -452,10 +452,10 @@ fn two_dof_records_exports_and_replays() {
     use easc_core::sequence::{Adaptation, BudgetSource, Profile, Segment};
     let gains = PidGains::uniform(400.0, 1000.0, 40.0);
     let mut cfg = ScenarioConfig::<2>::defaults("planar", 2.0, Rates::single(1e-3));
-    cfg.plant = MassDamperParams::new([1.0, 2.0], [1.0, 3.0]);
+    cfg.plant = MassDamperParams::new([1.0, 2.0], [1.0, 3.0]).into();
     cfg.environment = Some(WallContact::new([0.8, 10.0], [500.0, 0.0], [5.0, 0.0]).unwrap());
     let est = &mut cfg.easc.energy_estimator;
-    est.robot_model = MassDamperParams::new([1.0, 2.0], [1.0, 1.0]);
+    est.robot_model = MassDamperParams::new([1.0, 2.0], [1.0, 1.0]).into();
     est.lc_model = gains;
     est.budget = BudgetSource::Lockstep;
     cfg.loop_controller.control_law = gains;
@@ -558,6 +558,20 @@ fn multi_rate_paths_follow_the_model_rates() {
     let r = cli::run_realtime_any_rates(&any, Some(5), &args).unwrap();
     assert_eq!((r.divider, r.loop_period_ns), (20, 500_000)); // the command line wins
     assert_eq!(r.ticks_total, 101);
+    // without a model's divider (no model file): the configuration's own sequence rate, not
+    // a fixed one; and a rate that is no whole multiple is refused naming rates.sequence
+    args.divider = None;
+    args.loop_hz = None;
+    for k in [1u32, 4] {
+        let mut c = ScenarioConfig::paper(PaperScenario::Ideal);
+        c.rates.sequence_period = f64::from(k) * c.rates.loop_period;
+        let r = cli::run_realtime_any(&AnyScenario::D1(c), &args).unwrap();
+        assert_eq!((r.divider, r.loop_period_ns), (k, 1_000_000));
+    }
+    let mut c = ScenarioConfig::paper(PaperScenario::Ideal);
+    c.rates.sequence_period = 2.5 * c.rates.loop_period;
+    let e = cli::run_realtime_any(&AnyScenario::D1(c), &args).unwrap_err();
+    assert!(e.to_string().contains("rates.sequence"), "{e}");
 }
 
 // ---------------------------------------------------------------------------------------------
