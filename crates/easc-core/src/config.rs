@@ -754,6 +754,16 @@ pub const PARAMS: &[&Param] = &[
     &WALL[2],
 ];
 
+/// The parameter `key` of the physical system a constructor names `prefix` (`plant`: the
+/// plant, `model`: the estimator's robot model), so that its errors carry the [`ParamKey`].
+pub fn physical_param(prefix: &str, key: &str) -> Option<&'static Param> {
+    match prefix {
+        "plant" => param(Block::Plant, key),
+        "model" => param(Block::RobotModel, key),
+        _ => None,
+    }
+}
+
 /// The parameter of a block with a key.
 pub fn param(block: Block, key: &str) -> Option<&'static Param> {
     block.params().find(|p| p.key == key)

@@ -2,13 +2,12 @@
 
 use crate::ast::{Component, ModelAst, PValue, Params};
 use crate::diag::{Code, Diagnostics, Span};
-use crate::meta::{Causality, Quantity};
 use easc_core::config::{
     servo_field_mut, wall_field_mut, Block, FieldMut, ParamKey, ParamType, Rates, PARAMS,
 };
 use easc_core::plant::WallContact;
 use easc_core::sequence::{Adaptation, Segment};
-use easc_core::{AnyScenario, ScenarioConfig, System};
+use easc_core::{AnyScenario, ScenarioConfig};
 
 struct Parts<'a> {
     planner: &'a Component,
@@ -103,7 +102,6 @@ fn set<const N: usize>(f: FieldMut<'_, N>, v: &PValue) {
         (FieldMut::Profile(x), PValue::Choice(s)) => *x = s.parse().unwrap_or(*x),
         (FieldMut::Budget(x), PValue::Choice(s)) => *x = s.parse().unwrap_or(*x),
         (FieldMut::Integrator(x), PValue::Choice(s)) => *x = s.parse().unwrap_or(*x),
-        (FieldMut::Kind(k), PValue::Choice(s)) => *k = k.with_type(s).unwrap_or(*k),
         (FieldMut::Waypoints(x), PValue::Waypoints(w)) => {
             *x = w
                 .iter()
@@ -142,6 +140,14 @@ fn build<const N: usize>(m: &ModelAst, p: &Parts<'_>) -> ScenarioConfig<N> {
         match (param.ty, c.field_mut(param)) {
             (ParamType::Wall(b), Some(FieldMut::Wall(w))) => {
                 *w = component(b, p).map(|comp| wall(comp, b));
+            }
+            // `type:`, or the default of the model's causality (before the type's own keys)
+            (_, Some(FieldMut::Kind(k))) => {
+                if let Some(t) = component(param.block, p)
+                    .and_then(|comp| crate::meta::plant_type(&comp.params, m.causality))
+                {
+                    *k = k.with_type(t.name).unwrap_or(*k);
+                }
             }
             (_, Some(f)) => {
                 if let Some(v) =
@@ -188,47 +194,19 @@ fn locate(key: &ParamKey, p: &Parts<'_>, m: &ModelAst) -> (String, Span) {
     (format!("{}.params.{path}", c.name), span.unwrap_or(c.span))
 }
 
-/// Lower a checked model. Problems the checker cannot see (the simulator's own limits, a
-/// rejection by `easc-core`) are reported as `E601`/`E602`.
+/// Lower a checked model, of either causality and any plant type (the checker has matched
+/// each `plant`/`robot_model` type to the model's causality). Problems the checker cannot see
+/// (the simulator's own limits, a rejection by `easc-core`) are reported as `E601`/`E602`.
 pub fn lower(m: &ModelAst, d: &mut Diagnostics) -> Option<AnyScenario> {
     let p = parts(m, d)?;
-    refuse_unwired_plant_types(m, &p, d)?;
-    if m.causality != Causality::ForcePosition {
-        d.error_help(
-            Code::Unsupported,
-            m.causality_span,
-            "the simulator runs force/position causality only; this model is velocity/momentum",
-            "`causality: force_position`, or run it with an executor that supports eq. 2",
-        );
-        return None;
-    }
-    for c in &m.components {
-        for pd in &c.ports {
-            if let Some(q) = pd.quantity {
-                if matches!(q, Quantity::Velocity | Quantity::Momentum) {
-                    d.error_help(
-                        Code::Unsupported,
-                        pd.span,
-                        format!(
-                            "port `{}.{}` is a {}: the simulator runs force/position power ports only",
-                            c.name,
-                            pd.name,
-                            q.name()
-                        ),
-                        "declare force/position ports, or use an executor that supports eq. 2",
-                    );
-                    return None;
-                }
-            }
-        }
-    }
     let n = m.dimension;
     let any = easc_core::with_dimension!(n, N => AnyScenario::from(build::<N>(m, &p)), _ => {
         crate::ast::unsupported_dimension(m.dimension_span, n, d);
         return None;
     });
-    // Let the core validate everything it would refuse at run time, now.
-    let res = easc_core::with_scenario!(&any, cfg => System::new(cfg).map(|_| ()));
+    // Let the core validate everything it would refuse at run time (every parameter, the
+    // plant's and the robot model's kinds and their causality), now.
+    let res = easc_core::with_scenario!(&any, cfg => easc_core::stack::validate(cfg));
     if let Err(e) = res {
         if let (easc_core::Error::OutOfRange { value, limit, .. }, Some(key)) = (&e, e.param()) {
             // the one table of ranges (easc_core::limits): name the key where it is written
@@ -277,34 +255,4 @@ pub fn runtime_policy(model: &crate::Model) -> easc_core::policy::RuntimePolicy 
         p.safe_behaviour = r.safe_behaviour.unwrap_or(p.safe_behaviour);
     }
     p
-}
-
-/// The simulator's configuration holds mass-dampers only: a `plant` or `robot_model` of another
-/// `type:` is refused (E601) rather than run as a mass-damper. (The core has the types:
-/// `easc_core::plant::PlantKind`.)
-fn refuse_unwired_plant_types(m: &ModelAst, p: &Parts<'_>, d: &mut Diagnostics) -> Option<()> {
-    for c in [p.plant, p.robot_model] {
-        let Some(t) = crate::meta::plant_type(&c.params, m.causality) else {
-            continue;
-        };
-        if t.name != "mass_damper" {
-            let span = c
-                .params
-                .0
-                .iter()
-                .find(|(n, _, _)| n == "type")
-                .map_or(c.span, |e| e.1);
-            d.error_help(
-                Code::Unsupported,
-                span,
-                format!(
-                    "`{}` is a {}: `easc run` simulates mass_damper plants and robot models only",
-                    c.name, t.name
-                ),
-                "`type: mass_damper`, or build the system from easc-core's plug-ins (System::from_layers)",
-            );
-            return None;
-        }
-    }
-    Some(())
 }

@@ -94,16 +94,18 @@ fn every_good_example_is_accepted() {
 }
 
 #[test]
-fn models_that_conform_but_do_not_run_pass_the_checker() {
-    // tests/good: conforming models the simulator cannot run (velocity/momentum causality)
+fn velocity_momentum_models_check_and_lower() {
+    // tests/good: conforming models kept for the tests (velocity/momentum causality, types
+    // omitted); the simulator runs them like the examples
     for e in std::fs::read_dir(dir("tests/good")).unwrap() {
         let p = e.unwrap().path();
         let src = std::fs::read_to_string(&p).unwrap();
         let (ast, d) = easc_model::check_str(&src, &p.display().to_string());
         assert!(d.is_empty(), "{d}");
         assert!(ast.is_some());
-        let err = load_path(&p).unwrap_err();
-        assert_eq!(err.codes(), vec![Code::Unsupported], "{err}");
+        if let Err(d) = load_path(&p) {
+            panic!("{} rejected:\n{d}", p.display());
+        }
     }
     // the same model with one feedback port declared as a position breaks eq. 2
     let src = std::fs::read_to_string(dir("tests/good/velocity-momentum.yaml"))

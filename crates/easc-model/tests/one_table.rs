@@ -46,14 +46,6 @@ fn every_core_parameter_is_declared_by_its_kind_with_the_same_range() {
 fn every_declared_parameter_is_a_core_parameter() {
     for k in meta::KINDS {
         for s in k.params {
-            // the keys of the plant types beyond mass_damper (`type`, a spring's `stiffness`
-            // and `rest_position`) are checked by the metamodel and refused by the lowering
-            // (E601) until ScenarioConfig carries easc_core::plant::PlantKind
-            if matches!(k.name, "plant" | "robot_model")
-                && matches!(s.name, "type" | "stiffness" | "rest_position")
-            {
-                continue;
-            }
             let found = PARAMS
                 .iter()
                 .any(|p| p.block.kind() == k.name && p.key == s.name);

@@ -1,10 +1,13 @@
 //! `type:` of a `plant` / `robot_model` (the core's physical-system table): each mistake is one
-//! error with its code and the place it is written; a type the simulator's configuration cannot
-//! carry is refused by the lowering (E601), never run as a mass-damper.
+//! error with its code and the place it is written; every type lowers to its own kind, with
+//! its parameters, and runs as its own stack.
+use easc_core::plant::{MassSpringDamperParams, PlantKind, VelocitySourceParams};
+use easc_core::AnyScenario;
 use easc_model::{check_str, load_str, Code};
 
-const SPRING: &str = include_str!("good/spring-axis.yaml");
-const VM: &str = include_str!("good/velocity-source.yaml");
+const SPRING: &str = include_str!("../../../examples/mass-spring-damper.yaml");
+const VM: &str = include_str!("../../../examples/velocity-source.yaml");
+const VM_DEFAULT: &str = include_str!("good/velocity-momentum.yaml");
 
 /// `src` with `from` (which must occur once) replaced, and the 1-based line and column where the
 /// replacement starts.
@@ -39,32 +42,53 @@ fn vm_plant(params: &str) -> (Code, String) {
     (code, msg)
 }
 
-#[test]
-fn the_good_models_check_and_are_refused_by_the_lowering_by_name() {
-    for (src, name) in [(SPRING, "spring-axis"), (VM, "velocity-source")] {
-        let (ast, d) = check_str(src, "m.yaml");
-        assert!(d.is_empty(), "{name}: {d}");
-        assert!(ast.is_some());
-        let err = load_str(src, "m.yaml").unwrap_err();
-        assert_eq!(err.codes(), vec![Code::Unsupported], "{name}: {err}");
+fn one_dof(src: &str) -> easc_core::ScenarioConfig<1> {
+    match load_str(src, "m.yaml").unwrap().scenario {
+        AnyScenario::D1(c) => c,
+        other => panic!("1 DOF expected, got {}", other.dimension()),
     }
-    // the spring model is refused at its plant's `type:` (not run as a mass-damper)
-    let err = load_str(SPRING, "m.yaml").unwrap_err();
-    let e = &err.errors()[0];
-    assert!(
-        e.message.contains("`cart` is a mass_spring_damper"),
-        "{}",
-        e.message
+}
+
+#[test]
+fn every_type_lowers_to_its_kind_with_its_parameters() {
+    // the spring model: both physical systems are springs, with the values written
+    let c = one_dof(SPRING);
+    let mut spring = MassSpringDamperParams::new([1.0], [1.0], [30.0]);
+    assert_eq!(c.plant, PlantKind::MassSpringDamper(spring));
+    assert_eq!(
+        c.easc.energy_estimator.robot_model,
+        PlantKind::MassSpringDamper(spring)
     );
-    let line = SPRING[..SPRING.find(PLANT).unwrap()].matches('\n').count() as u32 + 1;
-    assert_eq!((e.span.line, e.span.col), (line, 13));
-    // the same model with mass-dampers runs (the rule refuses the type, nothing else)
-    let md = SPRING
-        .replace("type: mass_spring_damper, ", "")
-        .replace(", stiffness: 30 N/m", "")
-        .replace("      type: mass_spring_damper\n", "")
-        .replace("      stiffness: 30 N/m\n      rest_position: 0 m\n", "");
-    assert!(load_str(&md, "m.yaml").is_ok());
+    let (src, _, _) = edit(SPRING, "      rest_position: 0 m", "      rest_position: 0.25 m");
+    spring.rest_position = [0.25];
+    assert_eq!(one_dof(&src).plant, PlantKind::MassSpringDamper(spring));
+    // the velocity-source model, with `type:` written and omitted (the causality's default)
+    for src in [VM, VM_DEFAULT] {
+        let c = one_dof(src);
+        let vs = PlantKind::VelocitySource(VelocitySourceParams::new([1.0], [1.0]));
+        assert_eq!(c.plant, vs);
+        assert_eq!(c.easc.energy_estimator.robot_model, vs);
+    }
+    // a mass-damper robot model under a spring plant is a stack of its own
+    let md = SPRING.replace(
+        "type: mass_spring_damper, mass: 1 kg, damping: 1 N*s/m, stiffness: 30 N/m",
+        "mass: 1 kg, damping: 1 N*s/m",
+    );
+    let c = one_dof(&md);
+    assert_eq!(c.easc.energy_estimator.robot_model.name(), "mass_damper");
+    assert_eq!(c.plant.name(), "mass_spring_damper");
+}
+
+#[test]
+fn a_spring_too_stiff_for_the_period_is_named_where_written() {
+    // sqrt(k/m)*T = sqrt(1e9)*1e-3 = 31.6 rad is fine; at T = 1 s it is 31623 rad > 1000
+    let (src, _, _) = edit(SPRING, "rates: { loop: 1 ms, sequence: 1 ms }", "rates: { loop: 1 s, sequence: 1 s }");
+    let (src, l, c) = edit(&src, "      stiffness: 30 N/m", "      stiffness: 1e9 N/m");
+    let err = load_str(&src, "m.yaml").unwrap_err();
+    let e = &err.errors()[0];
+    assert_eq!(e.code, Code::Core, "{err}");
+    assert!(e.message.contains("plant.stiffness[0]"), "{}", e.message);
+    assert_eq!((e.span.line, e.span.col), (l, c + "      stiffness: ".len() as u32), "{err}");
 }
 
 #[test]

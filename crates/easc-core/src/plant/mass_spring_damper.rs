@@ -145,7 +145,8 @@ impl<const N: usize> MassSpringDamper<N> {
                     name: format!("{prefix}.stiffness[{i}]"),
                     value: format!("{k} N/m with mass {m} kg at period {t} s (sqrt(k/m)*T = {omega_t:.4e} rad)"),
                     expected: "sqrt(k/m)*T <= 1000 rad: a softer spring, a heavier mass or a shorter period",
-                    param: None,
+                    param: crate::config::physical_param(prefix, "stiffness")
+                        .map(|p| crate::config::ParamKey::of(p).at(i)),
                 });
             }
             // balanced coordinates u = (c·y, v), c = √(k/m) (1 without a spring), and the

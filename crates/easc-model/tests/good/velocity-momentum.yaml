@@ -1,6 +1,6 @@
 # The use case in velocity/momentum causality (eq. 2): every steering port carries a velocity,
-# every feedback port a momentum. It conforms to the metamodel (easc check accepts it); the
-# simulator runs force/position only, so loading it for easc run gives E601.
+# every feedback port a momentum. Plant and robot model omit `type:`, so both are the
+# causality's default, velocity_source (the lowering test checks that).
 easc: 1
 name: ideal-vm
 dimension: 1

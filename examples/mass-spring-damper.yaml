@@ -1,12 +1,13 @@
-# The use case on a velocity-source robot (eq. 2; `type: velocity_source`, easc-core's
-# plant/velocity_source.rs, steered by control/velocity_law.rs): every steering port carries a
-# velocity, every feedback port a momentum. It conforms to the metamodel (easc check accepts
-# it); the simulator's configuration does not carry the causality yet, so loading it for easc
-# run gives E601.
+# A new plant kind in one file (issue 10): the use case on a horizontal axis with a return
+# spring, as plant and as robot model (`type: mass_spring_damper`, easc-core's
+# plant/mass_spring_damper.rs, run by easc_core::stack::SpringStack). The tank's ledger
+# balances the spring: sum dH_ex = dE_kin + dE_spring + the energy the damper dissipates.
+#   easc check examples/mass-spring-damper.yaml
+#   easc run examples/mass-spring-damper.yaml --out out/mass-spring-damper
 easc: 1
-name: velocity-source
+name: mass-spring-damper
 dimension: 1
-causality: velocity_momentum
+causality: force_position
 rates: { loop: 1 ms, sequence: 1 ms }
 duration: 3 s
 
@@ -28,10 +29,10 @@ components:
         contains:
           lc_model:
             kind: lc_model
-            params: { kp: 400 N/m, ki: 0 N/(m*s), kd: 20 N*s/m }
+            params: { kp: 400 N/m, ki: 1000 N/(m*s), kd: 40 N*s/m }
           robot_model:
             kind: robot_model
-            params: { type: velocity_source, mass: 1 kg, damping: 1 N*s/m }
+            params: { type: mass_spring_damper, mass: 1 kg, damping: 1 N*s/m, stiffness: 30 N/m }
           budget_sampling: { kind: energy_sampling }
   lc:
     kind: loop_controller
@@ -39,7 +40,7 @@ components:
     contains:
       pid:
         kind: control_law
-        params: { kp: 400 N/m, ki: 0 N/(m*s), kd: 20 N*s/m }
+        params: { kp: 400 N/m, ki: 1000 N/(m*s), kd: 40 N*s/m }
       observer:
         kind: energy_observer
         contains:
@@ -49,7 +50,12 @@ components:
             params: { initial: 0 J }
   cart:
     kind: plant
-    params: { type: velocity_source, mass: 1 kg, damping: 1 N*s/m }
+    params:
+      type: mass_spring_damper
+      mass: 1 kg
+      damping: 1 N*s/m
+      stiffness: 30 N/m
+      rest_position: 0 m
 
 connections:
   # setpoints (Fig. 4: sp)

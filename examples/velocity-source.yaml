@@ -1,12 +1,13 @@
-# A new plant kind in one file (issue 10): the use case on a horizontal axis with a return
-# spring, as plant and as robot model (`type: mass_spring_damper`, easc-core's
-# plant/mass_spring_damper.rs). It conforms to the metamodel (easc check accepts it); the
-# simulator's configuration does not carry the plant type yet, so loading it for easc run gives
-# E601 instead of running it as a mass-damper.
+# The use case on a velocity-source robot (eq. 2; `type: velocity_source`, easc-core's
+# plant/velocity_source.rs, steered by control/velocity_law.rs; easc_core::stack::VelocityStack):
+# every steering port carries a velocity, every feedback port a momentum. The tank's ledger
+# balances the drive's work: sum dH_ex = dE_kin + the friction's dissipation + the jump losses.
+#   easc check examples/velocity-source.yaml
+#   easc run examples/velocity-source.yaml --out out/velocity-source
 easc: 1
-name: spring-axis
+name: velocity-source
 dimension: 1
-causality: force_position
+causality: velocity_momentum
 rates: { loop: 1 ms, sequence: 1 ms }
 duration: 3 s
 
@@ -28,10 +29,10 @@ components:
         contains:
           lc_model:
             kind: lc_model
-            params: { kp: 400 N/m, ki: 1000 N/(m*s), kd: 40 N*s/m }
+            params: { kp: 400 N/m, ki: 0 N/(m*s), kd: 20 N*s/m }
           robot_model:
             kind: robot_model
-            params: { type: mass_spring_damper, mass: 1 kg, damping: 1 N*s/m, stiffness: 30 N/m }
+            params: { type: velocity_source, mass: 1 kg, damping: 1 N*s/m }
           budget_sampling: { kind: energy_sampling }
   lc:
     kind: loop_controller
@@ -39,7 +40,7 @@ components:
     contains:
       pid:
         kind: control_law
-        params: { kp: 400 N/m, ki: 1000 N/(m*s), kd: 40 N*s/m }
+        params: { kp: 400 N/m, ki: 0 N/(m*s), kd: 20 N*s/m }
       observer:
         kind: energy_observer
         contains:
@@ -49,12 +50,7 @@ components:
             params: { initial: 0 J }
   cart:
     kind: plant
-    params:
-      type: mass_spring_damper
-      mass: 1 kg
-      damping: 1 N*s/m
-      stiffness: 30 N/m
-      rest_position: 0 m
+    params: { type: velocity_source, mass: 1 kg, damping: 1 N*s/m }
 
 connections:
   # setpoints (Fig. 4: sp)
