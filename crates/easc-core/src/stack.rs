@@ -276,18 +276,26 @@ crate::easc_stacks!(__easc_stack_types());
 /// `with_stack!(cfg, S => body)` binds `S` to the stack type of `cfg`'s plant and robot-model
 /// kinds (`cfg: &ScenarioConfig<N>`) and evaluates `body`, which returns a
 /// `Result<T, E>` with `E: From<easc_core::Error>`. A robot model of another causality than the
-/// plant is refused with [`mismatch`] (naming `easc.energy_estimator.robot_model.type`).
+/// plant is refused with [`mismatch`] (naming `easc.energy_estimator.robot_model.type`); the
+/// form `with_stack!(cfg, S => body, e => other)` evaluates `other` with that error as `e`
+/// instead (for a body whose error type has no `From<easc_core::Error>`).
 #[macro_export]
 macro_rules! with_stack {
     ($cfg:expr, $S:ident => $body:expr) => {
-        $crate::easc_stacks!(__easc_with_stack($cfg, $S, $body))
+        $crate::with_stack!($cfg, $S => $body, e => ::core::result::Result::Err(
+            ::core::convert::From::from(e),
+        ))
+    };
+    ($cfg:expr, $S:ident => $body:expr, $e:ident => $other:expr) => {
+        $crate::easc_stacks!(__easc_with_stack($cfg, $S, $body, $e, $other))
     };
 }
 
 #[doc(hidden)]
 #[macro_export]
 macro_rules! __easc_with_stack {
-    (($cfg:expr, $S:ident, $body:expr) $($name:ident: $law:ident, $plant:ident, $robot:ident;)*) => {{
+    (($cfg:expr, $S:ident, $body:expr, $e:ident, $other:expr)
+     $($name:ident: $law:ident, $plant:ident, $robot:ident;)*) => {{
         let cfg: &$crate::ScenarioConfig<_> = $cfg;
         match (&cfg.plant, &cfg.easc.energy_estimator.robot_model) {
             $(
@@ -297,9 +305,10 @@ macro_rules! __easc_with_stack {
                     $body
                 }
             )*
-            (p, r) => ::core::result::Result::Err(::core::convert::From::from(
-                $crate::stack::mismatch(p, r),
-            )),
+            (p, r) => {
+                let $e = $crate::stack::mismatch(p, r);
+                $other
+            }
         }
     }};
 }

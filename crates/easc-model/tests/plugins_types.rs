@@ -59,7 +59,11 @@ fn every_type_lowers_to_its_kind_with_its_parameters() {
         c.easc.energy_estimator.robot_model,
         PlantKind::MassSpringDamper(spring)
     );
-    let (src, _, _) = edit(SPRING, "      rest_position: 0 m", "      rest_position: 0.25 m");
+    let (src, _, _) = edit(
+        SPRING,
+        "      rest_position: 0 m",
+        "      rest_position: 0.25 m",
+    );
     spring.rest_position = [0.25];
     assert_eq!(one_dof(&src).plant, PlantKind::MassSpringDamper(spring));
     // the velocity-source model, with `type:` written and omitted (the causality's default)
@@ -82,13 +86,21 @@ fn every_type_lowers_to_its_kind_with_its_parameters() {
 #[test]
 fn a_spring_too_stiff_for_the_period_is_named_where_written() {
     // sqrt(k/m)*T = sqrt(1e9)*1e-3 = 31.6 rad is fine; at T = 1 s it is 31623 rad > 1000
-    let (src, _, _) = edit(SPRING, "rates: { loop: 1 ms, sequence: 1 ms }", "rates: { loop: 1 s, sequence: 1 s }");
+    let (src, _, _) = edit(
+        SPRING,
+        "rates: { loop: 1 ms, sequence: 1 ms }",
+        "rates: { loop: 1 s, sequence: 1 s }",
+    );
     let (src, l, c) = edit(&src, "      stiffness: 30 N/m", "      stiffness: 1e9 N/m");
     let err = load_str(&src, "m.yaml").unwrap_err();
     let e = &err.errors()[0];
     assert_eq!(e.code, Code::Core, "{err}");
     assert!(e.message.contains("plant.stiffness[0]"), "{}", e.message);
-    assert_eq!((e.span.line, e.span.col), (l, c + "      stiffness: ".len() as u32), "{err}");
+    assert_eq!(
+        (e.span.line, e.span.col),
+        (l, c + "      stiffness: ".len() as u32),
+        "{err}"
+    );
 }
 
 #[test]

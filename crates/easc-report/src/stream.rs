@@ -3,6 +3,9 @@
 
 use crate::dir::free_disk;
 use crate::{csv_bytes_estimate, summary_json_status, CsvWriter};
+use easc_core::control::ControlLaw;
+use easc_core::plant::{Environment, PhysicalSystem};
+use easc_core::sequence::Estimator;
 use easc_core::{ScenarioConfig, Summary, System};
 use std::fmt;
 use std::fs;
@@ -83,12 +86,18 @@ pub fn check_disk<const N: usize>(dir: &Path, ticks: u64) -> Result<(), StreamEr
 /// Run `sys` to its end (or until `stop` holds a signal number), writing `timeseries.csv` row by
 /// row and then `summary.json` into `dir`. The stop flag is read every [`STOP_CHECK_TICKS`]
 /// ticks; an interrupted run still writes the CSV so far and a summary saying when it stopped.
-pub fn stream_run<const N: usize>(
-    sys: &mut System<N>,
+pub fn stream_run<const N: usize, L, P, E, M>(
+    sys: &mut System<N, L, P, E, M>,
     cfg: &ScenarioConfig<N>,
     dir: &Path,
     stop: &AtomicUsize,
-) -> Result<(Summary, RunStatus), StreamError> {
+) -> Result<(Summary, RunStatus), StreamError>
+where
+    L: ControlLaw<N>,
+    P: PhysicalSystem<N, Port = L::Port>,
+    E: Environment<N> + Clone + std::fmt::Debug,
+    M: Estimator<N>,
+{
     check_disk::<N>(dir, sys.remaining_ticks())?;
     let csv_path = dir.join("timeseries.csv");
     let io_err = |p: &Path| {

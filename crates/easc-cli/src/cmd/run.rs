@@ -3,7 +3,7 @@
 use super::scenario;
 use crate::Outcome;
 use clap::Args;
-use easc_core::{with_scenario, AnyScenario, System};
+use easc_core::{with_scenario, with_stack, AnyScenario};
 use easc_report::{self as output, OutputDir, RunStatus};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize};
@@ -91,8 +91,8 @@ pub fn run_scenario(
     shown: &Path,
     stop: &AtomicUsize,
 ) -> Result<(String, RunStatus), String> {
-    with_scenario!(any, cfg => {
-        let mut sys = System::multi_rate(cfg, divider)
+    with_scenario!(any, cfg => with_stack!(cfg, S => {
+        let mut sys = easc_core::stack::system::<_, S>(cfg, divider)
             .map_err(|e| format!("error[{}]: {e}", e.kind()))?;
         let (summary, status) =
             output::stream_run(&mut sys, cfg, dir, stop).map_err(|e| e.to_string())?;
@@ -107,7 +107,7 @@ pub fn run_scenario(
             shown.display()
         );
         Ok((line, status))
-    })
+    }, e => Err(format!("error[{}]: {e}", e.kind()))))
 }
 
 /// Start the output folder `out`, or say why not (exit code 2).
