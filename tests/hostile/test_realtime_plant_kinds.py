@@ -1,6 +1,5 @@
 """`easc run --realtime` and `easc launch` of models of other physical systems than the paper's
-(easc-model's good/velocity-source.yaml: a velocity/momentum port; good/spring-axis.yaml: a
-mass-spring-damper): exit 0, the energy of the velocity drive balances in closed form, the tank's
+(examples/velocity-source.yaml: a velocity/momentum port; examples/mass-spring-damper.yaml): exit 0, the energy of the velocity drive balances in closed form, the tank's
 ledger holds, the recording replays bit for bit, and two processes credit exactly what was sent."""
 
 from __future__ import annotations
@@ -10,9 +9,9 @@ import json
 
 import pytest
 
-from conftest import EASC_ZENOH, ROOT, assert_clean, run
+from conftest import EASC_ZENOH, EXAMPLES, assert_clean, run
 
-GOOD = ROOT / "crates" / "easc-model" / "tests" / "good"
+GOOD = EXAMPLES
 
 
 def _realtime(tmp_path, model: str, duration: str = "0.5"):
@@ -26,7 +25,7 @@ def _realtime(tmp_path, model: str, duration: str = "0.5"):
     return proc, rec, report
 
 
-@pytest.mark.parametrize("model", ["velocity-source", "spring-axis"])
+@pytest.mark.parametrize("model", ["velocity-source", "mass-spring-damper"])
 def test_realtime_runs_the_models_stack_and_its_ledger_holds(easc_bin, tmp_path, model):
     proc, rec, r = _realtime(tmp_path, model)
     text = json.dumps(r)
@@ -63,7 +62,7 @@ def test_realtime_velocity_drive_balances_its_energy(easc_bin, tmp_path):
 
 
 @pytest.mark.skipif(EASC_ZENOH is None, reason="easc-zenoh not built")
-@pytest.mark.parametrize("model", ["velocity-source", "spring-axis"])
+@pytest.mark.parametrize("model", ["velocity-source", "mass-spring-damper"])
 def test_launch_credits_exactly_what_was_sent(tmp_path, model):
     out = tmp_path / "o"
     proc = run(["launch", GOOD / f"{model}.yaml", "--duration", "0.5", "--quiet", "--out", out],

@@ -521,9 +521,9 @@ fn models_of_other_plant_kinds_run_through_the_configured_stack() {
     // the model files' stacks, as `easc run --realtime` picks them (run_configured): a
     // velocity-source robot and a mass-spring-damper, each against its simulated plant
     use easc_core::{with_stack, AnyScenario};
-    for name in ["velocity-source", "spring-axis"] {
+    for name in ["velocity-source", "mass-spring-damper"] {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../easc-model/tests/good")
+            .join("../../examples")
             .join(format!("{name}.yaml"));
         let m = easc_model::load_path(&path).unwrap_or_else(|d| panic!("{name}: {d}"));
         let AnyScenario::D1(cfg) = m.scenario else {

@@ -28,11 +28,11 @@ fn aj(v: &Value) -> i128 {
     v.as_str().map_or_else(|| v.as_i64().unwrap() as i128, |s| s.parse().unwrap())
 }
 
-/// The model `good/<name>.yaml` of easc-model's tests, as a 1-DOF configuration of the
-/// launched length.
+/// The shipped model `examples/<name>.yaml`, as a 1-DOF configuration of the launched
+/// length.
 fn model(name: &str) -> (PathBuf, ScenarioConfig<1>) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../easc-model/tests/good")
+        .join("../../examples")
         .join(format!("{name}.yaml"));
     let m = easc_model::load_path(&path).unwrap_or_else(|d| panic!("{name}: {d}"));
     let AnyScenario::D1(mut cfg) = m.scenario else {
@@ -140,7 +140,7 @@ fn a_velocity_source_model_runs_under_launch_and_balances_its_energy() {
 
 #[test]
 fn a_spring_model_runs_under_launch_and_stores_what_it_is_given() {
-    let (cfg, rows) = launch("spring-axis");
+    let (cfg, rows) = launch("mass-spring-damper");
     let PlantKind::MassSpringDamper(p) = cfg.plant else {
         panic!("a mass-spring-damper: {:?}", cfg.plant)
     };
