@@ -29,7 +29,7 @@ use crate::control::PidGains;
 use crate::error::{Error, Result};
 use crate::limits::{self, Limit};
 use crate::plant::{Integrator, MassDamperParams, WallContact};
-use crate::sequence::{Adaptation, BudgetSource, Profile, Segment, TankServo};
+use crate::sequence::{Adaptation, AdaptationKind, BudgetSource, Profile, Segment, TankServo};
 
 /// Sample periods of the two layers (`rates:` in a model file).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -664,6 +664,12 @@ pub const SERVO: [Param; 5] = [
     Param::number(Block::Adaptation, &limits::SERVO_SLEW),
     Param::number(Block::Adaptation, &limits::SERVO_KINETIC_CREDIT),
 ];
+/// A row of [`PARAMS`]: the fields of the guaranteed adaptation beyond the servo's.
+pub const GUARD: [Param; 3] = [
+    Param::number(Block::Adaptation, &limits::GUARD_LOSS_BOUND),
+    Param::number(Block::Adaptation, &limits::GUARD_EVIDENCE),
+    Param::number(Block::Adaptation, &limits::GUARD_MARGIN),
+];
 /// A row of [`PARAMS`].
 pub const BUDGET: Param = Param::new(
     Block::EnergyEstimator,
@@ -706,6 +712,9 @@ pub const PARAMS: &[&Param] = &[
     &SERVO[2],
     &SERVO[3],
     &SERVO[4],
+    &GUARD[0],
+    &GUARD[1],
+    &GUARD[2],
     &BUDGET,
     &LC_MODEL[0],
     &LC_MODEL[1],
@@ -1006,15 +1015,19 @@ impl<const N: usize> ScenarioConfig<N> {
         }
         if p.block == Block::Adaptation {
             let sc = &mut self.easc.setpoint_computing;
-            let mut ts = match sc.adaptation {
-                Adaptation::TankServo(ts) => ts,
-                Adaptation::None => TankServo::default(),
-            };
-            let Some(f) = servo_field_mut(&mut ts, p) else {
+            let mut a = sc.adaptation;
+            if a == Adaptation::None {
+                // the policy the field belongs to (the servo's first), at its defaults
+                let kind = [AdaptationKind::TankServo, AdaptationKind::Guaranteed]
+                    .into_iter()
+                    .find(|k| k.fields().contains(&p.key));
+                a = kind.map_or(a, Adaptation::of_kind);
+            }
+            let Some(f) = adaptation_field_mut(&mut a, p) else {
                 return false;
             };
             *f = x;
-            sc.adaptation = Adaptation::TankServo(ts);
+            sc.adaptation = a;
             return true;
         }
         match self.field_mut(p) {
@@ -1054,9 +1067,9 @@ impl<const N: usize> ScenarioConfig<N> {
                         }
                     }
                 }
-                (ParamType::Adaptation, Some(Field::Adaptation(Adaptation::TankServo(ts)))) => {
+                (ParamType::Adaptation, Some(Field::Adaptation(a))) => {
                     for sub in Block::Adaptation.params() {
-                        if let (Some(l), Some(v)) = (sub.limit(), servo_field(ts, sub)) {
+                        if let (Some(l), Some(v)) = (sub.limit(), adaptation_field(a, sub)) {
                             ParamKey::of(sub).check(l, v)?;
                         }
                     }
@@ -1113,6 +1126,33 @@ pub fn servo_field_mut<'a>(ts: &'a mut TankServo, p: &Param) -> Option<&'a mut f
 pub fn servo_field(ts: &TankServo, p: &Param) -> Option<f64> {
     let mut t = *ts;
     servo_field_mut(&mut t, p).map(|v| *v)
+}
+
+/// A field of an adaptation policy (`band` of the tank servo, `loss_bound` of the guaranteed
+/// law, ...), to change; `None` for a field the policy does not have.
+pub fn adaptation_field_mut<'a>(a: &'a mut Adaptation, p: &Param) -> Option<&'a mut f64> {
+    if p.block != Block::Adaptation {
+        return None;
+    }
+    match a {
+        Adaptation::None => None,
+        Adaptation::TankServo(ts) => servo_field_mut(ts, p),
+        Adaptation::Guaranteed(g) => Some(match p.key {
+            "floor" => &mut g.floor,
+            "min_rate" => &mut g.min_rate,
+            "slew" => &mut g.slew,
+            "loss_bound" => &mut g.loss_bound,
+            "evidence" => &mut g.evidence,
+            "margin" => &mut g.margin,
+            _ => return None,
+        }),
+    }
+}
+
+/// A field of an adaptation policy (see [`adaptation_field_mut`]).
+pub fn adaptation_field(a: &Adaptation, p: &Param) -> Option<f64> {
+    let mut a = *a;
+    adaptation_field_mut(&mut a, p).map(|v| *v)
 }
 
 /// A field of a wall (`position`, `stiffness`, `damping`), to change.

@@ -262,6 +262,14 @@ pub const SERVO_MIN_RATE: Limit = Limit::new("min_rate", SERVO, "", 0.0, 1.0).op
 pub const SERVO_SLEW: Limit = Limit::new("slew", SERVO, "1/s", 0.0, 1e6).open();
 /// `kinetic_credit` of the tank servo.
 pub const SERVO_KINETIC_CREDIT: Limit = Limit::new("kinetic_credit", SERVO, "", 0.0, 1.0);
+/// `loss_bound` of the guaranteed adaptation: the largest ratio of real to modelled losses it
+/// assumes before it has evidence (its prior).
+pub const GUARD_LOSS_BOUND: Limit = Limit::new("loss_bound", SERVO, "", 1.0, 1e6);
+/// `evidence` of the guaranteed adaptation: the weight of the prior, as a share of the plan's
+/// modelled losses.
+pub const GUARD_EVIDENCE: Limit = Limit::new("evidence", SERVO, "", 0.0, 1.0).open();
+/// `margin` of the guaranteed adaptation: the share added to the estimated loss ratio.
+pub const GUARD_MARGIN: Limit = Limit::new("margin", SERVO, "", 0.0, 10.0);
 
 /// `runtime.watchdog`: the longest silence of the sequence layer before the loop layer latches
 /// its safe behaviour (more than nothing, at most a minute; a real-time host also needs at
@@ -326,6 +334,9 @@ pub const TABLE: &[&Limit] = &[
     &SERVO_MIN_RATE,
     &SERVO_SLEW,
     &SERVO_KINETIC_CREDIT,
+    &GUARD_LOSS_BOUND,
+    &GUARD_EVIDENCE,
+    &GUARD_MARGIN,
     &WATCHDOG,
 ];
 

@@ -499,7 +499,7 @@ fn example_of(ty: PType) -> String {
         PType::Scalar(dim, _) | PType::Vector(dim, _) => format!("<{dim}>"),
         PType::Choice(o) => o.join(" | "),
         PType::Waypoints => "[{ goal: 1 m, duration: 1 s }]".into(),
-        PType::Adaptation => "none | tank_servo".into(),
+        PType::Adaptation => "none | tank_servo | guaranteed".into(),
     }
 }
 
@@ -559,17 +559,28 @@ fn adaptation(node: &Node, path: &str, d: &mut Diagnostics) -> Option<PValue> {
     let mut keys: Vec<&str> = vec!["policy"];
     keys.extend(TANK_SERVO.iter().map(|s| s.name));
     let f = Fields::new(node, path, &keys, d)?;
-    let pol = f.required("policy", "none | tank_servo", d)?;
+    let pol = f.required("policy", "none | tank_servo | guaranteed", d)?;
     let policy = choice(pol, &f.path("policy"), POLICIES, d)?;
     let mut params = Params::default();
     for spec in TANK_SERVO {
         if let Some(v) = f.get(spec.name) {
-            if policy == "none" {
+            let kind: easc_core::sequence::AdaptationKind = policy.parse().unwrap_or_default();
+            if !kind.fields().contains(&spec.name) {
                 d.error_help(
                     Code::UnknownKey,
                     f.key_span(spec.name).unwrap_or(v.span),
-                    format!("`{}` has no meaning with `policy: none`", f.path(spec.name)),
-                    "remove it, or set `policy: tank_servo`",
+                    format!(
+                        "`{}` has no meaning with `policy: {policy}`",
+                        f.path(spec.name)
+                    ),
+                    format!(
+                        "remove it; `{policy}` takes {}",
+                        if kind.fields().is_empty() {
+                            "no fields".to_string()
+                        } else {
+                            kind.fields().join(", ")
+                        }
+                    ),
                 );
                 continue;
             }

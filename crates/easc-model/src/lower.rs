@@ -4,7 +4,7 @@ use crate::ast::{Component, ModelAst, PValue, Params};
 use crate::diag::{Code, Diagnostics, Span};
 use crate::meta::{Causality, Quantity};
 use easc_core::config::{
-    servo_field_mut, wall_field_mut, Block, FieldMut, ParamKey, ParamType, Rates, PARAMS,
+    adaptation_field_mut, wall_field_mut, Block, FieldMut, ParamKey, ParamType, Rates, PARAMS,
 };
 use easc_core::plant::WallContact;
 use easc_core::sequence::{Adaptation, Segment};
@@ -114,13 +114,11 @@ fn set<const N: usize>(f: FieldMut<'_, N>, v: &PValue) {
         }
         (FieldMut::Adaptation(x), PValue::Adaptation(policy, fields)) => {
             *x = Adaptation::of_kind(policy.parse().unwrap_or_default());
-            if let Adaptation::TankServo(ts) = x {
-                for sub in Block::Adaptation.params() {
-                    if let (Some(t), Some(PValue::Num(n))) =
-                        (servo_field_mut(ts, sub), fields.get(sub.key))
-                    {
-                        *t = *n;
-                    }
+            for sub in Block::Adaptation.params() {
+                if let (Some(t), Some(PValue::Num(n))) =
+                    (adaptation_field_mut(x, sub), fields.get(sub.key))
+                {
+                    *t = *n;
                 }
             }
         }

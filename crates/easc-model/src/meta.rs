@@ -249,6 +249,23 @@ pub const TANK_SERVO: &[ParamSpec] = &[
         PType::Scalar(Dim::ONE, Range::Table(&limits::SERVO_KINETIC_CREDIT)),
         "0",
     ),
+    // the guaranteed law's own fields (see easc-core `Guaranteed`; `AdaptationKind::fields`
+    // says which policy takes which)
+    opt(
+        "loss_bound",
+        PType::Scalar(Dim::ONE, Range::Table(&limits::GUARD_LOSS_BOUND)),
+        "10",
+    ),
+    opt(
+        "evidence",
+        PType::Scalar(Dim::ONE, Range::Table(&limits::GUARD_EVIDENCE)),
+        "0.01",
+    ),
+    opt(
+        "margin",
+        PType::Scalar(Dim::ONE, Range::Table(&limits::GUARD_MARGIN)),
+        "0.1",
+    ),
 ];
 
 /// Layer a kind belongs to (for rates and the layering rules).

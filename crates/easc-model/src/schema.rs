@@ -298,7 +298,7 @@ fn ptype_text(ty: PType) -> String {
             "list of `{ goal: <position per DOF>, duration: <time > 0> }`, at least one".into()
         }
         PType::Adaptation => {
-            "`none`, `tank_servo`, or `{ policy: ..., <tank-servo fields> }`".into()
+            "`none`, `tank_servo`, `guaranteed`, or `{ policy: ..., <the policy's fields> }`".into()
         }
     }
 }

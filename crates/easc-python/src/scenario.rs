@@ -7,12 +7,12 @@
 use std::sync::OnceLock;
 
 use easc_core::config::{
-    self, by_keyword, scalar_by_keyword, scalar_params, servo_field, servo_field_mut, wall_field,
-    wall_field_mut, Block, Field, FieldMut, Param, ParamType, RATES_LOOP,
+    self, adaptation_field, adaptation_field_mut, by_keyword, scalar_by_keyword, scalar_params,
+    wall_field, wall_field_mut, Block, Field, FieldMut, Param, ParamType, RATES_LOOP,
 };
 use easc_core::names::UnknownName;
 use easc_core::plant::WallContact;
-use easc_core::sequence::{Adaptation, AdaptationKind, Segment, TankServo};
+use easc_core::sequence::{Adaptation, AdaptationKind, Segment};
 use easc_core::{AnyScenario, PaperScenario, ScenarioConfig, System};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -226,33 +226,40 @@ fn adaptation(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Adaptation> {
     let d = v
         .cast::<PyDict>()
         .map_err(|_| PyTypeError::new_err(format!("`{key}` must be {}", expected())))?;
-    let mut ts = TankServo::default();
+    // the model language's `{policy: .., <fields>}`; without a policy, the tank servo's fields
+    let kind = match d.get_item("policy")? {
+        Some(val) => {
+            let k = choice::<AdaptationKind>(&format!("{key}.policy"), &val)?;
+            if k == AdaptationKind::None {
+                return Err(PyValueError::new_err(format!(
+                    "invalid parameter `{key}.policy`: a dict of fields is the \"tank_servo\" or the \"guaranteed\" policy"
+                )));
+            }
+            k
+        }
+        None => AdaptationKind::TankServo,
+    };
+    let mut a = Adaptation::of_kind(kind);
     for (name, val) in d.iter() {
         let name: String = name.extract()?;
         let full = format!("{key}.{name}");
         if name == "policy" {
-            // the model language's `{policy: tank_servo, ...}`
-            if choice::<AdaptationKind>(&full, &val)? != AdaptationKind::TankServo {
-                return Err(PyValueError::new_err(format!(
-                    "invalid parameter `{full}`: a dict of fields is the \"tank_servo\" policy"
-                )));
-            }
             continue;
         }
         let x = finite_f64(&full, &val)?;
         let field =
-            config::param(Block::Adaptation, &name).and_then(|p| servo_field_mut(&mut ts, p));
+            config::param(Block::Adaptation, &name).and_then(|p| adaptation_field_mut(&mut a, p));
         match field {
             Some(f) => *f = x,
             None => {
                 return Err(PyTypeError::new_err(format!(
-                    "unknown key `{name}` in `{key}`: expected policy, {}",
-                    key_names(Block::Adaptation)
+                    "unknown key `{name}` in `{key}` for policy \"{kind}\": expected policy, {}",
+                    kind.fields().join(", ")
                 )))
             }
         }
     }
-    Ok(Adaptation::TankServo(ts))
+    Ok(a)
 }
 
 fn waypoints<const N: usize>(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Vec<Segment<N>>> {
@@ -354,10 +361,13 @@ fn field_py<'py, const N: usize>(
         Field::Adaptation(Adaptation::None) => {
             AdaptationKind::None.name().into_pyobject(py)?.into_any()
         }
-        Field::Adaptation(Adaptation::TankServo(ts)) => {
+        Field::Adaptation(ad) => {
             let a = PyDict::new(py);
+            if ad.kind() != AdaptationKind::TankServo {
+                a.set_item("policy", ad.kind().name())?;
+            }
             for sub in Block::Adaptation.params() {
-                if let Some(x) = servo_field(ts, sub) {
+                if let Some(x) = adaptation_field(ad, sub) {
                     a.set_item(sub.key, x)?;
                 }
             }

@@ -17,9 +17,8 @@ pub use dir::OutputDir;
 pub use stream::{stream_run, RunStatus, StreamError};
 
 use easc_core::config::{
-    segment_field, servo_field, wall_field, Block, Field, Param, ParamType, SubField, PARAMS,
+    adaptation_field, segment_field, wall_field, Block, Field, Param, ParamType, SubField, PARAMS,
 };
-use easc_core::sequence::Adaptation;
 use easc_core::{ScenarioConfig, Summary, TickRecord};
 use serde_json::{json, Map, Value};
 use std::fs;
@@ -185,12 +184,9 @@ fn field_json<const N: usize>(p: &Param, f: Field<'_, N>) -> Value {
         Field::Adaptation(a) => {
             let mut o = Map::new();
             o.insert("policy".into(), json!(a.kind().name()));
-            if let Adaptation::TankServo(ts) = a {
-                for sub in Block::Adaptation.params() {
-                    o.insert(
-                        sub.key.into(),
-                        servo_field(ts, sub).map_or(Value::Null, num),
-                    );
+            for sub in Block::Adaptation.params() {
+                if let Some(x) = adaptation_field(a, sub) {
+                    o.insert(sub.key.into(), num(x));
                 }
             }
             Value::Object(o)

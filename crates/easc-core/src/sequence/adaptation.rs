@@ -9,6 +9,8 @@ pub enum Adaptation {
     None,
     /// Time-scale the plan from the tank level (see [`TankServo`]).
     TankServo(TankServo),
+    /// Time-scale the plan so that the predicted tank stays above a floor (see [`Guaranteed`]).
+    Guaranteed(Guaranteed),
 }
 
 /// The policy of an [`Adaptation`], without its parameters (`adaptation: none` or
@@ -20,12 +22,33 @@ pub enum AdaptationKind {
     None,
     /// [`Adaptation::TankServo`].
     TankServo,
+    /// [`Adaptation::Guaranteed`].
+    Guaranteed,
 }
 
 crate::named_enum!(AdaptationKind, "adaptation policy", {
     None => "none",
     TankServo => "tank_servo",
+    Guaranteed => "guaranteed",
 });
+
+impl AdaptationKind {
+    /// The fields a model may give this policy (`adaptation: {policy: .., <fields>}`).
+    pub const fn fields(self) -> &'static [&'static str] {
+        match self {
+            AdaptationKind::None => &[],
+            AdaptationKind::TankServo => &["band", "floor", "min_rate", "slew", "kinetic_credit"],
+            AdaptationKind::Guaranteed => &[
+                "floor",
+                "min_rate",
+                "slew",
+                "loss_bound",
+                "evidence",
+                "margin",
+            ],
+        }
+    }
+}
 
 impl Adaptation {
     /// The policy.
@@ -33,6 +56,7 @@ impl Adaptation {
         match self {
             Adaptation::None => AdaptationKind::None,
             Adaptation::TankServo(_) => AdaptationKind::TankServo,
+            Adaptation::Guaranteed(_) => AdaptationKind::Guaranteed,
         }
     }
     /// The policy `kind` with its default parameters.
@@ -40,6 +64,7 @@ impl Adaptation {
         match kind {
             AdaptationKind::None => Adaptation::None,
             AdaptationKind::TankServo => Adaptation::TankServo(TankServo::default()),
+            AdaptationKind::Guaranteed => Adaptation::Guaranteed(Guaranteed::default()),
         }
     }
 }
@@ -145,10 +170,13 @@ impl Adaptation {
         match self {
             Adaptation::None => Ok(()),
             Adaptation::TankServo(s) => s.validate(),
+            Adaptation::Guaranteed(g) => g.validate(),
         }
     }
 
-    /// The new rate from the feedback and the previous rate.
+    /// The new rate from the feedback and the previous rate. The [`Guaranteed`] policy needs
+    /// the plan as well: the [`SequenceController`](super::SequenceController) computes its
+    /// rate ([`Guaranteed::rate`]); here it keeps the previous rate.
     #[inline]
     pub fn rate<const N: usize>(
         &self,
@@ -168,6 +196,168 @@ impl Adaptation {
                 let step = s.slew * period;
                 (previous + (target - previous).clamp(-step, step)).clamp(s.min_rate, 1.0)
             }
+            Adaptation::Guaranteed(g) => previous.clamp(g.min_rate, 1.0),
+        }
+    }
+}
+
+/// Time scaling with a guarantee: the rate is the largest one for which the tank, predicted to
+/// the end of the plan, stays at or above `floor` (derivation: docs/adaptation.md).
+///
+/// The budget is the preview of the nominal plan ([`BudgetSource::Preview`](super::BudgetSource)),
+/// split along the plan into the model's kinetic energy `K̃(φ)` and its losses
+/// `D̃(φ) = C(φ) − K̃(φ)` (`C` the cumulative budget). The real robot's losses over a stretch of
+/// the plan run at rate `r` are `κ·r·ΔD̃`: viscous loss per metre scales with speed, and `κ` is
+/// the ratio of real to modelled losses, estimated from what the tank has seen
+/// ([`loss_ratio`](Self::loss_ratio)). With [`Prediction`] the known terms, the tank at the end
+/// of the plan at a constant rate `r` is
+///
+/// `E_end(r) = floor + S + R − κ·r·R` ([`predicted_end`](Self::predicted_end)),
+///
+/// `S` the slack ([`slack`](Self::slack)) and `R` the modelled losses still to come, so the
+/// largest safe rate is `r* = (S + R)/(κ·R)` ([`bound`](Self::bound)); the rate used is `r*`
+/// clamped to `[min_rate, 1]`, raised by at most `slew·T` per tick and lowered at once. Before
+/// there is evidence, `κ` is `loss_bound` (the law starts at `1/loss_bound`), so the prediction
+/// holds over the envelope whatever the real friction up to `loss_bound` times the model's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Guaranteed {
+    /// The tank level the prediction must keep [J].
+    pub floor: f64,
+    /// Lowest rate, in (0, 1]: the plan never stops, so the goal is reached.
+    pub min_rate: f64,
+    /// Largest rate increase per second [1/s], > 0 (decreases take effect at once).
+    pub slew: f64,
+    /// The ratio of real to modelled losses assumed before there is evidence, ≥ 1.
+    pub loss_bound: f64,
+    /// The weight of that prior, as a share of the plan's modelled losses, in (0, 1].
+    pub evidence: f64,
+    /// Share added to the estimated loss ratio, and the share of its kinetic energy by which the
+    /// robot may overshoot the model's (`γ` in docs/adaptation.md), ≥ 0.
+    pub margin: f64,
+}
+
+impl Default for Guaranteed {
+    fn default() -> Self {
+        Self {
+            floor: 0.0,
+            min_rate: 0.05,
+            slew: 20.0,
+            loss_bound: 10.0,
+            evidence: 0.01,
+            margin: 0.1,
+        }
+    }
+}
+
+/// What the [`Guaranteed`] law knows at one tick [J]. "At the feedback" means at the credit
+/// position of the last budget the fed-back tank has booked.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Prediction {
+    /// `E_tank` fed back.
+    pub e_tank: f64,
+    /// The robot's kinetic energy fed back (returned to the tank when it brakes).
+    pub e_kin: f64,
+    /// The model's kinetic energy at the feedback, `K̃(c_fb)`: budget credited for motion that
+    /// the plan takes back when the model brakes.
+    pub model_kinetic: f64,
+    /// Modelled losses credited since the feedback, `D̃(c) − D̃(c_fb)`.
+    pub pending_losses: f64,
+    /// The same, each tick weighted by its rate, `Σ r·ΔD̃` since the feedback.
+    pub pending_weighted: f64,
+    /// Modelled losses still to be credited, `R = D̃(end) − D̃(c)`.
+    pub remaining_losses: f64,
+    /// The largest model kinetic energy on the rest of the plan, `K̂ = max K̃(φ ≥ c)`.
+    pub kinetic_ahead: f64,
+    /// The loss ratio `κ` to predict with.
+    pub loss_ratio: f64,
+}
+
+impl Guaranteed {
+    pub(crate) fn validate(&self) -> Result<()> {
+        use crate::limits::{
+            GUARD_EVIDENCE, GUARD_LOSS_BOUND, GUARD_MARGIN, SERVO_FLOOR, SERVO_MIN_RATE, SERVO_SLEW,
+        };
+        for (l, v) in [
+            (&SERVO_FLOOR, self.floor),
+            (&SERVO_MIN_RATE, self.min_rate),
+            (&SERVO_SLEW, self.slew),
+            (&GUARD_LOSS_BOUND, self.loss_bound),
+            (&GUARD_EVIDENCE, self.evidence),
+            (&GUARD_MARGIN, self.margin),
+        ] {
+            if !l.contains(v) {
+                return Err(Error::OutOfRange {
+                    name: format!("adaptation.{}", l.key),
+                    value: v,
+                    limit: l,
+                    param: None,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The loss ratio to predict with, `κ = (1 + margin)·(loss_bound·W₀ + D)/(W₀ + W)`:
+    /// the real losses observed so far `D` (`Σ ΔH_budget − ΔE_tank − E_kin`) over the
+    /// rate-weighted modelled losses `W = Σ r·ΔD̃`, shrunk toward `loss_bound` with the weight
+    /// `W₀ = evidence·plan_losses`.
+    pub fn loss_ratio(&self, observed: f64, weighted: f64, plan_losses: f64) -> f64 {
+        let w0 = self.evidence * plan_losses.max(f64::MIN_POSITIVE);
+        (1.0 + self.margin) * (self.loss_bound * w0 + observed.max(0.0)) / (w0 + weighted.max(0.0))
+    }
+
+    /// The slack `S = E_tank − floor + E_kin − K̃(c_fb) + (D̃(c) − D̃(c_fb)) − κ·Σ r·ΔD̃`: the
+    /// tank above the floor, with the energy the robot will give back, less what the plan will
+    /// take back, with the budget and the predicted losses since the feedback.
+    pub fn slack(&self, p: &Prediction) -> f64 {
+        p.e_tank - self.floor + p.e_kin - p.model_kinetic + p.pending_losses
+            - p.loss_ratio * p.pending_weighted
+    }
+
+    /// The tank predicted for the end of the plan if the rest of it runs at rate `r`, with the
+    /// robot's kinetic overshoot held in reserve:
+    /// `floor + S + R − κ·r·R − γ·r²·K̂` [J].
+    pub fn predicted_end(&self, p: &Prediction, r: f64) -> f64 {
+        self.floor + self.slack(p) + p.remaining_losses
+            - p.loss_ratio * r * p.remaining_losses
+            - self.margin * r * r * p.kinetic_ahead
+    }
+
+    /// The largest rate whose [predicted end tank](Self::predicted_end) is at or above the
+    /// floor: the root of `γK̂·r² + κR·r − (S + R) = 0`, `r* = 2(S + R)/(κR + √((κR)² +
+    /// 4γK̂(S + R)))` (+∞ when nothing is left to lose or to overshoot and the slack holds; 0
+    /// when no rate holds).
+    pub fn bound(&self, p: &Prediction) -> f64 {
+        let c = self.slack(p) + p.remaining_losses;
+        let a = self.margin * p.kinetic_ahead.max(0.0);
+        let b = p.loss_ratio * p.remaining_losses;
+        if c.is_nan() || a.is_nan() || b.is_nan() {
+            return f64::NAN;
+        }
+        if c < 0.0 {
+            return 0.0;
+        }
+        let den = b + (b * b + 4.0 * a * c).sqrt();
+        if den > 0.0 {
+            2.0 * c / den
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// The rate of this tick from the bound and the previous rate: the bound clamped to
+    /// `[min_rate, 1]`, reached at once when it is lower, and by at most `slew·period` when
+    /// higher. A non-finite bound input keeps the previous rate.
+    pub fn rate(&self, p: &Prediction, previous: f64, period: f64) -> f64 {
+        let b = self.bound(p);
+        if b.is_nan() {
+            return previous.clamp(self.min_rate, 1.0);
+        }
+        let target = b.clamp(self.min_rate, 1.0);
+        if target <= previous {
+            target
+        } else {
+            (previous + self.slew * period).min(target)
         }
     }
 }

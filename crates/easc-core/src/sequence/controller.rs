@@ -1,5 +1,8 @@
-use super::{Adaptation, BudgetProfile, EnergyEstimator, Estimator, EstimatorOutput, Trajectory};
-use crate::error::{positive, Result};
+use super::{
+    Adaptation, BudgetProfile, EnergyEstimator, Estimator, EstimatorOutput, Guaranteed, Prediction,
+    Trajectory,
+};
+use crate::error::{positive, Error, Result};
 use crate::ports::{Force, Position, Velocity};
 
 /// Where the energy budget sent to the loop controller comes from.
@@ -104,6 +107,61 @@ pub struct SequenceController<const N: usize, M: Estimator<N> = EnergyEstimator<
     rate: f64,
     credit_phase: f64,
     ticks: u64,
+    guard: Guard<N>,
+}
+
+/// The state of the [`Guaranteed`] law (empty for the other policies): the model's kinetic
+/// energy along the plan, and what the tank has been sent and has seen.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct Guard<const N: usize> {
+    /// `K̃` at nominal tick `j` (the same ticks as the preview profile).
+    kinetic: Vec<f64>,
+    /// `max K̃` over nominal ticks `j..`.
+    kinetic_ahead: Vec<f64>,
+    /// `D̃(end)`: the plan's modelled losses.
+    plan_losses: f64,
+    /// The tank level at the first tick.
+    e0: f64,
+    /// The feedback the law last saw (a new one has booked every budget sent before it).
+    last: Option<SequenceFeedback<N>>,
+    /// Σ budget sent.
+    credited: f64,
+    /// Σ r·ΔD̃ over the budget sent.
+    weighted: f64,
+    /// Credit position, Σ budget and Σ r·ΔD̃ when the last new feedback arrived.
+    fb_phase: f64,
+    fb_credited: f64,
+    fb_weighted: f64,
+}
+
+impl<const N: usize> Guard<N> {
+    /// `K̃` at nominal phase `phase` (in ticks), linear between ticks.
+    fn kinetic_at(&self, phase: f64) -> f64 {
+        let Some(last) = self.kinetic.len().checked_sub(1) else {
+            return 0.0;
+        };
+        let p = phase.clamp(0.0, last as f64);
+        let j = (p as usize).min(last);
+        let frac = p - j as f64;
+        if frac == 0.0 || j == last {
+            self.kinetic[j]
+        } else {
+            self.kinetic[j] + frac * (self.kinetic[j + 1] - self.kinetic[j])
+        }
+    }
+
+    /// `max K̃` from nominal phase `phase` on.
+    fn kinetic_ahead_at(&self, phase: f64) -> f64 {
+        let Some(last) = self.kinetic_ahead.len().checked_sub(1) else {
+            return 0.0;
+        };
+        self.kinetic_ahead[(phase.max(0.0) as usize).min(last)]
+    }
+
+    /// `D̃(phase) = C(phase) − K̃(phase)`: the modelled losses credited up to `phase`.
+    fn losses_at(&self, profile: &BudgetProfile<N>, phase: f64) -> f64 {
+        profile.cumulative_at(phase) - self.kinetic_at(phase)
+    }
 }
 
 impl<const N: usize, M: Estimator<N>> SequenceController<N, M> {
@@ -132,6 +190,10 @@ impl<const N: usize, M: Estimator<N>> SequenceController<N, M> {
             }
             BudgetSource::Lockstep => estimator.lazy_total(&trajectory, period, end_phase as u64),
         };
+        let guard = match adaptation {
+            Adaptation::Guaranteed(_) => Self::guard(&trajectory, &estimator, &profile, period)?,
+            _ => Guard::default(),
+        };
         Ok(Self {
             trajectory,
             estimator,
@@ -144,18 +206,104 @@ impl<const N: usize, M: Estimator<N>> SequenceController<N, M> {
             rate: 1.0,
             credit_phase: 0.0,
             ticks: 0,
+            guard,
         })
+    }
+
+    /// The model's kinetic energy along the nominal plan (one more pass of the estimator over
+    /// the ticks of the preview), for the [`Guaranteed`] law; it needs the preview.
+    fn guard(
+        trajectory: &Trajectory<N>,
+        estimator: &M,
+        profile: &BudgetProfile<N>,
+        period: f64,
+    ) -> Result<Guard<N>> {
+        if profile.is_lazy() {
+            return Err(Error::InvalidParameter {
+                name: "easc.energy_estimator.budget".into(),
+                value: "\"lockstep\"".into(),
+                expected: "\"preview\" with adaptation \"guaranteed\" (it predicts the tank from the preview of the rest of the plan)",
+                param: Some(crate::config::ParamKey::of(&crate::config::BUDGET)),
+            });
+        }
+        let n = profile.quanta.len();
+        let mut kinetic = crate::memory::try_vec(n as u64, || {
+            format!("the kinetic energy profile of the plan ({n} ticks, adaptation \"guaranteed\")")
+        })?;
+        let mut est = estimator.clone();
+        for j in 0..n {
+            let (sp, _) = trajectory.evaluate(j as f64 * period);
+            kinetic.push(est.step(&sp).e_kin_model);
+        }
+        let mut kinetic_ahead = crate::memory::try_vec(n as u64, || {
+            format!("the kinetic energy profile of the plan ({n} ticks, adaptation \"guaranteed\")")
+        })?;
+        kinetic_ahead.extend_from_slice(&kinetic);
+        for j in (0..n.saturating_sub(1)).rev() {
+            kinetic_ahead[j] = kinetic_ahead[j].max(kinetic_ahead[j + 1]);
+        }
+        let mut g = Guard {
+            kinetic,
+            kinetic_ahead,
+            ..Guard::default()
+        };
+        g.plan_losses = g.losses_at(profile, profile.last_tick());
+        Ok(g)
+    }
+
+    /// The [`Guaranteed`] law's rate from the feedback (see its derivation in
+    /// docs/adaptation.md). Allocates nothing.
+    #[inline]
+    fn guaranteed_rate(
+        &mut self,
+        g: &Guaranteed,
+        fb: &SequenceFeedback<N>,
+        previous: f64,
+        period: f64,
+    ) -> f64 {
+        let gd = &mut self.guard;
+        if self.ticks == 0 {
+            gd.e0 = fb.e_tank;
+        }
+        if gd.last.as_ref() != Some(fb) {
+            // a new feedback: the loop layer has booked every budget sent before this tick
+            gd.last = Some(*fb);
+            gd.fb_phase = self.credit_phase;
+            gd.fb_credited = gd.credited;
+            gd.fb_weighted = gd.weighted;
+        }
+        let d_fb = gd.losses_at(&self.profile, gd.fb_phase);
+        let d_now = gd.losses_at(&self.profile, self.credit_phase);
+        let observed = gd.fb_credited - (fb.e_tank - gd.e0) - fb.e_kin;
+        let p = Prediction {
+            e_tank: fb.e_tank,
+            e_kin: fb.e_kin,
+            model_kinetic: gd.kinetic_at(gd.fb_phase),
+            pending_losses: d_now - d_fb,
+            pending_weighted: gd.weighted - gd.fb_weighted,
+            remaining_losses: (gd.plan_losses - d_now).max(0.0),
+            kinetic_ahead: gd.kinetic_ahead_at(self.credit_phase),
+            loss_ratio: g.loss_ratio(observed, gd.fb_weighted, gd.plan_losses),
+        };
+        g.rate(&p, previous, period)
     }
 
     /// One tick; writes into `out`. Allocates nothing.
     #[inline]
     pub fn tick_into(&mut self, feedback: &SequenceFeedback<N>, out: &mut SequenceOutput<N>) {
         let previous_phase = if self.ticks == 0 { -1.0 } else { self.phase };
-        if self.ticks == 0 {
-            // Start at the rate the policy asks for now, without slew (a low tank starts slow).
-            self.rate = self.adaptation.rate(feedback, 0.0, f64::INFINITY);
+        let rate_before = self.rate;
+        // Start at the rate the policy asks for now, without slew (a low tank starts slow).
+        let (previous, period) = if self.ticks == 0 {
+            (0.0, f64::INFINITY)
         } else {
-            self.rate = self.adaptation.rate(feedback, self.rate, self.period);
+            (self.rate, self.period)
+        };
+        self.rate = match self.adaptation {
+            Adaptation::Guaranteed(g) => self.guaranteed_rate(&g, feedback, previous, period),
+            a => a.rate(feedback, previous, period),
+        };
+        if self.ticks > 0 {
             self.phase += self.rate;
         }
         self.ticks += 1;
@@ -185,6 +333,14 @@ impl<const N: usize, M: Estimator<N>> SequenceController<N, M> {
                 };
                 let b = self.profile.cumulative_at(credit_phase)
                     - self.profile.cumulative_at(self.credit_phase);
+                if let Adaptation::Guaranteed(_) = self.adaptation {
+                    // the stretch credited now was advanced at the previous tick's rate
+                    let gd = &mut self.guard;
+                    gd.credited += b;
+                    gd.weighted += rate_before
+                        * (gd.losses_at(&self.profile, credit_phase)
+                            - gd.losses_at(&self.profile, self.credit_phase));
+                }
                 self.credit_phase = credit_phase;
                 (b, self.profile.x_model_at(self.phase))
             }

@@ -6,7 +6,7 @@ mod controller;
 mod estimator;
 mod trajectory;
 
-pub use adaptation::{Adaptation, AdaptationKind, TankServo};
+pub use adaptation::{Adaptation, AdaptationKind, Guaranteed, Prediction, TankServo};
 pub use controller::{BudgetSource, SequenceController, SequenceFeedback, SequenceOutput};
 pub use estimator::{
     BudgetProfile, EnergyEstimator, Estimator, EstimatorOutput, LAZY_TOTAL_MAX_TICKS,
