@@ -1182,10 +1182,28 @@ mod tests {
     use super::*;
 
     #[test]
+    fn each_policy_takes_the_fields_it_names() {
+        for k in AdaptationKind::ALL {
+            let a = Adaptation::of_kind(*k);
+            let have: Vec<&str> = Block::Adaptation
+                .params()
+                .filter(|p| adaptation_field(&a, p).is_some())
+                .map(|p| p.key)
+                .collect();
+            let mut want = k.fields().to_vec();
+            let mut have_sorted = have.clone();
+            want.sort_unstable();
+            have_sorted.sort_unstable();
+            assert_eq!(have_sorted, want, "{k}");
+        }
+    }
+
+    #[test]
     fn every_param_has_a_field_and_a_unique_keyword() {
         let mut c = ScenarioConfig::<2>::defaults("t", 1.0, Rates::single(1e-3));
         c.environment = Some(WallContact::new([0.0; 2], [0.0; 2], [0.0; 2]).unwrap());
-        let ts = TankServo::default();
+        let ts = Adaptation::TankServo(TankServo::default());
+        let gu = Adaptation::Guaranteed(crate::sequence::Guaranteed::default());
         let seg = Segment {
             goal: [1.0; 2],
             duration: 1.0,
@@ -1196,7 +1214,8 @@ mod tests {
                 c.field(p).is_some()
             } else {
                 segment_field(&seg, p).is_some()
-                    || servo_field(&ts, p).is_some()
+                    || adaptation_field(&ts, p).is_some()
+                    || adaptation_field(&gu, p).is_some()
                     || wall_field(c.environment.as_ref().unwrap(), p).is_some()
             };
             assert!(found, "{} has no field", p.path());

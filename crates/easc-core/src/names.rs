@@ -127,7 +127,7 @@ mod tests {
         round_trips(Profile::ALL, &["linear", "minimum_jerk"]);
         round_trips(BudgetSource::ALL, &["lockstep", "preview"]);
         round_trips(Integrator::ALL, &["exact_zoh", "semi_implicit_euler"]);
-        round_trips(AdaptationKind::ALL, &["none", "tank_servo"]);
+        round_trips(AdaptationKind::ALL, &["none", "tank_servo", "guaranteed"]);
         round_trips(PaperScenario::ALL, &["ideal", "friction", "adapted"]);
         let e = "cubic".parse::<Profile>().unwrap_err();
         assert_eq!(

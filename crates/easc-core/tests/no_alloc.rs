@@ -86,6 +86,25 @@ fn per_tick_paths_allocate_nothing() {
         );
     }
 
+    // The guaranteed adaptation (3× friction, sequence at 1/10 of the loop rate) likewise.
+    let mut cfg = ScenarioConfig::paper(PaperScenario::Adapted);
+    cfg.easc.setpoint_computing.adaptation =
+        easc_core::sequence::Adaptation::Guaranteed(Default::default());
+    cfg.rates.sequence_period = 10.0 * cfg.rates.loop_period;
+    cfg.duration = 200.0;
+    let mut sys = System::new(&cfg).unwrap();
+    let mut rec = TickRecord::default();
+    let (n, bytes) = allocations_during(|| {
+        for _ in 0..200_000 {
+            sys.step(&mut rec).unwrap();
+        }
+    });
+    assert_eq!(
+        (n, bytes),
+        (0, 0),
+        "guaranteed: {n} allocations, {bytes} bytes"
+    );
+
     // Error path: rejecting a NaN allocates nothing either.
     let mut lc = LoopController::<3>::new(
         PidGains::uniform(100.0, 10.0, 5.0),

@@ -259,7 +259,7 @@ pub const TANK_SERVO: &[ParamSpec] = &[
     opt(
         "evidence",
         PType::Scalar(Dim::ONE, Range::Table(&limits::GUARD_EVIDENCE)),
-        "0.01",
+        "0.001",
     ),
     opt(
         "margin",

@@ -243,7 +243,7 @@ impl Default for Guaranteed {
             min_rate: 0.05,
             slew: 20.0,
             loss_bound: 10.0,
-            evidence: 0.01,
+            evidence: 0.001,
             margin: 0.1,
         }
     }
@@ -359,5 +359,144 @@ impl Guaranteed {
         } else {
             (previous + self.slew * period).min(target)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn law(margin: f64) -> Guaranteed {
+        Guaranteed {
+            floor: 0.25,
+            margin,
+            ..Guaranteed::default()
+        }
+    }
+
+    fn prediction() -> Prediction {
+        Prediction {
+            e_tank: 1.0,
+            e_kin: 0.5,
+            model_kinetic: 1.25,
+            pending_losses: 0.25,
+            pending_weighted: 0.1,
+            remaining_losses: 2.0,
+            kinetic_ahead: 10.0,
+            loss_ratio: 1.5,
+        }
+    }
+
+    #[test]
+    fn slack_is_the_sum_of_its_terms() {
+        // S = 1 − 0.25 + 0.5 − 1.25 + 0.25 − 1.5·0.1 = 0.1
+        assert!((law(0.1).slack(&prediction()) - 0.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn bound_without_overshoot_reserve_is_linear() {
+        // γ = 0: r* = (S + R)/(κR) = 2.1/3 = 0.7, and the predicted end tank is the floor
+        let (g, p) = (law(0.0), prediction());
+        let r = g.bound(&p);
+        assert!((r - 0.7).abs() < 1e-15, "{r}");
+        assert!((g.predicted_end(&p, r) - g.floor).abs() < 1e-14);
+    }
+
+    #[test]
+    fn bound_is_the_root_of_the_quadratic() {
+        // γ = 0.1, K̂ = 10 → a = 1; b = κR = 3; c = S + R = 2.1:
+        // r* = (−3 + √(9 + 8.4))/2 by the textbook formula
+        let (g, p) = (law(0.1), prediction());
+        let r = g.bound(&p);
+        let textbook = (-3.0 + (9.0f64 + 4.0 * 2.1).sqrt()) / 2.0;
+        assert!((r - textbook).abs() < 1e-14, "{r} vs {textbook}");
+        assert!((g.predicted_end(&p, r) - g.floor).abs() < 1e-13);
+        // a little faster breaks the floor, a little slower keeps it
+        assert!(g.predicted_end(&p, r * 1.001) < g.floor);
+        assert!(g.predicted_end(&p, r * 0.999) > g.floor);
+    }
+
+    #[test]
+    fn bound_edge_cases() {
+        let g = law(0.1);
+        // nothing left to lose or to overshoot and the slack holds: any rate
+        let done = Prediction {
+            remaining_losses: 0.0,
+            kinetic_ahead: 0.0,
+            ..prediction()
+        };
+        assert_eq!(g.bound(&done), f64::INFINITY);
+        // the tank is already predicted below the floor whatever the rate: the slowest
+        let broke = Prediction {
+            e_tank: -10.0,
+            ..prediction()
+        };
+        assert_eq!(g.bound(&broke), 0.0);
+        assert_eq!(g.rate(&broke, 0.8, 1e-3), g.min_rate);
+        // corrupt energy state: keep the previous rate
+        let nan = Prediction {
+            e_tank: f64::NAN,
+            ..prediction()
+        };
+        assert!(g.bound(&nan).is_nan());
+        assert_eq!(g.rate(&nan, 0.3, 1e-3), 0.3);
+    }
+
+    #[test]
+    fn rate_falls_at_once_and_rises_by_the_slew() {
+        let g = law(0.0); // bound 0.7
+        let p = prediction();
+        assert!((g.rate(&p, 0.9, 1e-3) - 0.7).abs() < 1e-15);
+        assert!((g.rate(&p, 0.5, 1e-3) - (0.5 + 20.0 * 1e-3)).abs() < 1e-15);
+        assert!((g.rate(&p, 0.69, 1e-3) - 0.7).abs() < 1e-15);
+        // the first tick starts at the bound (infinite step)
+        assert!((g.rate(&p, 0.0, f64::INFINITY) - 0.7).abs() < 1e-15);
+    }
+
+    #[test]
+    fn loss_ratio_moves_from_the_prior_to_the_evidence() {
+        let g = law(0.1);
+        // no evidence: (1 + margin)·loss_bound
+        assert!((g.loss_ratio(0.0, 0.0, 5.0) - 11.0).abs() < 1e-12);
+        // evidence much larger than the prior's weight W₀ = 0.001·5: (1 + margin)·D/W
+        let k = g.loss_ratio(30.0, 10.0, 5.0);
+        let exact = 1.1 * (10.0 * 0.005 + 30.0) / (0.005 + 10.0);
+        assert!((k - exact).abs() < 1e-12 && (k - 3.3).abs() < 0.02, "{k}");
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        for (g, key) in [
+            (
+                Guaranteed {
+                    loss_bound: 0.5,
+                    ..Guaranteed::default()
+                },
+                "adaptation.loss_bound",
+            ),
+            (
+                Guaranteed {
+                    evidence: 0.0,
+                    ..Guaranteed::default()
+                },
+                "adaptation.evidence",
+            ),
+            (
+                Guaranteed {
+                    min_rate: 0.0,
+                    ..Guaranteed::default()
+                },
+                "adaptation.min_rate",
+            ),
+        ] {
+            let e = Adaptation::Guaranteed(g)
+                .validate()
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(key), "{e}");
+        }
+        assert!(Adaptation::Guaranteed(Guaranteed::default())
+            .validate()
+            .is_ok());
     }
 }
