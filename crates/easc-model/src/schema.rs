@@ -407,15 +407,24 @@ pub fn reference_markdown() -> String {
             }
         }
     }
-    let _ = writeln!(s, "### Tank-servo fields of `adaptation`\n");
-    let _ = writeln!(s, "| field | type | default |\n|---|---|---|");
+    let _ = writeln!(s, "### Fields of `adaptation`\n");
+    let _ = writeln!(
+        s,
+        "| field | type | default | policies |\n|---|---|---|---|"
+    );
     for p in TANK_SERVO {
+        let takes: Vec<String> = easc_core::sequence::AdaptationKind::ALL
+            .iter()
+            .filter(|k| k.fields().contains(&p.name))
+            .map(|k| format!("`{k}`"))
+            .collect();
         let _ = writeln!(
             s,
-            "| `{}` | {} | `{}` |",
+            "| `{}` | {} | `{}` | {} |",
             p.name,
             ptype_text(p.ty),
-            p.default
+            p.default,
+            takes.join(", ")
         );
     }
     s
