@@ -1,0 +1,194 @@
+//! The guaranteed adaptation at the worst corners of its envelope (docs/adaptation.md), run as a
+//! user runs it: `easc run` on a model file, the result read back from summary.json. Each corner
+//! asserts min E_tank ≥ −1 % of the preview budget and that the goal is reached; the paper's tank
+//! servo is run at the same corners and fails them (so the check can fail).
+use std::path::PathBuf;
+use std::process::Command;
+
+/// The sweep's model (bench/adapt_envelope.py): the paper's cart with gains per kg, `v` m/s over
+/// 1 s, real friction `rho` times the model's 1 N·s/m, mass `m`, loop period `t` s, sequence
+/// divider `d`, `n` DOF.
+fn model(adaptation: &str, v: f64, rho: f64, m: f64, t: f64, d: u32, n: usize) -> String {
+    format!(
+        "easc: 1
+name: corner
+dimension: {n}
+causality: force_position
+rates: {{ loop: {t} s, sequence: {seq} s }}
+duration: {dur} s
+components:
+  easc:
+    kind: easc
+    contains:
+      planner:
+        kind: setpoint_computing
+        params:
+          start: 0 m
+          waypoints: [{{ goal: {v} m, duration: 1 s }}]
+          profile: linear
+          goal_tolerance: 1 cm
+          adaptation: {adaptation}
+      estimator:
+        kind: energy_estimator
+        params: {{ budget: preview }}
+        contains:
+          lc_model: {{ kind: lc_model, params: {{ kp: {kp} N/m, ki: {ki} N/(m*s), kd: {kd} N*s/m }} }}
+          robot_model: {{ kind: robot_model, params: {{ mass: {m} kg, damping: 1 N*s/m }} }}
+          budget_sampling: {{ kind: energy_sampling }}
+  lc:
+    kind: loop_controller
+    params: {{ kinetic_mass: {m} kg }}
+    contains:
+      pid: {{ kind: control_law, params: {{ kp: {kp} N/m, ki: {ki} N/(m*s), kd: {kd} N*s/m }} }}
+      observer:
+        kind: energy_observer
+        contains:
+          ex_sampling: {{ kind: energy_sampling }}
+          tank: {{ kind: energy_tank, params: {{ initial: 0 J }} }}
+  cart:
+    kind: plant
+    params: {{ mass: {m} kg, damping: {rho} N*s/m }}
+connections:
+  - planner.sp -> lc_model.sp
+  - planner.sp -> pid.sp
+  - lc_model.st -> budget_sampling.st_in
+  - budget_sampling.st_out -> robot_model.st
+  - robot_model.fb -> budget_sampling.fb_in
+  - budget_sampling.fb_out -> lc_model.fb
+  - budget_sampling.dh -> tank.dh_budget
+  - pid.st -> ex_sampling.st_in
+  - ex_sampling.st_out -> cart.st
+  - cart.fb -> ex_sampling.fb_in
+  - ex_sampling.fb_out -> pid.fb
+  - ex_sampling.dh -> tank.dh_ex
+  - pid.fb_rbt -> planner.fb_rbt
+  - pid.fb_lc -> planner.fb_lc
+  - pid.e_kin -> planner.e_kin
+  - pid.e_pot -> planner.e_pot
+  - tank.e_tank -> planner.e_tank
+",
+        seq = t * d as f64,
+        dur = 3.0 + 1.5 * rho,
+        kp = 400.0 * m,
+        ki = 1000.0 * m,
+        kd = 40.0 * m,
+    )
+}
+
+const GUARANTEED: &str = "{ policy: guaranteed, floor: 0 J, min_rate: 0.05 }";
+const SERVO: &str = "{ policy: tank_servo, band: 50 mJ, floor: 0 J, min_rate: 0.05, slew: 20 1/s }";
+
+/// (min E_tank / preview budget, goal reached [s]) of one corner, from summary.json.
+fn run(name: &str, text: &str) -> (f64, Option<f64>) {
+    let dir: PathBuf =
+        std::env::temp_dir().join(format!("easc-adapt-envelope-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("model.yaml");
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_easc"))
+        .args(["run", file.to_str().unwrap(), "-o", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{name}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let s = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    let f = serde_json::from_str::<serde_json::Value>(&s).unwrap()["figures"].clone();
+    std::fs::remove_dir_all(&dir).unwrap();
+    let min = f["e_tank_min_window_J"]
+        .as_f64()
+        .unwrap()
+        .min(f["e_tank_min_after_J"].as_f64().unwrap());
+    (
+        min / f["preview_budget_J"].as_f64().unwrap(),
+        f["goal_reached_s"].as_f64(),
+    )
+}
+
+/// (v, rho, m, T, d, N) of the corners the servo fails worst and where the law is slowest.
+const CORNERS: &[(f64, f64, f64, f64, u32, usize)] = &[
+    // 3 m/s, 10× friction, 20 kg, 10 ms loop, sequence at 1/10: the servo goes to −97 %
+    (3.0, 10.0, 20.0, 1e-2, 10, 1),
+    // the same friction at 0.2 kg, 0.1 ms, in 3 DOF: the slowest run of the law
+    (3.0, 10.0, 0.2, 1e-4, 10, 3),
+    // no friction mismatch but 20 kg: the robot's kinetic overshoot over the model's
+    (1.0, 1.0, 20.0, 1e-2, 10, 1),
+    // 3× friction at 3 m/s with a slow sequence: the servo never reaches the goal
+    (3.0, 3.0, 1.0, 1e-2, 10, 1),
+];
+
+#[test]
+fn guaranteed_holds_at_the_worst_corners() {
+    for (i, &(v, rho, m, t, d, n)) in CORNERS.iter().enumerate() {
+        let (share, reached) = run(&format!("g{i}"), &model(GUARANTEED, v, rho, m, t, d, n));
+        assert!(
+            share >= -0.01,
+            "corner {i}: min E_tank = {:.3} % of the budget",
+            100.0 * share
+        );
+        // the plan is 1 s; at 10× friction the law may take up to about 1/(loss ratio) longer
+        let t_goal = reached.unwrap_or_else(|| panic!("corner {i}: goal not reached"));
+        assert!(t_goal < 1.5 + 1.2 * rho, "corner {i}: goal at {t_goal} s");
+    }
+}
+
+#[test]
+fn the_tank_servo_fails_the_same_corners() {
+    let mut failed = 0;
+    for (i, &(v, rho, m, t, d, n)) in CORNERS.iter().enumerate() {
+        let (share, reached) = run(&format!("s{i}"), &model(SERVO, v, rho, m, t, d, n));
+        if share < -0.01 || reached.is_none() {
+            failed += 1;
+        }
+    }
+    assert_eq!(failed, CORNERS.len());
+}
+
+#[test]
+fn guaranteed_refuses_a_servo_field_and_the_lockstep_budget() {
+    for (name, text, what) in [
+        (
+            "band",
+            model(
+                "{ policy: guaranteed, band: 1 J }",
+                1.0,
+                1.0,
+                1.0,
+                1e-3,
+                1,
+                1,
+            ),
+            "`planner.params.adaptation.band` has no meaning with `policy: guaranteed`",
+        ),
+        (
+            "lockstep",
+            model(GUARANTEED, 1.0, 1.0, 1.0, 1e-3, 1, 1)
+                .replace("budget: preview", "budget: lockstep"),
+            "easc.energy_estimator.budget",
+        ),
+    ] {
+        let dir =
+            std::env::temp_dir().join(format!("easc-adapt-refuse-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("model.yaml");
+        std::fs::write(&file, text).unwrap();
+        let out = dir.join("out");
+        let o = Command::new(env!("CARGO_BIN_EXE_easc"))
+            .args(["run", file.to_str().unwrap(), "-o", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{name}: {err}");
+        assert!(
+            err.contains(what) && err.contains("model.yaml:"),
+            "{name}: {err}"
+        );
+        assert!(!out.exists(), "{name}: an output was written");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
