@@ -1,0 +1,44 @@
+"""The adaptation envelope sweep (bench/adapt_envelope.py, docs/adaptation.md) at reduced size:
+the command the docs show, run on the real binary, its table read back and checked."""
+
+import csv
+import os
+import subprocess
+import sys
+
+from conftest import ROOT
+
+
+def test_sweep_reduced_writes_table_and_figure(easc_bin, tmp_path):
+    stem = tmp_path / "env"
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "adapt_envelope.py"), "--policy", "tank_servo",
+         "guaranteed", "--levels", "reduced", "--out", str(stem), "--easc", str(easc_bin)],
+        capture_output=True, text=True, timeout=110,
+    )
+    assert p.returncode == 0, p.stderr
+    rows = list(csv.DictReader(open(stem.with_suffix(".csv"))))
+    assert len(rows) == 8
+    for r in rows:
+        share = float(r["e_tank_min_J"]) / float(r["budget_J"])
+        assert abs(share - float(r["e_tank_min_share"])) < 1e-12
+        if r["policy"] == "guaranteed":
+            # the law's claim: within 1 % of the budget below the floor, goal reached
+            assert share >= -0.01, r
+            assert r["holds"] == "True", r
+            assert float(r["goal_reached_s"]) < 1.5 + 1.2 * float(r["friction_ratio"]), r
+    # the paper's servo fails at least the three fast corners of the reduced set
+    assert sum(r["holds"] == "False" for r in rows if r["policy"] == "tank_servo") >= 3
+    assert stem.with_suffix(".png").stat().st_size > 10_000
+    md = stem.with_suffix(".md").read_text()
+    assert md.count("\n| guaranteed |") == 4
+
+
+def test_sweep_refuses_a_missing_binary(tmp_path):
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "adapt_envelope.py"), "--levels", "reduced",
+         "--out", str(tmp_path / "x"), "--easc", str(tmp_path / "nope")],
+        capture_output=True, text=True, timeout=30,
+    )
+    assert p.returncode != 0 and "no easc binary" in p.stderr
+    assert not os.path.exists(tmp_path / "x.csv")
