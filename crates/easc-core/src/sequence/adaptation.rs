@@ -217,8 +217,9 @@ impl Adaptation {
 /// `S` the slack ([`slack`](Self::slack)) and `R` the modelled losses still to come, so the
 /// largest safe rate is `r* = (S + R)/(κ·R)` ([`bound`](Self::bound)); the rate used is `r*`
 /// clamped to `[min_rate, 1]`, raised by at most `slew·T` per tick and lowered at once. Before
-/// there is evidence, `κ` is `loss_bound` (the law starts at `1/loss_bound`), so the prediction
-/// holds over the envelope whatever the real friction up to `loss_bound` times the model's.
+/// there is evidence, `κ` is `(1 + margin)·loss_bound` (the law starts at about
+/// `1/(1.1·loss_bound)`), so the prediction holds from the first tick for real losses up to
+/// `loss_bound` times the model's. The sweep over the stated envelope is in docs/adaptation.md.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Guaranteed {
     /// The tank level the prediction must keep [J].
