@@ -31,7 +31,7 @@ use crate::control::PidGains;
 use crate::error::{Error, Result};
 use crate::limits::{self, Limit};
 use crate::plant::{Integrator, MassDamperParams, PlantKind, WallContact, PLANT_TYPE_NAMES};
-use crate::sequence::{Adaptation, BudgetSource, Profile, Segment, TankServo};
+use crate::sequence::{Adaptation, AdaptationKind, BudgetSource, Profile, Segment, TankServo};
 
 /// Sample periods of the two layers (`rates:` in a model file).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -671,6 +671,12 @@ pub const SERVO: [Param; 5] = [
     Param::number(Block::Adaptation, &limits::SERVO_SLEW),
     Param::number(Block::Adaptation, &limits::SERVO_KINETIC_CREDIT),
 ];
+/// A row of [`PARAMS`]: the fields of the guaranteed adaptation beyond the servo's.
+pub const GUARD: [Param; 3] = [
+    Param::number(Block::Adaptation, &limits::GUARD_LOSS_BOUND),
+    Param::number(Block::Adaptation, &limits::GUARD_EVIDENCE),
+    Param::number(Block::Adaptation, &limits::GUARD_MARGIN),
+];
 /// A row of [`PARAMS`].
 pub const BUDGET: Param = Param::new(
     Block::EnergyEstimator,
@@ -717,6 +723,9 @@ pub const PARAMS: &[&Param] = &[
     &SERVO[2],
     &SERVO[3],
     &SERVO[4],
+    &GUARD[0],
+    &GUARD[1],
+    &GUARD[2],
     &BUDGET,
     &LC_MODEL[0],
     &LC_MODEL[1],
@@ -1070,15 +1079,19 @@ impl<const N: usize> ScenarioConfig<N> {
         }
         if p.block == Block::Adaptation {
             let sc = &mut self.easc.setpoint_computing;
-            let mut ts = match sc.adaptation {
-                Adaptation::TankServo(ts) => ts,
-                Adaptation::None => TankServo::default(),
-            };
-            let Some(f) = servo_field_mut(&mut ts, p) else {
+            let mut a = sc.adaptation;
+            if a == Adaptation::None {
+                // the policy the field belongs to (the servo's first), at its defaults
+                let kind = [AdaptationKind::TankServo, AdaptationKind::Guaranteed]
+                    .into_iter()
+                    .find(|k| k.fields().contains(&p.key));
+                a = kind.map_or(a, Adaptation::of_kind);
+            }
+            let Some(f) = adaptation_field_mut(&mut a, p) else {
                 return false;
             };
             *f = x;
-            sc.adaptation = Adaptation::TankServo(ts);
+            sc.adaptation = a;
             return true;
         }
         match self.field_mut(p) {
@@ -1118,9 +1131,9 @@ impl<const N: usize> ScenarioConfig<N> {
                         }
                     }
                 }
-                (ParamType::Adaptation, Some(Field::Adaptation(Adaptation::TankServo(ts)))) => {
+                (ParamType::Adaptation, Some(Field::Adaptation(a))) => {
                     for sub in Block::Adaptation.params() {
-                        if let (Some(l), Some(v)) = (sub.limit(), servo_field(ts, sub)) {
+                        if let (Some(l), Some(v)) = (sub.limit(), adaptation_field(a, sub)) {
                             ParamKey::of(sub).check(l, v)?;
                         }
                     }
@@ -1179,6 +1192,33 @@ pub fn servo_field(ts: &TankServo, p: &Param) -> Option<f64> {
     servo_field_mut(&mut t, p).map(|v| *v)
 }
 
+/// A field of an adaptation policy (`band` of the tank servo, `loss_bound` of the guaranteed
+/// law, ...), to change; `None` for a field the policy does not have.
+pub fn adaptation_field_mut<'a>(a: &'a mut Adaptation, p: &Param) -> Option<&'a mut f64> {
+    if p.block != Block::Adaptation {
+        return None;
+    }
+    match a {
+        Adaptation::None => None,
+        Adaptation::TankServo(ts) => servo_field_mut(ts, p),
+        Adaptation::Guaranteed(g) => Some(match p.key {
+            "floor" => &mut g.floor,
+            "min_rate" => &mut g.min_rate,
+            "slew" => &mut g.slew,
+            "loss_bound" => &mut g.loss_bound,
+            "evidence" => &mut g.evidence,
+            "margin" => &mut g.margin,
+            _ => return None,
+        }),
+    }
+}
+
+/// A field of an adaptation policy (see [`adaptation_field_mut`]).
+pub fn adaptation_field(a: &Adaptation, p: &Param) -> Option<f64> {
+    let mut a = *a;
+    adaptation_field_mut(&mut a, p).map(|v| *v)
+}
+
 /// A field of a wall (`position`, `stiffness`, `damping`), to change.
 pub fn wall_field_mut<'a, const N: usize>(
     w: &'a mut WallContact<N>,
@@ -1206,10 +1246,28 @@ mod tests {
     use super::*;
 
     #[test]
+    fn each_policy_takes_the_fields_it_names() {
+        for k in AdaptationKind::ALL {
+            let a = Adaptation::of_kind(*k);
+            let have: Vec<&str> = Block::Adaptation
+                .params()
+                .filter(|p| adaptation_field(&a, p).is_some())
+                .map(|p| p.key)
+                .collect();
+            let mut want = k.fields().to_vec();
+            let mut have_sorted = have.clone();
+            want.sort_unstable();
+            have_sorted.sort_unstable();
+            assert_eq!(have_sorted, want, "{k}");
+        }
+    }
+
+    #[test]
     fn every_param_has_a_field_and_a_unique_keyword() {
         let mut c = ScenarioConfig::<2>::defaults("t", 1.0, Rates::single(1e-3));
         c.environment = Some(WallContact::new([0.0; 2], [0.0; 2], [0.0; 2]).unwrap());
-        let ts = TankServo::default();
+        let ts = Adaptation::TankServo(TankServo::default());
+        let gu = Adaptation::Guaranteed(crate::sequence::Guaranteed::default());
         let seg = Segment {
             goal: [1.0; 2],
             duration: 1.0,
@@ -1230,7 +1288,8 @@ mod tests {
                 kinds.iter().any(|k| k.field(p).is_some())
             } else {
                 segment_field(&seg, p).is_some()
-                    || servo_field(&ts, p).is_some()
+                    || adaptation_field(&ts, p).is_some()
+                    || adaptation_field(&gu, p).is_some()
                     || wall_field(c.environment.as_ref().unwrap(), p).is_some()
             };
             assert!(found, "{} has no field", p.path());
