@@ -12,8 +12,8 @@ use easc_core::config::{
 };
 use easc_core::names::UnknownName;
 use easc_core::plant::WallContact;
-use easc_core::sequence::{Adaptation, AdaptationKind, Segment, TankServo};
-use easc_core::{AnyScenario, PaperScenario, ScenarioConfig, System};
+use easc_core::sequence::{Adaptation, AdaptationKind, Segment};
+use easc_core::{AnyScenario, PaperScenario, ScenarioConfig};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
