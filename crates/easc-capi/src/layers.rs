@@ -173,7 +173,7 @@ pub unsafe extern "C" fn easc_loop_offer(
 ) -> EascStatus {
     guard_handle("easc_loop_offer", lc, "lc", |h| {
         let down = down.as_ref().ok_or(Fail::Null("down"))?;
-        with_variant!(AnyLoop, &mut h.inner, l => l.offer(&down.to_core()?, now)?);
+        with_variant!(AnyLoop, &mut h.inner, l => l.offer(&down.checked()?, now)?);
         Ok(())
     })
 }
@@ -348,7 +348,7 @@ pub unsafe extern "C" fn easc_sequence_feedback(
 ) -> EascStatus {
     guard_handle("easc_sequence_feedback", seq, "seq", |h| {
         let up = up.as_ref().ok_or(Fail::Null("up"))?;
-        with_variant!(AnySequence, &mut h.inner, s => s.feedback(&up.to_core()?));
+        with_variant!(AnySequence, &mut h.inner, s => s.feedback(&up.checked()?));
         Ok(())
     })
 }

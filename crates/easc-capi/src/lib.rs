@@ -35,7 +35,10 @@ mod model;
 
 pub use error::{easc_last_error, easc_status_name, EascStatus};
 pub use layers::*;
-pub use message::{EascAttojoules, EascDown, EascLoopState, EascUp};
+pub use message::{
+    easc_attojoules_to_joules, easc_joules_to_attojoules, EascAttojoules, EascDown, EascLoopState,
+    EascUp,
+};
 pub use model::*;
 
 /// Largest number of degrees of freedom: the length of the arrays in `EascDown` and

@@ -183,7 +183,7 @@ impl EascDown {
 
     /// The core message, for a handle of `N` DOF (a message of another DOF is refused; the
     /// loop layer range-checks the setpoint and the joule value itself).
-    pub(crate) fn to_core<const N: usize>(&self) -> Result<Down<N>, Fail> {
+    pub(crate) fn checked<const N: usize>(&self) -> Result<Down<N>, Fail> {
         check_dof::<N>("down.dof", self.dof as usize)?;
         Ok(Down {
             tick: self.tick,
@@ -222,7 +222,7 @@ impl EascUp {
     /// The core message, for a handle of `N` DOF. The fields the sequence layer reads
     /// (position, steering, energies) must be finite: a NaN from a host's transport is refused
     /// before it reaches the estimator.
-    pub(crate) fn to_core<const N: usize>(&self) -> Result<Up<N>, Fail> {
+    pub(crate) fn checked<const N: usize>(&self) -> Result<Up<N>, Fail> {
         check_dof::<N>("up.dof", self.dof as usize)?;
         let u = Up {
             tick: self.tick,
