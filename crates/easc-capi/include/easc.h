@@ -276,6 +276,14 @@ enum EascStatus easc_loop_tick(struct EascLoop *lc,
                                size_t n,
                                struct EascUp *up);
 
+// Check a feedback as `easc_loop_tick` does first (the layer's DOF, finite, in range),
+// without ticking: a host that runs the sequence layer before the loop layer in its update
+// calls this first, so that a refused measurement changes no state in either layer.
+//
+// # Safety
+// `lc` is NULL or a live loop layer; `feedback` is NULL or valid for `n` reads.
+enum EascStatus easc_loop_check_feedback(struct EascLoop *lc, const double *feedback, size_t n);
+
 // Book budget without a setpoint (a budget a link released later), exactly, with the next
 // tick's exchange; discarded in the safe behaviour.
 //

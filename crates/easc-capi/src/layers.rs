@@ -196,16 +196,53 @@ pub unsafe extern "C" fn easc_loop_tick(
     up: *mut EascUp,
 ) -> EascStatus {
     guard_handle("easc_loop_tick", lc, "lc", |h| {
-        if feedback.is_null() {
-            return Err(Fail::Null("feedback"));
-        }
         let up = up.as_mut().ok_or(Fail::Null("up"))?;
         with_variant!(AnyLoop, &mut h.inner, l => tick(l, now, feedback, n, up))
     })
 }
 
+/// Check a feedback as `easc_loop_tick` does first (the layer's DOF, finite, in range),
+/// without ticking: a host that runs the sequence layer before the loop layer in its update
+/// calls this first, so that a refused measurement changes no state in either layer.
+///
 /// # Safety
-/// `feedback` is valid for `n` reads.
+/// `lc` is NULL or a live loop layer; `feedback` is NULL or valid for `n` reads.
+#[no_mangle]
+pub unsafe extern "C" fn easc_loop_check_feedback(
+    lc: *mut EascLoop,
+    feedback: *const f64,
+    n: usize,
+) -> EascStatus {
+    guard_handle("easc_loop_check_feedback", lc, "lc", |h| {
+        let fb = with_variant!(AnyLoop, &h.inner, l => {
+            let fb = feedback_of(l, feedback, n)?;
+            l.check_feedback(&fb)
+        });
+        Ok(fb?)
+    })
+}
+
+/// The feedback `n` values at `feedback` for a layer of `N` DOF (a wrong `n`, NULL: refused).
+///
+/// # Safety
+/// `feedback` is NULL or valid for `n` reads.
+#[inline]
+unsafe fn feedback_of<const N: usize>(
+    _: &LoopLayer<Pid<N>, N>,
+    feedback: *const f64,
+    n: usize,
+) -> Result<Position<N>, Fail> {
+    if feedback.is_null() {
+        return Err(Fail::Null("feedback"));
+    }
+    check_dof::<N>("feedback", n)?;
+    let mut fb = [0.0; N];
+    fb.copy_from_slice(std::slice::from_raw_parts(feedback, N));
+    Ok(Position(fb))
+}
+
+/// # Safety
+/// `feedback` is NULL or valid for `n` reads.
 #[inline]
 unsafe fn tick<const N: usize>(
     l: &mut LoopLayer<Pid<N>, N>,
@@ -214,11 +251,9 @@ unsafe fn tick<const N: usize>(
     n: usize,
     out: &mut EascUp,
 ) -> Result<(), Fail> {
-    check_dof::<N>("feedback", n)?;
-    let mut fb = [0.0; N];
-    fb.copy_from_slice(std::slice::from_raw_parts(feedback, N));
+    let fb = feedback_of(l, feedback, n)?;
     let mut up = Up::default();
-    l.tick(now, &Position(fb), &mut up)?;
+    l.tick(now, &fb, &mut up)?;
     *out = EascUp::from_core(&up);
     Ok(())
 }

@@ -621,3 +621,34 @@ fn status_names_and_limits() {
         assert_eq!(easc_dof_supported(n), ok, "{n}");
     }
 }
+
+#[test]
+fn check_feedback_refuses_what_the_tick_refuses_and_changes_nothing() {
+    let m = paper("ideal");
+    let mut h = Host::new(m);
+    h.tick(&[0.0]).unwrap();
+    let before = loop_state(h.lc);
+    unsafe {
+        let ok = [0.001];
+        assert_eq!(
+            easc_loop_check_feedback(h.lc, ok.as_ptr(), 1),
+            EascStatus::Ok
+        );
+        let nan = [f64::NAN];
+        assert_eq!(
+            easc_loop_check_feedback(h.lc, nan.as_ptr(), 1),
+            EascStatus::InvalidSignal
+        );
+        assert!(last_error().starts_with("easc_loop_check_feedback: non-finite"));
+        assert_eq!(
+            easc_loop_check_feedback(h.lc, ok.as_ptr(), 3),
+            EascStatus::WrongDof
+        );
+        assert_eq!(
+            easc_loop_check_feedback(h.lc, ptr::null(), 1),
+            EascStatus::NullPointer
+        );
+    }
+    assert_eq!(loop_state(h.lc), before);
+    unsafe { easc_model_free(m) };
+}

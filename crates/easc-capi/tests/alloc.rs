@@ -92,6 +92,11 @@ fn count(model: *const EascModel, ticks: u64) -> u64 {
 
 #[test]
 fn no_allocation_per_tick_through_the_abi() {
+    // the counter sees allocations on this thread (else a zero below would prove nothing)
+    let before = allocations();
+    let v = std::hint::black_box(vec![1u8; 64]);
+    assert_eq!(allocations(), before + 1);
+    drop(v);
     let mut cases = Vec::new();
     for name in ["ideal", "adapted"] {
         let c = std::ffi::CString::new(name).unwrap();
