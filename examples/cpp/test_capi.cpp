@@ -236,6 +236,10 @@ TEST(Scenario, TankMatchesEascRunAndEnergyBalances) {
       max_tank = std::max(max_tank, std::fabs(r.e_tank[k] - csv.rows[k][col_tank]));
       max_ex = std::max(max_ex, std::fabs(r.dh_ex[k] - csv.rows[k][col_ex]));
     }
+    printf("  %s: %zu ticks, max |E_tank - easc run| = %.3g J, max |dH_ex - easc run| = %.3g J, "
+           "max |energy balance| = %.3g J, final E_tank %.9f J\n",
+           cs.model.c_str(), r.e_tank.size(), max_tank, max_ex, r.max_balance_error,
+           r.e_tank.back());
     EXPECT_LE(max_tank, 1e-9) << "E_tank through the ABI vs easc run, J";
     EXPECT_LE(max_ex, 1e-9) << "dH_ex through the ABI vs easc run, J";
     const double final_tank = summary_figure(cs.run_dir + "/summary.json", "e_tank_final_J");
@@ -268,6 +272,10 @@ TEST(Scenario, ZeroAllocationsPerTick) {
     long allocations = -1;
     const RunResult r = run(m.get(), &allocations);
     EXPECT_EQ(allocations, 0) << "allocations in " << r.e_tank.size() << " ticks";
+    EXPECT_EQ(r.state.ticks, r.e_tank.size());
+    EXPECT_GT(r.state.ticks, 1000u);
+    printf("  %s: %ld allocations in %llu ticks\n", cs.model.c_str(), allocations,
+           static_cast<unsigned long long>(r.state.ticks));
   }
 }
 
