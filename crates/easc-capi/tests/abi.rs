@@ -198,7 +198,11 @@ fn the_paper_scenarios_through_the_abi_equal_the_system_tick_for_tick() {
 fn model_files_of_any_dof_and_rate_through_the_abi_equal_the_system() {
     // (the adapted scenario's time scaling feeds back the robot's position: bursts of 5 then
     // differ from single rate, and the ABI must still equal the System bit for bit)
-    for file in ["paper-ideal.yaml", "paper-adapted.yaml", "point-mass-7dof.yaml"] {
+    for file in [
+        "paper-ideal.yaml",
+        "paper-adapted.yaml",
+        "point-mass-7dof.yaml",
+    ] {
         let path = examples(file);
         let model = easc_model::load_path(std::path::Path::new(&path)).unwrap();
         let m = load(&path).unwrap();
