@@ -56,6 +56,11 @@ pub trait HardwareInterface<C: Causality<N>, const N: usize> {
     fn safe_steering(&self) -> C::Steering {
         C::Steering::default()
     }
+    /// The robot velocity at the last feedback sample \[m/s\], for the recording (default:
+    /// `None`, not measured).
+    fn velocity(&self) -> Option<[f64; N]> {
+        None
+    }
 }
 
 fn check<const N: usize>(
@@ -170,6 +175,9 @@ impl<const N: usize> HardwareInterface<ForcePosition, N> for SimulatedPlant<N> {
     fn initial_feedback(&mut self, now_ns: u64) -> Result<Position<N>, HardwareError> {
         self.advance_to(now_ns);
         Ok(self.plant.position())
+    }
+    fn velocity(&self) -> Option<[f64; N]> {
+        Some(self.plant.velocity().0)
     }
     #[inline]
     fn read_feedback(&mut self, now_ns: u64) -> Result<Stamped<Position<N>>, HardwareError> {

@@ -352,7 +352,7 @@ mod tests {
         write(&bad, &[(0.5, Some(1))], &[0.5]);
         let e = replay(&bad).unwrap_err().to_string();
         assert!(
-            e.contains("/easc/dH_budget") && e.contains("disagree"),
+            e.contains("/easc/energy") && e.contains("dh_budget") && e.contains("disagree"),
             "{e}"
         );
         std::fs::remove_dir_all(&dir).unwrap();

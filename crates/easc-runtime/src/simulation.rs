@@ -118,6 +118,7 @@ fn stream_simulation<const N: usize>(
             feedback_stamp_ns: t_ns,
             steering_stamp_ns: t_ns,
             feedback: rec.x,
+            velocity: Some(rec.v),
             steering: rec.f,
             setpoint: rec.sp,
             setpoint_velocity: [0.0; N],

@@ -4,7 +4,7 @@
 use easc_core::{simulate, AnyScenario, PaperScenario, ScenarioConfig, System, TickRecord};
 use easc_runtime::cli;
 use easc_runtime::record::export::{csv_header, write_csv};
-use easc_runtime::record::{read_recording, topics, LoopRecord, McapSink, RunInfo};
+use easc_runtime::record::{cdr, read_recording, topics, LoopRecord, McapSink, RunInfo};
 use easc_runtime::{record_simulation, replay};
 use std::path::PathBuf;
 
@@ -29,7 +29,7 @@ fn simulation_recording_matches_the_core_trace_and_replays_exactly() {
         assert_eq!(trace, ref_trace);
         assert_eq!(summary, ref_summary);
         let rec = read_recording(&path).unwrap();
-        assert_eq!(written, 9 * trace.len() as u64 + 2); // 9 per tick + run_info + stats
+        assert_eq!(written, 4 * trace.len() as u64 + 2); // 4 per tick + run_info + stats
         assert_eq!(rec.rows.len(), trace.len());
         for (row, t) in rec.rows.iter().zip(&trace) {
             assert_eq!(row.t.to_bits(), t.t.to_bits());
@@ -289,10 +289,10 @@ fn summary_reports_the_energy_figures() {
     assert_eq!(v["loop_ticks_recorded"], 3001);
     assert_eq!(v["run_info"]["mode"], "simulation");
     assert_eq!(
-        v["topics"][topics::E_TANK]["schema"],
-        "easc_msgs/msg/Scalar"
+        v["topics"][topics::ENERGY]["schema"],
+        "easc_msgs/msg/EnergyState"
     );
-    assert_eq!(v["topics"][topics::E_TANK]["message_encoding"], "cdr");
+    assert_eq!(v["topics"][topics::ENERGY]["message_encoding"], "cdr");
     assert_eq!(
         cli::log_summary(&cli::LogSummaryArgs {
             file: path,
@@ -308,7 +308,7 @@ fn any_scenario_front_ends() {
     let any = AnyScenario::D1(ScenarioConfig::paper(PaperScenario::Ideal));
     let path = tmp("any.mcap");
     let (s, n) = cli::record_simulation_any(&any, &path).unwrap();
-    assert_eq!(n, 9 * s.ticks + 2);
+    assert_eq!(n, 4 * s.ticks + 2);
     assert_eq!(
         cli::replay(&cli::ReplayArgs {
             file: path,
@@ -374,26 +374,28 @@ fn any_scenario_front_ends() {
 #[test]
 fn python_mcap_reads_it() {
     let probe = std::process::Command::new("python3")
-        .args(["-c", "import mcap"])
+        .args(["-c", "import mcap, mcap_ros2.decoder"])
         .status();
     if !matches!(probe, Ok(s) if s.success()) {
-        panic!("python3 with the `mcap` package is required for this test (pip install mcap)");
+        panic!(
+            "python3 with the `mcap` and `mcap-ros2-support` packages is required for this test"
+        );
     }
     let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
     let path = tmp("py.mcap");
     let (trace, _, _) = record_simulation(&cfg, &path).unwrap();
     let script = r#"
-import sys, struct, json
+import sys, json
 from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 counts = {}
 last = None
 with open(sys.argv[1], "rb") as f:
-    r = make_reader(f)
-    for schema, channel, message in r.iter_messages():
+    r = make_reader(f, decoder_factories=[DecoderFactory()])
+    for schema, channel, message, m in r.iter_decoded_messages():
         counts[channel.topic] = counts.get(channel.topic, 0) + 1
-        if channel.topic == "/easc/E_tank":
-            tick, t, value = struct.unpack_from("<Qdd", message.data, 4)
-            last = (tick, value.hex())
+        if channel.topic == "/easc/energy":
+            last = (m.tick, m.e_tank.hex())
 print(json.dumps({"counts": counts, "last": last}))
 "#;
     let out = std::process::Command::new("python3")
@@ -407,7 +409,7 @@ print(json.dumps({"counts": counts, "last": last}))
         String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(v["counts"][topics::FEEDBACK], trace.len() as u64);
+    assert_eq!(v["counts"][topics::JOINT_STATES], trace.len() as u64);
     assert_eq!(v["counts"][topics::RUN_INFO], 1);
     assert_eq!(v["last"][0], trace.len() as u64 - 1);
     let hex = v["last"][1].as_str().unwrap();
@@ -614,7 +616,7 @@ fn chunks_of(bytes: &[u8]) -> Vec<(u64, u64, u64)> {
             let n = summary
                 .stream_chunk(bytes, ci)
                 .unwrap()
-                .filter(|m| m.as_ref().unwrap().channel.topic == topics::E_TANK)
+                .filter(|m| m.as_ref().unwrap().channel.topic == topics::ENERGY)
                 .count() as u64;
             (
                 ci.chunk_start_offset,
@@ -711,29 +713,50 @@ fn a_tick_split_across_chunks_by_another_writer_is_discarded_not_fatal() {
                 std::fs::File::create(&path).unwrap(),
             ))
             .unwrap();
-        let info = serde_json::json!({"format": "easc-recording", "version": 1, "dof": 1,
-            "tank_initial_bits": 0u64, "initial_feedback_bits": [0u64]});
+        let info = RunInfo {
+            scenario: "split".into(),
+            dof: 1,
+            mode: "simulation",
+            loop_period: 1e-3,
+            divider: 1,
+            tank_initial: 0.0,
+            initial_feedback: vec![0.0],
+            hardware: "none".into(),
+            start_unix_ns: 0,
+            settings: serde_json::Value::Null,
+        };
+        let mut ri_msg = Vec::new();
+        easc_runtime::record::encode_run_info(&info, &mut ri_msg).unwrap();
+        let sch = |w: &mut mcap::Writer<_>, def: &cdr::MsgDef| {
+            w.add_schema(def.name, "ros2msg", def.schema_text().as_bytes())
+                .unwrap()
+        };
+        let ri_schema = sch(&mut w, &cdr::RUN_INFO);
         let ri = w
-            .add_channel(0, topics::RUN_INFO, "json", &Default::default())
+            .add_channel(ri_schema, topics::RUN_INFO, "cdr", &Default::default())
             .unwrap();
-        let sch = w
-            .add_schema("easc_msgs/msg/Scalar", "ros2msg", b"")
-            .unwrap();
+        let sch = sch(&mut w, &cdr::ENERGY);
         let hdr = |channel_id, sequence| mcap::records::MessageHeader {
             channel_id,
             sequence,
             log_time: 0,
             publish_time: 0,
         };
-        w.write_to_known_channel(&hdr(ri, 0), &serde_json::to_vec(&info).unwrap())
-            .unwrap();
+        w.write_to_known_channel(&hdr(ri, 0), &ri_msg).unwrap();
         let e = w
-            .add_channel(sch, topics::E_TANK, "cdr", &Default::default())
+            .add_channel(sch, topics::ENERGY, "cdr", &Default::default())
             .unwrap();
-        let mut cdr = vec![0, 1, 0, 0];
-        cdr.extend(7u64.to_le_bytes());
-        cdr.extend(0f64.to_le_bytes());
-        cdr.extend(1f64.to_le_bytes());
+        let mut cdr = Vec::new();
+        let mut m = cdr::MsgWriter::new(&mut cdr, &cdr::ENERGY);
+        m.header(0).u64(7).f64(0.0).u32(1).f64(0.0).i64(0).u64(0);
+        m.f64(0.0)
+            .f64(1.0)
+            .f64(0.0)
+            .f64(0.0)
+            .bool(false)
+            .f64(0.0)
+            .f64(0.0);
+        m.finish().unwrap();
         for k in 0..2000 {
             w.write_to_known_channel(&hdr(e, k), &cdr).unwrap();
         }
@@ -743,7 +766,7 @@ fn a_tick_split_across_chunks_by_another_writer_is_discarded_not_fatal() {
     let chunks = chunks_of(&bytes);
     let cut = tmp("split-cut.mcap");
     std::fs::write(&cut, &bytes[..chunks[3].1 as usize]).unwrap();
-    // every "tick" lacks eight of its nine topics: all are discarded, none read as complete
+    // every "tick" lacks three of its four topics: all are discarded, none read as complete
     let rec = read_recording(&cut).unwrap();
     assert_eq!(rec.rows.len(), 0);
     let on_e_tank: u64 = chunks[..4].iter().map(|c| c.2).sum();

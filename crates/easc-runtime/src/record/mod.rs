@@ -1,9 +1,10 @@
 //! Recording runs to MCAP, reading them back, `log summary` / `log export`.
 //!
-//! Topics and schemas are documented in `docs/recording.md`. Per-tick topics use the ROS 2
-//! message encoding (`ros2msg` schema, `cdr` messages: compact, fixed layout, opened natively by
-//! Foxglove); the low-rate topics (`/easc/run_info`, `/easc/events`, `/easc/stats`) are JSON
-//! with a JSON schema.
+//! Topics and schemas are documented in `docs/recording.md`. A recording is a bare `.mcap` file
+//! with the MCAP `ros2` profile, as rosbag2's MCAP storage writes it: every channel is `cdr` with
+//! a `ros2msg` schema (standard `std_msgs/Header` stamps, `sensor_msgs/JointState` for the
+//! joint signals, DOF-independent `easc_msgs` types from the one table in [`cdr`]), so ROS 2
+//! tools (`rosbags`, Foxglove, `mcap-ros2-support`) open it.
 
 pub mod cdr;
 pub mod export;
@@ -13,50 +14,30 @@ mod writer;
 
 pub use reader::{read_recording, read_recording_bytes, read_recording_with, Recording, TickRow};
 pub use scan::{Integrity, ReadLimits, DEFAULT_MAX_FILE_BYTES};
-pub use writer::McapSink;
+pub use writer::{encode_run_info, McapSink};
 
 use crate::stats::LayerStats;
 
 /// Topic names.
 pub mod topics {
-    /// Run description (JSON, one message at the start).
+    /// Run description (`easc_msgs/msg/RunInfo`, one message at the start).
     pub const RUN_INFO: &str = "/easc/run_info";
-    /// Setpoints used by the loop controller, per loop tick.
+    /// Setpoints used by the loop controller, per loop tick (`easc_msgs/msg/Setpoint`).
     pub const SETPOINTS: &str = "/easc/setpoints";
-    /// Steering written to the hardware, per loop tick.
-    pub const STEERING: &str = "/easc/steering";
-    /// Feedback read from the hardware, per loop tick.
-    pub const FEEDBACK: &str = "/easc/feedback";
-    /// ΔH_budget credited this tick.
-    pub const DH_BUDGET: &str = "/easc/dH_budget";
-    /// ΔH_ex this tick.
-    pub const DH_EX: &str = "/easc/dH_ex";
-    /// E_tank after this tick.
-    pub const E_TANK: &str = "/easc/E_tank";
-    /// E_kin reported by the loop controller.
-    pub const E_KIN: &str = "/easc/E_kin";
-    /// E_pot of the control law.
-    pub const E_POT: &str = "/easc/E_pot";
-    /// Loop-layer timing, per loop tick.
+    /// Robot position, velocity and the steering, per loop tick (`sensor_msgs/msg/JointState`).
+    pub const JOINT_STATES: &str = "/easc/joint_states";
+    /// ΔH_budget, ΔH_ex, E_tank, E_kin, E_pot per loop tick (`easc_msgs/msg/EnergyState`).
+    pub const ENERGY: &str = "/easc/energy";
+    /// Loop-layer timing, per loop tick (`easc_msgs/msg/Timing`).
     pub const TIMING_LOOP: &str = "/easc/timing/loop";
-    /// Sequence-layer timing, per sequence tick.
+    /// Sequence-layer timing, per sequence tick (`easc_msgs/msg/Timing`).
     pub const TIMING_SEQUENCE: &str = "/easc/timing/sequence";
-    /// Events (JSON).
+    /// Events (`easc_msgs/msg/Event`).
     pub const EVENTS: &str = "/easc/events";
-    /// End-of-run statistics (JSON, one message at the end).
+    /// End-of-run statistics (`easc_msgs/msg/Stats`, one message at the end).
     pub const STATS: &str = "/easc/stats";
     /// The per-loop-tick topics, each with contiguous MCAP sequence numbers 0, 1, 2, … .
-    pub const PER_TICK: [&str; 9] = [
-        SETPOINTS,
-        STEERING,
-        FEEDBACK,
-        DH_BUDGET,
-        DH_EX,
-        E_TANK,
-        E_KIN,
-        E_POT,
-        TIMING_LOOP,
-    ];
+    pub const PER_TICK: [&str; 4] = [SETPOINTS, JOINT_STATES, ENERGY, TIMING_LOOP];
 }
 
 /// Which layer an event or timing record belongs to.
@@ -144,6 +125,8 @@ pub struct LoopRecord<const N: usize> {
     pub steering_stamp_ns: u64,
     /// Feedback `Fb_rbt(k)` (position \[m\] for force/position).
     pub feedback: [f64; N],
+    /// Robot velocity at the feedback sample \[m/s\], if the hardware measures it.
+    pub velocity: Option<[f64; N]>,
     /// Steering written `St_LC(k)` (force \[N\]).
     pub steering: [f64; N],
     /// Setpoint used \[m\].
@@ -174,6 +157,12 @@ pub struct LoopRecord<const N: usize> {
     pub e_kin: f64,
     /// E_pot \[J\].
     pub e_pot: f64,
+    /// The passivity limiter scaled the steering of this tick down (false without one).
+    pub limit_active: bool,
+    /// Energy the passivity limiter withheld this tick \[J\] (0 without one).
+    pub energy_withheld: f64,
+    /// Charge of the battery account after this tick \[J\] (0 without one).
+    pub battery: f64,
     /// Wake-up latency \[ns\] (0 in simulation).
     pub wake_latency_ns: i64,
     /// Compute time \[ns\] (0 in simulation).
@@ -194,6 +183,7 @@ impl<const N: usize> Default for LoopRecord<N> {
             feedback_stamp_ns: 0,
             steering_stamp_ns: 0,
             feedback: [0.0; N],
+            velocity: None,
             steering: [0.0; N],
             setpoint: [0.0; N],
             setpoint_velocity: [0.0; N],
@@ -208,6 +198,9 @@ impl<const N: usize> Default for LoopRecord<N> {
             e_tank: 0.0,
             e_kin: 0.0,
             e_pot: 0.0,
+            limit_active: false,
+            energy_withheld: 0.0,
+            battery: 0.0,
             wake_latency_ns: 0,
             compute_ns: 0,
             skipped_before: 0,
@@ -274,8 +267,9 @@ pub struct RunInfo {
     pub settings: serde_json::Value,
 }
 
-/// Recording format version in `/easc/run_info`.
-pub const FORMAT_VERSION: u64 = 1;
+/// Recording format version in `/easc/run_info`. Version 1 (JSON run info, events and stats,
+/// fixed-size arrays) is refused with an error naming it.
+pub const FORMAT_VERSION: u64 = 2;
 
 impl RunInfo {
     /// As the JSON message.

@@ -1,4 +1,4 @@
-use super::cdr::{CdrError, CdrReader};
+use super::cdr::{self, CdrError, MsgDef, MsgReader};
 use super::scan::{self, ChannelInfo, Integrity, ReadLimits};
 use super::topics;
 use crate::error::{Result, RuntimeError};
@@ -16,6 +16,8 @@ pub struct TickRow {
     pub feedback_stamp: f64,
     /// Feedback (position) \[m\].
     pub feedback: Vec<f64>,
+    /// Robot velocity \[m/s\] (empty: the hardware does not measure it).
+    pub velocity: Vec<f64>,
     /// Steering write time \[s since start\].
     pub steering_stamp: f64,
     /// Steering (force) \[N\].
@@ -47,6 +49,12 @@ pub struct TickRow {
     pub e_kin: f64,
     /// E_pot \[J\].
     pub e_pot: f64,
+    /// The passivity limiter scaled the steering down.
+    pub limit_active: bool,
+    /// Energy the passivity limiter withheld \[J\].
+    pub energy_withheld: f64,
+    /// Charge of the battery account \[J\].
+    pub battery: f64,
     /// Wake-up latency \[ns\].
     pub wake_latency_ns: i64,
     /// Compute time \[ns\].
@@ -98,13 +106,18 @@ struct Partial {
     row: TickRow,
 }
 
-const PER_TICK_ALL: u16 = (1 << 9) - 1;
+const PER_TICK_ALL: u16 = (1 << topics::PER_TICK.len()) - 1;
 
-fn is_schema(ch: &ChannelInfo, name: &str) -> bool {
-    ch.schema.as_ref().is_some_and(|s| s.name == name)
-}
+/// The message type of each per-tick topic, in [`topics::PER_TICK`] order.
+static PER_TICK_DEFS: [&MsgDef; 4] = [
+    &cdr::SETPOINT,
+    &cdr::JOINT_STATE,
+    &cdr::ENERGY,
+    &cdr::TIMING,
+];
 
-fn expect_schema(path: &Path, ch: &ChannelInfo, name: &str, encoding: &str) -> Result<()> {
+fn expect_schema(path: &Path, ch: &ChannelInfo, def: &MsgDef) -> Result<()> {
+    let (name, encoding) = (def.name, "ros2msg");
     let s = ch.schema.as_ref().ok_or_else(|| {
         RuntimeError::malformed(
             path,
@@ -123,19 +136,14 @@ fn expect_schema(path: &Path, ch: &ChannelInfo, name: &str, encoding: &str) -> R
     Ok(())
 }
 
-fn json_u64s(path: &Path, v: &serde_json::Value, key: &str) -> Result<Vec<u64>> {
-    v.get(key)
-        .and_then(|a| a.as_array())
-        .and_then(|a| a.iter().map(|x| x.as_u64()).collect::<Option<Vec<_>>>())
-        .ok_or_else(|| {
-            RuntimeError::malformed(
-                path,
-                format!(
-                    "{}: `{key}` missing or not an array of integers",
-                    topics::RUN_INFO
-                ),
-            )
-        })
+fn dof_field(found: u32, n: usize) -> Result<(), CdrError> {
+    if found as usize == n {
+        Ok(())
+    } else {
+        Err(CdrError(format!(
+            "field `dof` = {found}, the run info says {n}"
+        )))
+    }
 }
 
 /// Read an easc MCAP recording with the default [`ReadLimits`]; see [`read_recording_with`].
@@ -146,10 +154,10 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
 /// Read an easc MCAP recording. Rejects files that are not MCAP, are corrupt (a CRC or a length
 /// that does not hold: the error names the byte offset), exceed `limits`, lack
 /// `/easc/run_info`, carry per-tick messages whose layout does not match the schema, or whose
-/// per-tick topics disagree (each loop tick must have all nine per-tick messages).
+/// per-tick topics disagree (each loop tick must have all four per-tick messages).
 ///
 /// A file cut short (no footer: kill -9, a full disk, truncation) is read up to its last
-/// complete record; loop ticks at the cut that lack some of their nine messages are discarded.
+/// complete record; loop ticks at the cut that lack some of their four messages are discarded.
 /// [`Recording::integrity`] says what was lost.
 pub fn read_recording_with(path: &Path, limits: &ReadLimits) -> Result<Recording> {
     let bytes = scan::read_limited(path, limits)?;
@@ -161,6 +169,7 @@ pub fn read_recording_bytes(path: &Path, bytes: &[u8], limits: &ReadLimits) -> R
     let mut rec = Recording::default();
     let mut parts: Vec<Partial> = Vec::new();
     let mut dof: Option<usize> = None;
+    let mut start_unix_ns = 0u64;
     let cdr =
         |topic: &str, e: CdrError| RuntimeError::malformed(path, format!("topic {topic}: {e:?}"));
     let scanned = scan::scan_bytes(path, bytes, limits, &mut |m| {
@@ -179,79 +188,115 @@ pub fn read_recording_bytes(path: &Path, bytes: &[u8], limits: &ReadLimits) -> R
             None => (m.log_time, m.log_time),
             Some((a, b)) => (a.min(m.log_time), b.max(m.log_time)),
         });
-        let json = |what: &str| -> Result<serde_json::Value> {
-            serde_json::from_slice(m.data)
-                .map_err(|e| RuntimeError::malformed(path, format!("topic {what}: bad JSON: {e}")))
-        };
         let per_tick = topics::PER_TICK.iter().position(|t| *t == topic);
         match topic {
             topics::RUN_INFO => {
-                let v = json(topic)?;
-                if v.get("format").and_then(|f| f.as_str()) != Some("easc-recording") {
-                    return Err(RuntimeError::malformed(
-                        path,
-                        format!("{topic}: `format` is not \"easc-recording\""),
-                    ));
-                }
-                let ver = v.get("version").and_then(|x| x.as_u64());
-                if ver != Some(super::FORMAT_VERSION) {
+                let enc = schema.map_or("", |s| s.encoding.as_str());
+                if enc == "jsonschema" || m.channel.message_encoding == "json" {
                     return Err(RuntimeError::malformed(
                         path,
                         format!(
-                            "{topic}: expected version {}, found {ver:?}",
+                            "{topic}: a recording of format version 1 (JSON run info, written by easc before the ros2 profile); this easc reads version {} only: record the run again",
                             super::FORMAT_VERSION
                         ),
                     ));
                 }
-                let n = v
-                    .get("dof")
-                    .and_then(|x| x.as_u64())
-                    .filter(|n| (1..=64).contains(n));
-                let n = n.ok_or_else(|| {
-                    RuntimeError::malformed(
+                expect_schema(path, m.channel, &cdr::RUN_INFO)?;
+                let bad = |e: CdrError| cdr(topic, e);
+                let mut r = MsgReader::new(m.data, &cdr::RUN_INFO).map_err(bad)?;
+                let _stamp = r.header().map_err(bad)?;
+                let format = r.str().map_err(bad)?;
+                if format != "easc-recording" {
+                    return Err(RuntimeError::malformed(
                         path,
-                        format!("{topic}: `dof` missing or not in 1..=64"),
-                    )
-                })? as usize;
-                let tb = v
-                    .get("tank_initial_bits")
-                    .and_then(|x| x.as_u64())
-                    .ok_or_else(|| {
-                        RuntimeError::malformed(
-                            path,
-                            format!("{topic}: `tank_initial_bits` missing"),
-                        )
-                    })?;
-                let fb = json_u64s(path, &v, "initial_feedback_bits")?;
-                if fb.len() != n {
+                        format!("{topic}: `format` is {format:?}, not \"easc-recording\""),
+                    ));
+                }
+                let ver = r.u32().map_err(bad)?;
+                if ver as u64 != super::FORMAT_VERSION {
                     return Err(RuntimeError::malformed(
                         path,
                         format!(
-                            "{topic}: initial_feedback_bits has {} entries, expected dof = {n}",
-                            fb.len()
+                            "{topic}: recording format version {ver}; this easc reads version {} only",
+                            super::FORMAT_VERSION
                         ),
                     ));
                 }
-                rec.tank_initial = f64::from_bits(tb);
-                rec.initial_feedback = fb.into_iter().map(f64::from_bits).collect();
+                let _scenario = r.str().map_err(bad)?;
+                let n = r.u32().map_err(bad)? as usize;
+                if !(1..=64).contains(&n) {
+                    return Err(RuntimeError::malformed(
+                        path,
+                        format!("{topic}: `dof` = {n}, not in 1..=64"),
+                    ));
+                }
+                let _mode = r.str().map_err(bad)?;
+                let _period = r.f64().map_err(bad)?;
+                let _divider = r.u32().map_err(bad)?;
+                rec.tank_initial = r.f64().map_err(bad)?;
+                rec.initial_feedback = r.f64s(&[n]).map_err(bad)?;
+                let _hw = r.str().map_err(bad)?;
+                let start = r.u64().map_err(bad)?;
+                let json = r.str().map_err(bad)?;
+                r.finish().map_err(bad)?;
+                rec.info = serde_json::from_str(&json).map_err(|e| {
+                    RuntimeError::malformed(path, format!("{topic}: field `json`: {e}"))
+                })?;
                 rec.dof = n;
-                rec.info = v;
+                start_unix_ns = start;
                 dof = Some(n);
             }
-            topics::EVENTS => rec.events.push(json(topic)?),
-            topics::STATS => rec.stats = Some(json(topic)?),
+            topics::EVENTS => {
+                expect_schema(path, m.channel, &cdr::EVENT)?;
+                let ev = (|| -> Result<_, CdrError> {
+                    let mut r = MsgReader::new(m.data, &cdr::EVENT)?;
+                    r.header()?;
+                    let v = serde_json::json!({
+                        "tick": r.u64()?,
+                        "t": r.f64()?,
+                        "layer": r.str()?,
+                        "kind": r.str()?,
+                        "value": r.f64()?,
+                    });
+                    r.finish()?;
+                    Ok(v)
+                })()
+                .map_err(|e| cdr(topic, e))?;
+                rec.events.push(ev);
+            }
+            topics::STATS => {
+                expect_schema(path, m.channel, &cdr::STATS)?;
+                let json = (|| -> Result<_, CdrError> {
+                    let mut r = MsgReader::new(m.data, &cdr::STATS)?;
+                    r.header()?;
+                    r.u64()?;
+                    r.f64()?;
+                    r.f64()?;
+                    r.f64()?;
+                    r.u64()?;
+                    let j = r.str()?;
+                    r.finish()?;
+                    Ok(j)
+                })()
+                .map_err(|e| cdr(topic, e))?;
+                rec.stats = Some(serde_json::from_str(&json).map_err(|e| {
+                    RuntimeError::malformed(path, format!("{topic}: field `json`: {e}"))
+                })?);
+            }
             topics::TIMING_SEQUENCE => {
-                expect_schema(path, m.channel, "easc_msgs/msg/Timing", "ros2msg")?;
-                let mut r = CdrReader::new(m.data).map_err(|e| cdr(topic, e))?;
+                expect_schema(path, m.channel, &cdr::TIMING)?;
                 let row = (|| -> Result<_, CdrError> {
-                    let tick = r.u64("tick")?;
-                    let _t = r.f64("t")?;
-                    let w = r.i64("wake_latency_ns")?;
-                    let c = r.i64("compute_ns")?;
-                    let s = r.u64("skipped_before")?;
-                    let d = r.bool("deadline_missed")?;
-                    let _ = r.bool("safe_mode")?;
-                    r.finish("Timing")?;
+                    let mut r = MsgReader::new(m.data, &cdr::TIMING)?;
+                    r.header()?;
+                    let tick = r.u64()?;
+                    let _t = r.f64()?;
+                    r.time()?;
+                    let w = r.i64()?;
+                    let c = r.i64()?;
+                    let s = r.u64()?;
+                    let d = r.bool()?;
+                    let _ = r.bool()?;
+                    r.finish()?;
                     Ok((tick, w, c, s, d))
                 })()
                 .map_err(|e| cdr(topic, e))?;
@@ -286,84 +331,87 @@ pub fn read_recording_bytes(path: &Path, bytes: &[u8], limits: &ReadLimits) -> R
                         format!("{topic}: two messages with sequence {idx}"),
                     ));
                 }
-                let sname = match which {
-                    0 => "easc_msgs/msg/Setpoint",
-                    1 | 2 => "easc_msgs/msg/PortSignal",
-                    3 if is_schema(m.channel, "easc_msgs/msg/Scalar") => "easc_msgs/msg/Scalar",
-                    3 => "easc_msgs/msg/Budget",
-                    8 => "easc_msgs/msg/Timing",
-                    _ => "easc_msgs/msg/Scalar",
+                let def = PER_TICK_DEFS[which];
+                expect_schema(path, m.channel, def)?;
+                let start = start_unix_ns;
+                let rel = |stamp: u64, what: &str| -> Result<f64, CdrError> {
+                    stamp
+                        .checked_sub(start)
+                        .map(|d| d as f64 * 1e-9)
+                        .ok_or_else(|| CdrError(format!("`{what}` before the run start")))
                 };
-                expect_schema(path, m.channel, sname, "ros2msg")?;
-                let exact_budget = sname == "easc_msgs/msg/Budget";
-                let mut r = CdrReader::new(m.data).map_err(|e| cdr(topic, e))?;
                 let row = &mut p.row;
-                let (tick, t) = (|| -> Result<_, CdrError> {
-                    let tick = r.u64("tick")?;
-                    let t = r.f64("t")?;
+                let tick_t = (|| -> Result<_, CdrError> {
+                    let mut r = MsgReader::new(m.data, def)?;
+                    let stamp = r.header()?;
+                    let mut tick_t = None;
                     match which {
                         0 => {
-                            row.setpoint = r.f64s(n, "position")?;
-                            row.setpoint_velocity = r.f64s(n, "velocity")?;
-                            row.x_model = r.f64s(n, "x_model")?;
-                            row.rate = r.f64("rate")?;
-                            row.tau = r.f64("tau")?;
-                            row.in_window = r.bool("in_window")?;
-                            row.fresh = r.bool("fresh")?;
+                            tick_t = Some((r.u64()?, r.f64()?));
+                            dof_field(r.u32()?, n)?;
+                            row.setpoint = r.f64s(&[n])?;
+                            row.setpoint_velocity = r.f64s(&[n])?;
+                            row.x_model = r.f64s(&[n])?;
+                            row.rate = r.f64()?;
+                            row.tau = r.f64()?;
+                            row.in_window = r.bool()?;
+                            row.fresh = r.bool()?;
                         }
                         1 => {
-                            row.steering_stamp = r.f64("stamp")?;
-                            row.steering = r.f64s(n, "value")?;
+                            row.feedback_stamp = rel(stamp, "header.stamp")?;
+                            r.strs(n)?;
+                            row.feedback = r.f64s(&[n])?;
+                            row.velocity = r.f64s(&[0, n])?;
+                            row.steering = r.f64s(&[n])?;
                         }
                         2 => {
-                            row.feedback_stamp = r.f64("stamp")?;
-                            row.feedback = r.f64s(n, "value")?;
+                            tick_t = Some((r.u64()?, r.f64()?));
+                            dof_field(r.u32()?, n)?;
+                            row.dh_budget = r.f64()?;
+                            let high = r.i64()?;
+                            let low = r.u64()?;
+                            let aj = ((high as i128) << 64) | low as i128;
+                            // the two must agree to rounding: the joules are the sum of the
+                            // tick's messages' joule values, the count the exact sum of their
+                            // attojoules (each rounded once), so they differ by at most a few
+                            // aJ per message and the float sum's rounding
+                            let diff = easc_core::energy::to_attojoules(row.dh_budget).abs_diff(aj);
+                            if diff > (aj.unsigned_abs() >> 40).max(1 << 10) {
+                                return Err(CdrError(format!(
+                                    "dh_budget {} J and dh_budget_aj {aj} aJ disagree",
+                                    row.dh_budget
+                                )));
+                            }
+                            row.dh_budget_aj = aj;
+                            row.dh_ex = r.f64()?;
+                            row.e_tank = r.f64()?;
+                            row.e_kin = r.f64()?;
+                            row.e_pot = r.f64()?;
+                            row.limit_active = r.bool()?;
+                            row.energy_withheld = r.f64()?;
+                            row.battery = r.f64()?;
                         }
-                        3 => {
-                            row.dh_budget = r.f64("value")?;
-                            row.dh_budget_aj = if exact_budget {
-                                let high = r.i64("value_aj_high")?;
-                                let low = r.u64("value_aj_low")?;
-                                let aj = ((high as i128) << 64) | low as i128;
-                                // the two must agree to rounding: the joules are the sum of
-                                // the tick's messages' joule values, the count the exact sum
-                                // of their attojoules (each rounded once), so they differ by
-                                // at most a few aJ per message and the float sum's rounding
-                                let j = row.dh_budget;
-                                let diff = easc_core::energy::to_attojoules(j).abs_diff(aj);
-                                if diff > (aj.unsigned_abs() >> 40).max(1 << 10) {
-                                    return Err(CdrError(format!(
-                                        "value {} J and value_aj {aj} aJ disagree",
-                                        row.dh_budget
-                                    )));
-                                }
-                                aj
-                            } else {
-                                easc_core::energy::to_attojoules(row.dh_budget)
-                            };
-                        }
-                        4 => row.dh_ex = r.f64("value")?,
-                        5 => row.e_tank = r.f64("value")?,
-                        6 => row.e_kin = r.f64("value")?,
-                        7 => row.e_pot = r.f64("value")?,
                         _ => {
-                            row.wake_latency_ns = r.i64("wake_latency_ns")?;
-                            row.compute_ns = r.i64("compute_ns")?;
-                            row.skipped_before = r.u64("skipped_before")?;
-                            row.deadline_missed = r.bool("deadline_missed")?;
-                            row.safe_mode = r.bool("safe_mode")?;
+                            tick_t = Some((r.u64()?, r.f64()?));
+                            row.steering_stamp = rel(r.time()?, "steering_stamp")?;
+                            row.wake_latency_ns = r.i64()?;
+                            row.compute_ns = r.i64()?;
+                            row.skipped_before = r.u64()?;
+                            row.deadline_missed = r.bool()?;
+                            row.safe_mode = r.bool()?;
                         }
                     }
-                    r.finish(sname)?;
-                    Ok((tick, t))
+                    r.finish()?;
+                    Ok(tick_t)
                 })()
                 .map_err(|e| cdr(topic, e))?;
-                match p.tick {
-                    None => {
+                match (p.tick, tick_t) {
+                    (_, None) => {}
+                    (None, Some((tick, t))) => {
                         p.tick = Some(tick);
                         p.t = t;
                     }
-                    Some(k) if k != tick || p.t.to_bits() != t.to_bits() => {
+                    (Some(k), Some((tick, t))) if k != tick || p.t.to_bits() != t.to_bits() => {
                         return Err(RuntimeError::malformed(
                             path,
                             format!(
@@ -372,7 +420,7 @@ pub fn read_recording_bytes(path: &Path, bytes: &[u8], limits: &ReadLimits) -> R
                             ),
                         ))
                     }
-                    Some(_) => {}
+                    (Some(_), Some(_)) => {}
                 }
                 p.have |= 1 << which;
             }
@@ -411,7 +459,7 @@ pub fn read_recording_bytes(path: &Path, bytes: &[u8], limits: &ReadLimits) -> R
     rec.rows.reserve(parts.len());
     for (i, p) in parts.into_iter().enumerate() {
         if p.have != PER_TICK_ALL {
-            let missing: Vec<&str> = (0..9)
+            let missing: Vec<&str> = (0..topics::PER_TICK.len())
                 .filter(|b| p.have & (1 << b) == 0)
                 .map(|b| topics::PER_TICK[b])
                 .collect();

@@ -1,4 +1,4 @@
-use super::cdr::CdrWriter;
+use super::cdr::{self, MsgDef, MsgWriter};
 use super::{topics, EventRecord, LoopRecord, RunInfo, SequenceRecord};
 use crate::error::{Result, RuntimeError};
 use std::collections::BTreeMap;
@@ -7,50 +7,42 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-/// ros2msg schema texts for `N` degrees of freedom.
-pub(crate) fn ros2_schemas(n: usize) -> [(&'static str, String); 5] {
-    [
-        (
-            "easc_msgs/msg/Setpoint",
-            format!(
-                "# Setpoint used by the loop controller at one loop tick\nuint64 tick\nfloat64 t\nfloat64[{n}] position\nfloat64[{n}] velocity\nfloat64[{n}] x_model\nfloat64 rate\nfloat64 tau\nbool in_window\nbool fresh\n"
-            ),
-        ),
-        (
-            "easc_msgs/msg/PortSignal",
-            format!(
-                "# One signal of a power port at one loop tick; stamp = when sampled/applied [s since start]\nuint64 tick\nfloat64 t\nfloat64 stamp\nfloat64[{n}] value\n"
-            ),
-        ),
-        (
-            "easc_msgs/msg/Scalar",
-            "# One energy quantity at one loop tick [J]\nuint64 tick\nfloat64 t\nfloat64 value\n".into(),
-        ),
-        (
-            "easc_msgs/msg/Budget",
-            "# The energy budget booked at one loop tick: value [J], and exactly in attojoules\n# (1e-18 J) as the signed 128-bit value_aj_high * 2^64 + value_aj_low\nuint64 tick\nfloat64 t\nfloat64 value\nint64 value_aj_high\nuint64 value_aj_low\n".into(),
-        ),
-        (
-            "easc_msgs/msg/Timing",
-            "# Timing of one tick of a layer\nuint64 tick\nfloat64 t\nint64 wake_latency_ns\nint64 compute_ns\nuint64 skipped_before\nbool deadline_missed\nbool safe_mode\n".into(),
-        ),
-    ]
+/// Encode `/easc/run_info` (`easc_msgs/msg/RunInfo`) into `buf`.
+pub fn encode_run_info(
+    info: &RunInfo,
+    buf: &mut Vec<u8>,
+) -> std::result::Result<(), cdr::CdrError> {
+    let json = info.to_json().to_string();
+    let mut m = MsgWriter::new(buf, &cdr::RUN_INFO);
+    m.header(info.start_unix_ns)
+        .str("easc-recording")
+        .u32(super::FORMAT_VERSION as u32)
+        .str(&info.scenario)
+        .u32(info.dof as u32)
+        .str(info.mode)
+        .f64(info.loop_period)
+        .u32(info.divider)
+        .f64(info.tank_initial)
+        .f64s(&info.initial_feedback)
+        .str(&info.hardware)
+        .u64(info.start_unix_ns)
+        .str(&json);
+    m.finish()
 }
-
-const EVENT_SCHEMA: &str = r#"{"type":"object","title":"easc event","properties":{"tick":{"type":"integer"},"t":{"type":"number","description":"s since start"},"layer":{"type":"string","enum":["loop","sequence"]},"kind":{"type":"string","enum":["deadline_miss","ticks_skipped","watchdog","tank_below_zero","tank_recovered","setpoint_starved","sequence_backpressure","stall"]},"value":{"type":"number"}},"required":["tick","t","layer","kind","value"]}"#;
-const RUN_INFO_SCHEMA: &str = r#"{"type":"object","title":"easc run info","properties":{"format":{"type":"string"},"version":{"type":"integer"},"scenario":{"type":"string"},"dof":{"type":"integer"},"mode":{"type":"string"},"loop_period_s":{"type":"number"},"sequence_divider":{"type":"integer"},"tank_initial_J":{"type":"number"},"initial_feedback":{"type":"array","items":{"type":"number"}}},"required":["format","version","dof","loop_period_s","tank_initial_bits","initial_feedback_bits"]}"#;
-const STATS_SCHEMA: &str = r#"{"type":"object","title":"easc run statistics","properties":{"loop":{"type":"object"},"sequence":{"type":"object"},"records_dropped":{"type":"integer"},"budget_sent_J":{"type":"number"},"budget_credited_J":{"type":"number"}}}"#;
 
 struct Channels {
     setpoints: u16,
-    steering: u16,
-    feedback: u16,
-    scalars: [u16; 5],
+    joints: u16,
+    energy: u16,
     timing_loop: u16,
     timing_seq: u16,
     events: u16,
     stats: u16,
 }
+
+/// Channel ids are small (one per topic, from 1): the last log time of each, to keep log times
+/// strictly increasing per channel.
+const MAX_CHANNELS: usize = 16;
 
 /// Writes easc records to an MCAP file (zstd-compressed chunks). Used off the real-time
 /// threads: by the executor's recorder thread, and directly by the simulation path.
@@ -59,6 +51,8 @@ pub struct McapSink<const N: usize> {
     ch: Channels,
     buf: Vec<u8>,
     start_unix_ns: u64,
+    /// Last log time written per channel id.
+    last_log: [Option<u64>; MAX_CHANNELS],
     loop_seq: u32,
     seq_seq: u32,
     event_seq: u32,
@@ -105,7 +99,7 @@ impl<const N: usize> McapSink<N> {
         // seeking), closed by `maybe_flush` at tick boundaries: the file on disk is always a
         // sequence of complete records plus at most one partial record at its end.
         let mut w = mcap::WriteOptions::new()
-            .profile("")
+            .profile("ros2")
             .library(concat!("easc-runtime ", env!("CARGO_PKG_VERSION")))
             .compression_threads(0)
             .compression_level(1)
@@ -113,57 +107,48 @@ impl<const N: usize> McapSink<N> {
             .chunk_size(None)
             .create(BufWriter::with_capacity(1 << 16, file))
             .map_err(mk)?;
-        let schemas = ros2_schemas(N);
-        let mut ids = [0u16; 5];
-        for (i, (name, text)) in schemas.iter().enumerate() {
-            ids[i] = w.add_schema(name, "ros2msg", text.as_bytes()).map_err(mk)?;
-        }
-        let [sp, port, scalar, budget, timing] = ids;
-        let ev = w
-            .add_schema("easc.Event", "jsonschema", EVENT_SCHEMA.as_bytes())
-            .map_err(mk)?;
-        let ri = w
-            .add_schema("easc.RunInfo", "jsonschema", RUN_INFO_SCHEMA.as_bytes())
-            .map_err(mk)?;
-        let st = w
-            .add_schema("easc.Stats", "jsonschema", STATS_SCHEMA.as_bytes())
-            .map_err(mk)?;
-        let cdr = "cdr";
-        let mut add = |schema: u16, topic: &str, enc: &str, m: &[(&str, &str)]| {
-            w.add_channel(schema, topic, enc, &meta(m)).map_err(mk)
+        let mut schema = |def: &'static MsgDef| {
+            w.add_schema(def.name, "ros2msg", def.schema_text().as_bytes())
+                .map_err(mk)
         };
-        let run_info = add(ri, topics::RUN_INFO, "json", &[])?;
+        let sp = schema(&cdr::SETPOINT)?;
+        let js = schema(&cdr::JOINT_STATE)?;
+        let en = schema(&cdr::ENERGY)?;
+        let timing = schema(&cdr::TIMING)?;
+        let ev = schema(&cdr::EVENT)?;
+        let ri = schema(&cdr::RUN_INFO)?;
+        let st = schema(&cdr::STATS)?;
+        // rosbag2's QoS of a reliable, volatile, keep-all publisher: ros2 bag tools expect the key
+        let qos = "- history: 3\n  depth: 0\n  reliability: 1\n  durability: 2\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions: false\n";
+        let mut add = |schema: u16, topic: &str, m: &[(&str, &str)]| {
+            let mut md = meta(m);
+            md.insert("offered_qos_profiles".into(), qos.into());
+            w.add_channel(schema, topic, "cdr", &md).map_err(mk)
+        };
+        let run_info = add(ri, topics::RUN_INFO, &[])?;
         let ch = Channels {
-            setpoints: add(sp, topics::SETPOINTS, cdr, &[("unit", "m")])?,
-            steering: add(
-                port,
-                topics::STEERING,
-                cdr,
-                &[("quantity", "force"), ("unit", "N")],
+            setpoints: add(sp, topics::SETPOINTS, &[("unit", "m")])?,
+            joints: add(
+                js,
+                topics::JOINT_STATES,
+                &[
+                    ("position", "feedback: robot position [m]"),
+                    ("velocity", "robot velocity [m/s] (empty: not measured)"),
+                    ("effort", "steering: force [N]"),
+                ],
             )?,
-            feedback: add(
-                port,
-                topics::FEEDBACK,
-                cdr,
-                &[("quantity", "position"), ("unit", "m")],
-            )?,
-            scalars: [
-                add(budget, topics::DH_BUDGET, cdr, &[("unit", "J")])?,
-                add(scalar, topics::DH_EX, cdr, &[("unit", "J")])?,
-                add(scalar, topics::E_TANK, cdr, &[("unit", "J")])?,
-                add(scalar, topics::E_KIN, cdr, &[("unit", "J")])?,
-                add(scalar, topics::E_POT, cdr, &[("unit", "J")])?,
-            ],
-            timing_loop: add(timing, topics::TIMING_LOOP, cdr, &[("unit", "ns")])?,
-            timing_seq: add(timing, topics::TIMING_SEQUENCE, cdr, &[("unit", "ns")])?,
-            events: add(ev, topics::EVENTS, "json", &[])?,
-            stats: add(st, topics::STATS, "json", &[])?,
+            energy: add(en, topics::ENERGY, &[("unit", "J")])?,
+            timing_loop: add(timing, topics::TIMING_LOOP, &[("unit", "ns")])?,
+            timing_seq: add(timing, topics::TIMING_SEQUENCE, &[("unit", "ns")])?,
+            events: add(ev, topics::EVENTS, &[])?,
+            stats: add(st, topics::STATS, &[])?,
         };
         let mut s = Self {
             w,
             ch,
             buf: Vec::with_capacity(256),
             start_unix_ns: info.start_unix_ns,
+            last_log: [None; MAX_CHANNELS],
             loop_seq: 0,
             seq_seq: 0,
             event_seq: 0,
@@ -174,8 +159,9 @@ impl<const N: usize> McapSink<N> {
             chunks_flushed: 0,
             last_flush: Instant::now(),
         };
-        let data = serde_json::to_vec(&info.to_json()).expect("json");
-        s.put(run_info, 0, 0, &data)?;
+        let mut buf = Vec::new();
+        s.check(encode_run_info(info, &mut buf))?;
+        s.put(run_info, 0, 0, &buf)?;
         // schemas, channels and the run info on disk at once: any later cut keeps them
         s.flush_chunk()?;
         Ok(s)
@@ -233,8 +219,28 @@ impl<const N: usize> McapSink<N> {
         self.written
     }
 
+    /// A message that does not follow its table (a bug in this file, caught by the tests).
+    fn check(&self, r: std::result::Result<(), cdr::CdrError>) -> Result<()> {
+        r.map_err(|e| RuntimeError::malformed(&self.path, format!("encoding: {}", e.0)))
+    }
+
+    /// The UNIX time of `rel_ns` after the start.
+    fn unix(&self, rel_ns: u64) -> u64 {
+        self.start_unix_ns.saturating_add(rel_ns)
+    }
+
+    /// Write one message. Its log time is the UNIX time of `rel_ns`, raised to 1 ns after the
+    /// channel's previous message where that would not be later (two real-time ticks can share
+    /// a clock reading; events from two layers arrive through two queues): log times are
+    /// strictly increasing per channel. The message's own header keeps the true stamp.
     fn put(&mut self, channel_id: u16, sequence: u32, rel_ns: u64, data: &[u8]) -> Result<()> {
-        let t = self.start_unix_ns.saturating_add(rel_ns);
+        let mut t = self.unix(rel_ns);
+        if let Some(last) = self.last_log.get_mut(channel_id as usize) {
+            if let Some(prev) = *last {
+                t = t.max(prev.saturating_add(1));
+            }
+            *last = Some(t);
+        }
         let r = self.w.write_to_known_channel(
             &mcap::records::MessageHeader {
                 channel_id,
@@ -260,15 +266,19 @@ impl<const N: usize> McapSink<N> {
         r
     }
 
-    /// Write one loop tick: setpoints, steering, feedback, the five energy scalars and the loop
-    /// timing (nine messages, all with the same MCAP sequence number = index of the tick in the
-    /// run).
+    /// Write one loop tick: setpoint, joint state, energy state and loop timing (four
+    /// messages, all with the same MCAP sequence number = index of the tick in the recording).
     pub fn write_loop(&mut self, r: &LoopRecord<N>) -> Result<()> {
         let seq = self.loop_seq;
         let at = r.feedback_stamp_ns;
-        CdrWriter::new(&mut self.buf)
+        let stamp = self.unix(at);
+        let dof = N as u32;
+        let mut buf = core::mem::take(&mut self.buf);
+        let mut m = MsgWriter::new(&mut buf, &cdr::SETPOINT);
+        m.header(stamp)
             .u64(r.tick)
             .f64(r.t)
+            .u32(dof)
             .f64s(&r.setpoint)
             .f64s(&r.setpoint_velocity)
             .f64s(&r.x_model)
@@ -276,42 +286,59 @@ impl<const N: usize> McapSink<N> {
             .f64(r.tau)
             .bool(r.in_window)
             .bool(r.fresh);
+        let ok = m.finish();
+        self.buf = buf;
+        self.check(ok)?;
         self.put_buf(self.ch.setpoints, seq, at)?;
-        CdrWriter::new(&mut self.buf)
-            .u64(r.tick)
-            .f64(r.t)
-            .f64(r.steering_stamp_ns as f64 * 1e-9)
+        let mut buf = core::mem::take(&mut self.buf);
+        let mut m = MsgWriter::new(&mut buf, &cdr::JOINT_STATE);
+        m.header(stamp)
+            .numbered_names("dof", N)
+            .f64s(&r.feedback)
+            .f64s(r.velocity.as_ref().map_or(&[][..], |v| &v[..]))
             .f64s(&r.steering);
-        self.put_buf(self.ch.steering, seq, r.steering_stamp_ns)?;
-        CdrWriter::new(&mut self.buf)
-            .u64(r.tick)
-            .f64(r.t)
-            .f64(r.feedback_stamp_ns as f64 * 1e-9)
-            .f64s(&r.feedback);
-        self.put_buf(self.ch.feedback, seq, at)?;
+        let ok = m.finish();
+        self.buf = buf;
+        self.check(ok)?;
+        self.put_buf(self.ch.joints, seq, at)?;
         let aj = r
             .dh_budget_aj
             .unwrap_or_else(|| easc_core::energy::to_attojoules(r.dh_budget));
-        CdrWriter::new(&mut self.buf)
+        let mut buf = core::mem::take(&mut self.buf);
+        let mut m = MsgWriter::new(&mut buf, &cdr::ENERGY);
+        m.header(stamp)
             .u64(r.tick)
             .f64(r.t)
+            .u32(dof)
             .f64(r.dh_budget)
             .i64((aj >> 64) as i64)
-            .u64(aj as u64);
-        self.put_buf(self.ch.scalars[0], seq, at)?;
-        let values = [r.dh_ex, r.e_tank, r.e_kin, r.e_pot];
-        for (i, v) in values.iter().enumerate() {
-            CdrWriter::new(&mut self.buf).u64(r.tick).f64(r.t).f64(*v);
-            self.put_buf(self.ch.scalars[i + 1], seq, at)?;
-        }
-        CdrWriter::new(&mut self.buf)
+            .u64(aj as u64)
+            .f64(r.dh_ex)
+            .f64(r.e_tank)
+            .f64(r.e_kin)
+            .f64(r.e_pot)
+            .bool(r.limit_active)
+            .f64(r.energy_withheld)
+            .f64(r.battery);
+        let ok = m.finish();
+        self.buf = buf;
+        self.check(ok)?;
+        self.put_buf(self.ch.energy, seq, at)?;
+        let steer = self.unix(r.steering_stamp_ns);
+        let mut buf = core::mem::take(&mut self.buf);
+        let mut m = MsgWriter::new(&mut buf, &cdr::TIMING);
+        m.header(stamp)
             .u64(r.tick)
             .f64(r.t)
+            .time(steer)
             .i64(r.wake_latency_ns)
             .i64(r.compute_ns)
             .u64(r.skipped_before)
             .bool(r.deadline_missed)
             .bool(r.safe_mode);
+        let ok = m.finish();
+        self.buf = buf;
+        self.check(ok)?;
         self.put_buf(self.ch.timing_loop, seq, at)?;
         self.loop_seq = self.loop_seq.wrapping_add(1);
         self.maybe_flush()
@@ -320,14 +347,21 @@ impl<const N: usize> McapSink<N> {
     /// Write one sequence tick's timing.
     pub fn write_sequence(&mut self, r: &SequenceRecord) -> Result<()> {
         let seq = self.seq_seq;
-        CdrWriter::new(&mut self.buf)
+        let at = self.unix(r.release_ns);
+        let mut buf = core::mem::take(&mut self.buf);
+        let mut m = MsgWriter::new(&mut buf, &cdr::TIMING);
+        m.header(at)
             .u64(r.tick)
             .f64(r.release_ns as f64 * 1e-9)
+            .time(at)
             .i64(r.wake_latency_ns)
             .i64(r.compute_ns)
             .u64(r.skipped_before)
             .bool(r.deadline_missed)
             .bool(false);
+        let ok = m.finish();
+        self.buf = buf;
+        self.check(ok)?;
         self.put_buf(self.ch.timing_seq, seq, r.release_ns)?;
         self.seq_seq = self.seq_seq.wrapping_add(1);
         self.maybe_flush()
@@ -336,15 +370,18 @@ impl<const N: usize> McapSink<N> {
     /// Write one event.
     pub fn write_event(&mut self, e: &EventRecord) -> Result<()> {
         let seq = self.event_seq;
-        let v = serde_json::json!({
-            "tick": e.tick,
-            "t": e.t_ns as f64 * 1e-9,
-            "layer": e.layer.name(),
-            "kind": e.kind.name(),
-            "value": if e.value.is_finite() { e.value } else { 0.0 },
-        });
-        let data = serde_json::to_vec(&v).expect("json");
-        self.put(self.ch.events, seq, e.t_ns, &data)?;
+        let mut buf = core::mem::take(&mut self.buf);
+        let mut m = MsgWriter::new(&mut buf, &cdr::EVENT);
+        m.header(self.unix(e.t_ns))
+            .u64(e.tick)
+            .f64(e.t_ns as f64 * 1e-9)
+            .str(e.layer.name())
+            .str(e.kind.name())
+            .f64(if e.value.is_finite() { e.value } else { 0.0 });
+        let ok = m.finish();
+        self.buf = buf;
+        self.check(ok)?;
+        self.put_buf(self.ch.events, seq, e.t_ns)?;
         self.event_seq = self.event_seq.wrapping_add(1);
         self.maybe_flush()
     }
@@ -358,8 +395,20 @@ impl<const N: usize> McapSink<N> {
         end_rel_ns: u64,
         run_end: &[(&str, String)],
     ) -> Result<u64> {
-        let data = serde_json::to_vec(stats).expect("json");
-        self.put(self.ch.stats, 0, end_rel_ns, &data)?;
+        let num = |k: &str| stats.get(k).and_then(|v| v.as_f64()).unwrap_or(0.0);
+        let int = |k: &str| stats.get(k).and_then(|v| v.as_u64()).unwrap_or(0);
+        let json = stats.to_string();
+        let mut buf = Vec::new();
+        let mut m = MsgWriter::new(&mut buf, &cdr::STATS);
+        m.header(self.unix(end_rel_ns))
+            .u64(int("records_dropped"))
+            .f64(num("budget_sent_J"))
+            .f64(num("budget_credited_J"))
+            .f64(num("budget_discarded_J"))
+            .u64(int("starved_ticks"))
+            .str(&json);
+        self.check(m.finish())?;
+        self.put(self.ch.stats, 0, end_rel_ns, &buf)?;
         self.flush_chunk()?;
         let md = mcap::records::Metadata {
             name: "easc.run_end".into(),
