@@ -17,7 +17,7 @@ if ! command -v dot >/dev/null 2>&1; then
 fi
 python3 -m pip install -q --disable-pip-version-check \
   "maturin>=1.16,<2" "numpy>=1.24" "matplotlib>=3.6" "pytest>=7" "hypothesis>=6" "mypy>=1.8" \
-  "mcap>=1.2" "eclipse-zenoh>=1.10,<1.11" "pandas>=2" "polars>=1" "dask[distributed]>=2024.1" 2>&1 | grep -v "Running pip as the 'root' user" || true
+  "mcap>=1.2" "mcap-ros2-support>=0.5" "rosbags==0.11.9" "eclipse-zenoh>=1.10,<1.11" "pandas>=2" "polars>=1" "dask[distributed]>=2024.1" 2>&1 | grep -v "Running pip as the 'root' user" || true
 
 step "format and lints"
 cargo fmt --all -- --check

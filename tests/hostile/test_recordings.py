@@ -58,7 +58,7 @@ def export_rows(path: Path, tmp: Path) -> tuple[int, int | None]:
 def ticks_per_chunk(data: bytes) -> list[tuple[int, int, int]]:
     """(start, end, loop ticks) of each chunk, read with the Python `mcap` package."""
     s = mcap_reader.make_reader(io.BytesIO(data)).get_summary()
-    e_tank = next(c.id for c in s.channels.values() if c.topic == "/easc/E_tank")
+    e_tank = next(c.id for c in s.channels.values() if c.topic == "/easc/energy")
     out = []
     for ci in s.chunk_indexes:
         end = ci.chunk_start_offset + ci.chunk_length
@@ -122,7 +122,7 @@ def test_a_signal_finalizes_the_recording_and_the_report(tmp_path, easc_bin, sig
     # the Python `mcap` reader opens the finalized file: same message counts, the run-end metadata
     with open(rec, "rb") as f:
         r = mcap_reader.make_reader(f)
-        n = sum(1 for _, c, _ in r.iter_messages(topics=["/easc/E_tank"]))
+        n = sum(1 for _, c, _ in r.iter_messages(topics=["/easc/energy"]))
         md = {m.name: m.metadata for m in r.iter_metadata()}
     assert n == s["loop_ticks_recorded"] and md["easc.run_end"]["signal"] == name
     assert export_rows(rec, tmp_path) == (0, s["loop_ticks_recorded"])
@@ -327,13 +327,13 @@ def test_a_signal_finalizes_a_simulated_recording(tmp_path, easc_bin, sig, name)
     assert info["interrupted"]["signal"] == name
     ticks = info["interrupted"]["at_tick"]
     assert 0 < ticks < 2_000_001
-    # the independent reader sees the file whole, and one /easc/E_tank message per tick run
+    # the independent reader sees the file whole, and one /easc/energy message per tick run
     from mcap.reader import make_reader
     with open(rec, "rb") as f:
         r = make_reader(f)
         s = r.get_summary()
         chans = {c.id: c.topic for c in s.channels.values()}
         counts = {chans[k]: v for k, v in s.statistics.channel_message_counts.items()}
-        assert counts["/easc/E_tank"] == ticks
+        assert counts["/easc/energy"] == ticks
         ends = [m.metadata for m in r.iter_metadata() if m.name == "easc.run_end"]
     assert ends and ends[0]["ended"] == "interrupted" and ends[0]["signal"] == name

@@ -15,7 +15,7 @@
 
 use crate::error::{Result, RuntimeError};
 use crate::executor::{run_scenario, DeadlineMiss, ExecutorConfig, RunReport, SafeBehaviour};
-use crate::record::export::{render_summary, summary_json, write_csv};
+use crate::record::export::{render_summary, summary_json, write_csv, write_timeseries_csv};
 use crate::record::{read_recording_with, ReadLimits, Recording, DEFAULT_MAX_FILE_BYTES};
 use crate::rt::RtSettings;
 use clap::{Args, Subcommand, ValueEnum};
@@ -535,6 +535,9 @@ pub struct LogExportArgs {
     /// Output CSV file (default: the recording's name with `.csv`).
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Write only the columns of `easc run`'s `timeseries.csv` (the same bytes for a simulation).
+    #[arg(long)]
+    pub timeseries: bool,
     /// Read limit.
     #[command(flatten)]
     pub limit: ReadLimitArgs,
@@ -608,9 +611,14 @@ pub fn log_export(args: &LogExportArgs) -> i32 {
         .csv
         .clone()
         .unwrap_or_else(|| args.file.with_extension("csv"));
-    match read_for_log(&args.file, &args.limit)
-        .and_then(|(rec, code)| write_csv(&rec, &out).map(|n| (n, code)))
-    {
+    match read_for_log(&args.file, &args.limit).and_then(|(rec, code)| {
+        let n = if args.timeseries {
+            write_timeseries_csv(&rec, &out)
+        } else {
+            write_csv(&rec, &out)
+        };
+        n.map(|n| (n, code))
+    }) {
         Ok((n, code)) => {
             println!("wrote {} ({n} rows)", out.display());
             code

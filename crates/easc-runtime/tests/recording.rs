@@ -217,6 +217,7 @@ fn csv_export_round_trips_every_value() {
         command: cli::LogCommand::Export(cli::LogExportArgs {
             file: path.clone(),
             csv: Some(out.clone()),
+            timeseries: false,
             limit: Default::default(),
         }),
     });
@@ -261,6 +262,7 @@ fn csv_export_round_trips_every_value() {
     let bad = cli::LogExportArgs {
         file: path,
         csv: Some(tmp("no/such/dir/x.csv")),
+        timeseries: true,
         limit: Default::default(),
     };
     assert_eq!(cli::log_export(&bad), 2);
@@ -492,7 +494,7 @@ fn two_dof_records_exports_and_replays() {
     let header = text.lines().next().unwrap();
     assert!(
         header.starts_with(
-            "tick,t,sp_0,sp_1,sp_v_0,sp_v_1,x_model_0,x_model_1,x_0,x_1,F_0,F_1,dH_budget"
+            "tick,t,sp_0,sp_1,sp_v_0,sp_v_1,x_model_0,x_model_1,x_0,x_1,v_0,v_1,F_0,F_1,dH_budget"
         ),
         "{header}"
     );
@@ -682,6 +684,7 @@ fn a_cut_recording_keeps_every_complete_chunk() {
         let e = cli::LogExportArgs {
             file: cut.clone(),
             csv: Some(csv.clone()),
+            timeseries: false,
             limit: Default::default(),
         };
         assert_eq!(cli::log_export(&e), 1);

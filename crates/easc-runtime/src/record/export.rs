@@ -16,7 +16,7 @@ fn names(base: &str, n: usize) -> Vec<String> {
 /// CSV header of [`write_csv`] for `n` degrees of freedom.
 pub fn csv_header(n: usize) -> Vec<String> {
     let mut h = vec!["tick".to_string(), "t".to_string()];
-    for b in ["sp", "sp_v", "x_model", "x", "F"] {
+    for b in ["sp", "sp_v", "x_model", "x", "v", "F"] {
         h.extend(names(b, n));
     }
     for c in [
@@ -25,6 +25,9 @@ pub fn csv_header(n: usize) -> Vec<String> {
         "E_tank",
         "E_kin",
         "E_pot",
+        "limit_active",
+        "energy_withheld",
+        "battery",
         "rate",
         "tau",
         "in_window",
@@ -42,35 +45,100 @@ pub fn csv_header(n: usize) -> Vec<String> {
     h
 }
 
-/// Write one CSV row per loop tick (SI units; numbers in Rust's shortest round-trip form, so
-/// values are exact). Returns rows written.
-pub fn write_csv(rec: &Recording, out: &Path) -> Result<u64> {
+/// The columns of `easc run`'s `timeseries.csv` (`easc_report::header`) for `n` degrees of
+/// freedom: `t`, `sp`, `x`, `x_model`, `v`, `F`, the five energy columns, `rate`, `in_window`.
+pub fn timeseries_header(n: usize) -> Vec<String> {
+    let mut h = vec!["t".to_string()];
+    for b in ["sp", "x", "x_model", "v", "F"] {
+        h.extend(names(b, n));
+    }
+    for c in [
+        "dH_budget",
+        "dH_ex",
+        "E_tank",
+        "E_kin",
+        "E_pot",
+        "rate",
+        "in_window",
+    ] {
+        h.push(c.into());
+    }
+    h
+}
+
+/// The robot velocity of a row, `NaN` per DOF where the hardware did not measure it.
+fn velocity(r: &super::TickRow, n: usize) -> impl Iterator<Item = f64> + '_ {
+    let nan = r.velocity.is_empty();
+    (0..n).map(move |i| if nan { f64::NAN } else { r.velocity[i] })
+}
+
+fn create_csv(out: &Path) -> Result<std::io::BufWriter<std::fs::File>> {
     let f = std::fs::File::create(out).map_err(|e| RuntimeError::io("create csv", out, e))?;
-    let mut w = std::io::BufWriter::new(f);
+    Ok(std::io::BufWriter::new(f))
+}
+
+/// Write the recording in the columns and number format of `easc run`'s `timeseries.csv`
+/// ([`timeseries_header`]): for a simulation recording the file is byte for byte the CSV the
+/// same run writes. Returns rows written.
+pub fn write_timeseries_csv(rec: &Recording, out: &Path) -> Result<u64> {
+    let mut w = create_csv(out)?;
     let io = |e: std::io::Error| RuntimeError::io("write csv", out, e);
-    writeln!(w, "{}", csv_header(rec.dof).join(",")).map_err(io)?;
-    let b = |v: bool| if v { 1 } else { 0 };
+    writeln!(w, "{}", timeseries_header(rec.dof).join(",")).map_err(io)?;
     for r in &rec.rows {
-        write!(w, "{},{}", r.tick, r.t).map_err(io)?;
-        for v in [
-            &r.setpoint,
-            &r.setpoint_velocity,
-            &r.x_model,
-            &r.feedback,
-            &r.steering,
-        ] {
+        write!(w, "{}", r.t).map_err(io)?;
+        for v in [&r.setpoint, &r.feedback, &r.x_model] {
             for x in v.iter() {
                 write!(w, ",{x}").map_err(io)?;
             }
         }
+        for x in velocity(r, rec.dof).chain(r.steering.iter().copied()) {
+            write!(w, ",{x}").map_err(io)?;
+        }
         writeln!(
             w,
-            ",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            ",{},{},{},{},{},{},{}",
             r.dh_budget,
             r.dh_ex,
             r.e_tank,
             r.e_kin,
             r.e_pot,
+            r.rate,
+            u8::from(r.in_window)
+        )
+        .map_err(io)?;
+    }
+    w.flush().map_err(io)?;
+    Ok(rec.rows.len() as u64)
+}
+
+/// Write one CSV row per loop tick with every recorded per-tick field (SI units; numbers in
+/// Rust's shortest round-trip form, so values are exact). Returns rows written.
+pub fn write_csv(rec: &Recording, out: &Path) -> Result<u64> {
+    let mut w = create_csv(out)?;
+    let io = |e: std::io::Error| RuntimeError::io("write csv", out, e);
+    writeln!(w, "{}", csv_header(rec.dof).join(",")).map_err(io)?;
+    let b = |v: bool| if v { 1 } else { 0 };
+    for r in &rec.rows {
+        write!(w, "{},{}", r.tick, r.t).map_err(io)?;
+        for v in [&r.setpoint, &r.setpoint_velocity, &r.x_model, &r.feedback] {
+            for x in v.iter() {
+                write!(w, ",{x}").map_err(io)?;
+            }
+        }
+        for x in velocity(r, rec.dof).chain(r.steering.iter().copied()) {
+            write!(w, ",{x}").map_err(io)?;
+        }
+        writeln!(
+            w,
+            ",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.dh_budget,
+            r.dh_ex,
+            r.e_tank,
+            r.e_kin,
+            r.e_pot,
+            b(r.limit_active),
+            r.energy_withheld,
+            r.battery,
             r.rate,
             r.tau,
             b(r.in_window),
