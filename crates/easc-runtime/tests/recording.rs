@@ -1120,3 +1120,68 @@ fn a_full_disk_names_the_file_and_keeps_what_was_written() {
     assert!(rp.exact(), "the recovered ticks replay bit for bit");
     assert_eq!(rp.verdict().0.name(), "INCOMPLETE");
 }
+
+#[test]
+fn log_times_strictly_increase_per_channel_while_headers_keep_the_true_stamps() {
+    use easc_runtime::record::{EventKind, EventRecord, Layer};
+    let path = tmp("monotonic.mcap");
+    let start = 1_700_000_000_000_000_000u64;
+    let info = RunInfo {
+        scenario: "mono".into(),
+        dof: 1,
+        mode: "realtime",
+        loop_period: 1e-3,
+        divider: 1,
+        tank_initial: 1.0,
+        initial_feedback: vec![0.0],
+        hardware: "test".into(),
+        start_unix_ns: start,
+        settings: serde_json::Value::Null,
+    };
+    let mut sink = McapSink::<1>::create(&path, &info).unwrap();
+    // two ticks sampled at the same clock reading, and events of two layers out of order
+    for k in 0..3u64 {
+        sink.write_loop(&LoopRecord {
+            tick: k,
+            t: k as f64 * 1e-3,
+            feedback_stamp_ns: 5_000,
+            steering_stamp_ns: 5_000 + k,
+            e_tank: 1.0,
+            ..LoopRecord::default()
+        })
+        .unwrap();
+    }
+    for (layer, t_ns) in [(Layer::Loop, 9_000), (Layer::Sequence, 4_000)] {
+        sink.write_event(&EventRecord {
+            tick: 0,
+            t_ns,
+            layer,
+            kind: EventKind::DeadlineMiss,
+            value: 0.5,
+        })
+        .unwrap();
+    }
+    sink.finish(&serde_json::json!({}), 10_000, &[]).unwrap();
+    // the `mcap` crate's reader: log times per channel
+    let bytes = std::fs::read(&path).unwrap();
+    let mut times: std::collections::BTreeMap<String, Vec<u64>> = Default::default();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        times
+            .entry(m.channel.topic.clone())
+            .or_default()
+            .push(m.log_time);
+    }
+    let at = start + 5_000;
+    assert_eq!(times[topics::ENERGY], vec![at, at + 1, at + 2]);
+    assert_eq!(times[topics::JOINT_STATES], vec![at, at + 1, at + 2]);
+    assert_eq!(times[topics::EVENTS], vec![start + 9_000, start + 9_001]);
+    // easc's reader gets the true stamps back from the headers
+    let rec = read_recording(&path).unwrap();
+    for (k, r) in rec.rows.iter().enumerate() {
+        assert_eq!(r.feedback_stamp, 5e-6);
+        assert_eq!(r.steering_stamp, (5_000 + k as u64) as f64 * 1e-9);
+    }
+    assert_eq!(rec.events[1]["t"], 4_000f64 * 1e-9);
+    assert_eq!(rec.events[1]["layer"], "sequence");
+}
