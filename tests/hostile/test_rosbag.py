@@ -159,3 +159,16 @@ def test_a_version_1_recording_is_refused_naming_the_version(tmp_path):
         p = run(cmd)
         assert_clean(p, allowed=(2,))
         assert "old.mcap" in p.stderr and "format version 1" in p.stderr, p.stderr
+
+
+def test_the_docs_rosbags_example_runs(recordings, capsys):
+    from conftest import ROOT
+
+    text = (ROOT / "docs" / "recording.md").read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    code = code.replace('"run.mcap"', repr(str(recordings["rt1"][0])))
+    code = code.replace('"sim.mcap"', repr(str(recordings["sim2"][0])))
+    exec(compile(code, "docs/recording.md", "exec"), {})
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == summary(recordings["rt1"][0])["loop_ticks_recorded"] + summary(
+        recordings["sim2"][0])["loop_ticks_recorded"]
