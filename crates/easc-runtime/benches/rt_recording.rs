@@ -4,7 +4,7 @@
 //!   `LoopRecord<1>` and pushing it into the bounded SPSC queue while a recorder thread drains
 //!   the queue into a real MCAP file concurrently (per record, measured over blocks of 1000
 //!   pushes; the queue never fills, so every push is a real one).
-//! - `mcap_write_loop_tick`: the recorder thread's cost per loop tick (nine CDR messages into a
+//! - `mcap_write_loop_tick`: the recorder thread's cost per loop tick (four CDR messages into a
 //!   zstd-chunked MCAP file); must stay far below the 100 µs tick of a 10 kHz loop.
 
 use criterion::{criterion_group, criterion_main, Criterion};
