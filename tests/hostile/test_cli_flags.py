@@ -97,6 +97,7 @@ KIND = {
 
 # Value-less flags, each with where its behaviour is asserted.
 SWITCHES = {
+    "timeseries": "test_rosbag.py::test_timeseries_export_is_the_runs_csv_byte_for_byte",
     "all": "test_run_options_with_all_are_refused, test_contradictions",
     "force": "test_memory.py::test_output_folder_reuse_needs_force_and_is_replaced_whole",
     "realtime": "test_realtime_options_need_realtime (the real-time host: test_example_runs)",
