@@ -56,6 +56,11 @@ pub trait HardwareInterface<C: Causality<N>, const N: usize> {
     fn safe_steering(&self) -> C::Steering {
         C::Steering::default()
     }
+    /// The robot velocity at the last feedback sample \[m/s\], for the recording (default:
+    /// `None`, not measured).
+    fn velocity(&self) -> Option<[f64; N]> {
+        None
+    }
 }
 
 fn check<const N: usize>(
@@ -216,6 +221,9 @@ where
     fn initial_feedback(&mut self, now_ns: u64) -> Result<Feedback<P, N>, HardwareError> {
         self.advance_to(now_ns);
         Ok(self.plant.feedback())
+    }
+    fn velocity(&self) -> Option<[f64; N]> {
+        Some(self.plant.velocity().0)
     }
     #[inline]
     fn read_feedback(&mut self, now_ns: u64) -> Result<Stamped<Feedback<P, N>>, HardwareError> {

@@ -4,7 +4,7 @@
 use easc_core::{simulate, AnyScenario, PaperScenario, ScenarioConfig, System, TickRecord};
 use easc_runtime::cli;
 use easc_runtime::record::export::{csv_header, write_csv};
-use easc_runtime::record::{read_recording, topics, LoopRecord, McapSink, RunInfo};
+use easc_runtime::record::{cdr, read_recording, topics, LoopRecord, McapSink, RunInfo};
 use easc_runtime::{record_simulation, replay};
 use std::path::PathBuf;
 
@@ -29,7 +29,7 @@ fn simulation_recording_matches_the_core_trace_and_replays_exactly() {
         assert_eq!(trace, ref_trace);
         assert_eq!(summary, ref_summary);
         let rec = read_recording(&path).unwrap();
-        assert_eq!(written, 9 * trace.len() as u64 + 2); // 9 per tick + run_info + stats
+        assert_eq!(written, 4 * trace.len() as u64 + 2); // 4 per tick + run_info + stats
         assert_eq!(rec.rows.len(), trace.len());
         for (row, t) in rec.rows.iter().zip(&trace) {
             assert_eq!(row.t.to_bits(), t.t.to_bits());
@@ -217,6 +217,7 @@ fn csv_export_round_trips_every_value() {
         command: cli::LogCommand::Export(cli::LogExportArgs {
             file: path.clone(),
             csv: Some(out.clone()),
+            timeseries: false,
             limit: Default::default(),
         }),
     });
@@ -261,6 +262,7 @@ fn csv_export_round_trips_every_value() {
     let bad = cli::LogExportArgs {
         file: path,
         csv: Some(tmp("no/such/dir/x.csv")),
+        timeseries: true,
         limit: Default::default(),
     };
     assert_eq!(cli::log_export(&bad), 2);
@@ -289,10 +291,10 @@ fn summary_reports_the_energy_figures() {
     assert_eq!(v["loop_ticks_recorded"], 3001);
     assert_eq!(v["run_info"]["mode"], "simulation");
     assert_eq!(
-        v["topics"][topics::E_TANK]["schema"],
-        "easc_msgs/msg/Scalar"
+        v["topics"][topics::ENERGY]["schema"],
+        "easc_msgs/msg/EnergyState"
     );
-    assert_eq!(v["topics"][topics::E_TANK]["message_encoding"], "cdr");
+    assert_eq!(v["topics"][topics::ENERGY]["message_encoding"], "cdr");
     assert_eq!(
         cli::log_summary(&cli::LogSummaryArgs {
             file: path,
@@ -308,7 +310,7 @@ fn any_scenario_front_ends() {
     let any = AnyScenario::D1(ScenarioConfig::paper(PaperScenario::Ideal));
     let path = tmp("any.mcap");
     let (s, n) = cli::record_simulation_any(&any, &path).unwrap();
-    assert_eq!(n, 9 * s.ticks + 2);
+    assert_eq!(n, 4 * s.ticks + 2);
     assert_eq!(
         cli::replay(&cli::ReplayArgs {
             file: path,
@@ -374,26 +376,28 @@ fn any_scenario_front_ends() {
 #[test]
 fn python_mcap_reads_it() {
     let probe = std::process::Command::new("python3")
-        .args(["-c", "import mcap"])
+        .args(["-c", "import mcap, mcap_ros2.decoder"])
         .status();
     if !matches!(probe, Ok(s) if s.success()) {
-        panic!("python3 with the `mcap` package is required for this test (pip install mcap)");
+        panic!(
+            "python3 with the `mcap` and `mcap-ros2-support` packages is required for this test"
+        );
     }
     let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
     let path = tmp("py.mcap");
     let (trace, _, _) = record_simulation(&cfg, &path).unwrap();
     let script = r#"
-import sys, struct, json
+import sys, json
 from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 counts = {}
 last = None
 with open(sys.argv[1], "rb") as f:
-    r = make_reader(f)
-    for schema, channel, message in r.iter_messages():
+    r = make_reader(f, decoder_factories=[DecoderFactory()])
+    for schema, channel, message, m in r.iter_decoded_messages():
         counts[channel.topic] = counts.get(channel.topic, 0) + 1
-        if channel.topic == "/easc/E_tank":
-            tick, t, value = struct.unpack_from("<Qdd", message.data, 4)
-            last = (tick, value.hex())
+        if channel.topic == "/easc/energy":
+            last = (m.tick, m.e_tank.hex())
 print(json.dumps({"counts": counts, "last": last}))
 "#;
     let out = std::process::Command::new("python3")
@@ -407,7 +411,7 @@ print(json.dumps({"counts": counts, "last": last}))
         String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(v["counts"][topics::FEEDBACK], trace.len() as u64);
+    assert_eq!(v["counts"][topics::JOINT_STATES], trace.len() as u64);
     assert_eq!(v["counts"][topics::RUN_INFO], 1);
     assert_eq!(v["last"][0], trace.len() as u64 - 1);
     let hex = v["last"][1].as_str().unwrap();
@@ -490,7 +494,7 @@ fn two_dof_records_exports_and_replays() {
     let header = text.lines().next().unwrap();
     assert!(
         header.starts_with(
-            "tick,t,sp_0,sp_1,sp_v_0,sp_v_1,x_model_0,x_model_1,x_0,x_1,F_0,F_1,dH_budget"
+            "tick,t,sp_0,sp_1,sp_v_0,sp_v_1,x_model_0,x_model_1,x_0,x_1,v_0,v_1,F_0,F_1,dH_budget"
         ),
         "{header}"
     );
@@ -628,7 +632,7 @@ fn chunks_of(bytes: &[u8]) -> Vec<(u64, u64, u64)> {
             let n = summary
                 .stream_chunk(bytes, ci)
                 .unwrap()
-                .filter(|m| m.as_ref().unwrap().channel.topic == topics::E_TANK)
+                .filter(|m| m.as_ref().unwrap().channel.topic == topics::ENERGY)
                 .count() as u64;
             (
                 ci.chunk_start_offset,
@@ -694,6 +698,7 @@ fn a_cut_recording_keeps_every_complete_chunk() {
         let e = cli::LogExportArgs {
             file: cut.clone(),
             csv: Some(csv.clone()),
+            timeseries: false,
             limit: Default::default(),
         };
         assert_eq!(cli::log_export(&e), 1);
@@ -725,29 +730,50 @@ fn a_tick_split_across_chunks_by_another_writer_is_discarded_not_fatal() {
                 std::fs::File::create(&path).unwrap(),
             ))
             .unwrap();
-        let info = serde_json::json!({"format": "easc-recording", "version": 1, "dof": 1,
-            "tank_initial_bits": 0u64, "initial_feedback_bits": [0u64]});
+        let info = RunInfo {
+            scenario: "split".into(),
+            dof: 1,
+            mode: "simulation",
+            loop_period: 1e-3,
+            divider: 1,
+            tank_initial: 0.0,
+            initial_feedback: vec![0.0],
+            hardware: "none".into(),
+            start_unix_ns: 0,
+            settings: serde_json::Value::Null,
+        };
+        let mut ri_msg = Vec::new();
+        easc_runtime::record::encode_run_info(&info, &mut ri_msg).unwrap();
+        let sch = |w: &mut mcap::Writer<_>, def: &cdr::MsgDef| {
+            w.add_schema(def.name, "ros2msg", def.schema_text().as_bytes())
+                .unwrap()
+        };
+        let ri_schema = sch(&mut w, &cdr::RUN_INFO);
         let ri = w
-            .add_channel(0, topics::RUN_INFO, "json", &Default::default())
+            .add_channel(ri_schema, topics::RUN_INFO, "cdr", &Default::default())
             .unwrap();
-        let sch = w
-            .add_schema("easc_msgs/msg/Scalar", "ros2msg", b"")
-            .unwrap();
+        let sch = sch(&mut w, &cdr::ENERGY);
         let hdr = |channel_id, sequence| mcap::records::MessageHeader {
             channel_id,
             sequence,
             log_time: 0,
             publish_time: 0,
         };
-        w.write_to_known_channel(&hdr(ri, 0), &serde_json::to_vec(&info).unwrap())
-            .unwrap();
+        w.write_to_known_channel(&hdr(ri, 0), &ri_msg).unwrap();
         let e = w
-            .add_channel(sch, topics::E_TANK, "cdr", &Default::default())
+            .add_channel(sch, topics::ENERGY, "cdr", &Default::default())
             .unwrap();
-        let mut cdr = vec![0, 1, 0, 0];
-        cdr.extend(7u64.to_le_bytes());
-        cdr.extend(0f64.to_le_bytes());
-        cdr.extend(1f64.to_le_bytes());
+        let mut cdr = Vec::new();
+        let mut m = cdr::MsgWriter::new(&mut cdr, &cdr::ENERGY);
+        m.header(0).u64(7).f64(0.0).u32(1).f64(0.0).i64(0).u64(0);
+        m.f64(0.0)
+            .f64(1.0)
+            .f64(0.0)
+            .f64(0.0)
+            .bool(false)
+            .f64(0.0)
+            .f64(0.0);
+        m.finish().unwrap();
         for k in 0..2000 {
             w.write_to_known_channel(&hdr(e, k), &cdr).unwrap();
         }
@@ -757,7 +783,7 @@ fn a_tick_split_across_chunks_by_another_writer_is_discarded_not_fatal() {
     let chunks = chunks_of(&bytes);
     let cut = tmp("split-cut.mcap");
     std::fs::write(&cut, &bytes[..chunks[3].1 as usize]).unwrap();
-    // every "tick" lacks eight of its nine topics: all are discarded, none read as complete
+    // every "tick" lacks three of its four topics: all are discarded, none read as complete
     let rec = read_recording(&cut).unwrap();
     assert_eq!(rec.rows.len(), 0);
     let on_e_tank: u64 = chunks[..4].iter().map(|c| c.2).sum();
@@ -1107,4 +1133,69 @@ fn a_full_disk_names_the_file_and_keeps_what_was_written() {
     let rp = replay(&rec).unwrap();
     assert!(rp.exact(), "the recovered ticks replay bit for bit");
     assert_eq!(rp.verdict().0.name(), "INCOMPLETE");
+}
+
+#[test]
+fn log_times_strictly_increase_per_channel_while_headers_keep_the_true_stamps() {
+    use easc_runtime::record::{EventKind, EventRecord, Layer};
+    let path = tmp("monotonic.mcap");
+    let start = 1_700_000_000_000_000_000u64;
+    let info = RunInfo {
+        scenario: "mono".into(),
+        dof: 1,
+        mode: "realtime",
+        loop_period: 1e-3,
+        divider: 1,
+        tank_initial: 1.0,
+        initial_feedback: vec![0.0],
+        hardware: "test".into(),
+        start_unix_ns: start,
+        settings: serde_json::Value::Null,
+    };
+    let mut sink = McapSink::<1>::create(&path, &info).unwrap();
+    // two ticks sampled at the same clock reading, and events of two layers out of order
+    for k in 0..3u64 {
+        sink.write_loop(&LoopRecord {
+            tick: k,
+            t: k as f64 * 1e-3,
+            feedback_stamp_ns: 5_000,
+            steering_stamp_ns: 5_000 + k,
+            e_tank: 1.0,
+            ..LoopRecord::default()
+        })
+        .unwrap();
+    }
+    for (layer, t_ns) in [(Layer::Loop, 9_000), (Layer::Sequence, 4_000)] {
+        sink.write_event(&EventRecord {
+            tick: 0,
+            t_ns,
+            layer,
+            kind: EventKind::DeadlineMiss,
+            value: 0.5,
+        })
+        .unwrap();
+    }
+    sink.finish(&serde_json::json!({}), 10_000, &[]).unwrap();
+    // the `mcap` crate's reader: log times per channel
+    let bytes = std::fs::read(&path).unwrap();
+    let mut times: std::collections::BTreeMap<String, Vec<u64>> = Default::default();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        times
+            .entry(m.channel.topic.clone())
+            .or_default()
+            .push(m.log_time);
+    }
+    let at = start + 5_000;
+    assert_eq!(times[topics::ENERGY], vec![at, at + 1, at + 2]);
+    assert_eq!(times[topics::JOINT_STATES], vec![at, at + 1, at + 2]);
+    assert_eq!(times[topics::EVENTS], vec![start + 9_000, start + 9_001]);
+    // easc's reader gets the true stamps back from the headers
+    let rec = read_recording(&path).unwrap();
+    for (k, r) in rec.rows.iter().enumerate() {
+        assert_eq!(r.feedback_stamp, 5e-6);
+        assert_eq!(r.steering_stamp, (5_000 + k as u64) as f64 * 1e-9);
+    }
+    assert_eq!(rec.events[1]["t"], 4_000f64 * 1e-9);
+    assert_eq!(rec.events[1]["layer"], "sequence");
 }
