@@ -36,6 +36,9 @@ python3 -m pytest -q python/tests crates/easc-zenoh/tests
 step "Hostile suite (CLI, Python and network driven with bad inputs)"
 python3 -m pytest -q tests/hostile
 
+step "C ABI: the C++ host's GoogleTest tests against easc run (same release build)"
+bash scripts/test-capi.sh
+
 step "MuJoCo arm (crates/easc-mujoco with its feature; MuJoCo, Pinocchio, example-robot-data in a venv)"
 eval "$(bash scripts/setup-mujoco.sh)"
 cargo clippy --release -p easc-mujoco --features mujoco --all-targets -q -- -D warnings
