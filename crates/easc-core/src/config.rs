@@ -8,9 +8,10 @@
 //! ├── easc
 //! │   ├── setpoint_computing { start, waypoints[{goal, duration}], profile, goal_tolerance,
 //! │   │                        adaptation {band, floor, min_rate, slew, kinetic_credit} }
-//! │   └── energy_estimator { budget, lc_model {kp, ki, kd, force_limit},
-//! │                          robot_model {mass, damping, position, velocity, integrator},
-//! │                          environment_model {position, stiffness, damping}? }
+//! │   ├── energy_estimator { budget, lc_model {kp, ki, kd, force_limit},
+//! │   │                      robot_model {mass, damping, position, velocity, integrator},
+//! │   │                      environment_model {position, stiffness, damping}? }
+//! │   └── detector { uncertainty, energy_threshold, power_threshold }
 //! ├── loop_controller { kinetic_mass, control_law {kp, ki, kd, force_limit},
 //! │                     energy_tank {initial} }
 //! ├── plant {mass, damping, position, velocity, integrator}       (the physical system)
@@ -120,6 +121,31 @@ pub struct Easc<const N: usize> {
     pub setpoint_computing: SetpointComputing<N>,
     /// Energy estimator.
     pub energy_estimator: EnergyEstimator<N>,
+    /// `detector`: the fault and contact detector's thresholds.
+    pub detector: Detector,
+}
+
+/// `detector`: thresholds of the fault and contact detector
+/// ([`Detector`](crate::layers::Detector)); 0 derives a threshold from `uncertainty` and the
+/// plan (docs/detection.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Detector {
+    /// `uncertainty`: relative uncertainty of the model's energy figures.
+    pub uncertainty: f64,
+    /// `energy_threshold` [J] (0: `uncertainty` × the plan's budget).
+    pub energy_threshold: f64,
+    /// `power_threshold` [W] (0: `uncertainty` × the plan's mean power).
+    pub power_threshold: f64,
+}
+
+impl Default for Detector {
+    fn default() -> Self {
+        Self {
+            uncertainty: 0.2,
+            energy_threshold: 0.0,
+            power_threshold: 0.0,
+        }
+    }
 }
 
 impl<const N: usize> Easc<N> {
@@ -266,6 +292,7 @@ impl ScenarioConfig<1> {
                     robot_model: model,
                     environment_model: None,
                 },
+                detector: Detector::default(),
             },
             loop_controller: LoopController {
                 kinetic_mass: [1.0],
@@ -309,6 +336,7 @@ impl<const N: usize> ScenarioConfig<N> {
                     robot_model: md,
                     environment_model: None,
                 },
+                detector: Detector::default(),
             },
             loop_controller: LoopController {
                 kinetic_mass: [1.0; N],
@@ -379,6 +407,7 @@ impl<const N: usize> ScenarioConfig<N> {
                     robot_model: md(&est.robot_model),
                     environment_model: est.environment_model.as_ref().map(w),
                 },
+                detector: Detector::default(),
             },
             loop_controller: LoopController {
                 kinetic_mass: a(c.loop_controller.kinetic_mass),
@@ -423,6 +452,8 @@ pub enum Block {
     EnergyTank,
     /// `plant`: the physical system.
     Plant,
+    /// `detector` (inside the EaSC): the fault and contact detector.
+    Detector,
     /// `environment`: the real environment.
     Environment,
 }
@@ -446,6 +477,7 @@ impl Block {
             Block::EnergyTank => "energy_tank",
             Block::Plant => "plant",
             Block::Environment => "environment",
+            Block::Detector => "detector",
         }
     }
 
@@ -467,6 +499,7 @@ impl Block {
             Block::EnergyTank => "loop_controller.energy_tank",
             Block::Plant => "plant",
             Block::Environment => "environment",
+            Block::Detector => "easc.detector",
         }
     }
 
@@ -489,6 +522,7 @@ impl Block {
             Block::EnergyTank => "energy_tank_",
             Block::Plant => "plant_",
             Block::Environment => "environment_",
+            Block::Detector => "detector_",
         }
     }
 
@@ -686,6 +720,12 @@ pub const TANK_INITIAL: Param = Param::number(Block::EnergyTank, &limits::TANK_I
 pub const PLANT: [Param; 5] = mass_damper_params!(Block::Plant);
 /// A row of [`PARAMS`].
 pub const WALL: [Param; 3] = wall_params!(Block::Environment);
+/// A row of [`PARAMS`].
+pub const DETECTOR: [Param; 3] = [
+    Param::number(Block::Detector, &limits::DETECTOR_UNCERTAINTY),
+    Param::number(Block::Detector, &limits::DETECTOR_ENERGY),
+    Param::number(Block::Detector, &limits::DETECTOR_POWER),
+];
 
 /// Every parameter of a [`ScenarioConfig`], by block in the order of the tree above (the
 /// order in which [`ScenarioConfig::check_ranges`] checks them).
@@ -735,6 +775,9 @@ pub const PARAMS: &[&Param] = &[
     &WALL[0],
     &WALL[1],
     &WALL[2],
+    &DETECTOR[0],
+    &DETECTOR[1],
+    &DETECTOR[2],
 ];
 
 /// The parameter of a block with a key.
@@ -947,6 +990,15 @@ macro_rules! select {
                 $F::Wall(&$($m)? c.easc.energy_estimator.environment_model)
             }
             (Block::LoopController, "kinetic_mass") => $F::Vector(&$($m)? c.loop_controller.kinetic_mass),
+            (Block::Detector, k) => {
+                let d = &$($m)? c.easc.detector;
+                match k {
+                    "uncertainty" => $F::Number(&$($m)? d.uncertainty),
+                    "energy_threshold" => $F::Number(&$($m)? d.energy_threshold),
+                    "power_threshold" => $F::Number(&$($m)? d.power_threshold),
+                    _ => return None,
+                }
+            }
             (Block::EnergyTank, "initial") => $F::Number(&$($m)? c.loop_controller.energy_tank.initial),
             (Block::LcModel | Block::ControlLaw, k) => {
                 let g = if b == Block::LcModel {

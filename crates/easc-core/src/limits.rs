@@ -182,6 +182,7 @@ const GAIN_KINDS: &[&str] = &["control_law", "lc_model"];
 const WALL: &[&str] = &["environment", "environment_model"];
 const PLANNER: &[&str] = &["setpoint_computing"];
 const SERVO: &[&str] = &["setpoint_computing.adaptation"];
+const DETECTOR: &[&str] = &["detector"];
 
 /// `rates.loop`: the sample period.
 pub const PERIOD: Limit = Limit::new("loop", &["rates"], "s", 1e-6, 10.0);
@@ -262,6 +263,14 @@ pub const SERVO_MIN_RATE: Limit = Limit::new("min_rate", SERVO, "", 0.0, 1.0).op
 pub const SERVO_SLEW: Limit = Limit::new("slew", SERVO, "1/s", 0.0, 1e6).open();
 /// `kinetic_credit` of the tank servo.
 pub const SERVO_KINETIC_CREDIT: Limit = Limit::new("kinetic_credit", SERVO, "", 0.0, 1.0);
+
+/// `uncertainty` of the fault and contact detector: the relative uncertainty of the model's
+/// energy figures (0.2 = the real energy flow may differ from the plan's by 20 %).
+pub const DETECTOR_UNCERTAINTY: Limit = Limit::new("uncertainty", DETECTOR, "", 0.0, 100.0);
+/// `energy_threshold` of the detector (0: derived from `uncertainty`).
+pub const DETECTOR_ENERGY: Limit = Limit::new("energy_threshold", DETECTOR, "J", 0.0, 1e12);
+/// `power_threshold` of the detector (0: derived from `uncertainty`).
+pub const DETECTOR_POWER: Limit = Limit::new("power_threshold", DETECTOR, "W", 0.0, 1e12);
 
 /// `runtime.watchdog`: the longest silence of the sequence layer before the loop layer latches
 /// its safe behaviour (more than nothing, at most a minute; a real-time host also needs at

@@ -287,6 +287,7 @@ where
             self.plant.kinetic_energy(),
         );
         s.record_tank_fault(self.tank_fault(), self.period);
+        s.events = *self.sequence.detector().events();
         s
     }
 
@@ -471,7 +472,10 @@ impl<const N: usize> Components<N> {
             self.period,
         )?;
         let x0 = *self.lc.observer().sampler.previous_feedback();
-        SequenceLayer::new(easc, divider, x0, self.lc.tank().level())
+        Ok(
+            SequenceLayer::new(easc, divider, x0, self.lc.tank().level())?
+                .with_detector(&cfg.easc.detector),
+        )
     }
 }
 
@@ -520,6 +524,9 @@ pub struct Summary {
     pub tank_fault_at: Option<f64>,
     /// Ledger operations affected by the fault (saturated, or a budget dropped).
     pub tank_fault_count: u64,
+    /// What the sequence layer's fault and contact detector raised
+    /// ([`Detector`](crate::layers::Detector)).
+    pub events: crate::layers::Events,
 }
 
 /// The [`Summary`] of a run computed as it goes, one record at a time, in constant memory:

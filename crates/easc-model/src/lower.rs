@@ -21,6 +21,7 @@ struct Parts<'a> {
     tank: &'a Component,
     plant: &'a Component,
     environment: Option<&'a Component>,
+    detector: Option<&'a Component>,
 }
 
 fn find<'a>(m: &'a ModelAst, kind: &str) -> Vec<&'a Component> {
@@ -50,6 +51,7 @@ fn parts<'a>(m: &'a ModelAst, d: &mut Diagnostics) -> Option<Parts<'a>> {
         tank: one("energy_tank")?,
         plant: one("plant")?,
         environment: one("environment"),
+        detector: one("detector"),
     })
 }
 
@@ -66,6 +68,7 @@ fn component<'a>(b: Block, p: &Parts<'a>) -> Option<&'a Component> {
         Block::EnergyTank => Some(p.tank),
         Block::Plant => Some(p.plant),
         Block::Environment => p.environment,
+        Block::Detector => p.detector,
         Block::Scenario | Block::Rates => None,
     }
 }

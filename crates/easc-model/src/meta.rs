@@ -435,7 +435,11 @@ pub const KINDS: &[KindSpec] = &[
         name: "easc",
         role: "energy-aware sequence controller (Fig. 3/4)",
         composite: true,
-        children: &[("setpoint_computing", 1, 1), ("energy_estimator", 1, 1)],
+        children: &[
+            ("setpoint_computing", 1, 1),
+            ("energy_estimator", 1, 1),
+            ("detector", 0, 1),
+        ],
         params: &[],
         ports: &[],
         pairs: &[],
@@ -662,6 +666,33 @@ pub const KINDS: &[KindSpec] = &[
         pairs: MASS_DAMPER_PAIRS,
         feedthrough: &[],
         layer: Layer::Physical,
+    },
+    KindSpec {
+        name: "detector",
+        role: "fault and contact detector on the tank's level and rate (docs/detection.md)",
+        composite: false,
+        children: &[],
+        params: &[
+            opt(
+                "uncertainty",
+                PType::Scalar(Dim::ONE, Range::Table(&limits::DETECTOR_UNCERTAINTY)),
+                "0.2",
+            ),
+            opt(
+                "energy_threshold",
+                PType::Scalar(Dim::ENERGY, Range::Table(&limits::DETECTOR_ENERGY)),
+                "0 J",
+            ),
+            opt(
+                "power_threshold",
+                PType::Scalar(Dim::POWER, Range::Table(&limits::DETECTOR_POWER)),
+                "0 W",
+            ),
+        ],
+        ports: &[],
+        pairs: &[],
+        feedthrough: &[],
+        layer: Layer::Sequence,
     },
     KindSpec {
         name: "environment",

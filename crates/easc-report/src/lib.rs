@@ -277,6 +277,8 @@ pub fn summary_json_status<const N: usize>(
         "dimension": N,
         "run": run,
         "figures": figures,
+        "events": events_json(&s.events),
+        "events_overflow": s.events.overflow,
         "parameters": parameters_json(cfg),
         "units": {
             "columns": COLUMNS.iter().map(|(c, u)| json!([c, u])).collect::<Vec<_>>(),
@@ -284,6 +286,24 @@ pub fn summary_json_status<const N: usize>(
             "parameters": parameter_units(),
         }
     })
+}
+
+/// The detector's events as `summary.json` lists them: `{"t_s", "kind" (fault or contact),
+/// "signal" (energy or power), "magnitude", "unit" (J or W)}` each, in time order.
+pub fn events_json(events: &easc_core::layers::Events) -> Value {
+    events
+        .as_slice()
+        .iter()
+        .map(|e| {
+            json!({
+                "t_s": num(e.t),
+                "kind": e.kind.name(),
+                "signal": e.kind.signal(),
+                "magnitude": num(e.magnitude),
+                "unit": e.kind.unit(),
+            })
+        })
+        .collect()
 }
 
 /// Write both files into `dir` (created if needed).

@@ -463,7 +463,8 @@ impl<const N: usize> SequenceHost<N> {
             self.plant.set_state(u.position, u.velocity);
         }
         let preview = self.layer.controller().preview().total();
-        let summary = self.summary.finish(preview, self.plant.kinetic_energy());
+        let mut summary = self.summary.finish(preview, self.plant.kinetic_energy());
+        summary.events = *self.layer.detector().events();
         (self.trace, summary)
     }
 }

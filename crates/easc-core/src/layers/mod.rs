@@ -21,8 +21,11 @@
 //! setpoint, credit energy, run a watchdog or summarise a run itself. See
 //! `docs/architecture.md`.
 
+mod detector;
 mod loop_layer;
 mod sequence_layer;
+
+pub use detector::{Detector, Event, EventKind, Events, EVENT_CAPACITY};
 
 pub use loop_layer::{LoopCounters, LoopLayer, LoopParams, TripCause};
 pub use sequence_layer::SequenceLayer;

@@ -1,4 +1,4 @@
-use super::{Down, Up};
+use super::{Detector, Down, Up};
 use crate::energy::to_attojoules;
 use crate::error::Result;
 use crate::ports::{Force, Position};
@@ -20,6 +20,8 @@ pub struct SequenceLayer<const N: usize, M: Estimator<N> = EnergyEstimator<N>> {
     divider: u32,
     next_tick: u64,
     sent_aj: i128,
+    detector: Detector,
+    window_end: Option<u64>,
 }
 
 impl<const N: usize, M: Estimator<N>> SequenceLayer<N, M> {
@@ -39,13 +41,44 @@ impl<const N: usize, M: Estimator<N>> SequenceLayer<N, M> {
                 ),
             );
         }
+        let detector = Self::plan_detector(&easc, &Default::default(), initial_tank);
         Ok(Self {
             easc,
             feedback: SequenceFeedback::initial(initial_position, initial_tank),
             divider,
             next_tick: 0,
             sent_aj: 0,
+            detector,
+            window_end: None,
         })
+    }
+
+    /// The fault and contact detector with the model's thresholds (`easc.detector`; thresholds
+    /// left at 0 derived from its uncertainty and this plan's budget and duration). The layer
+    /// starts with the defaults of [`config::Detector`](crate::config::Detector).
+    pub fn with_detector(mut self, cfg: &crate::config::Detector) -> Self {
+        self.detector = Self::plan_detector(&self.easc, cfg, self.feedback.e_tank);
+        self
+    }
+
+    fn plan_detector(
+        easc: &SequenceController<N, M>,
+        cfg: &crate::config::Detector,
+        initial_tank: f64,
+    ) -> Detector {
+        let preview = easc.preview();
+        Detector::new(
+            cfg,
+            preview.total(),
+            easc.trajectory().duration(),
+            preview.period,
+            initial_tank,
+        )
+    }
+
+    /// The fault and contact detector (its events so far).
+    pub fn detector(&self) -> &Detector {
+        &self.detector
     }
 
     /// Read an up message (the latest one wins; the EaSC acts on it at its next tick).
@@ -58,6 +91,8 @@ impl<const N: usize, M: Estimator<N>> SequenceLayer<N, M> {
             e_pot: up.e_pot,
             e_tank: up.e_tank,
         };
+        let watch = self.window_end.is_none_or(|end| up.tick < end);
+        self.detector.observe(up.tick, up.e_tank, up.dh_ex, watch);
     }
 
     /// One sequence tick: the down messages of the next `out.len()` loop ticks (normally
@@ -87,6 +122,9 @@ impl<const N: usize, M: Estimator<N>> SequenceLayer<N, M> {
             tau: o.tau,
             in_window: o.in_window,
         };
+        if !o.in_window && self.window_end.is_none() {
+            self.window_end = Some(self.next_tick);
+        }
         self.next_tick += 1;
     }
 
