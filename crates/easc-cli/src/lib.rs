@@ -50,6 +50,9 @@ enum Command {
     Paper(cmd::run::PaperArgs),
     /// Measure the per-tick cost and batch throughput of a scenario on this machine (JSON).
     Bench(cmd::bench::BenchArgs),
+    /// Ahead-of-time go/no-go: per-segment energy, power and kinetic energy against the model's
+    /// `safety:` limits (exit 0 go, 1 no-go).
+    Plan(cmd::plan::PlanArgs),
     /// Check model files against the composition metamodel; report every problem.
     Check(easc_model::cli::CheckArgs),
     /// Draw a model's composition as a block diagram (DOT, Mermaid, or an image via Graphviz).
@@ -97,6 +100,7 @@ where
         Command::Run(a) => cmd::run::run(&a),
         Command::Paper(a) => cmd::run::paper(&a),
         Command::Bench(a) => cmd::bench::bench(&a),
+        Command::Plan(a) => cmd::plan::plan(&a),
         Command::Check(a) => Outcome::fail(easc_model::cli::check(&a)),
         Command::Diagram(a) => Outcome::fail(easc_model::cli::diagram(&a)),
         Command::Schema(a) => Outcome::fail(easc_model::cli::schema(&a)),

@@ -42,6 +42,7 @@ pub mod layers;
 pub mod limits;
 pub mod memory;
 pub mod names;
+pub mod plan;
 pub mod plant;
 pub mod policy;
 pub mod ports;

@@ -157,6 +157,21 @@ pub struct ModelAst {
     pub runtime: Option<Runtime>,
     /// Deployment section.
     pub deployment: Option<Deployment>,
+    /// `safety:` section (limits `easc plan` checks the plan against).
+    pub safety: Option<Safety>,
+}
+
+/// The `safety:` section: what `easc plan` compares the plan with (docs/plan.md).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Safety {
+    /// `moving_mass` [kg]: the mass a contact would stop (default: the robot model's mass).
+    pub moving_mass: Option<f64>,
+    /// `body_regions`: name → the largest energy a contact may transfer to it [J].
+    pub body_regions: Vec<(String, f64)>,
+    /// `battery` [J]: the energy available to the robot.
+    pub battery: Option<f64>,
+    /// `max_power` [W]: the largest power the drive may deliver.
+    pub max_power: Option<f64>,
 }
 
 /// Expected-keys helper: reports unknown keys and returns a lookup.
@@ -598,6 +613,7 @@ const TOP_KEYS: &[&str] = &[
     "connections",
     "runtime",
     "deployment",
+    "safety",
 ];
 
 const COMPONENT_KEYS: &[&str] = &["kind", "params", "ports", "contains", "frame", "period"];
@@ -744,7 +760,52 @@ pub fn parse_model(root: &Node, d: &mut Diagnostics) -> ModelAst {
     if let Some(v) = f.get("deployment") {
         m.deployment = deployment(v, d);
     }
+    if let Some(v) = f.get("safety") {
+        m.safety = safety(v, d);
+    }
     m
+}
+
+/// The `safety:` section: `moving_mass`, `body_regions` (a mapping of names to energies),
+/// `battery`, `max_power`; each a finite value > 0.
+fn safety(node: &Node, d: &mut Diagnostics) -> Option<Safety> {
+    let f = Fields::new(
+        node,
+        "safety",
+        &["moving_mass", "body_regions", "battery", "max_power"],
+        d,
+    )?;
+    let q = |key: &str, dim: Dim, d: &mut Diagnostics| {
+        f.get(key)
+            .and_then(|x| quantity(x, &format!("safety.{key}"), dim, Range::Pos, d))
+    };
+    let mut out = Safety {
+        moving_mass: q("moving_mass", Dim::MASS, d),
+        battery: q("battery", Dim::ENERGY, d),
+        max_power: q("max_power", Dim::POWER, d),
+        body_regions: Vec::new(),
+    };
+    if let Some(v) = f.get("body_regions") {
+        match v.as_map() {
+            Some(entries) => {
+                for (k, x) in entries {
+                    let path = format!("safety.body_regions.{}", k.name);
+                    if let Some(e) = quantity(x, &path, Dim::ENERGY, Range::Pos, d) {
+                        out.body_regions.push((k.name.clone(), e));
+                    }
+                }
+            }
+            None => d.error(
+                Code::WrongType,
+                v.span,
+                format!(
+                    "`safety.body_regions` must be a mapping of region names to energies, found {}",
+                    v.type_name()
+                ),
+            ),
+        }
+    }
+    Some(out)
 }
 
 fn show(n: &Node) -> String {
@@ -1207,4 +1268,16 @@ fn deployment(node: &Node, d: &mut Diagnostics) -> Option<Deployment> {
         }
     }
     Some(out)
+}
+
+impl Safety {
+    /// The limits `easc plan` checks (`easc_core::plan`).
+    pub fn plan_limits(&self) -> easc_core::plan::PlanLimits {
+        easc_core::plan::PlanLimits {
+            moving_mass: self.moving_mass,
+            body_regions: self.body_regions.clone(),
+            battery: self.battery,
+            max_power: self.max_power,
+        }
+    }
 }
