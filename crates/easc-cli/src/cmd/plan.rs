@@ -134,10 +134,12 @@ pub fn plan(a: &PlanArgs) -> Outcome {
         js["max_speed_scale"] = best.as_ref().map_or(Value::Null, |(s, _)| num(*s));
     }
     for v in &report.violations {
-        println!(
+        let line = format!(
             "NO-GO: segment {}: {} {:.6} {} exceeds {:.6} {}",
             v.segment, v.limit, v.value, v.unit, v.bound, v.unit
         );
+        println!("{line}");
+        eprintln!("easc plan: {}: {line}", a.model.display());
     }
     if report.go() {
         println!("GO");
