@@ -53,6 +53,9 @@ enum Command {
     /// Ahead-of-time go/no-go: per-segment energy, power and kinetic energy against the model's
     /// `safety:` limits (exit 0 go, 1 no-go).
     Plan(cmd::plan::PlanArgs),
+    /// Detection delay and false-alarm rate of the fault detector over a parameter range with
+    /// sensor noise; writes the ROC curve (roc.csv).
+    DetectSweep(cmd::detect_sweep::DetectSweepArgs),
     /// Check model files against the composition metamodel; report every problem.
     Check(easc_model::cli::CheckArgs),
     /// Draw a model's composition as a block diagram (DOT, Mermaid, or an image via Graphviz).
@@ -101,6 +104,7 @@ where
         Command::Paper(a) => cmd::run::paper(&a),
         Command::Bench(a) => cmd::bench::bench(&a),
         Command::Plan(a) => cmd::plan::plan(&a),
+        Command::DetectSweep(a) => cmd::detect_sweep::detect_sweep(&a),
         Command::Check(a) => Outcome::fail(easc_model::cli::check(&a)),
         Command::Diagram(a) => Outcome::fail(easc_model::cli::diagram(&a)),
         Command::Schema(a) => Outcome::fail(easc_model::cli::schema(&a)),

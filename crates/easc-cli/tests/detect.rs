@@ -118,3 +118,148 @@ fn a_wall_the_model_lacks_is_detected_within_ten_milliseconds_of_the_contact() {
     assert!(ev.iter().all(|e| e.0 >= t[k]));
     let _ = std::fs::remove_dir_all(out);
 }
+
+fn sweep(out: &Path, extra: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_easc"))
+        .args([
+            "detect-sweep",
+            examples().join("paper-ideal.yaml").to_str().unwrap(),
+            "--param",
+            "plant.damping=1..5",
+            "--out",
+        ])
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn roc(out: &Path) -> Vec<(f64, f64, f64)> {
+    let text = std::fs::read_to_string(out.join("roc.csv")).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            (c[0], c[1], c[2])
+        })
+        .collect()
+}
+
+#[test]
+fn the_sweep_without_noise_separates_healthy_from_faulty_and_agrees_with_a_single_run() {
+    let out = tmp("sweep0");
+    let o = sweep(&out, &["--noise", "0", "--seeds", "2"]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let at1 = roc(&out).into_iter().find(|r| r.0 == 1.0).expect("scale 1");
+    assert_eq!((at1.1, at1.2), (1.0, 0.0), "{at1:?}");
+    // damping 3 is the paper's friction scenario: its first event is the single run's
+    let (s, run_dir) = run("paper-friction.yaml");
+    let first = events(&s)[0].0;
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let row = runs
+        .lines()
+        .find(|l| l.starts_with("3,0,1,true,"))
+        .expect("the run of damping 3, seed 0, scale 1");
+    let t: f64 = row.split(',').nth(4).unwrap().parse().unwrap();
+    assert_eq!(t, first, "{row}");
+    // more friction the model lacks is detected sooner
+    let delay = |v: &str| -> f64 {
+        let row = runs
+            .lines()
+            .find(|l| l.starts_with(&format!("{v},0,1,true,")))
+            .unwrap();
+        row.split(',').nth(4).unwrap().parse().unwrap()
+    };
+    assert!(delay("2") > delay("3") && delay("3") > delay("5"));
+    let _ = std::fs::remove_dir_all(out);
+    let _ = std::fs::remove_dir_all(run_dir);
+}
+
+#[test]
+fn sensor_noise_raises_false_alarms_that_larger_thresholds_remove_and_is_seeded() {
+    let out = tmp("sweep-noise");
+    let o = sweep(
+        &out,
+        &["--noise", "1e-4", "--seeds", "4", "--scales", "0.25,1,8"],
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r = roc(&out);
+    // at a quarter of the thresholds every healthy run alarms; at eight times none does
+    assert_eq!(r[0].2, 1.0, "{r:?}");
+    assert_eq!(r[2].2, 0.0, "{r:?}");
+    // the false-alarm rate falls as the thresholds grow, and so does the hit rate
+    assert!(
+        r.windows(2).all(|w| w[1].2 <= w[0].2 && w[1].1 <= w[0].1),
+        "{r:?}"
+    );
+    // the same seeds give the same runs
+    let again = tmp("sweep-noise-again");
+    sweep(
+        &again,
+        &["--noise", "1e-4", "--seeds", "4", "--scales", "0.25,1,8"],
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("runs.csv")).unwrap(),
+        std::fs::read_to_string(again.join("runs.csv")).unwrap()
+    );
+    // the plotting script draws the curve (where Python with matplotlib is installed)
+    let png = out.join("roc.png");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/plot_roc.py");
+    if let Ok(p) = Command::new("python3")
+        .arg(&script)
+        .arg(out.join("roc.csv"))
+        .arg(&png)
+        .output()
+    {
+        if p.status.success() {
+            assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+        } else {
+            let err = String::from_utf8_lossy(&p.stderr);
+            assert!(err.contains("No module named 'matplotlib'"), "{err}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(out);
+    let _ = std::fs::remove_dir_all(again);
+}
+
+#[test]
+fn bad_sweep_arguments_are_refused_by_name() {
+    let out = tmp("sweep-bad");
+    for (args, what) in [
+        (vec!["--noise", "-1"], "--noise"),
+        (vec!["--noise", "nan"], "--noise"),
+        (vec!["--scales", "0,1"], "--scales"),
+        (vec!["--scales", "2"], "--scales must include 1"),
+        (vec!["--steps", "0"], "--steps"),
+        (vec!["--seeds", "0"], "--seeds"),
+    ] {
+        let o = sweep(&out, &args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains(what),
+            "{args:?}"
+        );
+        assert!(!out.exists(), "{args:?} wrote output");
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_easc"))
+        .args([
+            "detect-sweep",
+            "examples/paper-ideal.yaml",
+            "--param",
+            "plant.colour=1..2",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("plant.damping"));
+}

@@ -14,6 +14,7 @@ mod environment;
 mod kind;
 mod mass_damper;
 mod mass_spring_damper;
+mod noisy_sensor;
 mod physical;
 mod velocity_source;
 
@@ -21,5 +22,6 @@ pub use environment::{Environment, WallContact};
 pub use kind::{AnyPlant, PlantKind, PlantType, PLANT_TYPES, PLANT_TYPE_NAMES};
 pub use mass_damper::{Integrator, MassDamper, MassDamperParams};
 pub use mass_spring_damper::{MassSpringDamper, MassSpringDamperParams};
+pub use noisy_sensor::NoisySensor;
 pub use physical::{FreeSpace, PhysicalSystem};
 pub use velocity_source::{VelocitySource, VelocitySourceParams};
