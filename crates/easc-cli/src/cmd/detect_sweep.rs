@@ -107,7 +107,7 @@ fn run_one<const N: usize>(
     seed: u32,
 ) -> easc_core::Result<(Option<f64>, usize)> {
     let c = Components::new(cfg)?;
-    let plant = NoisySensor::new(c.plant.clone(), noise, seed as u64)?;
+    let plant = NoisySensor::new(c.plant, noise, seed as u64)?;
     let mut sys = c.into_system(cfg, cfg.rates.ratio(), plant, cfg.environment)?;
     let mut b = sys.summary_builder();
     sys.run_with(|r| {
