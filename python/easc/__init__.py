@@ -49,6 +49,7 @@ from ._easc import (
     __version__,
     load_model,
     load_model_str,
+    plan,
     simulate,
 )
 from .sweep import grid, sweep
@@ -76,6 +77,7 @@ __all__ = [
     "grid",
     "load_model",
     "load_model_str",
+    "plan",
     "simulate",
     "sweep",
 ]

@@ -45,6 +45,45 @@ fn cli_main(py: Python<'_>, argv: Vec<String>) -> PyResult<(i32, Vec<String>)> {
     })
 }
 
+/// Ahead-of-time go/no-go of a model file (the same as ``easc plan``, docs/plan.md).
+///
+/// Parameters
+/// ----------
+/// model : str or os.PathLike
+///     Model file; its ``safety:`` section holds the limits.
+/// speed : float
+///     Speed scale of the plan (2: every segment twice as fast), 0.001 to 1000.
+/// max_speed : bool
+///     Also search the largest speed scale that passes (``max_speed_scale``).
+///
+/// Returns
+/// -------
+/// dict
+///     The report ``easc plan --json`` writes: ``go``, ``segments`` (``budget_J``,
+///     ``peak_power_W``, ``peak_kinetic_energy_J`` each), ``violations``, ``limits``.
+///
+/// Raises
+/// ------
+/// ValueError
+///     The model does not load, or a limit or the speed is out of range (the message names it).
+#[pyfunction]
+#[pyo3(signature = (model, speed = 1.0, max_speed = false))]
+fn plan<'py>(
+    py: Python<'py>,
+    model: std::path::PathBuf,
+    speed: f64,
+    max_speed: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    let text = py.detach(|| {
+        guard("plan", || {
+            easc_cli::cmd::plan::assess_file(&model, speed, max_speed)
+                .map(|a| a.json.to_string())
+                .map_err(pyo3::exceptions::PyValueError::new_err)
+        })
+    })?;
+    py.import("json")?.call_method1("loads", (text,))
+}
+
 /// Raise a Rust panic on purpose (for the tests that check it becomes a clean error).
 #[pyfunction]
 fn _panic_for_tests() -> PyResult<()> {
@@ -56,6 +95,7 @@ fn _easc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(cli_main, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
+    m.add_function(wrap_pyfunction!(plan, m)?)?;
     m.add_class::<scenario::PyScenarioConfig>()?;
     m.add("KEYS", scenario::keys().to_vec())?;
     run::register(m)?;

@@ -48,6 +48,19 @@ pub fn summary_dict<'py>(py: Python<'py>, s: &Summary) -> PyResult<Bound<'py, Py
             (_, None) => d.set_item(k, py.None())?,
         }
     }
+    // the detector's events, as summary.json lists them
+    let events = pyo3::types::PyList::empty(py);
+    for e in s.events.as_slice() {
+        let ev = PyDict::new(py);
+        ev.set_item("t_s", e.t)?;
+        ev.set_item("kind", e.kind.name())?;
+        ev.set_item("signal", e.kind.signal())?;
+        ev.set_item("magnitude", e.magnitude)?;
+        ev.set_item("unit", e.kind.unit())?;
+        events.append(ev)?;
+    }
+    d.set_item("events", events)?;
+    d.set_item("events_overflow", s.events.overflow)?;
     Ok(d)
 }
 

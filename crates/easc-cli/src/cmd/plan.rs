@@ -87,15 +87,27 @@ fn table(r: &PlanReport) -> String {
     s
 }
 
-/// Run `easc plan`.
-pub fn plan(a: &PlanArgs) -> Outcome {
-    let model = match scenario::load(&a.model) {
-        Ok(m) => m,
-        Err(e) => {
-            eprintln!("{e}");
-            return Outcome::fail(2);
-        }
-    };
+/// A plan assessment: the JSON report (as `--json` writes it), the printed table and verdict
+/// lines, and the exit code (0 go, 1 no-go).
+#[derive(Debug)]
+pub struct Assessment {
+    /// The report.
+    pub json: Value,
+    /// What `easc plan` prints on standard output.
+    pub text: String,
+    /// One line per exceeded limit (`NO-GO: segment ...`).
+    pub no_go: Vec<String>,
+}
+
+/// Assess the model file `path` at speed scale `speed` (and search the largest passing scale
+/// with `max_speed`): the [`Assessment`], or the error text (a model that does not load, a bad
+/// limit or speed).
+pub fn assess_file(
+    path: &std::path::Path,
+    speed: f64,
+    max_speed: bool,
+) -> Result<Assessment, String> {
+    let model = scenario::load(path)?;
     let limits = model
         .ast
         .safety
@@ -103,49 +115,72 @@ pub fn plan(a: &PlanArgs) -> Outcome {
         .map(|s| s.plan_limits())
         .unwrap_or_default();
     let result = with_scenario!(&model.scenario, cfg => {
-        plan::assess(cfg, &limits, a.speed).and_then(|r| {
-            let best = if a.max_speed { plan::max_speed(cfg, &limits, 1e-4)? } else { None };
+        plan::assess(cfg, &limits, speed).and_then(|r| {
+            let best = if max_speed { plan::max_speed(cfg, &limits, 1e-4)? } else { None };
             Ok((r, best))
         })
     });
-    let (report, best) = match result {
-        Ok(x) => x,
-        Err(e) => {
-            eprintln!("easc plan: error[{}]: {}: {e}", e.kind(), a.model.display());
-            return Outcome::fail(2);
-        }
-    };
-    print!("{}", table(&report));
+    let (report, best) =
+        result.map_err(|e| format!("easc plan: error[{}]: {}: {e}", e.kind(), path.display()))?;
+    let mut text = table(&report);
     if limits == PlanLimits::default() {
-        println!("no limits declared (the model has no `safety:` section)");
+        text += "no limits declared (the model has no `safety:` section)\n";
     }
     let mut js = report_json(&report);
-    js["model"] = json!(a.model.display().to_string());
+    js["model"] = json!(path.display().to_string());
     js["limits"] = limits_json(&limits);
-    if a.max_speed {
+    if max_speed {
         match &best {
-            Some((s, _)) => println!("largest speed scale that passes: x{s:.4}"),
-            None => println!(
-                "no speed scale in [{}, {}] passes",
-                plan::MIN_SPEED_SCALE,
-                plan::MAX_SPEED_SCALE
-            ),
+            Some((s, _)) => text += &format!("largest speed scale that passes: x{s:.4}\n"),
+            None => {
+                text += &format!(
+                    "no speed scale in [{}, {}] passes\n",
+                    plan::MIN_SPEED_SCALE,
+                    plan::MAX_SPEED_SCALE
+                )
+            }
         }
         js["max_speed_scale"] = best.as_ref().map_or(Value::Null, |(s, _)| num(*s));
     }
-    for v in &report.violations {
-        let line = format!(
-            "NO-GO: segment {}: {} {:.6} {} exceeds {:.6} {}",
-            v.segment, v.limit, v.value, v.unit, v.bound, v.unit
-        );
-        println!("{line}");
-        eprintln!("easc plan: {}: {line}", a.model.display());
+    let no_go: Vec<String> = report
+        .violations
+        .iter()
+        .map(|v| {
+            format!(
+                "NO-GO: segment {}: {} {:.6} {} exceeds {:.6} {}",
+                v.segment, v.limit, v.value, v.unit, v.bound, v.unit
+            )
+        })
+        .collect();
+    for l in &no_go {
+        text += l;
+        text += "\n";
     }
     if report.go() {
-        println!("GO");
+        text += "GO\n";
+    }
+    Ok(Assessment {
+        json: js,
+        text,
+        no_go,
+    })
+}
+
+/// Run `easc plan`.
+pub fn plan(a: &PlanArgs) -> Outcome {
+    let r = match assess_file(&a.model, a.speed, a.max_speed) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("{e}");
+            return Outcome::fail(2);
+        }
+    };
+    print!("{}", r.text);
+    for l in &r.no_go {
+        eprintln!("easc plan: {}: {l}", a.model.display());
     }
     if let Some(path) = &a.json {
-        let text = serde_json::to_string_pretty(&js).unwrap_or_default() + "\n";
+        let text = serde_json::to_string_pretty(&r.json).unwrap_or_default() + "\n";
         if let Err(e) = std::fs::write(path, text) {
             eprintln!(
                 "easc plan: error[output]: cannot write {}: {e}",
@@ -154,5 +189,5 @@ pub fn plan(a: &PlanArgs) -> Outcome {
             return Outcome::fail(2);
         }
     }
-    Outcome::fail(if report.go() { 0 } else { 1 })
+    Outcome::fail(if r.no_go.is_empty() { 0 } else { 1 })
 }
