@@ -93,6 +93,8 @@ KIND = {
     "dot": PATH_IN,
     "robot": TEXT, "listen": TEXT, "connect": TEXT, "user": TEXT,
     ("serve loop", "realtime"): INT, ("serve sequence", "realtime"): INT, ("launch", "realtime"): INT,
+    ("plan", "json"): PATH_OUT, "speed": FLOAT,
+    "param": TEXT, "steps": INT, "noise": FLOAT, "seeds": INT, "scales": FLOAT,
 }
 
 # Value-less flags, each with where its behaviour is asserted.
@@ -111,6 +113,7 @@ SWITCHES = {
     "on-message": "test_contradictions (with --grace-ms, --spin)",
     "secure": "a launch option (network hosts)",
     "insecure": "serve: accept unauthenticated peers on a non-loopback endpoint (test_network.py)",
+    "max-speed": "crates/easc-cli/tests/plan.rs (the closed-form largest speed)",
 }
 
 # Values that are out of range for one flag though they parse as its type; zero where zero
@@ -122,10 +125,11 @@ ABSURD = {
     "ticks": ["0", "1000000000000000000"], "batch": ["0", "1000000000"],
     "cpu": ["100000"], "silence-timeout-ms": ["0"], "base-port": ["65535"],
     "realtime": ["0", "100"], "max-bytes": ["0"],
+    "steps": ["0", "1000000"], "seeds": ["0", "1000000"],
 }
 ZERO_IS_BAD = {
     "loop-hz", "duration", "watchdog-ms", "period", "max-budget", "max-force", "max-position",
-    "max-seconds", "start-timeout-s",
+    "max-seconds", "start-timeout-s", "speed", "scales",
 }
 
 # Flags of `easc run` that a simulation honours (the rest are real-time options).
@@ -154,6 +158,9 @@ BASE: dict[str, list[str]] = {
     "paper": ["--out", "{tmp}/p{n}"],
     "bench": ["ideal", "--repeats", "1", "--ticks", "100", "--batch", "2"],
     "check": [MODEL],
+    "plan": [str(EXAMPLES / "plan-go.yaml"), "--json", "{tmp}/plan{n}.json"],
+    "detect-sweep": [MODEL, "--param", "plant.damping=1..2", "--steps", "2", "--seeds", "1",
+                     "--out", "{tmp}/ds{n}"],
     "diagram": [MODEL, "--out", "{tmp}/d{n}.svg"],
     "schema": ["--out", "{tmp}/s{n}.json"],
     "log summary": ["{rec}"],

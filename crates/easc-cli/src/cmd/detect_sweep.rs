@@ -35,7 +35,7 @@ pub struct DetectSweepArgs {
     /// Values of the range (evenly spaced, both ends included), 1 to 1000.
     #[arg(long, default_value_t = 5)]
     pub steps: u32,
-    /// Standard deviation of the position sensor's noise [m] (≥ 0).
+    /// Standard deviation of the position sensor's noise [m], 0 to 1.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub noise: f64,
     /// Noise sequences per value (seeds 0..n), 1 to 1000.
@@ -181,11 +181,8 @@ pub fn detect_sweep(a: &DetectSweepArgs) -> Outcome {
     if !(1..=1000).contains(&a.seeds) {
         return usage(format!("--seeds {}: expected 1 to 1000", a.seeds));
     }
-    if !(a.noise.is_finite() && a.noise >= 0.0) {
-        return usage(format!(
-            "--noise {}: expected a finite value >= 0 [m]",
-            a.noise
-        ));
+    if !(0.0..=1.0).contains(&a.noise) {
+        return usage(format!("--noise {}: expected a value in [0, 1] m", a.noise));
     }
     if a.scales.is_empty() || a.scales.iter().any(|k| !(k.is_finite() && *k > 0.0)) {
         return usage(format!("--scales {:?}: expected values > 0", a.scales));
