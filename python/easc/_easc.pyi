@@ -30,6 +30,7 @@ __all__ = [
     "cli_main",
     "load_model",
     "load_model_str",
+    "plan",
     "simulate",
     "sweep_raw",
 ]
