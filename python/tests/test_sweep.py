@@ -14,6 +14,8 @@ def test_sweep_equals_individual_runs():
     for i, bi in enumerate(b):
         _, s = easc.simulate(base.replace(plant_damping=float(bi)))
         for k, v in s.items():
+            if k in ("events", "events_overflow"):
+                continue  # the detector's event list: not a sweep column
             if v is None:
                 assert np.isnan(r[k][i])
             else:
