@@ -52,6 +52,7 @@ from ._easc import (
     Up,
     __version__,
     load_model_str,
+    plan,
 )
 from .results import Run, SweepResult
 from .sweep import grid, sweep
@@ -106,6 +107,7 @@ __all__ = [
     "grid",
     "load_model",
     "load_model_str",
+    "plan",
     "simulate",
     "sweep",
 ]

@@ -182,6 +182,7 @@ const GAIN_KINDS: &[&str] = &["control_law", "lc_model"];
 const WALL: &[&str] = &["environment", "environment_model"];
 const PLANNER: &[&str] = &["setpoint_computing"];
 const SERVO: &[&str] = &["setpoint_computing.adaptation"];
+const DETECTOR: &[&str] = &["detector"];
 
 /// `rates.loop`: the sample period.
 pub const PERIOD: Limit = Limit::new("loop", &["rates"], "s", 1e-6, 10.0);
@@ -270,6 +271,14 @@ pub const GUARD_LOSS_BOUND: Limit = Limit::new("loss_bound", SERVO, "", 1.0, 1e6
 pub const GUARD_EVIDENCE: Limit = Limit::new("evidence", SERVO, "", 0.0, 1.0).open();
 /// `margin` of the guaranteed adaptation: the share added to the estimated loss ratio.
 pub const GUARD_MARGIN: Limit = Limit::new("margin", SERVO, "", 0.0, 10.0);
+
+/// `uncertainty` of the fault and contact detector: the relative uncertainty of the model's
+/// energy figures (0.2 = the real energy flow may differ from the plan's by 20 %).
+pub const DETECTOR_UNCERTAINTY: Limit = Limit::new("uncertainty", DETECTOR, "", 0.0, 100.0);
+/// `energy_threshold` of the detector (0: derived from `uncertainty`).
+pub const DETECTOR_ENERGY: Limit = Limit::new("energy_threshold", DETECTOR, "J", 0.0, 1e12);
+/// `power_threshold` of the detector (0: derived from `uncertainty`).
+pub const DETECTOR_POWER: Limit = Limit::new("power_threshold", DETECTOR, "W", 0.0, 1e12);
 
 /// `runtime.watchdog`: the longest silence of the sequence layer before the loop layer latches
 /// its safe behaviour (more than nothing, at most a minute; a real-time host also needs at

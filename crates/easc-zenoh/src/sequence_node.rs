@@ -518,7 +518,8 @@ impl<const N: usize, M: Estimator<N>> SequenceHost<N, M> {
     pub fn finish(self) -> (Vec<TickRecord<N>>, Summary) {
         let preview = self.layer.controller().preview().total();
         let e_kin = self.last.map_or(0.0, |u| u.robot_e_kin);
-        let summary = self.summary.finish(preview, e_kin);
+        let mut summary = self.summary.finish(preview, e_kin);
+        summary.events = *self.layer.detector().events();
         (self.trace, summary)
     }
 }
