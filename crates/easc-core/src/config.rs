@@ -12,7 +12,8 @@
 //! │                          robot_model {mass, damping, position, velocity, integrator},
 //! │                          environment_model {position, stiffness, damping}? }
 //! ├── loop_controller { kinetic_mass, control_law {kp, ki, kd, force_limit},
-//! │                     energy_tank {initial} }
+//! │                     energy_tank {initial}, passivity {floor}?,
+//! │                     battery {capacity, initial, efficiency}? }
 //! ├── plant {mass, damping, position, velocity, integrator}       (the physical system)
 //! └── environment {position, stiffness, damping}?                  (the real environment)
 //! ```
@@ -165,6 +166,10 @@ pub struct LoopController<const N: usize> {
     pub control_law: PidGains<N>,
     /// `energy_tank` of the energy observer.
     pub energy_tank: EnergyTank,
+    /// `passivity`: the loop layer's passivity limiter (off unless the model has one).
+    pub passivity: crate::layers::PassivityParams,
+    /// `battery`: the battery and regeneration account (off unless the model has one).
+    pub battery: crate::energy::BatteryParams,
 }
 
 impl<const N: usize> LoopController<N> {
@@ -271,6 +276,8 @@ impl ScenarioConfig<1> {
                 kinetic_mass: [1.0],
                 control_law: gains,
                 energy_tank: EnergyTank { initial: 0.0 },
+                passivity: Default::default(),
+                battery: Default::default(),
             },
             plant: MassDamperParams::new([1.0], [real_b]),
             environment: None,
@@ -314,6 +321,8 @@ impl<const N: usize> ScenarioConfig<N> {
                 kinetic_mass: [1.0; N],
                 control_law: gains,
                 energy_tank: EnergyTank { initial: 0.0 },
+                passivity: Default::default(),
+                battery: Default::default(),
             },
             plant: md,
             environment: None,
@@ -384,6 +393,8 @@ impl<const N: usize> ScenarioConfig<N> {
                 kinetic_mass: a(c.loop_controller.kinetic_mass),
                 control_law: g(&c.loop_controller.control_law),
                 energy_tank: c.loop_controller.energy_tank,
+                passivity: c.loop_controller.passivity,
+                battery: c.loop_controller.battery,
             },
             plant: md(&c.plant),
             environment: c.environment.as_ref().map(w),
@@ -421,6 +432,10 @@ pub enum Block {
     ControlLaw,
     /// `energy_tank` (inside the loop controller's energy observer).
     EnergyTank,
+    /// `passivity` (the loop controller's optional passivity limiter).
+    Passivity,
+    /// `battery` (the loop controller's optional battery account).
+    Battery,
     /// `plant`: the physical system.
     Plant,
     /// `environment`: the real environment.
@@ -444,6 +459,8 @@ impl Block {
             Block::LoopController => "loop_controller",
             Block::ControlLaw => "control_law",
             Block::EnergyTank => "energy_tank",
+            Block::Passivity => "passivity",
+            Block::Battery => "battery",
             Block::Plant => "plant",
             Block::Environment => "environment",
         }
@@ -465,6 +482,8 @@ impl Block {
             Block::LoopController => "loop_controller",
             Block::ControlLaw => "loop_controller.control_law",
             Block::EnergyTank => "loop_controller.energy_tank",
+            Block::Passivity => "loop_controller.passivity",
+            Block::Battery => "loop_controller.battery",
             Block::Plant => "plant",
             Block::Environment => "environment",
         }
@@ -487,6 +506,8 @@ impl Block {
             Block::EnvironmentModel => "environment_model_",
             Block::ControlLaw => "control_law_",
             Block::EnergyTank => "energy_tank_",
+            Block::Passivity => "passivity_",
+            Block::Battery => "battery_",
             Block::Plant => "plant_",
             Block::Environment => "environment_",
         }
@@ -683,6 +704,14 @@ pub const CONTROL_LAW: [Param; 4] = gain_params!(Block::ControlLaw);
 /// A row of [`PARAMS`].
 pub const TANK_INITIAL: Param = Param::number(Block::EnergyTank, &limits::TANK_INITIAL);
 /// A row of [`PARAMS`].
+pub const PASSIVITY_FLOOR: Param = Param::number(Block::Passivity, &limits::PASSIVITY_FLOOR);
+/// A row of [`PARAMS`].
+pub const BATTERY: [Param; 3] = [
+    Param::number(Block::Battery, &limits::BATTERY_CAPACITY),
+    Param::number(Block::Battery, &limits::BATTERY_INITIAL),
+    Param::number(Block::Battery, &limits::BATTERY_EFFICIENCY),
+];
+/// A row of [`PARAMS`].
 pub const PLANT: [Param; 5] = mass_damper_params!(Block::Plant);
 /// A row of [`PARAMS`].
 pub const WALL: [Param; 3] = wall_params!(Block::Environment);
@@ -726,6 +755,10 @@ pub const PARAMS: &[&Param] = &[
     &CONTROL_LAW[2],
     &CONTROL_LAW[3],
     &TANK_INITIAL,
+    &PASSIVITY_FLOOR,
+    &BATTERY[0],
+    &BATTERY[1],
+    &BATTERY[2],
     &PLANT[0],
     &PLANT[1],
     &PLANT[2],
@@ -948,6 +981,19 @@ macro_rules! select {
             }
             (Block::LoopController, "kinetic_mass") => $F::Vector(&$($m)? c.loop_controller.kinetic_mass),
             (Block::EnergyTank, "initial") => $F::Number(&$($m)? c.loop_controller.energy_tank.initial),
+            // the optional blocks have values only when the model has them
+            (Block::Passivity, "floor") if c.loop_controller.passivity.enabled => {
+                $F::Number(&$($m)? c.loop_controller.passivity.floor)
+            }
+            (Block::Battery, k) if c.loop_controller.battery.enabled => {
+                let bt = &$($m)? c.loop_controller.battery;
+                match k {
+                    "capacity" => $F::Number(&$($m)? bt.capacity),
+                    "initial" => $F::Number(&$($m)? bt.initial),
+                    "efficiency" => $F::Number(&$($m)? bt.efficiency),
+                    _ => return None,
+                }
+            }
             (Block::LcModel | Block::ControlLaw, k) => {
                 let g = if b == Block::LcModel {
                     &$($m)? c.easc.energy_estimator.lc_model
@@ -1145,6 +1191,9 @@ mod tests {
     fn every_param_has_a_field_and_a_unique_keyword() {
         let mut c = ScenarioConfig::<2>::defaults("t", 1.0, Rates::single(1e-3));
         c.environment = Some(WallContact::new([0.0; 2], [0.0; 2], [0.0; 2]).unwrap());
+        // the loop controller's optional blocks have fields once on
+        c.loop_controller.passivity.enabled = true;
+        c.loop_controller.battery.enabled = true;
         let ts = TankServo::default();
         let seg = Segment {
             goal: [1.0; 2],

@@ -230,6 +230,14 @@ pub const FORCE_LIMIT: Limit = Limit::new("force_limit", GAIN_KINDS, "N", 0.0, 1
 pub const KINETIC_MASS: Limit = Limit::new("kinetic_mass", &["loop_controller"], "kg", 1e-6, 1e6);
 /// `initial` level of the energy tank.
 pub const TANK_INITIAL: Limit = Limit::new("initial", &["energy_tank"], "J", -1e12, 1e12);
+/// `floor` of the loop controller's passivity limiter: the lowest tank level it allows.
+pub const PASSIVITY_FLOOR: Limit = Limit::new("floor", &["passivity"], "J", -1e12, 1e12);
+/// `capacity` of the loop controller's battery account.
+pub const BATTERY_CAPACITY: Limit = Limit::new("capacity", &["battery"], "J", 0.0, 1e12).open();
+/// `initial` charge of the battery (at most its capacity, checked with it).
+pub const BATTERY_INITIAL: Limit = Limit::new("initial", &["battery"], "J", 0.0, 1e12);
+/// `efficiency` of the battery's regeneration.
+pub const BATTERY_EFFICIENCY: Limit = Limit::new("efficiency", &["battery"], "1", 0.0, 1.0).open();
 /// `start` of the plan.
 pub const START: Limit = Limit::new("start", PLANNER, "m", -POSITION_MAX, POSITION_MAX);
 /// `goal` of a waypoint.
@@ -314,6 +322,10 @@ pub const TABLE: &[&Limit] = &[
     &FORCE_LIMIT,
     &KINETIC_MASS,
     &TANK_INITIAL,
+    &PASSIVITY_FLOOR,
+    &BATTERY_CAPACITY,
+    &BATTERY_INITIAL,
+    &BATTERY_EFFICIENCY,
     &START,
     &GOAL,
     &SEGMENT_DURATION,

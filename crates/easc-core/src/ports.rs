@@ -169,6 +169,8 @@ pub trait Causality<const N: usize>:
     fn steering(s: &Self::Steering) -> &[f64; N];
     /// The components of a feedback value.
     fn feedback(f: &Self::Feedback) -> &[f64; N];
+    /// The components of a steering value, to change (the loop layer's limiter scales it).
+    fn steering_mut(s: &mut Self::Steering) -> &mut [f64; N];
 }
 
 /// Force out / position in (paper eq. 1).
@@ -189,6 +191,10 @@ impl<const N: usize> Causality<N> for ForcePosition {
         &s.0
     }
     #[inline]
+    fn steering_mut(s: &mut Force<N>) -> &mut [f64; N] {
+        &mut s.0
+    }
+    #[inline]
     fn feedback(f: &Position<N>) -> &[f64; N] {
         &f.0
     }
@@ -202,6 +208,10 @@ impl<const N: usize> Causality<N> for VelocityMomentum {
     #[inline]
     fn steering(s: &Velocity<N>) -> &[f64; N] {
         &s.0
+    }
+    #[inline]
+    fn steering_mut(s: &mut Velocity<N>) -> &mut [f64; N] {
+        &mut s.0
     }
     #[inline]
     fn feedback(f: &Momentum<N>) -> &[f64; N] {

@@ -40,6 +40,12 @@ pub struct TickRecord<const N: usize> {
     pub rate: f64,
     /// Budget window open.
     pub in_window: bool,
+    /// The passivity limiter scaled this tick's steering down.
+    pub limited: bool,
+    /// Energy the passivity limiter withheld this tick [J].
+    pub withheld: f64,
+    /// Battery charge after this tick [J] (0 without a battery account).
+    pub battery: f64,
 }
 
 impl<const N: usize> Default for TickRecord<N> {
@@ -58,6 +64,9 @@ impl<const N: usize> Default for TickRecord<N> {
             e_pot: 0.0,
             rate: 1.0,
             in_window: true,
+            limited: false,
+            withheld: 0.0,
+            battery: 0.0,
         }
     }
 }
@@ -226,6 +235,9 @@ where
             e_pot: up.e_pot,
             rate: self.down.rate,
             in_window: self.down.in_window,
+            limited: up.limited,
+            withheld: up.withheld,
+            battery: up.battery,
         };
         self.plant.advance(&steering, &fe);
         self.sequence.feedback(&self.up);
@@ -287,6 +299,7 @@ where
             self.plant.kinetic_energy(),
         );
         s.record_tank_fault(self.tank_fault(), self.period);
+        s.record_energy_safety(&self.lc);
         s
     }
 
@@ -419,7 +432,9 @@ impl<const N: usize> Components<N> {
             LoopParams::new(period, lcc.kinetic_mass),
             initial.unwrap_or_else(|| plant.position()),
             tank,
-        )?;
+        )?
+        .with_passivity(&lcc.passivity, cfg.plant.velocity)?
+        .with_battery(&lcc.battery)?;
         Ok(Self {
             period,
             ticks,
@@ -520,6 +535,23 @@ pub struct Summary {
     pub tank_fault_at: Option<f64>,
     /// Ledger operations affected by the fault (saturated, or a budget dropped).
     pub tank_fault_count: u64,
+    /// What the passivity limiter did, when it was on.
+    pub passivity: Option<PassivitySummary>,
+    /// The battery account's totals, when one was kept.
+    pub battery: Option<crate::energy::BatteryTotals>,
+}
+
+/// What the loop layer's passivity limiter did over a run.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PassivitySummary {
+    /// The floor [J].
+    pub floor: f64,
+    /// Ticks whose steering was scaled down.
+    pub limited_ticks: u64,
+    /// Σ energy withheld [J] (see [`crate::layers::Limited::withheld`]).
+    pub withheld: f64,
+    /// Σ negative budget refused at the floor [J].
+    pub refused: f64,
 }
 
 /// The [`Summary`] of a run computed as it goes, one record at a time, in constant memory:
@@ -630,6 +662,19 @@ impl<const N: usize> SummaryBuilder<N> {
 }
 
 impl Summary {
+    /// Fill [`passivity`](Self::passivity) and [`battery`](Self::battery) from the loop layer
+    /// that ran (each `None` when the layer had no limiter or no battery).
+    pub fn record_energy_safety<L: ControlLaw<N>, const N: usize>(&mut self, lc: &LoopLayer<L, N>) {
+        let c = lc.counters();
+        self.passivity = lc.passivity_floor().map(|floor| PassivitySummary {
+            floor,
+            limited_ticks: c.limited,
+            withheld: c.withheld,
+            refused: crate::energy::to_joules(c.refused_aj),
+        });
+        self.battery = lc.battery().map(|b| b.totals());
+    }
+
     /// Compute from a trace (a [`SummaryBuilder`] fed every record).
     pub fn from_trace<const N: usize>(
         trace: &[TickRecord<N>],

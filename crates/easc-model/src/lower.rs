@@ -21,6 +21,8 @@ struct Parts<'a> {
     tank: &'a Component,
     plant: &'a Component,
     environment: Option<&'a Component>,
+    passivity: Option<&'a Component>,
+    battery: Option<&'a Component>,
 }
 
 fn find<'a>(m: &'a ModelAst, kind: &str) -> Vec<&'a Component> {
@@ -50,6 +52,8 @@ fn parts<'a>(m: &'a ModelAst, d: &mut Diagnostics) -> Option<Parts<'a>> {
         tank: one("energy_tank")?,
         plant: one("plant")?,
         environment: one("environment"),
+        passivity: one("passivity"),
+        battery: one("battery"),
     })
 }
 
@@ -66,6 +70,8 @@ fn component<'a>(b: Block, p: &Parts<'a>) -> Option<&'a Component> {
         Block::EnergyTank => Some(p.tank),
         Block::Plant => Some(p.plant),
         Block::Environment => p.environment,
+        Block::Passivity => p.passivity,
+        Block::Battery => p.battery,
         Block::Scenario | Block::Rates => None,
     }
 }
@@ -137,6 +143,7 @@ fn build<const N: usize>(m: &ModelAst, p: &Parts<'_>) -> ScenarioConfig<N> {
         sequence_period: m.sequence_period,
     };
     let mut c = ScenarioConfig::defaults(m.name.clone(), m.duration, rates);
+    enable_optional_blocks(&mut c, p);
     for param in PARAMS.iter().copied().filter(|q| q.is_top_level()) {
         match (param.ty, c.field_mut(param)) {
             (ParamType::Wall(b), Some(FieldMut::Wall(w))) => {
@@ -153,6 +160,13 @@ fn build<const N: usize>(m: &ModelAst, p: &Parts<'_>) -> ScenarioConfig<N> {
         }
     }
     c
+}
+
+/// The loop controller's optional blocks are on when the model has their component
+/// (`passivity`, `battery`); their parameters are then read from the table like any other.
+fn enable_optional_blocks<const N: usize>(c: &mut ScenarioConfig<N>, p: &Parts<'_>) {
+    c.loop_controller.passivity.enabled = p.passivity.is_some();
+    c.loop_controller.battery.enabled = p.battery.is_some();
 }
 
 /// The component, the path of a parameter as the model spells it, and where its value is

@@ -579,7 +579,12 @@ pub const KINDS: &[KindSpec] = &[
         name: "loop_controller",
         role: "loop controller (Fig. 3): control law + energy observer",
         composite: true,
-        children: &[("control_law", 1, 1), ("energy_observer", 1, 1)],
+        children: &[
+            ("control_law", 1, 1),
+            ("energy_observer", 1, 1),
+            ("passivity", 0, 1),
+            ("battery", 0, 1),
+        ],
         params: &[req(
             "kinetic_mass",
             PType::Vector(Dim::MASS, Range::Table(&limits::KINETIC_MASS)),
@@ -650,6 +655,46 @@ pub const KINDS: &[KindSpec] = &[
         ],
         pairs: &[],
         feedthrough: &[("dh_budget", "e_tank"), ("dh_ex", "e_tank")],
+        layer: Layer::Loop,
+    },
+    KindSpec {
+        name: "passivity",
+        role: "passivity limiter of the loop layer (tank-based, refs [3, 6]): E_tank >= floor",
+        composite: false,
+        children: &[],
+        params: &[opt(
+            "floor",
+            PType::Scalar(Dim::ENERGY, Range::Table(&limits::PASSIVITY_FLOOR)),
+            "0 J",
+        )],
+        ports: &[],
+        pairs: &[],
+        feedthrough: &[],
+        layer: Layer::Loop,
+    },
+    KindSpec {
+        name: "battery",
+        role: "battery and regeneration account: dH_ex > 0 drawn, < 0 returned x efficiency",
+        composite: false,
+        children: &[],
+        params: &[
+            req(
+                "capacity",
+                PType::Scalar(Dim::ENERGY, Range::Table(&limits::BATTERY_CAPACITY)),
+            ),
+            req(
+                "initial",
+                PType::Scalar(Dim::ENERGY, Range::Table(&limits::BATTERY_INITIAL)),
+            ),
+            opt(
+                "efficiency",
+                PType::Scalar(Dim::ONE, Range::Table(&limits::BATTERY_EFFICIENCY)),
+                "1",
+            ),
+        ],
+        ports: &[],
+        pairs: &[],
+        feedthrough: &[],
         layer: Layer::Loop,
     },
     KindSpec {

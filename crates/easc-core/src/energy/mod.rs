@@ -5,10 +5,12 @@
 //! - [`EnergyTank`]: the memory element of eq. 5, with exact integer accounting.
 //! - [`EnergyObserver`]: sampling + tank, the loop controller's half of the energy bookkeeping.
 
+mod battery;
 mod observer;
 mod sampling;
 mod tank;
 
+pub use battery::{Battery, BatteryParams, BatteryTotals};
 pub use observer::{EnergyObserver, ObserverOutput};
 pub use sampling::EnergySampler;
 pub use tank::{

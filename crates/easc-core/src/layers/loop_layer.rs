@@ -1,6 +1,9 @@
+use super::passivity::{Limited, Passivity, PassivityParams};
 use super::{Down, Up};
 use crate::control::ControlLaw;
-use crate::energy::{EnergyObserver, EnergyTank, TankFault};
+use crate::energy::{
+    to_attojoules, to_joules, Battery, BatteryParams, EnergyObserver, EnergyTank, TankFault,
+};
 use crate::error::{check_signal, check_signal_range, positive, Error, Result};
 use crate::limits::{Limit, FEEDBACK_MOMENTUM, FEEDBACK_POSITION};
 use crate::policy::SafeBehaviour;
@@ -71,6 +74,14 @@ pub struct LoopCounters {
     pub safe_ticks: u64,
     /// Tick and cause of the trip, if the safe behaviour was latched.
     pub tripped: Option<(u64, TripCause)>,
+    /// Ticks whose steering the passivity limiter scaled down.
+    pub limited: u64,
+    /// Σ energy the passivity limiter withheld (the bound the law's steering asked for minus
+    /// the bound of the steering held, [`Limited::withheld`]) [J].
+    pub withheld: f64,
+    /// Σ negative budget the passivity limiter refused to book because it would have taken
+    /// the tank under its floor [aJ] (≥ 0).
+    pub refused_aj: i128,
 }
 
 /// The loop layer (paper Fig. 3): a control law, the energy observer on its power port (eq. 4)
@@ -110,6 +121,10 @@ pub struct LoopLayer<L: ControlLaw<N>, const N: usize> {
     safe: bool,
     hold: Option<Position<N>>,
     counters: LoopCounters,
+    /// The passivity limiter, when on.
+    passivity: Option<Passivity<N>>,
+    /// The battery account, when kept.
+    battery: Option<Battery>,
 }
 
 /// "No tick yet" for the tick-valued fields.
@@ -169,7 +184,60 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             safe: false,
             hold: None,
             counters: LoopCounters::default(),
+            passivity: None,
+            battery: None,
         })
+    }
+
+    /// The same layer with the passivity limiter of `p` (a no-op when `p.enabled` is false):
+    /// `E_tank ≥ p.floor` at every tick, see [`PassivityParams`] and the `passivity` module.
+    /// `velocity` is the robot's velocity at the start (the limiter's bounds start there).
+    /// Refused (naming `loop_controller.passivity.floor`) when the floor is out of its range
+    /// or above the tank's level now. Call before the first tick.
+    pub fn with_passivity(mut self, p: &PassivityParams, velocity: [f64; N]) -> Result<Self> {
+        if !p.enabled {
+            self.passivity = None;
+            return Ok(self);
+        }
+        let key = crate::config::ParamKey::of(&crate::config::PASSIVITY_FLOOR);
+        let limit = &crate::limits::PASSIVITY_FLOOR;
+        if !limit.contains(p.floor) {
+            return Err(key.out_of_range(p.floor, limit));
+        }
+        if to_attojoules(p.floor) > self.observer.tank.level_attojoules() {
+            return Err(key.invalid(
+                format!("{} J", p.floor),
+                "a floor at most the tank's initial level (energy_tank.initial) [J]",
+            ));
+        }
+        for (i, v) in velocity.iter().enumerate() {
+            check_signal("loop layer", "initial velocity", &[*v]).map_err(|_| {
+                Error::InvalidParameter {
+                    name: format!("plant.velocity[{i}]"),
+                    value: format!("{v}"),
+                    expected: "a finite velocity [m/s]",
+                    param: None,
+                }
+            })?;
+        }
+        self.passivity = Some(Passivity::new(
+            p.floor,
+            self.params.period,
+            self.params.kinetic_mass,
+            velocity,
+        ));
+        Ok(self)
+    }
+
+    /// The same layer keeping the battery account of `b` (a no-op when `b.enabled` is false);
+    /// refused, naming the parameter, for a value out of range.
+    pub fn with_battery(mut self, b: &BatteryParams) -> Result<Self> {
+        self.battery = if b.enabled {
+            Some(Battery::new(b)?)
+        } else {
+            None
+        };
+        Ok(self)
     }
 
     /// The same layer with its watchdog (`watchdog_ticks`, see [`LoopParams`]) and safe
@@ -303,7 +371,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             self.trip(now, TripCause::Watchdog);
         }
         let previous = *self.observer.sampler.previous_feedback();
-        let (budget, budget_j) = if self.safe {
+        let (mut budget, mut budget_j) = if self.safe {
             (0, 0.0)
         } else {
             (self.pending_aj, self.pending_j)
@@ -311,8 +379,28 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         // ΔH_ex and the tank first, then commit the sample: a refused quantum (an overflowed
         // exchange) leaves the layer as it was
         let dh_ex = self.observer.sampler.exchanged(&self.held, feedback);
+        let mut refused = 0;
+        if let Some(p) = &self.passivity {
+            if budget < 0 {
+                // book a negative budget only down to the floor (see the passivity module)
+                let lowest = p
+                    .floor_aj
+                    .saturating_sub(self.observer.tank.level_attojoules())
+                    .saturating_add(to_attojoules(dh_ex))
+                    .min(0);
+                if budget < lowest {
+                    refused = lowest - budget;
+                    budget = lowest;
+                    budget_j = to_joules(lowest);
+                }
+            }
+        }
         let e_tank = self.observer.tank.update_exact(budget, dh_ex)?;
         self.observer.sampler.advance(feedback);
+        self.counters.refused_aj = self.counters.refused_aj.saturating_add(refused);
+        if let Some(b) = &mut self.battery {
+            b.book(to_attojoules(dh_ex));
+        }
         self.pending_aj = 0;
         self.pending_j = 0.0;
         let held_before = self.held;
@@ -346,6 +434,25 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             };
             self.law.steer(&setpoint, feedback)
         };
+        let mut steering = steering;
+        let mut limited = Limited::default();
+        if let Some(p) = &mut self.passivity {
+            let momentum = matches!(<L::Port as Causality<N>>::FEEDBACK, Quantity::Momentum);
+            limited = p.limit(
+                momentum,
+                <L::Port as Causality<N>>::steering_mut(&mut steering),
+                <L::Port as Causality<N>>::steering(&held_before),
+                fb,
+                self.observer.tank.level_attojoules(),
+            );
+            if !momentum {
+                p.advance(<L::Port as Causality<N>>::steering(&steering));
+            }
+            if limited.active {
+                self.counters.limited += 1;
+                self.counters.withheld += limited.withheld;
+            }
+        }
         self.held = steering;
         let c = &mut self.counters;
         c.ticks += 1;
@@ -374,6 +481,9 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             setpoint: setpoint.0,
             fresh: self.fresh,
             safe: self.safe,
+            limited: limited.active,
+            withheld: limited.withheld,
+            battery: self.battery.map_or(0.0, |b| to_joules(b.charge_aj())),
         };
         self.fresh = false;
         self.last_tick = now;
@@ -423,6 +533,14 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
     /// Loop tick of the last delivery (`u64::MAX` before the first).
     pub fn last_delivery(&self) -> u64 {
         self.last_delivery
+    }
+    /// The passivity limiter's floor [J], when the limiter is on.
+    pub fn passivity_floor(&self) -> Option<f64> {
+        self.passivity.map(|p| to_joules(p.floor_aj))
+    }
+    /// The battery account, when kept.
+    pub fn battery(&self) -> Option<&Battery> {
+        self.battery.as_ref()
     }
     /// Budget offered and not booked yet [aJ].
     pub fn pending_aj(&self) -> i128 {

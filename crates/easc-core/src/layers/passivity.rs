@@ -1,0 +1,260 @@
+//! The passivity (energy-safety) limiter of the loop layer: the tank-based approach of the
+//! paper's references [3, 6] (Franken et al., two-layer passivity), on the layer's own sampled
+//! observer.
+//!
+//! **What the observer debits.** At tick `k` the layer computes a steering `S` and holds it over
+//! `(kT, (k+1)T]`; at tick `k+1` the observer debits `ΔH_ex(k+1) = S·(Fb(k+1) − Fb(k))` (eq. 4,
+//! the convention of [`EnergySampler`](crate::energy::EnergySampler)). So the steering chosen
+//! *now* decides the *next* debit, and the next feedback is not known yet. The limiter therefore
+//! bounds the debit from above, `ΔH_ex(k+1) ≤ D(S)`, and scales the law's steering by the
+//! largest `α ∈ [0, 1]` with `D(α·S) ≤ E_tank(k) − floor`. `α = 0` (no steering) debits exactly
+//! nothing whatever the robot does, so such an `α` always exists.
+//!
+//! **The bound, force/position port.** For a robot of mass `m_i ≥ kinetic_mass_i` per DOF, under
+//! the held force and any friction that opposes its velocity (viscous, Coulomb, any mix, time
+//! varying), the velocity over an interval satisfies `u(t) ≤ max(0, u⁺ + S t/m)` and
+//! `u(t) ≥ min(0, u⁻ + S t/m)` where `u⁻ ≤ u(0) ≤ u⁺` (friction can only bring the robot
+//! towards rest, never push it on). Hence
+//!
+//! `S_i·Δx_i ≤ max(0, S_i·w_i)·T + S_i²·T²/(2 m_i)`, `w_i = u⁺_i if S_i > 0 else u⁻_i`,
+//!
+//! and the bounds `u±` are carried from tick to tick with the steering actually held
+//! (`u⁺ ← max(0, u⁺ + S T/m)`, `u⁻ ← min(0, u⁻ + S T/m)`), from the robot's velocity at the
+//! start. `D(α S) = a α² + b α` with `a = Σ S_i² T²/(2 m_i)` and `b = Σ max(0, S_i w_i) T`.
+//!
+//! **The bound, velocity/momentum port.** A velocity source of mass `m_i ≤ kinetic_mass_i`
+//! changes its momentum by `m (V − V_held)` when commanded `V`, so `D(αV) = a α² + b α` with
+//! `a = Σ m_i V_i²`, `b = −Σ m_i V_i V_held,i`.
+//!
+//! **Residual.** The bound holds exactly (to the rounding margin below) for the models above.
+//! Forces the layer cannot see break it by at most what they do over one interval: an external
+//! force `G_i` along the steering (a compressed wall pushing back, gravity) adds at most
+//! `|S_i| |G_i| T²/(2 m_i)` per tick and makes the carried velocity bounds too small; a robot
+//! lighter than `kinetic_mass` adds `S_i² T²/2 · (1/m_true − 1/m)`; on a velocity/momentum port
+//! damping `b` and environment impulses add `T Σ (b_i V_i² − V_i G_i)`. None of these can be
+//! bounded from the layer's own signals; `docs/energy-safety.md` states them.
+//!
+//! **Budget.** A negative budget (the plan expecting energy back) is booked only down to the
+//! floor: the part that would take the tank under it is refused (counted, never booked), so
+//! `E_tank ≥ floor` whatever the planner sends or the network delivers.
+//!
+//! Allocates nothing; a handful of multiply-adds per DOF and tick.
+
+use crate::energy::to_joules;
+
+/// Settings of the passivity limiter (`loop_controller.passivity` in a model).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PassivityParams {
+    /// The limiter is on.
+    pub enabled: bool,
+    /// `floor`: the tank level the limiter keeps `E_tank` at or above [J].
+    pub floor: f64,
+}
+
+impl Default for PassivityParams {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            floor: 0.0,
+        }
+    }
+}
+
+/// Relative rounding margin of the bound (the debit is computed in `f64` from positions that
+/// carry their own rounding): the bound is raised by this share of `Σ |S_i| (|Fb_i| + |w_i| T)`.
+const ROUNDING: f64 = 64.0 * f64::EPSILON;
+
+/// What the limiter did in one tick.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Limited {
+    /// The law's steering was scaled down.
+    pub active: bool,
+    /// Bound on the energy the law's steering could have drawn minus the bound of the steering
+    /// held, `D(S) − D(αS)` [J] (0 when not active).
+    pub withheld: f64,
+}
+
+/// The limiter's state inside a [`LoopLayer`](super::LoopLayer).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Passivity<const N: usize> {
+    pub(crate) floor_aj: i128,
+    period: f64,
+    mass: [f64; N],
+    /// Upper bound of each DOF's velocity (≥ 0) [m/s].
+    hi: [f64; N],
+    /// Lower bound of each DOF's velocity (≤ 0) [m/s].
+    lo: [f64; N],
+}
+
+impl<const N: usize> Passivity<N> {
+    pub(crate) fn new(floor: f64, period: f64, mass: [f64; N], velocity: [f64; N]) -> Self {
+        let mut hi = [0.0; N];
+        let mut lo = [0.0; N];
+        for i in 0..N {
+            hi[i] = velocity[i].max(0.0);
+            lo[i] = velocity[i].min(0.0);
+        }
+        Self {
+            floor_aj: crate::energy::to_attojoules(floor),
+            period,
+            mass,
+            hi,
+            lo,
+        }
+    }
+
+    /// `a`, `b` of `D(αS) = a α² + b α` and the rounding margin, for the steering `st`.
+    #[inline]
+    fn coefficients(
+        &self,
+        momentum: bool,
+        st: &[f64; N],
+        held: &[f64; N],
+        fb: &[f64; N],
+    ) -> (f64, f64, f64) {
+        let t = self.period;
+        let (mut a, mut b, mut scale) = (0.0, 0.0, 0.0);
+        for i in 0..N {
+            let (s, m) = (st[i], self.mass[i]);
+            if momentum {
+                a += m * s * s;
+                b -= m * s * held[i];
+                scale += s.abs() * (fb[i].abs() + m * (s.abs() + held[i].abs()));
+            } else {
+                let w = if s > 0.0 { self.hi[i] } else { self.lo[i] };
+                a += s * s * t * t / (2.0 * m);
+                b += (s * w).max(0.0) * t;
+                scale += s.abs() * (fb[i].abs() + w.abs() * t + s.abs() * t * t / m);
+            }
+        }
+        (a, b, scale * ROUNDING)
+    }
+
+    /// Scale `st` (the law's steering for the next interval) so that its debit bound fits what
+    /// the tank holds above the floor at `level_aj`. `held` is the steering held over the
+    /// interval that just ended, `fb` the feedback now.
+    #[inline]
+    pub(crate) fn limit(
+        &self,
+        momentum: bool,
+        st: &mut [f64; N],
+        held: &[f64; N],
+        fb: &[f64; N],
+        level_aj: i128,
+    ) -> Limited {
+        let (a, b, margin) = self.coefficients(momentum, st, held, fb);
+        // what may be drawn, less the rounding of the debit (≤ ½ aJ) and of the positions
+        let room = to_joules(level_aj.saturating_sub(self.floor_aj).saturating_sub(2)) - margin;
+        let full = a + b;
+        if full <= room {
+            return Limited::default();
+        }
+        let alpha = largest_fraction(a, b, room);
+        for s in st.iter_mut() {
+            *s *= alpha;
+        }
+        Limited {
+            active: true,
+            withheld: (full - (a * alpha + b) * alpha).max(0.0),
+        }
+    }
+
+    /// Carry the velocity bounds over the interval the steering `st` is held for (force port).
+    #[inline]
+    pub(crate) fn advance(&mut self, st: &[f64; N]) {
+        for i in 0..N {
+            let dv = st[i] * self.period / self.mass[i];
+            self.hi[i] = (self.hi[i] + dv).max(0.0);
+            self.lo[i] = (self.lo[i] + dv).min(0.0);
+        }
+    }
+
+    /// The carried bounds on each DOF's velocity (lower, upper) [m/s].
+    #[cfg(test)]
+    pub(crate) fn velocity_bounds(&self) -> ([f64; N], [f64; N]) {
+        (self.lo, self.hi)
+    }
+}
+
+/// The largest `α ∈ [0, 1]` with `a α² + b α ≤ room` (`a ≥ 0`); when no `α` satisfies it
+/// (`room < 0`), the one that draws least.
+#[inline]
+fn largest_fraction(a: f64, b: f64, room: f64) -> f64 {
+    let alpha = if a <= 0.0 {
+        if b > 0.0 {
+            room / b
+        } else {
+            1.0
+        }
+    } else {
+        let disc = b * b + 4.0 * a * room;
+        if disc < 0.0 {
+            -b / (2.0 * a)
+        } else if b >= 0.0 {
+            // the cancellation-free form of (−b + √disc) / 2a
+            2.0 * room / (b + disc.sqrt())
+        } else {
+            (-b + disc.sqrt()) / (2.0 * a)
+        }
+    };
+    if alpha.is_finite() {
+        alpha.clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn largest_fraction_meets_the_room() {
+        for &(a, b, room) in &[
+            (1.0, 0.0, 0.25),
+            (2.0, 3.0, 1.0),
+            (0.0, 4.0, 1.0),
+            (1.0, -1.0, 0.0),
+            (1.0, -2.0, -0.5),
+            (1e-9, 1e3, 1e-6),
+        ] {
+            let alpha = largest_fraction(a, b, room);
+            assert!((0.0..=1.0).contains(&alpha));
+            let d = (a * alpha + b) * alpha;
+            assert!(
+                d <= room + 1e-15 * (1.0 + room.abs()),
+                "{a} {b} {room}: {d}"
+            );
+            // and no larger fraction would do (the root, unless clamped at 1)
+            if alpha < 1.0 && room >= 0.0 {
+                let more = alpha * (1.0 + 1e-9) + 1e-12;
+                assert!((a * more + b) * more > room, "{a} {b} {room}");
+            }
+        }
+        // a*α² + b*α = room has the closed-form root α = 1/2 for a = 1, b = 0, room = 1/4
+        assert_eq!(largest_fraction(1.0, 0.0, 0.25), 0.5);
+        // nothing to draw: no steering
+        assert_eq!(largest_fraction(1.0, 1.0, 0.0), 0.0);
+        // returning energy is allowed below the floor: the most returning fraction
+        assert_eq!(largest_fraction(1.0, -2.0, -2.0), 1.0);
+    }
+
+    #[test]
+    fn velocity_bounds_follow_the_frictionless_motion() {
+        // 2 kg, 1 ms, 4 N for 10 ticks: u⁺ = 10·4·1e-3/2 = 0.02 m/s, then −4 N for 15 ticks
+        let mut p = Passivity::<1>::new(0.0, 1e-3, [2.0], [0.0]);
+        for _ in 0..10 {
+            p.advance(&[4.0]);
+        }
+        let (lo, hi) = p.velocity_bounds();
+        assert!((hi[0] - 0.02).abs() < 1e-15 && lo[0] == 0.0);
+        for _ in 0..15 {
+            p.advance(&[-4.0]);
+        }
+        let (lo, hi) = p.velocity_bounds();
+        // friction may have stopped the robot at any time: the lower bound is the full
+        // 15 ticks of −4 N from rest, −0.03 m/s
+        assert_eq!(hi[0], 0.0);
+        assert!((lo[0] + 0.03).abs() < 1e-15, "{}", lo[0]);
+    }
+}
