@@ -145,9 +145,7 @@ fn aggressive_setpoint_jump_is_bounded_by_the_tank() {
         (5.0, 1e3, 5.0),
     ] {
         let (work, booked, min, limited) = drive(
-            mass,
-            damping,
-            kinetic_mass,
+            (mass, damping, kinetic_mass),
             stiff,
             initial,
             Some(floor),
