@@ -2,7 +2,9 @@
 //!
 //! CSV columns (SI units): `t` [s], `sp` [m], `x` [m], `x_model` [m], `v` [m/s], `F` [N],
 //! `dH_budget` [J], `dH_ex` [J], `E_tank` [J], `E_kin` [J], `E_pot` [J], `rate` [-],
-//! `in_window` [0/1]. With more than one DOF the vector columns are `sp_0, sp_1, …`.
+//! `in_window` [0/1]. With more than one DOF the vector columns are `sp_0, sp_1, …`. A model
+//! with the loop layer's passivity limiter appends `limited` [0/1] and `withheld` [J]; one with
+//! a battery account appends `battery` [J] (its charge) — [`Extras`].
 //!
 //! Every host writes through the same pieces: [`OutputDir`] (a run's folder is written whole
 //! into a temporary folder and renamed into place; an earlier run is never mixed in),
@@ -73,19 +75,59 @@ pub fn header<const N: usize>() -> Vec<String> {
     h
 }
 
+/// The optional columns at the end of a row, for the loop layer's optional blocks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Extras {
+    /// `limited` [0/1], `withheld` [J]: the passivity limiter is on.
+    pub passivity: bool,
+    /// `battery` [J]: a battery account is kept.
+    pub battery: bool,
+}
+
+/// Units of the optional columns, in the order they are appended.
+pub const EXTRA_COLUMNS: [(&str, &str); 3] =
+    [("limited", "bool"), ("withheld", "J"), ("battery", "J")];
+
+impl Extras {
+    /// The columns `cfg`'s loop controller asks for.
+    pub fn of<const N: usize>(cfg: &ScenarioConfig<N>) -> Self {
+        Self {
+            passivity: cfg.loop_controller.passivity.enabled,
+            battery: cfg.loop_controller.battery.enabled,
+        }
+    }
+
+    /// The optional columns in use, with their units.
+    pub fn columns(self) -> impl Iterator<Item = (&'static str, &'static str)> {
+        let on = [self.passivity, self.passivity, self.battery];
+        EXTRA_COLUMNS
+            .into_iter()
+            .zip(on)
+            .filter_map(|(c, on)| on.then_some(c))
+    }
+}
+
 /// Writes `timeseries.csv` one row at a time, as the run goes (constant memory; buffer `w`
 /// with a [`BufWriter`] for files).
 #[derive(Debug)]
 pub struct CsvWriter<W: Write, const N: usize> {
     w: W,
     rows: u64,
+    extras: Extras,
 }
 
 impl<W: Write, const N: usize> CsvWriter<W, N> {
     /// Start a CSV: writes the header.
-    pub fn new(mut w: W) -> io::Result<Self> {
-        writeln!(w, "{}", header::<N>().join(","))?;
-        Ok(Self { w, rows: 0 })
+    pub fn new(w: W) -> io::Result<Self> {
+        Self::with_extras(w, Extras::default())
+    }
+
+    /// Start a CSV with the optional columns of `extras` at the end of each row.
+    pub fn with_extras(mut w: W, extras: Extras) -> io::Result<Self> {
+        let mut h = header::<N>();
+        h.extend(extras.columns().map(|(c, _)| c.to_string()));
+        writeln!(w, "{}", h.join(","))?;
+        Ok(Self { w, rows: 0, extras })
     }
 
     /// Write one row.
@@ -98,7 +140,7 @@ impl<W: Write, const N: usize> CsvWriter<W, N> {
                 write!(w, ",{x}")?;
             }
         }
-        writeln!(
+        write!(
             w,
             ",{},{},{},{},{},{},{}",
             r.dh_budget,
@@ -109,6 +151,13 @@ impl<W: Write, const N: usize> CsvWriter<W, N> {
             r.rate,
             u8::from(r.in_window)
         )?;
+        if self.extras.passivity {
+            write!(w, ",{},{}", u8::from(r.limited), r.withheld)?;
+        }
+        if self.extras.battery {
+            write!(w, ",{}", r.battery)?;
+        }
+        writeln!(w)?;
         self.rows += 1;
         Ok(())
     }
@@ -142,7 +191,16 @@ pub fn csv_bytes_estimate<const N: usize>(ticks: u64) -> u64 {
 
 /// Write the time series as CSV.
 pub fn write_csv<const N: usize>(path: &Path, trace: &[TickRecord<N>]) -> io::Result<()> {
-    let mut csv = CsvWriter::<_, N>::new(BufWriter::new(fs::File::create(path)?))?;
+    write_csv_with(path, trace, Extras::default())
+}
+
+/// [`write_csv`] with the optional columns of `extras`.
+pub fn write_csv_with<const N: usize>(
+    path: &Path,
+    trace: &[TickRecord<N>],
+    extras: Extras,
+) -> io::Result<()> {
+    let mut csv = CsvWriter::<_, N>::with_extras(BufWriter::new(fs::File::create(path)?), extras)?;
     for r in trace {
         csv.push(r)?;
     }
@@ -272,6 +330,7 @@ pub fn summary_json_status<const N: usize>(
     for (k, v) in s.fields() {
         figures.insert(k.to_string(), v.map_or(Value::Null, num));
     }
+    energy_safety_figures(s, &mut figures);
     json!({
         "scenario": cfg.name,
         "dimension": N,
@@ -279,11 +338,34 @@ pub fn summary_json_status<const N: usize>(
         "figures": figures,
         "parameters": parameters_json(cfg),
         "units": {
-            "columns": COLUMNS.iter().map(|(c, u)| json!([c, u])).collect::<Vec<_>>(),
+            "columns": COLUMNS
+                .iter()
+                .copied()
+                .chain(Extras::of(cfg).columns())
+                .map(|(c, u)| json!([c, u]))
+                .collect::<Vec<_>>(),
             "figures": "suffix _J joules, _s seconds, _m metres",
             "parameters": parameter_units(),
         }
     })
+}
+
+/// The figures of the loop layer's optional blocks, only when they were on (a paper run's
+/// summary is unchanged): `passivity_*` and `battery_*`.
+fn energy_safety_figures(s: &Summary, figures: &mut Map<String, Value>) {
+    if let Some(p) = s.passivity {
+        figures.insert("passivity_floor_J".into(), num(p.floor));
+        figures.insert("passivity_limited_ticks".into(), json!(p.limited_ticks));
+        figures.insert("passivity_withheld_J".into(), num(p.withheld));
+        figures.insert("passivity_refused_budget_J".into(), num(p.refused));
+    }
+    if let Some(b) = s.battery {
+        figures.insert("battery_drawn_J".into(), num(b.drawn));
+        figures.insert("battery_returned_J".into(), num(b.returned));
+        figures.insert("battery_remaining_J".into(), num(b.remaining));
+        figures.insert("battery_shortfall_J".into(), num(b.shortfall));
+        figures.insert("battery_spilled_J".into(), num(b.spilled));
+    }
 }
 
 /// Write both files into `dir` (created if needed).
@@ -294,7 +376,7 @@ pub fn write_run<const N: usize>(
     summary: &Summary,
 ) -> io::Result<()> {
     fs::create_dir_all(dir)?;
-    write_csv(&dir.join("timeseries.csv"), trace)?;
+    write_csv_with(&dir.join("timeseries.csv"), trace, Extras::of(cfg))?;
     let js = serde_json::to_string_pretty(&summary_json(cfg, summary)).map_err(io::Error::other)?;
     fs::write(dir.join("summary.json"), js + "\n")
 }

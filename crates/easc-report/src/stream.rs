@@ -96,7 +96,8 @@ pub fn stream_run<const N: usize>(
         move |e| StreamError::Io(p, e)
     };
     let file = fs::File::create(&csv_path).map_err(io_err(&csv_path))?;
-    let mut csv = CsvWriter::<_, N>::new(BufWriter::with_capacity(1 << 16, file))
+    let extras = crate::Extras::of(cfg);
+    let mut csv = CsvWriter::<_, N>::with_extras(BufWriter::with_capacity(1 << 16, file), extras)
         .map_err(io_err(&csv_path))?;
     let mut builder = sys.summary_builder();
     let mut failed: Option<io::Error> = None;

@@ -380,26 +380,16 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         // exchange) leaves the layer as it was
         let dh_ex = self.observer.sampler.exchanged(&self.held, feedback);
         let mut refused = 0;
-        if let Some(p) = &self.passivity {
-            if budget < 0 {
-                // book a negative budget only down to the floor (see the passivity module)
-                let lowest = p
-                    .floor_aj
-                    .saturating_sub(self.observer.tank.level_attojoules())
-                    .saturating_add(to_attojoules(dh_ex))
-                    .min(0);
-                if budget < lowest {
-                    refused = lowest - budget;
-                    budget = lowest;
-                    budget_j = to_joules(lowest);
-                }
-            }
+        if budget < 0 && self.passivity.is_some() {
+            (budget, budget_j, refused) = self.floored_budget(budget, budget_j, dh_ex);
         }
         let e_tank = self.observer.tank.update_exact(budget, dh_ex)?;
         self.observer.sampler.advance(feedback);
-        self.counters.refused_aj = self.counters.refused_aj.saturating_add(refused);
-        if let Some(b) = &mut self.battery {
-            b.book(to_attojoules(dh_ex));
+        if refused != 0 {
+            self.counters.refused_aj = self.counters.refused_aj.saturating_add(refused);
+        }
+        if self.battery.is_some() {
+            self.book_battery(dh_ex);
         }
         self.pending_aj = 0;
         self.pending_j = 0.0;
@@ -436,22 +426,9 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         };
         let mut steering = steering;
         let mut limited = Limited::default();
-        if let Some(p) = &mut self.passivity {
-            let momentum = matches!(<L::Port as Causality<N>>::FEEDBACK, Quantity::Momentum);
-            limited = p.limit(
-                momentum,
-                <L::Port as Causality<N>>::steering_mut(&mut steering),
-                <L::Port as Causality<N>>::steering(&held_before),
-                fb,
-                self.observer.tank.level_attojoules(),
-            );
-            if !momentum {
-                p.advance(<L::Port as Causality<N>>::steering(&steering));
-            }
-            if limited.active {
-                self.counters.limited += 1;
-                self.counters.withheld += limited.withheld;
-            }
+        if self.passivity.is_some() {
+            let prev = <L::Port as Causality<N>>::feedback(&previous);
+            limited = self.limit_steering(&mut steering, &held_before, (fb, prev));
         }
         self.held = steering;
         let c = &mut self.counters;
@@ -483,11 +460,73 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             safe: self.safe,
             limited: limited.active,
             withheld: limited.withheld,
-            battery: self.battery.map_or(0.0, |b| to_joules(b.charge_aj())),
+            battery: match &self.battery {
+                Some(b) => to_joules(b.charge_aj()),
+                None => 0.0,
+            },
         };
         self.fresh = false;
         self.last_tick = now;
         Ok(steering)
+    }
+
+    /// The part of a negative `budget` that keeps the tank at or above the passivity floor
+    /// after this tick's exchange `dh_ex`: (booked [aJ], booked [J], refused [aJ]). Out of
+    /// line, so that a layer without the limiter does not pay for it.
+    #[inline(never)]
+    fn floored_budget(&self, budget: i128, budget_j: f64, dh_ex: f64) -> (i128, f64, i128) {
+        let Some(p) = &self.passivity else {
+            return (budget, budget_j, 0);
+        };
+        let lowest = p
+            .floor_aj
+            .saturating_sub(self.observer.tank.level_attojoules())
+            .saturating_add(to_attojoules(dh_ex))
+            .min(0);
+        if budget < lowest {
+            (lowest, to_joules(lowest), lowest - budget)
+        } else {
+            (budget, budget_j, 0)
+        }
+    }
+
+    /// Book this tick's exchange in the battery account (out of line, see above).
+    #[inline(never)]
+    fn book_battery(&mut self, dh_ex: f64) {
+        if let Some(b) = &mut self.battery {
+            b.book(to_attojoules(dh_ex));
+        }
+    }
+
+    /// Scale the steering for the next interval so that its debit fits the tank above the
+    /// floor, and carry the limiter's velocity bounds (out of line, see above).
+    #[inline(never)]
+    fn limit_steering(
+        &mut self,
+        steering: &mut Steering<L, N>,
+        held_before: &Steering<L, N>,
+        fb: (&[f64; N], &[f64; N]),
+    ) -> Limited {
+        let level = self.observer.tank.level_attojoules();
+        let Some(p) = &mut self.passivity else {
+            return Limited::default();
+        };
+        let momentum = matches!(<L::Port as Causality<N>>::FEEDBACK, Quantity::Momentum);
+        let limited = p.limit(
+            momentum,
+            <L::Port as Causality<N>>::steering_mut(steering),
+            <L::Port as Causality<N>>::steering(held_before),
+            fb,
+            level,
+        );
+        if !momentum {
+            p.advance(<L::Port as Causality<N>>::steering(steering));
+        }
+        if limited.active {
+            self.counters.limited += 1;
+            self.counters.withheld += limited.withheld;
+        }
+        limited
     }
 
     /// The setpoint in use (the last one offered) [m].

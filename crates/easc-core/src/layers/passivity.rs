@@ -69,8 +69,10 @@ const ROUNDING: f64 = 64.0 * f64::EPSILON;
 pub struct Limited {
     /// The law's steering was scaled down.
     pub active: bool,
-    /// Bound on the energy the law's steering could have drawn minus the bound of the steering
-    /// held, `D(S) − D(αS)` [J] (0 when not active).
+    /// Energy withheld over the next interval [J] (0 when not active): what the law's steering
+    /// `S` would draw minus what the steering held `αS` draws, both estimated with the velocity
+    /// measured over the last interval `v̂` (force port: `Σ (1−α) S v̂ T + (1−α²) S² T²/2m`;
+    /// velocity port: `D(S) − D(αS)`, which is exact there).
     pub withheld: f64,
 }
 
@@ -132,30 +134,41 @@ impl<const N: usize> Passivity<N> {
 
     /// Scale `st` (the law's steering for the next interval) so that its debit bound fits what
     /// the tank holds above the floor at `level_aj`. `held` is the steering held over the
-    /// interval that just ended, `fb` the feedback now.
+    /// interval that just ended, `fb` the feedback now and `prev` the one before.
     #[inline]
     pub(crate) fn limit(
         &self,
         momentum: bool,
         st: &mut [f64; N],
         held: &[f64; N],
-        fb: &[f64; N],
+        (fb, prev): (&[f64; N], &[f64; N]),
         level_aj: i128,
     ) -> Limited {
         let (a, b, margin) = self.coefficients(momentum, st, held, fb);
         // what may be drawn, less the rounding of the debit (≤ ½ aJ) and of the positions
         let room = to_joules(level_aj.saturating_sub(self.floor_aj).saturating_sub(2)) - margin;
         let full = a + b;
-        if full <= room {
+        // a steering that draws nothing, or no more than there is, passes unchanged
+        if full <= room || full <= 0.0 {
             return Limited::default();
         }
         let alpha = largest_fraction(a, b, room);
-        for s in st.iter_mut() {
-            *s *= alpha;
+        let t = self.period;
+        let mut withheld = 0.0;
+        for i in 0..N {
+            let s = st[i];
+            withheld += if momentum {
+                (1.0 - alpha * alpha) * self.mass[i] * s * s
+                    - (1.0 - alpha) * self.mass[i] * s * held[i]
+            } else {
+                (1.0 - alpha) * s * (fb[i] - prev[i])
+                    + (1.0 - alpha * alpha) * s * s * t * t / (2.0 * self.mass[i])
+            };
+            st[i] = s * alpha;
         }
         Limited {
-            active: true,
-            withheld: (full - (a * alpha + b) * alpha).max(0.0),
+            active: alpha < 1.0,
+            withheld: if alpha < 1.0 { withheld.max(0.0) } else { 0.0 },
         }
     }
 
