@@ -235,9 +235,9 @@ where
             e_pot: up.e_pot,
             rate: self.down.rate,
             in_window: self.down.in_window,
-            limited: up.limited,
-            withheld: up.withheld,
-            battery: up.battery,
+            limited: self.lc.last_limited().active,
+            withheld: self.lc.last_limited().withheld,
+            battery: self.lc.battery_charge(),
         };
         self.plant.advance(&steering, &fe);
         self.sequence.feedback(&self.up);

@@ -125,6 +125,11 @@ pub struct LoopLayer<L: ControlLaw<N>, const N: usize> {
     passivity: Option<Passivity<N>>,
     /// The battery account, when kept.
     battery: Option<Battery>,
+    /// `passivity` or `battery` is on (one test per tick and hook).
+    guarded: bool,
+    /// What the limiter did in the last tick, and the battery's charge after it [J] (both
+    /// zero without them; read by hosts for their records).
+    last: (Limited, f64),
 }
 
 /// "No tick yet" for the tick-valued fields.
@@ -186,6 +191,8 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             counters: LoopCounters::default(),
             passivity: None,
             battery: None,
+            guarded: false,
+            last: (Limited::default(), 0.0),
         })
     }
 
@@ -197,6 +204,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
     pub fn with_passivity(mut self, p: &PassivityParams, velocity: [f64; N]) -> Result<Self> {
         if !p.enabled {
             self.passivity = None;
+            self.guarded = self.battery.is_some();
             return Ok(self);
         }
         let key = crate::config::ParamKey::of(&crate::config::PASSIVITY_FLOOR);
@@ -226,6 +234,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             self.params.kinetic_mass,
             velocity,
         ));
+        self.guarded = true;
         Ok(self)
     }
 
@@ -237,6 +246,8 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         } else {
             None
         };
+        self.last.1 = self.battery.map_or(0.0, |b| to_joules(b.charge_aj()));
+        self.guarded = self.passivity.is_some() || self.battery.is_some();
         Ok(self)
     }
 
@@ -371,26 +382,19 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             self.trip(now, TripCause::Watchdog);
         }
         let previous = *self.observer.sampler.previous_feedback();
+        // ΔH_ex and the tank first, then commit the sample: a refused quantum (an overflowed
+        // exchange) leaves the layer as it was
         let (mut budget, mut budget_j) = if self.safe {
             (0, 0.0)
         } else {
             (self.pending_aj, self.pending_j)
         };
-        // ΔH_ex and the tank first, then commit the sample: a refused quantum (an overflowed
-        // exchange) leaves the layer as it was
         let dh_ex = self.observer.sampler.exchanged(&self.held, feedback);
-        let mut refused = 0;
-        if budget < 0 && self.passivity.is_some() {
-            (budget, budget_j, refused) = self.floored_budget(budget, budget_j, dh_ex);
+        if self.guarded {
+            (budget, budget_j) = self.guard_exchange(budget, budget_j, dh_ex);
         }
         let e_tank = self.observer.tank.update_exact(budget, dh_ex)?;
         self.observer.sampler.advance(feedback);
-        if refused != 0 {
-            self.counters.refused_aj = self.counters.refused_aj.saturating_add(refused);
-        }
-        if self.battery.is_some() {
-            self.book_battery(dh_ex);
-        }
         self.pending_aj = 0;
         self.pending_j = 0.0;
         let held_before = self.held;
@@ -425,10 +429,9 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             self.law.steer(&setpoint, feedback)
         };
         let mut steering = steering;
-        let mut limited = Limited::default();
-        if self.passivity.is_some() {
+        if self.guarded {
             let prev = <L::Port as Causality<N>>::feedback(&previous);
-            limited = self.limit_steering(&mut steering, &held_before, (fb, prev));
+            self.limit_steering(&mut steering, &held_before, (fb, prev));
         }
         self.held = steering;
         let c = &mut self.counters;
@@ -458,58 +461,58 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             setpoint: setpoint.0,
             fresh: self.fresh,
             safe: self.safe,
-            limited: limited.active,
-            withheld: limited.withheld,
-            battery: match &self.battery {
-                Some(b) => to_joules(b.charge_aj()),
-                None => 0.0,
-            },
         };
         self.fresh = false;
         self.last_tick = now;
         Ok(steering)
     }
 
-    /// The part of a negative `budget` that keeps the tank at or above the passivity floor
-    /// after this tick's exchange `dh_ex`: (booked [aJ], booked [J], refused [aJ]). Out of
-    /// line, so that a layer without the limiter does not pay for it.
+    /// Before the tank books this tick (limiter or battery on; out of line, so that a layer
+    /// without them does not pay for it): the part of a negative `budget` that keeps the tank
+    /// at or above the passivity floor after the exchange `dh_ex` — (booked [aJ], booked [J]),
+    /// the rest counted as refused — and the exchange booked in the battery account. A
+    /// non-finite `dh_ex`, which the tank then refuses, changes nothing here either.
+    #[cold]
     #[inline(never)]
-    fn floored_budget(&self, budget: i128, budget_j: f64, dh_ex: f64) -> (i128, f64, i128) {
+    fn guard_exchange(&mut self, budget: i128, budget_j: f64, dh_ex: f64) -> (i128, f64) {
+        if !dh_ex.is_finite() {
+            return (budget, budget_j);
+        }
+        let dh_ex_aj = to_attojoules(dh_ex);
+        if let Some(b) = &mut self.battery {
+            b.book(dh_ex_aj);
+            self.last.1 = to_joules(b.charge_aj());
+        }
         let Some(p) = &self.passivity else {
-            return (budget, budget_j, 0);
+            return (budget, budget_j);
         };
         let lowest = p
             .floor_aj
             .saturating_sub(self.observer.tank.level_attojoules())
-            .saturating_add(to_attojoules(dh_ex))
+            .saturating_add(dh_ex_aj)
             .min(0);
         if budget < lowest {
-            (lowest, to_joules(lowest), lowest - budget)
+            let c = &mut self.counters;
+            c.refused_aj = c.refused_aj.saturating_add(lowest - budget);
+            (lowest, to_joules(lowest))
         } else {
-            (budget, budget_j, 0)
-        }
-    }
-
-    /// Book this tick's exchange in the battery account (out of line, see above).
-    #[inline(never)]
-    fn book_battery(&mut self, dh_ex: f64) {
-        if let Some(b) = &mut self.battery {
-            b.book(to_attojoules(dh_ex));
+            (budget, budget_j)
         }
     }
 
     /// Scale the steering for the next interval so that its debit fits the tank above the
     /// floor, and carry the limiter's velocity bounds (out of line, see above).
+    #[cold]
     #[inline(never)]
     fn limit_steering(
         &mut self,
         steering: &mut Steering<L, N>,
         held_before: &Steering<L, N>,
         fb: (&[f64; N], &[f64; N]),
-    ) -> Limited {
+    ) {
         let level = self.observer.tank.level_attojoules();
         let Some(p) = &mut self.passivity else {
-            return Limited::default();
+            return;
         };
         let momentum = matches!(<L::Port as Causality<N>>::FEEDBACK, Quantity::Momentum);
         let limited = p.limit(
@@ -526,7 +529,19 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             self.counters.limited += 1;
             self.counters.withheld += limited.withheld;
         }
-        limited
+        self.last.0 = limited;
+    }
+
+    /// What the passivity limiter did in the last tick (nothing without the limiter).
+    #[inline]
+    pub fn last_limited(&self) -> Limited {
+        self.last.0
+    }
+
+    /// The battery account's charge after the last tick [J] (0 without one).
+    #[inline]
+    pub fn battery_charge(&self) -> f64 {
+        self.last.1
     }
 
     /// The setpoint in use (the last one offered) [m].

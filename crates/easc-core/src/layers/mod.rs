@@ -114,12 +114,6 @@ pub struct Up<const N: usize> {
     pub fresh: bool,
     /// The safe behaviour is active (watchdog, stall or deadline policy).
     pub safe: bool,
-    /// The passivity limiter scaled the steering of this tick down.
-    pub limited: bool,
-    /// Energy the passivity limiter withheld this tick [J] (see [`Limited::withheld`]).
-    pub withheld: f64,
-    /// Charge of the battery account after this tick [J] (0 without one).
-    pub battery: f64,
 }
 
 impl<const N: usize> Default for Up<N> {
@@ -138,9 +132,6 @@ impl<const N: usize> Default for Up<N> {
             setpoint: [0.0; N],
             fresh: false,
             safe: false,
-            limited: false,
-            withheld: 0.0,
-            battery: 0.0,
         }
     }
 }
