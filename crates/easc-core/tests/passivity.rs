@@ -261,7 +261,7 @@ fn velocity_source_stays_above_the_floor() {
         lc.offer(&d, k).unwrap();
         let v = lc.tick(k, &plant.feedback(), &mut up).unwrap();
         assert!(up.e_tank >= floor, "tick {k}: {}", up.e_tank);
-        limited += u32::from(up.limited);
+        limited += u32::from(lc.last_limited().active);
         plant.advance(&v, &[0.0]);
     }
     assert!(limited > 0);
