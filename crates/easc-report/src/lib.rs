@@ -418,10 +418,75 @@ mod tests {
             for part in path.split('.') {
                 at = &at[part];
             }
+            // (the loop controller's optional blocks are absent from the paper's run)
             let holder = path.contains("waypoints")
                 || path.contains("adaptation")
-                || path.contains("environment");
+                || path.contains("environment")
+                || path.starts_with("loop_controller.passivity")
+                || path.starts_with("loop_controller.battery");
             assert!(!at.is_null() || holder, "{path}");
+        }
+    }
+
+    #[test]
+    fn optional_blocks_add_their_parameters_columns_and_figures() {
+        let mut cfg = ScenarioConfig::paper(easc_core::PaperScenario::Friction);
+        cfg.loop_controller.passivity.enabled = true;
+        cfg.loop_controller.battery = easc_core::energy::BatteryParams {
+            enabled: true,
+            capacity: 10.0,
+            initial: 4.0,
+            efficiency: 0.5,
+        };
+        let p = parameters_json(&cfg);
+        assert_eq!(
+            p["loop_controller"]["passivity"]["floor"].as_f64(),
+            Some(0.0)
+        );
+        assert_eq!(
+            p["loop_controller"]["battery"]["efficiency"].as_f64(),
+            Some(0.5)
+        );
+        let extras = Extras::of(&cfg);
+        let mut csv = CsvWriter::<_, 1>::with_extras(Vec::new(), extras).unwrap();
+        let r = TickRecord {
+            limited: true,
+            withheld: 0.25,
+            battery: 3.5,
+            ..TickRecord::default()
+        };
+        csv.push(&r).unwrap();
+        let text = String::from_utf8(csv.finish().unwrap()).unwrap();
+        let lines: Vec<_> = text.lines().collect();
+        assert!(
+            lines[0].ends_with(",in_window,limited,withheld,battery"),
+            "{}",
+            lines[0]
+        );
+        assert!(lines[1].ends_with(",1,0.25,3.5"), "{}", lines[1]);
+        let mut sys = easc_core::System::new(&cfg).unwrap();
+        let trace = sys.run().unwrap();
+        let s = sys.summarize(&trace);
+        let js = summary_json(&cfg, &s);
+        let f = &js["figures"];
+        let b = s.battery.unwrap();
+        assert_eq!(f["battery_remaining_J"].as_f64(), Some(b.remaining));
+        assert_eq!(
+            f["passivity_limited_ticks"].as_u64(),
+            Some(trace.iter().filter(|r| r.limited).count() as u64)
+        );
+        // the paper's summary has none of these
+        let plain = ScenarioConfig::paper(easc_core::PaperScenario::Friction);
+        let js = summary_json(&plain, &s_without(&s));
+        assert!(js["figures"].get("battery_drawn_J").is_none());
+        assert!(js["figures"].get("passivity_floor_J").is_none());
+    }
+
+    fn s_without(s: &Summary) -> Summary {
+        Summary {
+            passivity: None,
+            battery: None,
+            ..s.clone()
         }
     }
 
