@@ -95,3 +95,17 @@ def test_bad_values_are_refused_naming_the_parameter(easc_bin, tmp_path, stem, b
     assert proc.returncode in (1, 2)
     assert named in proc.stderr, proc.stderr
     assert not out.exists()
+
+
+def test_the_figure_script_draws_from_easc_outputs(easc_bin, tmp_path):
+    pytest.importorskip("matplotlib")
+    import subprocess
+    import sys
+
+    png = tmp_path / "energy-safety.png"
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "docs" / "scripts" / "energy_safety_figure.py"), "--easc", easc_bin, "-o", str(png)],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -431,7 +431,12 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         let mut steering = steering;
         if self.guarded {
             let prev = <L::Port as Causality<N>>::feedback(&previous);
-            self.limit_steering(&mut steering, &held_before, (fb, prev));
+            let gap = if self.last_tick == NEVER {
+                1
+            } else {
+                now.saturating_sub(self.last_tick).max(1)
+            };
+            self.limit_steering(&mut steering, &held_before, (fb, prev), gap);
         }
         self.held = steering;
         let c = &mut self.counters;
@@ -509,12 +514,17 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         steering: &mut Steering<L, N>,
         held_before: &Steering<L, N>,
         fb: (&[f64; N], &[f64; N]),
+        gap: u64,
     ) {
         let level = self.observer.tank.level_attojoules();
         let Some(p) = &mut self.passivity else {
             return;
         };
         let momentum = matches!(<L::Port as Causality<N>>::FEEDBACK, Quantity::Momentum);
+        if !momentum {
+            // the velocity bounds over the interval that really elapsed (`gap` periods)
+            p.advance(<L::Port as Causality<N>>::steering(held_before), gap as f64);
+        }
         let limited = p.limit(
             momentum,
             <L::Port as Causality<N>>::steering_mut(steering),
@@ -522,9 +532,6 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             fb,
             level,
         );
-        if !momentum {
-            p.advance(<L::Port as Causality<N>>::steering(steering));
-        }
         if limited.active {
             self.counters.limited += 1;
             self.counters.withheld += limited.withheld;

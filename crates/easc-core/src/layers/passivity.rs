@@ -18,15 +18,19 @@
 //!
 //! `S_i·Δx_i ≤ max(0, S_i·w_i)·T + S_i²·T²/(2 m_i)`, `w_i = u⁺_i if S_i > 0 else u⁻_i`,
 //!
-//! and the bounds `u±` are carried from tick to tick with the steering actually held
-//! (`u⁺ ← max(0, u⁺ + S T/m)`, `u⁻ ← min(0, u⁻ + S T/m)`), from the robot's velocity at the
-//! start. `D(α S) = a α² + b α` with `a = Σ S_i² T²/(2 m_i)` and `b = Σ max(0, S_i w_i) T`.
+//! and the bounds `u±` are carried from tick to tick with the steering actually held over the
+//! interval that really elapsed, `g·T` for a tick `g` periods after the last one
+//! (`u⁺ ← max(0, u⁺ + S g T/m)`, `u⁻ ← min(0, u⁻ + S g T/m)`), from the robot's velocity at
+//! the start. `D(α S) = a α² + b α` with `a = Σ S_i² T²/(2 m_i)` and `b = Σ max(0, S_i w_i) T`.
 //!
 //! **The bound, velocity/momentum port.** A velocity source of mass `m_i ≤ kinetic_mass_i`
 //! changes its momentum by `m (V − V_held)` when commanded `V`, so `D(αV) = a α² + b α` with
 //! `a = Σ m_i V_i²`, `b = −Σ m_i V_i V_held,i`.
 //!
-//! **Residual.** The bound holds exactly (to the rounding margin below) for the models above.
+//! **Residual.** The bound holds exactly (to the rounding margin below) for the models above,
+//! over one period. A host that runs the next tick `g > 1` periods late (a skipped release, a
+//! stall) lets the held steering act for `g·T`: up to `max(0, S w) (g−1) T + S² (g²−1) T²/2m`
+//! more than the bound, which the layer only sees afterwards.
 //! Forces the layer cannot see break it by at most what they do over one interval: an external
 //! force `G_i` along the steering (a compressed wall pushing back, gravity) adds at most
 //! `|S_i| |G_i| T²/(2 m_i)` per tick and makes the carried velocity bounds too small; a robot
@@ -172,11 +176,12 @@ impl<const N: usize> Passivity<N> {
         }
     }
 
-    /// Carry the velocity bounds over the interval the steering `st` is held for (force port).
+    /// Carry the velocity bounds over an interval of `periods` loop periods for which the
+    /// steering `st` was held (force port).
     #[inline]
-    pub(crate) fn advance(&mut self, st: &[f64; N]) {
+    pub(crate) fn advance(&mut self, st: &[f64; N], periods: f64) {
         for i in 0..N {
-            let dv = st[i] * self.period / self.mass[i];
+            let dv = st[i] * periods * self.period / self.mass[i];
             self.hi[i] = (self.hi[i] + dv).max(0.0);
             self.lo[i] = (self.lo[i] + dv).min(0.0);
         }
@@ -257,12 +262,12 @@ mod tests {
         // 2 kg, 1 ms, 4 N for 10 ticks: u⁺ = 10·4·1e-3/2 = 0.02 m/s, then −4 N for 15 ticks
         let mut p = Passivity::<1>::new(0.0, 1e-3, [2.0], [0.0]);
         for _ in 0..10 {
-            p.advance(&[4.0]);
+            p.advance(&[4.0], 1.0);
         }
         let (lo, hi) = p.velocity_bounds();
         assert!((hi[0] - 0.02).abs() < 1e-15 && lo[0] == 0.0);
         for _ in 0..15 {
-            p.advance(&[-4.0]);
+            p.advance(&[-4.0], 1.0);
         }
         let (lo, hi) = p.velocity_bounds();
         // friction may have stopped the robot at any time: the lower bound is the full
