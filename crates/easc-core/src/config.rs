@@ -525,6 +525,12 @@ impl Block {
         }
     }
 
+    /// A block a model may leave out, whose parameters then have no value (the loop
+    /// controller's `passivity` and `battery`).
+    pub const fn is_optional(self) -> bool {
+        matches!(self, Block::Passivity | Block::Battery)
+    }
+
     /// This block's parameters, in table order.
     pub fn params(self) -> impl Iterator<Item = &'static Param> {
         PARAMS.iter().copied().filter(move |p| p.block == self)
@@ -783,11 +789,13 @@ pub fn by_keyword(keyword: &str) -> Option<&'static Param> {
         .find(|p| p.is_top_level() && p.keyword() == keyword)
 }
 
-/// The flat keywords of every top-level parameter, in table order.
+/// The flat keywords of every top-level parameter, in table order (the loop controller's
+/// optional blocks, `passivity` and `battery`, are set from a model only: without the block
+/// their parameters have no value to read or set).
 pub fn keywords() -> Vec<String> {
     PARAMS
         .iter()
-        .filter(|p| p.is_top_level())
+        .filter(|p| p.is_top_level() && !p.block.is_optional())
         .map(|p| p.keyword())
         .collect()
 }
@@ -795,10 +803,11 @@ pub fn keywords() -> Vec<String> {
 /// The numeric parameters [`ScenarioConfig::set_scalar`] sets (with a keyword each): every
 /// top-level number or vector and the fields of the tank servo (`adaptation_band`, ...).
 pub fn scalar_params() -> impl Iterator<Item = &'static Param> {
-    PARAMS
-        .iter()
-        .copied()
-        .filter(|p| p.limit().is_some() && (p.is_top_level() || p.block == Block::Adaptation))
+    PARAMS.iter().copied().filter(|p| {
+        p.limit().is_some()
+            && !p.block.is_optional()
+            && (p.is_top_level() || p.block == Block::Adaptation)
+    })
 }
 
 /// The parameter of [`scalar_params`] with a keyword.
