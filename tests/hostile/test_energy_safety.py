@@ -65,6 +65,9 @@ def test_battery_account_matches_its_closed_form(easc_bin, tmp_path):
     for k in ("e_tank_final_J", "energy_exchanged_J", "budget_sent_J"):
         assert f[k] == plain["figures"][k]
     assert not any(k.startswith(("battery_", "passivity_")) for k in plain["figures"])
+    assert s["units"]["parameters"]["loop_controller.battery.efficiency"] == "1"
+    assert not any(".battery." in k or ".passivity." in k for k in plain["units"]["parameters"])
+    assert "battery" not in plain["parameters"]["loop_controller"]
 
 
 def _edit(stem, block, key, value):

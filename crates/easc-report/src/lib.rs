@@ -299,6 +299,20 @@ pub fn parameter_units() -> Value {
         .into()
 }
 
+/// [`parameter_units`] of the parameters `cfg` has: an optional block of the loop controller
+/// (`passivity`, `battery`) only when it is on, so that a run without them is unchanged.
+pub fn parameter_units_of<const N: usize>(cfg: &ScenarioConfig<N>) -> Value {
+    let mut units = parameter_units();
+    if let Value::Object(m) = &mut units {
+        for p in PARAMS.iter().filter(|p| p.block.is_optional()) {
+            if cfg.field(p).is_none() {
+                m.remove(&p.path());
+            }
+        }
+    }
+    units
+}
+
 /// The summary as JSON: the figures of merit plus the parameters that produced them, for a
 /// complete run.
 pub fn summary_json<const N: usize>(cfg: &ScenarioConfig<N>, s: &Summary) -> Value {
@@ -345,7 +359,7 @@ pub fn summary_json_status<const N: usize>(
                 .map(|(c, u)| json!([c, u]))
                 .collect::<Vec<_>>(),
             "figures": "suffix _J joules, _s seconds, _m metres",
-            "parameters": parameter_units(),
+            "parameters": parameter_units_of(cfg),
         }
     })
 }
