@@ -14,7 +14,8 @@
 //! │   │                      environment_model {position, stiffness, damping}? }
 //! │   └── detector { uncertainty, energy_threshold, power_threshold }
 //! ├── loop_controller { kinetic_mass, control_law {kp, ki, kd, force_limit},
-//! │                     energy_tank {initial} }
+//! │                     energy_tank {initial}, passivity {floor}?,
+//! │                     battery {capacity, initial, efficiency}? }
 //! ├── plant {type, mass, damping, stiffness, rest_position, position, velocity, integrator}
 //! │                                                                (the physical system)
 //! └── environment {position, stiffness, damping}?                  (the real environment)
@@ -198,6 +199,10 @@ pub struct LoopController<const N: usize> {
     pub control_law: PidGains<N>,
     /// `energy_tank` of the energy observer.
     pub energy_tank: EnergyTank,
+    /// `passivity`: the loop layer's passivity limiter (off unless the model has one).
+    pub passivity: crate::layers::PassivityParams,
+    /// `battery`: the battery and regeneration account (off unless the model has one).
+    pub battery: crate::energy::BatteryParams,
 }
 
 impl<const N: usize> LoopController<N> {
@@ -305,6 +310,8 @@ impl ScenarioConfig<1> {
                 kinetic_mass: [1.0],
                 control_law: gains,
                 energy_tank: EnergyTank { initial: 0.0 },
+                passivity: Default::default(),
+                battery: Default::default(),
             },
             plant: PlantKind::MassDamper(MassDamperParams::new([1.0], [real_b])),
             environment: None,
@@ -349,6 +356,8 @@ impl<const N: usize> ScenarioConfig<N> {
                 kinetic_mass: [1.0; N],
                 control_law: gains,
                 energy_tank: EnergyTank { initial: 0.0 },
+                passivity: Default::default(),
+                battery: Default::default(),
             },
             plant: md,
             environment: None,
@@ -414,6 +423,8 @@ impl<const N: usize> ScenarioConfig<N> {
                 kinetic_mass: a(c.loop_controller.kinetic_mass),
                 control_law: g(&c.loop_controller.control_law),
                 energy_tank: c.loop_controller.energy_tank,
+                passivity: c.loop_controller.passivity,
+                battery: c.loop_controller.battery,
             },
             plant: md(&c.plant),
             environment: c.environment.as_ref().map(w),
@@ -451,6 +462,10 @@ pub enum Block {
     ControlLaw,
     /// `energy_tank` (inside the loop controller's energy observer).
     EnergyTank,
+    /// `passivity` (the loop controller's optional passivity limiter).
+    Passivity,
+    /// `battery` (the loop controller's optional battery account).
+    Battery,
     /// `plant`: the physical system.
     Plant,
     /// `detector` (inside the EaSC): the fault and contact detector.
@@ -476,6 +491,8 @@ impl Block {
             Block::LoopController => "loop_controller",
             Block::ControlLaw => "control_law",
             Block::EnergyTank => "energy_tank",
+            Block::Passivity => "passivity",
+            Block::Battery => "battery",
             Block::Plant => "plant",
             Block::Environment => "environment",
             Block::Detector => "detector",
@@ -498,6 +515,8 @@ impl Block {
             Block::LoopController => "loop_controller",
             Block::ControlLaw => "loop_controller.control_law",
             Block::EnergyTank => "loop_controller.energy_tank",
+            Block::Passivity => "loop_controller.passivity",
+            Block::Battery => "loop_controller.battery",
             Block::Plant => "plant",
             Block::Environment => "environment",
             Block::Detector => "easc.detector",
@@ -521,6 +540,8 @@ impl Block {
             Block::EnvironmentModel => "environment_model_",
             Block::ControlLaw => "control_law_",
             Block::EnergyTank => "energy_tank_",
+            Block::Passivity => "passivity_",
+            Block::Battery => "battery_",
             Block::Plant => "plant_",
             Block::Environment => "environment_",
             Block::Detector => "detector_",
@@ -537,6 +558,12 @@ impl Block {
             Block::Environment => Some(&ENVIRONMENT),
             _ => None,
         }
+    }
+
+    /// A block a model may leave out, whose parameters then have no value (the loop
+    /// controller's `passivity` and `battery`).
+    pub const fn is_optional(self) -> bool {
+        matches!(self, Block::Passivity | Block::Battery)
     }
 
     /// This block's parameters, in table order.
@@ -732,6 +759,14 @@ pub const CONTROL_LAW: [Param; 4] = gain_params!(Block::ControlLaw);
 /// A row of [`PARAMS`].
 pub const TANK_INITIAL: Param = Param::number(Block::EnergyTank, &limits::TANK_INITIAL);
 /// A row of [`PARAMS`].
+pub const PASSIVITY_FLOOR: Param = Param::number(Block::Passivity, &limits::PASSIVITY_FLOOR);
+/// A row of [`PARAMS`].
+pub const BATTERY: [Param; 3] = [
+    Param::number(Block::Battery, &limits::BATTERY_CAPACITY),
+    Param::number(Block::Battery, &limits::BATTERY_INITIAL),
+    Param::number(Block::Battery, &limits::BATTERY_EFFICIENCY),
+];
+/// A row of [`PARAMS`].
 pub const PLANT: [Param; 8] = physical_system_params!(Block::Plant);
 /// `plant.type`.
 pub const PLANT_TYPE: Param = PLANT[0];
@@ -789,6 +824,10 @@ pub const PARAMS: &[&Param] = &[
     &CONTROL_LAW[2],
     &CONTROL_LAW[3],
     &TANK_INITIAL,
+    &PASSIVITY_FLOOR,
+    &BATTERY[0],
+    &BATTERY[1],
+    &BATTERY[2],
     &PLANT[0],
     &PLANT[1],
     &PLANT[2],
@@ -829,11 +868,13 @@ pub fn by_keyword(keyword: &str) -> Option<&'static Param> {
         .find(|p| p.is_top_level() && p.keyword() == keyword)
 }
 
-/// The flat keywords of every top-level parameter, in table order.
+/// The flat keywords of every top-level parameter, in table order (the loop controller's
+/// optional blocks, `passivity` and `battery`, are set from a model only: without the block
+/// their parameters have no value to read or set).
 pub fn keywords() -> Vec<String> {
     PARAMS
         .iter()
-        .filter(|p| p.is_top_level())
+        .filter(|p| p.is_top_level() && !p.block.is_optional())
         .map(|p| p.keyword())
         .collect()
 }
@@ -841,10 +882,11 @@ pub fn keywords() -> Vec<String> {
 /// The numeric parameters [`ScenarioConfig::set_scalar`] sets (with a keyword each): every
 /// top-level number or vector and the fields of the tank servo (`adaptation_band`, ...).
 pub fn scalar_params() -> impl Iterator<Item = &'static Param> {
-    PARAMS
-        .iter()
-        .copied()
-        .filter(|p| p.limit().is_some() && (p.is_top_level() || p.block == Block::Adaptation))
+    PARAMS.iter().copied().filter(|p| {
+        p.limit().is_some()
+            && !p.block.is_optional()
+            && (p.is_top_level() || p.block == Block::Adaptation)
+    })
 }
 
 /// The parameter of [`scalar_params`] with a keyword.
@@ -1073,6 +1115,19 @@ macro_rules! select {
                 }
             }
             (Block::EnergyTank, "initial") => $F::Number(&$($m)? c.loop_controller.energy_tank.initial),
+            // the optional blocks have values only when the model has them
+            (Block::Passivity, "floor") if c.loop_controller.passivity.enabled => {
+                $F::Number(&$($m)? c.loop_controller.passivity.floor)
+            }
+            (Block::Battery, k) if c.loop_controller.battery.enabled => {
+                let bt = &$($m)? c.loop_controller.battery;
+                match k {
+                    "capacity" => $F::Number(&$($m)? bt.capacity),
+                    "initial" => $F::Number(&$($m)? bt.initial),
+                    "efficiency" => $F::Number(&$($m)? bt.efficiency),
+                    _ => return None,
+                }
+            }
             (Block::LcModel | Block::ControlLaw, k) => {
                 let g = if b == Block::LcModel {
                     &$($m)? c.easc.energy_estimator.lc_model
@@ -1318,6 +1373,9 @@ mod tests {
     fn every_param_has_a_field_and_a_unique_keyword() {
         let mut c = ScenarioConfig::<2>::defaults("t", 1.0, Rates::single(1e-3));
         c.environment = Some(WallContact::new([0.0; 2], [0.0; 2], [0.0; 2]).unwrap());
+        // the loop controller's optional blocks have fields once on
+        c.loop_controller.passivity.enabled = true;
+        c.loop_controller.battery.enabled = true;
         let ts = Adaptation::TankServo(TankServo::default());
         let gu = Adaptation::Guaranteed(crate::sequence::Guaranteed::default());
         let seg = Segment {

@@ -105,7 +105,8 @@ where
         move |e| StreamError::Io(p, e)
     };
     let file = fs::File::create(&csv_path).map_err(io_err(&csv_path))?;
-    let mut csv = CsvWriter::<_, N>::new(BufWriter::with_capacity(1 << 16, file))
+    let extras = crate::Extras::of(cfg);
+    let mut csv = CsvWriter::<_, N>::with_extras(BufWriter::with_capacity(1 << 16, file), extras)
         .map_err(io_err(&csv_path))?;
     let mut builder = sys.summary_builder();
     let mut failed: Option<io::Error> = None;

@@ -1,6 +1,9 @@
+use super::passivity::{Limited, Passivity, PassivityParams};
 use super::{Down, Up};
 use crate::control::ControlLaw;
-use crate::energy::{EnergyObserver, EnergyTank, TankFault};
+use crate::energy::{
+    to_attojoules, to_joules, Battery, BatteryParams, EnergyObserver, EnergyTank, TankFault,
+};
 use crate::error::{check_signal, check_signal_range, positive, Error, Result};
 use crate::limits::{Limit, FEEDBACK_MOMENTUM, FEEDBACK_POSITION};
 use crate::policy::SafeBehaviour;
@@ -71,6 +74,14 @@ pub struct LoopCounters {
     pub safe_ticks: u64,
     /// Tick and cause of the trip, if the safe behaviour was latched.
     pub tripped: Option<(u64, TripCause)>,
+    /// Ticks whose steering the passivity limiter scaled down.
+    pub limited: u64,
+    /// Σ energy the passivity limiter withheld (the bound the law's steering asked for minus
+    /// the bound of the steering held, [`Limited::withheld`]) [J].
+    pub withheld: f64,
+    /// Σ negative budget the passivity limiter refused to book because it would have taken
+    /// the tank under its floor [aJ] (≥ 0).
+    pub refused_aj: i128,
 }
 
 /// The loop layer (paper Fig. 3): a control law, the energy observer on its power port (eq. 4)
@@ -110,6 +121,15 @@ pub struct LoopLayer<L: ControlLaw<N>, const N: usize> {
     safe: bool,
     hold: Option<Position<N>>,
     counters: LoopCounters,
+    /// The passivity limiter, when on.
+    passivity: Option<Passivity<N>>,
+    /// The battery account, when kept.
+    battery: Option<Battery>,
+    /// `passivity` or `battery` is on (one test per tick and hook).
+    guarded: bool,
+    /// What the limiter did in the last tick, and the battery's charge after it [J] (both
+    /// zero without them; read by hosts for their records).
+    last: (Limited, f64),
 }
 
 /// "No tick yet" for the tick-valued fields.
@@ -169,7 +189,66 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             safe: false,
             hold: None,
             counters: LoopCounters::default(),
+            passivity: None,
+            battery: None,
+            guarded: false,
+            last: (Limited::default(), 0.0),
         })
+    }
+
+    /// The same layer with the passivity limiter of `p` (a no-op when `p.enabled` is false):
+    /// `E_tank ≥ p.floor` at every tick, see [`PassivityParams`] and the `passivity` module.
+    /// `velocity` is the robot's velocity at the start (the limiter's bounds start there).
+    /// Refused (naming `loop_controller.passivity.floor`) when the floor is out of its range
+    /// or above the tank's level now. Call before the first tick.
+    pub fn with_passivity(mut self, p: &PassivityParams, velocity: [f64; N]) -> Result<Self> {
+        if !p.enabled {
+            self.passivity = None;
+            self.guarded = self.battery.is_some();
+            return Ok(self);
+        }
+        let key = crate::config::ParamKey::of(&crate::config::PASSIVITY_FLOOR);
+        let limit = &crate::limits::PASSIVITY_FLOOR;
+        if !limit.contains(p.floor) {
+            return Err(key.out_of_range(p.floor, limit));
+        }
+        if to_attojoules(p.floor) > self.observer.tank.level_attojoules() {
+            return Err(key.invalid(
+                format!("{} J", p.floor),
+                "a floor at most the tank's initial level (energy_tank.initial) [J]",
+            ));
+        }
+        for (i, v) in velocity.iter().enumerate() {
+            check_signal("loop layer", "initial velocity", &[*v]).map_err(|_| {
+                Error::InvalidParameter {
+                    name: format!("plant.velocity[{i}]"),
+                    value: format!("{v}"),
+                    expected: "a finite velocity [m/s]",
+                    param: None,
+                }
+            })?;
+        }
+        self.passivity = Some(Passivity::new(
+            p.floor,
+            self.params.period,
+            self.params.kinetic_mass,
+            velocity,
+        ));
+        self.guarded = true;
+        Ok(self)
+    }
+
+    /// The same layer keeping the battery account of `b` (a no-op when `b.enabled` is false);
+    /// refused, naming the parameter, for a value out of range.
+    pub fn with_battery(mut self, b: &BatteryParams) -> Result<Self> {
+        self.battery = if b.enabled {
+            Some(Battery::new(b)?)
+        } else {
+            None
+        };
+        self.last.1 = self.battery.map_or(0.0, |b| to_joules(b.charge_aj()));
+        self.guarded = self.passivity.is_some() || self.battery.is_some();
+        Ok(self)
     }
 
     /// The same layer with its watchdog (`watchdog_ticks`, see [`LoopParams`]) and safe
@@ -303,14 +382,17 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             self.trip(now, TripCause::Watchdog);
         }
         let previous = *self.observer.sampler.previous_feedback();
-        let (budget, budget_j) = if self.safe {
+        // ΔH_ex and the tank first, then commit the sample: a refused quantum (an overflowed
+        // exchange) leaves the layer as it was
+        let (mut budget, mut budget_j) = if self.safe {
             (0, 0.0)
         } else {
             (self.pending_aj, self.pending_j)
         };
-        // ΔH_ex and the tank first, then commit the sample: a refused quantum (an overflowed
-        // exchange) leaves the layer as it was
         let dh_ex = self.observer.sampler.exchanged(&self.held, feedback);
+        if self.guarded {
+            (budget, budget_j) = self.guard_exchange(budget, budget_j, dh_ex);
+        }
         let e_tank = self.observer.tank.update_exact(budget, dh_ex)?;
         self.observer.sampler.advance(feedback);
         self.pending_aj = 0;
@@ -346,6 +428,16 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             };
             self.law.steer(&setpoint, feedback)
         };
+        let mut steering = steering;
+        if self.guarded {
+            let prev = <L::Port as Causality<N>>::feedback(&previous);
+            let gap = if self.last_tick == NEVER {
+                1
+            } else {
+                now.saturating_sub(self.last_tick).max(1)
+            };
+            self.limit_steering(&mut steering, &held_before, (fb, prev), gap);
+        }
         self.held = steering;
         let c = &mut self.counters;
         c.ticks += 1;
@@ -378,6 +470,85 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         self.fresh = false;
         self.last_tick = now;
         Ok(steering)
+    }
+
+    /// Before the tank books this tick (limiter or battery on; out of line, so that a layer
+    /// without them does not pay for it): the part of a negative `budget` that keeps the tank
+    /// at or above the passivity floor after the exchange `dh_ex` — (booked [aJ], booked [J]),
+    /// the rest counted as refused — and the exchange booked in the battery account. A
+    /// non-finite `dh_ex`, which the tank then refuses, changes nothing here either.
+    #[cold]
+    #[inline(never)]
+    fn guard_exchange(&mut self, budget: i128, budget_j: f64, dh_ex: f64) -> (i128, f64) {
+        if !dh_ex.is_finite() {
+            return (budget, budget_j);
+        }
+        let dh_ex_aj = to_attojoules(dh_ex);
+        if let Some(b) = &mut self.battery {
+            b.book(dh_ex_aj);
+            self.last.1 = to_joules(b.charge_aj());
+        }
+        let Some(p) = &self.passivity else {
+            return (budget, budget_j);
+        };
+        let lowest = p
+            .floor_aj
+            .saturating_sub(self.observer.tank.level_attojoules())
+            .saturating_add(dh_ex_aj)
+            .min(0);
+        if budget < lowest {
+            let c = &mut self.counters;
+            c.refused_aj = c.refused_aj.saturating_add(lowest - budget);
+            (lowest, to_joules(lowest))
+        } else {
+            (budget, budget_j)
+        }
+    }
+
+    /// Scale the steering for the next interval so that its debit fits the tank above the
+    /// floor, and carry the limiter's velocity bounds (out of line, see above).
+    #[cold]
+    #[inline(never)]
+    fn limit_steering(
+        &mut self,
+        steering: &mut Steering<L, N>,
+        held_before: &Steering<L, N>,
+        fb: (&[f64; N], &[f64; N]),
+        gap: u64,
+    ) {
+        let level = self.observer.tank.level_attojoules();
+        let Some(p) = &mut self.passivity else {
+            return;
+        };
+        let momentum = matches!(<L::Port as Causality<N>>::FEEDBACK, Quantity::Momentum);
+        if !momentum {
+            // the velocity bounds over the interval that really elapsed (`gap` periods)
+            p.advance(<L::Port as Causality<N>>::steering(held_before), gap as f64);
+        }
+        let limited = p.limit(
+            momentum,
+            <L::Port as Causality<N>>::steering_mut(steering),
+            <L::Port as Causality<N>>::steering(held_before),
+            fb,
+            level,
+        );
+        if limited.active {
+            self.counters.limited += 1;
+            self.counters.withheld += limited.withheld;
+        }
+        self.last.0 = limited;
+    }
+
+    /// What the passivity limiter did in the last tick (nothing without the limiter).
+    #[inline]
+    pub fn last_limited(&self) -> Limited {
+        self.last.0
+    }
+
+    /// The battery account's charge after the last tick [J] (0 without one).
+    #[inline]
+    pub fn battery_charge(&self) -> f64 {
+        self.last.1
     }
 
     /// The setpoint in use (the last one offered) [m].
@@ -423,6 +594,14 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
     /// Loop tick of the last delivery (`u64::MAX` before the first).
     pub fn last_delivery(&self) -> u64 {
         self.last_delivery
+    }
+    /// The passivity limiter's floor [J], when the limiter is on.
+    pub fn passivity_floor(&self) -> Option<f64> {
+        self.passivity.map(|p| to_joules(p.floor_aj))
+    }
+    /// The battery account, when kept.
+    pub fn battery(&self) -> Option<&Battery> {
+        self.battery.as_ref()
     }
     /// Budget offered and not booked yet [aJ].
     pub fn pending_aj(&self) -> i128 {

@@ -23,11 +23,13 @@
 
 mod detector;
 mod loop_layer;
+mod passivity;
 mod sequence_layer;
 
 pub use detector::{Detector, Event, EventKind, Events, EVENT_CAPACITY};
 
 pub use loop_layer::{LoopCounters, LoopLayer, LoopParams, TripCause};
+pub use passivity::{Limited, PassivityParams};
 pub use sequence_layer::SequenceLayer;
 
 /// Down the stack (Fig. 4, EaSC → loop controller): the setpoint of one loop tick and the
