@@ -5,7 +5,7 @@ use crate::error::{guard, Fail};
 use crate::message::check_finite;
 use crate::{EascStatus, EASC_MAX_DOF};
 use easc_core::config::PaperScenario;
-use easc_core::plant::Integrator;
+use easc_core::plant::{Integrator, PlantKind};
 use easc_core::policy::{RuntimePolicy, SafeBehaviour};
 use easc_core::system::Components;
 use easc_core::{with_scenario, AnyScenario, ScenarioConfig};
@@ -125,13 +125,15 @@ fn info_of<const N: usize>(c: &ScenarioConfig<N>, policy: &RuntimePolicy) -> Eas
         total_ticks: (c.duration / period).round() as u64 + 1,
         watchdog_ticks: watchdog_ticks(policy, period),
         safe_behaviour: EascSafeBehaviour::of(policy.safe_behaviour) as u32,
-        plant_mass: arr(&c.plant.mass),
-        plant_damping: arr(&c.plant.damping),
-        initial_position: arr(&c.plant.position),
-        initial_velocity: arr(&c.plant.velocity),
-        plant_integrator: match c.plant.integrator {
-            Integrator::ExactZoh => 0,
-            Integrator::SemiImplicitEuler => 1,
+        plant_mass: arr(c.plant.mass()),
+        plant_damping: arr(c.plant.damping()),
+        initial_position: arr(c.plant.initial_position()),
+        initial_velocity: arr(c.plant.initial_velocity()),
+        // the ABI hosts the paper's stack (a mass-damper plant; other types are refused when
+        // the layers are built)
+        plant_integrator: match &c.plant {
+            PlantKind::MassDamper(p) if p.integrator == Integrator::SemiImplicitEuler => 1,
+            _ => 0,
         },
     }
 }

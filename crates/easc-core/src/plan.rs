@@ -10,7 +10,7 @@
 //! [`max_speed`] searches the largest speed scale that passes.
 
 use crate::error::{Error, Result};
-use crate::sequence::{Estimator, Segment, Trajectory};
+use crate::sequence::{Segment, Trajectory};
 use crate::ScenarioConfig;
 
 /// What the plan is checked against (every entry optional; none: always go).
@@ -145,17 +145,16 @@ pub fn assess<const N: usize>(
     let trajectory = Trajectory::new(sc.start, &segments, sc.profile)?;
     let est = &cfg.easc.energy_estimator;
     let period = cfg.rates.loop_period;
-    let estimator = crate::sequence::EnergyEstimator::new(
-        est.lc_model,
-        est.robot_model,
-        est.environment_model,
-        period,
-    )?;
     let end = (trajectory.duration() / period - 1e-9).ceil().max(0.0) as u64;
-    let profile = estimator.try_preview(&trajectory, period, end)?;
+    // the estimator of the configuration's own stack (robot model of any plant type)
+    let profile = crate::with_stack!(cfg, S => {
+        use crate::sequence::Estimator as _;
+        <S as crate::stack::Stack<N>>::estimator(cfg, period)
+            .and_then(|e| e.try_preview(&trajectory, period, end))
+    })?;
     let mass: [f64; N] = match limits.moving_mass {
         Some(m) => [m; N],
-        None => est.robot_model.mass,
+        None => *est.robot_model.mass(),
     };
     // segment boundaries on the scaled plan
     let mut bounds = Vec::with_capacity(segments.len() + 1);

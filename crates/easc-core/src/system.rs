@@ -453,7 +453,7 @@ impl<const N: usize, S: Stack<N>> Components<N, S> {
             initial.unwrap_or_else(|| plant.feedback()),
             tank,
         )?
-        .with_passivity(&lcc.passivity, cfg.plant.velocity)?
+        .with_passivity(&lcc.passivity, *cfg.plant.initial_velocity())?
         .with_battery(&lcc.battery)?;
         Ok(Self {
             period,
