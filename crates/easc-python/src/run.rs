@@ -137,11 +137,13 @@ fn simulate_n<const N: usize>(
     cfg: &ScenarioConfig<N>,
     divider: u32,
 ) -> Result<(Vec<TickRecord<N>>, Summary), easc_core::Error> {
-    let mut sys = System::multi_rate(cfg, divider)?;
-    check_columns_fit::<N>("simulate", sys.remaining_ticks())?;
-    let trace = sys.run()?;
-    let summary = sys.summarize(&trace);
-    Ok((trace, summary))
+    easc_core::with_stack!(cfg, S => {
+        let mut sys = easc_core::stack::system::<N, S>(cfg, divider)?;
+        check_columns_fit::<N>("simulate", sys.remaining_ticks())?;
+        let trace = sys.run()?;
+        let summary = sys.summarize(&trace);
+        Ok((trace, summary))
+    })
 }
 
 fn simulate_any(any: &AnyScenario, divider: u32) -> Result<(Trace, Summary), easc_core::Error> {
@@ -319,7 +321,61 @@ impl PyTickRecord {
     }
 }
 
-type SystemBox<const N: usize> = Box<System<N>>;
+/// What Python asks of a [`System`] of any stack (one virtual call per Python call; the
+/// stack's tick inside is the core's, monomorphic).
+pub trait HostedSystem<const N: usize>: Send + Sync {
+    /// [`System::step`].
+    fn step(&mut self, rec: &mut TickRecord<N>) -> Result<(), easc_core::Error>;
+    /// [`System::run`].
+    fn run(&mut self) -> Result<Vec<TickRecord<N>>, easc_core::Error>;
+    /// [`System::ticks`].
+    fn ticks(&self) -> u64;
+    /// [`System::total_ticks`].
+    fn total_ticks(&self) -> u64;
+    /// [`System::remaining_ticks`].
+    fn remaining_ticks(&self) -> u64;
+    /// [`System::period`].
+    fn period(&self) -> f64;
+    /// [`System::position`].
+    fn position(&self) -> Position<N>;
+    /// The tank level [J].
+    fn e_tank(&self) -> f64;
+}
+
+impl<const N: usize, L, P, E, M> HostedSystem<N> for System<N, L, P, E, M>
+where
+    L: easc_core::control::ControlLaw<N> + Sync,
+    P: PhysicalSystem<N, Port = L::Port> + Sync,
+    E: easc_core::plant::Environment<N> + Clone + std::fmt::Debug + Send + Sync,
+    M: easc_core::sequence::Estimator<N>,
+{
+    fn step(&mut self, rec: &mut TickRecord<N>) -> Result<(), easc_core::Error> {
+        System::step(self, rec)
+    }
+    fn run(&mut self) -> Result<Vec<TickRecord<N>>, easc_core::Error> {
+        System::run(self)
+    }
+    fn ticks(&self) -> u64 {
+        System::ticks(self)
+    }
+    fn total_ticks(&self) -> u64 {
+        System::total_ticks(self)
+    }
+    fn remaining_ticks(&self) -> u64 {
+        System::remaining_ticks(self)
+    }
+    fn period(&self) -> f64 {
+        System::period(self)
+    }
+    fn position(&self) -> Position<N> {
+        System::position(self)
+    }
+    fn e_tank(&self) -> f64 {
+        self.loop_layer().tank().level()
+    }
+}
+
+type SystemBox<const N: usize> = Box<dyn HostedSystem<N>>;
 easc_core::dimension_enum! {
     enum AnySystem = SystemBox;
 }
@@ -348,7 +404,7 @@ pub struct PySystem {
     sys: AnySystem,
 }
 
-fn step_sys<const N: usize>(s: &mut System<N>) -> PyResult<PyTickRecord>
+fn step_sys<const N: usize>(s: &mut dyn HostedSystem<N>) -> PyResult<PyTickRecord>
 where
     Dof: From<Vectors<N>>,
 {
@@ -357,7 +413,7 @@ where
     Ok(PyTickRecord::from(&rec))
 }
 
-fn run_sys<const N: usize>(py: Python<'_>, s: &mut System<N>) -> PyResult<Py<PyDict>> {
+fn run_sys<const N: usize>(py: Python<'_>, s: &mut dyn HostedSystem<N>) -> PyResult<Py<PyDict>> {
     let trace = py.detach(|| {
         guard("System.run", || {
             check_columns_fit::<N>("System.run", s.remaining_ticks())
@@ -368,8 +424,13 @@ fn run_sys<const N: usize>(py: Python<'_>, s: &mut System<N>) -> PyResult<Py<PyD
     Ok(columns(py, &trace)?.unbind())
 }
 
-fn multi_rate<const N: usize>(cfg: &ScenarioConfig<N>, divider: u32) -> PyResult<System<N>> {
-    System::multi_rate(cfg, divider).map_err(run_err)
+/// The in-process host of `cfg`'s stack (picked by the core's `with_stack!`).
+fn multi_rate<const N: usize>(cfg: &ScenarioConfig<N>, divider: u32) -> PyResult<SystemBox<N>> {
+    easc_core::with_stack!(cfg, S => {
+        easc_core::stack::system::<N, S>(cfg, divider)
+            .map(|s| Box::new(s) as SystemBox<N>)
+            .map_err(run_err)
+    }, e => Err(run_err(e)))
 }
 
 #[pymethods]
@@ -380,7 +441,7 @@ impl PySystem {
         let d = divider_or_config(divider, &config.inner)?;
         guard("System()", || {
             let sys = with_scenario!(&config.inner, c => {
-                AnySystem::from(Box::new(multi_rate(c, d)?))
+                AnySystem::from(multi_rate(c, d)?)
             });
             Ok(Self { sys })
         })
@@ -390,7 +451,7 @@ impl PySystem {
     fn step(&mut self) -> PyResult<PyTickRecord> {
         guard(
             "System.step",
-            || with_system!(&mut self.sys, s => step_sys(s)),
+            || with_system!(&mut self.sys, s => step_sys(s.as_mut())),
         )
     }
 
@@ -398,7 +459,7 @@ impl PySystem {
     /// ``MemoryError`` (naming the estimate and the limit in bytes) before any tick runs if they
     /// would not fit in memory.
     fn run(&mut self, py: Python<'_>) -> PyResult<Py<PyDict>> {
-        with_system!(&mut self.sys, s => run_sys(py, s))
+        with_system!(&mut self.sys, s => run_sys(py, s.as_mut()))
     }
 
     /// Ticks done so far.
@@ -429,7 +490,7 @@ impl PySystem {
     #[getter]
     #[allow(non_snake_case)]
     fn E_tank(&self) -> f64 {
-        with_system!(&self.sys, s => s.loop_layer().tank().level())
+        with_system!(&self.sys, s => s.e_tank())
     }
 }
 
