@@ -8,10 +8,9 @@ import re
 
 import pytest
 
-from conftest import ROOT, assert_clean, run
+from conftest import EXAMPLES, assert_clean, run
 
-GOOD = ROOT / "crates" / "easc-model" / "tests" / "good"
-SPRING = (GOOD / "spring-axis.yaml").read_text()
+SPRING = (EXAMPLES / "mass-spring-damper.yaml").read_text()
 
 # (what the plant's `stiffness: 30 N/m` line becomes, the code `easc check` must report)
 CASES = [
@@ -53,9 +52,9 @@ def test_wrong_or_unknown_type_is_a_bad_choice(tmp_path, kind):
     assert "error[E005]" in proc.stderr or "error[E002]" in proc.stderr, proc.stderr
 
 
-def test_run_refuses_an_unwired_type_and_writes_nothing(tmp_path):
+def test_run_runs_the_spring_as_a_spring(tmp_path):
     out = tmp_path / "o"
     proc = run(["run", _model(tmp_path, SPRING), "--out", out])
-    assert_clean(proc, allowed=(1,))
-    assert "error[E601]" in proc.stderr and "mass_spring_damper" in proc.stderr, proc.stderr
-    assert not (out / "summary.json").exists()
+    assert_clean(proc, allowed=(0,))
+    text = (out / "summary.json").read_text()
+    assert '"type": "mass_spring_damper"' in text and '"stiffness": [\n' in text, text
