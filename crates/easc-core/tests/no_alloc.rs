@@ -3,6 +3,8 @@
 use easc_core::batch::Batch;
 use easc_core::control::{LoopController, LoopOutput, PidGains};
 use easc_core::energy::EnergyTank;
+use easc_core::plant::PlantKind;
+use easc_core::sequence::BudgetSource;
 use easc_core::{PaperScenario, Position, ScenarioConfig, System, TickRecord};
 use std::alloc::{GlobalAlloc, Layout, System as SysAlloc};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -64,6 +66,37 @@ fn per_tick_paths_allocate_nothing() {
         std::hint::black_box(v);
     });
     assert_eq!(n, 1);
+
+    // the other stacks (velocity source, spring; both budget sources), built as every host
+    // builds them: with_stack! from the configuration's kinds
+    for (kind, budget) in [
+        ("velocity_source", BudgetSource::Lockstep),
+        ("velocity_source", BudgetSource::Preview),
+        ("mass_spring_damper", BudgetSource::Lockstep),
+        ("mass_spring_damper", BudgetSource::Preview),
+    ] {
+        let mut cfg = ScenarioConfig::paper(PaperScenario::Friction);
+        cfg.duration = 50.0;
+        cfg.plant = cfg.plant.with_type(kind).unwrap();
+        if let PlantKind::MassSpringDamper(p) = &mut cfg.plant {
+            p.stiffness = [30.0];
+        }
+        cfg.easc.energy_estimator.robot_model = cfg.plant;
+        cfg.easc.energy_estimator.budget = budget;
+        let n = easc_core::with_stack!(&cfg, S => {
+            let mut sys = easc_core::stack::system::<1, S>(&cfg, 1).unwrap();
+            let mut rec = TickRecord::default();
+            let (n, bytes) = allocations_during(|| {
+                for _ in 0..50_000 {
+                    sys.step(&mut rec).unwrap();
+                }
+            });
+            assert!(rec.dh_ex != 0.0 || rec.e_tank != 0.0, "{kind}: the stack ran");
+            easc_core::Result::<(usize, usize)>::Ok((n, bytes))
+        })
+        .unwrap();
+        assert_eq!(n, (0, 0), "{kind} {budget:?}: allocations per 50,000 ticks");
+    }
 
     for which in [
         PaperScenario::Ideal,
