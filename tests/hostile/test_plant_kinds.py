@@ -177,7 +177,7 @@ def test_python_simulate_and_system_balance_both_new_stacks():
         sys = easc.System(cfg)
         for k in range(50):
             rec = sys.step()
-            assert rec.dh_ex == c["dH_ex"][k] and rec.x == c["x"][k]
+            assert rec.dH_ex == c["dH_ex"][k] and rec.x == c["x"][k]
 
 
 def test_python_keywords_for_the_new_parameters_come_from_the_table():
