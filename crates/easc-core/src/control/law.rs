@@ -30,7 +30,7 @@ pub trait ControlLaw<const N: usize>: Clone + std::fmt::Debug + Send + 'static {
     /// The steering of the safe behaviour `brake`: damp the robot to rest, from the feedback
     /// now and the one `dt` seconds before.
     fn brake(
-        &self,
+        &mut self,
         feedback: &<Self::Port as Causality<N>>::Feedback,
         previous: &<Self::Port as Causality<N>>::Feedback,
         dt: f64,
@@ -72,7 +72,7 @@ impl<const N: usize> ControlLaw<N> for Pid<N> {
 
     /// `F = −Kd·(x(k) − x(k−1))/dt` per DOF (zero force where `Kd = 0`).
     #[inline]
-    fn brake(&self, feedback: &Position<N>, previous: &Position<N>, dt: f64) -> Force<N> {
+    fn brake(&mut self, feedback: &Position<N>, previous: &Position<N>, dt: f64) -> Force<N> {
         let kd = &self.gains().kd;
         let mut f = [0.0; N];
         for i in 0..N {

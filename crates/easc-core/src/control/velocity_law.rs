@@ -3,7 +3,6 @@
 use super::{ControlLaw, PidGains};
 use crate::error::{positive, Result};
 use crate::ports::{Momentum, Position, Velocity, VelocityMomentum};
-use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Position control of a velocity-source robot: the admittance form of a PID.
 ///
@@ -32,7 +31,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 ///
 /// The momentum feedback is not read by the law (a velocity source needs no position
 /// measurement); the loop layer samples it for the energy observer. Allocates nothing.
-#[derive(Debug)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct VelocityLaw<const N: usize> {
     gains: PidGains<N>,
     period: f64,
@@ -44,44 +43,8 @@ pub struct VelocityLaw<const N: usize> {
     error: [f64; N],
     started: bool,
     /// The layer holds [`brake`](ControlLaw::brake)'s zero velocity, not `v_out`: set by
-    /// `brake` (which takes `&self`), read once by the next `steer`. An atomic flag, so the law
-    /// stays `Sync` (the estimator shares it) and lock-free.
-    braked: AtomicBool,
-}
-
-impl<const N: usize> Clone for VelocityLaw<N> {
-    fn clone(&self) -> Self {
-        Self {
-            braked: AtomicBool::new(self.braked()),
-            ..*self
-        }
-    }
-}
-
-impl<const N: usize> PartialEq for VelocityLaw<N> {
-    fn eq(&self, o: &Self) -> bool {
-        (
-            self.gains,
-            self.period,
-            self.x_hat,
-            self.v_out,
-            self.sp_prev,
-            self.integral,
-            self.error,
-            self.started,
-            self.braked(),
-        ) == (
-            o.gains,
-            o.period,
-            o.x_hat,
-            o.v_out,
-            o.sp_prev,
-            o.integral,
-            o.error,
-            o.started,
-            o.braked(),
-        )
-    }
+    /// `brake`, read once by the next `steer`.
+    braked: bool,
 }
 
 impl<const N: usize> VelocityLaw<N> {
@@ -113,20 +76,15 @@ impl<const N: usize> VelocityLaw<N> {
             integral: [0.0; N],
             error: [0.0; N],
             started: false,
-            braked: AtomicBool::new(false),
+            braked: false,
         })
-    }
-
-    #[inline(always)]
-    fn braked(&self) -> bool {
-        self.braked.load(Ordering::Relaxed)
     }
 
     /// `x̂` now: the last estimate moved on by one period at the velocity held then.
     #[inline]
     fn x_now(&self) -> [f64; N] {
         let mut x = self.x_hat;
-        if !self.braked() {
+        if !self.braked {
             for i in 0..N {
                 x[i] += self.period * self.v_out[i];
             }
@@ -154,7 +112,7 @@ impl<const N: usize> ControlLaw<N> for VelocityLaw<N> {
     #[inline]
     fn steer(&mut self, setpoint: &Position<N>, _feedback: &Momentum<N>) -> Velocity<N> {
         self.x_hat = self.x_now();
-        self.braked.store(false, Ordering::Relaxed);
+        self.braked = false;
         let g = &self.gains;
         let mut v = [0.0; N];
         for i in 0..N {
@@ -200,8 +158,13 @@ impl<const N: usize> ControlLaw<N> for VelocityLaw<N> {
 
     /// Zero velocity: a velocity source stops at once. Records that zero is what is held.
     #[inline]
-    fn brake(&self, _feedback: &Momentum<N>, _previous: &Momentum<N>, _dt: f64) -> Velocity<N> {
-        self.braked.store(true, Ordering::Relaxed);
+    fn brake(
+        &mut self,
+        _feedback: &Momentum<N>,
+        _previous: &Momentum<N>,
+        _dt: f64,
+    ) -> Velocity<N> {
+        self.braked = true;
         Velocity::ZERO
     }
 

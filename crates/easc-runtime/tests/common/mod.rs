@@ -30,7 +30,7 @@ impl ControlLaw<1> for VelocityP {
     fn position(&self, _p: &Momentum<1>) -> Position<1> {
         Position([self.x])
     }
-    fn brake(&self, _p: &Momentum<1>, _prev: &Momentum<1>, _dt: f64) -> Velocity<1> {
+    fn brake(&mut self, _p: &Momentum<1>, _prev: &Momentum<1>, _dt: f64) -> Velocity<1> {
         Velocity([0.0])
     }
     fn kinetic_energy(
