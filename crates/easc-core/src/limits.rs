@@ -343,10 +343,24 @@ pub fn check_mass_damper<const N: usize>(
     prefix: &str,
     p: &crate::plant::MassDamperParams<N>,
 ) -> crate::Result<()> {
-    MASS.check_all(&format!("{prefix}.mass"), &p.mass)?;
-    DAMPING.check_all(&format!("{prefix}.damping"), &p.damping)?;
-    POSITION.check_all(&format!("{prefix}.position"), &p.position)?;
-    VELOCITY.check_all(&format!("{prefix}.velocity"), &p.velocity)
+    check_body(prefix, &p.mass, &p.damping, &p.position, &p.velocity)
+}
+
+/// The parameters every physical system shares — mass, viscous friction, initial position and
+/// velocity per DOF — against the table (`prefix.mass[i]`, …): the one check of
+/// [`MassDamper`](crate::plant::MassDamper), [`MassSpringDamper`](crate::plant::MassSpringDamper)
+/// and [`VelocitySource`](crate::plant::VelocitySource).
+pub fn check_body<const N: usize>(
+    prefix: &str,
+    mass: &[f64; N],
+    damping: &[f64; N],
+    position: &[f64; N],
+    velocity: &[f64; N],
+) -> crate::Result<()> {
+    MASS.check_all(&format!("{prefix}.mass"), mass)?;
+    DAMPING.check_all(&format!("{prefix}.damping"), damping)?;
+    POSITION.check_all(&format!("{prefix}.position"), position)?;
+    VELOCITY.check_all(&format!("{prefix}.velocity"), velocity)
 }
 
 /// Check PID gains (`prefix.kp[i]`, …).

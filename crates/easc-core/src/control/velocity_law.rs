@@ -158,12 +158,7 @@ impl<const N: usize> ControlLaw<N> for VelocityLaw<N> {
 
     /// Zero velocity: a velocity source stops at once. Records that zero is what is held.
     #[inline]
-    fn brake(
-        &mut self,
-        _feedback: &Momentum<N>,
-        _previous: &Momentum<N>,
-        _dt: f64,
-    ) -> Velocity<N> {
+    fn brake(&mut self, _feedback: &Momentum<N>, _previous: &Momentum<N>, _dt: f64) -> Velocity<N> {
         self.braked = true;
         Velocity::ZERO
     }

@@ -1,4 +1,4 @@
-use crate::error::{check_signal, non_negative, positive, Result};
+use crate::error::{check_signal, positive, Result};
 use crate::ports::{Force, Momentum, Position, Velocity};
 
 /// How a [`MassDamper`] advances one sample interval under a held force.
@@ -85,27 +85,15 @@ impl<const N: usize> MassDamper<N> {
             x: params.position,
             v: params.velocity,
         };
+        crate::limits::check_body(
+            prefix,
+            &params.mass,
+            &params.damping,
+            &params.position,
+            &params.velocity,
+        )?;
         for i in 0..N {
-            let m = positive(
-                || format!("{prefix}.mass[{i}]"),
-                params.mass[i],
-                "a finite mass > 0 [kg]",
-            )?;
-            let b = non_negative(
-                || format!("{prefix}.damping[{i}]"),
-                params.damping[i],
-                "a finite viscous friction >= 0 [N*s/m]",
-            )?;
-            crate::error::finite(
-                || format!("{prefix}.position[{i}]"),
-                params.position[i],
-                "a finite position [m]",
-            )?;
-            crate::error::finite(
-                || format!("{prefix}.velocity[{i}]"),
-                params.velocity[i],
-                "a finite velocity [m/s]",
-            )?;
+            let (m, b) = (params.mass[i], params.damping[i]);
             s.inv_mass[i] = 1.0 / m;
             let a = b / m;
             let at = a * period;

@@ -2,23 +2,23 @@
 
 use super::PhysicalSystem;
 use crate::error::{Error, Result};
-use crate::limits::{DAMPING, MASS, POSITION, REST_POSITION, SPRING_STIFFNESS, VELOCITY};
+use crate::limits::{REST_POSITION, SPRING_STIFFNESS};
 use crate::ports::{Force, ForcePosition, Position, Velocity};
 
 /// Parameters of an N-DOF decoupled mass–spring–damper.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MassSpringDamperParams<const N: usize> {
-    /// Mass per DOF [kg] ([`MASS`]).
+    /// Mass per DOF [kg] ([`MASS`](crate::limits::MASS)).
     pub mass: [f64; N],
-    /// Viscous friction per DOF [N·s/m] ([`DAMPING`]).
+    /// Viscous friction per DOF [N·s/m] ([`DAMPING`](crate::limits::DAMPING)).
     pub damping: [f64; N],
     /// Spring stiffness per DOF [N/m] ([`SPRING_STIFFNESS`]).
     pub stiffness: [f64; N],
     /// Where the spring is relaxed [m] ([`REST_POSITION`]).
     pub rest_position: [f64; N],
-    /// Initial position [m] ([`POSITION`]).
+    /// Initial position [m] ([`POSITION`](crate::limits::POSITION)).
     pub position: [f64; N],
-    /// Initial velocity [m/s] ([`VELOCITY`]).
+    /// Initial velocity [m/s] ([`VELOCITY`](crate::limits::VELOCITY)).
     pub velocity: [f64; N],
 }
 
@@ -122,12 +122,10 @@ impl<const N: usize> MassSpringDamper<N> {
     /// Build and validate against the one table of ranges; errors name `prefix.stiffness[i]`, …
     pub fn new(prefix: &str, params: MassSpringDamperParams<N>, period: f64) -> Result<Self> {
         crate::limits::PERIOD.check(|| format!("{prefix}.period"), period)?;
-        MASS.check_all(&format!("{prefix}.mass"), &params.mass)?;
-        DAMPING.check_all(&format!("{prefix}.damping"), &params.damping)?;
+        let p = &params;
+        crate::limits::check_body(prefix, &p.mass, &p.damping, &p.position, &p.velocity)?;
         SPRING_STIFFNESS.check_all(&format!("{prefix}.stiffness"), &params.stiffness)?;
         REST_POSITION.check_all(&format!("{prefix}.rest_position"), &params.rest_position)?;
-        POSITION.check_all(&format!("{prefix}.position"), &params.position)?;
-        VELOCITY.check_all(&format!("{prefix}.velocity"), &params.velocity)?;
         let mut s = Self {
             params,
             period,

@@ -2,19 +2,18 @@
 
 use super::PhysicalSystem;
 use crate::error::Result;
-use crate::limits::{DAMPING, MASS, POSITION, VELOCITY};
 use crate::ports::{Momentum, Position, Velocity, VelocityMomentum};
 
 /// Parameters of an N-DOF velocity-source robot.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VelocitySourceParams<const N: usize> {
-    /// Moving mass per DOF [kg], in the table's range ([`MASS`]).
+    /// Moving mass per DOF [kg], in the table's range ([`MASS`](crate::limits::MASS)).
     pub mass: [f64; N],
-    /// Viscous friction per DOF [N·s/m] ([`DAMPING`]).
+    /// Viscous friction per DOF [N·s/m] ([`DAMPING`](crate::limits::DAMPING)).
     pub damping: [f64; N],
-    /// Initial position [m] ([`POSITION`]).
+    /// Initial position [m] ([`POSITION`](crate::limits::POSITION)).
     pub position: [f64; N],
-    /// Initial velocity [m/s] ([`VELOCITY`]).
+    /// Initial velocity [m/s] ([`VELOCITY`](crate::limits::VELOCITY)).
     pub velocity: [f64; N],
 }
 
@@ -80,10 +79,8 @@ impl<const N: usize> VelocitySource<N> {
     /// Build and validate against the one table of ranges; errors name `prefix.mass[i]`, …
     pub fn new(prefix: &str, params: VelocitySourceParams<N>, period: f64) -> Result<Self> {
         crate::limits::PERIOD.check(|| format!("{prefix}.period"), period)?;
-        MASS.check_all(&format!("{prefix}.mass"), &params.mass)?;
-        DAMPING.check_all(&format!("{prefix}.damping"), &params.damping)?;
-        POSITION.check_all(&format!("{prefix}.position"), &params.position)?;
-        VELOCITY.check_all(&format!("{prefix}.velocity"), &params.velocity)?;
+        let q = &params;
+        crate::limits::check_body(prefix, &q.mass, &q.damping, &q.position, &q.velocity)?;
         let mut p = [0.0; N];
         for i in 0..N {
             p[i] = params.mass[i] * params.velocity[i];
