@@ -65,7 +65,10 @@ def test_realtime_velocity_drive_balances_its_energy(easc_bin, tmp_path):
 @pytest.mark.parametrize("model", ["velocity-source", "mass-spring-damper"])
 def test_launch_credits_exactly_what_was_sent(tmp_path, model):
     out = tmp_path / "o"
-    proc = run(["launch", GOOD / f"{model}.yaml", "--duration", "0.5", "--quiet", "--out", out],
+    # an ideal velocity drive's first tick books ≈1.04 J (the jump to 1 m/s on 1 kg, see
+    # easc-core's velocity_source.rs): beyond the link's default limit of 1 J per quantum
+    proc = run(["launch", GOOD / f"{model}.yaml", "--duration", "0.5", "--max-budget", "5",
+                "--quiet", "--out", out],
                exe=EASC_ZENOH, timeout=60)
     assert_clean(proc, allowed=(0,))
     d = json.loads((out / "summary.json").read_text())["distributed"]

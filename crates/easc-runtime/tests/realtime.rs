@@ -536,9 +536,10 @@ fn models_of_other_plant_kinds_run_through_the_configured_stack() {
             r.ticks_total
         );
         // the same run through the stack's own host: its plant's ledger is the observer's
-        let (r2, plant) = with_stack!(&cfg, S => easc_runtime::executor::run_stack::<1, S>(&cfg, &e)
+        let (r2, plant) =
+            with_stack!(&cfg, S => easc_runtime::executor::run_stack::<1, S>(&cfg, &e)
             .map(|(r, p)| (r, p.actuator_work())))
-        .unwrap();
+            .unwrap();
         assert!(
             (r2.energy_exchanged - plant).abs() < 1e-12 * plant.abs().max(1.0),
             "{name}: observer {} vs plant {plant}",
@@ -548,8 +549,7 @@ fn models_of_other_plant_kinds_run_through_the_configured_stack() {
         // the tank's exact ledger
         for r in [&r, &r2] {
             assert!(
-                (r.e_tank_final - (r.counters.budget_credited - r.energy_exchanged)).abs()
-                    < 1e-12
+                (r.e_tank_final - (r.counters.budget_credited - r.energy_exchanged)).abs() < 1e-12
             );
             assert!(r.counters.budget_credited <= r.counters.budget_sent + 1e-12);
         }

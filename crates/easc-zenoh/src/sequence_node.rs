@@ -21,9 +21,9 @@
 
 use crate::error::{NetError, Result};
 use crate::net::{self, Keys, NetOptions, Role};
+use easc_core::control::ControlLaw;
 use easc_core::layers::{Down as CoreDown, SequenceLayer, Up as CoreUp};
 use easc_core::sequence::{EnergyEstimator, Estimator};
-use easc_core::control::ControlLaw;
 use easc_core::stack::{PaperStack, Stack, StackEstimator};
 use easc_core::system::Components;
 use easc_core::{with_stack, ScenarioConfig, Summary, SummaryBuilder, TickRecord};

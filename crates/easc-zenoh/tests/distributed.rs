@@ -809,7 +809,9 @@ fn every_shipped_example_runs_under_launch() {
         let o = Command::new(BIN)
             .arg("launch")
             .arg(&model)
-            .args(["--duration", "0.5", "--quiet", "--out"])
+            // above the first quantum of an ideal velocity drive (≈1.04 J in
+            // velocity-source.yaml), far above the paper's
+            .args(["--duration", "0.5", "--max-budget", "5", "--quiet", "--out"])
             .arg(&out)
             .output()
             .unwrap();
@@ -840,6 +842,8 @@ fn every_shipped_example_runs_under_launch() {
         "paper-friction",
         "paper-adapted",
         "planar-2dof-wall",
+        "velocity-source",
+        "mass-spring-damper",
     ] {
         assert!(ran.iter().any(|n| n == must), "{must} did not run: {ran:?}");
     }

@@ -25,7 +25,8 @@ fn json(p: &Path) -> Value {
 }
 
 fn aj(v: &Value) -> i128 {
-    v.as_str().map_or_else(|| v.as_i64().unwrap() as i128, |s| s.parse().unwrap())
+    v.as_str()
+        .map_or_else(|| v.as_i64().unwrap() as i128, |s| s.parse().unwrap())
 }
 
 /// The shipped model `examples/<name>.yaml`, as a 1-DOF configuration of the launched
@@ -57,11 +58,24 @@ fn launch(name: &str) -> (ScenarioConfig<1>, Vec<Row>) {
     let o = Command::new(BIN)
         .arg("launch")
         .arg(&path)
-        .args(["--duration", &DURATION.to_string(), "--quiet", "--out"])
+        // an ideal velocity drive's first tick books ≈1.04 J (the jump to 1 m/s on 1 kg):
+        // beyond the link's default limit of 1 J per quantum
+        .args([
+            "--duration",
+            &DURATION.to_string(),
+            "--max-budget",
+            "5",
+            "--quiet",
+            "--out",
+        ])
         .arg(&out)
         .output()
         .unwrap();
-    assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "{name}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let summary = json(&out.join("summary.json"));
     let lp = json(&out.join("loop.json"));
     let d = &summary["distributed"];
@@ -72,9 +86,9 @@ fn launch(name: &str) -> (ScenarioConfig<1>, Vec<Row>) {
     // one process: the same stack in System
     let (trace, reference) = simulate(&cfg).unwrap();
     let tank = with_stack!(&cfg, S => {
-        let mut sys = easc_core::stack::system::<1, S>(&cfg, cfg.rates.ratio())?;
-        sys.run()?;
-        easc_core::Result::Ok(sys.loop_layer().tank().snapshot())
+        let mut sys = easc_core::stack::system::<1, S>(&cfg, cfg.rates.ratio()).unwrap();
+        sys.run().unwrap();
+        Ok::<_, easc_core::Error>(sys.loop_layer().tank().snapshot())
     })
     .unwrap();
     let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
@@ -101,11 +115,17 @@ fn launch(name: &str) -> (ScenarioConfig<1>, Vec<Row>) {
         assert_eq!(aj(&lp["tank"]["debited_aj"]), tank.debited_aj, "{name}");
         for (field, v) in reference.fields() {
             if let (Some(a), Some(b)) = (v, summary["figures"][field].as_f64()) {
-                assert!((a - b).abs() <= 1e-12 * a.abs().max(1.0), "{name}: {field}: {a} vs {b}");
+                assert!(
+                    (a - b).abs() <= 1e-12 * a.abs().max(1.0),
+                    "{name}: {field}: {a} vs {b}"
+                );
             }
         }
     } else {
-        eprintln!("{name}: {} delayed ticks, the tank is not compared", d["late_reports"]);
+        eprintln!(
+            "{name}: {} delayed ticks, the tank is not compared",
+            d["late_reports"]
+        );
     }
     let _ = std::fs::remove_dir_all(&out);
     (cfg, rows)
@@ -130,8 +150,14 @@ fn a_velocity_source_model_runs_under_launch_and_balances_its_energy() {
     }
     let ke = 0.5 * m * before * before;
     let balance = exchanged - ke - friction - jumps;
-    assert!(balance.abs() < 1e-9, "{exchanged} = {ke} + {friction} + {jumps}? ({balance})");
-    assert!(friction > 0.5 * b, "the robot moved against its friction: {friction} J");
+    assert!(
+        balance.abs() < 1e-9,
+        "{exchanged} = {ke} + {friction} + {jumps}? ({balance})"
+    );
+    assert!(
+        friction > 0.5 * b,
+        "the robot moved against its friction: {friction} J"
+    );
     // and the recorded velocity is the commanded one of the tick before (an ideal source)
     for w in rows.windows(2) {
         assert_eq!(w[1].v, w[0].f);
