@@ -210,7 +210,7 @@ fn no_allocation_per_tick_on_a_simulated_spring() {
     let (count, thread_hooks) = hooks!(SPRING);
     let cfg = ScenarioConfig::paper(PaperScenario::Ideal);
     let ex = velocity_ex(thread_hooks);
-    let params = MassSpringDamperParams::new(cfg.plant.mass, cfg.plant.damping, [20.0]);
+    let params = MassSpringDamperParams::new(*cfg.plant.mass(), *cfg.plant.damping(), [20.0]);
     let mut robot = SimulatedPlant::with(
         "simulated mass-spring-damper",
         |dt| MassSpringDamper::new("plant", params, dt),
