@@ -46,6 +46,8 @@ def test_realtime_velocity_drive_balances_its_energy(easc_bin, tmp_path):
     assert_clean(run(["log", "export", rec, "--csv", csv_path]), allowed=(0,))
     rows = list(csv.DictReader(csv_path.open()))
     assert len(rows) > 100
+    if r["records_dropped"] > 0:
+        pytest.skip("this loaded machine dropped records: the recording has gaps")
     m, b = 1.0, 1.0  # the model's cart: mass 1 kg, damping 1 N*s/m
     # an ideal velocity drive holds v_j from the feedback stamp of tick j to that of the next
     # tick run: Σ ΔH_ex = E_kin + Σ b v_j² Δt_j + Σ ½ m (v_j − v_(j−1))², the last write excluded
