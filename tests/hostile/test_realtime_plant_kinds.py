@@ -55,7 +55,10 @@ def test_realtime_velocity_drive_balances_its_energy(easc_bin, tmp_path):
     friction = jumps = before = 0.0
     for a, n in zip(rows, rows[1:]):
         v = float(a["F"])
-        friction += b * v * v * (float(n["feedback_stamp"]) - float(a["feedback_stamp"]))
+        dt = float(n["feedback_stamp"]) - float(a["feedback_stamp"])
+        if dt == 0.0:
+            continue  # replaced before the plant's next sub-step: it never acted
+        friction += b * v * v * dt
         jumps += 0.5 * m * (v - before) ** 2
         before = v
     ke = 0.5 * m * before * before

@@ -492,7 +492,11 @@ fn the_cores_velocity_stack_runs_through_the_executor_and_balances_its_energy() 
     let (mut friction, mut jumps, mut before) = (0.0, 0.0, 0.0);
     for w in rows.windows(2) {
         let v = w[0].steering[0];
-        friction += b * v * v * (w[1].feedback_stamp - w[0].feedback_stamp);
+        let dt = w[1].feedback_stamp - w[0].feedback_stamp;
+        if dt == 0.0 {
+            continue; // replaced before the plant's next sub-step: it never acted
+        }
+        friction += b * v * v * dt;
         jumps += 0.5 * m * (v - before) * (v - before);
         before = v;
     }
