@@ -46,6 +46,8 @@ def test_realtime_velocity_drive_balances_its_energy(easc_bin, tmp_path):
     assert_clean(run(["log", "export", rec, "--csv", csv_path]), allowed=(0,))
     rows = list(csv.DictReader(csv_path.open()))
     assert len(rows) > 100
+    if r["records_dropped"] > 0:
+        pytest.skip("this loaded machine dropped records: the recording has gaps")
     m, b = 1.0, 1.0  # the model's cart: mass 1 kg, damping 1 N*s/m
     # an ideal velocity drive holds v_j from the feedback stamp of tick j to that of the next
     # tick run: Σ ΔH_ex = E_kin + Σ b v_j² Δt_j + Σ ½ m (v_j − v_(j−1))², the last write excluded
@@ -53,7 +55,10 @@ def test_realtime_velocity_drive_balances_its_energy(easc_bin, tmp_path):
     friction = jumps = before = 0.0
     for a, n in zip(rows, rows[1:]):
         v = float(a["F"])
-        friction += b * v * v * (float(n["feedback_stamp"]) - float(a["feedback_stamp"]))
+        dt = float(n["feedback_stamp"]) - float(a["feedback_stamp"])
+        if dt == 0.0:
+            continue  # replaced before the plant's next sub-step: it never acted
+        friction += b * v * v * dt
         jumps += 0.5 * m * (v - before) ** 2
         before = v
     ke = 0.5 * m * before * before
@@ -65,7 +70,10 @@ def test_realtime_velocity_drive_balances_its_energy(easc_bin, tmp_path):
 @pytest.mark.parametrize("model", ["velocity-source", "mass-spring-damper"])
 def test_launch_credits_exactly_what_was_sent(tmp_path, model):
     out = tmp_path / "o"
-    proc = run(["launch", GOOD / f"{model}.yaml", "--duration", "0.5", "--quiet", "--out", out],
+    # an ideal velocity drive's first tick books ≈1.04 J (the jump to 1 m/s on 1 kg, see
+    # easc-core's velocity_source.rs): beyond the link's default limit of 1 J per quantum
+    proc = run(["launch", GOOD / f"{model}.yaml", "--duration", "0.5", "--max-budget", "5",
+                "--quiet", "--out", out],
                exe=EASC_ZENOH, timeout=60)
     assert_clean(proc, allowed=(0,))
     d = json.loads((out / "summary.json").read_text())["distributed"]

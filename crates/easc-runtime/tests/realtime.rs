@@ -492,7 +492,11 @@ fn the_cores_velocity_stack_runs_through_the_executor_and_balances_its_energy() 
     let (mut friction, mut jumps, mut before) = (0.0, 0.0, 0.0);
     for w in rows.windows(2) {
         let v = w[0].steering[0];
-        friction += b * v * v * (w[1].feedback_stamp - w[0].feedback_stamp);
+        let dt = w[1].feedback_stamp - w[0].feedback_stamp;
+        if dt == 0.0 {
+            continue; // replaced before the plant's next sub-step: it never acted
+        }
+        friction += b * v * v * dt;
         jumps += 0.5 * m * (v - before) * (v - before);
         before = v;
     }
@@ -536,9 +540,10 @@ fn models_of_other_plant_kinds_run_through_the_configured_stack() {
             r.ticks_total
         );
         // the same run through the stack's own host: its plant's ledger is the observer's
-        let (r2, plant) = with_stack!(&cfg, S => easc_runtime::executor::run_stack::<1, S>(&cfg, &e)
+        let (r2, plant) =
+            with_stack!(&cfg, S => easc_runtime::executor::run_stack::<1, S>(&cfg, &e)
             .map(|(r, p)| (r, p.actuator_work())))
-        .unwrap();
+            .unwrap();
         assert!(
             (r2.energy_exchanged - plant).abs() < 1e-12 * plant.abs().max(1.0),
             "{name}: observer {} vs plant {plant}",
@@ -548,8 +553,7 @@ fn models_of_other_plant_kinds_run_through_the_configured_stack() {
         // the tank's exact ledger
         for r in [&r, &r2] {
             assert!(
-                (r.e_tank_final - (r.counters.budget_credited - r.energy_exchanged)).abs()
-                    < 1e-12
+                (r.e_tank_final - (r.counters.budget_credited - r.energy_exchanged)).abs() < 1e-12
             );
             assert!(r.counters.budget_credited <= r.counters.budget_sent + 1e-12);
         }
