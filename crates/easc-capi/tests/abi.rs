@@ -3,7 +3,6 @@
 //! what and where, and changes nothing.
 
 use easc_capi::*;
-use easc_core::plant::MassDamper;
 use easc_core::{with_dimension, PaperScenario, ScenarioConfig, System, TickRecord};
 use std::ffi::{CStr, CString};
 use std::ptr;
@@ -141,7 +140,11 @@ impl Drop for Host {
 /// computes nothing of its own).
 fn same_as_system<const N: usize>(cfg: &ScenarioConfig<N>, m: *const EascModel) {
     let mut sys = System::new(cfg).unwrap();
-    let mut plant = MassDamper::new("plant", cfg.plant, cfg.rates.loop_period).unwrap();
+    let mut plant = <easc_core::stack::PaperStack as easc_core::stack::Stack<N>>::plant(
+        &cfg,
+        cfg.rates.loop_period,
+    )
+    .unwrap();
     let mut host = Host::new(m);
     let mut rec = TickRecord::default();
     let n = info(m).total_ticks;

@@ -11,7 +11,7 @@ fn cart(adaptation: Adaptation, rho: f64, v: f64, divider: u32) -> ScenarioConfi
     let mut c = ScenarioConfig::paper(PaperScenario::Adapted);
     c.easc.setpoint_computing.adaptation = adaptation;
     c.easc.setpoint_computing.waypoints[0].goal = [v];
-    c.plant.damping = [rho];
+    *c.plant.damping_mut() = [rho];
     c.rates.sequence_period = c.rates.loop_period * divider as f64;
     c.duration = 3.0 + 1.5 * rho;
     c

@@ -51,7 +51,7 @@ fn per_tick_paths_allocate_nothing() {
                 }
             });
             assert!(rec.dh_ex != 0.0 || rec.e_tank != 0.0, "{kind}: the stack ran");
-            easc_core::Result::<(usize, usize)>::Ok((n, bytes))
+            easc_core::Result::<(u64, u64)>::Ok((n, bytes))
         })
         .unwrap();
         assert_eq!(n, (0, 0), "{kind} {budget:?}: allocations per 50,000 ticks");

@@ -45,8 +45,8 @@ fn delivered(trace: &[TickRecord<1>]) -> f64 {
 #[test]
 fn friction_three_times_without_adaptation_stays_above_the_floor() {
     let base = ScenarioConfig::paper(PaperScenario::Friction);
-    assert_eq!(base.plant.damping[0], 3.0);
-    assert_eq!(base.easc.energy_estimator.robot_model.damping[0], 1.0);
+    assert_eq!(base.plant.damping()[0], 3.0);
+    assert_eq!(base.easc.energy_estimator.robot_model.damping()[0], 1.0);
     // without the limiter the paper's friction run takes the tank well below zero (Fig. 9)
     let (off, _) = run(&base);
     let min_off = off.iter().map(|r| r.e_tank).fold(f64::INFINITY, f64::min);
@@ -333,7 +333,7 @@ fn battery_returns_the_braking_energy_times_the_efficiency() {
         .map(|r| (-r.dh_ex).max(0.0))
         .sum();
     let v_max = trace.iter().map(|r| r.v[0].abs()).fold(0.0, f64::max);
-    assert!(after <= 0.5 * cfg.plant.mass[0] * v_max * v_max + 1e-9);
+    assert!(after <= 0.5 * cfg.plant.mass()[0] * v_max * v_max + 1e-9);
     assert!((0.45..0.52).contains(&after), "{after}");
     assert!((bt.returned - eta * after).abs() < 1e-12, "{}", bt.returned);
     // and the paper's run itself is unchanged by the account
