@@ -141,7 +141,7 @@ impl Drop for Host {
 fn same_as_system<const N: usize>(cfg: &ScenarioConfig<N>, m: *const EascModel) {
     let mut sys = System::new(cfg).unwrap();
     let mut plant = <easc_core::stack::PaperStack as easc_core::stack::Stack<N>>::plant(
-        &cfg,
+        cfg,
         cfg.rates.loop_period,
     )
     .unwrap();
