@@ -166,11 +166,29 @@ mod tests {
 
     #[test]
     fn every_sweep_key_sets_a_value_and_unknown_keys_are_refused() {
+        // a mass-spring-damper plant and robot model take every plant key (a mass-damper
+        // has no stiffness or rest position)
+        let mut spring = ScenarioConfig::paper(PaperScenario::Friction);
+        spring.plant = spring.plant.with_type("mass_spring_damper").unwrap();
+        spring.easc.energy_estimator.robot_model = spring
+            .easc
+            .energy_estimator
+            .robot_model
+            .with_type("mass_spring_damper")
+            .unwrap();
         for key in sweep_keys() {
             let mut c = ScenarioConfig::paper(PaperScenario::Friction);
-            let before = c.clone();
-            assert!(set_scalar(&mut c, key, 0.123), "{key}");
-            assert_ne!(c, before, "{key} changed nothing");
+            if !set_scalar(&mut c, key, 0.123) {
+                assert!(
+                    key.contains("stiffness") || key.contains("rest_position"),
+                    "{key}"
+                );
+                c = spring.clone();
+                assert!(set_scalar(&mut c, key, 0.123), "{key}");
+                assert_ne!(c, spring, "{key} changed nothing");
+            } else {
+                assert_ne!(c, ScenarioConfig::paper(PaperScenario::Friction), "{key}");
+            }
         }
         let mut c = ScenarioConfig::paper(PaperScenario::Friction);
         assert!(!set_scalar(&mut c, "plant_friction", 1.0));

@@ -150,6 +150,12 @@ pub const MIN_POWER_THRESHOLD: f64 = 1e-3;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Detector {
     period: f64,
+    /// `1 / period`, and the filter's gain over one period (the common case of one up message
+    /// per loop tick costs no division).
+    inv_period: f64,
+    gain_one: f64,
+    /// Alarms active now (`active` slots that are `Some`).
+    n_active: u8,
     energy_threshold: f64,
     power_threshold: f64,
     tau: f64,
@@ -194,11 +200,15 @@ impl Detector {
                 (cfg.uncertainty * derived).max(min)
             }
         };
+        let tau = Self::filter_time(period);
         Self {
             period,
+            inv_period: 1.0 / period,
+            gain_one: (period / tau).min(1.0),
+            n_active: 0,
             energy_threshold: pick(cfg.energy_threshold, budget, MIN_ENERGY_THRESHOLD),
             power_threshold: pick(cfg.power_threshold, mean_power, MIN_POWER_THRESHOLD),
-            tau: Self::filter_time(period),
+            tau,
             uncertainty: cfg.uncertainty,
             exchanged_power: 0.0,
             e0: initial_tank,
@@ -245,21 +255,29 @@ impl Detector {
             if tick <= k0 {
                 return;
             }
-            let dt = (tick - k0) as f64 * self.period;
-            let p = (e_tank - e_prev) / dt;
-            let a = (dt / self.tau).min(1.0);
+            let (p, a) = if tick == k0 + 1 {
+                ((e_tank - e_prev) * self.inv_period, self.gain_one)
+            } else {
+                let dt = (tick - k0) as f64 * self.period;
+                ((e_tank - e_prev) / dt, (dt / self.tau).min(1.0))
+            };
             self.rate += a * (p - self.rate);
-            self.exchanged_power += a * (dh_ex / self.period - self.exchanged_power);
+            self.exchanged_power += a * (dh_ex * self.inv_period - self.exchanged_power);
         }
         self.last = Some((tick, e_tank));
         if !watch {
             return;
         }
-        let t = tick as f64 * self.period;
         let d = e_tank - self.e0;
         let et = self.energy_threshold;
         let pt = self.power_threshold + self.uncertainty * self.exchanged_power.abs();
         let r = self.rate;
+        // nothing active and every signal within its threshold: no alarm can change (the
+        // common tick, two comparisons)
+        if self.n_active == 0 && d.abs() <= et && r.abs() <= pt {
+            return;
+        }
+        let t = tick as f64 * self.period;
         self.alarm(EventKind::FaultEnergy, t, -d, et);
         self.alarm(EventKind::FaultPower, t, -r, pt);
         self.alarm(EventKind::ContactEnergy, t, d, et);
@@ -277,6 +295,7 @@ impl Detector {
                         kind,
                         magnitude: value,
                     }));
+                    self.n_active += 1;
                 }
             }
             Some(idx) => {
@@ -286,6 +305,7 @@ impl Detector {
                 }
                 if value < 0.5 * threshold {
                     *slot = None;
+                    self.n_active -= 1;
                 }
             }
         }
