@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/easc-model.schema.json
 # A new plant kind in one file (issue 10): the use case on a horizontal axis with a return
 # spring, as plant and as robot model (`type: mass_spring_damper`, easc-core's
 # plant/mass_spring_damper.rs, run by easc_core::stack::SpringStack). The tank's ledger

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/easc-model.schema.json
 # The paper's use case (Cobos Mendez et al., RoSE'22, section 6, Fig. 7 and 8):
 # a 1 kg cart with viscous friction 1 N*s/m, driven 1 m in 1 s on a straight line by a PID
 # (force out, position in). Friction scenario (Fig. 9): the real cart has 3 N*s/m, the

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/easc-model.schema.json
 # `easc plan` example (docs/plan.md): the paper's ideal cart (1 kg, 1 m in 1 s) checked ahead
 # of time against the `safety:` limits below. The body-region energies are ILLUSTRATIVE, not
 # values from ISO/TS 15066 (docs/plan.md says how such limits are derived); the plan passes.

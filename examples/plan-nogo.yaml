@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/easc-model.schema.json
 # `easc plan` example (docs/plan.md): the same cart and limits as plan-go.yaml, but the way
 # back is driven in 0.5 s: the peak kinetic energy of the return leg (segment 1) exceeds the
 # `hand` limit, so the plan is refused (exit 1). The limits are ILLUSTRATIVE (docs/plan.md).

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/easc-model.schema.json
 # The use case on a velocity-source robot (eq. 2; `type: velocity_source`, easc-core's
 # plant/velocity_source.rs, steered by control/velocity_law.rs; easc_core::stack::VelocityStack):
 # every steering port carries a velocity, every feedback port a momentum. The tank's ledger

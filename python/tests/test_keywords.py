@@ -15,6 +15,9 @@ def _configs():
     for which in PAPER:
         yield easc.ScenarioConfig.paper(which)
     yield easc.ScenarioConfig(
+        name="spring", plant_type="mass_spring_damper", plant_stiffness=10.0,
+        robot_model_type="mass_spring_damper", robot_model_stiffness=10.0)
+    yield easc.ScenarioConfig(
         dof=2, plant_mass=[1.0, 2.0], robot_model_mass=[1.0, 2.5], control_law_kp=[400.0, 300.0],
         control_law_force_limit=[80.0, float("inf")], waypoints=[([0.5, 0.2], 1.0), ([0.7, 0.4], 1.5)],
         environment={"position": [0.8, 10.0], "stiffness": [5000.0, 0.0], "damping": [10.0, 0.0]},
@@ -27,7 +30,18 @@ def _configs():
 @pytest.mark.parametrize("cfg", list(_configs()), ids=lambda c: c.name)
 def test_to_dict_has_every_keyword_and_round_trips(cfg):
     d = cfg.to_dict()
-    assert sorted(d) == sorted(easc.KEYS)
+    # every keyword but those the plant / robot model type does not take (a mass-damper has
+    # no stiffness or rest position, a mass-spring-damper no integrator choice)
+    not_taken = {
+        "mass_damper": {"stiffness", "rest_position"},
+        "mass_spring_damper": {"integrator"},
+        "velocity_source": {"stiffness", "rest_position", "integrator"},
+    }
+    expected = set(easc.KEYS)
+    for block in ("plant", "robot_model"):
+        kind = d.get(f"{block}_type", "mass_damper")
+        expected -= {f"{block}_{k}" for k in not_taken[kind]}
+    assert sorted(d) == sorted(expected)
     again = easc.ScenarioConfig(**d)
     assert again == cfg
     assert again.to_dict() == d

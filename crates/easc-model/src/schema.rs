@@ -272,6 +272,22 @@ pub fn json_schema() -> Value {
                     },
                 },
             },
+            "safety": {
+                "type": "object",
+                "additionalProperties": false,
+                "description": "limits `easc plan` checks the plan against (docs/plan.md)",
+                "properties": {
+                    "moving_mass": scalar(Dim::MASS, Range::Pos),
+                    "battery": scalar(Dim::ENERGY, Range::Pos),
+                    "max_power": scalar(Dim::POWER, Range::Pos),
+                    "body_regions": {
+                        "type": "object",
+                        "description": "body region name to the largest energy it may take",
+                        "propertyNames": { "pattern": NAME_PATTERN },
+                        "additionalProperties": scalar(Dim::ENERGY, Range::Pos),
+                    },
+                },
+            },
             "deployment": {
                 "type": "object",
                 "additionalProperties": false,
