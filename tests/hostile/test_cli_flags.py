@@ -81,7 +81,8 @@ FLOAT, INT, ENUM, PATH_IN, PATH_OUT, TEXT = "float", "int", "enum", "path-in", "
 
 KIND = {
     "loop-hz": FLOAT, "duration": FLOAT, "watchdog-ms": FLOAT, "stall-limit-ms": FLOAT,
-    "period": FLOAT, "max-budget": FLOAT, "max-force": FLOAT, "max-position": FLOAT,
+    "period": FLOAT, "max-budget": FLOAT, "max-force": FLOAT, "max-velocity": FLOAT,
+    "max-position": FLOAT,
     "grace-ms": FLOAT, "max-seconds": FLOAT, "start-timeout-s": FLOAT, "wait-timeout-s": FLOAT,
     "divider": INT, "fifo": INT, "loop-cpu": INT, "sequence-cpu": INT, "record-queue": INT,
     "substeps": INT, "repeats": INT, "ticks": INT, "batch": INT, "cpu-latency-us": INT,
@@ -129,8 +130,8 @@ ABSURD = {
     "steps": ["0", "1000000"], "seeds": ["0", "1000000"],
 }
 ZERO_IS_BAD = {
-    "loop-hz", "duration", "watchdog-ms", "period", "max-budget", "max-force", "max-position",
-    "max-seconds", "start-timeout-s", "speed", "scales",
+    "loop-hz", "duration", "watchdog-ms", "period", "max-budget", "max-force", "max-velocity",
+    "max-position", "max-seconds", "start-timeout-s", "speed", "scales",
 }
 
 # Flags of `easc run` that a simulation honours (the rest are real-time options).

@@ -219,9 +219,12 @@ pub fn lower(m: &ModelAst, d: &mut Diagnostics) -> Option<AnyScenario> {
         crate::ast::unsupported_dimension(m.dimension_span, n, d);
         return None;
     });
-    // Let the core validate everything it would refuse at run time (every parameter, the
-    // plant's and the robot model's kinds and their causality), now.
-    let res = easc_core::with_scenario!(&any, cfg => easc_core::stack::validate(cfg));
+    // Let the core refuse now everything it would refuse at run time: every parameter, the
+    // plant's and the robot model's kinds and their causality, and a preview that would not
+    // fit in memory (the system is built, preview included, as `easc run` builds it).
+    let res = easc_core::with_scenario!(&any, cfg => easc_core::with_stack!(cfg, S => {
+        easc_core::stack::system::<_, S>(cfg, cfg.rates.ratio()).map(|_| ())
+    }));
     if let Err(e) = res {
         if let (easc_core::Error::OutOfRange { value, limit, .. }, Some(key)) = (&e, e.param()) {
             // the one table of ranges (easc_core::limits): name the key where it is written

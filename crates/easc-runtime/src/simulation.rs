@@ -6,6 +6,10 @@ use crate::error::Result;
 use crate::executor::Interruption;
 use crate::record::{stats_json, LoopRecord, McapSink, RunCounters, RunInfo};
 use crate::stats::LayerStats;
+use easc_core::control::ControlLaw;
+use easc_core::plant::{Environment, PhysicalSystem};
+use easc_core::ports::Causality;
+use easc_core::sequence::Estimator;
 use easc_core::{ScenarioConfig, Summary, System, TickRecord};
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -30,15 +34,18 @@ pub fn record_simulation_multi_rate<const N: usize>(
     divider: u32,
     path: &Path,
 ) -> Result<(Vec<TickRecord<N>>, Summary, u64)> {
-    let sys = System::multi_rate(cfg, divider)?;
-    let n = sys.total_ticks() - sys.ticks();
-    let mut trace = easc_core::memory::try_vec(n, || {
-        format!("the in-memory trace of a recorded simulation of {n} ticks ({N} DOF)")
-    })?;
-    let run = stream_simulation(sys, cfg, divider, path, &AtomicUsize::new(0), |r| {
-        trace.push(*r)
-    })?;
-    Ok((trace, run.summary, run.messages))
+    // the configuration's own stack (any plant type and causality)
+    easc_core::with_stack!(cfg, S => {
+        let sys = easc_core::stack::system::<N, S>(cfg, divider)?;
+        let n = sys.total_ticks() - sys.ticks();
+        let mut trace = easc_core::memory::try_vec(n, || {
+            format!("the in-memory trace of a recorded simulation of {n} ticks ({N} DOF)")
+        })?;
+        let run = stream_simulation(sys, cfg, divider, path, &AtomicUsize::new(0), |r| {
+            trace.push(*r)
+        })?;
+        Ok((trace, run.summary, run.messages))
+    })
 }
 
 /// How a streamed, recorded simulation ended.
@@ -64,18 +71,26 @@ pub fn record_simulation_streamed<const N: usize>(
     path: &Path,
     stop: &AtomicUsize,
 ) -> Result<RecordedRun> {
-    let sys = System::multi_rate(cfg, divider)?;
-    stream_simulation(sys, cfg, divider, path, stop, |_| {})
+    easc_core::with_stack!(cfg, S => {
+        let sys = easc_core::stack::system::<N, S>(cfg, divider)?;
+        stream_simulation(sys, cfg, divider, path, stop, |_| {})
+    })
 }
 
-fn stream_simulation<const N: usize>(
-    mut sys: System<N>,
+fn stream_simulation<const N: usize, L, P, E, M>(
+    mut sys: System<N, L, P, E, M>,
     cfg: &ScenarioConfig<N>,
     divider: u32,
     path: &Path,
     stop: &AtomicUsize,
     mut keep: impl FnMut(&TickRecord<N>),
-) -> Result<RecordedRun> {
+) -> Result<RecordedRun>
+where
+    L: ControlLaw<N>,
+    P: PhysicalSystem<N, Port = L::Port>,
+    E: Environment<N> + Clone + std::fmt::Debug,
+    M: Estimator<N>,
+{
     let period = sys.period();
     let info = RunInfo {
         scenario: cfg.name.clone(),
@@ -84,7 +99,12 @@ fn stream_simulation<const N: usize>(
         loop_period: period,
         divider,
         tank_initial: cfg.loop_controller.energy_tank.initial,
-        initial_feedback: sys.position().0.to_vec(),
+        // the port's feedback (position, or momentum on a velocity/momentum port), as the
+        // real-time executor records it: the replay samples ΔH_ex = St·ΔFb from these
+        initial_feedback: <L::Port as Causality<N>>::feedback(
+            sys.loop_layer().observer().sampler.previous_feedback(),
+        )
+        .to_vec(),
         hardware: "easc_core::System (simulated plant)".into(),
         start_unix_ns: 0,
         settings: serde_json::Value::Null,
@@ -117,7 +137,7 @@ fn stream_simulation<const N: usize>(
             t: rec.t,
             feedback_stamp_ns: t_ns,
             steering_stamp_ns: t_ns,
-            feedback: rec.x,
+            feedback: sys.last_up().feedback,
             velocity: Some(rec.v),
             steering: rec.f,
             setpoint: rec.sp,
