@@ -140,6 +140,18 @@ impl Events {
     }
 }
 
+/// A filter state below 1e-200 (W) is 0: once a run settles the low-pass states decay
+/// geometrically into subnormal numbers, whose arithmetic costs about a hundred times a normal
+/// one on x86 — every tick, for the rest of a long run. No threshold is that small.
+#[inline(always)]
+fn flush(x: f64) -> f64 {
+    if x.abs() < 1e-200 {
+        0.0
+    } else {
+        x
+    }
+}
+
 /// The smallest thresholds a plan gets (a plan that needs no energy would otherwise alarm on
 /// rounding): 1 mJ and 1 mW.
 pub const MIN_ENERGY_THRESHOLD: f64 = 1e-3;
@@ -261,8 +273,9 @@ impl Detector {
                 let dt = (tick - k0) as f64 * self.period;
                 ((e_tank - e_prev) / dt, (dt / self.tau).min(1.0))
             };
-            self.rate += a * (p - self.rate);
-            self.exchanged_power += a * (dh_ex * self.inv_period - self.exchanged_power);
+            self.rate = flush(self.rate + a * (p - self.rate));
+            self.exchanged_power =
+                flush(self.exchanged_power + a * (dh_ex * self.inv_period - self.exchanged_power));
         }
         self.last = Some((tick, e_tank));
         if !watch {
