@@ -17,7 +17,8 @@ fi
 
 # the library and the easc binary: the very build `cargo test --release --workspace` made
 # (a no-op after it; building single packages would resolve features anew and rebuild)
-cargo test --release --workspace --no-run
+# the static library itself: `cargo test` builds the crate as an rlib only
+cargo build --release --workspace --lib --exclude easc-python
 # the committed header is what cbindgen generates from the crate now
 cargo test --release --workspace --test header
 easc="$target/release/easc"
