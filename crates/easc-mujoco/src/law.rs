@@ -124,7 +124,7 @@ impl<const N: usize> ControlLaw<N> for GravityPd<N> {
         *feedback
     }
 
-    fn brake(&self, feedback: &Position<N>, previous: &Position<N>, dt: f64) -> Force<N> {
+    fn brake(&mut self, feedback: &Position<N>, previous: &Position<N>, dt: f64) -> Force<N> {
         Force(std::array::from_fn(|i| {
             -self.gains.kd[i] * (feedback.0[i] - previous.0[i]) / dt + self.gravity[i]
         }))
