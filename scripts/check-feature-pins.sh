@@ -20,7 +20,11 @@ work = Path(sys.argv[1])
 def units(name):
     out = {}
     for u in json.loads((work / name).read_text())["units"]:
-        key = (u["pkg_id"].split("/")[-1], u["target"]["name"], u["mode"], u["profile"]["name"])
+        # the whole profile: build scripts' dependencies are built with the build-override
+        # profile (other optimisation), and their features are not unified with the normal
+        # build's, so the same package and mode can be two units with different features
+        profile = json.dumps(u["profile"], sort_keys=True)
+        key = (u["pkg_id"].split("/")[-1], u["target"]["name"], u["mode"], profile)
         out.setdefault(key, set()).add(tuple(u["features"]))
     return out
 base = units("workspace.json")
