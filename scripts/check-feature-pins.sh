@@ -1,18 +1,21 @@
 #!/usr/bin/env bash
-# List the compilation units that a single-package build (maturin's wheel of easc-python, the
-# MuJoCo step's easc-cli) would compile with features other than those of the workspace test
-# build, i.e. what such a build recompiles. (easc-mujoco's own tests sit outside easc-cli's
-# graph and rebuild easc-core and a few small crates; that is left as is.) Uses cargo's unit graph (an unstable flag, enabled
-# on a stable toolchain through RUSTC_BOOTSTRAP for this listing only; nothing is built).
+# List the compilation units that maturin's single-package builds of easc-python (the Python
+# package step's wheel; the MuJoCo step's arm wheel) would compile with features other than
+# those of the workspace build they follow (scripts/test-all.sh: the workspace, then the
+# workspace with the arm features), i.e. what such a build recompiles. Uses cargo's unit graph
+# (an unstable flag, enabled on a stable toolchain through RUSTC_BOOTSTRAP for this listing
+# only; nothing is built). The arm half needs libmujoco set up (scripts/setup-mujoco.sh).
 # Usage: bash scripts/check-feature-pins.sh     (exit 1 when a unit differs beyond the expected)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 graph() { RUSTC_BOOTSTRAP=1 cargo build --release -Z unstable-options --unit-graph "$@" 2>/dev/null; }
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
+arm_features=easc-mujoco/mujoco,easc-zenoh/mujoco,easc-cli/mujoco,easc-python/mujoco
 graph --workspace --lib --bins --tests --examples > "$work/workspace.json"
 graph -p easc-python --features extension-module --lib > "$work/python.json"
-graph -p easc-cli --features mujoco --bins > "$work/arm-cli.json"
+graph --workspace --lib --bins --tests --examples --features "$arm_features" > "$work/arm-workspace.json"
+graph -p easc-python --features extension-module,mujoco --lib > "$work/arm-python.json"
 python3 - "$work" <<'PY'
 import json, sys
 from pathlib import Path
@@ -27,12 +30,11 @@ def units(name):
         key = (u["pkg_id"].split("/")[-1], u["target"]["name"], u["mode"], profile)
         out.setdefault(key, set()).add(tuple(u["features"]))
     return out
-base = units("workspace.json")
-# pyo3 with extension-module (and what depends on it) and MuJoCo (only in the featured builds)
-# are rebuilt by design, and so are the crates that forward the `mujoco` feature
-expected = ("pyo3", "numpy", "easc-python", "mujoco-rs", "easc-mujoco", "easc-cli", "easc-zenoh")
+# pyo3 with extension-module, and what depends on it, are rebuilt by design
+expected = ("pyo3", "numpy", "easc-python")
 bad = 0
-for name in ("python.json", "arm-cli.json"):
+for name, base in (("python.json", "workspace.json"), ("arm-python.json", "arm-workspace.json")):
+    base = units(base)
     for key, feats in sorted(units(name).items()):
         if feats <= base.get(key, set()):
             continue

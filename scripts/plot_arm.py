@@ -5,7 +5,7 @@
 
 `<runs>/<scenario>/` (timeseries.csv, end_effector.csv, summary.json) for each of ideal,
 payload, adapted, obstacle and cartesian, written by
-`cargo run --release -p easc-mujoco --features mujoco --example arm -- examples/arm-<scenario>.yaml <runs>/<scenario>`.
+`cargo run --release --features easc-mujoco/mujoco --example arm -- examples/arm-<scenario>.yaml <runs>/<scenario>`.
 Writes `<img-dir>/arm-<scenario>.png` (default docs/img): joint angles against their setpoints,
 the end effector's path in the x–z plane (with the obstacle box and the contact, and the
 Cartesian waypoints), the tank (with the detector's events and, when the plan is time-scaled,

@@ -1,5 +1,5 @@
 """The arm scenarios of issue 11 as docs/arm.md runs them: the example binary of easc-mujoco
-(`cargo run --release -p easc-mujoco --features mujoco --example arm -- <scenario> <dir>`),
+(`cargo run --release --features easc-mujoco/mujoco --example arm -- <scenario> <dir>`),
 its files, the claims of each scenario read back from them, and its refusals.
 Needs `eval "$(bash scripts/setup-mujoco.sh)"`.
 """
@@ -7,12 +7,12 @@ Needs `eval "$(bash scripts/setup-mujoco.sh)"`.
 import csv
 import json
 import os
-import pathlib
 import subprocess
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
+from armrun import ROOT, example
+
 
 if not os.environ.get("MUJOCO_DYNAMIC_LINK_DIR"):
     pytest.skip("MuJoCo not set up (eval \"$(bash scripts/setup-mujoco.sh)\")", allow_module_level=True)
@@ -22,19 +22,13 @@ DETECTION_DELAY_S = 0.05
 CONTACT_ENERGY_LIMIT_J = 0.5
 
 
-def arm(*args, timeout=600):
-    cmd = ["cargo", "run", "-q", "--release", "-p", "easc-mujoco", "--features", "mujoco",
-           "--example", "arm", "--", *args]
-    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
-
-
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("arm")
     out = {}
     for name in ("ideal", "payload", "adapted", "obstacle", "cartesian"):
         d = base / name
-        p = arm(str(ROOT / "examples" / f"arm-{name}.yaml"), str(d))
+        p = example(str(ROOT / "examples" / f"arm-{name}.yaml"), str(d))
         assert p.returncode == 0, p.stderr
         out[name] = d
     return out
@@ -118,26 +112,26 @@ def test_cartesian_waypoint(runs):
 
 
 def test_a_preset_name_is_its_model_file(runs, tmp_path):
-    p = arm("obstacle", str(tmp_path / "obstacle"))
+    p = example("obstacle", str(tmp_path / "obstacle"))
     assert p.returncode == 0, p.stderr
     assert summary(tmp_path / "obstacle") == summary(runs["obstacle"])
 
 
 def test_refusals_are_clear(tmp_path):
-    p = arm(str(tmp_path / "none.yaml"), str(tmp_path / "x"))
+    p = example(str(tmp_path / "none.yaml"), str(tmp_path / "x"))
     assert p.returncode == 1 and "none.yaml" in p.stderr and not (tmp_path / "x").exists()
     bad = tmp_path / "bad.yaml"
     bad.write_text((ROOT / "examples" / "arm-ideal.yaml").read_text().replace("robot: panda", "robot: ur5"))
-    p = arm(str(bad), str(tmp_path / "x"))
+    p = example(str(bad), str(tmp_path / "x"))
     assert p.returncode == 1 and "E109" in p.stderr and not (tmp_path / "x").exists()
-    p = arm("sideways", str(tmp_path / "x"))
+    p = example("sideways", str(tmp_path / "x"))
     assert p.returncode in (1, 2) and "ideal, payload, adapted, obstacle, cartesian" in p.stderr
     assert not (tmp_path / "x").exists()
-    p = arm("ideal")
+    p = example("ideal")
     assert p.returncode == 2 and "usage" in p.stderr
     blocker = tmp_path / "file"
     blocker.write_text("")
-    p = arm("ideal", str(blocker / "out"))
+    p = example("ideal", str(blocker / "out"))
     assert p.returncode == 1 and str(blocker) in p.stderr
 
 

@@ -6,28 +6,16 @@ the cargo feature `mujoco` (EASC_ARM_BIN; scripts/test-all.sh builds it). Needs
 
 import json
 import os
-import pathlib
 import re
-import subprocess
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-EXAMPLES = ROOT / "examples"
+from armrun import EXAMPLES, easc
+
 
 if not os.environ.get("MUJOCO_DYNAMIC_LINK_DIR"):
     pytest.skip("MuJoCo not set up (eval \"$(bash scripts/setup-mujoco.sh)\")", allow_module_level=True)
 
-BIN = os.environ.get("EASC_ARM_BIN")
-
-
-def easc(*args, timeout=300):
-    assert BIN, "EASC_ARM_BIN must name an easc built with --features mujoco"
-    p = subprocess.run([BIN, *map(str, args)], capture_output=True, text=True, timeout=timeout)
-    out = p.stdout + p.stderr
-    assert p.returncode in (0, 1, 2), f"exit {p.returncode}:\n{out[-3000:]}"
-    assert "panicked" not in out
-    return p
 
 
 def figures(d):

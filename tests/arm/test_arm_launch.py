@@ -22,7 +22,7 @@ import json
 import pytest
 
 # the arm binary's runner and the skip without MuJoCo (one copy, test_arm_hosts.py's)
-from test_arm_hosts import EXAMPLES, easc
+from armrun import EXAMPLES, easc
 
 
 def load(d, name="summary.json"):

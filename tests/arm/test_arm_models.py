@@ -9,41 +9,23 @@ Cartesian waypoint at its file line. Needs `eval "$(bash scripts/setup-mujoco.sh
 import csv
 import json
 import os
-import pathlib
 import re
-import subprocess
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-EXAMPLES = ROOT / "examples"
+from armrun import EXAMPLES, easc, example
+
 SCENARIOS = ("ideal", "payload", "adapted", "obstacle", "cartesian")
 
 if not os.environ.get("MUJOCO_DYNAMIC_LINK_DIR"):
     pytest.skip("MuJoCo not set up (eval \"$(bash scripts/setup-mujoco.sh)\")", allow_module_level=True)
 
-BIN = os.environ.get("EASC_ARM_BIN")
 
 # the stated bounds (docs/arm.md)
 IDEAL_TANK_BOUND_J = 1e-9       # |E_tank| in the budget window, ideal
 ADAPTED_FLOOR_SHARE = 0.01      # adapted: min E_tank >= -1 % of the budget sent
 DETECTION_DELAY_S = 0.05        # obstacle: contact event within 50 ms of MuJoCo's first contact
 CONTACT_ENERGY_LIMIT_J = 0.5    # obstacle: energy the arm puts into the box
-
-
-def easc(*args, timeout=300):
-    assert BIN, "EASC_ARM_BIN must name an easc built with --features mujoco"
-    p = subprocess.run([BIN, *map(str, args)], capture_output=True, text=True, timeout=timeout)
-    out = p.stdout + p.stderr
-    assert p.returncode in (0, 1, 2), f"exit {p.returncode}:\n{out[-3000:]}"
-    assert "panicked" not in out
-    return p
-
-
-def example_binary(*args, timeout=600):
-    cmd = ["cargo", "run", "-q", "--release", "-p", "easc-mujoco", "--features", "mujoco",
-           "--example", "arm", "--", *map(str, args)]
-    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
 
 
 def rows(d, name):
@@ -71,7 +53,7 @@ def runs(tmp_path_factory):
 def mujoco_obstacle(tmp_path_factory):
     """MuJoCo's contacts and the energy into them, from the same model file."""
     d = tmp_path_factory.mktemp("arm-obstacle-reference") / "obstacle"
-    p = example_binary(EXAMPLES / "arm-obstacle.yaml", d)
+    p = example(EXAMPLES / "arm-obstacle.yaml", d)
     assert p.returncode == 0, p.stderr
     return d
 
@@ -145,7 +127,7 @@ def test_obstacle_without_a_reaction_keeps_pushing(tmp_path):
     p.write_text(text.replace("reaction: back_off", "reaction: none").replace(
         "          back_off_time: 0.3 s\n", ""))
     d = tmp_path / "push"
-    r = example_binary(p, d)
+    r = example(p, d)
     assert r.returncode == 0, r.stderr
     ee = rows(d, "end_effector.csv")
     assert max(float(r["contact_energy"]) for r in ee) > 20 * CONTACT_ENERGY_LIMIT_J
@@ -173,7 +155,7 @@ def test_cartesian_goes_through_the_pose(runs, tmp_path):
     assert f["goal_reached_s"] is not None and f["final_position_error_m"] < 0.05
     # the example's end-effector record: the hand passes within 5 mm of the pose at 1.5 s
     d = tmp_path / "cartesian"
-    r = example_binary(EXAMPLES / "arm-cartesian.yaml", d)
+    r = example(EXAMPLES / "arm-cartesian.yaml", d)
     assert r.returncode == 0, r.stderr
     ee = rows(d, "end_effector.csv")
     near = min(((float(e["x"]) - 0.45) ** 2 + (float(e["y"]) - 0.15) ** 2 + (float(e["z"]) - 0.45) ** 2) ** 0.5

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 # the arm binary's runner and the skip without MuJoCo (one copy, test_arm_hosts.py's)
-from test_arm_hosts import EXAMPLES, easc
+from armrun import EXAMPLES, easc
 
 import easc as api
 

@@ -1,6 +1,6 @@
 //! The Panda's scenarios of issue 11 through the core's two layers.
 //!
-//!     cargo run --release -p easc-mujoco --features mujoco --example arm -- <scenario> <out-dir>
+//!     cargo run --release --features easc-mujoco/mujoco --example arm -- <scenario> <out-dir>
 //!
 //! `<scenario>`: a Panda model file (`examples/arm-*.yaml`, any file of 7 joints), or the name
 //! of one of issue 11's, which are those files: `ideal` (the physical system is the nominal

@@ -1,7 +1,7 @@
 //! Run `<ticks>` ticks of the Panda stack (ideal move, then holding the goal), for counting
 //! instructions per tick (bench/arm_tick_instructions.sh).
 //!
-//!     cargo run --release -p easc-mujoco --features mujoco --example arm_ticks -- <ticks>
+//!     cargo run --release --features easc-mujoco/mujoco --example arm_ticks -- <ticks>
 use easc_core::TickRecord;
 use easc_mujoco::stack::JointMove;
 use easc_mujoco::Reality;
