@@ -86,10 +86,7 @@ def load_model(path: Union[str, "os.PathLike[str]"]) -> Model:
     (``FileNotFoundError``, ``PermissionError``, ``IsADirectoryError``), naming the path; a
     model that does not conform raises :class:`ModelError` with every diagnostic.
     """
-    p = os.fspath(path)
-    with open(p, "rb"):
-        pass
-    return _easc.load_model(p)
+    return _easc.load_model(os.fspath(path))
 
 
 __all__ = [

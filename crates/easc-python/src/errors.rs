@@ -37,3 +37,25 @@ pub fn guard<T>(what: &str, f: impl FnOnce() -> Result<T, PyErr>) -> Result<T, P
         ))),
     }
 }
+
+/// A model (or other input) file that cannot be opened, as the `OSError` subclass Python's
+/// own `open(path, "rb")` raises (`FileNotFoundError`, `PermissionError`,
+/// `IsADirectoryError`, ...: Python's `OSError(errno, strerror, filename)` picks the subclass
+/// from the errno), naming the path. Every entry point of the module that takes a model path
+/// calls this before reading it, so that `easc.load_model`, `easc.simulate(path)` and
+/// `easc.plan(path)` raise the same exception for the same file.
+pub fn check_readable(path: &std::path::Path) -> Result<(), PyErr> {
+    use pyo3::exceptions::PyOSError;
+    let os_error = |e: std::io::Error| {
+        let code = e.raw_os_error().unwrap_or(0);
+        let text = e.to_string();
+        let strerror = text.split(" (os error").next().unwrap_or(&text).to_string();
+        PyOSError::new_err((code, strerror, path.display().to_string()))
+    };
+    let file = std::fs::File::open(path).map_err(os_error)?;
+    match file.metadata() {
+        Ok(m) if m.is_dir() => Err(os_error(std::io::Error::from_raw_os_error(21))),
+        Ok(_) => Ok(()),
+        Err(e) => Err(os_error(e)),
+    }
+}

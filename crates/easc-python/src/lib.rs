@@ -64,8 +64,12 @@ fn cli_main(py: Python<'_>, argv: Vec<String>) -> PyResult<(i32, Vec<String>)> {
 ///
 /// Raises
 /// ------
+/// OSError
+///     The model file cannot be opened: ``FileNotFoundError``, ``PermissionError``,
+///     ``IsADirectoryError`` (as :func:`load_model`), naming the path.
 /// ValueError
-///     The model does not load, or a limit or the speed is out of range (the message names it).
+///     The model does not conform, or a limit or the speed is out of range (the message names
+///     it).
 #[pyfunction]
 #[pyo3(signature = (model, speed = 1.0, max_speed = false))]
 fn plan<'py>(
@@ -74,6 +78,7 @@ fn plan<'py>(
     speed: f64,
     max_speed: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
+    errors::check_readable(&model)?;
     let text = py.detach(|| {
         guard("plan", || {
             easc_cli::cmd::plan::assess_file(&model, speed, max_speed)

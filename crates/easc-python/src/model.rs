@@ -107,10 +107,14 @@ fn wrap(
 ///
 /// Raises
 /// ------
+/// OSError
+///     The file cannot be opened: ``FileNotFoundError``, ``PermissionError``,
+///     ``IsADirectoryError``, naming the path.
 /// ModelError
 ///     (a ``ValueError``) with every problem found, each naming file, line and key.
 #[pyfunction]
 pub fn load_model(py: Python<'_>, path: PathBuf) -> PyResult<PyModel> {
+    crate::errors::check_readable(&path)?;
     let r = py.detach(|| guard("load_model", || Ok(easc_model::load_path(&path))))?;
     wrap(py, r)
 }
