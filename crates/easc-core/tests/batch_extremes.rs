@@ -60,25 +60,11 @@ fn agree(c: &ScenarioConfig<1>) -> Result<(), String> {
                     trace.last().unwrap().x[0],
                 ),
             ];
-            // The kernel fuses multiply-adds where the CPU can (the system does not). In a stiff,
-            // force-limited loop near its stability limit the two trajectories drift apart
-            // (~1e-6 of the energy flow over a run, seen with kp = 1e9 N/m, m = 900 kg,
-            // T = 1 ms). So figures are compared to 1e-4 of the run's largest energy figure:
-            // that still tells a right figure from a wrong one — a wrapped ledger is off by
-            // ~1e20 J, a saturated one by the whole excess over the bound.
-            let scale = pairs
-                .iter()
-                .filter(|p| p.0 != "final_position")
-                .map(|p| p.1.abs().max(p.2.abs()))
-                .fold(c.loop_controller.energy_tank.initial.abs(), f64::max);
+            // The batch kernel computes each lane with the system's own formulas, in the same
+            // order, and books the same integer ledger: every figure is the same to the bit.
             for (name, x, y) in pairs {
-                let tol = if name == "final_position" {
-                    1e-4 * (1.0 + x.abs().max(y.abs()))
-                } else {
-                    1e-4 * (1.0 + scale)
-                };
-                if !(x == y || (x - y).abs() <= tol) {
-                    return Err(format!("{name}: batch {x} vs system {y}"));
+                if x.to_bits() != y.to_bits() {
+                    return Err(format!("{name}: batch {x:e} vs system {y:e}"));
                 }
             }
             if (r.tank_fault, r.tank_fault_at, r.tank_fault_count)
@@ -219,6 +205,29 @@ fn a_saturating_run_reports_the_fault_in_both_and_never_wraps() {
     assert!(f.contains(&("tank_fault", Some(1.0))));
     assert!(f.contains(&("tank_fault_at_s", Some(at))));
     assert!(f.contains(&("tank_fault_count", Some(s.tank_fault_count as f64))));
+    agree(&c).unwrap();
+}
+
+/// The case the property test found (seed-independent): a huge integral gain on a heavy cart
+/// under a force limit. The loop is far from stable, so the smallest difference in rounding
+/// between the kernel and the system grows into a different trajectory: before the kernel
+/// shared the system's formulas (it fused multiply-adds, summed the PID terms in another order,
+/// computed the setpoint as `k·(T/d)` instead of `(k·T)/d`, and kept an `f64` tank), the final
+/// positions were -2.0780070671737008 m (batch) and -2.0830656561204144 m (system).
+#[test]
+fn a_chaotic_loop_agrees_to_the_bit() {
+    let mut c = base();
+    c.duration = 500.0 * c.rates.loop_period;
+    c.loop_controller.control_law.kp = [1e-300];
+    c.easc.energy_estimator.lc_model.kd = [0.0];
+    c.loop_controller.control_law.ki = [1e12];
+    *c.plant.mass_mut() = [979.5399998109091];
+    *c.easc.energy_estimator.robot_model.damping_mut() = [0.0];
+    c.loop_controller.energy_tank.initial = -1e12;
+    *c.plant.initial_velocity_mut() = [3333.3333333333335];
+    c.loop_controller.control_law.force_limit = [1e9];
+    let (trace, _) = simulate(&c).unwrap();
+    assert_eq!(trace.last().unwrap().x[0], -2.0830656561204144);
     agree(&c).unwrap();
 }
 
