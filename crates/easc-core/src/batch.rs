@@ -7,26 +7,35 @@
 //! the arithmetic and the working set stays in L1 cache.
 //!
 //! Scope: one DOF, one straight-line or minimum-jerk segment, budget from the lockstep
-//! estimator, no adaptation, no environment model. Each lane has its own plant, model, gains,
-//! sample period and plan duration. Differences from [`System`](crate::System): the tank is an
-//! `f64` with Kahan-compensated summation instead of the integer ledger (agreement ≈ 1e-12 J,
-//! tested), and energy state (E_kin, E_pot) is not produced.
+//! estimator, no adaptation, no environment model, no passivity limiter, no reaction to a
+//! contact. Each lane has its own plant, model, gains, sample period and plan duration.
+//! Energy state (E_kin, E_pot) is not produced.
 //!
-//! **Out-of-range runs.** The kernel also sums each lane's energy flow Σ|ΔH_budget| + Σ|ΔH_ex|
-//! and tracks its largest |position|. A lane whose flow (plus |initial level|) comes near the
-//! ledger's bound ([`LEDGER_MAX_J`]), whose position comes near the loop controller's run-time
-//! range ([`FEEDBACK_POSITION`]) or whose signals became non-finite is one where the integer
-//! ledger of [`System`](crate::System) could saturate or the system could refuse a signal; such
-//! a lane is run again, exactly, by [`System`](crate::System) itself. Its result (with the
-//! tank fault) or its error ([`Batch::failure`]) is therefore the system's, to the bit, and
-//! every other lane provably never came near a bound.
+//! **The system's arithmetic, to the bit.** Each lane is computed with the formulas the
+//! system's components use, the same functions in the same order: the setpoint
+//! ([`Trajectory::evaluate`](crate::sequence::Trajectory::evaluate) of one segment), the PID
+//! step ([`Pid::step`](crate::control::Pid::step)), the exact-ZOH interval
+//! ([`MassDamper::step_unchecked`](crate::plant::MassDamper::step_unchecked)) with the
+//! coefficients of the components themselves, the sampled power quantum
+//! ([`EnergySampler`](crate::energy::EnergySampler)), and the tank is the system's integer
+//! ledger ([`EnergyTank`], booked with the same conversion to attojoules). There is no fused
+//! multiply-add (the system has none), so results, tank faults included, are those of the
+//! system bit for bit — also in a loop so unstable that a difference in the last bit would grow
+//! into a different trajectory.
+//!
+//! **Refused lanes.** The kernel applies the system's run-time checks (setpoint and feedback in
+//! [`FEEDBACK_POSITION`], a finite budget, a finite exchanged energy, which the tank refuses).
+//! A lane the system would refuse is run again by [`System`](crate::System) itself, for its
+//! error ([`Batch::failure`]), the system's own.
 
 use crate::config::ScenarioConfig;
-use crate::control::PidGains;
-use crate::error::{Error, Result};
-use crate::limits::{FEEDBACK_POSITION, LEDGER_MAX_J};
-use crate::plant::{Integrator, MassDamper, MassDamperParams, PlantKind};
-use crate::sequence::{Adaptation, BudgetSource, Profile};
+use crate::control::{Pid, PidDof, PidGains};
+use crate::energy::tank::finite;
+use crate::energy::{quantum, to_attojoules, to_joules, EnergyTank};
+use crate::error::{in_signal_range, Error, Result};
+use crate::limits::FEEDBACK_POSITION;
+use crate::plant::{Integrator, Interval, MassDamper, MassDamperParams, PlantKind};
+use crate::sequence::{one_segment_position, Adaptation, BudgetSource, Profile};
 
 /// Scenarios advanced together by the kernel.
 pub const LANES: usize = 8;
@@ -73,37 +82,28 @@ struct Raw {
     goal_tolerance: f64,
 }
 
-#[derive(Debug, Clone, Copy, Default)]
-#[repr(C)]
+/// A lane: the coefficients of its components (taken from the components the system builds)
+/// and its initial state.
+#[derive(Debug, Clone, Copy)]
 struct Params {
-    p_decay: f64,
-    p_phi1: f64,
-    p_phi2: f64,
-    p_invm: f64,
-    m_decay: f64,
-    m_phi1: f64,
-    m_phi2: f64,
-    m_invm: f64,
-    kp: f64,
-    ki: f64,
-    kd: f64,
-    lim: f64,
-    mkp: f64,
-    mki: f64,
-    mkd: f64,
-    mlim: f64,
+    plant: Interval,
+    model: Interval,
+    pid: PidDof,
+    mpid: PidDof,
     period: f64,
-    inv_period: f64,
     start: f64,
-    delta: f64,
-    u_per_tick: f64,
+    goal: f64,
+    /// Plan duration [s].
+    segment: f64,
     end_phase: f64,
     x0: f64,
     v0: f64,
-    tank0: f64,
     /// Initial state of the estimator's robot model (as in the system, not the plan's start).
     mx0: f64,
     mv0: f64,
+    tank0: f64,
+    /// The loop controller's tank at the start (`EnergyTank::new` of the initial level).
+    tank: EnergyTank,
     raw: Raw,
 }
 
@@ -131,13 +131,14 @@ impl Params {
             crate::config::Rates::single(self.period),
         );
         c.plant = PlantKind::MassDamper(md(r.plant_mass, r.plant_damping, self.x0, self.v0));
-        c.loop_controller.control_law = gains(self.kp, self.ki, self.kd, self.lim);
+        let (g, m) = (&self.pid, &self.mpid);
+        c.loop_controller.control_law = gains(g.kp, g.ki, g.kd, g.limit);
         c.loop_controller.kinetic_mass = [r.controller_mass];
         c.loop_controller.energy_tank.initial = self.tank0;
         let est = &mut c.easc.energy_estimator;
         est.robot_model =
             PlantKind::MassDamper(md(r.model_mass, r.model_damping, self.mx0, self.mv0));
-        est.lc_model = gains(self.mkp, self.mki, self.mkd, self.mlim);
+        est.lc_model = gains(m.kp, m.ki, m.kd, m.limit);
         est.budget = BudgetSource::Lockstep;
         let sc = &mut c.easc.setpoint_computing;
         sc.start = [self.start];
@@ -175,7 +176,7 @@ impl Params {
         out.final_position_error = (rec.x[0] - self.raw.goal).abs();
         if let Some(f) = sys.tank_fault() {
             out.tank_fault = true;
-            out.tank_fault_at = Some(f.first_op as f64 * self.period);
+            out.tank_fault_at = Some(f.at(self.period));
             out.tank_fault_count = f.count;
         }
         Ok(out)
@@ -190,20 +191,6 @@ pub struct Batch {
     ticks: u64,
     results: Vec<LaneResult>,
     failure: Option<(usize, Error)>,
-}
-
-fn coefficients(prefix: &str, p: &MassDamperParams<1>, period: f64) -> Result<[f64; 4]> {
-    let md = MassDamper::new(prefix, *p, period)?;
-    // Probe the discretisation: the kernel uses exactly the same coefficients as MassDamper.
-    let mut probe = md;
-    probe.set_state([0.0], [1.0]);
-    probe.step_unchecked(&crate::Force([0.0]));
-    let (phi1, decay) = (probe.position().0[0], probe.velocity().0[0]);
-    let mut probe = md;
-    probe.set_state([0.0], [0.0]);
-    probe.step_unchecked(&crate::Force([p.mass[0]]));
-    let phi2 = probe.position().0[0];
-    Ok([decay, phi1, phi2, 1.0 / p.mass[0]])
 }
 
 impl Batch {
@@ -286,6 +273,20 @@ impl Batch {
                     "the same profile in every lane",
                 ));
             }
+            if c.loop_controller.passivity.enabled {
+                return Err(bad(
+                    &crate::config::PASSIVITY_FLOOR,
+                    "enabled".into(),
+                    "no passivity limiter in a batch (it scales the steering the kernel computes)",
+                ));
+            }
+            if c.easc.detector.reaction != crate::layers::Reaction::None {
+                return Err(bad(
+                    &crate::config::DETECTOR[3],
+                    c.easc.detector.reaction.name().into(),
+                    "reaction none in a batch (a reaction replaces the plan's setpoints)",
+                ));
+            }
             if c.environment.is_some() || est.environment_model.is_some() {
                 return Err(bad(
                     &crate::config::ENVIRONMENT,
@@ -320,40 +321,27 @@ impl Batch {
                     "the same number of ticks in every lane",
                 ));
             }
-            let [p_decay, p_phi1, p_phi2, p_invm] = coefficients("plant", plant, period)?;
-            let [m_decay, m_phi1, m_phi2, m_invm] = coefficients("model", model, period)?;
+            // the components the system builds, for their coefficients
             let g: &PidGains<1> = &c.loop_controller.control_law;
             let mg: &PidGains<1> = &est.lc_model;
             let seg = sc.waypoints[0];
             let end_phase = (seg.duration / period - 1e-9).ceil().max(0.0);
             params.push(Params {
-                p_decay,
-                p_phi1,
-                p_phi2,
-                p_invm,
-                m_decay,
-                m_phi1,
-                m_phi2,
-                m_invm,
-                kp: g.kp[0],
-                ki: g.ki[0],
-                kd: g.kd[0],
-                lim: g.force_limit[0],
-                mkp: mg.kp[0],
-                mki: mg.ki[0],
-                mkd: mg.kd[0],
-                mlim: mg.force_limit[0],
+                plant: MassDamper::new("plant", *plant, period)?.dof(0),
+                model: MassDamper::new("model", *model, period)?.dof(0),
+                pid: Pid::new("loop_controller.control_law", *g, period)?.dof(0),
+                mpid: Pid::new("lc_model", *mg, period)?.dof(0),
                 period,
-                inv_period: 1.0 / period,
                 start: sc.start[0],
-                delta: seg.goal[0] - sc.start[0],
-                u_per_tick: period / seg.duration,
+                goal: seg.goal[0],
+                segment: seg.duration,
                 end_phase,
                 x0: plant.position[0],
                 v0: plant.velocity[0],
-                tank0: c.loop_controller.energy_tank.initial,
                 mx0: model.position[0],
                 mv0: model.velocity[0],
+                tank0: c.loop_controller.energy_tank.initial,
+                tank: EnergyTank::new(c.loop_controller.energy_tank.initial)?,
                 raw: Raw {
                     duration: c.duration,
                     plant_mass: plant.mass[0],
@@ -437,18 +425,8 @@ impl Batch {
     }
 }
 
-/// Whether a lane came near a bound where [`System`](crate::System) could saturate its ledger or
-/// refuse a signal: its energy flow (with the initial level) or its largest |position| within a
-/// relative margin of 1e-6 of the bound, or anything non-finite. Far larger than the kernel's
-/// disagreement with the system (~1e-12 relative), so a lane not flagged cannot have reached a
-/// bound in the system either.
-fn near_a_bound(p: &Params, flow: f64, x_peak: f64) -> bool {
-    const MARGIN: f64 = 1.0 - 1e-6;
-    !(flow + p.tank0.abs() < LEDGER_MAX_J * MARGIN && x_peak < FEEDBACK_POSITION.max * MARGIN)
-}
-
-/// Run the lanes; lanes near a bound are re-run exactly. Returns the first lane the system
-/// refuses, with its error.
+/// Run the lanes; a lane the system refuses is run again by it, for its error. Returns the
+/// first such lane with its error.
 fn run_lanes(
     params: &[Params],
     results: &mut [LaneResult],
@@ -461,15 +439,16 @@ fn run_lanes(
         let n = (params.len() - i).min(LANES);
         let mut block = [params[i.min(params.len() - 1)]; LANES];
         block[..n].copy_from_slice(&params[i..i + n]);
-        let (out, flow, x_peak) = match profile {
+        let (out, refused) = match profile {
             Profile::Linear => kernel::<false>(&block, ticks),
             Profile::MinimumJerk => kernel::<true>(&block, ticks),
         };
         results[i..i + n].copy_from_slice(&out[..n]);
         for l in 0..n {
-            let p = &params[i + l];
-            if near_a_bound(p, flow[l], x_peak[l]) {
-                match p.exact(profile) {
+            if refused[l] {
+                // the system's own error (the kernel's checks are the system's, on the same
+                // values; should the system run it after all, its result is the one kept)
+                match params[i + l].exact(profile) {
                     Ok(r) => results[i + l] = r,
                     Err(e) => {
                         results[i + l] = LaneResult::default();
@@ -485,8 +464,8 @@ fn run_lanes(
     failure
 }
 
-/// Per-lane results, energy flow Σ|ΔH_budget| + Σ|ΔH_ex| [J] and largest |position| [m].
-type KernelOut = ([LaneResult; LANES], [f64; LANES], [f64; LANES]);
+/// Per-lane results, and whether the system refuses the lane at some tick.
+type KernelOut = ([LaneResult; LANES], [bool; LANES]);
 
 #[inline(always)]
 fn kernel<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> KernelOut {
@@ -495,198 +474,141 @@ fn kernel<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> KernelOut {
         if std::arch::is_x86_feature_detected!("avx512f")
             && std::arch::is_x86_feature_detected!("avx512dq")
             && std::arch::is_x86_feature_detected!("avx512vl")
-            && std::arch::is_x86_feature_detected!("fma")
         {
             // SAFETY: the CPU supports these features (checked above).
             return unsafe { kernel_avx512::<MIN_JERK>(p, ticks) };
         }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: the CPU supports AVX2 and FMA (checked above).
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked above).
             return unsafe { kernel_avx2::<MIN_JERK>(p, ticks) };
         }
     }
-    kernel_generic::<MIN_JERK, false>(p, ticks)
+    kernel_generic::<MIN_JERK>(p, ticks)
 }
 
+// Wider vectors only: the same operations, each rounded once as in the system (Rust never
+// contracts a multiply and an add into a fused multiply-add).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
 unsafe fn kernel_avx512<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> KernelOut {
-    kernel_generic::<MIN_JERK, true>(p, ticks)
+    kernel_generic::<MIN_JERK>(p, ticks)
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
+#[target_feature(enable = "avx2")]
 unsafe fn kernel_avx2<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> KernelOut {
-    kernel_generic::<MIN_JERK, true>(p, ticks)
-}
-
-/// `a·b + c`, fused where the CPU has FMA (the fused form rounds once; results agree with the
-/// scalar path to ~1e-15 relative, tested at 1e-12 J).
-#[inline(always)]
-fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
-    if FMA {
-        a.mul_add(b, c)
-    } else {
-        a * b + c
-    }
-}
-
-/// Symmetric saturation as compare-and-select (vectorises; `f64::clamp` asserts and does not).
-#[inline(always)]
-fn sat(u: f64, lim: f64) -> f64 {
-    let hi = if u > lim { lim } else { u };
-    if hi < -lim {
-        -lim
-    } else {
-        hi
-    }
+    kernel_generic::<MIN_JERK>(p, ticks)
 }
 
 macro_rules! lanes {
-    ($p:ident . $f:ident) => {{
-        let mut a = [0.0; LANES];
-        for l in 0..LANES {
-            a[l] = $p[l].$f;
-        }
-        a
-    }};
+    ($p:ident . $f:ident) => {
+        core::array::from_fn::<_, LANES, _>(|l| $p[l].$f)
+    };
 }
 
-/// The closed loop of [`System::step`](crate::System::step) for LANES scenarios, branch-free.
+/// The closed loop of [`System::step`](crate::System::step) for LANES scenarios: per tick, the
+/// arithmetic of every lane (vectorised), then each lane's ledger.
 #[inline(always)]
-fn kernel_generic<const MIN_JERK: bool, const FMA: bool>(
-    p: &[Params; LANES],
-    ticks: u64,
-) -> KernelOut {
-    let (p_decay, p_phi1, p_phi2, p_invm) = (
-        lanes!(p.p_decay),
-        lanes!(p.p_phi1),
-        lanes!(p.p_phi2),
-        lanes!(p.p_invm),
+fn kernel_generic<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> KernelOut {
+    let profile = if MIN_JERK {
+        Profile::MinimumJerk
+    } else {
+        Profile::Linear
+    };
+    let (plant, model, pid, mpid) = (
+        lanes!(p.plant),
+        lanes!(p.model),
+        lanes!(p.pid),
+        lanes!(p.mpid),
     );
-    let (m_decay, m_phi1, m_phi2, m_invm) = (
-        lanes!(p.m_decay),
-        lanes!(p.m_phi1),
-        lanes!(p.m_phi2),
-        lanes!(p.m_invm),
-    );
-    let (kp, ki, kd, lim) = (lanes!(p.kp), lanes!(p.ki), lanes!(p.kd), lanes!(p.lim));
-    let (mkp, mki, mkd, mlim) = (lanes!(p.mkp), lanes!(p.mki), lanes!(p.mkd), lanes!(p.mlim));
-    let (period, inv_period) = (lanes!(p.period), lanes!(p.inv_period));
-    let (start, delta, u_per_tick, end_phase) = (
+    let (period, start, goal, segment, end_phase) = (
+        lanes!(p.period),
         lanes!(p.start),
-        lanes!(p.delta),
-        lanes!(p.u_per_tick),
+        lanes!(p.goal),
+        lanes!(p.segment),
         lanes!(p.end_phase),
     );
-    // state
-    let mut x = lanes!(p.x0);
-    let mut v = lanes!(p.v0);
-    let mut xm = lanes!(p.mx0);
-    let mut vm = lanes!(p.mv0);
+    // state: plant and loop controller, robot model and LC model (as the components start)
+    let (mut x, mut v) = (lanes!(p.x0), lanes!(p.v0));
+    let (mut xm, mut vm) = (lanes!(p.mx0), lanes!(p.mv0));
     let (mut integ, mut e_prev, mut f_held, mut x_prev) =
         ([0.0; LANES], [0.0; LANES], [0.0; LANES], x);
     let (mut minteg, mut me_prev, mut mf_held, mut xm_prev) =
         ([0.0; LANES], [0.0; LANES], [0.0; LANES], xm);
-    let mut tank = lanes!(p.tank0);
-    let mut tank_c = [0.0; LANES];
-    let (mut tmin, mut tmax, mut tend) = (
-        [f64::INFINITY; LANES],
-        [f64::NEG_INFINITY; LANES],
-        [0.0; LANES],
-    );
+    let mut tank: [EnergyTank; LANES] = lanes!(p.tank);
     let (mut sum_b, mut sum_ex) = ([0.0; LANES], [0.0; LANES]);
-    let (mut flow, mut x_peak) = ([0.0f64; LANES], [0.0f64; LANES]);
+    // the window's lowest, highest and last level [aJ] (tick 0 is always in it)
+    let (mut lo, mut hi, mut end) = ([i128::MAX; LANES], [i128::MIN; LANES], [0i128; LANES]);
+    let mut refused = [false; LANES];
+    let (mut budget, mut exchanged, mut window) = ([0.0; LANES], [0.0; LANES], [false; LANES]);
     for k in 0..ticks {
-        let kf = k as f64;
-        let started = if k == 0 { 0.0 } else { 1.0 };
+        // the EaSC's phase at the nominal rate: k, and k − 1 before (−1 at the first tick)
+        let phase = k as i64 as f64;
+        let previous_phase = if k == 0 { -1.0 } else { phase - 1.0 };
+        let started = k != 0;
         for l in 0..LANES {
-            // setpoint (nominal rate)
-            let u = kf * u_per_tick[l];
-            let u = if u < 1.0 { u } else { 1.0 };
-            let s = if MIN_JERK {
-                let u2 = u * u;
-                u2 * u * (10.0 - 15.0 * u + 6.0 * u2)
-            } else {
-                u
-            };
-            let sp = madd::<FMA>(delta[l], s, start[l]);
-            let in_window = kf <= end_phase[l];
-            // estimator (eq. 3): budget of the interval that just ended, then the LC model
-            let b_raw = mf_held[l] * (xm[l] - xm_prev[l]);
-            let b = if in_window { b_raw } else { 0.0 };
+            // sequence layer: setpoint, then the estimator (eq. 3) on its models
+            let sp =
+                one_segment_position(profile, start[l], goal[l], segment[l], phase * period[l]);
+            let in_window = previous_phase < end_phase[l];
+            let dh = quantum(&[mf_held[l]], &[xm[l]], &[xm_prev[l]]);
             xm_prev[l] = xm[l];
             let me = sp - xm[l];
-            let md = (me - me_prev[l]) * inv_period[l] * started;
-            let mi = madd::<FMA>(period[l], me, minteg[l]);
-            let mu = madd::<FMA>(mkp[l], me, madd::<FMA>(mki[l], mi, mkd[l] * md));
-            let mf = sat(mu, mlim[l]);
-            minteg[l] = if mu <= mlim[l] && mu >= -mlim[l] {
-                mi
-            } else {
-                minteg[l]
-            };
-            me_prev[l] = me;
-            let macc = mf * m_invm[l];
-            let vm0 = vm[l];
-            xm[l] += madd::<FMA>(m_phi1[l], vm0, m_phi2[l] * macc);
-            vm[l] = madd::<FMA>(m_decay[l], vm0, m_phi1[l] * macc);
-            mf_held[l] = mf;
-            // loop controller: energy observer (eq. 4, 5), then PID
-            let ex = f_held[l] * (x[l] - x_prev[l]);
+            let (mf, mi) = mpid[l].force(me, me_prev[l], minteg[l], started);
+            (minteg[l], me_prev[l], mf_held[l]) = (mi, me, mf);
+            // (free space: the environment model's force is 0, added as the system adds it)
+            (xm[l], vm[l]) = model[l].advance(xm[l], vm[l], mf + 0.0);
+            let b = if in_window { dh } else { 0.0 };
+            // loop layer: the checks of `offer` and of the feedback, ΔH_ex (eq. 4), the PID
+            refused[l] |= !(in_signal_range(sp, &FEEDBACK_POSITION)
+                && finite(b)
+                && in_signal_range(x[l], &FEEDBACK_POSITION));
+            let ex = quantum(&[f_held[l]], &[x[l]], &[x_prev[l]]);
             x_prev[l] = x[l];
-            let y = (b - ex) - tank_c[l];
-            let t = tank[l] + y;
-            tank_c[l] = (t - tank[l]) - y;
-            tank[l] = t;
-            sum_b[l] += b;
-            sum_ex[l] += ex;
-            flow[l] += b.abs() + ex.abs();
-            // the position the loop controller is fed this tick (NaN is caught by `flow`)
-            x_peak[l] = if x[l].abs() > x_peak[l] {
-                x[l].abs()
-            } else {
-                x_peak[l]
-            };
-            tmin[l] = if in_window && t < tmin[l] { t } else { tmin[l] };
-            tmax[l] = if in_window && t > tmax[l] { t } else { tmax[l] };
-            tend[l] = if in_window { t } else { tend[l] };
             let e = sp - x[l];
-            let d = (e - e_prev[l]) * inv_period[l] * started;
-            let ii = madd::<FMA>(period[l], e, integ[l]);
-            let uu = madd::<FMA>(kp[l], e, madd::<FMA>(ki[l], ii, kd[l] * d));
-            let f = sat(uu, lim[l]);
-            integ[l] = if uu <= lim[l] && uu >= -lim[l] {
-                ii
-            } else {
-                integ[l]
-            };
-            e_prev[l] = e;
-            f_held[l] = f;
-            // plant (exact ZOH)
-            let acc = f * p_invm[l];
-            let v0 = v[l];
-            x[l] += madd::<FMA>(p_phi1[l], v0, p_phi2[l] * acc);
-            v[l] = madd::<FMA>(p_decay[l], v0, p_phi1[l] * acc);
+            let (f, i) = pid[l].force(e, e_prev[l], integ[l], started);
+            (integ[l], e_prev[l], f_held[l]) = (i, e, f);
+            // physical system (free space, as above)
+            (x[l], v[l]) = plant[l].advance(x[l], v[l], f + 0.0);
+            // the records' sums (the loop layer reports the budget as 0 + the offered joules)
+            sum_b[l] += 0.0 + b;
+            sum_ex[l] += ex;
+            (budget[l], exchanged[l], window[l]) = (b, ex, in_window);
+        }
+        for l in 0..LANES {
+            // the tank (eq. 5): the system's ledger, booking what the sequence layer sends
+            refused[l] |= tank[l]
+                .update_exact(to_attojoules(budget[l]), exchanged[l])
+                .is_err();
+            let level = tank[l].level_attojoules();
+            if window[l] {
+                lo[l] = lo[l].min(level);
+                hi[l] = hi[l].max(level);
+                end[l] = level;
+            }
         }
     }
     let mut out = [LaneResult::default(); LANES];
     for l in 0..LANES {
-        // x was advanced once past the last recorded tick; report the last sampled position.
+        // x was advanced once past the last tick; report the position sampled at it. The
+        // levels are converted once: `to_joules` is monotonic, so the lowest level in joules is
+        // the conversion of the lowest in attojoules.
+        let fault = tank[l].fault();
         out[l] = LaneResult {
-            e_tank_min_window: tmin[l],
-            e_tank_max_window: tmax[l],
-            e_tank_end_window: tend[l],
-            e_tank_final: tank[l],
+            e_tank_min_window: to_joules(lo[l]),
+            e_tank_max_window: to_joules(hi[l]),
+            e_tank_end_window: to_joules(end[l]),
+            e_tank_final: tank[l].level(),
             budget_sent: sum_b[l],
             energy_exchanged: sum_ex[l],
             final_position: x_prev[l],
-            final_position_error: (x_prev[l] - (start[l] + delta[l])).abs(),
-            ..LaneResult::default()
+            final_position_error: (x_prev[l] - goal[l]).abs(),
+            tank_fault: fault.is_some(),
+            tank_fault_at: fault.map(|f| f.at(period[l])),
+            tank_fault_count: fault.map_or(0, |f| f.count),
         };
     }
-    (out, flow, x_peak)
+    (out, refused)
 }
 
 #[cfg(test)]
@@ -711,18 +633,20 @@ mod tests {
         let res = batch.run().to_vec();
         for (c, r) in cfgs.iter().zip(res) {
             let (trace, s) = simulate(c).unwrap();
-            assert!(
-                (r.e_tank_final - s.e_tank_final).abs() < 1e-12,
-                "{} vs {}",
-                r.e_tank_final,
-                s.e_tank_final
-            );
-            assert!((r.e_tank_min_window - s.e_tank_min_window).abs() < 1e-12);
-            assert!((r.e_tank_max_window - s.e_tank_max_window).abs() < 1e-12);
-            assert!((r.e_tank_end_window - s.e_tank_end_window).abs() < 1e-12);
-            assert!((r.budget_sent - s.budget_sent).abs() < 1e-12);
-            assert!((r.energy_exchanged - s.energy_exchanged).abs() < 1e-12);
-            assert_eq!(r.final_position, trace.last().unwrap().x[0]);
+            // the system's arithmetic and ledger: the same bits
+            for (x, y) in [
+                (r.e_tank_final, s.e_tank_final),
+                (r.e_tank_min_window, s.e_tank_min_window),
+                (r.e_tank_max_window, s.e_tank_max_window),
+                (r.e_tank_end_window, s.e_tank_end_window),
+                (r.budget_sent, s.budget_sent),
+                (r.energy_exchanged, s.energy_exchanged),
+                (r.final_position, trace.last().unwrap().x[0]),
+                (r.final_position_error, s.final_position_error),
+            ] {
+                assert_eq!(x.to_bits(), y.to_bits(), "{x} vs {y}");
+            }
+            assert!(!r.tank_fault && !s.tank_fault);
         }
     }
 
@@ -735,5 +659,21 @@ mod tests {
         let e = Batch::new(&[ScenarioConfig::paper(PaperScenario::Ideal), c]).unwrap_err();
         assert!(e.to_string().contains("batch[1].plant.mass[0]"), "{e}");
         assert!(Batch::new(&[]).is_err());
+        // what would change the system's trajectory and the kernel does not model: refused,
+        // naming the parameter
+        let mut c = ScenarioConfig::paper(PaperScenario::Ideal);
+        c.loop_controller.passivity.enabled = true;
+        let e = Batch::new(&[c]).unwrap_err();
+        assert!(
+            e.to_string().contains("batch[0].loop_controller.passivity"),
+            "{e}"
+        );
+        let mut c = ScenarioConfig::paper(PaperScenario::Ideal);
+        c.easc.detector.reaction = crate::layers::Reaction::Stop;
+        let e = Batch::new(&[c]).unwrap_err();
+        assert!(
+            e.to_string().contains("batch[0].easc.detector.reaction"),
+            "{e}"
+        );
     }
 }

@@ -171,11 +171,19 @@ pub(crate) fn check_signal_range<const N: usize>(
     limit: &'static crate::limits::Limit,
 ) -> Result<()> {
     for (dof, x) in v.iter().enumerate() {
-        if !(*x >= limit.min && *x <= limit.max) {
+        if !in_signal_range(*x, limit) {
             return Err(signal_error(component, signal, dof, *x, limit));
         }
     }
     Ok(())
+}
+
+/// Whether [`check_signal_range`] accepts the value `x` (finite and within `limit`'s closed
+/// range): the one test, also used by the batch kernel (`crate::batch`) to know which lanes the
+/// system refuses.
+#[inline(always)]
+pub(crate) fn in_signal_range(x: f64, limit: &crate::limits::Limit) -> bool {
+    x >= limit.min && x <= limit.max
 }
 
 #[cold]

@@ -734,7 +734,7 @@ impl Summary {
     /// the loop period, so that the fault's tick index becomes a time).
     pub fn record_tank_fault(&mut self, fault: Option<TankFault>, period: f64) {
         self.tank_fault = fault.is_some();
-        self.tank_fault_at = fault.map(|f| f.first_op as f64 * period);
+        self.tank_fault_at = fault.map(|f| f.at(period));
         self.tank_fault_count = fault.map_or(0, |f| f.count);
     }
 

@@ -7,5 +7,6 @@ mod velocity_law;
 
 pub use law::ControlLaw;
 pub use loop_controller::{LoopController, LoopOutput};
+pub(crate) use pid::PidDof;
 pub use pid::{Pid, PidGains};
 pub use velocity_law::VelocityLaw;

@@ -56,6 +56,43 @@ impl<const N: usize> PidGains<N> {
     }
 }
 
+/// One DOF of a [`Pid`]: the terms of its law. [`force`](Self::force) is the one formula of a
+/// PID step, used by [`Pid::step`] and by the batch kernel (`crate::batch`), so that both
+/// compute the same bits.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct PidDof {
+    pub kp: f64,
+    pub ki: f64,
+    pub kd: f64,
+    pub limit: f64,
+    pub period: f64,
+    pub inv_period: f64,
+}
+
+impl PidDof {
+    /// `(F, I)` for the error `e` with the previous error and integral: `F = sat(Kp·e + Ki·I' +
+    /// Kd·(e − e_prev)/T)` with `I' = I + T·e` (derivative 0 before the first step), and the
+    /// integral kept: `I'`, or `I` when the output saturates (a NaN output keeps `I'`).
+    #[inline(always)]
+    pub fn force(&self, e: f64, prev_error: f64, integral: f64, started: bool) -> (f64, f64) {
+        let d = if started {
+            (e - prev_error) * self.inv_period
+        } else {
+            0.0
+        };
+        let next = integral + self.period * e;
+        let u = self.kp * e + self.ki * next + self.kd * d;
+        let lim = self.limit;
+        if u > lim {
+            (lim, integral)
+        } else if u < -lim {
+            (-lim, integral)
+        } else {
+            (u, next)
+        }
+    }
+}
+
 /// Discrete PID control law, force out / position in (paper Fig. 7).
 ///
 /// With error `e(k) = sp(k) − x(k)`:
@@ -110,28 +147,30 @@ impl<const N: usize> Pid<N> {
         let mut f = [0.0; N];
         for i in 0..N {
             let e = setpoint.0[i] - feedback.0[i];
-            let d = if self.started {
-                (e - self.prev_error[i]) * self.inv_period
-            } else {
-                0.0
-            };
-            let integral = self.integral[i] + self.period * e;
-            let g = &self.gains;
-            let u = g.kp[i] * e + g.ki[i] * integral + g.kd[i] * d;
-            let lim = g.force_limit[i];
-            if u > lim {
-                f[i] = lim;
-            } else if u < -lim {
-                f[i] = -lim;
-            } else {
-                f[i] = u;
-                self.integral[i] = integral;
-            }
+            let (force, integral) =
+                self.dof(i)
+                    .force(e, self.prev_error[i], self.integral[i], self.started);
+            f[i] = force;
+            self.integral[i] = integral;
             self.prev_error[i] = e;
             self.error[i] = e;
         }
         self.started = true;
         Force(f)
+    }
+
+    /// The gains and period of DOF `i`, the terms of its [`PidDof::force`].
+    #[inline(always)]
+    pub(crate) fn dof(&self, i: usize) -> PidDof {
+        let g = &self.gains;
+        PidDof {
+            kp: g.kp[i],
+            ki: g.ki[i],
+            kd: g.kd[i],
+            limit: g.force_limit[i],
+            period: self.period,
+            inv_period: self.inv_period,
+        }
     }
 
     /// `E_pot = ½ Σ Kp e²` [J] at the last tick.

@@ -12,6 +12,7 @@ pub(crate) mod tank;
 
 pub use battery::{Battery, BatteryParams, BatteryTotals};
 pub use observer::{EnergyObserver, ObserverOutput};
+pub(crate) use sampling::quantum;
 pub use sampling::EnergySampler;
 pub use tank::{
     to_attojoules, to_joules, EnergyTank, TankFault, TankSnapshot, ATTOJOULES_PER_JOULE,

@@ -64,12 +64,7 @@ impl<C: Causality<N>, const N: usize> EnergySampler<C, N> {
     #[inline]
     pub fn exchanged(&self, held_steering: &C::Steering, feedback: &C::Feedback) -> f64 {
         let (st, fb) = (C::steering(held_steering), C::feedback(feedback));
-        let prev = C::feedback(&self.previous);
-        let mut delta = [0.0; N];
-        for i in 0..N {
-            delta[i] = fb[i] - prev[i];
-        }
-        dot(st, &delta)
+        quantum(st, fb, C::feedback(&self.previous))
     }
 
     /// Store `Fb(k)` as the previous sample (after [`exchanged`](Self::exchanged)).
@@ -83,15 +78,21 @@ impl<C: Causality<N>, const N: usize> EnergySampler<C, N> {
     #[inline]
     pub fn sample_unchecked(&mut self, held_steering: &C::Steering, feedback: &C::Feedback) -> f64 {
         let (st, fb) = (C::steering(held_steering), C::feedback(feedback));
-        let prev = C::feedback(&self.previous);
-        let mut delta = [0.0; N];
-        for i in 0..N {
-            delta[i] = fb[i] - prev[i];
-        }
-        let dh = dot(st, &delta);
+        let dh = quantum(st, fb, C::feedback(&self.previous));
         self.previous = *feedback;
         dh
     }
+}
+
+/// `ΔH = St · (Fb − Fb_prev)` [J]: the one formula of a sampled power quantum, used by the
+/// sampler (the energy observer and the estimator) and by the batch kernel (`crate::batch`).
+#[inline(always)]
+pub(crate) fn quantum<const N: usize>(st: &[f64; N], fb: &[f64; N], prev: &[f64; N]) -> f64 {
+    let mut delta = [0.0; N];
+    for i in 0..N {
+        delta[i] = fb[i] - prev[i];
+    }
+    dot(st, &delta)
 }
 
 #[cfg(test)]

@@ -60,6 +60,14 @@ pub struct TankFault {
     pub count: u64,
 }
 
+impl TankFault {
+    /// Time of the first saturated operation [s] in a ledger of one operation per tick of
+    /// `period` (tick 0 at t = 0).
+    pub fn at(&self, period: f64) -> f64 {
+        self.first_op as f64 * period
+    }
+}
+
 /// A saved tank state (the ledger), for snapshot/restore and replay.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TankSnapshot {

@@ -18,6 +18,32 @@ crate::named_enum!(Integrator, "integrator", {
     SemiImplicitEuler => "semi_implicit_euler",
 });
 
+/// One DOF of a [`MassDamper`] over one sample interval: its coefficients.
+/// [`advance`](Self::advance) is the one formula of a step, used by
+/// [`MassDamper::step_unchecked`] and by the batch kernel (`crate::batch`), so that both
+/// compute the same bits.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Interval {
+    pub inv_mass: f64,
+    pub decay: f64,
+    pub phi1: f64,
+    pub phi2: f64,
+    pub vgain: f64,
+}
+
+impl Interval {
+    /// `(x⁺, v⁺)` from `(x, v)` with `force` held: `a = F/m`, `x⁺ = x + (φ₁ v + φ₂ a)`,
+    /// `v⁺ = decay·v + vgain·a`.
+    #[inline(always)]
+    pub fn advance(&self, x: f64, v: f64, force: f64) -> (f64, f64) {
+        let acc = force * self.inv_mass;
+        (
+            x + (self.phi1 * v + self.phi2 * acc),
+            self.decay * v + self.vgain * acc,
+        )
+    }
+}
+
 /// Parameters of an N-DOF decoupled mass–damper.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MassDamperParams<const N: usize> {
@@ -142,12 +168,21 @@ impl<const N: usize> MassDamper<N> {
     #[inline(always)]
     pub fn step_unchecked(&mut self, force: &Force<N>) -> Position<N> {
         for i in 0..N {
-            let acc = force.0[i] * self.inv_mass[i];
-            let v = self.v[i];
-            self.x[i] += self.phi1[i] * v + self.phi2[i] * acc;
-            self.v[i] = self.decay[i] * v + self.vgain[i] * acc;
+            (self.x[i], self.v[i]) = self.dof(i).advance(self.x[i], self.v[i], force.0[i]);
         }
         Position(self.x)
+    }
+
+    /// The discretisation of DOF `i`, the coefficients of its [`Interval::advance`].
+    #[inline(always)]
+    pub(crate) fn dof(&self, i: usize) -> Interval {
+        Interval {
+            inv_mass: self.inv_mass[i],
+            decay: self.decay[i],
+            phi1: self.phi1[i],
+            phi2: self.phi2[i],
+            vgain: self.vgain[i],
+        }
     }
 
     /// Position feedback `x` [m].

@@ -23,6 +23,7 @@ pub use kind::{
     AnyPlant, PlantKind, PlantType, RobotDescription, RobotParams, PLANT_TYPES, PLANT_TYPE_NAMES,
     ROBOTS, ROBOT_NAMES,
 };
+pub(crate) use mass_damper::Interval;
 pub use mass_damper::{Integrator, MassDamper, MassDamperParams};
 pub use mass_spring_damper::{MassSpringDamper, MassSpringDamperParams};
 pub use noisy_sensor::NoisySensor;

@@ -12,4 +12,5 @@ pub use estimator::{
     BudgetProfile, EnergyEstimator, Estimator, EstimatorOutput, LAZY_TOTAL_MAX_TICKS,
     PREVIEW_MAX_BYTES,
 };
+pub(crate) use trajectory::one_segment_position;
 pub use trajectory::{Profile, Segment, Trajectory};

@@ -145,7 +145,24 @@ impl<const N: usize> Trajectory<N> {
         let i = self.times.partition_point(|&t| t <= tau).max(1) - 1;
         let d = self.times[i + 1] - self.times[i];
         let u = (tau - self.times[i]) / d;
-        let (s, ds) = match self.profile {
+        let (s, ds) = self.profile.shape(u);
+        let a = &self.points[i];
+        let b = &self.points[i + 1];
+        let mut p = [0.0; N];
+        let mut v = [0.0; N];
+        for k in 0..N {
+            p[k] = lerp(a[k], b[k], s);
+            v[k] = (b[k] - a[k]) * ds / d;
+        }
+        (Position(p), Velocity(v))
+    }
+}
+
+impl Profile {
+    /// `(s(u), ds/du)` at the fraction `u` of a segment.
+    #[inline(always)]
+    pub(crate) fn shape(self, u: f64) -> (f64, f64) {
+        match self {
             Profile::Linear => (u, 1.0),
             Profile::MinimumJerk => {
                 let u2 = u * u;
@@ -155,16 +172,35 @@ impl<const N: usize> Trajectory<N> {
                     30.0 * u2 * (1.0 - 2.0 * u + u2),
                 )
             }
-        };
-        let a = &self.points[i];
-        let b = &self.points[i + 1];
-        let mut p = [0.0; N];
-        let mut v = [0.0; N];
-        for k in 0..N {
-            p[k] = a[k] + (b[k] - a[k]) * s;
-            v[k] = (b[k] - a[k]) * ds / d;
         }
-        (Position(p), Velocity(v))
+    }
+}
+
+/// `a + (b − a)·s`: the position at shape value `s` between waypoints `a` and `b`.
+#[inline(always)]
+fn lerp(a: f64, b: f64, s: f64) -> f64 {
+    a + (b - a) * s
+}
+
+/// The position [`Trajectory::evaluate`] gives at nominal time `tau` for a plan of one segment
+/// from `start` to `goal` in `duration` (the same operations, for the batch kernel: the start up
+/// to τ = 0, the goal from the end on, `start + (goal − start)·s((τ − 0)/(d − 0))` between).
+#[inline(always)]
+pub(crate) fn one_segment_position(
+    profile: Profile,
+    start: f64,
+    goal: f64,
+    duration: f64,
+    tau: f64,
+) -> f64 {
+    // the plan's times are [0, 0 + duration]: its end is `duration` and so is the segment's
+    // length (`x − 0.0` is `x` for every x > 0)
+    if tau <= 0.0 {
+        start
+    } else if tau >= duration {
+        goal
+    } else {
+        lerp(start, goal, profile.shape(tau / duration).0)
     }
 }
 
@@ -213,6 +249,31 @@ mod tests {
         let (pb, _) = t.evaluate(0.7 + h);
         let (_, v) = t.evaluate(0.7);
         assert!(((pb.0[1] - pa.0[1]) / (2.0 * h) - v.0[1]).abs() < 1e-6);
+    }
+
+    #[test]
+    fn one_segment_position_is_evaluate_to_the_bit() {
+        for profile in [Profile::Linear, Profile::MinimumJerk] {
+            for (start, goal, d) in [(0.0, 1.0, 1.0), (-3.7, 1e4, 0.37), (1e6, -1e6, 7e-3)] {
+                let t = Trajectory::new(
+                    [start],
+                    &[Segment {
+                        goal: [goal],
+                        duration: d,
+                    }],
+                    profile,
+                )
+                .unwrap();
+                for period in [1e-3, 1e-6, 3.3e-4, 0.01] {
+                    for k in 0..(2.0 * d / period) as u64 + 3 {
+                        let tau = k as f64 * period;
+                        let a = t.evaluate(tau).0 .0[0];
+                        let b = one_segment_position(profile, start, goal, d, tau);
+                        assert_eq!(a.to_bits(), b.to_bits(), "{profile} {tau}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
