@@ -554,8 +554,8 @@ fn kernel_generic<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> Kern
             let dh = quantum(&[mf_held[l]], &[xm[l]], &[xm_prev[l]]);
             xm_prev[l] = xm[l];
             let me = sp - xm[l];
-            let (mf, mi) = mpid[l].force(me, me_prev[l], minteg[l], started);
-            (minteg[l], me_prev[l], mf_held[l]) = (mi, me, mf);
+            let mf = mpid[l].force(me, me_prev[l], &mut minteg[l], started);
+            (me_prev[l], mf_held[l]) = (me, mf);
             // (free space: the environment model's force is 0, added as the system adds it)
             (xm[l], vm[l]) = model[l].advance(xm[l], vm[l], mf + 0.0);
             let b = if in_window { dh } else { 0.0 };
@@ -566,8 +566,8 @@ fn kernel_generic<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> Kern
             let ex = quantum(&[f_held[l]], &[x[l]], &[x_prev[l]]);
             x_prev[l] = x[l];
             let e = sp - x[l];
-            let (f, i) = pid[l].force(e, e_prev[l], integ[l], started);
-            (integ[l], e_prev[l], f_held[l]) = (i, e, f);
+            let f = pid[l].force(e, e_prev[l], &mut integ[l], started);
+            (e_prev[l], f_held[l]) = (e, f);
             // physical system (free space, as above)
             (x[l], v[l]) = plant[l].advance(x[l], v[l], f + 0.0);
             // the records' sums (the loop layer reports the budget as 0 + the offered joules)

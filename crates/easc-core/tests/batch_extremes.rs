@@ -279,3 +279,72 @@ proptest! {
         }
     }
 }
+
+/// A plan and a loop for one lane of [`batch_and_system_agree_on_any_plan`].
+fn lane(
+    period: f64,
+    segment: f64,
+    (start, goal): (f64, f64),
+    (kp, ki, kd, limit): (f64, f64, f64, f64),
+    (mass, damping): (f64, f64),
+    min_jerk: bool,
+) -> ScenarioConfig<1> {
+    let mut c = base();
+    c.rates.set_loop_period(period);
+    c.duration = 400.0 * period;
+    c.easc.setpoint_computing.profile = if min_jerk {
+        easc_core::sequence::Profile::MinimumJerk
+    } else {
+        easc_core::sequence::Profile::Linear
+    };
+    c.easc.setpoint_computing.start = [start];
+    c.easc.setpoint_computing.waypoints[0].goal = [goal];
+    c.easc.setpoint_computing.waypoints[0].duration = segment * c.duration;
+    let g = &mut c.loop_controller.control_law;
+    (g.kp, g.ki, g.kd, g.force_limit) = ([kp], [ki], [kd], [limit]);
+    let m = &mut c.easc.energy_estimator.lc_model;
+    (m.kp, m.ki, m.kd) = ([kp * 0.9], [ki], [kd * 1.1]);
+    *c.plant.mass_mut() = [mass];
+    *c.plant.damping_mut() = [damping];
+    *c.easc.energy_estimator.robot_model.mass_mut() = [mass * 1.05];
+    c
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// Eight lanes of one batch (one vector of the kernel) with their own periods, plans and
+    /// loops, each against the system, to the bit: periods and plan lengths whose setpoint
+    /// `(k·T)/d` differs from `k·(T/d)`, both profiles, loops from sluggish to unstable.
+    #[test]
+    fn batch_and_system_agree_on_any_plan(
+        lanes in proptest::collection::vec((
+            prop_oneof![Just(1e-3), Just(3.3e-4), 1e-5..2e-2f64],
+            0.05..1.5f64,
+            (-2.0..2.0f64, -2.0..2.0f64),
+            (0.0..1e5f64, 0.0..1e4f64, 0.0..300.0f64, prop_oneof![Just(f64::INFINITY), 1.0..500.0f64]),
+            (0.05..50.0f64, 0.0..20.0f64),
+        ), 8),
+        min_jerk in any::<bool>(),
+    ) {
+        // the same number of ticks in every lane (400 periods each)
+        let cfgs: Vec<_> = lanes
+            .iter()
+            .map(|&(t, s, plan, pid, body)| lane(t, s, plan, pid, body, min_jerk))
+            .collect();
+        for c in &cfgs {
+            if let Err(why) = agree(c) {
+                prop_assert!(false, "{}", why);
+            }
+        }
+        // and all eight in one batch: lane for lane the same as one at a time
+        let mut b = Batch::new(&cfgs).unwrap();
+        b.run();
+        let together = b.results().to_vec();
+        for (c, r) in cfgs.iter().zip(together) {
+            let mut one = Batch::new(std::slice::from_ref(c)).unwrap();
+            one.run();
+            prop_assert_eq!(format!("{:?}", one.results()[0]), format!("{r:?}"));
+        }
+    }
+}

@@ -120,6 +120,9 @@ pub fn batchable(base: &AnyScenario, names: &[String]) -> Result<(), &'static st
     if c.environment.is_some() || est.environment_model.is_some() {
         return Err("the batch kernel has no environment model");
     }
+    if c.easc.detector.reaction != easc_core::layers::Reaction::None {
+        return Err("the batch kernel has no reaction to a contact (easc.detector.reaction)");
+    }
     let (PlantKind::MassDamper(plant), PlantKind::MassDamper(model)) = (&c.plant, &est.robot_model)
     else {
         return Err("the batch kernel needs mass_damper plants and robot models");
@@ -338,8 +341,8 @@ fn run_all<const N: usize>(
 /// interval : float, default 0.1
 /// method : {"auto", "batch", "system"}, default "auto"
 ///     ``"batch"``: the vectorised lockstep kernel ``easc_core::batch`` (1 DOF, one segment,
-///     lockstep budget, no adaptation; float tank with compensated sums, within about 1e-12 J
-///     of the integer ledger; fewer summary fields). ``"system"``: every scenario through the
+///     lockstep budget, no adaptation; the system's arithmetic and integer ledger, so its
+///     figures are those of ``System`` to the bit; fewer summary fields). ``"system"``: every scenario through the
 ///     full ``System`` (any scenario, every summary field). ``"auto"``: batch when possible.
 ///
 /// Returns

@@ -70,25 +70,26 @@ pub(crate) struct PidDof {
 }
 
 impl PidDof {
-    /// `(F, I)` for the error `e` with the previous error and integral: `F = sat(Kp·e + Ki·I' +
-    /// Kd·(e − e_prev)/T)` with `I' = I + T·e` (derivative 0 before the first step), and the
-    /// integral kept: `I'`, or `I` when the output saturates (a NaN output keeps `I'`).
+    /// The force `F = sat(Kp·e + Ki·I' + Kd·(e − e_prev)/T)` for the error `e` and the previous
+    /// one, with `I' = I + T·e` (derivative 0 before the first step); the integral `I` becomes
+    /// `I'` unless the output saturates (a NaN output takes `I'`).
     #[inline(always)]
-    pub fn force(&self, e: f64, prev_error: f64, integral: f64, started: bool) -> (f64, f64) {
+    pub fn force(&self, e: f64, prev_error: f64, integral: &mut f64, started: bool) -> f64 {
         let d = if started {
             (e - prev_error) * self.inv_period
         } else {
             0.0
         };
-        let next = integral + self.period * e;
+        let next = *integral + self.period * e;
         let u = self.kp * e + self.ki * next + self.kd * d;
         let lim = self.limit;
         if u > lim {
-            (lim, integral)
+            lim
         } else if u < -lim {
-            (-lim, integral)
+            -lim
         } else {
-            (u, next)
+            *integral = next;
+            u
         }
     }
 }
@@ -147,11 +148,9 @@ impl<const N: usize> Pid<N> {
         let mut f = [0.0; N];
         for i in 0..N {
             let e = setpoint.0[i] - feedback.0[i];
-            let (force, integral) =
-                self.dof(i)
-                    .force(e, self.prev_error[i], self.integral[i], self.started);
-            f[i] = force;
-            self.integral[i] = integral;
+            f[i] = self
+                .dof(i)
+                .force(e, self.prev_error[i], &mut self.integral[i], self.started);
             self.prev_error[i] = e;
             self.error[i] = e;
         }
