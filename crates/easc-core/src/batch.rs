@@ -501,10 +501,33 @@ unsafe fn kernel_avx2<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> 
 }
 
 macro_rules! lanes {
-    ($p:ident . $f:ident) => {
-        core::array::from_fn::<_, LANES, _>(|l| $p[l].$f)
+    ($p:ident . $($f:ident).+) => {
+        core::array::from_fn::<_, LANES, _>(|l| $p[l].$($f).+)
     };
 }
+
+/// A component's coefficients as one array per field (structure of arrays, so that a loop over
+/// the lanes loads each field as one vector); `.at(l)` is lane `l`'s coefficients again.
+macro_rules! soa {
+    ($name:ident of $ty:ident { $($f:ident),+ }) => {
+        #[derive(Clone, Copy)]
+        struct $name {
+            $($f: [f64; LANES],)+
+        }
+        impl $name {
+            #[inline(always)]
+            fn new(p: &[$ty; LANES]) -> Self {
+                Self { $($f: core::array::from_fn(|l| p[l].$f),)+ }
+            }
+            #[inline(always)]
+            fn at(&self, l: usize) -> $ty {
+                $ty { $($f: self.$f[l],)+ }
+            }
+        }
+    };
+}
+soa!(Intervals of Interval { inv_mass, decay, phi1, phi2, vgain });
+soa!(PidDofs of PidDof { kp, ki, kd, limit, period, inv_period });
 
 /// The closed loop of [`System::step`](crate::System::step) for LANES scenarios: per tick, the
 /// arithmetic of every lane (vectorised), then each lane's ledger.
@@ -515,12 +538,11 @@ fn kernel_generic<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> Kern
     } else {
         Profile::Linear
     };
-    let (plant, model, pid, mpid) = (
-        lanes!(p.plant),
-        lanes!(p.model),
-        lanes!(p.pid),
-        lanes!(p.mpid),
+    let (plant, model) = (
+        Intervals::new(&lanes!(p.plant)),
+        Intervals::new(&lanes!(p.model)),
     );
+    let (pid, mpid) = (PidDofs::new(&lanes!(p.pid)), PidDofs::new(&lanes!(p.mpid)));
     let (period, start, goal, segment, end_phase) = (
         lanes!(p.period),
         lanes!(p.start),
@@ -554,10 +576,10 @@ fn kernel_generic<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> Kern
             let dh = quantum(&[mf_held[l]], &[xm[l]], &[xm_prev[l]]);
             xm_prev[l] = xm[l];
             let me = sp - xm[l];
-            let mf = mpid[l].force(me, me_prev[l], &mut minteg[l], started);
+            let mf = mpid.at(l).force(me, me_prev[l], &mut minteg[l], started);
             (me_prev[l], mf_held[l]) = (me, mf);
             // (free space: the environment model's force is 0, added as the system adds it)
-            (xm[l], vm[l]) = model[l].advance(xm[l], vm[l], mf + 0.0);
+            (xm[l], vm[l]) = model.at(l).advance(xm[l], vm[l], mf + 0.0);
             let b = if in_window { dh } else { 0.0 };
             // loop layer: the checks of `offer` and of the feedback, ΔH_ex (eq. 4), the PID
             refused[l] |= !(in_signal_range(sp, &FEEDBACK_POSITION)
@@ -566,10 +588,10 @@ fn kernel_generic<const MIN_JERK: bool>(p: &[Params; LANES], ticks: u64) -> Kern
             let ex = quantum(&[f_held[l]], &[x[l]], &[x_prev[l]]);
             x_prev[l] = x[l];
             let e = sp - x[l];
-            let f = pid[l].force(e, e_prev[l], &mut integ[l], started);
+            let f = pid.at(l).force(e, e_prev[l], &mut integ[l], started);
             (e_prev[l], f_held[l]) = (e, f);
             // physical system (free space, as above)
-            (x[l], v[l]) = plant[l].advance(x[l], v[l], f + 0.0);
+            (x[l], v[l]) = plant.at(l).advance(x[l], v[l], f + 0.0);
             // the records' sums (the loop layer reports the budget as 0 + the offered joules)
             sum_b[l] += 0.0 + b;
             sum_ex[l] += ex;
