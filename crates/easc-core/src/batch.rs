@@ -40,6 +40,10 @@ use crate::sequence::{one_segment_position, Adaptation, BudgetSource, Profile};
 /// Scenarios advanced together by the kernel.
 pub const LANES: usize = 8;
 
+/// Bytes a batch keeps per scenario: the lane's parameters (its components' coefficients, its
+/// tank, its configuration) and its result, for a caller that sizes a batch before building it.
+pub const BYTES_PER_LANE: usize = std::mem::size_of::<Params>() + std::mem::size_of::<LaneResult>();
+
 /// Per-lane results of a batch run.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LaneResult {

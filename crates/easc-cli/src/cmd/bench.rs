@@ -111,11 +111,8 @@ fn batch_configs(cfg: &ScenarioConfig<1>, n: usize) -> Result<Vec<ScenarioConfig
 /// name and waypoint on the heap), the kernel's parameters and results, and their copies in
 /// the per-thread parts.
 fn batch_bytes_per_scenario(cfg: &ScenarioConfig<1>) -> u64 {
-    const KERNEL_PARAMS: usize = 25 * std::mem::size_of::<f64>();
     let heap = cfg.name.len() + std::mem::size_of::<easc_core::sequence::Segment<1>>() + 32;
-    (std::mem::size_of::<ScenarioConfig<1>>()
-        + heap
-        + 2 * (KERNEL_PARAMS + std::mem::size_of::<easc_core::batch::LaneResult>())) as u64
+    (std::mem::size_of::<ScenarioConfig<1>>() + heap + 2 * easc_core::batch::BYTES_PER_LANE) as u64
 }
 
 /// Refuse a batch that would not fit in the memory available, before building it.
