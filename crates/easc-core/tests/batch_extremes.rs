@@ -60,25 +60,11 @@ fn agree(c: &ScenarioConfig<1>) -> Result<(), String> {
                     trace.last().unwrap().x[0],
                 ),
             ];
-            // The kernel fuses multiply-adds where the CPU can (the system does not). In a stiff,
-            // force-limited loop near its stability limit the two trajectories drift apart
-            // (~1e-6 of the energy flow over a run, seen with kp = 1e9 N/m, m = 900 kg,
-            // T = 1 ms). So figures are compared to 1e-4 of the run's largest energy figure:
-            // that still tells a right figure from a wrong one — a wrapped ledger is off by
-            // ~1e20 J, a saturated one by the whole excess over the bound.
-            let scale = pairs
-                .iter()
-                .filter(|p| p.0 != "final_position")
-                .map(|p| p.1.abs().max(p.2.abs()))
-                .fold(c.loop_controller.energy_tank.initial.abs(), f64::max);
+            // The batch kernel computes each lane with the system's own formulas, in the same
+            // order, and books the same integer ledger: every figure is the same to the bit.
             for (name, x, y) in pairs {
-                let tol = if name == "final_position" {
-                    1e-4 * (1.0 + x.abs().max(y.abs()))
-                } else {
-                    1e-4 * (1.0 + scale)
-                };
-                if !(x == y || (x - y).abs() <= tol) {
-                    return Err(format!("{name}: batch {x} vs system {y}"));
+                if x.to_bits() != y.to_bits() {
+                    return Err(format!("{name}: batch {x:e} vs system {y:e}"));
                 }
             }
             if (r.tank_fault, r.tank_fault_at, r.tank_fault_count)
@@ -222,6 +208,29 @@ fn a_saturating_run_reports_the_fault_in_both_and_never_wraps() {
     agree(&c).unwrap();
 }
 
+/// The case the property test found (seed-independent): a huge integral gain on a heavy cart
+/// under a force limit. The loop is far from stable, so the smallest difference in rounding
+/// between the kernel and the system grows into a different trajectory: before the kernel
+/// shared the system's formulas (it fused multiply-adds, summed the PID terms in another order,
+/// computed the setpoint as `k·(T/d)` instead of `(k·T)/d`, and kept an `f64` tank), the final
+/// positions were -2.0780070671737008 m (batch) and -2.0830656561204144 m (system).
+#[test]
+fn a_chaotic_loop_agrees_to_the_bit() {
+    let mut c = base();
+    c.duration = 500.0 * c.rates.loop_period;
+    c.loop_controller.control_law.kp = [1e-300];
+    c.easc.energy_estimator.lc_model.kd = [0.0];
+    c.loop_controller.control_law.ki = [1e12];
+    *c.plant.mass_mut() = [979.5399998109091];
+    *c.easc.energy_estimator.robot_model.damping_mut() = [0.0];
+    c.loop_controller.energy_tank.initial = -1e12;
+    *c.plant.initial_velocity_mut() = [3333.3333333333335];
+    c.loop_controller.control_law.force_limit = [1e9];
+    let (trace, _) = simulate(&c).unwrap();
+    assert_eq!(trace.last().unwrap().x[0], -2.0830656561204144);
+    agree(&c).unwrap();
+}
+
 fn extreme(lim: &'static limits::Limit) -> impl Strategy<Value = f64> {
     let (lo, hi) = (lim.min, lim.max);
     let inside: Vec<f64> = [lo, hi, 1e-300, 0.0, -1e-300, hi / 3.0]
@@ -267,6 +276,75 @@ proptest! {
         c.loop_controller.control_law.force_limit = [limit];
         if let Err(why) = agree(&c) {
             prop_assert!(false, "{}", why);
+        }
+    }
+}
+
+/// A plan and a loop for one lane of [`batch_and_system_agree_on_any_plan`].
+fn lane(
+    period: f64,
+    segment: f64,
+    (start, goal): (f64, f64),
+    (kp, ki, kd, limit): (f64, f64, f64, f64),
+    (mass, damping): (f64, f64),
+    min_jerk: bool,
+) -> ScenarioConfig<1> {
+    let mut c = base();
+    c.rates.set_loop_period(period);
+    c.duration = 400.0 * period;
+    c.easc.setpoint_computing.profile = if min_jerk {
+        easc_core::sequence::Profile::MinimumJerk
+    } else {
+        easc_core::sequence::Profile::Linear
+    };
+    c.easc.setpoint_computing.start = [start];
+    c.easc.setpoint_computing.waypoints[0].goal = [goal];
+    c.easc.setpoint_computing.waypoints[0].duration = segment * c.duration;
+    let g = &mut c.loop_controller.control_law;
+    (g.kp, g.ki, g.kd, g.force_limit) = ([kp], [ki], [kd], [limit]);
+    let m = &mut c.easc.energy_estimator.lc_model;
+    (m.kp, m.ki, m.kd) = ([kp * 0.9], [ki], [kd * 1.1]);
+    *c.plant.mass_mut() = [mass];
+    *c.plant.damping_mut() = [damping];
+    *c.easc.energy_estimator.robot_model.mass_mut() = [mass * 1.05];
+    c
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// Eight lanes of one batch (one vector of the kernel) with their own periods, plans and
+    /// loops, each against the system, to the bit: periods and plan lengths whose setpoint
+    /// `(k·T)/d` differs from `k·(T/d)`, both profiles, loops from sluggish to unstable.
+    #[test]
+    fn batch_and_system_agree_on_any_plan(
+        lanes in proptest::collection::vec((
+            prop_oneof![Just(1e-3), Just(3.3e-4), 1e-5..2e-2f64],
+            0.05..1.5f64,
+            (-2.0..2.0f64, -2.0..2.0f64),
+            (0.0..1e5f64, 0.0..1e4f64, 0.0..300.0f64, prop_oneof![Just(f64::INFINITY), 1.0..500.0f64]),
+            (0.05..50.0f64, 0.0..20.0f64),
+        ), 8),
+        min_jerk in any::<bool>(),
+    ) {
+        // the same number of ticks in every lane (400 periods each)
+        let cfgs: Vec<_> = lanes
+            .iter()
+            .map(|&(t, s, plan, pid, body)| lane(t, s, plan, pid, body, min_jerk))
+            .collect();
+        for c in &cfgs {
+            if let Err(why) = agree(c) {
+                prop_assert!(false, "{}", why);
+            }
+        }
+        // and all eight in one batch: lane for lane the same as one at a time
+        let mut b = Batch::new(&cfgs).unwrap();
+        b.run();
+        let together = b.results().to_vec();
+        for (c, r) in cfgs.iter().zip(together) {
+            let mut one = Batch::new(std::slice::from_ref(c)).unwrap();
+            one.run();
+            prop_assert_eq!(format!("{:?}", one.results()[0]), format!("{r:?}"));
         }
     }
 }
