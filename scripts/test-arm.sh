@@ -8,6 +8,12 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 eval "$(bash scripts/setup-mujoco.sh)"
 arm_target="${CARGO_TARGET_DIR:-target}/release"
+# the featured build below replaces target/release/easc; the default one (which needs no
+# libmujoco) is put back when this script ends, whatever the outcome
+if [ -x "$arm_target/easc" ]; then
+  cp "$arm_target/easc" "$arm_target/easc.default"
+  trap 'mv -f "$arm_target/easc.default" "$arm_target/easc"' EXIT
+fi
 arm_features=easc-mujoco/mujoco,easc-zenoh/mujoco,easc-cli/mujoco,easc-python/mujoco
 # maturin's wheels must reuse the workspace builds (else CI rebuilds some 40 crates)
 bash scripts/check-feature-pins.sh
@@ -22,8 +28,7 @@ cargo build --release --workspace --lib --bins --tests --examples --features "$a
 # with the arm (the rest ran above); each test binary from its package's folder, as cargo runs it
 python3 scripts/run-test-binaries.py "$arm_target/arm-build.json" easc-mujoco easc-zenoh:no_alloc
 # the easc command hosting the arm (type: mujoco models) in run, run --realtime, serve and
-# launch, kept as easc-arm. The default build's easc, which the other steps tested, is
-# replaced by it; running this script again rebuilds it in the first step.
+# launch, kept as easc-arm; target/release/easc is the default build's again afterwards
 cp "$arm_target/easc" "$arm_target/easc-arm"
 # the Python extension hosting the arm, into the arm venv (its easc-cli, easc-zenoh and
 # easc-mujoco are the build above's: same features, see scripts/check-feature-pins.sh; pyo3 is
