@@ -2,18 +2,16 @@
 delivered never more than budget + initial tank) on the velocity/momentum port, with friction
 the estimator does not model (the analogue of the paper's friction 3x case).
 
-Found by the audit, NOT fixed: the velocity-port bound D(V) = m V^2 - m V V_held assumes a
-frictionless source (docs/energy-safety.md lists `T b V^2` per tick as a residual), so holding a
-constant velocity counts as "draws nothing" while the real damping draws b V^2 T every tick:
-on examples/velocity-source.yaml with the limiter on and the real damping 3x the model's the
-tank ends about 2 J below its floor and the robot takes twice the budget, unbounded in time
-(not one interval's residual). Inside the stated assumptions (frictionless source) the bound
-holds; that case is checked here too."""
+Found by an audit: the velocity-port bound was D(V) = m V^2 - m V V_held, which counts holding a
+velocity as free while the real damping draws b V^2 T every tick; on examples/velocity-source.yaml
+with the limiter on and the real damping 3x the model's the tank ended about 2 J below its
+floor and the robot took twice the budget. The layer now measures the friction from the
+impulse the drive gave over each interval and bounds D(V) = (m + c T) V^2 - m V V_held; both
+the frictionless and the damped source keep the floor (the damped one from its second moving
+interval on: over the first, the friction is not measured yet)."""
 
 import csv
 import json
-
-import pytest
 
 from conftest import EXAMPLES, run
 
@@ -51,8 +49,17 @@ def test_frictionless_velocity_source_keeps_the_floor(easc_bin, tmp_path):
     assert delivered <= budget + 1e-12
 
 
-@pytest.mark.xfail(strict=True, reason="audit: the velocity-port bound ignores the source's damping "
-                   "(docs/energy-safety.md residual T*b*V^2 per tick, which accumulates); not fixed")
 def test_damped_velocity_source_keeps_the_floor(easc_bin, tmp_path):
     rows = run_rows(tmp_path, 3)
-    assert min(float(r["E_tank"]) for r in rows) >= -1e-9
+    b, period = 3.0, 1e-3
+    # the first tick that commands a velocity: over that first interval nothing has measured
+    # the friction yet, so it may take b V² T beyond the bound (docs/energy-safety.md)
+    j = next(i for i, r in enumerate(rows) if float(r["F"]) != 0.0)
+    first = b * float(rows[j]["F"]) ** 2 * period
+    assert float(rows[j + 1]["E_tank"]) >= -first - 1e-9
+    assert min(float(r["E_tank"]) for r in rows[j + 2:]) >= -1e-9
+    delivered = sum(float(r["dH_ex"]) for r in rows)
+    budget = sum(float(r["dH_budget"]) for r in rows)
+    assert delivered <= budget + first + 1e-9
+    # the limiter held the robot back: it took what the plan paid for, not the 4 J it would
+    assert delivered >= 0.9 * budget

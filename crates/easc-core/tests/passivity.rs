@@ -271,6 +271,76 @@ fn velocity_source_stays_above_the_floor() {
 }
 
 #[test]
+fn damped_velocity_source_stays_above_the_floor() {
+    // a velocity source whose friction the layer does not know (it measures it from the
+    // impulse the drive gave over each interval): the floor holds at every tick after the
+    // first interval (whose friction work `b V(0)² T` no measurement bounds beforehand), and
+    // the energy the robot took (Σ ΔH_ex) stays within the budget booked plus the initial
+    // tank plus that first interval's work
+    for (m, b) in [(1.0, 3.0), (2.0, 0.5), (0.3, 30.0)] {
+        let gains = PidGains::uniform(400.0, 0.0, 20.0);
+        let law = VelocityLaw::new("controller", gains, T, Position([0.0])).unwrap();
+        let mut plant =
+            VelocitySource::new("plant", VelocitySourceParams::new([m], [b]), T).unwrap();
+        let (initial, floor) = (0.05, 0.0);
+        let mut lc = LoopLayer::new(
+            law,
+            LoopParams::new(T, [m]),
+            plant.feedback(),
+            EnergyTank::new(initial).unwrap(),
+        )
+        .unwrap()
+        .with_passivity(&on(floor), [0.0])
+        .unwrap();
+        let mut up = Up::default();
+        let (mut limited, mut taken, mut booked) = (0, 0.0, 0.0);
+        // the first interval's friction work, which no measurement can bound beforehand: the
+        // layer knows the friction only once the drive has moved the robot for one interval
+        let mut first_friction = 0.0;
+        for k in 0..3000u64 {
+            let sp = if k < 1500 { 1.0 } else { -1.0 };
+            // a small budget every tick, less than the friction takes at speed
+            let d = Down {
+                tick: k,
+                setpoint: [sp],
+                ..Down::default()
+            }
+            .with_budget(1e-5);
+            lc.offer(&d, k).unwrap();
+            let v = lc.tick(k, &plant.feedback(), &mut up).unwrap();
+            if k == 0 {
+                first_friction = b * v.0[0] * v.0[0] * T;
+                assert!(first_friction > 0.0);
+            }
+            let allowed = if k == 1 {
+                floor - first_friction
+            } else {
+                floor
+            };
+            assert!(
+                up.e_tank >= allowed - 1e-15,
+                "m {m}, b {b}, tick {k}: {} < {allowed}",
+                up.e_tank
+            );
+            limited += u32::from(lc.last_limited().active);
+            taken += up.dh_ex;
+            booked += up.dh_budget;
+            plant.advance(&v, &[0.0]);
+        }
+        assert!(limited > 0, "m {m}, b {b}: never limited");
+        assert!(
+            taken <= booked + initial - floor + first_friction + 1e-12,
+            "m {m}, b {b}: {taken} > {booked} + {initial} + {first_friction}"
+        );
+        // the robot did move: the friction took most of what was there to take
+        assert!(
+            taken >= 0.5 * (booked + initial - floor),
+            "m {m}, b {b}: {taken}"
+        );
+    }
+}
+
+#[test]
 fn bad_limiter_and_battery_values_are_refused_with_their_name() {
     let mut cfg = ScenarioConfig::paper(PaperScenario::Friction);
     cfg.loop_controller.passivity = on(0.5); // above the empty tank

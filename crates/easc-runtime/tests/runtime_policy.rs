@@ -344,7 +344,12 @@ fn deadline_miss_safe_stop_latches_the_safe_behaviour_and_runs_to_the_end() {
         let i = rec.rows.iter().position(|x| x.tick == d.tick).unwrap();
         let first_safe = i + usize::from(d.skipped == 0);
         let hold = rec.rows[first_safe].feedback[0];
-        assert_eq!(rec.rows[i].deadline_missed, d.skipped == 0);
+        // a miss found as a late finish is that row's miss; one found at the wake-up
+        // (releases skipped) says nothing about how late that tick then finished (under load
+        // it may finish late as well)
+        if d.skipped == 0 {
+            assert!(rec.rows[i].deadline_missed, "{d:?}");
+        }
         assert!(rec.rows[..first_safe].iter().all(|x| !x.safe_mode));
         assert!(rec.rows[first_safe..]
             .iter()

@@ -565,7 +565,16 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             return;
         };
         let momentum = matches!(<L::Port as Causality<N>>::FEEDBACK, Quantity::Momentum);
-        if !momentum {
+        if momentum {
+            // the robot's friction, from the impulse the drive gave over that interval
+            let first = self.last_tick == NEVER;
+            p.observe_drive(
+                <L::Port as Causality<N>>::steering(held_before),
+                fb,
+                gap as f64,
+                first,
+            );
+        } else {
             // the velocity bounds over the interval that really elapsed (`gap` periods)
             p.advance(<L::Port as Causality<N>>::steering(held_before), gap as f64);
         }

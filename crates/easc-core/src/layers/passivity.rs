@@ -24,8 +24,15 @@
 //! the start. `D(α S) = a α² + b α` with `a = Σ S_i² T²/(2 m_i)` and `b = Σ max(0, S_i w_i) T`.
 //!
 //! **The bound, velocity/momentum port.** A velocity source of mass `m_i ≤ kinetic_mass_i`
-//! changes its momentum by `m (V − V_held)` when commanded `V`, so `D(αV) = a α² + b α` with
-//! `a = Σ m_i V_i²`, `b = −Σ m_i V_i V_held,i`.
+//! changes its momentum by `m (V − V_held)` when commanded `V`, and then holds `V` against the
+//! robot's friction: with viscous friction `c_i` it delivers the impulse `c_i V T` more, so
+//! `D(αV) = a α² + b α` with `a = Σ (m_i + c_i T) V_i²`, `b = −Σ m_i V_i V_held,i`. The layer
+//! measures `c_i` itself, from the interval that just ended: the drive's impulse
+//! `Δp = m (V_held − V⁻) + c V_held g T` (`V⁻` the steering held before it, `g` its length in
+//! periods) gives `c = (Δp − m (V_held − V⁻)) / (V_held g T)`, taken when it is positive and
+//! finite and `V_held ≠ 0` (else the last estimate stays; 0 at the start). So friction the
+//! model does not know is bounded too, exactly for a known mass and viscous friction, from the
+//! second interval on (the first, before any measurement, takes `c V(0)² T` beyond the bound).
 //!
 //! **Residual.** The bound holds exactly (to the rounding margin below) for the models above,
 //! over one period. A host that runs the next tick `g > 1` periods late (a skipped release, a
@@ -35,8 +42,10 @@
 //! force `G_i` along the steering (a compressed wall pushing back, gravity) adds at most
 //! `|S_i| |G_i| T²/(2 m_i)` per tick and makes the carried velocity bounds too small; a robot
 //! lighter than `kinetic_mass` adds `S_i² T²/2 · (1/m_true − 1/m)`; on a velocity/momentum port
-//! damping `b` and environment impulses add `T Σ (b_i V_i² − V_i G_i)`. None of these can be
-//! bounded from the layer's own signals; `docs/energy-safety.md` states them.
+//! a friction that changes from one interval to the next (Coulomb friction near a reversal)
+//! and environment impulses add `T Σ (Δc_i V_i² − V_i G_i)`, and a mass other than
+//! `kinetic_mass` mis-measures `c` by `(m_true − m)(V_held − V⁻)/(V_held g T)`. None of these
+//! can be bounded from the layer's own signals; `docs/energy-safety.md` states them.
 //!
 //! **Budget.** A negative budget (the plan expecting energy back) is booked only down to the
 //! floor: the part that would take the tank under it is refused (counted, never booked), so
@@ -102,6 +111,12 @@ pub(crate) struct Passivity<const N: usize> {
     hi: [f64; N],
     /// Lower bound of each DOF's velocity (≤ 0) [m/s].
     lo: [f64; N],
+    /// Velocity/momentum port: the steering held before the interval that just ended (the
+    /// robot's velocity at the start, before the first) [m/s].
+    before: [f64; N],
+    /// Velocity/momentum port: the friction per DOF measured over the last interval (≥ 0)
+    /// [N·s/m].
+    drag: [f64; N],
 }
 
 impl<const N: usize> Passivity<N> {
@@ -125,7 +140,33 @@ impl<const N: usize> Passivity<N> {
             mass,
             hi,
             lo,
+            before: velocity,
+            drag: [0.0; N],
         }
+    }
+
+    /// Velocity/momentum port: measure the friction per DOF over the interval that just ended
+    /// (`held` held over `gap` periods, the momentum going from `prev` to `fb`), see the module
+    /// documentation. `first`: no interval has elapsed yet (the first tick), nothing to measure.
+    #[inline]
+    pub(crate) fn observe_drive(
+        &mut self,
+        held: &[f64; N],
+        (fb, prev): (&[f64; N], &[f64; N]),
+        gap: f64,
+        first: bool,
+    ) {
+        if !first {
+            let t = gap * self.period;
+            for i in 0..N {
+                let (v, m) = (held[i], self.mass[i]);
+                let c = (fb[i] - prev[i] - m * (v - self.before[i])) / (v * t);
+                if v != 0.0 && c.is_finite() {
+                    self.drag[i] = c.max(0.0);
+                }
+            }
+        }
+        self.before = *held;
     }
 
     /// `a`, `b` of `D(αS) = a α² + b α` and the rounding margin, for the steering `st`.
@@ -142,9 +183,10 @@ impl<const N: usize> Passivity<N> {
         for i in 0..N {
             let (s, m) = (st[i], self.mass[i]);
             if momentum {
-                a += m * s * s;
+                a += (m + self.drag[i] * t) * s * s;
                 b -= m * s * held[i];
-                scale += s.abs() * (fb[i].abs() + m * (s.abs() + held[i].abs()));
+                scale += s.abs()
+                    * (fb[i].abs() + m * (s.abs() + held[i].abs()) + self.drag[i] * t * s.abs());
             } else {
                 let w = if s > 0.0 { self.hi[i] } else { self.lo[i] };
                 a += s * s * t * t / (2.0 * m);
@@ -183,7 +225,7 @@ impl<const N: usize> Passivity<N> {
         for i in 0..N {
             let s = st[i];
             withheld += if momentum {
-                (1.0 - alpha * alpha) * self.mass[i] * s * s
+                (1.0 - alpha * alpha) * (self.mass[i] + self.drag[i] * t) * s * s
                     - (1.0 - alpha) * self.mass[i] * s * held[i]
             } else {
                 // v̂·T = the displacement over the last interval, per period
