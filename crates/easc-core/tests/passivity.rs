@@ -232,15 +232,18 @@ fn forged_and_stale_budgets_cannot_take_the_tank_below_the_floor() {
     );
 }
 
-#[test]
-fn velocity_source_stays_above_the_floor() {
-    // velocity out / momentum in on a frictionless velocity source: the bound is exact
-    let m = 2.0;
+/// A loop layer with the limiter (floor `floor`, tank `initial`) steering a velocity source of
+/// mass `m` (the layer's `kinetic_mass`) and damping `b` with a PD velocity law.
+fn velocity_source_layer(
+    m: f64,
+    b: f64,
+    initial: f64,
+    floor: f64,
+) -> (LoopLayer<VelocityLaw<1>, 1>, VelocitySource<1>) {
     let gains = PidGains::uniform(400.0, 0.0, 20.0);
     let law = VelocityLaw::new("controller", gains, T, Position([0.0])).unwrap();
-    let mut plant = VelocitySource::new("plant", VelocitySourceParams::new([m], [0.0]), T).unwrap();
-    let (initial, floor) = (0.05, 0.0);
-    let mut lc = LoopLayer::new(
+    let plant = VelocitySource::new("plant", VelocitySourceParams::new([m], [b]), T).unwrap();
+    let lc = LoopLayer::new(
         law,
         LoopParams::new(T, [m]),
         plant.feedback(),
@@ -249,17 +252,30 @@ fn velocity_source_stays_above_the_floor() {
     .unwrap()
     .with_passivity(&on(floor), [0.0])
     .unwrap();
+    (lc, plant)
+}
+
+/// Tick `k` of a 1 m square wave (+1 m, then −1 m from tick 1500) with `budget` [J].
+fn square_wave(k: u64, budget: f64) -> Down<1> {
+    let sp = if k < 1500 { 1.0 } else { -1.0 };
+    Down {
+        tick: k,
+        setpoint: [sp],
+        ..Down::default()
+    }
+    .with_budget(budget)
+}
+
+#[test]
+fn velocity_source_stays_above_the_floor() {
+    // velocity out / momentum in on a frictionless velocity source: the bound is exact
+    let m = 2.0;
+    let (initial, floor) = (0.05, 0.0);
+    let (mut lc, mut plant) = velocity_source_layer(m, 0.0, initial, floor);
     let mut up = Up::default();
     let mut limited = 0;
     for k in 0..3000u64 {
-        let sp = if k < 1500 { 1.0 } else { -1.0 };
-        let d = Down {
-            tick: k,
-            setpoint: [sp],
-            ..Down::default()
-        }
-        .with_budget(0.0);
-        lc.offer(&d, k).unwrap();
+        lc.offer(&square_wave(k, 0.0), k).unwrap();
         let v = lc.tick(k, &plant.feedback(), &mut up).unwrap();
         assert!(up.e_tank >= floor, "tick {k}: {}", up.e_tank);
         limited += u32::from(lc.last_limited().active);
@@ -278,35 +294,16 @@ fn damped_velocity_source_stays_above_the_floor() {
     // the energy the robot took (Σ ΔH_ex) stays within the budget booked plus the initial
     // tank plus that first interval's work
     for (m, b) in [(1.0, 3.0), (2.0, 0.5), (0.3, 30.0)] {
-        let gains = PidGains::uniform(400.0, 0.0, 20.0);
-        let law = VelocityLaw::new("controller", gains, T, Position([0.0])).unwrap();
-        let mut plant =
-            VelocitySource::new("plant", VelocitySourceParams::new([m], [b]), T).unwrap();
         let (initial, floor) = (0.05, 0.0);
-        let mut lc = LoopLayer::new(
-            law,
-            LoopParams::new(T, [m]),
-            plant.feedback(),
-            EnergyTank::new(initial).unwrap(),
-        )
-        .unwrap()
-        .with_passivity(&on(floor), [0.0])
-        .unwrap();
+        let (mut lc, mut plant) = velocity_source_layer(m, b, initial, floor);
         let mut up = Up::default();
         let (mut limited, mut taken, mut booked) = (0, 0.0, 0.0);
         // the first interval's friction work, which no measurement can bound beforehand: the
         // layer knows the friction only once the drive has moved the robot for one interval
         let mut first_friction = 0.0;
         for k in 0..3000u64 {
-            let sp = if k < 1500 { 1.0 } else { -1.0 };
             // a small budget every tick, less than the friction takes at speed
-            let d = Down {
-                tick: k,
-                setpoint: [sp],
-                ..Down::default()
-            }
-            .with_budget(1e-5);
-            lc.offer(&d, k).unwrap();
+            lc.offer(&square_wave(k, 1e-5), k).unwrap();
             let v = lc.tick(k, &plant.feedback(), &mut up).unwrap();
             if k == 0 {
                 first_friction = b * v.0[0] * v.0[0] * T;
