@@ -4,7 +4,7 @@
 # those of the workspace build they follow (scripts/test-all.sh: the workspace, then the
 # workspace with the arm features), i.e. what such a build recompiles. Uses cargo's unit graph
 # (an unstable flag, enabled on a stable toolchain through RUSTC_BOOTSTRAP for this listing
-# only; nothing is built). The arm half needs libmujoco set up (scripts/setup-mujoco.sh).
+# only; nothing is built, so MuJoCo need not be installed).
 # Usage: bash scripts/check-feature-pins.sh     (exit 1 when a unit differs beyond the expected)
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -160,8 +160,12 @@ impl<const N: usize> Passivity<N> {
             let t = gap * self.period;
             for i in 0..N {
                 let (v, m) = (held[i], self.mass[i]);
+                if v == 0.0 {
+                    // at rest the impulse says nothing about the friction: keep the estimate
+                    continue;
+                }
                 let c = (fb[i] - prev[i] - m * (v - self.before[i])) / (v * t);
-                if v != 0.0 && c.is_finite() {
+                if c.is_finite() {
                     self.drag[i] = c.max(0.0);
                 }
             }
