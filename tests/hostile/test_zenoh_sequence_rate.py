@@ -6,6 +6,7 @@ language's range is refused with a clear error before any process starts."""
 
 from __future__ import annotations
 
+import csv
 import json
 
 import pytest
@@ -45,7 +46,16 @@ def test_launch_honours_the_sequence_rate_of_easc_run(tmp_path, sequence):
         for k in FIGURES:
             assert b[k] == pytest.approx(a[k], rel=1e-12, abs=1e-12), k
     else:
-        assert abs(b["e_tank_final_J"] - a["e_tank_final_J"]) < 1e-3 * d["late_reports"]
+        # a late report lets the sequence layer adapt one sequence period on an older tank:
+        # the tank can differ by at most what flows through the port in that period (the
+        # largest ΣΔH_ex + ΣΔH_budget over any window of one sequence period of the run)
+        rows = list(csv.DictReader(open(one / "timeseries.csv")))
+        flow = [abs(float(r["dH_ex"])) + abs(float(r["dH_budget"])) for r in rows]
+        n = int(sequence.split()[0])  # loop ticks per sequence period (sequence in ms, loop 1 ms)
+        window = max(sum(flow[i:i + n]) for i in range(len(flow) - n + 1))
+        assert 0 < window < 0.1, window
+        diff = abs(b["e_tank_final_J"] - a["e_tank_final_J"])
+        assert diff <= window * d["late_reports"], (diff, window, d["late_reports"])
 
 
 def test_a_sequence_period_longer_than_half_the_watchdog_is_refused(tmp_path):
