@@ -11,6 +11,9 @@
 # divided by the 5e6 ticks): the time the process ran, which other processes on a loaded
 # machine change less than the wall clock; printed as medians over rounds and their ratio.
 #
+# With `taskset` installed, every run is pinned to the machine's last CPU, so that neither
+# binary migrates between cores mid-run (on this 2-vCPU machine that halves the spread).
+#
 # Usage: bench/tick_side_by_side.sh <base-easc> <new-easc> [rounds] [repeats]
 #        (defaults: 9 rounds of 21 repeats; needs python3)
 set -euo pipefail
@@ -25,13 +28,17 @@ repeats="${4:-21}"
 for b in "$base" "$new"; do
   [ -x "$b" ] || { echo "$b: not an executable" >&2; exit 2; }
 done
+pin=()
+if command -v taskset >/dev/null; then
+  pin=(taskset -c "$(($(nproc) - 1))")
+fi
 ns() {
-  "$1" bench "$2" --batch 1 --repeats "$repeats" |
+  "${pin[@]}" "$1" bench "$2" --batch 1 --repeats "$repeats" |
     python3 -c 'import json,sys; print(json.load(sys.stdin)["ns_per_tick"])'
 }
 cpu() { # CPU ns per tick, or "nan" without perf
   if command -v perf >/dev/null; then
-    perf stat -x, -e task-clock "$1" bench "$2" --repeats 5 --ticks 1000000 --batch 1 2>&1 >/dev/null |
+    perf stat -x, -e task-clock "${pin[@]}" "$1" bench "$2" --repeats 5 --ticks 1000000 --batch 1 2>&1 >/dev/null |
       python3 -c 'import sys; print(float(sys.stdin.read().split(",")[0]) * 1e6 / 5e6)'
   else
     echo nan

@@ -97,8 +97,6 @@ pub struct System<
     lc: LoopLayer<L, N>,
     plant: P,
     environment: E,
-    down: Down<N>,
-    up: Up<N>,
     burst: Vec<Down<N>>,
     slot: usize,
     period: f64,
@@ -174,8 +172,6 @@ where
             lc,
             plant,
             environment,
-            down: Down::default(),
-            up: Up::default(),
             slot: 0,
             period,
             ticks: 0,
@@ -198,36 +194,51 @@ where
         self.period
     }
 
-    /// One tick of the whole structure, written into `rec`. Allocates nothing.
+    /// One tick of the whole structure, written into `rec`. Allocates nothing. The tick's two
+    /// messages live only inside it (in registers); a host that forwards them calls
+    /// [`step_messages`](Self::step_messages).
     #[inline]
     pub fn step(&mut self, rec: &mut TickRecord<N>) -> Result<()> {
+        let (mut down, mut up) = (Down::default(), Up::default());
+        self.step_messages(rec, &mut down, &mut up)
+    }
+
+    /// [`step`](Self::step), also handing out the tick's down message (the setpoint and budget
+    /// the loop layer was offered) and up message (its feedback and energy state). On a
+    /// refused tick `down` holds the message that was refused.
+    #[inline(always)]
+    pub fn step_messages(
+        &mut self,
+        rec: &mut TickRecord<N>,
+        down: &mut Down<N>,
+        up: &mut Up<N>,
+    ) -> Result<()> {
         let k = self.ticks;
         let fb = self.plant.feedback();
         if self.burst.len() == 1 {
-            self.sequence.next(&mut self.down);
+            self.sequence.next(down);
         } else {
             if self.slot == 0 {
                 self.sequence.burst(&mut self.burst);
             }
-            self.down = self.burst[self.slot];
+            *down = self.burst[self.slot];
             self.slot += 1;
             if self.slot == self.burst.len() {
                 self.slot = 0;
             }
         }
-        self.lc.offer(&self.down, k)?;
-        let steering = self.lc.tick(k, &fb, &mut self.up)?;
+        self.lc.offer(down, k)?;
+        let steering = self.lc.tick(k, &fb, up)?;
         let x = self.plant.position();
         let v = self.plant.velocity();
         let fe = self.environment.force(&x.0, &v.0);
-        let up = &self.up;
         *rec = TickRecord {
             // `k as f64` of a u64 takes eight instructions, of an i64 one (the same value:
             // k < 2^63, a run has at most 1e10 + 1 ticks)
             t: k as i64 as f64 * self.period,
-            sp: self.down.setpoint,
+            sp: down.setpoint,
             x: x.0,
-            x_model: self.down.x_model,
+            x_model: down.x_model,
             v: v.0,
             f: up.steering,
             dh_budget: up.dh_budget,
@@ -235,14 +246,14 @@ where
             e_tank: up.e_tank,
             e_kin: up.e_kin,
             e_pot: up.e_pot,
-            rate: self.down.rate,
-            in_window: self.down.in_window,
+            rate: down.rate,
+            in_window: down.in_window,
             limited: self.lc.last_limited().active,
             withheld: self.lc.last_limited().withheld,
             battery: self.lc.battery_charge(),
         };
         self.plant.advance(&steering, &fe);
-        self.sequence.feedback(&self.up);
+        self.sequence.feedback(up);
         self.ticks += 1;
         Ok(())
     }
@@ -347,17 +358,9 @@ where
     pub fn physical_system(&self) -> &P {
         &self.plant
     }
-    /// The last up message (feedback and energy state of the last tick).
-    pub fn last_up(&self) -> &Up<N> {
-        &self.up
-    }
-    /// The last down message (setpoint and budget the loop layer took in the last tick).
-    pub fn last_down(&self) -> &Down<N> {
-        &self.down
-    }
     /// The physical system, to write: a host whose robot lives outside this process (a
     /// driver, a plant in another language) sets its measured state here before each
-    /// [`step`](Self::step) and reads the steering back from [`last_up`](Self::last_up).
+    /// [`step_messages`](Self::step_messages) and reads the steering back from its up message.
     pub fn physical_system_mut(&mut self) -> &mut P {
         &mut self.plant
     }

@@ -112,8 +112,17 @@ fn ideal_model_keeps_the_tank_at_zero_and_friction_drains_it() {
     assert!(s.budget_sent > 0.9, "{s:?}");
     assert!(s.goal_reached.is_some(), "{s:?}");
     // 3x friction: the drive does ≈ 2 J more than the budget over the ramp (Fig. 9)
+    // stepped with its messages: the same run as `run`, and the last up message to read
     let mut friction = system(3.0);
-    let trace = friction.run().unwrap();
+    let (mut rec, mut down, mut up) = Default::default();
+    let mut trace = Vec::new();
+    while friction.ticks() < friction.total_ticks() {
+        friction
+            .step_messages(&mut rec, &mut down, &mut up)
+            .unwrap();
+        trace.push(rec);
+    }
+    assert_eq!(trace, system(3.0).run().unwrap());
     let s3 = friction.summarize(&trace);
     assert!(
         s3.e_tank_end_window < -1.8 && s3.e_tank_end_window > -2.2,
@@ -123,7 +132,6 @@ fn ideal_model_keeps_the_tank_at_zero_and_friction_drains_it() {
     // both runs sent the same budget (lockstep on the same setpoints)
     assert!((s3.budget_sent - s.budget_sent).abs() < 1e-9);
     // the sequence layer saw the velocity law's position and E_pot
-    let up = friction.last_up();
     assert!((up.position[0] - 1.0).abs() < 1e-3);
     assert!(up.e_pot < 1e-6);
 }

@@ -66,9 +66,13 @@ fn run(reaction: Reaction) -> Run {
     let mut sys = cart(reaction);
     let mut trace = Vec::new();
     let mut alarm = None;
-    let mut rec = TickRecord::default();
+    let (mut rec, mut down, mut up) = (
+        TickRecord::default(),
+        Default::default(),
+        Default::default(),
+    );
     for _ in 0..sys.total_ticks() {
-        sys.step(&mut rec).unwrap();
+        sys.step_messages(&mut rec, &mut down, &mut up).unwrap();
         trace.push(rec);
         if alarm.is_none()
             && sys
@@ -78,7 +82,6 @@ fn run(reaction: Reaction) -> Run {
                 .first("contact")
                 .is_some()
         {
-            let up = sys.last_up();
             alarm = Some((up.tick, up.position[0]));
         }
     }

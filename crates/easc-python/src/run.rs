@@ -613,6 +613,9 @@ pub struct Stack<const N: usize, S: easc_core::stack::Stack<N>> {
     sys: MeasuredSystem<N, S>,
     summary: SummaryBuilder<N>,
     rec: TickRecord<N>,
+    /// The last tick's two messages.
+    down: Down<N>,
+    up: Up<N>,
 }
 
 impl<const N: usize, S: easc_core::stack::Stack<N>> Stack<N, S> {
@@ -638,6 +641,8 @@ impl<const N: usize, S: easc_core::stack::Stack<N>> Stack<N, S> {
             summary: sys.summary_builder(),
             sys,
             rec: TickRecord::default(),
+            down: Down::default(),
+            up: Up::default(),
         })
     }
 }
@@ -748,7 +753,8 @@ where
         robot.fb = feedback;
         robot.x = x;
         robot.v = v;
-        self.sys.step(&mut self.rec)?;
+        self.sys
+            .step_messages(&mut self.rec, &mut self.down, &mut self.up)?;
         self.summary.push(&self.rec);
         Ok(*<PortOf<N, S> as Causality<N>>::steering(
             &self.sys.physical_system().steering,
@@ -772,10 +778,10 @@ where
         self.sys.trip(cause);
     }
     fn last_down(&self) -> &Down<N> {
-        self.sys.last_down()
+        &self.down
     }
     fn last_up(&self) -> &Up<N> {
-        self.sys.last_up()
+        &self.up
     }
     fn counters(&self) -> (&LoopCounters, &easc_core::energy::EnergyTank) {
         let l = self.sys.loop_layer();

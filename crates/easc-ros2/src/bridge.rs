@@ -549,6 +549,9 @@ pub struct InProcess<const N: usize, S: Stack<N>> {
     sys: easc_core::stack::StackSystem<N, S>,
     sender: BudgetSender,
     rec: TickRecord<N>,
+    /// The last tick's two messages (the core's, not the wire's).
+    down: easc_core::layers::Down<N>,
+    up: easc_core::layers::Up<N>,
     events_seen: usize,
     port: PortKind,
 }
@@ -560,6 +563,8 @@ impl<const N: usize, S: Stack<N>> InProcess<N, S> {
             sys: easc_core::stack::system::<N, S>(cfg, divider)?,
             sender: BudgetSender::new(unix_ns().max(1)),
             rec: TickRecord::default(),
+            down: Default::default(),
+            up: Default::default(),
             events_seen: 0,
             port: PortKind::of::<<S::Law as ControlLaw<N>>::Port, N>(),
         })
@@ -580,10 +585,10 @@ impl<const N: usize, S: Stack<N>> InProcess<N, S> {
         let k = sys.ticks();
         let period = sys.period();
         let total = sys.total_ticks();
-        sys.step(&mut self.rec)?;
+        sys.step_messages(&mut self.rec, &mut self.down, &mut self.up)?;
         let rec = &self.rec;
         let stamp = unix_ns();
-        let up = sys.last_up();
+        let up = &self.up;
         let mut t = tick_out::<N>(stamp, k, period);
         t.position = rec.x;
         t.feedback = up.feedback;
@@ -599,7 +604,7 @@ impl<const N: usize, S: Stack<N>> InProcess<N, S> {
         t.withheld = rec.withheld;
         t.battery = rec.battery;
         push(tx, Out::Tick(t), c);
-        let d = sys.last_down();
+        let d = &self.down;
         let mut w = Down::<N> {
             tick: d.tick,
             end: k + 1 == total,

@@ -117,6 +117,10 @@ where
     let mut counters = RunCounters::default();
     let mut builder = sys.summary_builder();
     let mut rec = TickRecord::<N>::default();
+    let (mut down, mut up) = (
+        easc_core::layers::Down::<N>::default(),
+        easc_core::layers::Up::<N>::default(),
+    );
     let mut k = 0u64;
     let mut interrupted = None;
     let mut detections = 0;
@@ -133,7 +137,7 @@ where
                 break;
             }
         }
-        sys.step(&mut rec)?;
+        sys.step_messages(&mut rec, &mut down, &mut up)?;
         let t_ns = (rec.t * 1e9).round() as u64;
         counters.budget_sent += rec.dh_budget;
         counters.budget_credited += rec.dh_budget;
@@ -142,7 +146,7 @@ where
             t: rec.t,
             feedback_stamp_ns: t_ns,
             steering_stamp_ns: t_ns,
-            feedback: sys.last_up().feedback,
+            feedback: up.feedback,
             position: rec.x,
             velocity: Some(rec.v),
             steering: rec.f,
@@ -154,7 +158,7 @@ where
             in_window: rec.in_window,
             fresh: true,
             dh_budget: rec.dh_budget,
-            dh_budget_aj: Some(sys.last_up().budget_aj),
+            dh_budget_aj: Some(up.budget_aj),
             dh_ex: rec.dh_ex,
             e_tank: rec.e_tank,
             e_kin: rec.e_kin,

@@ -76,10 +76,11 @@ fn simulation_recording_matches_the_core_trace_and_replays_exactly() {
 fn trace_with_budgets(cfg: &ScenarioConfig<1>) -> (Vec<TickRecord<1>>, Vec<i128>) {
     let mut sys = System::new(cfg).unwrap();
     let mut rec = TickRecord::default();
+    let (mut down, mut up) = Default::default();
     (0..sys.total_ticks())
         .map(|_| {
-            sys.step(&mut rec).unwrap();
-            (rec, sys.last_up().budget_aj)
+            sys.step_messages(&mut rec, &mut down, &mut up).unwrap();
+            (rec, up.budget_aj)
         })
         .unzip()
 }

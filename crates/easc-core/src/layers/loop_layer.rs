@@ -383,7 +383,11 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             self.trip(now, TripCause::Watchdog);
         }
         if self.safe {
-            self.tick_safe(now, feedback, up)
+            // through a message of its own: a caller's `up` that lives in registers stays there
+            let mut safe_up = Up::default();
+            let steering = self.tick_safe(now, feedback, &mut safe_up)?;
+            *up = safe_up;
+            Ok(steering)
         } else {
             self.tick_as::<false>(now, feedback, up)
         }

@@ -18,6 +18,8 @@ use crate::sequence::{
 pub struct SequenceLayer<const N: usize, M: Estimator<N> = EnergyEstimator<N>> {
     easc: SequenceController<N, M>,
     feedback: SequenceFeedback<N>,
+    /// `easc.reads_feedback()`, cached for the tick.
+    reads_feedback: bool,
     divider: u32,
     next_tick: u64,
     sent_aj: i128,
@@ -49,6 +51,7 @@ impl<const N: usize, M: Estimator<N>> SequenceLayer<N, M> {
         }
         let detector = Self::plan_detector(&easc, &Default::default(), initial_tank);
         Ok(Self {
+            reads_feedback: easc.reads_feedback(),
             easc,
             feedback: SequenceFeedback::initial(initial_position, initial_tank),
             divider,
@@ -110,13 +113,16 @@ impl<const N: usize, M: Estimator<N>> SequenceLayer<N, M> {
     /// Read an up message (the latest one wins; the EaSC acts on it at its next tick).
     #[inline]
     pub fn feedback(&mut self, up: &Up<N>) {
-        self.feedback = SequenceFeedback {
-            position: Position(up.position),
-            force: Force(up.steering),
-            e_kin: up.e_kin,
-            e_pot: up.e_pot,
-            e_tank: up.e_tank,
-        };
+        // kept for the next tick's adaptation (a plan at nominal speed reads none of it)
+        if self.reads_feedback {
+            self.feedback = SequenceFeedback {
+                position: Position(up.position),
+                force: Force(up.steering),
+                e_kin: up.e_kin,
+                e_pot: up.e_pot,
+                e_tank: up.e_tank,
+            };
+        }
         // The detector watches the budget window only: once an up message of a tick at or
         // after the window's end arrives, no later one can raise or change an event (their
         // ticks are later still), and its filters feed nothing but its alarms, so it is not fed
@@ -128,13 +134,13 @@ impl<const N: usize, M: Estimator<N>> SequenceLayer<N, M> {
             && self.reacting.is_none()
             && self.detector.contact_active()
         {
-            self.react(up);
+            self.react(up.position);
         }
     }
 
     /// Begin the reaction to the contact alarm the detector raised with `up`.
     #[cold]
-    fn react(&mut self, up: &Up<N>) {
+    fn react(&mut self, position: [f64; N]) {
         let period = self.easc.preview().period;
         let tau = self.easc.phase() * period;
         let (to, ticks) = match self.reaction {
@@ -142,11 +148,11 @@ impl<const N: usize, M: Estimator<N>> SequenceLayer<N, M> {
                 self.easc.trajectory().evaluate(tau - time).0 .0,
                 (time / period).round().max(1.0) as u64,
             ),
-            _ => (up.position, 0),
+            _ => (position, 0),
         };
         self.reacting = Some(Reacting {
             start: self.next_tick,
-            from: up.position,
+            from: position,
             to,
             ticks,
             period,

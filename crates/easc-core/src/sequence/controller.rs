@@ -309,6 +309,12 @@ impl<const N: usize, M: Estimator<N>> SequenceController<N, M> {
                 - gd.losses_at(&self.profile, self.credit_phase));
     }
 
+    /// Whether a tick reads the feedback it is given (an adaptation policy does; a plan at its
+    /// nominal speed does not).
+    pub fn reads_feedback(&self) -> bool {
+        !matches!(self.adaptation, Adaptation::None)
+    }
+
     /// One tick; writes into `out`. Allocates nothing.
     #[inline(always)]
     pub fn tick_into(&mut self, feedback: &SequenceFeedback<N>, out: &mut SequenceOutput<N>) {
