@@ -97,6 +97,30 @@ fn per_tick_paths_allocate_nothing() {
         "guaranteed: {n} allocations, {bytes} bytes"
     );
 
+    // The host path that hands out the two messages (Python's controller, the ROS 2 bridge),
+    // with the sequence layer every 5 loop ticks (a burst of down messages).
+    let mut cfg = ScenarioConfig::paper(PaperScenario::Friction);
+    cfg.rates.sequence_period = 5.0 * cfg.rates.loop_period;
+    cfg.duration = 200.0;
+    let mut sys = System::new(&cfg).unwrap();
+    let (mut rec, mut down, mut up) = (
+        TickRecord::default(),
+        Default::default(),
+        Default::default(),
+    );
+    let (n, bytes) = allocations_during(|| {
+        for _ in 0..200_000 {
+            sys.step_messages(&mut rec, &mut down, &mut up).unwrap();
+        }
+    });
+    assert_eq!(
+        (n, bytes),
+        (0, 0),
+        "step_messages: {n} allocations, {bytes} bytes"
+    );
+    assert_eq!(up.e_tank, rec.e_tank, "the up message is the tick's");
+    assert_eq!(down.setpoint, rec.sp, "the down message is the tick's");
+
     // Error path: rejecting a NaN allocates nothing either.
     let mut lc = LoopController::<3>::new(
         PidGains::uniform(100.0, 10.0, 5.0),
