@@ -11,9 +11,11 @@ export CARGO_TERM_COLOR=never
 step() { printf '\n=== %s (%s)\n' "$1" "$(date -u +%H:%M:%S)"; }
 
 step "tools"
-if ! command -v dot >/dev/null 2>&1; then
+# graphviz renders the diagrams; valgrind counts the tick's instructions and memory
+# operations (tests/hostile/test_bench_memops.py)
+if ! command -v dot >/dev/null 2>&1 || ! command -v valgrind >/dev/null 2>&1; then
   if command -v apt-get >/dev/null 2>&1; then
-    (apt-get update -qq && apt-get install -y -qq graphviz >/dev/null) || echo "warning: graphviz not installed; diagram rendering tests will say so"
+    (apt-get update -qq && apt-get install -y -qq graphviz valgrind >/dev/null) || echo "warning: graphviz or valgrind not installed; the tests that need them will say so"
   fi
 fi
 python3 -m pip install -q --disable-pip-version-check \
