@@ -490,6 +490,9 @@ impl<const N: usize> PhysicalSystem<N> for AnyPlant<N> {
     fn kinetic_energy(&self) -> f64 {
         each!(self, p => PhysicalSystem::kinetic_energy(p))
     }
+    fn kinetic_energy_at(&self, velocity: &Velocity<N>) -> Option<f64> {
+        each!(self, p => p.kinetic_energy_at(velocity))
+    }
     #[inline]
     fn potential_energy(&self) -> f64 {
         each!(self, p => p.potential_energy())

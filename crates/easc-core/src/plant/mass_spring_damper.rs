@@ -224,6 +224,10 @@ impl<const N: usize> PhysicalSystem<N> for MassSpringDamper<N> {
         e
     }
 
+    fn kinetic_energy_at(&self, velocity: &Velocity<N>) -> Option<f64> {
+        Some(super::physical::half_mv2(&self.params.mass, velocity))
+    }
+
     #[inline]
     fn potential_energy(&self) -> f64 {
         self.spring_energy()

@@ -87,6 +87,9 @@ impl<const N: usize, P: PhysicalSystem<N, Port = ForcePosition>> PhysicalSystem<
     fn kinetic_energy(&self) -> f64 {
         self.inner.kinetic_energy()
     }
+    fn kinetic_energy_at(&self, velocity: &Velocity<N>) -> Option<f64> {
+        self.inner.kinetic_energy_at(velocity)
+    }
     fn potential_energy(&self) -> f64 {
         self.inner.potential_energy()
     }

@@ -33,6 +33,14 @@ pub trait PhysicalSystem<const N: usize>: Clone + std::fmt::Debug + Send + 'stat
     /// Kinetic energy [J].
     fn kinetic_energy(&self) -> f64;
 
+    /// The kinetic energy this robot would have moving at `velocity` [J], or `None` if it
+    /// cannot tell (the [`Guaranteed`](crate::sequence::Guaranteed) adaptation then takes the
+    /// model's own kinetic energy along the plan as its kinetic reference). Default: `None`.
+    fn kinetic_energy_at(&self, velocity: &Velocity<N>) -> Option<f64> {
+        let _ = velocity;
+        None
+    }
+
     /// Energy stored otherwise (springs, gravity) [J]; zero by default.
     fn potential_energy(&self) -> f64 {
         0.0
@@ -70,6 +78,9 @@ impl<const N: usize> PhysicalSystem<N> for MassDamper<N> {
     fn kinetic_energy(&self) -> f64 {
         MassDamper::kinetic_energy(self)
     }
+    fn kinetic_energy_at(&self, velocity: &Velocity<N>) -> Option<f64> {
+        Some(half_mv2(&self.params().mass, velocity))
+    }
 }
 
 /// No environment: the robot moves in free space.
@@ -92,4 +103,13 @@ impl<const N: usize, E: Environment<N>> Environment<N> for Option<E> {
             None => [0.0; N],
         }
     }
+}
+
+/// `½ Σ m_i v_i²` [J]: the kinetic energy of masses `mass` [kg] moving at `velocity`.
+pub(crate) fn half_mv2<const N: usize>(mass: &[f64; N], velocity: &Velocity<N>) -> f64 {
+    let mut e = 0.0;
+    for i in 0..N {
+        e += 0.5 * mass[i] * velocity.0[i] * velocity.0[i];
+    }
+    e
 }

@@ -147,6 +147,10 @@ impl<const N: usize> PhysicalSystem<N> for VelocitySource<N> {
         }
         e
     }
+
+    fn kinetic_energy_at(&self, velocity: &Velocity<N>) -> Option<f64> {
+        Some(super::physical::half_mv2(&self.params.mass, velocity))
+    }
 }
 
 #[cfg(test)]

@@ -212,11 +212,14 @@ impl Adaptation {
 /// ([`loss_ratio`](Self::loss_ratio)). With [`Prediction`] the known terms, the tank at the end
 /// of the plan at a constant rate `r` is
 ///
-/// `E_end(r) = floor + S + R − κ·r·R` ([`predicted_end`](Self::predicted_end)),
+/// `E_end(r) = floor + S + R − κ·r·R − r²·Q̂` ([`predicted_end`](Self::predicted_end)),
 ///
-/// `S` the slack ([`slack`](Self::slack)) and `R` the modelled losses still to come, so the
-/// largest safe rate is `r* = (S + R)/(κ·R)` ([`bound`](Self::bound)); the rate used is `r*`
-/// clamped to `[min_rate, 1]`, raised by at most `slew·T` per tick and lowered at once. Before
+/// `S` the slack ([`slack`](Self::slack)), `R` the modelled losses still to come and `Q̂` the
+/// kinetic reserve (what a robot at rate `r` may carry beyond the model's kinetic energy, per
+/// `r²`), so the largest safe rate is the root `r*` of `E_end(r*) = floor`
+/// ([`bound`](Self::bound)); the rate used is `r*` clamped to `[min_rate, 1]`, raised by at
+/// most `slew·T` per tick and lowered at once, and, while the plan brakes, not raised above the
+/// rate it had when the braking began (the sequence controller applies this). Before
 /// there is evidence, `κ` is `(1 + margin)·loss_bound` (the law starts at about
 /// `1/(1.1·loss_bound)`), so the prediction holds from the first tick for real losses up to
 /// `loss_bound` times the model's. The sweep over the stated envelope is in docs/adaptation.md.
@@ -267,8 +270,10 @@ pub struct Prediction {
     pub pending_weighted: f64,
     /// Modelled losses still to be credited, `R = D̃(end) − D̃(c)`.
     pub remaining_losses: f64,
-    /// The largest model kinetic energy on the rest of the plan, `K̂ = max K̃(φ ≥ c)`.
-    pub kinetic_ahead: f64,
+    /// The kinetic reserve per `r²` on the rest of the plan, `Q̂ = max (1 + γ)·K_ref(φ) − K̃(φ)`
+    /// over `φ ≥ c`, with `K_ref = max(K̃, K_sp)` and `K_sp` the model's kinetic energy at the
+    /// setpoint's nominal velocity (`γK̂` when the model never lags behind the setpoint).
+    pub kinetic_reserve: f64,
     /// The loss ratio `κ` to predict with.
     pub loss_ratio: f64,
 }
@@ -316,21 +321,21 @@ impl Guaranteed {
     }
 
     /// The tank predicted for the end of the plan if the rest of it runs at rate `r`, with the
-    /// robot's kinetic overshoot held in reserve:
-    /// `floor + S + R − κ·r·R − γ·r²·K̂` [J].
+    /// robot's kinetic energy beyond the model's held in reserve:
+    /// `floor + S + R − κ·r·R − r²·Q̂` [J].
     pub fn predicted_end(&self, p: &Prediction, r: f64) -> f64 {
         self.floor + self.slack(p) + p.remaining_losses
             - p.loss_ratio * r * p.remaining_losses
-            - self.margin * r * r * p.kinetic_ahead
+            - r * r * p.kinetic_reserve
     }
 
     /// The largest rate whose [predicted end tank](Self::predicted_end) is at or above the
-    /// floor: the root of `γK̂·r² + κR·r − (S + R) = 0`, `r* = 2(S + R)/(κR + √((κR)² +
-    /// 4γK̂(S + R)))` (+∞ when nothing is left to lose or to overshoot and the slack holds; 0
+    /// floor: the root of `Q̂·r² + κR·r − (S + R) = 0`, `r* = 2(S + R)/(κR + √((κR)² +
+    /// 4Q̂(S + R)))` (+∞ when nothing is left to lose or to overshoot and the slack holds; 0
     /// when no rate holds).
     pub fn bound(&self, p: &Prediction) -> f64 {
         let c = self.slack(p) + p.remaining_losses;
-        let a = self.margin * p.kinetic_ahead.max(0.0);
+        let a = p.kinetic_reserve.max(0.0);
         let b = p.loss_ratio * p.remaining_losses;
         if c.is_nan() || a.is_nan() || b.is_nan() {
             return f64::NAN;
@@ -383,8 +388,16 @@ mod tests {
             pending_losses: 0.25,
             pending_weighted: 0.1,
             remaining_losses: 2.0,
-            kinetic_ahead: 10.0,
+            kinetic_reserve: 1.0,
             loss_ratio: 1.5,
+        }
+    }
+
+    /// [`prediction`] with nothing held for the robot's kinetic energy.
+    fn no_reserve() -> Prediction {
+        Prediction {
+            kinetic_reserve: 0.0,
+            ..prediction()
         }
     }
 
@@ -396,8 +409,8 @@ mod tests {
 
     #[test]
     fn bound_without_overshoot_reserve_is_linear() {
-        // γ = 0: r* = (S + R)/(κR) = 2.1/3 = 0.7, and the predicted end tank is the floor
-        let (g, p) = (law(0.0), prediction());
+        // Q̂ = 0: r* = (S + R)/(κR) = 2.1/3 = 0.7, and the predicted end tank is the floor
+        let (g, p) = (law(0.0), no_reserve());
         let r = g.bound(&p);
         assert!((r - 0.7).abs() < 1e-15, "{r}");
         assert!((g.predicted_end(&p, r) - g.floor).abs() < 1e-14);
@@ -405,7 +418,7 @@ mod tests {
 
     #[test]
     fn bound_is_the_root_of_the_quadratic() {
-        // γ = 0.1, K̂ = 10 → a = 1; b = κR = 3; c = S + R = 2.1:
+        // a = Q̂ = 1; b = κR = 3; c = S + R = 2.1:
         // r* = (−3 + √(9 + 8.4))/2 by the textbook formula
         let (g, p) = (law(0.1), prediction());
         let r = g.bound(&p);
@@ -423,7 +436,7 @@ mod tests {
         // nothing left to lose or to overshoot and the slack holds: any rate
         let done = Prediction {
             remaining_losses: 0.0,
-            kinetic_ahead: 0.0,
+            kinetic_reserve: 0.0,
             ..prediction()
         };
         assert_eq!(g.bound(&done), f64::INFINITY);
@@ -446,7 +459,7 @@ mod tests {
     #[test]
     fn rate_falls_at_once_and_rises_by_the_slew() {
         let g = law(0.0); // bound 0.7
-        let p = prediction();
+        let p = no_reserve();
         assert!((g.rate(&p, 0.9, 1e-3) - 0.7).abs() < 1e-15);
         assert!((g.rate(&p, 0.5, 1e-3) - (0.5 + 20.0 * 1e-3)).abs() < 1e-15);
         assert!((g.rate(&p, 0.69, 1e-3) - 0.7).abs() < 1e-15);

@@ -119,8 +119,9 @@ pub struct SequenceController<const N: usize, M: Estimator<N> = EnergyEstimator<
 struct Guard<const N: usize> {
     /// `K̃` at nominal tick `j` (the same ticks as the preview profile).
     kinetic: Vec<f64>,
-    /// `max K̃` over nominal ticks `j..`.
-    kinetic_ahead: Vec<f64>,
+    /// The kinetic reserve ahead: `max (1 + γ)·K_ref − K̃` over nominal ticks `j..`, with
+    /// `K_ref = max(K̃, K_sp)` and `K_sp` the model's kinetic energy at the setpoint's velocity.
+    reserve_ahead: Vec<f64>,
     /// `D̃(end)`: the plan's modelled losses.
     plan_losses: f64,
     /// The tank level at the first tick.
@@ -135,6 +136,9 @@ struct Guard<const N: usize> {
     fb_phase: f64,
     fb_credited: f64,
     fb_weighted: f64,
+    /// While the plan brakes, the rate it had when the braking began (the most the law may
+    /// raise the rate to until the braking ends); `None` while it does not brake.
+    brake_cap: Option<f64>,
 }
 
 impl<const N: usize> Guard<N> {
@@ -153,12 +157,12 @@ impl<const N: usize> Guard<N> {
         }
     }
 
-    /// `max K̃` from nominal phase `phase` on.
-    fn kinetic_ahead_at(&self, phase: f64) -> f64 {
-        let Some(last) = self.kinetic_ahead.len().checked_sub(1) else {
+    /// The kinetic reserve from nominal phase `phase` on.
+    fn reserve_ahead_at(&self, phase: f64) -> f64 {
+        let Some(last) = self.reserve_ahead.len().checked_sub(1) else {
             return 0.0;
         };
-        self.kinetic_ahead[(phase.max(0.0) as usize).min(last)]
+        self.reserve_ahead[(phase.max(0.0) as usize).min(last)]
     }
 
     /// `D̃(phase) = C(phase) − K̃(phase)`: the modelled losses credited up to `phase`.
@@ -194,7 +198,9 @@ impl<const N: usize, M: Estimator<N>> SequenceController<N, M> {
             BudgetSource::Lockstep => estimator.lazy_total(&trajectory, period, end_phase as u64),
         };
         let guard = match adaptation {
-            Adaptation::Guaranteed(_) => Self::guard(&trajectory, &estimator, &profile, period)?,
+            Adaptation::Guaranteed(g) => {
+                Self::guard(&trajectory, &estimator, &profile, period, g.margin)?
+            }
             _ => Guard::default(),
         };
         let credit_cum = match source {
@@ -219,12 +225,14 @@ impl<const N: usize, M: Estimator<N>> SequenceController<N, M> {
     }
 
     /// The model's kinetic energy along the nominal plan (one more pass of the estimator over
-    /// the ticks of the preview), for the [`Guaranteed`] law; it needs the preview.
+    /// the ticks of the preview) and the kinetic reserve ahead, for the [`Guaranteed`] law
+    /// with overshoot share `margin`; it needs the preview.
     fn guard(
         trajectory: &Trajectory<N>,
         estimator: &M,
         profile: &BudgetProfile<N>,
         period: f64,
+        margin: f64,
     ) -> Result<Guard<N>> {
         if profile.is_lazy() {
             return Err(Error::InvalidParameter {
@@ -235,24 +243,27 @@ impl<const N: usize, M: Estimator<N>> SequenceController<N, M> {
             });
         }
         let n = profile.quanta.len();
-        let mut kinetic = crate::memory::try_vec(n as u64, || {
+        let what = || {
             format!("the kinetic energy profile of the plan ({n} ticks, adaptation \"guaranteed\")")
-        })?;
+        };
+        let mut kinetic = crate::memory::try_vec(n as u64, what)?;
+        let mut reserve_ahead = crate::memory::try_vec(n as u64, what)?;
         let mut est = estimator.clone();
         for j in 0..n {
-            let (sp, _) = trajectory.evaluate(j as f64 * period);
-            kinetic.push(est.step(&sp).e_kin_model);
+            let (sp, v) = trajectory.evaluate(j as f64 * period);
+            let k = est.step(&sp).e_kin_model;
+            kinetic.push(k);
+            // K_ref = max(K̃, K_sp): a robot that follows the setpoint more closely than the
+            // model does at nominal speed carries up to r²·K_sp
+            let k_ref = estimator.kinetic_energy_at(&v).map_or(k, |ks| k.max(ks));
+            reserve_ahead.push((1.0 + margin) * k_ref - k);
         }
-        let mut kinetic_ahead = crate::memory::try_vec(n as u64, || {
-            format!("the kinetic energy profile of the plan ({n} ticks, adaptation \"guaranteed\")")
-        })?;
-        kinetic_ahead.extend_from_slice(&kinetic);
         for j in (0..n.saturating_sub(1)).rev() {
-            kinetic_ahead[j] = kinetic_ahead[j].max(kinetic_ahead[j + 1]);
+            reserve_ahead[j] = reserve_ahead[j].max(reserve_ahead[j + 1]);
         }
         let mut g = Guard {
             kinetic,
-            kinetic_ahead,
+            reserve_ahead,
             ..Guard::default()
         };
         g.plan_losses = g.losses_at(profile, profile.last_tick());
@@ -291,10 +302,32 @@ impl<const N: usize, M: Estimator<N>> SequenceController<N, M> {
             pending_losses: d_now - d_fb,
             pending_weighted: gd.weighted - gd.fb_weighted,
             remaining_losses: (gd.plan_losses - d_now).max(0.0),
-            kinetic_ahead: gd.kinetic_ahead_at(self.credit_phase),
+            kinetic_reserve: gd.reserve_ahead_at(self.credit_phase),
             loss_ratio: g.loss_ratio(observed, gd.fb_weighted, gd.plan_losses),
         };
-        g.rate(&p, previous, period)
+        let rate = g.rate(&p, previous, period);
+        // While the plan brakes (its setpoint speed falls over the next nominal tick) the rate
+        // does not rise above the one it had when the braking began (docs/adaptation.md,
+        // "Braking"): a faster phase would take the model's kinetic energy back before the
+        // robot, which follows with the loop's lag, returns its own.
+        let braking = self.ticks > 0 && {
+            let (_, now) = self.trajectory.evaluate(self.phase * self.period);
+            let (_, ahead) = self.trajectory.evaluate((self.phase + 1.0) * self.period);
+            let (mut along, mut sq) = (0.0, 0.0);
+            for i in 0..N {
+                along += ahead.0[i] * now.0[i];
+                sq += now.0[i] * now.0[i];
+            }
+            along < sq
+        };
+        let gd = &mut self.guard;
+        if braking {
+            let cap = *gd.brake_cap.get_or_insert(previous.max(g.min_rate));
+            rate.min(cap)
+        } else {
+            gd.brake_cap = None;
+            rate
+        }
     }
 
     /// The [`Guaranteed`] law's books of a tick's preview credit `b` over the stretch up to

@@ -4,7 +4,7 @@ use crate::energy::EnergySampler;
 use crate::error::{Error, Result};
 use crate::memory::{bytes_for, check_fits, try_vec};
 use crate::plant::{Environment, MassDamper, MassDamperParams, PhysicalSystem, WallContact};
-use crate::ports::{Causality, Position};
+use crate::ports::{Causality, Position, Velocity};
 use std::sync::{Arc, OnceLock};
 
 /// What the estimator produces each tick.
@@ -39,6 +39,14 @@ impl<const N: usize> Default for EstimatorOutput<N> {
 pub trait Estimator<const N: usize>: Clone + std::fmt::Debug + Send + Sync + 'static {
     /// One lockstep tick with the setpoint sent this tick (assumed finite). Allocates nothing.
     fn step(&mut self, setpoint: &Position<N>) -> EstimatorOutput<N>;
+
+    /// The kinetic energy the robot model would have moving at `velocity` [J], or `None` if
+    /// the estimator cannot tell (the [`Guaranteed`](super::Guaranteed) adaptation's kinetic
+    /// reference, docs/adaptation.md). Default: `None`.
+    fn kinetic_energy_at(&self, velocity: &Velocity<N>) -> Option<f64> {
+        let _ = velocity;
+        None
+    }
 
     /// Run a copy of this estimator over `trajectory` sampled every `period` for `ticks + 1`
     /// ticks (nominal time `0, T, …, ticks·T`) and return the budget profile. Allocates (it is
@@ -231,6 +239,10 @@ where
             steering_model: *<L::Port as Causality<N>>::steering(&steering),
             e_kin_model,
         }
+    }
+
+    fn kinetic_energy_at(&self, velocity: &Velocity<N>) -> Option<f64> {
+        self.robot_model.kinetic_energy_at(velocity)
     }
 }
 
