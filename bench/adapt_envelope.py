@@ -5,7 +5,9 @@ Runs the real `easc` binary (`easc run <model>`) on one generated model file per
 reads the result back from each run's summary.json. The plant is the paper's use case (a PID-driven
 cart, budget = preview of the nominal plan) varied along the axes of the envelope:
 
-* speed v: the plan moves v*1 s in 1 s (linear profile), v in 0.3 .. 3 m/s;
+* profile: every profile of the model language (`linear`, `minimum_jerk`: a plan that brakes to
+  rest), `--profiles` to choose;
+* speed v: the plan moves v*1 s in 1 s, v in 0.3 .. 3 m/s;
 * friction ratio rho: the real damping is rho times the model's 1 N*s/m, rho in 1 .. 10;
 * mass m: 0.2 .. 20 kg (robot model, plant and kinetic mass; the PID gains are the paper's per kg:
   kp = 400 m, ki = 1000 m, kd = 40 m, so that the loop is tuned to its robot);
@@ -14,7 +16,7 @@ cart, budget = preview of the nominal plan) varied along the axes of the envelop
 * dimension N: 1, plus the worst corners again in 3 DOF (goal v*1 s along every axis).
 
 Writes a CSV table, a Markdown table (one row per point) and a PNG figure (min E_tank / budget per
-point, one marker per policy). Usage:
+point, one marker per policy and profile). Usage:
 
     python3 bench/adapt_envelope.py --policy tank_servo guaranteed --levels full \
         --out docs/img/adapt_envelope
@@ -47,6 +49,9 @@ LEVELS = {
     "divider": [1, 10],
 }
 
+# the model language's trajectory profiles (easc_core::sequence::Profile)
+PROFILES = ["linear", "minimum_jerk"]
+
 POLICIES = {
     # the paper's tank servo (examples/paper-adapted.yaml)
     "tank_servo": "{ policy: tank_servo, band: 50 mJ, floor: 0 J, min_rate: 0.05, slew: 20 1/s }",
@@ -70,7 +75,7 @@ components:
         params:
           start: 0 m
           waypoints: [{{ goal: {goal} m, duration: 1 s }}]
-          profile: linear
+          profile: {profile}
           goal_tolerance: 1 cm
           adaptation: {adaptation}
       estimator:
@@ -114,7 +119,10 @@ connections:
 """
 
 
-def model_text(policy: str, speed, friction, mass, period_ms, divider, n=1) -> str:
+def model_text(policy: str, speed, friction, mass, period_ms, divider, n=1,
+               profile: str = "linear") -> str:
+    if profile not in PROFILES:
+        raise SystemExit(f"--profiles: unknown profile {profile!r} ({', '.join(PROFILES)})")
     period = period_ms * 1e-3
     # long enough to reach the goal at the slowest rate the friction calls for
     duration = 3.0 + 1.5 * friction
@@ -125,6 +133,7 @@ def model_text(policy: str, speed, friction, mass, period_ms, divider, n=1) -> s
         duration=f"{duration:.6g}",
         goal=f"{speed:.6g}",
         adaptation=POLICIES[policy],
+        profile=profile,
         kp=f"{400 * mass:.6g} N/m",
         ki=f"{1000 * mass:.6g} N/(m*s)",
         kd=f"{40 * mass:.6g} N*s/m",
@@ -150,6 +159,8 @@ def grid(levels: str):
             (3.0, 10.0, 0.2, 0.1, 10, 1),
             (3.0, 3.0, 1.0, 1.0, 10, 1),
             (1.0, 3.0, 1.0, 1.0, 1, 1),
+            # a heavy cart on a minimum-jerk plan: the law raced the rate up while it braked
+            (1.0, 6.0, 10.0, 1.0, 1, 1),
         ]
     else:
         raise SystemExit(f"--levels: unknown level set {levels!r} (full, corners, reduced)")
@@ -159,13 +170,13 @@ def grid(levels: str):
     return pts
 
 
-def run_point(easc: str, policy: str, point, work: Path) -> dict:
+def run_point(easc: str, policy: str, profile: str, point, work: Path) -> dict:
     speed, friction, mass, period_ms, divider, n = point
-    tag = f"{policy}-v{speed}-r{friction}-m{mass}-T{period_ms}-d{divider}-n{n}"
+    tag = f"{policy}-{profile}-v{speed}-r{friction}-m{mass}-T{period_ms}-d{divider}-n{n}"
     d = work / tag
     d.mkdir()
     model = d / "model.yaml"
-    model.write_text(model_text(policy, speed, friction, mass, period_ms, divider, n))
+    model.write_text(model_text(policy, speed, friction, mass, period_ms, divider, n, profile))
     out = d / "out"
     p = subprocess.run(
         [easc, "run", str(model), "-o", str(out)], capture_output=True, text=True, timeout=600
@@ -179,6 +190,7 @@ def run_point(easc: str, policy: str, point, work: Path) -> dict:
     reached = fig["goal_reached_s"]
     return {
         "policy": policy,
+        "profile": profile,
         "speed_mps": speed,
         "friction_ratio": friction,
         "mass_kg": mass,
@@ -197,6 +209,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--policy", nargs="+", default=["tank_servo", "guaranteed"],
                     choices=sorted(POLICIES))
+    ap.add_argument("--profiles", nargs="+", default=list(PROFILES), choices=PROFILES,
+                    help="trajectory profiles to sample (default: all)")
     ap.add_argument("--levels", default="full", choices=["full", "corners", "reduced"])
     ap.add_argument("--out", default=str(ROOT / "docs" / "img" / "adapt_envelope"),
                     help="output stem: writes <stem>.csv, <stem>.md and <stem>.png")
@@ -205,13 +219,15 @@ def main(argv=None) -> int:
     ap.add_argument("--no-figure", action="store_true")
     ap.add_argument("--model-text", nargs=7, metavar=("POLICY", "V", "RHO", "M", "T_MS", "D", "N"),
                     help="print the model of one grid point and exit (the one writer of the "
-                         "sweep's models: crates/easc-cli/tests/adapt_envelope.rs uses it)")
+                         "sweep's models: crates/easc-cli/tests/adapt_envelope.rs uses it); its "
+                         "profile is the first of --profiles")
     a = ap.parse_args(argv)
     if a.model_text:
         pol, v, rho, m, t_ms, d, n = a.model_text
         if pol not in POLICIES:
             raise SystemExit(f"--model-text: unknown policy {pol!r} ({', '.join(sorted(POLICIES))})")
-        sys.stdout.write(model_text(pol, float(v), float(rho), float(m), float(t_ms), int(d), int(n)))
+        sys.stdout.write(model_text(pol, float(v), float(rho), float(m), float(t_ms), int(d), int(n),
+                                    a.profiles[0]))
         return 0
     easc = a.easc or os.environ.get("EASC_BIN") or str(
         Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release" / "easc"
@@ -219,10 +235,10 @@ def main(argv=None) -> int:
     if not Path(easc).exists():
         raise SystemExit(f"--easc: no easc binary at {easc} (cargo build --release -p easc-cli)")
     pts = grid(a.levels)
-    jobs = [(pol, p) for pol in a.policy for p in pts]
+    jobs = [(pol, prof, p) for pol in a.policy for prof in a.profiles for p in pts]
     with tempfile.TemporaryDirectory(prefix="adapt_envelope_") as tmp:
         with ThreadPoolExecutor(max_workers=max(1, a.jobs)) as ex:
-            rows = list(ex.map(lambda j: run_point(easc, j[0], j[1], Path(tmp)), jobs))
+            rows = list(ex.map(lambda j: run_point(easc, j[0], j[1], j[2], Path(tmp)), jobs))
     stem = Path(a.out)
     stem.parent.mkdir(parents=True, exist_ok=True)
     with open(stem.with_suffix(".csv"), "w", newline="") as f:
@@ -233,24 +249,27 @@ def main(argv=None) -> int:
     if not a.no_figure:
         write_figure(rows, stem.with_suffix(".png"))
     for pol in a.policy:
-        mine = [r for r in rows if r["policy"] == pol]
-        worst = min(mine, key=lambda r: r["e_tank_min_share"])
-        print(
-            f"{pol}: {sum(r['holds'] for r in mine)}/{len(mine)} points hold; worst min E_tank = "
-            f"{100 * worst['e_tank_min_share']:.2f} % of the budget at v={worst['speed_mps']} "
-            f"rho={worst['friction_ratio']} m={worst['mass_kg']} T={worst['period_ms']} ms "
-            f"d={worst['divider']} N={worst['dof']}"
-        )
+        for prof in a.profiles:
+            mine = [r for r in rows if r["policy"] == pol and r["profile"] == prof]
+            worst = min(mine, key=lambda r: r["e_tank_min_share"])
+            never = sum(r["goal_reached_s"] != r["goal_reached_s"] for r in mine)
+            print(
+                f"{pol} {prof}: {sum(r['holds'] for r in mine)}/{len(mine)} points hold; "
+                f"goal never reached at {never}; worst min E_tank = "
+                f"{100 * worst['e_tank_min_share']:.2f} % of the budget at v={worst['speed_mps']} "
+                f"rho={worst['friction_ratio']} m={worst['mass_kg']} T={worst['period_ms']} ms "
+                f"d={worst['divider']} N={worst['dof']}"
+            )
     return 0
 
 
 def write_markdown(rows, path: Path) -> None:
-    head = ("policy", "v [m/s]", "rho", "m [kg]", "T [ms]", "d", "N", "budget [J]",
+    head = ("policy", "profile", "v [m/s]", "rho", "m [kg]", "T [ms]", "d", "N", "budget [J]",
             "min E_tank [% budget]", "goal reached [s]", "holds")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         lines.append(
-            f"| {r['policy']} | {r['speed_mps']:g} | {r['friction_ratio']:g} | {r['mass_kg']:g} | "
+            f"| {r['policy']} | {r['profile']} | {r['speed_mps']:g} | {r['friction_ratio']:g} | {r['mass_kg']:g} | "
             f"{r['period_ms']:g} | {r['divider']} | {r['dof']} | {r['budget_J']:.4g} | "
             f"{100 * r['e_tank_min_share']:.2f} | {r['goal_reached_s']:.3g} | "
             f"{'yes' if r['holds'] else '**no**'} |"
@@ -265,23 +284,25 @@ def write_figure(rows, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     pols = sorted({r["policy"] for r in rows})
+    profs = [p for p in PROFILES if any(r["profile"] == p for r in rows)]
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
     marks = {"tank_servo": "x", "guaranteed": "o", "none": "+"}
+    colors = {"linear": "C0", "minimum_jerk": "C1"}
     for pol in pols:
-        mine = [r for r in rows if r["policy"] == pol]
-        xs = range(len(mine))
-        ax.plot(xs, [100 * r["e_tank_min_share"] for r in mine], marks.get(pol, "."),
-                label=pol, ms=4, fillstyle="none")
-        bx.plot(xs, [r["goal_reached_s"] for r in mine], marks.get(pol, "."), label=pol, ms=4,
-                fillstyle="none")
+        for prof in profs:
+            mine = [r for r in rows if r["policy"] == pol and r["profile"] == prof]
+            xs = range(len(mine))
+            style = dict(ms=4, fillstyle="none", color=colors.get(prof), label=f"{pol}, {prof}")
+            ax.plot(xs, [100 * r["e_tank_min_share"] for r in mine], marks.get(pol, "."), **style)
+            bx.plot(xs, [r["goal_reached_s"] for r in mine], marks.get(pol, "."), **style)
     ax.axhline(-1.0, color="r", lw=1, label="-1 % of the budget")
     ax.set_yscale("symlog", linthresh=1.0)
     ax.set_ylabel("min E_tank [% of budget]")
     ax.legend(loc="lower left", fontsize=8)
-    ax.set_title("adaptation envelope: v 0.3-3 m/s, friction 1-10x, m 0.2-20 kg, "
-                 "T 0.1-10 ms, d 1/10, N 1/3")
+    ax.set_title("adaptation envelope: " + " and ".join(profs) + " profiles, v 0.3-3 m/s, "
+                 "friction 1-10x,\nm 0.2-20 kg, T 0.1-10 ms, d 1/10, N 1/3")
     bx.set_ylabel("goal reached [s]")
-    bx.set_xlabel("grid point (order of the table)")
+    bx.set_xlabel("grid point (order of the table within each policy and profile)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 

@@ -18,7 +18,9 @@ def test_sweep_reduced_writes_table_and_figure(easc_bin, tmp_path):
     )
     assert p.returncode == 0, p.stderr
     rows = list(csv.DictReader(open(stem.with_suffix(".csv"))))
-    assert len(rows) == 8
+    # 5 points x 2 policies x every profile (the default)
+    assert len(rows) == 5 * 2 * 2
+    assert {r["profile"] for r in rows} == {"linear", "minimum_jerk"}
     for r in rows:
         share = float(r["e_tank_min_J"]) / float(r["budget_J"])
         assert abs(share - float(r["e_tank_min_share"])) < 1e-12
@@ -27,11 +29,35 @@ def test_sweep_reduced_writes_table_and_figure(easc_bin, tmp_path):
             assert share >= -0.01, r
             assert r["holds"] == "True", r
             assert float(r["goal_reached_s"]) < 1.5 + 1.2 * float(r["friction_ratio"]), r
-    # the paper's servo fails at least the three fast corners of the reduced set
-    assert sum(r["holds"] == "False" for r in rows if r["policy"] == "tank_servo") >= 3
+    # the paper's servo fails at least the three fast corners of the reduced set, per profile
+    for prof in ("linear", "minimum_jerk"):
+        servo = [r for r in rows if r["policy"] == "tank_servo" and r["profile"] == prof]
+        assert sum(r["holds"] == "False" for r in servo) >= 3, servo
     assert stem.with_suffix(".png").stat().st_size > 10_000
     md = stem.with_suffix(".md").read_text()
-    assert md.count("\n| guaranteed |") == 4
+    assert md.count("\n| guaranteed | linear |") == 5
+    assert md.count("\n| guaranteed | minimum_jerk |") == 5
+
+
+def test_sweep_samples_only_the_profiles_asked(easc_bin, tmp_path):
+    stem = tmp_path / "mj"
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "adapt_envelope.py"), "--policy", "guaranteed",
+         "--profiles", "minimum_jerk", "--levels", "reduced", "--no-figure", "--out", str(stem),
+         "--easc", str(easc_bin)],
+        capture_output=True, text=True, timeout=110,
+    )
+    assert p.returncode == 0, p.stderr
+    rows = list(csv.DictReader(open(stem.with_suffix(".csv"))))
+    assert [r["profile"] for r in rows] == ["minimum_jerk"] * 5
+    assert "guaranteed minimum_jerk: 5/5 points hold" in p.stdout
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "adapt_envelope.py"), "--profiles", "trapezoid",
+         "--out", str(tmp_path / "x"), "--easc", str(easc_bin)],
+        capture_output=True, text=True, timeout=30,
+    )
+    assert p.returncode == 2 and "--profiles" in p.stderr and "trapezoid" in p.stderr
+    assert not os.path.exists(tmp_path / "x.csv")
 
 
 def test_sweep_refuses_a_missing_binary(tmp_path):

@@ -4,7 +4,7 @@
 use easc_core::config::{scalar_by_keyword, Rates, BUDGET};
 use easc_core::control::PidGains;
 use easc_core::ports::Velocity;
-use easc_core::sequence::{Adaptation, BudgetSource, Guaranteed, Profile};
+use easc_core::sequence::{Adaptation, BudgetSource, Guaranteed, Profile, Segment};
 use easc_core::{simulate, PaperScenario, ScenarioConfig, Summary};
 
 /// The paper's adapted cart with real friction `rho` times the model's, `v` m/s and a
@@ -191,4 +191,36 @@ fn the_kinetic_reference_counts_the_setpoint_speed() {
     let plant = m.build("model", 1e-3).unwrap();
     let k = easc_core::plant::PhysicalSystem::kinetic_energy_at(&plant, &Velocity([1.875]));
     assert_eq!(k, Some(0.5 * 10.0 * 1.875 * 1.875));
+}
+
+#[test]
+fn minimum_jerk_through_waypoints_holds() {
+    // three segments, each braking to rest at its waypoint (one reverses the direction)
+    for &(v, rho, m, t, d) in &[
+        (1.0, 6.0, 10.0, 1.0, 1),
+        (1.0, 1.0, 20.0, 5.0, 4),
+        (2.0, 3.0, 0.5, 0.2, 10),
+    ] {
+        let mut c = envelope_cart(Profile::MinimumJerk, v, rho, m, t, d);
+        let segments = &mut c.easc.setpoint_computing.waypoints;
+        segments.push(Segment {
+            goal: [-0.5 * v],
+            duration: 0.7,
+        });
+        segments.push(Segment {
+            goal: [0.3 * v],
+            duration: 0.5,
+        });
+        c.duration = 5.0 + 4.0 * rho;
+        let s = run(&c);
+        let share = min_tank(&s) / s.preview_budget;
+        assert!(
+            share >= -0.01,
+            "v {v} rho {rho} m {m} T {t} d {d}: {share:.4}"
+        );
+        assert!(
+            s.goal_reached.is_some(),
+            "v {v} rho {rho} m {m} T {t} d {d}"
+        );
+    }
 }
