@@ -136,8 +136,9 @@ struct Guard<const N: usize> {
     fb_phase: f64,
     fb_credited: f64,
     fb_weighted: f64,
-    /// While the plan brakes, the rate it had when the braking began (the most the law may
-    /// raise the rate to until the braking ends); `None` while it does not brake.
+    /// While the plan brakes, the rate it had when the braking began, or the rate the robot
+    /// moved at then if higher (the most the law may raise the rate to until the braking
+    /// ends); `None` while it does not brake.
     brake_cap: Option<f64>,
 }
 
@@ -306,10 +307,11 @@ impl<const N: usize, M: Estimator<N>> SequenceController<N, M> {
             loss_ratio: g.loss_ratio(observed, gd.fb_weighted, gd.plan_losses),
         };
         let rate = g.rate(&p, previous, period);
-        // While the plan brakes (its setpoint speed falls over the next nominal tick) the rate
-        // does not rise above the one it had when the braking began (docs/adaptation.md,
-        // "Braking"): a faster phase would take the model's kinetic energy back before the
-        // robot, which follows with the loop's lag, returns its own.
+        // While the plan brakes (the setpoint's velocity one nominal tick ahead has a smaller
+        // component along its velocity now) the rate does not rise above the one it had when
+        // the braking began, or the robot's if higher (docs/adaptation.md, "Braking"): a faster
+        // phase would take the model's kinetic energy back before the robot, which follows
+        // with the loop's lag, returns its own.
         let braking = self.ticks > 0 && {
             let (_, now) = self.trajectory.evaluate(self.phase * self.period);
             let (_, ahead) = self.trajectory.evaluate((self.phase + 1.0) * self.period);
@@ -320,13 +322,36 @@ impl<const N: usize, M: Estimator<N>> SequenceController<N, M> {
             }
             along < sq
         };
-        let gd = &mut self.guard;
-        if braking {
-            let cap = *gd.brake_cap.get_or_insert(previous.max(g.min_rate));
-            rate.min(cap)
+        if !braking {
+            self.guard.brake_cap = None;
+            return rate;
+        }
+        let cap = match self.guard.brake_cap {
+            Some(cap) => cap,
+            None => {
+                let cap = previous.max(self.moving_rate(g, fb)).max(g.min_rate);
+                *self.guard.brake_cap.insert(cap)
+            }
+        };
+        rate.min(cap)
+    }
+
+    /// The rate at which the robot moves by its fed-back kinetic energy,
+    /// `√(K_fb / ((1 + γ)·K_ref(c_fb)))` at most 1 (0 when it cannot tell): just after the rate
+    /// fell the robot still moves at the rate before.
+    fn moving_rate(&self, g: &Guaranteed, fb: &SequenceFeedback<N>) -> f64 {
+        let gd = &self.guard;
+        let (_, v) = self.trajectory.evaluate(gd.fb_phase * self.period);
+        let k_model = gd.kinetic_at(gd.fb_phase);
+        let k_ref = self
+            .estimator
+            .kinetic_energy_at(&v)
+            .map_or(k_model, |k| k.max(k_model));
+        let r = (fb.e_kin / ((1.0 + g.margin) * k_ref)).sqrt();
+        if r.is_finite() {
+            r.min(1.0)
         } else {
-            gd.brake_cap = None;
-            rate
+            0.0
         }
     }
 
