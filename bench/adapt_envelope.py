@@ -22,7 +22,8 @@ point, one marker per policy and profile). Usage:
         --out docs/img/adapt_envelope
 
 `--levels corners` runs only the 2-level corners, `--levels reduced` a handful of worst corners
-(what the test runs). `EASC_BIN` or `--easc` names the binary (default: $CARGO_TARGET_DIR/release/easc).
+(what the test runs), `--levels random` `--samples` points drawn inside the envelope (log-uniform
+in v, rho, m and T, d uniform in 1..10, 1 DOF; `--seed` fixes them). `EASC_BIN` or `--easc` names the binary (default: $CARGO_TARGET_DIR/release/easc).
 """
 
 from __future__ import annotations
@@ -31,7 +32,9 @@ import argparse
 import csv
 import itertools
 import json
+import math
 import os
+import random
 import shutil
 import subprocess
 import sys
@@ -142,8 +145,25 @@ def model_text(policy: str, speed, friction, mass, period_ms, divider, n=1,
     )
 
 
-def grid(levels: str):
+def random_points(samples: int, seed: int):
+    """`samples` points inside the envelope, log-uniform in each range, from `seed`."""
+    rng = random.Random(seed)
+
+    def log_uniform(lo, hi):
+        return math.exp(rng.uniform(math.log(lo), math.log(hi)))
+
+    return [
+        (round(log_uniform(0.3, 3.0), 4), round(log_uniform(1.0, 10.0), 4),
+         round(log_uniform(0.2, 20.0), 4), round(log_uniform(0.1, 10.0), 4),
+         rng.randint(1, 10), 1)
+        for _ in range(samples)
+    ]
+
+
+def grid(levels: str, samples: int = 100, seed: int = 1):
     """The grid points (speed, friction, mass, period_ms, divider, n)."""
+    if levels == "random":
+        return random_points(samples, seed)
     if levels == "full":
         axes = [LEVELS[k] for k in ("speed", "friction", "mass", "period_ms", "divider")]
         pts = [p + (1,) for p in itertools.product(*axes)]
@@ -163,7 +183,7 @@ def grid(levels: str):
             (1.0, 6.0, 10.0, 1.0, 1, 1),
         ]
     else:
-        raise SystemExit(f"--levels: unknown level set {levels!r} (full, corners, reduced)")
+        raise SystemExit(f"--levels: unknown level set {levels!r} (full, corners, reduced, random)")
     if levels != "reduced":
         # the worst corners again in 3 DOF
         pts += [(3.0, 10.0, m, t, 10, 3) for m in (0.2, 20.0) for t in (0.1, 10.0)]
@@ -211,7 +231,9 @@ def main(argv=None) -> int:
                     choices=sorted(POLICIES))
     ap.add_argument("--profiles", nargs="+", default=list(PROFILES), choices=PROFILES,
                     help="trajectory profiles to sample (default: all)")
-    ap.add_argument("--levels", default="full", choices=["full", "corners", "reduced"])
+    ap.add_argument("--levels", default="full", choices=["full", "corners", "reduced", "random"])
+    ap.add_argument("--samples", type=int, default=100, help="points of --levels random")
+    ap.add_argument("--seed", type=int, default=1, help="seed of --levels random")
     ap.add_argument("--out", default=str(ROOT / "docs" / "img" / "adapt_envelope"),
                     help="output stem: writes <stem>.csv, <stem>.md and <stem>.png")
     ap.add_argument("--easc", default=None, help="the easc binary")
@@ -234,7 +256,9 @@ def main(argv=None) -> int:
     )
     if not Path(easc).exists():
         raise SystemExit(f"--easc: no easc binary at {easc} (cargo build --release -p easc-cli)")
-    pts = grid(a.levels)
+    if a.samples < 1:
+        raise SystemExit(f"--samples: {a.samples} is not a count of points >= 1")
+    pts = grid(a.levels, a.samples, a.seed)
     jobs = [(pol, prof, p) for pol in a.policy for prof in a.profiles for p in pts]
     with tempfile.TemporaryDirectory(prefix="adapt_envelope_") as tmp:
         with ThreadPoolExecutor(max_workers=max(1, a.jobs)) as ex:

@@ -68,3 +68,32 @@ def test_sweep_refuses_a_missing_binary(tmp_path):
     )
     assert p.returncode != 0 and "no easc binary" in p.stderr
     assert not os.path.exists(tmp_path / "x.csv")
+
+
+def test_random_points_inside_the_envelope_hold(easc_bin, tmp_path):
+    # points the grid does not sample, drawn log-uniform inside the envelope (fixed seed)
+    stem = tmp_path / "rnd"
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "adapt_envelope.py"), "--policy", "guaranteed",
+         "--levels", "random", "--samples", "12", "--seed", "7", "--no-figure",
+         "--out", str(stem), "--easc", str(easc_bin)],
+        capture_output=True, text=True, timeout=110,
+    )
+    assert p.returncode == 0, p.stderr
+    rows = list(csv.DictReader(open(stem.with_suffix(".csv"))))
+    assert len(rows) == 12 * 2
+    # every point lies inside the envelope, and not on the grid's levels
+    for r in rows:
+        assert 0.3 <= float(r["speed_mps"]) <= 3.0 and 1.0 <= float(r["friction_ratio"]) <= 10.0
+        assert 0.2 <= float(r["mass_kg"]) <= 20.0 and 0.1 <= float(r["period_ms"]) <= 10.0
+        assert 1 <= int(r["divider"]) <= 10
+        assert float(r["e_tank_min_share"]) >= -0.01, r
+        assert r["holds"] == "True", r
+    assert len({r["mass_kg"] for r in rows}) == 12
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "adapt_envelope.py"), "--levels", "random",
+         "--samples", "0", "--out", str(tmp_path / "y"), "--easc", str(easc_bin)],
+        capture_output=True, text=True, timeout=30,
+    )
+    assert p.returncode != 0 and "--samples" in p.stderr
+    assert not os.path.exists(tmp_path / "y.csv")
