@@ -10,10 +10,27 @@ use std::process::Command;
 /// friction `rho` times the model's 1 N·s/m, mass `m`, loop period `t` s, sequence divider
 /// `d`, `n` DOF, adaptation `policy` (the script's policy names).
 fn model(policy: &str, v: f64, rho: f64, m: f64, t: f64, d: u32, n: usize) -> String {
+    model_with_profile("linear", policy, v, rho, m, t, d, n)
+}
+
+/// [`model`] with the trajectory profile `profile` (`linear`, `minimum_jerk`).
+#[allow(clippy::too_many_arguments)]
+fn model_with_profile(
+    profile: &str,
+    policy: &str,
+    v: f64,
+    rho: f64,
+    m: f64,
+    t: f64,
+    d: u32,
+    n: usize,
+) -> String {
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../../bench/adapt_envelope.py");
     let args = [v, rho, m, t * 1e3].map(|x| x.to_string());
     let o = Command::new("python3")
         .arg(script)
+        .arg("--profiles")
+        .arg(profile)
         .arg("--model-text")
         .arg(policy)
         .args(&args)
@@ -77,15 +94,37 @@ const CORNERS: &[(f64, f64, f64, f64, u32, usize)] = &[
 #[test]
 fn guaranteed_holds_at_the_worst_corners() {
     for (i, &(v, rho, m, t, d, n)) in CORNERS.iter().enumerate() {
-        let (share, reached) = run(&format!("g{i}"), &model(GUARANTEED, v, rho, m, t, d, n));
-        assert!(
-            share >= -0.01,
-            "corner {i}: min E_tank = {:.3} % of the budget",
-            100.0 * share
-        );
+        let outcome = run(&format!("g{i}"), &model(GUARANTEED, v, rho, m, t, d, n));
         // the plan is 1 s; at 10× friction the law may take up to about 1/(loss ratio) longer
-        let t_goal = reached.unwrap_or_else(|| panic!("corner {i}: goal not reached"));
-        assert!(t_goal < 1.5 + 1.2 * rho, "corner {i}: goal at {t_goal} s");
+        assert_holds(i, outcome, 1.5 + 1.2 * rho);
+    }
+}
+
+/// The law's claim at corner `i`: min E_tank ≥ −1 % of the budget, the goal reached before
+/// `by` seconds.
+fn assert_holds(i: usize, (share, reached): (f64, Option<f64>), by: f64) {
+    assert!(
+        share >= -0.01,
+        "corner {i}: min E_tank = {:.3} % of the budget",
+        100.0 * share
+    );
+    let t_goal = reached.unwrap_or_else(|| panic!("corner {i}: goal not reached"));
+    assert!(t_goal < by, "corner {i}: goal at {t_goal} s");
+}
+
+#[test]
+fn guaranteed_holds_at_the_worst_corners_with_minimum_jerk() {
+    // the same corners with a plan that brakes to rest, and the heavy cart that lost 6 % of the
+    // budget before the law held its rate while the plan brakes
+    let corners = CORNERS
+        .iter()
+        .copied()
+        .chain([(1.0, 6.0, 10.0, 1e-3, 1, 1)]);
+    for (i, (v, rho, m, t, d, n)) in corners.enumerate() {
+        let text = model_with_profile("minimum_jerk", GUARANTEED, v, rho, m, t, d, n);
+        assert!(text.contains("profile: minimum_jerk"));
+        // within the sweep's run of 3 + 1.5·rho s
+        assert_holds(i, run(&format!("mj{i}"), &text), 3.0 + 1.5 * rho);
     }
 }
 
