@@ -59,3 +59,22 @@ def test_guaranteed_holds_with_every_profile(easc_bin, tmp_path, point, profile)
 def test_the_profile_is_named_when_unknown():
     with pytest.raises(SystemExit, match="unknown profile 'trapezoid'"):
         ae.model_text("guaranteed", 1.0, 1.0, 1.0, 1.0, 1, 1, "trapezoid")
+
+
+@pytest.mark.xfail(strict=True, reason="docs/adaptation.md: a linear plan that reverses at a "
+                   "waypoint is not held (the prediction credits savings that build up later)")
+def test_guaranteed_on_a_linear_plan_that_reverses(easc_bin, tmp_path):
+    """Out and back (goal, then 0 m), 1 m/s, 6x friction, 10 kg, 1 ms: -1.03 % of the budget
+    (measured), just past the claim's -1 %. Fails (xfail turns to a failure) once it holds."""
+    text = ae.model_text("guaranteed", 1.0, 6.0, 10.0, 1.0, 1, 1, "linear")
+    one = "waypoints: [{ goal: 1.0 m, duration: 1 s }]"
+    assert one in text
+    text = text.replace(one, "waypoints: [{ goal: 1.0 m, duration: 1 s }, { goal: 0 m, duration: 1 s }]")
+    model = tmp_path / "m.yaml"
+    model.write_text(text)
+    p = run(["run", model, "-o", tmp_path / "out"], timeout=110)
+    assert p.returncode == 0, p.stderr
+    fig = json.loads((tmp_path / "out" / "summary.json").read_text())["figures"]
+    budget = fig["preview_budget_J"]
+    e_min = min(fig["e_tank_min_window_J"], fig["e_tank_min_after_J"])
+    assert e_min >= -0.01 * budget, f"min E_tank {e_min} J = {e_min / budget:.2%} of {budget} J"
