@@ -12,6 +12,7 @@ does not raise the rate while the plan brakes, and its kinetic reserve counts a 
 follows the setpoint more closely than the model."""
 
 import json
+import re
 import sys
 
 import pytest
@@ -67,9 +68,9 @@ def test_guaranteed_on_a_linear_plan_that_reverses(easc_bin, tmp_path):
     """Out and back (goal, then 0 m), 1 m/s, 6x friction, 10 kg, 1 ms: -1.03 % of the budget
     (measured), just past the claim's -1 %. Fails (xfail turns to a failure) once it holds."""
     text = ae.model_text("guaranteed", 1.0, 6.0, 10.0, 1.0, 1, 1, "linear")
-    one = "waypoints: [{ goal: 1.0 m, duration: 1 s }]"
-    assert one in text
-    text = text.replace(one, "waypoints: [{ goal: 1.0 m, duration: 1 s }, { goal: 0 m, duration: 1 s }]")
+    one = re.search(r"waypoints: \[\{ goal: (\S+) m, duration: 1 s \}\]", text)
+    assert one, text
+    text = text.replace(one.group(0), one.group(0)[:-1] + ", { goal: 0 m, duration: 1 s }]")
     model = tmp_path / "m.yaml"
     model.write_text(text)
     p = run(["run", model, "-o", tmp_path / "out"], timeout=110)
