@@ -1,4 +1,4 @@
-"""Decoder of easc's wire messages (``easc-wire``, version 2), in pure Python.
+"""Decoder of easc's wire messages (``easc-wire``, version 3), in pure Python.
 
 The two messages between the sequence node and the loop node of a distributed run
 (``docs/distributed.md``, "The messages"): :class:`Down` (sequence -> loop: setpoint and
@@ -14,7 +14,7 @@ The decoder checks what the Rust one checks, in the same order, and raises
 
 >>> import easc.wire as wire
 >>> wire.up_len(1), wire.down_len(1)
-(164, 84)
+(180, 84)
 
 Needs nothing but the standard library (``struct``, ``zlib``), so a monitor can use it
 without the compiled extension.
@@ -48,14 +48,14 @@ __all__ = [
     "decode_up",
 ]
 
-WIRE_VERSION = 2
+WIRE_VERSION = 3
 MAX_DOF = 12
 HEADER_LEN = 32
 KIND_DOWN = 1
 KIND_UP = 2
 MAGIC = b"ES"
 CRC_LEN = 4
-MAX_MESSAGE_LEN = HEADER_LEN + 16 + 32 * MAX_DOF + 40 + 32 + 8 + CRC_LEN
+MAX_MESSAGE_LEN = HEADER_LEN + 16 + 32 * MAX_DOF + 40 + 48 + 8 + CRC_LEN
 
 DOWN_END = 0b01
 DOWN_IN_WINDOW = 0b10
@@ -80,7 +80,7 @@ def down_len(n: int) -> int:
 
 def up_len(n: int) -> int:
     """Length in bytes of an :class:`Up` message of ``n`` DOF."""
-    return HEADER_LEN + 16 + 32 * n + 40 + 32 + 8 + CRC_LEN
+    return HEADER_LEN + 16 + 32 * n + 40 + 48 + 8 + CRC_LEN
 
 
 class WireError(ValueError):
@@ -144,6 +144,9 @@ class Up:
     robot_e_kin: float
     credited_aj: int
     debited_aj: int
+    #: Energy the loop's passivity limiter withheld that its tank could not have paid [aJ]
+    #: (>= 0, 0 without a limiter); the sequence side's detector watches ``e_tank`` less it.
+    unpaid_aj: int
     rejected: int
     ignored: int
 
@@ -287,6 +290,7 @@ def decode_up(data: bytes, dof: Optional[int] = None, port: Optional[str] = None
     dh_ex, robot_e_kin = r.f64("dh_ex"), r.f64("robot_e_kin")
     credited = r.i128("credited_aj")
     debited = r.i128("debited_aj")
+    unpaid = r.i128("unpaid_aj")
     rejected, ignored = r.u32(), r.u32()
     return Up(
         epoch=h.epoch,
@@ -308,6 +312,7 @@ def decode_up(data: bytes, dof: Optional[int] = None, port: Optional[str] = None
         robot_e_kin=robot_e_kin,
         credited_aj=credited,
         debited_aj=debited,
+        unpaid_aj=unpaid,
         rejected=rejected,
         ignored=ignored,
     )

@@ -28,7 +28,8 @@ DOC = ROOT / "docs" / "distributed.md"
 RUNS = [
     ("paper-friction.yaml", False, "events"),  # the friction fault, from the sequence node
     ("paper-ideal-battery.yaml", False, "battery"),  # 10 J, efficiency 0.9
-    ("paper-friction-passivity.yaml", True, "limiter"),  # secured: the loop node only
+    # secured: the loop node only; the friction fault is detected with the limiter on too
+    ("paper-friction-passivity.yaml", True, "limiter"),
 ]
 
 
@@ -77,10 +78,9 @@ def test_the_documented_monitor_follows_a_real_launch(tmp_path, model, secure, s
     reached = ["loop"] if secure else ["loop", "sequence"]
     assert seen["tokens_seen"] == [f"easc/cart/alive/{r}" for r in reached]
     assert seen["tokens_left"] == []
-    events = shows == "events"
     # JSON samples arrive only with events received live
     assert seen["encodings"] == (["application/json"] if seen["events_live"] else []) + [
-        "application/octet-stream;easc.wire.up.v2"]
+        "application/octet-stream;easc.wire.up.v3"]
 
     # every state report decoded; ticks increase; the ledger ends at what the sequence sent
     ticks = seen["ticks"]
@@ -92,7 +92,8 @@ def test_the_documented_monitor_follows_a_real_launch(tmp_path, model, secure, s
         assert abs(last["position"][0] - 1.0) < 0.02
 
     # the events as they happened are the summary's (the friction fault), in order
-    assert bool(summary["events"]) == events, summary["events"]  # friction: a fault; else none
+    # friction, with or without the limiter: a fault; the battery run: none
+    assert bool(summary["events"]) == (shows != "battery"), summary["events"]
     assert secure or [(e["index"], e["t_s"], e["kind"], e["signal"]) for e in seen["events"]] == [
         (i, e["t_s"], e["kind"], e["signal"]) for i, e in enumerate(summary["events"])
     ]
@@ -120,7 +121,7 @@ def test_the_documented_monitor_follows_a_real_launch(tmp_path, model, secure, s
     assert [r for r in reached if by_role[r]] == reached, seen["statuses"][:3]
     for role, docs in by_role.items():
         for s in docs:
-            assert (s["wire_version"], s["port"], s["dof"], s["key_prefix"]) == (2, "force_position", 1, "easc/cart")
+            assert (s["wire_version"], s["port"], s["dof"], s["key_prefix"]) == (3, "force_position", 1, "easc/cart")
             assert s["state"] in ("waiting", "running", "finished"), s
         t = [s["tick"] for s in docs]
         assert t == sorted(t), f"{role} status went back in time"

@@ -35,23 +35,23 @@ def i128(v: int) -> bytes:
 
 
 def down(epoch: int, seq: int, setpoint: float, budget: float, credit_total: int) -> bytes:
-    """A 1-DOF Down message (84 bytes, wire version 2, force/position)."""
-    b = HEADER.pack(b"ES", 2, 1, 1, 0, 84, epoch, seq, seq)
+    """A 1-DOF Down message (84 bytes, wire version 3, force/position)."""
+    b = HEADER.pack(b"ES", 3, 1, 1, 0, 84, epoch, seq, seq)
     b += struct.pack("<dd", setpoint, budget) + i128(credit_total) + i128(0)
     return b + struct.pack("<I", zlib.crc32(b))
 
 
 def up(epoch: int, seq: int, x: float, e_tank: float) -> bytes:
-    """A 1-DOF Up message (164 bytes, wire version 2, force/position): a loop that is not
-    idle, at x (its law's position too), with e_tank."""
-    b = HEADER.pack(b"ES", 2, 2, 1, 0, 164, epoch, seq, seq)
+    """A 1-DOF Up message (180 bytes, wire version 3, force/position): a loop that is not
+    idle, at x (its law's position too), with e_tank and nothing withheld unpaid."""
+    b = HEADER.pack(b"ES", 3, 2, 1, 0, 180, epoch, seq, seq)
     b += struct.pack("<QQ", 0, 0) + struct.pack("<9d", x, x, 0.0, 0.0, 0.0, 0.0, e_tank, 0.0, 0.0)
-    b += i128(0) + i128(0) + struct.pack("<II", 0, 0)
+    b += i128(0) + i128(0) + i128(0) + struct.pack("<II", 0, 0)
     return b + struct.pack("<I", zlib.crc32(b))
 
 
 def decode_up(b: bytes) -> dict:
-    assert len(b) == 164 and zlib.crc32(b[:160]) == struct.unpack_from("<I", b, 160)[0]
+    assert len(b) == 180 and zlib.crc32(b[:176]) == struct.unpack_from("<I", b, 176)[0]
     _, _, _, _, flags, _, epoch, seq, tick = HEADER.unpack_from(b, 0)
     down_epoch, _ = struct.unpack_from("<QQ", b, 32)
     return dict(epoch=epoch, down_epoch=down_epoch, flags=flags)

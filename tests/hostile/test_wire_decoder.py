@@ -68,6 +68,7 @@ def test_the_vectors_cover_both_ports_and_flags():
     assert any(u.applied_seq is None for u in ups) and any(u.applied_seq is not None for u in ups)
     assert any(u.watchdog and u.idle for u in ups)
     assert max(d.credit_total_aj for d in downs) > 2**64  # beyond a 64-bit integer
+    assert max(u.unpaid_aj for u in ups) > 2**64 and min(u.unpaid_aj for u in ups) > 0
     assert {len(d.setpoint) for d in downs} >= {1, 2, 12}
 
 
@@ -98,8 +99,9 @@ CASES = [
     ("header only", UP1[:20], "truncated", "20 bytes"),
     ("oversized", UP1 + bytes(1000), "oversized", "at most"),
     ("magic", forged(UP1, 0, b"XS", "<2s"), "bad_magic", "bytes 0..2"),
-    ("version 1", forged(UP1, 2, 1), "unsupported_version", "version 1, expected 2"),
-    ("version 3", forged(DOWN1, 2, 3), "unsupported_version", "version 3"),
+    ("version 1", forged(UP1, 2, 1), "unsupported_version", "version 1, expected 3"),
+    ("version 2 (no unpaid_aj)", forged(UP1, 2, 2), "unsupported_version", "version 2, expected 3"),
+    ("version 4", forged(DOWN1, 2, 4), "unsupported_version", "version 4"),
     ("kind 9", forged(UP1, 3, 9), "wrong_kind", "kind 9"),
     ("dof 0", forged(UP1, 4, 0), "dof_mismatch", "0 DOF"),
     ("dof 13", forged(UP1, 4, 13), "dof_mismatch", "13 DOF"),
@@ -107,9 +109,9 @@ CASES = [
     ("undefined up flag", forged(UP1, 5, 0x08), "unknown_flags", "byte 5"),
     ("down flag 4", forged(DOWN1, 5, 0x04), "unknown_flags", "byte 5"),
     ("length field", forged(UP1, 6, 100, "<H"), "length_mismatch", "100"),
-    ("truncated body", forged(UP1, cut=160), "truncated", "160 bytes, 164 needed"),
-    ("trailing byte", forged(UP1, extend=b"\0"), "length_mismatch", "165 bytes"),
-    ("flipped bit", forged(UP1, 60, UP1[60] ^ 1, reseal_crc=False), "checksum", "offset 160"),
+    ("truncated body", forged(UP1, cut=176), "truncated", "176 bytes, 180 needed"),
+    ("trailing byte", forged(UP1, extend=b"\0"), "length_mismatch", "181 bytes"),
+    ("flipped bit", forged(UP1, 60, UP1[60] ^ 1, reseal_crc=False), "checksum", "offset 176"),
     ("flipped crc", forged(DOWN1, 80, DOWN1[80] ^ 0x80, reseal_crc=False), "checksum", "offset 80"),
     ("zero epoch", forged(UP1, 8, 0, "<Q"), "zero_epoch", "epoch"),
     ("NaN position", forged(UP1, 48, float("nan"), "<d"), "non_finite", "up.position[0] (offset 48)"),
@@ -119,6 +121,8 @@ CASES = [
      "down.credit_total_aj (offset 48)"),
     ("negative debited", forged(UP1, 136, (-1).to_bytes(16, "little", signed=True), "<16s"), "negative_total",
      "up.debited_aj (offset 136)"),
+    ("negative unpaid", forged(UP1, 152, (-1).to_bytes(16, "little", signed=True), "<16s"), "negative_total",
+     "up.unpaid_aj (offset 152)"),
 ]
 
 

@@ -146,6 +146,11 @@ typedef struct EascUp {
   double e_pot;
   // `E_tank(k)` [J] (eq. 5).
   double e_tank;
+  // Σ energy the passivity limiter withheld that the tank could not have paid, up to this
+  // tick [J] (≥ 0; 0 without the limiter, so a zeroed message is right for a loop without
+  // one). The sequence layer's detector watches `e_tank − unpaid` (the core's
+  // `Up::e_balance`); the exact count is `EascLoopState::unpaid_aj`.
+  double unpaid;
 } EascUp;
 
 // What the loop layer counted, and its tank's exact ledger.
@@ -176,6 +181,9 @@ typedef struct EascLoopState {
   struct EascAttojoules discarded_aj;
   // Budget offered and not booked yet (booked by the next tick), exactly.
   struct EascAttojoules pending_aj;
+  // Σ energy the passivity limiter withheld that the tank could not have paid, exactly (0
+  // without the limiter).
+  struct EascAttojoules unpaid_aj;
 } EascLoopState;
 
 // What the sequence layer has done so far.

@@ -73,6 +73,8 @@ pub(crate) enum Fail {
     },
     /// A non-finite value in a message field (`what[dof]`).
     NonFinite { what: &'static str, dof: usize },
+    /// A negative value in a message field that cannot be negative.
+    Negative { what: &'static str, value: f64 },
     /// A handle poisoned by an earlier internal error, by name.
     Poisoned(&'static str),
     /// Any other message (construction time: a file, a model's diagnostics).
@@ -92,7 +94,7 @@ impl Fail {
             Fail::Null(_) => EascStatus::NullPointer,
             Fail::Dof { .. } => EascStatus::WrongDof,
             Fail::Arg { .. } => EascStatus::InvalidParameter,
-            Fail::NonFinite { .. } => EascStatus::InvalidSignal,
+            Fail::NonFinite { .. } | Fail::Negative { .. } => EascStatus::InvalidSignal,
             Fail::Poisoned(_) => EascStatus::Poisoned,
             Fail::Text(s, _) => *s,
         }
@@ -128,6 +130,12 @@ impl fmt::Display for Fail {
             ),
             Fail::NonFinite { what, dof } => {
                 write!(f, "non-finite `{what}` at degree of freedom {dof}")
+            }
+            Fail::Negative { what, value } => {
+                write!(
+                    f,
+                    "`{what}` = {value} is negative: expected an energy >= 0 [J]"
+                )
             }
             Fail::Poisoned(what) => write!(
                 f,

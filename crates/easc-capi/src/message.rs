@@ -93,6 +93,11 @@ pub struct EascUp {
     pub e_pot: f64,
     /// `E_tank(k)` [J] (eq. 5).
     pub e_tank: f64,
+    /// Σ energy the passivity limiter withheld that the tank could not have paid, up to this
+    /// tick [J] (≥ 0; 0 without the limiter, so a zeroed message is right for a loop without
+    /// one). The sequence layer's detector watches `e_tank − unpaid` (the core's
+    /// `Up::e_balance`); the exact count is `EascLoopState::unpaid_aj`.
+    pub unpaid: f64,
 }
 
 /// What the loop layer counted, and its tank's exact ledger.
@@ -125,6 +130,9 @@ pub struct EascLoopState {
     pub discarded_aj: EascAttojoules,
     /// Budget offered and not booked yet (booked by the next tick), exactly.
     pub pending_aj: EascAttojoules,
+    /// Σ energy the passivity limiter withheld that the tank could not have paid, exactly (0
+    /// without the limiter).
+    pub unpaid_aj: EascAttojoules,
 }
 
 /// The first `N` entries of a message array.
@@ -216,6 +224,7 @@ impl EascUp {
             e_kin: u.e_kin,
             e_pot: u.e_pot,
             e_tank: u.e_tank,
+            unpaid: u.e_tank - u.e_balance,
         }
     }
 
@@ -238,12 +247,24 @@ impl EascUp {
             setpoint: take(&self.setpoint),
             fresh: self.fresh != 0,
             safe: self.safe != 0,
+            e_balance: if self.unpaid == 0.0 {
+                self.e_tank
+            } else {
+                self.e_tank - self.unpaid
+            },
         };
         check_finite("up.position", &u.position)?;
         check_finite("up.steering", &u.steering)?;
         check_finite("up.e_kin", &[u.e_kin])?;
         check_finite("up.e_pot", &[u.e_pot])?;
         check_finite("up.e_tank", &[u.e_tank])?;
+        check_finite("up.unpaid", &[self.unpaid])?;
+        if self.unpaid < 0.0 {
+            return Err(Fail::Negative {
+                what: "up.unpaid",
+                value: self.unpaid,
+            });
+        }
         Ok(u)
     }
 }
@@ -270,6 +291,7 @@ impl EascLoopState {
             tank_debited_aj: tank.debited_attojoules().into(),
             discarded_aj: c.discarded_aj.into(),
             pending_aj: lc.pending_aj().into(),
+            unpaid_aj: c.unpaid_aj.into(),
         }
     }
 }

@@ -1014,6 +1014,7 @@ pub struct PyUp {
     e_kin: f64,
     e_pot: f64,
     e_tank: f64,
+    e_balance: f64,
     fresh: bool,
     safe: bool,
 }
@@ -1031,6 +1032,7 @@ impl<const N: usize> From<&Up<N>> for PyUp {
             e_kin: u.e_kin,
             e_pot: u.e_pot,
             e_tank: u.e_tank,
+            e_balance: u.e_balance,
             fresh: u.fresh,
             safe: u.safe,
         }
@@ -1089,6 +1091,13 @@ impl PyUp {
     fn e_tank(&self) -> f64 {
         self.e_tank
     }
+    /// The balance the sequence layer's detector watches [J]: ``e_tank`` less the energy the
+    /// passivity limiter withheld that the tank could not have paid (``e_tank`` itself without
+    /// the limiter).
+    #[getter]
+    fn e_balance(&self) -> f64 {
+        self.e_balance
+    }
     /// A setpoint for this very tick had arrived.
     #[getter]
     fn fresh(&self) -> bool {
@@ -1111,6 +1120,7 @@ impl PyUp {
         d.set_item("e_kin", self.e_kin)?;
         d.set_item("e_pot", self.e_pot)?;
         d.set_item("e_tank", self.e_tank)?;
+        d.set_item("e_balance", self.e_balance)?;
         d.set_item("setpoint", dof_out(py, &self.setpoint)?)?;
         d.set_item("fresh", self.fresh)?;
         d.set_item("safe", self.safe)?;

@@ -1,4 +1,4 @@
-//! The binary messages, version 2.
+//! The binary messages, version 3.
 //!
 //! All integers and floats are little-endian; floats are IEEE-754 binary64 bit patterns. Every
 //! message is a 32-byte header, a body whose length is fixed by the kind and the number of
@@ -8,7 +8,7 @@
 //! | offset | size | field | notes |
 //! |---|---|---|---|
 //! | 0 | 2 | magic | `"ES"` (0x45 0x53) |
-//! | 2 | 1 | version | [`WIRE_VERSION`] = 2 |
+//! | 2 | 1 | version | [`WIRE_VERSION`] = 3 |
 //! | 3 | 1 | kind | 1 = [`Down`], 2 = [`Up`] |
 //! | 4 | 1 | dof | `N`, 1..=[`MAX_DOF`] |
 //! | 5 | 1 | flags | bit 7 [`FLAG_VELOCITY_MOMENTUM`] (both kinds), the rest per kind; undefined bits must be 0 |
@@ -23,11 +23,11 @@
 //! `dh_budget: f64`, `credit_total_aj: i128`, `debit_total_aj: i128`. Flags: bit 0 `END` (the
 //! plan is over), bit 1 `IN_WINDOW` (budget window open).
 //!
-//! **Up** body (`132 + 32N` bytes, 164 for one DOF): `down_epoch: u64`, `applied_seq: u64`,
+//! **Up** body (`148 + 32N` bytes, 180 for one DOF): `down_epoch: u64`, `applied_seq: u64`,
 //! `position: [f64; N]`, `law_position: [f64; N]`, `velocity: [f64; N]`,
 //! `steering: [f64; N]`, `e_kin`, `e_pot`,
 //! `e_tank`, `dh_ex`, `robot_e_kin: f64`, `credited_aj: i128`, `debited_aj: i128`,
-//! `rejected: u32`, `ignored: u32`. Flags: bit 0 `WATCHDOG` (tripped), bit 1 `IDLE` (no
+//! `unpaid_aj: i128`, `rejected: u32`, `ignored: u32`. Flags: bit 0 `WATCHDOG` (tripped), bit 1 `IDLE` (no
 //! session followed yet), bit 2 `APPLIED` (`applied_seq` is valid).
 //!
 //! **Causality.** Bit 7 of the flags of either kind says which power port the sender's
@@ -38,8 +38,9 @@
 //! causality ([`WireError::PortMismatch`]) without changing anything, so a force/position
 //! sequence node and a velocity/momentum loop node never misread each other.
 //!
-//! Version 1 (no causality bit, no `law_position`, no `robot_e_kin`) is refused as
-//! [`WireError::UnsupportedVersion`]: a peer of another build is named, not misread.
+//! Version 1 (no causality bit, no `law_position`, no `robot_e_kin`) and version 2 (no
+//! `unpaid_aj`) are refused as [`WireError::UnsupportedVersion`]: a peer of another build is
+//! named, not misread.
 //!
 //! Decoding checks, in this order: length ≥ header, ≤ [`MAX_MESSAGE_LEN`]; magic; version;
 //! kind; dof; flags; length field = byte count = length implied by kind and dof; CRC; epoch ≠ 0;
@@ -49,7 +50,7 @@ use crate::crc::crc32;
 use crate::error::WireError;
 
 /// The version this crate encodes and decodes.
-pub const WIRE_VERSION: u8 = 2;
+pub const WIRE_VERSION: u8 = 3;
 /// Largest number of degrees of freedom a message can carry: the largest dimension a host
 /// can run ([`easc_core::MAX_DIMENSION`], from the one list of supported dimensions).
 pub const MAX_DOF: usize = easc_core::MAX_DIMENSION;
@@ -68,7 +69,7 @@ pub const fn down_len(n: usize) -> usize {
 }
 /// Length of an [`Up`] message for `n` degrees of freedom (bytes).
 pub const fn up_len(n: usize) -> usize {
-    HEADER_LEN + 16 + 32 * n + 40 + 32 + 8 + CRC_LEN
+    HEADER_LEN + 16 + 32 * n + 40 + 48 + 8 + CRC_LEN
 }
 /// The largest valid message (bytes).
 pub const MAX_MESSAGE_LEN: usize = up_len(MAX_DOF);
@@ -244,6 +245,11 @@ pub struct Up<const N: usize> {
     pub credited_aj: i128,
     /// Negative budget (magnitude) debited from `down_epoch` (aJ).
     pub debited_aj: i128,
+    /// Σ energy the loop's passivity limiter withheld that its tank could not have paid,
+    /// exactly (aJ, ≥ 0; 0 without a limiter): the loop layer's
+    /// [`LoopCounters::unpaid_aj`](easc_core::layers::LoopCounters::unpaid_aj). The sequence
+    /// side's detector watches `e_tank` less this ([`easc_core::layers::Up::e_balance`]).
+    pub unpaid_aj: i128,
     /// Down messages rejected so far (decode, range, stale session).
     pub rejected: u32,
     /// Down messages ignored so far as already credited (duplicates, reordered).
@@ -272,6 +278,7 @@ impl<const N: usize> Default for Up<N> {
             robot_e_kin: 0.0,
             credited_aj: 0,
             debited_aj: 0,
+            unpaid_aj: 0,
             rejected: 0,
             ignored: 0,
         }
@@ -658,6 +665,7 @@ impl<const N: usize> Up<N> {
         for (field, v) in [
             ("credited_aj", self.credited_aj),
             ("debited_aj", self.debited_aj),
+            ("unpaid_aj", self.unpaid_aj),
         ] {
             if v < 0 {
                 return Err(WireError::NegativeTotal { field, value: v });
@@ -699,6 +707,7 @@ impl<const N: usize> Up<N> {
         ]);
         w.put(&self.credited_aj.to_le_bytes());
         w.put(&self.debited_aj.to_le_bytes());
+        w.put(&self.unpaid_aj.to_le_bytes());
         w.put(&self.rejected.to_le_bytes());
         w.put(&self.ignored.to_le_bytes());
         Ok(finish(w.buf, len))
@@ -727,7 +736,12 @@ impl<const N: usize> Up<N> {
         let robot_e_kin = r.f64("robot_e_kin", 0)?;
         let credited_aj = r.i128();
         let debited_aj = r.i128();
-        for (field, v) in [("credited_aj", credited_aj), ("debited_aj", debited_aj)] {
+        let unpaid_aj = r.i128();
+        for (field, v) in [
+            ("credited_aj", credited_aj),
+            ("debited_aj", debited_aj),
+            ("unpaid_aj", unpaid_aj),
+        ] {
             if v < 0 {
                 return Err(WireError::NegativeTotal { field, value: v });
             }
@@ -754,6 +768,7 @@ impl<const N: usize> Up<N> {
             robot_e_kin,
             credited_aj,
             debited_aj,
+            unpaid_aj,
             rejected,
             ignored,
         };

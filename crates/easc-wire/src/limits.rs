@@ -15,17 +15,22 @@ pub struct Limits {
     pub max_force: f64,
     /// Largest |velocity| reported as steering (m/s), on a velocity/momentum port.
     pub max_velocity: f64,
+    /// Largest energy withheld unpaid a state report may carry (J, `Up::unpaid_aj`).
+    pub max_unpaid: f64,
 }
 
 impl Default for Limits {
     /// 1 km, 1 J per tick, 10 kN, 1 km/s: far beyond the paper's cart (≈0.05 J per tick at most), still
-    /// small enough that a forged message cannot fill the tank.
+    /// small enough that a forged message cannot fill the tank. 1 MJ withheld unpaid: the
+    /// paper's friction fault with the passivity limiter on withholds 43 J unpaid in its 1 s
+    /// plan, so this is hours of a far larger fault.
     fn default() -> Self {
         Self {
             max_position: 1e3,
             max_budget: 1.0,
             max_force: 1e4,
             max_velocity: 1e3,
+            max_unpaid: 1e6,
         }
     }
 }
@@ -51,6 +56,7 @@ impl Limits {
             ("max_budget", self.max_budget),
             ("max_force", self.max_force),
             ("max_velocity", self.max_velocity),
+            ("max_unpaid", self.max_unpaid),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(WireError::OutOfRange {
@@ -78,7 +84,8 @@ impl Limits {
     }
 
     /// Positions within ±`max_position`; the steering within ±`max_force` (a force) or
-    /// ±`max_velocity` (a velocity), as the message's port says.
+    /// ±`max_velocity` (a velocity), as the message's port says; the energy withheld unpaid
+    /// within `max_unpaid` (decoding already refused a negative one).
     pub fn check_up<const N: usize>(&self, u: &Up<N>) -> Result<(), WireError> {
         for (i, x) in u.position.iter().enumerate() {
             bound("position", i, *x, self.max_position)?;
@@ -93,6 +100,12 @@ impl Limits {
         for (i, f) in u.steering.iter().enumerate() {
             bound(field, i, *f, max)?;
         }
-        Ok(())
+        // in attojoules, as the field is
+        bound(
+            "unpaid_aj",
+            0,
+            u.unpaid_aj as f64,
+            self.max_unpaid * easc_core::energy::ATTOJOULES_PER_JOULE,
+        )
     }
 }

@@ -29,11 +29,12 @@ prop_compose! {
              x in prop::array::uniform2(finite()), xl in prop::array::uniform2(finite()),
              v in prop::array::uniform2(finite()),
              f in prop::array::uniform2(finite()), e in prop::array::uniform5(finite()),
-             c in 0i128.., d in 0i128.., rejected in any::<u32>(), ignored in any::<u32>(),
-             vm in any::<bool>()) -> Up<2> {
+             c in 0i128.., d in 0i128.., w in 0i128.., rejected in any::<u32>(),
+             ignored in any::<u32>(), vm in any::<bool>()) -> Up<2> {
         Up { epoch, seq, tick, watchdog, idle, down_epoch, applied_seq: applied, port: port(vm),
              position: x, law_position: xl, velocity: v, steering: f, e_kin: e[0], e_pot: e[1], e_tank: e[2],
-             dh_ex: e[3], robot_e_kin: e[4], credited_aj: c, debited_aj: d, rejected, ignored }
+             dh_ex: e[3], robot_e_kin: e[4], credited_aj: c, debited_aj: d, unpaid_aj: w, rejected,
+             ignored }
     }
 }
 
@@ -147,7 +148,8 @@ proptest! {
     /// Setpoints and budgets beyond the limits are rejected by the range check.
     #[test]
     fn range_checks(sp in -2e3..2e3f64, b in -3.0..3.0f64) {
-        let lim = Limits { max_position: 1e3, max_budget: 1.0, max_force: 10.0, max_velocity: 5.0 };
+        let lim = Limits { max_position: 1e3, max_budget: 1.0, max_force: 10.0, max_velocity: 5.0,
+                           max_unpaid: 1.0 };
         let d = Down::<1> { setpoint: [sp], dh_budget: b, ..Default::default() };
         let ok = sp.abs() <= 1e3 && b.abs() <= 1.0;
         prop_assert_eq!(lim.check_down(&d).is_ok(), ok);
@@ -170,15 +172,18 @@ fn wrong_version_magic_kind_dof_flags() {
         reseal(&mut b);
         Down::<1>::decode(&b).unwrap_err()
     };
-    assert_eq!(case(2, 3).kind(), "unsupported_version");
-    // a peer of the previous version (no causality bit, another up layout) is named
-    assert!(matches!(
-        case(2, 1),
-        WireError::UnsupportedVersion {
-            expected: 2,
-            got: 1
-        }
-    ));
+    assert_eq!(case(2, 4).kind(), "unsupported_version");
+    // peers of the previous versions (no causality bit; no `unpaid_aj`: another up layout)
+    // are named
+    for old in [1, 2] {
+        assert!(matches!(
+            case(2, old),
+            WireError::UnsupportedVersion {
+                expected: 3,
+                got
+            } if got == old
+        ));
+    }
     assert_eq!(case(0, b'X').kind(), "bad_magic");
     assert_eq!(case(3, 2).kind(), "length_mismatch"); // an up header with a down's length
     assert_eq!(case(3, 7).kind(), "wrong_kind");
@@ -250,7 +255,7 @@ fn golden_layout() {
     };
     let mut b = [0u8; 84];
     assert_eq!(d.encode(&mut b).unwrap(), 84);
-    assert_eq!(&b[0..8], &[0x45, 0x53, 2, 1, 1, 0b1000_0011, 84, 0]);
+    assert_eq!(&b[0..8], &[0x45, 0x53, 3, 1, 1, 0b1000_0011, 84, 0]);
     assert_eq!(&b[8..16], &[8, 7, 6, 5, 4, 3, 2, 1]);
     assert_eq!(u64::from_le_bytes(b[16..24].try_into().unwrap()), 5);
     assert_eq!(u64::from_le_bytes(b[24..32].try_into().unwrap()), 6);
@@ -262,8 +267,8 @@ fn golden_layout() {
         u32::from_le_bytes(b[80..84].try_into().unwrap()),
         crc32(&b[..80])
     );
-    assert_eq!(Up::<1>::LEN, 164);
-    assert_eq!(Up::<6>::LEN, 324);
+    assert_eq!(Up::<1>::LEN, 180);
+    assert_eq!(Up::<6>::LEN, 340);
     // the up body, field by field
     let u = Up::<1> {
         epoch: 3,
@@ -285,12 +290,13 @@ fn golden_layout() {
         robot_e_kin: 5.0,
         credited_aj: 11,
         debited_aj: 12,
+        unpaid_aj: 15,
         rejected: 13,
         ignored: 14,
     };
-    let mut b = [0u8; 164];
-    assert_eq!(u.encode(&mut b).unwrap(), 164);
-    assert_eq!(&b[0..8], &[0x45, 0x53, 2, 2, 1, 0b1000_0101, 164, 0]);
+    let mut b = [0u8; 180];
+    assert_eq!(u.encode(&mut b).unwrap(), 180);
+    assert_eq!(&b[0..8], &[0x45, 0x53, 3, 2, 1, 0b1000_0101, 180, 0]);
     let f = |at: usize| f64::from_le_bytes(b[at..at + 8].try_into().unwrap());
     assert_eq!(u64::from_le_bytes(b[32..40].try_into().unwrap()), 9);
     assert_eq!(u64::from_le_bytes(b[40..48].try_into().unwrap()), 7);
@@ -298,11 +304,12 @@ fn golden_layout() {
     assert_eq!(floats, [0.5, 0.75, 0.25, -2.0, 1.0, 2.0, -3.0, 4.0, 5.0]);
     assert_eq!(i128::from_le_bytes(b[120..136].try_into().unwrap()), 11);
     assert_eq!(i128::from_le_bytes(b[136..152].try_into().unwrap()), 12);
-    assert_eq!(u32::from_le_bytes(b[152..156].try_into().unwrap()), 13);
-    assert_eq!(u32::from_le_bytes(b[156..160].try_into().unwrap()), 14);
+    assert_eq!(i128::from_le_bytes(b[152..168].try_into().unwrap()), 15);
+    assert_eq!(u32::from_le_bytes(b[168..172].try_into().unwrap()), 13);
+    assert_eq!(u32::from_le_bytes(b[172..176].try_into().unwrap()), 14);
     assert_eq!(
-        u32::from_le_bytes(b[160..164].try_into().unwrap()),
-        crc32(&b[..160])
+        u32::from_le_bytes(b[176..180].try_into().unwrap()),
+        crc32(&b[..176])
     );
     assert_eq!(Up::<1>::decode(&b).unwrap(), u);
 }
@@ -364,4 +371,71 @@ fn a_peer_of_the_other_causality_is_refused_not_misread() {
             ..fast
         })
         .is_ok());
+}
+
+/// The energy a loop's passivity limiter withheld unpaid (`unpaid_aj`, version 3): a negative
+/// total is refused at decoding, one beyond `max_unpaid` by the range check, each naming the
+/// field; the decoder's output is untouched. A total above 2^64 aJ goes through exactly.
+#[test]
+fn unpaid_totals_are_checked_and_exact() {
+    let u = Up::<1> {
+        unpaid_aj: (1i128 << 80) + 3,
+        e_tank: 0.0,
+        ..Up::default()
+    };
+    let mut buf = [0u8; Up::<1>::LEN];
+    u.encode(&mut buf).unwrap();
+    assert_eq!(Up::<1>::decode(&buf).unwrap().unpaid_aj, (1i128 << 80) + 3);
+    // forged: −1 aJ behind a valid CRC (the field sits at bytes 152..168 for one DOF)
+    let mut b = buf;
+    b[152..168].copy_from_slice(&(-1i128).to_le_bytes());
+    reseal(&mut b);
+    let mut out = Up::<1> {
+        seq: 5,
+        ..Up::default()
+    };
+    let before = out;
+    let e = out.decode_into(&b).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            WireError::NegativeTotal {
+                field: "unpaid_aj",
+                value: -1
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("unpaid_aj"), "{e}");
+    assert_eq!(out, before);
+    // the encoder refuses it too
+    let neg = Up::<1> {
+        unpaid_aj: -5,
+        ..Up::default()
+    };
+    assert_eq!(neg.encode(&mut buf).unwrap_err().kind(), "negative_total");
+    // beyond the limit: 2 MJ against the default 1 MJ; 1 MJ itself passes
+    let lim = Limits::default();
+    let huge = Up::<1> {
+        unpaid_aj: 2_000_000 * 1_000_000_000_000_000_000,
+        ..Up::default()
+    };
+    let e = lim.check_up(&huge).unwrap_err();
+    assert_eq!(e.kind(), "out_of_range");
+    assert!(e.to_string().starts_with("unpaid_aj"), "{e}");
+    let at = Up::<1> {
+        unpaid_aj: 1_000_000 * 1_000_000_000_000_000_000,
+        ..Up::default()
+    };
+    assert!(lim.check_up(&at).is_ok());
+    // a limit that is not a number > 0 is refused by name
+    let bad = Limits {
+        max_unpaid: f64::NAN,
+        ..Limits::default()
+    };
+    assert!(bad
+        .validate()
+        .unwrap_err()
+        .to_string()
+        .contains("max_unpaid"));
 }

@@ -132,6 +132,7 @@ fn run(seed: u64, t: &mut Totals) {
         max_budget: 0.06,
         max_force: 100.0,
         max_velocity: 10.0,
+        max_unpaid: 1.0,
     };
     let restart_at = (!lossless && rng.unit() < 0.3).then(|| 1 + rng.below(ticks - 1));
     let mut epoch = 1_000 + seed * 10;

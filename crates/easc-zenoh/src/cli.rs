@@ -431,6 +431,7 @@ fn limits(net: &NetArgs, l: &Loaded) -> Limits {
             .or(model.as_ref().and_then(|m| m.max_force))
             .unwrap_or(d.max_force),
         max_velocity: net.tuning.max_velocity.unwrap_or(d.max_velocity),
+        max_unpaid: d.max_unpaid,
     }
 }
 

@@ -627,6 +627,7 @@ where
         wire.applied_seq = ledger.highest();
         wire.credited_aj = ledger.credited_aj();
         wire.debited_aj = ledger.debited_aj();
+        wire.unpaid_aj = self.lc.counters().unpaid_aj;
         wire.rejected = st.rejected().min(u32::MAX as u64) as u32;
         wire.ignored = st.ignored.min(u32::MAX as u64) as u32;
         let n = wire

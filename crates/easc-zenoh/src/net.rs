@@ -14,7 +14,7 @@
 //! | `P/status/loop`, `P/status/sequence` | queryables | each node's status (JSON, [`crate::status`]) |
 //! | `P/alive/loop`, `P/alive/sequence` | liveliness tokens | present while the node runs |
 //!
-//! Wire messages are put with the encoding `application/octet-stream;easc.wire.<kind>.v2`
+//! Wire messages are put with the encoding `application/octet-stream;easc.wire.<kind>.v3`
 //! ([`down_encoding`], [`up_encoding`]), JSON with `application/json`.
 //!
 //! # Endpoints
@@ -116,12 +116,12 @@ fn wire_encoding(kind: &str) -> zenoh::bytes::Encoding {
         .with_schema(format!("easc.wire.{kind}.v{}", easc_wire::WIRE_VERSION))
 }
 
-/// The encoding of `P/down/setpoint` samples: `application/octet-stream;easc.wire.down.v2`.
+/// The encoding of `P/down/setpoint` samples: `application/octet-stream;easc.wire.down.v3`.
 pub fn down_encoding() -> zenoh::bytes::Encoding {
     wire_encoding("down")
 }
 
-/// The encoding of `P/up/state` samples: `application/octet-stream;easc.wire.up.v2`.
+/// The encoding of `P/up/state` samples: `application/octet-stream;easc.wire.up.v3`.
 pub fn up_encoding() -> zenoh::bytes::Encoding {
     wire_encoding("up")
 }
@@ -606,11 +606,11 @@ mod tests {
         assert_eq!(k.status(Role::Sequence), "easc/cart1/status/sequence");
         assert_eq!(
             up_encoding().to_string(),
-            "application/octet-stream;easc.wire.up.v2"
+            "application/octet-stream;easc.wire.up.v3"
         );
         assert_eq!(
             down_encoding().to_string(),
-            "application/octet-stream;easc.wire.down.v2"
+            "application/octet-stream;easc.wire.down.v3"
         );
         for bad in ["", "easc/*", "/easc", "a b"] {
             assert_eq!(Keys::new(bad).unwrap_err().kind(), "invalid_option");

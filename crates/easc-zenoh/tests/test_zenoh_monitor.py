@@ -50,18 +50,20 @@ HEADER = struct.Struct("<2sBBBBHQQQ")  # magic, version, kind, dof, flags, lengt
 
 def decode_up(b):
     """Decode a 1-DOF Up message per docs/distributed.md; raise on anything malformed."""
-    assert len(b) == 164, len(b)
+    assert len(b) == 180, len(b)
     magic, version, kind, dof, flags, length, epoch, seq, tick = HEADER.unpack_from(b, 0)
-    assert (magic, version, kind, dof, length) == (b"ES", 2, 2, 1, 164)
+    assert (magic, version, kind, dof, length) == (b"ES", 3, 2, 1, 180)
     assert flags & 0x80 == 0, "a force/position loop"
-    (crc,) = struct.unpack_from("<I", b, 160)
-    assert crc == zlib.crc32(b[:160]), "bad CRC"
+    (crc,) = struct.unpack_from("<I", b, 176)
+    assert crc == zlib.crc32(b[:176]), "bad CRC"
     down_epoch, applied = struct.unpack_from("<QQ", b, 32)
     x, x_law, v, f, e_kin, e_pot, e_tank, dh_ex, robot_e_kin = struct.unpack_from("<9d", b, 48)
     assert x_law == x  # the feedback of a force/position port is the position
     credited = int.from_bytes(b[120:136], "little", signed=True)
     debited = int.from_bytes(b[136:152], "little", signed=True)
-    rejected, ignored = struct.unpack_from("<II", b, 152)
+    unpaid = int.from_bytes(b[152:168], "little", signed=True)
+    assert unpaid >= 0
+    rejected, ignored = struct.unpack_from("<II", b, 168)
     return dict(tick=tick, seq=seq, flags=flags, down_epoch=down_epoch,
                 applied=applied if flags & 4 else None, x=x, v=v, f=f, e_tank=e_tank,
                 credited=credited, debited=debited, rejected=rejected)

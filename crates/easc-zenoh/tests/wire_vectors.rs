@@ -51,6 +51,7 @@ fn up<const N: usize>(u: &Up<N>) -> Value {
             "e_tank": floats(&[u.e_tank]), "dh_ex": floats(&[u.dh_ex]),
             "robot_e_kin": floats(&[u.robot_e_kin]),
             "credited_aj": u.credited_aj.to_string(), "debited_aj": u.debited_aj.to_string(),
+            "unpaid_aj": u.unpaid_aj.to_string(),
             "rejected": u.rejected, "ignored": u.ignored,
         },
     })
@@ -106,6 +107,7 @@ fn vectors() -> Value {
         robot_e_kin: 0.0625,
         credited_aj: 1_028_070_216_300_000_000,
         debited_aj: 12,
+        unpaid_aj: 43_108_173_021_923_356_000,
         rejected: 7,
         ignored: 3,
     };
@@ -129,11 +131,12 @@ fn vectors() -> Value {
         robot_e_kin: 2e-3,
         credited_aj: i128::MAX,
         debited_aj: 0,
+        unpaid_aj: (1i128 << 90) + 1,
         rejected: u32::MAX,
         ignored: 0,
     };
     json!({
-        "about": "easc-wire v2 messages encoded by the Rust encoder; floats as IEEE-754 bits (hex); written by crates/easc-zenoh/tests/wire_vectors.rs",
+        "about": "easc-wire v3 messages encoded by the Rust encoder; floats as IEEE-754 bits (hex); written by crates/easc-zenoh/tests/wire_vectors.rs",
         "vectors": [down(&d1), down(&d2), down(&d12), up(&u1), up(&u3)],
     })
 }

@@ -83,6 +83,14 @@ pub struct LoopCounters {
     /// Σ negative budget the passivity limiter refused to book because it would have taken
     /// the tank under its floor [aJ] (≥ 0).
     pub refused_aj: i128,
+    /// Σ energy the passivity limiter withheld that the tank could not have paid [aJ] (≥ 0,
+    /// exact over the ticks): at each tick after a limited one, how far under its floor the
+    /// tank would be now had the law's steering been held unscaled over the interval, i.e.
+    /// `max(0, withheld(k−1) − (E_tank(k) − floor))` with `withheld` the last tick's
+    /// [`Limited::withheld`] in attojoules. Without the limiter the tank itself would show
+    /// this deficit; with it the tank stays at its floor and this count carries it up
+    /// ([`Up::e_balance`]) to the sequence layer's detector.
+    pub unpaid_aj: i128,
 }
 
 /// The loop layer (paper Fig. 3): a control law, the energy observer on its power port (eq. 4)
@@ -442,6 +450,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             self.law.steer(&setpoint, feedback)
         };
         let mut steering = steering;
+        let mut e_balance = e_tank;
         if self.guarded {
             let prev = <L::Port as Causality<N>>::feedback(&previous);
             let gap = if self.last_tick == NEVER {
@@ -449,7 +458,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             } else {
                 now.saturating_sub(self.last_tick).max(1)
             };
-            self.limit_steering(&mut steering, &held_before, (fb, prev), gap);
+            e_balance = self.limit_steering(&mut steering, &held_before, (fb, prev), gap);
         }
         self.held = steering;
         let c = &mut self.counters;
@@ -479,6 +488,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             setpoint: setpoint.0,
             fresh: self.fresh,
             safe: SAFE,
+            e_balance,
         };
         self.fresh = false;
         self.last_tick = now;
@@ -550,7 +560,8 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
     }
 
     /// Scale the steering for the next interval so that its debit fits the tank above the
-    /// floor, and carry the limiter's velocity bounds (out of line, see above).
+    /// floor, and carry the limiter's velocity bounds (out of line, see above). Returns the
+    /// tank's level less the energy withheld unpaid ([`Up::e_balance`]) [J].
     #[cold]
     #[inline(never)]
     fn limit_steering(
@@ -559,10 +570,10 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         held_before: &Steering<L, N>,
         fb: (&[f64; N], &[f64; N]),
         gap: u64,
-    ) {
+    ) -> f64 {
         let level = self.observer.tank.level_attojoules();
         let Some(p) = &mut self.passivity else {
-            return;
+            return to_joules(level);
         };
         let momentum = matches!(<L::Port as Causality<N>>::FEEDBACK, Quantity::Momentum);
         if momentum {
@@ -577,6 +588,16 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
         } else {
             // the velocity bounds over the interval that really elapsed (`gap` periods)
             p.advance(<L::Port as Causality<N>>::steering(held_before), gap as f64);
+        }
+        // what the last tick withheld beyond what the tank holds now, after this tick's budget
+        // and exchange: energy the robot asked for that no budget paid (see `unpaid_aj`)
+        if self.last.0.active {
+            let over = to_attojoules(self.last.0.withheld)
+                .saturating_sub(level.saturating_sub(p.floor_aj));
+            if over > 0 {
+                let c = &mut self.counters;
+                c.unpaid_aj = c.unpaid_aj.saturating_add(over);
+            }
         }
         let commanded = *steering;
         let limited = p.limit(
@@ -595,6 +616,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             self.counters.withheld += limited.withheld;
         }
         self.last.0 = limited;
+        to_joules(level.saturating_sub(self.counters.unpaid_aj))
     }
 
     /// What the passivity limiter did in the last tick (nothing without the limiter).

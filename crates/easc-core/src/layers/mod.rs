@@ -125,6 +125,13 @@ pub struct Up<const N: usize> {
     /// `Fb_LC`: the steering computed this tick, held over the next interval (force [N] or
     /// velocity [m/s]).
     pub steering: [f64; N],
+    /// The energy balance the sequence layer's detector watches [J]: `E_tank(k)` less the
+    /// energy the passivity limiter withheld that the tank could not have paid, summed up to
+    /// this tick (the loop layer's exact count [`LoopCounters::unpaid_aj`]), so `≤ e_tank`; equal
+    /// to `e_tank` without the limiter. The limiter keeps `E_tank` at its floor, so a robot that
+    /// asks for more than its budget (a fault, a setpoint the plan did not pay for) no longer
+    /// drains the tank: this is the deficit the tank would show (see `layers/detector.rs`).
+    pub e_balance: f64,
 }
 
 impl<const N: usize> Default for Up<N> {
@@ -143,6 +150,7 @@ impl<const N: usize> Default for Up<N> {
             setpoint: [0.0; N],
             fresh: false,
             safe: false,
+            e_balance: 0.0,
         }
     }
 }

@@ -121,8 +121,10 @@ impl<const N: usize, M: Estimator<N>> SequenceLayer<N, M> {
         // after the window's end arrives, no later one can raise or change an event (their
         // ticks are later still), and its filters feed nothing but its alarms, so it is not fed
         // any more (this tick costs nothing for the rest of a run).
+        // It watches the tank less the energy the loop's passivity limiter withheld unpaid
+        // (`Up::e_balance`, the tank itself without a limiter).
         if up.tick < self.window_end {
-            self.detector.observe(up.tick, up.e_tank, up.dh_ex, true);
+            self.detector.observe(up.tick, up.e_balance, up.dh_ex, true);
         }
         if self.reaction != Reaction::None
             && self.reacting.is_none()
