@@ -592,6 +592,9 @@ pub struct PassivitySummary {
     pub withheld: f64,
     /// Σ negative budget refused at the floor [J].
     pub refused: f64,
+    /// Σ energy withheld that the tank could not have paid [J]
+    /// ([`LoopCounters::unpaid_aj`](crate::layers::LoopCounters::unpaid_aj)).
+    pub unpaid: f64,
 }
 
 /// The [`Summary`] of a run computed as it goes, one record at a time, in constant memory:
@@ -711,6 +714,7 @@ impl Summary {
             limited_ticks: c.limited,
             withheld: c.withheld,
             refused: crate::energy::to_joules(c.refused_aj),
+            unpaid: crate::energy::to_joules(c.unpaid_aj),
         });
         self.battery = lc.battery().map(|b| b.totals());
     }

@@ -67,6 +67,7 @@ pub fn summary_dict<'py>(py: Python<'py>, s: &Summary) -> PyResult<Bound<'py, Py
         d.set_item("passivity_limited_ticks", p.limited_ticks)?;
         d.set_item("passivity_withheld_J", p.withheld)?;
         d.set_item("passivity_refused_budget_J", p.refused)?;
+        d.set_item("passivity_unpaid_J", p.unpaid)?;
     }
     if let Some(b) = s.battery {
         d.set_item("battery_drawn_J", b.drawn)?;

@@ -387,6 +387,7 @@ fn energy_safety_figures(s: &Summary, figures: &mut Map<String, Value>) {
         figures.insert("passivity_limited_ticks".into(), json!(p.limited_ticks));
         figures.insert("passivity_withheld_J".into(), num(p.withheld));
         figures.insert("passivity_refused_budget_J".into(), num(p.refused));
+        figures.insert("passivity_unpaid_J".into(), num(p.unpaid));
     }
     if let Some(b) = s.battery {
         figures.insert("battery_drawn_J".into(), num(b.drawn));

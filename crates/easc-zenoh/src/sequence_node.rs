@@ -368,15 +368,19 @@ impl<const N: usize, M: Estimator<N>> SequenceHost<N, M> {
 
     /// Start from the loop's state (its report before the plan).
     pub fn start(&mut self, first: &Up<N>) {
-        self.feedback(first);
+        self.feedback(first, 0);
     }
 
-    fn feedback(&mut self, up: &Up<N>) {
+    /// The layer's feedback: `up`, numbered `tick` on the layer's own clock (the plan's loop
+    /// ticks from 0, as its down messages and the records are; the loop's clock ran before the
+    /// plan began), so that the detector's window and its events' times are the plan's, as in
+    /// a one-process run.
+    fn feedback(&mut self, up: &Up<N>, tick: u64) {
         if up.watchdog && !self.last.is_some_and(|l| l.watchdog) {
             self.trips_seen += 1;
         }
         self.layer.feedback(&CoreUp {
-            tick: up.tick,
+            tick,
             feedback: up.law_position,
             position: up.law_position,
             steering: up.steering,
@@ -540,7 +544,9 @@ impl<const N: usize, M: Estimator<N>> SequenceHost<N, M> {
             }
         }
         if used > 0 {
-            self.feedback(up);
+            // the plan's tick of the last record this report completed
+            let tick = (self.trace.len() as u64).saturating_sub(1);
+            self.feedback(up, tick);
         }
         used
     }
