@@ -159,11 +159,14 @@ def test_a_setpoint_the_plan_did_not_pay_for_is_a_fault(easc_bin, tmp_path):
 def test_launch_reports_the_friction_fault_with_the_limiter_on(easc_bin, tmp_path):
     model = EXAMPLES / "paper-friction-passivity.yaml"
     _, one = easc_run(model, tmp_path / "run")
-    rows, two = easc_run(model, tmp_path / "launch", cmd="launch")
+    _, two = easc_run(model, tmp_path / "launch", cmd="launch")
     assert two["distributed"]["credited_equals_sent"] is True
     ev = two["events"]
     assert [(e["kind"], e["signal"]) for e in ev] == [(e["kind"], e["signal"]) for e in one["events"]], ev
     assert ev[0]["t_s"] <= FIRST_FAULT_S, ev
     if two["distributed"]["late_reports"] == 0:
-        # the same up messages in the same order: the same detector, to the tick
-        same_events(ev, one["events"], dt=1e-9)
+        # the same up messages in the same order, the count carried exactly: the same events,
+        # bit for bit
+        assert ev == one["events"]
+    else:
+        same_events(ev, one["events"], dt=5e-3, rel=0.05)

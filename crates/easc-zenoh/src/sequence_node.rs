@@ -388,13 +388,9 @@ impl<const N: usize, M: Estimator<N>> SequenceHost<N, M> {
             e_kin: up.e_kin,
             e_pot: up.e_pot,
             e_tank: up.e_tank,
-            // the tank less the energy the loop's limiter withheld unpaid (exact count; the
-            // tank itself when it is 0)
-            e_balance: if up.unpaid_aj == 0 {
-                up.e_tank
-            } else {
-                up.e_tank - easc_core::energy::to_joules(up.unpaid_aj)
-            },
+            // the tank less the energy the loop's limiter withheld unpaid, as the loop layer
+            // computes it (the tank itself, bit for bit, when nothing was)
+            e_balance: up.e_tank - easc_core::energy::to_joules(up.unpaid_aj),
             ..CoreUp::default()
         });
         self.last = Some(*up);

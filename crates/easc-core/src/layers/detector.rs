@@ -31,6 +31,12 @@
 //! its threshold + the withheld power (filtered like the tank's rate). At the nominal rate
 //! nothing is withheld and the alarms are as in the table; the fault alarms never change.
 //!
+//! **With the loop layer's passivity limiter** the tank is held at its floor and no longer shows
+//! a robot that asks for more than its budget; the sequence layer then hands the detector the
+//! balance [`Up::e_balance`](super::Up::e_balance) (the tank less the energy the limiter
+//! withheld that the tank could not have paid) as the tank's level, so the alarms above watch
+//! the deficit the tank would show; without a limiter the balance is the tank, bit for bit.
+//!
 //! An alarm raises one [`Event`] when its signal crosses the threshold; while the alarm holds,
 //! the event's magnitude follows the signal's largest excursion; it re-arms when the signal
 //! falls below half the threshold. Only the budget window is watched: after the plan's end
@@ -304,8 +310,9 @@ impl Detector {
             .unwrap_or(self.events.len)
     }
 
-    /// Read the tank level `e_tank` [J] of loop tick `tick` and the energy `dh_ex` [J] the
-    /// robot took in it; `watch` is false outside the budget window (the signals are tracked, no
+    /// Read the tank level `e_tank` [J] of loop tick `tick` (the balance
+    /// [`Up::e_balance`](super::Up::e_balance), which is the tank's level without a passivity
+    /// limiter) and the energy `dh_ex` [J] the robot took in it; `watch` is false outside the budget window (the signals are tracked, no
     /// alarm is raised). An up message older than the last one read is ignored; values that
     /// are not finite are ignored.
     #[inline]

@@ -458,7 +458,9 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             } else {
                 now.saturating_sub(self.last_tick).max(1)
             };
-            e_balance = self.limit_steering(&mut steering, &held_before, (fb, prev), gap);
+            // the tank less what was withheld unpaid, as a host across a link computes it from
+            // the two figures it carries (`E_tank` and the exact count): the same bits
+            e_balance = e_tank - self.limit_steering(&mut steering, &held_before, (fb, prev), gap);
         }
         self.held = steering;
         let c = &mut self.counters;
@@ -561,7 +563,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
 
     /// Scale the steering for the next interval so that its debit fits the tank above the
     /// floor, and carry the limiter's velocity bounds (out of line, see above). Returns the
-    /// tank's level less the energy withheld unpaid ([`Up::e_balance`]) [J].
+    /// energy withheld unpaid so far ([`LoopCounters::unpaid_aj`]) [J].
     #[cold]
     #[inline(never)]
     fn limit_steering(
@@ -573,7 +575,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
     ) -> f64 {
         let level = self.observer.tank.level_attojoules();
         let Some(p) = &mut self.passivity else {
-            return to_joules(level);
+            return 0.0;
         };
         let momentum = matches!(<L::Port as Causality<N>>::FEEDBACK, Quantity::Momentum);
         if momentum {
@@ -616,7 +618,7 @@ impl<L: ControlLaw<N>, const N: usize> LoopLayer<L, N> {
             self.counters.withheld += limited.withheld;
         }
         self.last.0 = limited;
-        to_joules(level.saturating_sub(self.counters.unpaid_aj))
+        to_joules(self.counters.unpaid_aj)
     }
 
     /// What the passivity limiter did in the last tick (nothing without the limiter).

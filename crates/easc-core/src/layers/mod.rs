@@ -127,10 +127,11 @@ pub struct Up<const N: usize> {
     pub steering: [f64; N],
     /// The energy balance the sequence layer's detector watches [J]: `E_tank(k)` less the
     /// energy the passivity limiter withheld that the tank could not have paid, summed up to
-    /// this tick (the loop layer's exact count [`LoopCounters::unpaid_aj`]), so `≤ e_tank`; equal
-    /// to `e_tank` without the limiter. The limiter keeps `E_tank` at its floor, so a robot that
-    /// asks for more than its budget (a fault, a setpoint the plan did not pay for) no longer
-    /// drains the tank: this is the deficit the tank would show (see `layers/detector.rs`).
+    /// this tick (`e_tank` less [`LoopCounters::unpaid_aj`] in joules, the loop layer's exact
+    /// count), so `≤ e_tank`; `e_tank` itself, bit for bit, without the limiter. The limiter
+    /// keeps `E_tank` at its floor, so a robot that asks for more than its budget (a fault, a
+    /// setpoint the plan did not pay for) no longer drains the tank: this is the deficit the
+    /// tank would show (see `layers/detector.rs`).
     pub e_balance: f64,
 }
 
