@@ -138,7 +138,7 @@ impl Drop for Host {
 /// Through the ABI with the core's own mass-damper as the plant, every tick equals
 /// `System::step` of the same configuration, bit for bit (the ABI hosts the core's layers; it
 /// computes nothing of its own).
-fn same_as_system<const N: usize>(cfg: &ScenarioConfig<N>, m: *const EascModel) {
+fn same_as_system<const N: usize>(cfg: &ScenarioConfig<N>, m: *const EascModel) -> EascUp {
     let mut sys = System::new(cfg).unwrap();
     let mut plant = <easc_core::stack::PaperStack as easc_core::stack::Stack<N>>::plant(
         cfg,
@@ -165,6 +165,13 @@ fn same_as_system<const N: usize>(cfg: &ScenarioConfig<N>, m: *const EascModel) 
             "budget at {k}"
         );
         assert_eq!(up.e_kin.to_bits(), rec.e_kin.to_bits(), "E_kin at tick {k}");
+        // what the passivity limiter withheld unpaid (0 without it), as the core's up has it
+        let core = sys.last_up();
+        assert_eq!(
+            up.unpaid.to_bits(),
+            (core.e_tank - core.e_balance).to_bits(),
+            "unpaid at tick {k}"
+        );
         let mut f = [0.0; N];
         f.copy_from_slice(&up.steering[..N]);
         assert_eq!(f, rec.f, "force at tick {k}");
@@ -182,6 +189,11 @@ fn same_as_system<const N: usize>(cfg: &ScenarioConfig<N>, m: *const EascModel) 
     let credited = i128::from(st.tank_credited_aj);
     let debited = i128::from(st.tank_debited_aj);
     assert_eq!(credited - debited, i128::from(st.tank_level_aj));
+    assert_eq!(
+        i128::from(st.unpaid_aj),
+        sys.loop_layer().counters().unpaid_aj
+    );
+    host.up
 }
 
 #[test]
@@ -205,12 +217,18 @@ fn model_files_of_any_dof_and_rate_through_the_abi_equal_the_system() {
         "paper-ideal.yaml",
         "paper-adapted.yaml",
         "point-mass-7dof.yaml",
+        "paper-friction-passivity.yaml",
     ] {
         let path = examples(file);
         let model = easc_model::load_path(std::path::Path::new(&path)).unwrap();
         let m = load(&path).unwrap();
         assert_eq!(info(m).dof as usize, model.scenario.dimension());
-        easc_core::with_scenario!(&model.scenario, c => same_as_system(c, m));
+        let last = easc_core::with_scenario!(&model.scenario, c => same_as_system(c, m));
+        // the limiter's unpaid energy comes through the ABI (tens of joules in the friction
+        // fault), and nothing without the limiter
+        let limited = file.contains("passivity");
+        assert_eq!(last.unpaid > 10.0, limited, "{file}: {}", last.unpaid);
+        assert_eq!(last.unpaid == 0.0, !limited, "{file}: {}", last.unpaid);
         // the same model with the sequence layer at 5 loop periods (bursts of 5)
         let src = std::fs::read_to_string(&path)
             .unwrap()
@@ -438,17 +456,25 @@ fn messages_of_another_dof_or_with_nan_are_refused_and_change_nothing() {
         );
         let mut st0 = std::mem::zeroed();
         assert_eq!(easc_sequence_state(seq, &mut st0), EascStatus::Ok);
-        for field in 0..3 {
+        // a loop without the passivity limiter reports nothing withheld unpaid
+        assert_eq!(up.unpaid, 0.0);
+        for field in 0..5 {
             let mut bad = up;
             match field {
                 0 => bad.e_tank = f64::NAN,
                 1 => bad.position[0] = f64::NEG_INFINITY,
+                2 => bad.unpaid = -1e-3,
+                3 => bad.unpaid = f64::NAN,
                 _ => bad.dof = 13,
             }
             let s = easc_sequence_feedback(seq, &bad);
             assert_ne!(s, EascStatus::Ok);
             let e = last_error();
             assert!(e.starts_with("easc_sequence_feedback: "), "{e}");
+            if field == 2 || field == 3 {
+                assert_eq!(s, EascStatus::InvalidSignal);
+                assert!(e.contains("up.unpaid"), "{e}");
+            }
         }
         // a sequence layer fed the refused messages computes what an untouched one computes
         let (_, twin) = layers(m);
