@@ -117,7 +117,12 @@ def test_the_issues_rogue_session_and_forged_reports_change_nothing(tmp_path):
                 following.set()
 
         sub = session.declare_subscriber("easc/cart/up/state", on_state)
+        # the forged reports go to the sequence node: wait until its own setpoints reach this
+        # session too (the link to it is up), not only the loop's state
+        linked = threading.Event()
+        sub_down = session.declare_subscriber("easc/cart/down/setpoint", lambda _s: linked.set())
         assert following.wait(30), "the run never started"
+        assert linked.wait(30), "no setpoint from the sequence node reached this session"
         seq0 = 2**40 - 1
         for i in range(100):  # within about 0.3 s of a 2 s plan
             seq = seq0 + i
@@ -127,6 +132,7 @@ def test_the_issues_rogue_session_and_forged_reports_change_nothing(tmp_path):
             time.sleep(0.002)
         stdout, stderr = proc.communicate(timeout=90)
         sub.undeclare()
+        sub_down.undeclare()
         session.close()
     finally:
         if proc.poll() is None:

@@ -147,10 +147,11 @@ fn same_as_system<const N: usize>(cfg: &ScenarioConfig<N>, m: *const EascModel) 
     .unwrap();
     let mut host = Host::new(m);
     let mut rec = TickRecord::default();
+    let (mut down, mut core) = (Default::default(), easc_core::layers::Up::default());
     let n = info(m).total_ticks;
     assert_eq!(n, sys.total_ticks());
     for k in 0..n {
-        sys.step(&mut rec).unwrap();
+        sys.step_messages(&mut rec, &mut down, &mut core).unwrap();
         let up = *host.tick(&plant.position().0).unwrap();
         assert_eq!(up.tick, k);
         assert_eq!(
@@ -166,7 +167,6 @@ fn same_as_system<const N: usize>(cfg: &ScenarioConfig<N>, m: *const EascModel) 
         );
         assert_eq!(up.e_kin.to_bits(), rec.e_kin.to_bits(), "E_kin at tick {k}");
         // what the passivity limiter withheld unpaid (0 without it), as the core's up has it
-        let core = sys.last_up();
         assert_eq!(
             up.unpaid.to_bits(),
             (core.e_tank - core.e_balance).to_bits(),

@@ -27,13 +27,13 @@ fn limiter(floor: f64) -> PassivityParams {
 fn run(cfg: &ScenarioConfig<1>) -> (Vec<TickRecord<1>>, Vec<Up<1>>, Summary, System<1>) {
     let mut sys = System::new(cfg).unwrap();
     let mut b = sys.summary_builder();
-    let mut rec = TickRecord::default();
+    let (mut rec, mut down, mut up) = (TickRecord::default(), Default::default(), Up::default());
     let (mut trace, mut ups) = (Vec::new(), Vec::new());
     for _ in 0..sys.total_ticks() {
-        sys.step(&mut rec).unwrap();
+        sys.step_messages(&mut rec, &mut down, &mut up).unwrap();
         b.push(&rec);
         trace.push(rec);
-        ups.push(*sys.last_up());
+        ups.push(up);
     }
     let summary = sys.finish_summary(b);
     (trace, ups, summary, sys)
