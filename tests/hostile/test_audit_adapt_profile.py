@@ -37,12 +37,9 @@ POINTS = [
 ]
 
 
-@pytest.mark.parametrize("profile", ae.PROFILES)
-@pytest.mark.parametrize("point", POINTS, ids=lambda p: "v{}-r{}-m{}-T{}-d{}".format(*p))
-def test_guaranteed_holds_with_every_profile(easc_bin, tmp_path, point, profile):
-    v, rho, m, t_ms, d = point
-    text = ae.model_text("guaranteed", v, rho, m, t_ms, d, 1, profile)
-    assert f"profile: {profile}" in text
+def _run_and_check_the_tank(text: str, tmp_path) -> dict:
+    """`easc run` of the model `text`; asserts the claim E_tank >= -1 % of the preview budget
+    and returns the summary's figures."""
     model = tmp_path / "m.yaml"
     model.write_text(text)
     p = run(["run", model, "-o", tmp_path / "out"], timeout=110)
@@ -52,6 +49,16 @@ def test_guaranteed_holds_with_every_profile(easc_bin, tmp_path, point, profile)
     e_min = min(fig["e_tank_min_window_J"], fig["e_tank_min_after_J"])
     assert budget > 0
     assert e_min >= -0.01 * budget, f"min E_tank {e_min} J = {e_min / budget:.2%} of {budget} J"
+    return fig
+
+
+@pytest.mark.parametrize("profile", ae.PROFILES)
+@pytest.mark.parametrize("point", POINTS, ids=lambda p: "v{}-r{}-m{}-T{}-d{}".format(*p))
+def test_guaranteed_holds_with_every_profile(easc_bin, tmp_path, point, profile):
+    v, rho, m, t_ms, d = point
+    text = ae.model_text("guaranteed", v, rho, m, t_ms, d, 1, profile)
+    assert f"profile: {profile}" in text
+    fig = _run_and_check_the_tank(text, tmp_path)
     # the run lasts 3 + 1.5 rho s (bench/adapt_envelope.py); the plan 1 s
     assert fig["goal_reached_s"] is not None
     assert 1.0 <= fig["goal_reached_s"] < 3.0 + 1.5 * rho
@@ -71,11 +78,4 @@ def test_guaranteed_on_a_linear_plan_that_reverses(easc_bin, tmp_path):
     one = re.search(r"waypoints: \[\{ goal: (\S+) m, duration: 1 s \}\]", text)
     assert one, text
     text = text.replace(one.group(0), one.group(0)[:-1] + ", { goal: 0 m, duration: 1 s }]")
-    model = tmp_path / "m.yaml"
-    model.write_text(text)
-    p = run(["run", model, "-o", tmp_path / "out"], timeout=110)
-    assert p.returncode == 0, p.stderr
-    fig = json.loads((tmp_path / "out" / "summary.json").read_text())["figures"]
-    budget = fig["preview_budget_J"]
-    e_min = min(fig["e_tank_min_window_J"], fig["e_tank_min_after_J"])
-    assert e_min >= -0.01 * budget, f"min E_tank {e_min} J = {e_min / budget:.2%} of {budget} J"
+    _run_and_check_the_tank(text, tmp_path)
